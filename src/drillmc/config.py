@@ -1,0 +1,807 @@
+"""Configuration: the TOML file, command-line overrides and the parameter table, validated.
+
+A configuration is read into plain nested dictionaries, overridden (``--set``, ``--samples``,
+``--seed``, ``--parameters``, ``--deterministic``), and only then validated into a frozen
+:class:`Config`. Every key has the paper's value as its default (MODEL.md section 4), so a
+user's file lists only what it changes. Every error names the setting by its dotted key path.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+
+#: The model's parameters, in the order of the parameter matrix's columns.
+PARAMETER_NAMES: tuple[str, ...] = (
+    "J_b", "c", "c_b", "k", "D_v", "gamma_b", "Omega",
+    "T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2",
+)  # fmt: skip
+
+#: UDUNITS strings of the parameters.
+PARAMETER_UNITS: dict[str, str] = {
+    "J_b": "kg m2", "c": "N m s/rad", "c_b": "N m s/rad", "k": "N m/rad", "D_v": "rad/s",
+    "gamma_b": "s/rad", "Omega": "rad/s", "T_cb1": "N m", "T_cb2": "N m", "T_sb1": "N m",
+    "T_sb2": "N m", "t1": "s", "t2": "s",
+}  # fmt: skip
+
+PARAMETER_LONG_NAMES: dict[str, str] = {
+    "J_b": "bottom-hole assembly inertia",
+    "c": "drill-pipe torsional damping",
+    "c_b": "drilling-mud viscous damping at the bit",
+    "k": "drill-pipe torsional stiffness",
+    "D_v": "Karnopp zero-velocity band",
+    "gamma_b": "decay rate of the slip torque with bit speed",
+    "Omega": "top-drive speed",
+    "T_cb1": "Coulomb friction torque, upper layer",
+    "T_cb2": "Coulomb friction torque, lower layer",
+    "T_sb1": "static friction torque, upper layer",
+    "T_sb2": "static friction torque, lower layer",
+    "t1": "start of the rock transition",
+    "t2": "end of the rock transition",
+}
+
+
+def _truncnorm(mean: float, std: float, lo: float, hi: float) -> dict[str, Any]:
+    return {"distribution": "truncnorm", "mean": mean, "std": std, "support": [lo, hi]}
+
+
+#: The paper's configuration (MODEL.md section 4), T_cb1's support corrected to [2.4, 3.6].
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "parameters": {
+        "J_b": 0.0318,
+        "c": 1e-4,
+        "c_b": 0.03,
+        "k": 0.073,
+        "D_v": 1e-6,
+        "gamma_b": 0.9,
+        "Omega": 20.0,
+        "T_cb1": _truncnorm(3.0, 0.15, 2.4, 3.6),
+        "T_cb2": _truncnorm(5.0, 0.25, 4.0, 6.0),
+        "T_sb1": _truncnorm(6.0, 0.30, 4.8, 7.2),
+        "T_sb2": _truncnorm(8.0, 0.40, 6.4, 9.6),
+        "t1": _truncnorm(30.0, 1.5, 24.0, 36.0),
+        "t2": _truncnorm(70.0, 3.5, 56.0, 84.0),
+    },
+    "transition": {"shape": "step", "step_at": "midpoint"},
+    "simulation": {
+        "t_end": 100.0,
+        "dt": 0.005,
+        "output_dt": 0.01,
+        "n_samples": 10000,
+        "seed": 20171203,
+        "refine": 4,
+        "refine_speed": 4.0,
+    },
+    "output": {
+        "dtype": "float32",
+        "compression": "none",
+        "chunk_samples": 128,
+        "chunk_times": 1024,
+    },
+}
+
+SHAPES = ("step", "linear")
+STEP_AT = ("midpoint", "t1", "t2")
+DTYPES = ("float32", "float64")
+COMPRESSIONS = ("none", "gzip")
+
+# Parameters that must be > 0, and those that must be >= 0 (physical signs).
+_POSITIVE = ("J_b", "k")
+_NON_NEGATIVE = ("c", "c_b", "D_v", "gamma_b", "T_cb1", "T_cb2", "T_sb1", "T_sb2")
+
+
+# --------------------------------------------------------------------------------------------
+# Parameter kinds
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """A parameter with one value in every sample."""
+
+    value: float
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self.value, self.value)
+
+    def to_toml_value(self) -> Any:
+        return self.value
+
+
+@dataclass(frozen=True)
+class TruncNormal:
+    """A normal distribution (``mean``, ``std``) truncated to ``[lo, hi]``."""
+
+    mean: float
+    std: float
+    lo: float
+    hi: float
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self.lo, self.hi)
+
+    @property
+    def central(self) -> float:
+        return self.mean
+
+    def to_toml_value(self) -> Any:
+        return _truncnorm(self.mean, self.std, self.lo, self.hi)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """A uniform distribution on ``[lo, hi]``."""
+
+    lo: float
+    hi: float
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self.lo, self.hi)
+
+    @property
+    def central(self) -> float:
+        return 0.5 * (self.lo + self.hi)
+
+    def to_toml_value(self) -> Any:
+        return {"distribution": "uniform", "support": [self.lo, self.hi]}
+
+
+@dataclass(frozen=True, eq=False)
+class Tabulated:
+    """One value per sample, read from a column of a CSV parameter table."""
+
+    values: np.ndarray
+    file: str
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (float(self.values.min()), float(self.values.max()))
+
+    def to_toml_value(self) -> Any:
+        return {"distribution": "table", "file": self.file}
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            isinstance(other, Tabulated)
+            and self.file == other.file
+            and np.array_equal(self.values, other.values)
+        )
+
+
+Parameter = Fixed | TruncNormal | Uniform | Tabulated
+
+
+# --------------------------------------------------------------------------------------------
+# The validated configuration
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration.
+
+    Attributes
+    ----------
+    parameters
+        Every model parameter by its paper name (:data:`PARAMETER_NAMES`).
+    shape, step_at
+        The rock transition: ``"step"`` or ``"linear"``; where a step jumps.
+    t_end, dt, output_dt
+        Simulated time, integration step and output spacing [s].
+    n_samples, seed
+        Monte Carlo sample count and the seed of the parameter matrix.
+    refine, refine_speed
+        The integration step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
+    dtype, compression, chunk_samples, chunk_times
+        How trajectories are stored; ``chunk_samples`` is also the kernel's block size.
+    """
+
+    parameters: dict[str, Parameter]
+    shape: str
+    step_at: str
+    t_end: float
+    dt: float
+    output_dt: float
+    n_samples: int
+    seed: int
+    refine: int
+    refine_speed: float
+    dtype: str
+    compression: str
+    chunk_samples: int
+    chunk_times: int
+
+    @property
+    def n_times(self) -> int:
+        """Number of output times, 0 and ``t_end`` included."""
+        return round(self.t_end / self.output_dt) + 1
+
+    @property
+    def steps_per_output(self) -> int:
+        return round(self.output_dt / self.dt)
+
+    @property
+    def random_names(self) -> tuple[str, ...]:
+        return tuple(n for n, p in self.parameters.items() if not isinstance(p, Fixed))
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The configuration as the nested dictionary its TOML text holds."""
+        return {
+            "parameters": {n: p.to_toml_value() for n, p in self.parameters.items()},
+            "transition": {"shape": self.shape, "step_at": self.step_at},
+            "simulation": {
+                "t_end": self.t_end,
+                "dt": self.dt,
+                "output_dt": self.output_dt,
+                "n_samples": self.n_samples,
+                "seed": self.seed,
+                "refine": self.refine,
+                "refine_speed": self.refine_speed,
+            },
+            "output": {
+                "dtype": self.dtype,
+                "compression": self.compression,
+                "chunk_samples": self.chunk_samples,
+                "chunk_times": self.chunk_times,
+            },
+        }
+
+    def to_toml(self) -> str:
+        """The effective configuration as TOML text that :func:`load_config` reads back."""
+        return dumps_toml(self.to_dict())
+
+    def replace(self, **changes: Any) -> Config:
+        """A copy with some attributes changed, validated again."""
+        raw = self.to_dict()
+        for name, value in changes.items():
+            section = _SECTION_OF.get(name)
+            if section is None:
+                raise TypeError(f"Config has no attribute {name!r}")
+            raw[section][name] = value
+        return _validate(raw, explicit_samples=True)
+
+
+_SECTION_OF = {
+    key: section for section, table in DEFAULTS.items() if section != "parameters" for key in table
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Reading and overriding
+
+
+def load_config(
+    path: str | Path | None = None,
+    *,
+    overrides: list[str] | tuple[str, ...] = (),
+    samples: int | None = None,
+    seed: int | None = None,
+    parameter_table: str | Path | None = None,
+    deterministic: bool = False,
+) -> Config:
+    """Read a configuration, apply overrides and validate it.
+
+    Parameters
+    ----------
+    path
+        A TOML file; ``None`` gives the paper's configuration (step transition).
+    overrides
+        ``"KEY=VALUE"`` strings, the dotted key path and a TOML value (bare words are strings).
+    samples, seed
+        Replace ``simulation.n_samples`` and ``simulation.seed``.
+    parameter_table
+        A CSV file with a header of parameter names and one row per sample; its columns replace
+        the configured parameters and the run has one sample per row.
+    deterministic
+        One sample with every random parameter at its mean (a uniform at its midpoint).
+
+    Raises
+    ------
+    ConfigError
+        Naming the setting by its dotted key path, what is wrong and what is allowed.
+    """
+    raw: dict[str, Any] = {}
+    if path is not None:
+        raw = _read_toml(Path(path))
+    return config_from_dict(
+        raw,
+        overrides=overrides,
+        samples=samples,
+        seed=seed,
+        parameter_table=parameter_table,
+        deterministic=deterministic,
+        base_dir=Path(path).parent if path is not None else Path.cwd(),
+    )
+
+
+def config_from_dict(
+    raw: dict[str, Any],
+    *,
+    overrides: list[str] | tuple[str, ...] = (),
+    samples: int | None = None,
+    seed: int | None = None,
+    parameter_table: str | Path | None = None,
+    deterministic: bool = False,
+    base_dir: Path | None = None,
+) -> Config:
+    """Like :func:`load_config`, from the nested dictionary a TOML file would give."""
+    raw = copy.deepcopy(raw)
+    if not isinstance(raw, dict):
+        raise ConfigError("config", "expected a table of sections")
+    for item in overrides:
+        key, value = parse_override(item)
+        set_key(raw, key, value)
+    explicit_samples = _has(raw, "simulation", "n_samples") or samples is not None
+    sim = _section(raw, "simulation")
+    if samples is not None:
+        sim["n_samples"] = samples
+    if seed is not None:
+        sim["seed"] = seed
+    if parameter_table is not None:
+        names = read_parameter_table(Path(parameter_table)).keys()
+        params = _section(raw, "parameters")
+        for name in names:
+            params[name] = {"distribution": "table", "file": str(Path(parameter_table))}
+    config = _validate(raw, explicit_samples=explicit_samples, base_dir=base_dir or Path.cwd())
+    if deterministic:
+        config = _deterministic(config)
+    return config
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``"KEY=VALUE"``; the value is read as TOML, falling back to a bare string."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigError("--set", f"{item!r} is not KEY=VALUE (e.g. parameters.c_b=0.003)")
+    text = text.strip()
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    return key, value
+
+
+def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
+    """Set a dotted key in a raw configuration, reaching into parameter tables."""
+    parts = key.split(".")
+    if parts[0] not in DEFAULTS:
+        raise ConfigError(key, f"unknown section {parts[0]!r}; allowed: {_list(DEFAULTS)}")
+    if len(parts) == 1:
+        raise ConfigError(key, "name a key inside the section, e.g. simulation.dt=0.0025")
+    section = _section(raw, parts[0])
+    if parts[0] == "parameters" and len(parts) > 2:
+        name = parts[1]
+        if name not in PARAMETER_NAMES:
+            raise ConfigError(
+                ".".join(parts[:2]), f"unknown parameter; allowed: {_list(PARAMETER_NAMES)}"
+            )
+        current = section.get(name, copy.deepcopy(DEFAULTS["parameters"][name]))
+        if not isinstance(current, dict):
+            raise ConfigError(
+                key,
+                f"parameters.{name} is the fixed number {current!r}, not a table; set it to a "
+                f'table first, e.g. parameters.{name}={{distribution="uniform", support=[lo, hi]}}',
+            )
+        table = current
+        for part in parts[2:-1]:
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise ConfigError(key, "reaches into a value that is not a table")
+        table[parts[-1]] = value
+        section[name] = current
+        return
+    if len(parts) > 2:
+        raise ConfigError(key, f"section {parts[0]!r} has no nested tables")
+    section[parts[1]] = value
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError("config", f"file {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError("config", f"cannot read {str(path)!r}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("config", f"{str(path)!r} is not valid TOML: {exc}") from None
+
+
+def read_parameter_table(path: Path) -> dict[str, np.ndarray]:
+    """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
+
+    Returns
+    -------
+    dict
+        Each column as a float64 array, by parameter name.
+    """
+    key = "--parameters"
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
+    except FileNotFoundError:
+        raise ConfigError(key, f"file {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
+    if not rows:
+        raise ConfigError(key, f"{str(path)!r} is empty; expected a header of parameter names")
+    header = [cell.strip() for cell in rows[0]]
+    for name in header:
+        if name not in PARAMETER_NAMES:
+            raise ConfigError(
+                key, f"column {name!r} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
+            )
+    if len(set(header)) != len(header):
+        raise ConfigError(key, "a column name appears twice in the header")
+    if len(rows) < 2:
+        raise ConfigError(key, f"{str(path)!r} has a header but no rows")
+    data = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise ConfigError(
+                key, f"row {i + 1} has {len(row)} values; the header names {len(header)}"
+            )
+        for j, cell in enumerate(row):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ConfigError(
+                    key, f"row {i + 1}, column {header[j]!r}: {cell!r} is not a number"
+                ) from None
+            if not math.isfinite(value):
+                raise ConfigError(
+                    key, f"row {i + 1}, column {header[j]!r}: {cell!r} is not a finite number"
+                )
+            data[i, j] = value
+    return {name: data[:, j].copy() for j, name in enumerate(header)}
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+
+
+def _validate(
+    raw: dict[str, Any], *, explicit_samples: bool, base_dir: Path | None = None
+) -> Config:
+    for section in raw:
+        if section not in DEFAULTS:
+            raise ConfigError(section, f"unknown section; allowed: {_list(DEFAULTS)}")
+        if not isinstance(raw[section], dict):
+            raise ConfigError(section, "expected a table")
+        for key in raw[section]:
+            if key not in DEFAULTS[section]:
+                allowed = PARAMETER_NAMES if section == "parameters" else DEFAULTS[section]
+                what = "parameter" if section == "parameters" else "key"
+                raise ConfigError(f"{section}.{key}", f"unknown {what}; allowed: {_list(allowed)}")
+    merged = {s: {**copy.deepcopy(DEFAULTS[s]), **raw.get(s, {})} for s in DEFAULTS}
+
+    tables: dict[str, dict[str, np.ndarray]] = {}
+    parameters = {
+        name: _parameter(f"parameters.{name}", merged["parameters"][name], tables, base_dir)
+        for name in PARAMETER_NAMES
+    }
+    tr, sim, out = merged["transition"], merged["simulation"], merged["output"]
+    shape = _choice("transition.shape", tr["shape"], SHAPES)
+    step_at = _choice("transition.step_at", tr["step_at"], STEP_AT)
+    t_end = _positive("simulation.t_end", sim["t_end"])
+    dt = _positive("simulation.dt", sim["dt"])
+    output_dt = _positive("simulation.output_dt", sim["output_dt"])
+    n_samples = _positive_int("simulation.n_samples", sim["n_samples"])
+    seed = _integer("simulation.seed", sim["seed"])
+    if seed < 0:
+        raise ConfigError("simulation.seed", f"{seed} is negative; use an integer >= 0")
+    refine = _positive_int("simulation.refine", sim["refine"])
+    refine_speed = _number("simulation.refine_speed", sim["refine_speed"])
+    if refine_speed < 0:
+        raise ConfigError("simulation.refine_speed", "must be >= 0 rad/s")
+    dtype = _choice("output.dtype", out["dtype"], DTYPES)
+    compression = _choice("output.compression", out["compression"], COMPRESSIONS)
+    chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"])
+    chunk_times = _positive_int("output.chunk_times", out["chunk_times"])
+
+    if not _is_multiple(output_dt, dt):
+        raise ConfigError(
+            "simulation.output_dt",
+            f"{output_dt} s is not a whole multiple of simulation.dt = {dt} s",
+        )
+    if not _is_multiple(t_end, output_dt):
+        raise ConfigError(
+            "simulation.t_end",
+            f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
+        )
+
+    if tables:
+        (table,) = tables.values()
+        n_rows = len(next(iter(table.values())))
+        if explicit_samples and n_samples != n_rows:
+            raise ConfigError(
+                "simulation.n_samples",
+                f"{n_samples} samples asked for, but the parameter table has {n_rows} rows "
+                "(one sample per row); drop the sample count or make them agree",
+            )
+        n_samples = n_rows
+
+    _check_physics(parameters)
+    _check_step_size(parameters, dt, refine, refine_speed)
+    return Config(
+        parameters=parameters,
+        shape=shape,
+        step_at=step_at,
+        t_end=t_end,
+        dt=dt,
+        output_dt=output_dt,
+        n_samples=n_samples,
+        seed=seed,
+        refine=refine,
+        refine_speed=refine_speed,
+        dtype=dtype,
+        compression=compression,
+        chunk_samples=chunk_samples,
+        chunk_times=chunk_times,
+    )
+
+
+def _parameter(
+    key: str, value: Any, tables: dict[str, dict[str, np.ndarray]], base_dir: Path | None
+) -> Parameter:
+    if not isinstance(value, dict):
+        return Fixed(_number(key, value))
+    allowed = {
+        "truncnorm": ("distribution", "mean", "std", "support"),
+        "uniform": ("distribution", "support"),
+        "table": ("distribution", "file"),
+    }
+    kind = value.get("distribution")
+    if kind is None:
+        raise ConfigError(
+            f"{key}.distribution",
+            f"missing; a random parameter needs one of {_list(allowed)}",
+        )
+    kind = _choice(f"{key}.distribution", kind, tuple(allowed))
+    for field in value:
+        if field not in allowed[kind]:
+            raise ConfigError(
+                f"{key}.{field}", f"unknown key for a {kind}; allowed: {_list(allowed[kind])}"
+            )
+    for field in allowed[kind]:
+        if field not in value:
+            raise ConfigError(f"{key}.{field}", f"missing; a {kind} needs {_list(allowed[kind])}")
+    if kind == "table":
+        file = value["file"]
+        if not isinstance(file, str) or not file:
+            raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
+        path = Path(file)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        resolved = str(path.resolve())
+        if resolved not in tables:
+            tables[resolved] = read_parameter_table(path)
+        table = tables[resolved]
+        name = key.split(".")[-1]
+        if name not in table:
+            raise ConfigError(f"{key}.file", f"{file!r} has no column {name!r}")
+        if len(tables) > 1:
+            raise ConfigError(f"{key}.file", "all tabulated parameters must come from one table")
+        return Tabulated(values=table[name], file=resolved)
+    support = value["support"]
+    if (
+        not isinstance(support, list)
+        or len(support) != 2
+        or not all(_is_number(v) for v in support)
+    ):
+        raise ConfigError(f"{key}.support", f"expected [lo, hi], two numbers; got {support!r}")
+    lo, hi = (_number(f"{key}.support", v) for v in support)
+    if not lo < hi:
+        raise ConfigError(f"{key}.support", f"[{lo}, {hi}] is empty; need lo < hi")
+    if kind == "uniform":
+        return Uniform(lo, hi)
+    mean = _number(f"{key}.mean", value["mean"])
+    std = _number(f"{key}.std", value["std"])
+    if std <= 0:
+        raise ConfigError(f"{key}.std", f"{std} is not positive; need std > 0")
+    if not lo <= mean <= hi:
+        raise ConfigError(
+            f"{key}.support",
+            f"the mean {mean} lies outside the support [{lo}, {hi}]; "
+            "the support must contain the mean",
+        )
+    return TruncNormal(mean, std, lo, hi)
+
+
+def _check_physics(parameters: dict[str, Parameter]) -> None:
+    for name in _POSITIVE + _NON_NEGATIVE:
+        lo = parameters[name].bounds[0]
+        strict = name in _POSITIVE
+        if lo < 0 or (strict and lo == 0):
+            need = "> 0" if strict else ">= 0"
+            raise ConfigError(
+                f"parameters.{name}",
+                f"can take the value {lo}; {name} [{PARAMETER_UNITS[name]}] must be {need}",
+            )
+    for low, high, what in (
+        ("T_cb1", "T_sb1", "T_cb1 > T_sb1"),
+        ("T_cb2", "T_sb2", "T_cb2 > T_sb2"),
+        ("t1", "t2", "t1 >= t2"),
+    ):
+        a, b = parameters[low], parameters[high]
+        strict = low == "t1"
+        if isinstance(a, Tabulated) and isinstance(b, Tabulated):
+            bad = np.flatnonzero(a.values >= b.values if strict else a.values > b.values)
+            if bad.size:
+                raise ConfigError(
+                    f"parameters.{low}", f"row {bad[0] + 1} of the parameter table has {what}"
+                )
+            continue
+        hi_a, lo_b = a.bounds[1], b.bounds[0]
+        if hi_a > lo_b or (strict and hi_a == lo_b):
+            raise ConfigError(
+                f"parameters.{low}",
+                f"the configured values allow {what} in some sample ({low} up to {hi_a}, "
+                f"{high} down to {lo_b}); make {low}'s values lie below {high}'s",
+            )
+
+
+def growth_rate_bound(parameters: dict[str, Parameter]) -> float:
+    """The largest near-zero-speed growth rate over the configured values [1/s].
+
+    ``lambda = (gamma_b * (T_sb - T_cb) - c - c_b) / J_b`` (MODEL.md section 5): the negative
+    damping of the decaying slip torque at small ``|w|``, maximised over every parameter's range.
+    """
+    lo = {n: p.bounds[0] for n, p in parameters.items()}
+    hi = {n: p.bounds[1] for n, p in parameters.items()}
+    gap = max(hi["T_sb1"] - lo["T_cb1"], hi["T_sb2"] - lo["T_cb2"])
+    if all(isinstance(parameters[n], Tabulated) for n in ("T_sb1", "T_cb1", "T_sb2", "T_cb2")):
+        p = parameters
+        gap = float(
+            max(
+                np.max(p["T_sb1"].values - p["T_cb1"].values),
+                np.max(p["T_sb2"].values - p["T_cb2"].values),
+            )
+        )
+    net = hi["gamma_b"] * gap - lo["c"] - lo["c_b"]
+    return max(net, 0.0) / lo["J_b"]
+
+
+def _check_step_size(
+    parameters: dict[str, Parameter], dt: float, refine: int, refine_speed: float
+) -> None:
+    rate = growth_rate_bound(parameters)
+    h = dt / refine if refine_speed > 0 else dt
+    if rate * h > 1.0:
+        largest = (refine if refine_speed > 0 else 1) / rate
+        raise ConfigError(
+            "simulation.dt",
+            f"{dt} s is too large for RK4 near zero bit speed: the growth rate there reaches "
+            f"{rate:.4g} 1/s over the configured values, and the step used there "
+            f"(dt/{refine if refine_speed > 0 else 1}) must keep rate * step <= 1; "
+            f"the largest allowed dt is {largest:.4g} s",
+        )
+
+
+def _deterministic(config: Config) -> Config:
+    parameters: dict[str, Parameter] = {}
+    for name, p in config.parameters.items():
+        if isinstance(p, Tabulated):
+            raise ConfigError(
+                "--deterministic", "cannot be combined with a parameter table (--parameters)"
+            )
+        parameters[name] = p if isinstance(p, Fixed) else Fixed(float(p.central))
+    return replace(config, parameters=parameters, n_samples=1)
+
+
+# --------------------------------------------------------------------------------------------
+# Small checks
+
+
+def _has(raw: dict[str, Any], section: str, key: str) -> bool:
+    return isinstance(raw.get(section), dict) and key in raw[section]
+
+
+def _section(raw: dict[str, Any], name: str) -> dict[str, Any]:
+    section = raw.setdefault(name, {})
+    if not isinstance(section, dict):
+        raise ConfigError(name, "expected a table")
+    return section
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _number(key: str, value: Any) -> float:
+    if not _is_number(value):
+        raise ConfigError(key, f"expected a number, got {_describe(value)}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(key, f"{value} is not a finite number")
+    return value
+
+
+def _positive(key: str, value: Any) -> float:
+    number = _number(key, value)
+    if number <= 0:
+        raise ConfigError(key, f"{number} is not positive; need a value > 0")
+    return number
+
+
+def _integer(key: str, value: Any) -> int:
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise ConfigError(key, f"expected a whole number, got {_describe(value)}")
+    return value
+
+
+def _positive_int(key: str, value: Any) -> int:
+    number = _integer(key, value)
+    if number <= 0:
+        raise ConfigError(key, f"{number} is not positive; need a whole number >= 1")
+    return number
+
+
+def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ConfigError(key, f"{value!r} is not allowed; choose one of {_list(allowed)}")
+    return value
+
+
+def _is_multiple(a: float, b: float) -> bool:
+    ratio = a / b
+    return round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, str):
+        return f"the string {value!r}"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return "an array"
+    return repr(value)
+
+
+def _list(items: Any) -> str:
+    return ", ".join(str(i) for i in items)
+
+
+# --------------------------------------------------------------------------------------------
+# TOML output (tomllib only reads)
+
+
+def dumps_toml(data: dict[str, dict[str, Any]]) -> str:
+    """Write a configuration dictionary (sections of scalars, arrays, inline tables) as TOML."""
+    lines: list[str] = []
+    for section, table in data.items():
+        lines.append(f"[{section}]")
+        lines.extend(f"{key} = {_toml_value(value)}" for key, value in table.items())
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML's
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"cannot write {value!r} as TOML")

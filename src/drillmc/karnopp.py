@@ -1,0 +1,102 @@
+"""Karnopp's stick/slip switch (MODEL.md sections 2 and 5), as exact mode changes.
+
+Literal evaluation of the Karnopp law in each RK4 stage never lands in the band
+``|w| < D_v`` (1e-6 rad/s) at a practical step, so the bit chatters through zero. Instead the
+integrator keeps a mode:
+
+- slip ends where ``w`` reaches zero inside a step (:func:`locate_zero_speed`, to RK4's
+  accuracy); there the bit sticks if ``|T_eb| <= T_sb``, or slips on in the direction of
+  ``T_eb``;
+- stick is exact (``w = 0``, the twist grows as ``Omega*t``) and ends where ``|T_eb|`` reaches
+  ``T_sb`` (:func:`breakaway_delay`, in closed form: both torques are linear in time between
+  the profile's breakpoints).
+
+Locating the zero-speed instant replaces the band: ``D_v`` shifts that instant by
+``D_v / |dw/dt|``, about 1e-8 s, far below the integrator's error, and is not used.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .rk4 import rk4_step, slip_acceleration
+
+
+@njit(cache=True)
+def slip_torque(s: float, w: float, T_cb: float, T_sb: float, gamma_b: float) -> float:
+    """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``."""
+    return s * (T_cb + (T_sb - T_cb) * math.exp(-gamma_b * s * w))
+
+
+@njit(cache=True)
+def stick_torque(T_eb: float, T_sb: float) -> float:
+    """Torque on bit at zero speed [N m] (Eq. 2): ``T_eb``, limited to ``+-T_sb``."""
+    if abs(T_eb) <= T_sb:
+        return T_eb
+    return math.copysign(T_sb, T_eb)
+
+
+@njit(cache=True)
+def breakaway_delay(
+    T_eb0: float, dT_eb: float, T_sb0: float, dT_sb: float, span: float
+) -> float:
+    """Seconds until ``|T_eb|`` reaches ``T_sb`` in stick, or -1 if not within ``span``.
+
+    Both torques are linear in time on the interval: ``T_eb = T_eb0 + dT_eb * tau`` and
+    ``T_sb = T_sb0 + dT_sb * tau``.
+    """
+    if abs(T_eb0) > T_sb0:
+        return 0.0
+    best = -1.0
+    rate = dT_eb - dT_sb  # T_eb rising to +T_sb
+    if rate > 0.0:
+        tau = (T_sb0 - T_eb0) / rate
+        if tau <= span:
+            best = tau
+    rate = -dT_eb - dT_sb  # T_eb falling to -T_sb
+    if rate > 0.0:
+        tau = (T_sb0 + T_eb0) / rate
+        if tau <= span and (best < 0.0 or tau < best):
+            best = tau
+    return best
+
+
+@njit(cache=True)
+def locate_zero_speed(
+    tau0: float, phi0: float, w0: float, h: float, s: float, w1: float, m, prof
+) -> tuple[float, float]:
+    """Where a slip step from ``tau0`` carries ``w`` through zero.
+
+    ``s*w0 >= 0`` at the start and ``s*w1 <= 0`` after the full step ``h``. The crossing is
+    found by safeguarded Newton iteration on the RK4 step length, so it is as accurate as the
+    step itself.
+
+    Returns
+    -------
+    (delay, phi)
+        Seconds after ``tau0`` at which ``w = 0`` [s], and the twist there [rad].
+    """
+    if s * w1 == 0.0:
+        return h, rk4_step(tau0, phi0, w0, h, s, m, prof)[0]
+    lo = 0.0
+    hi = 1.0
+    g_lo = s * w0
+    theta = g_lo / (g_lo - s * w1)
+    phi = phi0
+    for _ in range(60):
+        phi, w = rk4_step(tau0, phi0, w0, theta * h, s, m, prof)
+        g = s * w
+        if g > 0.0:
+            lo = theta
+        else:
+            hi = theta
+        if abs(g) <= 1e-13 or hi - lo <= 1e-16:
+            break
+        slope = s * h * slip_acceleration(tau0 + theta * h, phi, w, s, m, prof)
+        new = theta - g / slope if slope != 0.0 else -1.0
+        if not lo < new < hi:
+            new = 0.5 * (lo + hi)
+        theta = new
+    return theta * h, phi

@@ -1,0 +1,79 @@
+"""The rock transition: how ``T_cb(t)`` and ``T_sb(t)`` pass from layer 1 to layer 2.
+
+MODEL.md section 3. ``linear``: constant before ``t1``, a straight ramp to ``t2``, constant
+after. ``step``: one jump at ``t_s`` (``(t1 + t2)/2``, ``t1`` or ``t2``). The profile is
+right-continuous: at the jump instant itself it has the lower layer's value.
+
+The integrator never steps across a kink or a jump: :func:`breakpoints` gives the instants that
+end a step, and :func:`piece` gives the profile on a breakpoint-free interval as a value and a
+slope, chosen from the interval's midpoint so that a jump is always seen from the correct side.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+LINEAR = 0
+STEP = 1
+SHAPE_CODES = {"linear": LINEAR, "step": STEP}
+
+AT_MIDPOINT = 0
+AT_T1 = 1
+AT_T2 = 2
+STEP_AT_CODES = {"midpoint": AT_MIDPOINT, "t1": AT_T1, "t2": AT_T2}
+
+
+@njit(cache=True)
+def jump_time(step_at: int, t1: float, t2: float) -> float:
+    """Instant ``t_s`` of a step transition [s]."""
+    if step_at == AT_T1:
+        return t1
+    if step_at == AT_T2:
+        return t2
+    return 0.5 * (t1 + t2)
+
+
+@njit(cache=True)
+def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, float]:
+    """The profile's kinks (``linear``) or its jump, twice (``step``) [s]."""
+    if shape == LINEAR:
+        return t1, t2
+    return t_s, t_s
+
+
+@njit(cache=True)
+def piece(
+    ta: float, tb: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float
+) -> tuple[float, float]:
+    """The profile on ``[ta, tb]``, an interval with no breakpoint inside.
+
+    Returns
+    -------
+    (value at ta, slope)
+        In the torque's units and units per second.
+    """
+    tm = 0.5 * (ta + tb)
+    if shape == LINEAR:
+        if tm <= t1:
+            return v1, 0.0
+        if tm >= t2:
+            return v2, 0.0
+        slope = (v2 - v1) / (t2 - t1)
+        return v1 + slope * (ta - t1), slope
+    if tm < t_s:
+        return v1, 0.0
+    return v2, 0.0
+
+
+@njit(cache=True)
+def value_at(t: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float) -> float:
+    """The right-continuous profile at one instant ``t`` [s]."""
+    if shape == LINEAR:
+        if t <= t1:
+            return v1
+        if t >= t2:
+            return v2
+        return v1 + (v2 - v1) * (t - t1) / (t2 - t1)
+    if t < t_s:
+        return v1
+    return v2
