@@ -30,7 +30,7 @@ def simulate(
     dt: float = 0.005,
     output_dt: float = 0.01,
 ) -> dict[str, np.ndarray]:
-    """Integrate every row of ``P`` (columns in NAMES order); return the output grid and outputs."""
+    """Integrate every row of ``P`` (columns in NAMES order): output grid and outputs."""
     J_b, c, c_b, k, D_v, gamma_b, Omega, T_cb1, T_cb2, T_sb1, T_sb2, t1, t2 = (
         P[:, i] for i in range(13)
     )

@@ -342,7 +342,8 @@ def config_from_dict(
     for item in overrides:
         key, value = parse_override(item)
         set_key(raw, key, value)
-    explicit_samples = _has(raw, "simulation", "n_samples") or samples is not None
+    # A parameter table sets the sample count; only an explicit `samples` may contradict it.
+    explicit_samples = samples is not None
     sim = _section(raw, "simulation")
     if samples is not None:
         sim["n_samples"] = samples
@@ -391,8 +392,9 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         if not isinstance(current, dict):
             raise ConfigError(
                 key,
-                f"parameters.{name} is the fixed number {current!r}, not a table; set it to a "
-                f'table first, e.g. parameters.{name}={{distribution="uniform", support=[lo, hi]}}',
+                f"parameters.{name} is the fixed number {current!r}, not a table; set it to "
+                f'a table first, e.g. parameters.{name}={{distribution="uniform", '
+                "support=[lo, hi]}",
             )
         table = current
         for part in parts[2:-1]:
@@ -529,8 +531,8 @@ def _validate(
         if explicit_samples and n_samples != n_rows:
             raise ConfigError(
                 "simulation.n_samples",
-                f"{n_samples} samples asked for, but the parameter table has {n_rows} rows "
-                "(one sample per row); drop the sample count or make them agree",
+                f"{n_samples} samples asked for (--samples), but the parameter table has "
+                f"{n_rows} rows (one sample per row); drop --samples or make them agree",
             )
         n_samples = n_rows
 
@@ -704,10 +706,6 @@ def _deterministic(config: Config) -> Config:
 
 # --------------------------------------------------------------------------------------------
 # Small checks
-
-
-def _has(raw: dict[str, Any], section: str, key: str) -> bool:
-    return isinstance(raw.get(section), dict) and key in raw[section]
 
 
 def _section(raw: dict[str, Any], name: str) -> dict[str, Any]:

@@ -19,18 +19,17 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ._jit import kernel_function
 from .rk4 import rk4_step, slip_acceleration
 
 
-@njit(cache=True)
+@kernel_function
 def slip_torque(s: float, w: float, T_cb: float, T_sb: float, gamma_b: float) -> float:
     """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``."""
     return s * (T_cb + (T_sb - T_cb) * math.exp(-gamma_b * s * w))
 
 
-@njit(cache=True)
+@kernel_function
 def stick_torque(T_eb: float, T_sb: float) -> float:
     """Torque on bit at zero speed [N m] (Eq. 2): ``T_eb``, limited to ``+-T_sb``."""
     if abs(T_eb) <= T_sb:
@@ -38,10 +37,8 @@ def stick_torque(T_eb: float, T_sb: float) -> float:
     return math.copysign(T_sb, T_eb)
 
 
-@njit(cache=True)
-def breakaway_delay(
-    T_eb0: float, dT_eb: float, T_sb0: float, dT_sb: float, span: float
-) -> float:
+@kernel_function
+def breakaway_delay(T_eb0: float, dT_eb: float, T_sb0: float, dT_sb: float, span: float) -> float:
     """Seconds until ``|T_eb|`` reaches ``T_sb`` in stick, or -1 if not within ``span``.
 
     Both torques are linear in time on the interval: ``T_eb = T_eb0 + dT_eb * tau`` and
@@ -63,7 +60,7 @@ def breakaway_delay(
     return best
 
 
-@njit(cache=True)
+@kernel_function
 def locate_zero_speed(
     tau0: float, phi0: float, w0: float, h: float, s: float, w1: float, m, prof
 ) -> tuple[float, float]:

@@ -20,10 +20,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ._jit import kernel_entry, kernel_function
+from .config import Config
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
-from .profile import breakpoints, jump_time, piece, value_at
+from .profile import SHAPE_CODES, STEP_AT_CODES, breakpoints, jump_time, piece, value_at
 from .rk4 import rk4_step
 
 #: Per-sample summary columns, in the order of the kernel's summary matrix.
@@ -50,7 +52,39 @@ SEVERITY_WINDOW_BEFORE = 5.0
 SEVERITY_WINDOW_AFTER = 10.0
 
 
-@njit(parallel=True, cache=True)
+def integrate(
+    config: Config, P: np.ndarray, dtype: str | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integrate the samples ``P`` under ``config``'s transition and numerics.
+
+    Parameters
+    ----------
+    config
+        Supplies the transition, ``t_end``, ``dt``, ``output_dt`` and the refinement.
+    P
+        ``(n, 13)`` parameter rows (:func:`drillmc.sampling.parameter_matrix`).
+    dtype
+        Of the trajectories; ``config.dtype`` by default.
+
+    Returns
+    -------
+    bit_speed, torque_on_bit, summary
+        ``(n, n_times)`` [rad/s] and [N m]; ``(n, len(SUMMARY_NAMES))`` float64.
+    """
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    n = P.shape[0]
+    bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
+    torque_on_bit = np.empty_like(bit_speed)
+    summary = np.empty((n, len(SUMMARY_NAMES)))
+    simulate_block(
+        P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
+        config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
+        bit_speed, torque_on_bit, summary,
+    )  # fmt: skip
+    return bit_speed, torque_on_bit, summary
+
+
+@kernel_entry
 def simulate_block(
     P: np.ndarray,
     shape: int,
@@ -88,12 +122,13 @@ def simulate_block(
         )  # fmt: skip
 
 
-@njit(cache=True)
+@kernel_function
 def simulate_sample(
     p, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, w_out, T_out, out
 ):
     """Integrate one sample; see :func:`simulate_block` for the arguments."""
-    J_b, c, c_b, k, D_v, gamma_b, Omega = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    # p[4], D_v, is not needed: the zero-speed instant is located exactly (see karnopp).
+    J_b, c, c_b, k, gamma_b, Omega = p[0], p[1], p[2], p[3], p[5], p[6]
     T_cb1, T_cb2, T_sb1, T_sb2, t1, t2 = p[7], p[8], p[9], p[10], p[11], p[12]
     m = (J_b, c, c_b, k, gamma_b, Omega)
     t_s = jump_time(step_at, t1, t2)
@@ -234,7 +269,7 @@ def simulate_sample(
     out[_T0] = t_break
 
 
-@njit(cache=True)
+@kernel_function
 def _fail(w_out, T_out, out):
     """Mark a sample whose state left the finite range (or whose switching stalled)."""
     w_out[:] = math.nan

@@ -11,7 +11,7 @@ slope, chosen from the interval's midpoint so that a jump is always seen from th
 
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel_function
 
 LINEAR = 0
 STEP = 1
@@ -23,7 +23,7 @@ AT_T2 = 2
 STEP_AT_CODES = {"midpoint": AT_MIDPOINT, "t1": AT_T1, "t2": AT_T2}
 
 
-@njit(cache=True)
+@kernel_function
 def jump_time(step_at: int, t1: float, t2: float) -> float:
     """Instant ``t_s`` of a step transition [s]."""
     if step_at == AT_T1:
@@ -33,7 +33,7 @@ def jump_time(step_at: int, t1: float, t2: float) -> float:
     return 0.5 * (t1 + t2)
 
 
-@njit(cache=True)
+@kernel_function
 def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, float]:
     """The profile's kinks (``linear``) or its jump, twice (``step``) [s]."""
     if shape == LINEAR:
@@ -41,7 +41,7 @@ def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, fl
     return t_s, t_s
 
 
-@njit(cache=True)
+@kernel_function
 def piece(
     ta: float, tb: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float
 ) -> tuple[float, float]:
@@ -65,8 +65,10 @@ def piece(
     return v2, 0.0
 
 
-@njit(cache=True)
-def value_at(t: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float) -> float:
+@kernel_function
+def value_at(
+    t: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float
+) -> float:
     """The right-continuous profile at one instant ``t`` [s]."""
     if shape == LINEAR:
         if t <= t1:

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ._jit import kernel_function
 
 
-@njit(cache=True)
+@kernel_function
 def slip_acceleration(tau: float, phi: float, w: float, s: float, m, prof) -> float:
     """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start."""
     J_b, c, c_b, k, gamma_b, Omega = m
@@ -32,7 +32,7 @@ def slip_acceleration(tau: float, phi: float, w: float, s: float, m, prof) -> fl
     return (T_eb - T_fb) / J_b
 
 
-@njit(cache=True)
+@kernel_function
 def rk4_step(tau: float, phi: float, w: float, h: float, s: float, m, prof) -> tuple[float, float]:
     """Advance ``(phi, w)`` in slip from ``tau`` by ``h`` seconds with classical RK4."""
     Omega = m[5]

@@ -1,0 +1,14 @@
+"""The one set of numba options every kernel function is compiled with.
+
+``error_model="numpy"``: a division by zero gives inf or nan (then flagged as non-finite by the
+kernel) instead of raising inside a parallel loop, and saves the checks. ``cache=True``: compiled
+code is kept on disk, so a warm start does not compile.
+"""
+
+from numba import njit
+
+kernel_function = njit(cache=True, error_model="numpy")
+"""Decorator for the kernel's scalar functions."""
+
+kernel_entry = njit(parallel=True, nogil=True, cache=True, error_model="numpy")
+"""Decorator for the block driver: threads over samples, the GIL released."""

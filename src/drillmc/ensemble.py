@@ -1,0 +1,89 @@
+"""Running an ensemble: parameter matrix -> blocks -> kernel -> store.
+
+The parameter matrix is built whole from the seed first; it is then cut into blocks of
+``config.chunk_samples`` samples (one row of HDF5 chunks each). A block is computed from its
+slice of the matrix alone, so neither the thread count nor the block size changes a result. The
+kernel releases the GIL, so one writer thread stores block ``i`` while block ``i + 1`` computes.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .config import Config
+from .kernel import integrate
+from .sampling import parameter_matrix
+from .store import HDF5Store, MemoryStore, Result, block_slice, n_blocks
+
+
+def run(
+    config: Config,
+    path: str | Path | None = None,
+    *,
+    force: bool = False,
+    progress: bool | None = None,
+    threads: int | None = None,
+) -> Result:
+    """Run the ensemble ``config`` describes.
+
+    Parameters
+    ----------
+    config
+        A validated configuration (:func:`drillmc.load_config`).
+    path
+        An HDF5 file to write; ``None`` keeps the results in memory.
+    force
+        Overwrite an existing file.
+    progress
+        Show a progress bar on stderr; by default only when stderr is a terminal.
+    threads
+        Numba threads for the kernel; by default numba's (``NUMBA_NUM_THREADS``, else all cores).
+
+    Returns
+    -------
+    Result
+        In memory, or the file opened for reading (close it, or use ``with``).
+    """
+    if threads is not None:
+        import numba  # noqa: PLC0415  (only to set the thread count)
+
+        numba.set_num_threads(threads)
+    P = parameter_matrix(config)
+    store: HDF5Store | MemoryStore
+    if path is None:
+        store = MemoryStore(config, P)
+    else:
+        store = HDF5Store.create(path, config, P, force=force)
+    try:
+        _compute(config, P, store, progress)
+        store.finalize()
+    finally:
+        store.close()
+    return store.result()
+
+
+def _compute(
+    config: Config, P: np.ndarray, store: HDF5Store | MemoryStore, progress: bool | None
+) -> None:
+    n, size = config.n_samples, store.block_size
+    todo = [i for i in range(n_blocks(n, size)) if i not in store.done_blocks()]
+    show = sys.stderr.isatty() if progress is None else progress
+    with (
+        tqdm(total=n, unit="sample", disable=not show, desc="drillmc", smoothing=0.1) as bar,
+        ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer") as writer,
+    ):
+        pending: Future[None] | None = None
+        for i in todo:
+            rows = block_slice(i, n, size)
+            arrays = integrate(config, P[rows])
+            if pending is not None:
+                pending.result()
+            pending = writer.submit(store.write_block, i, *arrays)
+            bar.update(rows.stop - rows.start)
+        if pending is not None:
+            pending.result()

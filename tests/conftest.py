@@ -1,0 +1,66 @@
+"""Shared helpers: the reference solver, kernel runs on chosen parameter rows."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the independent implementations in kernels/
+
+import drillmc  # noqa: E402
+from drillmc.config import PARAMETER_NAMES  # noqa: E402
+from kernels import reference  # noqa: E402
+
+CONFIGS = ROOT / "configs"
+
+
+def paper_config(**settings: object) -> drillmc.Config:
+    """The paper's configuration with ``--set``-style overrides given as keywords.
+
+    ``shape="linear"`` sets ``transition.shape``; ``c_b=0.003`` sets ``parameters.c_b``.
+    """
+    sections = {
+        "shape": "transition", "step_at": "transition", "t_end": "simulation",
+        "dt": "simulation", "output_dt": "simulation", "n_samples": "simulation",
+        "seed": "simulation", "refine": "simulation", "dtype": "output",
+        "chunk_samples": "output",
+    }  # fmt: skip
+    overrides = [
+        f"{sections.get(k, 'parameters')}.{k}={v!r}" if not isinstance(v, str)
+        else f"{sections.get(k, 'parameters')}.{k}={v}"
+        for k, v in settings.items()
+    ]  # fmt: skip
+    return drillmc.load_config(None, overrides=overrides)
+
+
+def reference_runs(config: drillmc.Config, P: np.ndarray) -> list[dict[str, np.ndarray]]:
+    """The event-driven reference for every row of ``P``, on ``config``'s output grid."""
+    return [
+        reference.simulate(
+            dict(zip(PARAMETER_NAMES, row, strict=True)),
+            shape=config.shape,
+            step_at=config.step_at,
+            t_end=config.t_end,
+            output_dt=config.output_dt,
+        )
+        for row in P
+    ]
+
+
+def max_errors(
+    config: drillmc.Config, P: np.ndarray, refs: list[dict[str, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-sample max |error| of bit speed [rad/s] and torque [N m]; the kernel's summary."""
+    w, T, S = drillmc.integrate(config, P, dtype="float64")
+    ref_w = np.array([r["bit_speed"] for r in refs])
+    ref_T = np.array([r["torque_on_bit"] for r in refs])
+    return np.abs(w - ref_w).max(axis=1), np.abs(T - ref_T).max(axis=1), S
+
+
+@pytest.fixture(scope="session")
+def paper_step() -> drillmc.Config:
+    return drillmc.load_config(CONFIGS / "paper_step.toml")

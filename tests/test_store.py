@@ -1,0 +1,168 @@
+"""The HDF5 file: names, units, dimensions, the stored configuration; and the in-memory twin."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import drillmc
+from drillmc.cli import main
+from drillmc.config import PARAMETER_NAMES, PARAMETER_UNITS
+from drillmc.store import SUMMARY_META
+
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
+SMALL = ["--samples", "20", "--set", "simulation.t_end=8.0", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def small_file(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("store") / "small.h5"
+    # 20 samples in blocks of 8: the last block is short
+    args = ["run", str(PAPER), "-o", str(out), *SMALL, "--set", "output.chunk_samples=8"]
+    assert main(args) == 0
+    return out
+
+
+def test_layout_names_units_and_attributes(small_file):
+    with h5py.File(small_file, "r") as f:
+        assert f["time"].shape == (801,) and f["time"].attrs["units"] == "s"
+        assert f["time"][-1] == 8.0 and f["time"][0] == 0.0
+        assert np.array_equal(f["sample"][:], np.arange(20))
+        for name, units in (("bit_speed", "rad/s"), ("torque_on_bit", "N m")):
+            ds = f[name]
+            assert ds.shape == (20, 801) and ds.dtype == np.float32
+            assert ds.attrs["units"] == units and ds.attrs["long_name"]
+            assert ds.chunks == (8, 801)
+            assert [d.label or d[0].name for d in ds.dims] == ["/sample", "/time"]
+            assert np.isfinite(ds[:]).all()
+        for name in PARAMETER_NAMES:
+            ds = f["parameters"][name]
+            assert ds.shape == (20,) and ds.attrs["units"] == PARAMETER_UNITS[name]
+        for name, (dtype, units, _) in SUMMARY_META.items():
+            ds = f["summary"][name]
+            assert ds.dtype == np.dtype(dtype) and ds.attrs["units"] == units
+        assert f["summary/nonfinite"][:].sum() == 0
+        for key in ("config", "drillmc_version", "seed", "n_samples", "n_times"):
+            assert key in f.attrs
+        assert f.attrs["complete"] == 1 and f.attrs["n_samples"] == 20
+        assert f.attrs["n_times"] == 801 and f["progress/block_done"][:].tolist() == [1, 1, 1]
+
+
+def test_xarray_gives_labelled_arrays(small_file):
+    xr = pytest.importorskip("xarray")
+    with xr.open_dataset(small_file, engine="h5netcdf") as ds:
+        assert ds["bit_speed"].dims == ("sample", "time")
+        assert ds["bit_speed"].attrs["units"] == "rad/s"
+        assert float(ds["time"][-1]) == 8.0
+        assert ds.sizes == {"sample": 20, "time": 801}
+    with xr.open_dataset(small_file, engine="h5netcdf", group="parameters") as ds:
+        assert ds["T_cb1"].dims == ("sample",) and ds["T_cb1"].attrs["units"] == "N m"
+    with xr.open_dataset(small_file, engine="h5netcdf", group="summary") as ds:
+        assert ds["stick_slip_after"].dtype == np.int8
+
+
+def test_stored_config_is_the_effective_one_and_reruns(small_file, tmp_path):
+    with h5py.File(small_file, "r") as f:
+        text = f.attrs["config"]
+        first = {k: f[k][:] for k in ("bit_speed", "torque_on_bit")}
+    raw = tomllib.loads(text)
+    assert raw["simulation"]["n_samples"] == 20 and raw["simulation"]["t_end"] == 8.0
+    assert raw["output"]["chunk_samples"] == 8
+    saved = tmp_path / "effective.toml"
+    saved.write_text(text)
+    again = tmp_path / "again.h5"
+    assert main(["run", str(saved), "-o", str(again), "--quiet"]) == 0
+    with h5py.File(again, "r") as f:
+        for key, value in first.items():
+            assert np.array_equal(f[key][:], value)
+
+
+def test_memory_run_equals_file(small_file):
+    config = drillmc.load_config(
+        PAPER, samples=20, overrides=["simulation.t_end=8.0", "output.chunk_samples=8"]
+    )
+    result = drillmc.run(config)
+    with drillmc.open_result(small_file) as stored:
+        assert stored.complete and result.complete
+        assert np.array_equal(stored.bit_speed[:], result.bit_speed)
+        assert np.array_equal(stored.torque_on_bit[:], result.torque_on_bit)
+        for name in drillmc.SUMMARY_NAMES:
+            np.testing.assert_array_equal(stored.summary[name], result.summary[name])
+        for name in PARAMETER_NAMES:
+            assert np.array_equal(stored.parameters[name], result.parameters[name])
+
+
+def test_block_size_and_threads_do_not_change_results(tmp_path):
+    env = dict(os.environ)
+    outputs = []
+    for threads, block in ((1, 5), (2, 16), (2, 128)):
+        out = tmp_path / f"t{threads}-b{block}.h5"
+        env["NUMBA_NUM_THREADS"] = str(threads)
+        subprocess.run(
+            [sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
+             "--samples", "33", "--set", "simulation.t_end=40.0",
+             "--set", f"output.chunk_samples={block}", "--quiet"],
+            env=env, check=True,
+        )  # fmt: skip
+        outputs.append(out)
+    with h5py.File(outputs[0], "r") as a:
+        for other in outputs[1:]:
+            with h5py.File(other, "r") as b:
+                for group in ("bit_speed", "torque_on_bit", "parameters", "summary"):
+                    names = [group] if isinstance(a[group], h5py.Dataset) else [
+                        f"{group}/{n}" for n in a[group]
+                    ]  # fmt: skip
+                    for name in names:
+                        assert np.array_equal(a[name][:], b[name][:], equal_nan=True), name
+
+
+def test_nonfinite_sample_is_flagged_not_stored():
+    config = drillmc.load_config(PAPER, samples=3, overrides=["simulation.t_end=6.0"])
+    P = drillmc.parameter_matrix(config)
+    P[1, 0] = 0.0  # J_b = 0 (refused by validation; forced here through the API)
+    w, T, S = drillmc.integrate(config, P)
+    flag = S[:, drillmc.SUMMARY_NAMES.index("nonfinite")]
+    assert flag.tolist() == [0.0, 1.0, 0.0]
+    assert np.isnan(w[1]).all() and np.isnan(T[1]).all()
+    assert np.isfinite(w[[0, 2]]).all()
+
+
+def test_float64_and_gzip(tmp_path):
+    out = tmp_path / "f64.h5"
+    assert main(["run", str(PAPER), "-o", str(out), *SMALL, "--set", "output.dtype=float64",
+                 "--set", "output.compression=gzip"]) == 0  # fmt: skip
+    config = drillmc.load_config(PAPER, samples=20, overrides=["simulation.t_end=8.0"])
+    w, _, _ = drillmc.integrate(config, drillmc.parameter_matrix(config), dtype="float64")
+    with h5py.File(out, "r") as f:
+        assert f["bit_speed"].dtype == np.float64 and f["bit_speed"].compression == "gzip"
+        assert np.array_equal(f["bit_speed"][:], w)
+
+
+def test_force_overwrites(small_file, tmp_path):
+    out = tmp_path / "o.h5"
+    out.write_bytes(b"old")
+    assert main(["run", str(PAPER), "-o", str(out), "--samples", "2", "--force", "--quiet",
+                 "--set", "simulation.t_end=1.0"]) == 0  # fmt: skip
+    with h5py.File(out, "r") as f:
+        assert f.attrs["complete"] == 1
+
+
+def test_open_result_errors(tmp_path):
+    with pytest.raises(drillmc.StoreError, match="does not exist"):
+        drillmc.open_result(tmp_path / "none.h5")
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    with pytest.raises(drillmc.StoreError, match="not a readable HDF5"):
+        drillmc.open_result(junk)
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    with pytest.raises(drillmc.StoreError, match="not a drillmc result"):
+        drillmc.open_result(other)
