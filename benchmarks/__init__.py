@@ -1,0 +1,1 @@
+"""drillmc's benchmark suite (not part of the package; run from the repository root)."""
