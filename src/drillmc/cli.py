@@ -69,6 +69,57 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
     run.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
     run.set_defaults(func=_run)
+
+    post = commands.add_parser(
+        "post",
+        help="post-process a complete run into its file's /post group",
+        description="Compute percentile envelopes, mean and standard deviation, mean-square "
+        "convergence and stick-slip statistics of a complete run, and write them into the same "
+        "file under /post (replacing an earlier /post).",
+    )
+    post.add_argument("file", type=Path, help="HDF5 file written by `drillmc run`")
+    post.add_argument(
+        "--levels",
+        type=float,
+        nargs="+",
+        metavar="PERCENT",
+        help="envelope levels in percent (default: 0.5 50 99.5, the 99 %% envelope and median)",
+    )
+    post.add_argument("--quiet", action="store_true", help="print nothing")
+    post.set_defaults(func=_post)
+
+    plot = commands.add_parser(
+        "plot",
+        help="draw the paper's figures from one or more runs",
+        description="Draw convergence (Fig. 4), bit-speed and torque envelopes (Fig. 5, 6), "
+        "the probability of being stuck, and per-sample distributions.",
+    )
+    plot.add_argument("files", type=Path, nargs="+", help="HDF5 files written by `drillmc run`")
+    plot.add_argument("-o", "--output", type=Path, default=Path("."), help="directory for figures")
+    plot.add_argument("--format", default="png", help="png (default), pdf or svg")
+    plot.add_argument(
+        "--compare", action="store_true", help="overlay the runs on common axes (step vs linear)"
+    )
+    plot.add_argument("--quiet", action="store_true", help="print nothing")
+    plot.set_defaults(func=_plot)
+
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="reproduce the paper: both transitions, post-processing, figures and a report",
+        description="Run both paper configurations into DIR/step.h5 and DIR/linear.h5, "
+        "post-process them, draw every figure into DIR and write DIR/report.md.",
+    )
+    reproduce.add_argument(
+        "-o", "--output", type=Path, default=Path("paper"), help="directory (default: paper)"
+    )
+    reproduce.add_argument(
+        "--samples", type=int, metavar="N", help="samples per shape (default: 10000)"
+    )
+    reproduce.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
+    reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
+    reproduce.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    reproduce.set_defaults(func=_reproduce)
     return parser
 
 
@@ -102,6 +153,64 @@ def _run(args: argparse.Namespace) -> int:
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
             f"({n / elapsed:.0f} samples/s)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _post(args: argparse.Namespace) -> int:
+    from . import post  # noqa: PLC0415
+
+    levels = tuple(args.levels) if args.levels else post.DEFAULT_LEVELS
+    analysis = post.post_file(args.file, levels)
+    if not args.quiet:
+        before, after = analysis.stick_slip_fraction
+        print(
+            f"wrote {args.file}:/post for {analysis.n_valid} samples "
+            f"({analysis.n_nonfinite} non-finite excluded); stick-slip before t1 "
+            f"{100 * before:.2f} %, after t2 {100 * after:.2f} %",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from . import plots  # noqa: PLC0415
+
+    written = plots.plot_files(args.files, args.output, fmt=args.format, compare=args.compare)
+    if not args.quiet:
+        print(f"wrote {len(written)} figures into {args.output}", file=sys.stderr)
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from . import plots, report  # noqa: PLC0415
+    from .errors import ConfigError  # noqa: PLC0415
+
+    if args.format not in plots.FORMATS:
+        raise ConfigError("--format", f"{args.format!r}; choose one of {', '.join(plots.FORMATS)}")
+    if args.samples is not None and args.samples < 1:
+        raise ConfigError("--samples", f"{args.samples} is not a positive whole number")
+    if not args.force:
+        for shape in report.SHAPES:
+            existing = args.output / f"{shape}.h5"
+            if existing.exists():
+                raise ConfigError(
+                    "--output", f"{str(existing)!r} exists; use --force to overwrite it"
+                )
+    start = time.perf_counter()
+    rows = report.reproduce(
+        args.output,
+        args.samples,
+        seed=args.seed,
+        force=args.force,
+        progress=False if args.quiet else None,
+        fmt=args.format,
+    )
+    if not args.quiet:
+        print(report.table(rows))
+        print(
+            f"\nwrote {args.output}/report.md in {time.perf_counter() - start:.1f} s",
             file=sys.stderr,
         )
     return 0

@@ -338,3 +338,88 @@ def open_result(path: str | Path) -> Result:
     except BaseException:
         f.close()
         raise
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A dataset to write into a result file's group: dimension names, data, units, long name.
+
+    A variable whose only dimension is its own name becomes a dimension scale; any other
+    dimension names a scale in the same group or at the root (``time``, ``sample``).
+    """
+
+    dims: tuple[str, ...]
+    data: np.ndarray
+    units: str
+    long_name: str
+
+
+def write_group(
+    path: str | Path, name: str, variables: dict[str, Variable], attrs: dict[str, Any]
+) -> None:
+    """(Re)write the group ``name`` of a result file, replacing what was there.
+
+    Raises
+    ------
+    StoreError
+        The file cannot be opened for writing.
+    """
+    try:
+        f = h5py.File(path, "r+")
+    except OSError as exc:
+        raise StoreError(f"cannot open {str(path)!r} for writing: {exc}") from None
+    with f:
+        if name in f:
+            _delete_group(f[name])
+            del f[name]
+        group = f.create_group(name)
+        for key, value in attrs.items():
+            group.attrs[key] = value
+        scales = [v for v, var in variables.items() if var.dims == (v,)]
+        for v in scales + [v for v in variables if v not in scales]:
+            var = variables[v]
+            data = np.asarray(var.data)
+            if data.dtype.kind == "U":
+                data = data.astype(h5py.string_dtype())
+            ds = group.create_dataset(v, data=data)
+            _describe(ds, var.units, var.long_name)
+            if v in scales:
+                ds.make_scale(v)
+                continue
+            for axis, dim in enumerate(var.dims):
+                ds.dims[axis].attach_scale(group[dim] if dim in group else f[dim])
+
+
+def _delete_group(group: h5py.Group) -> None:
+    """Detach a group's datasets from their dimension scales, so none is left dangling."""
+    for ds in group.values():
+        if not isinstance(ds, h5py.Dataset) or ds.is_scale:
+            continue
+        for axis in range(ds.ndim):
+            for scale in list(ds.dims[axis].values()):
+                ds.dims[axis].detach_scale(scale)
+
+
+def read_group(path: str | Path, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Every dataset of group ``name`` in memory, and the group's attributes.
+
+    Raises
+    ------
+    StoreError
+        The file is unreadable or has no such group.
+    """
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({exc})") from None
+    with f:
+        if name not in f:
+            raise StoreError(f"{str(path)!r} has no /{name}; run `drillmc post {path}` first")
+        group = f[name]
+        data = {}
+        for key, ds in group.items():
+            value = ds[()]
+            if ds.dtype.kind == "O":
+                value = np.array([v.decode() if isinstance(v, bytes) else v for v in value])
+            data[key] = value
+        return data, dict(group.attrs)

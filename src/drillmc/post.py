@@ -1,0 +1,286 @@
+"""Post-processing: what an analysis reports (MODEL.md section 6), from a complete result.
+
+- Percentile envelopes of bit speed and torque on bit at every output time (exact quantiles,
+  numpy's ``linear`` method), with mean and standard deviation, computed by blocks of time so
+  memory stays bounded however many samples there are.
+- Mean-square convergence ``conv(n) = sqrt((1/n) sum_{j<=n} int_0^T x_j^2 dt)``, n = 1..N.
+- Stick-slip statistics: fractions of samples in stick-slip before t1 and after t2 with 95 %
+  Wilson score intervals, the probability of being stuck against time, and the distributions of
+  peak speed and severity per window.
+
+Samples flagged ``nonfinite`` are excluded everywhere and counted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from .errors import StoreError
+from .store import Result, Variable, open_result, read_group, write_group
+
+#: Envelope levels [%]: the paper's 99 % envelope and the median.
+DEFAULT_LEVELS: tuple[float, ...] = (0.5, 50.0, 99.5)
+#: Levels [%] at which the per-sample distributions are summarised.
+DISTRIBUTION_LEVELS: tuple[float, ...] = (0.0, 1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0, 100.0)
+#: Memory for one block of times of every sample [bytes].
+BLOCK_BYTES = 256 * 2**20
+QUANTILE_METHOD = "linear"
+Z_95 = 1.959963984540054
+WINDOWS = ("before", "after")
+TRAJECTORIES = ("bit_speed", "torque_on_bit")
+DISTRIBUTIONS = ("peak_speed", "severity_before", "severity_after")
+
+
+@dataclass
+class Analysis:
+    """Everything ``drillmc post`` computes; arrays over time have time as the last axis.
+
+    Attributes
+    ----------
+    time : (time,) s
+    levels : (level,) %
+    bit_speed_quantiles : (level, time) rad/s
+    bit_speed_mean, bit_speed_std : (time,) rad/s
+    torque_on_bit_quantiles : (level, time) N m
+    torque_on_bit_mean, torque_on_bit_std : (time,) N m
+    stuck_probability : (time,) fraction of samples stuck (bit speed exactly 0)
+    convergence_bit_speed : (n,) rad s^-1/2, ``conv(n)`` over the first n valid samples
+    convergence_torque_on_bit : (n,) N m s^1/2
+    stick_slip_count, stick_slip_fraction, stick_slip_low, stick_slip_high : (window,)
+        Samples in stick-slip before t1 and after t2, their fraction and 95 % Wilson interval.
+    distribution_levels : (dist_level,) %
+    peak_speed, severity_before, severity_after : (dist_level,) quantiles over samples
+    n_samples, n_valid : all samples, and those not flagged non-finite
+    """
+
+    time: np.ndarray
+    levels: np.ndarray
+    bit_speed_quantiles: np.ndarray
+    bit_speed_mean: np.ndarray
+    bit_speed_std: np.ndarray
+    torque_on_bit_quantiles: np.ndarray
+    torque_on_bit_mean: np.ndarray
+    torque_on_bit_std: np.ndarray
+    stuck_probability: np.ndarray
+    convergence_bit_speed: np.ndarray
+    convergence_torque_on_bit: np.ndarray
+    stick_slip_count: np.ndarray
+    stick_slip_fraction: np.ndarray
+    stick_slip_low: np.ndarray
+    stick_slip_high: np.ndarray
+    distribution_levels: np.ndarray
+    peak_speed: np.ndarray
+    severity_before: np.ndarray
+    severity_after: np.ndarray
+    n_samples: int
+    n_valid: int
+
+    @property
+    def n_nonfinite(self) -> int:
+        return self.n_samples - self.n_valid
+
+    def convergence_change(self, name: str = "bit_speed", tail: float = 0.1) -> float:
+        """Relative change of ``conv(n)`` over the last ``tail`` fraction of the samples."""
+        conv = getattr(self, f"convergence_{name}")
+        start = max(int(math.floor((1.0 - tail) * len(conv))) - 1, 0)
+        return float(abs(conv[-1] - conv[start]) / conv[-1])
+
+
+def wilson_interval(k: int | np.ndarray, n: int, z: float = Z_95) -> tuple[np.ndarray, np.ndarray]:
+    """The Wilson score interval of a binomial proportion ``k/n``."""
+    k = np.asarray(k, dtype=float)
+    if n == 0:
+        return np.full(k.shape, np.nan), np.full(k.shape, np.nan)
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
+
+def convergence(integrals: np.ndarray) -> np.ndarray:
+    """``conv(n) = sqrt(cumsum(integrals)[n-1] / n)`` for n = 1..N."""
+    return np.sqrt(np.cumsum(integrals) / np.arange(1, len(integrals) + 1))
+
+
+def time_block_size(n_samples: int, n_times: int, itemsize: int, chunk_times: int) -> int:
+    """Times per block: a whole chunk width if it fits :data:`BLOCK_BYTES`, else less."""
+    fits = max(1, BLOCK_BYTES // max(1, n_samples * itemsize))
+    return int(min(n_times, chunk_times, fits))
+
+
+def analyse(
+    result: Result,
+    levels: tuple[float, ...] = DEFAULT_LEVELS,
+    time_block: int | None = None,
+) -> Analysis:
+    """Post-process a complete result.
+
+    Parameters
+    ----------
+    result
+        From :func:`drillmc.run` or :func:`drillmc.open_result`.
+    levels
+        Envelope levels in percent, each in [0, 100].
+    time_block
+        Output times processed at once; by default a chunk width that fits in memory.
+
+    Raises
+    ------
+    StoreError
+        The result is incomplete.
+    """
+    if not result.complete:
+        where = f" {str(result.path)!r}" if result.path else ""
+        raise StoreError(
+            f"the run{where} is incomplete (not every sample is written); finish it before "
+            "post-processing"
+        )
+    levels_arr = np.asarray(levels, dtype=float)
+    if levels_arr.ndim != 1 or not np.all((levels_arr >= 0) & (levels_arr <= 100)):
+        raise StoreError(f"envelope levels must be percentages in [0, 100], got {list(levels)}")
+    valid = result.summary["nonfinite"] == 0
+    n_valid = int(valid.sum())
+    if n_valid == 0:
+        raise StoreError("every sample is flagged non-finite; nothing to analyse")
+    n_times = len(result.time)
+    chunk_times = _chunk_times(result)
+    if time_block is None:
+        itemsize = np.dtype(result.bit_speed.dtype).itemsize
+        time_block = time_block_size(result.n_samples, n_times, itemsize, chunk_times)
+    out: dict[str, np.ndarray] = {}
+    for name in TRAJECTORIES:
+        out[f"{name}_quantiles"] = np.empty((len(levels_arr), n_times))
+        out[f"{name}_mean"] = np.empty(n_times)
+        out[f"{name}_std"] = np.empty(n_times)
+    stuck = np.empty(n_times)
+    all_valid = bool(valid.all())
+    for start in range(0, n_times, time_block):
+        cols = slice(start, min(start + time_block, n_times))
+        for name in TRAJECTORIES:
+            block = np.asarray(getattr(result, name)[:, cols])
+            if not all_valid:
+                block = block[valid]
+            out[f"{name}_quantiles"][:, cols] = np.quantile(
+                block, levels_arr / 100.0, axis=0, method=QUANTILE_METHOD
+            )
+            out[f"{name}_mean"][cols] = block.mean(axis=0, dtype=np.float64)
+            out[f"{name}_std"][cols] = block.std(axis=0, dtype=np.float64)
+            if name == "bit_speed":
+                stuck[cols] = (block == 0).mean(axis=0)
+            del block
+
+    s = result.summary
+    counts = np.array(
+        [int(s["stick_slip_before"][valid].sum()), int(s["stick_slip_after"][valid].sum())]
+    )
+    low, high = wilson_interval(counts, n_valid)
+    dist_levels = np.asarray(DISTRIBUTION_LEVELS)
+    distributions = {
+        name: _nan_quantiles(s[name][valid].astype(float), dist_levels) for name in DISTRIBUTIONS
+    }
+    return Analysis(
+        time=np.asarray(result.time),
+        levels=levels_arr,
+        stuck_probability=stuck,
+        convergence_bit_speed=convergence(s["int_w2"][valid]),
+        convergence_torque_on_bit=convergence(s["int_T2"][valid]),
+        stick_slip_count=counts,
+        stick_slip_fraction=counts / n_valid,
+        stick_slip_low=low,
+        stick_slip_high=high,
+        distribution_levels=dist_levels,
+        n_samples=result.n_samples,
+        n_valid=n_valid,
+        **distributions,
+        **out,
+    )
+
+
+def _nan_quantiles(values: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return np.full(levels.shape, np.nan)
+    return np.quantile(values, levels / 100.0, method=QUANTILE_METHOD)
+
+
+def _chunk_times(result: Result) -> int:
+    chunks = getattr(result.bit_speed, "chunks", None)
+    return int(chunks[1]) if chunks else len(result.time)
+
+
+# --------------------------------------------------------------------------------------------
+# In the result file, under /post
+
+_META: dict[str, tuple[tuple[str, ...], str, str]] = {
+    "level": (("level",), "percent", "envelope level"),
+    "window": (("window",), "1", "stick-slip window: before t1, after t2"),
+    "n": (("n",), "1", "number of samples in the mean"),
+    "dist_level": (("dist_level",), "percent", "level of the per-sample distributions"),
+    "bit_speed_quantiles": (("level", "time"), "rad/s", "bit speed quantile over samples"),
+    "bit_speed_mean": (("time",), "rad/s", "bit speed, mean over samples"),
+    "bit_speed_std": (("time",), "rad/s", "bit speed, standard deviation over samples"),
+    "torque_on_bit_quantiles": (("level", "time"), "N m", "torque on bit quantile over samples"),
+    "torque_on_bit_mean": (("time",), "N m", "torque on bit, mean over samples"),
+    "torque_on_bit_std": (("time",), "N m", "torque on bit, standard deviation over samples"),
+    "stuck_probability": (("time",), "1", "fraction of samples stuck (bit speed 0)"),
+    "convergence_bit_speed": (("n",), "rad s-1/2", "mean-square convergence of the bit speed"),
+    "convergence_torque_on_bit": (("n",), "N m s1/2", "mean-square convergence of torque on bit"),
+    "stick_slip_count": (("window",), "1", "samples in stick-slip"),
+    "stick_slip_fraction": (("window",), "1", "fraction of samples in stick-slip"),
+    "stick_slip_low": (("window",), "1", "95 % Wilson interval of the fraction, lower end"),
+    "stick_slip_high": (("window",), "1", "95 % Wilson interval of the fraction, upper end"),
+    "peak_speed": (("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
+    "severity_before": (("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
+    "severity_after": (("dist_level",), "1", "severity over [t_end - 10 s, t_end], quantile"),
+}  # fmt: skip
+_SCALES = {"level": "levels", "dist_level": "distribution_levels"}
+
+
+def write(path: str | Path, analysis: Analysis) -> None:
+    """Write ``analysis`` into the result file's ``/post`` group, replacing an earlier one."""
+    variables = {}
+    for name, (dims, units, long_name) in _META.items():
+        if name == "window":
+            data = np.array(WINDOWS)
+        elif name == "n":
+            data = np.arange(1, analysis.n_valid + 1)
+        else:
+            data = getattr(analysis, _SCALES.get(name, name))
+        variables[name] = Variable(dims, data, units, long_name)
+    attrs = {
+        "quantile_method": QUANTILE_METHOD,
+        "n_samples": analysis.n_samples,
+        "n_valid": analysis.n_valid,
+        "n_nonfinite": analysis.n_nonfinite,
+        "interval": "95 % Wilson score",
+    }
+    write_group(path, "post", variables, attrs)
+
+
+def load(path: str | Path) -> Analysis:
+    """Read the ``/post`` group written by :func:`write`."""
+    data, attrs = read_group(path, "post")
+    values = {}
+    for f in fields(Analysis):
+        if f.name in ("n_samples", "n_valid"):
+            values[f.name] = int(attrs[f.name])
+        elif f.name == "time":
+            with open_result(path) as result:
+                values["time"] = result.time
+        else:
+            key = {v: k for k, v in _SCALES.items()}.get(f.name, f.name)
+            values[f.name] = data[key]
+    return Analysis(**values)
+
+
+def post_file(path: str | Path, levels: tuple[float, ...] = DEFAULT_LEVELS) -> Analysis:
+    """Post-process a result file in place (``drillmc post``)."""
+    with open_result(path) as result:
+        analysis = analyse(result, levels)
+    write(path, analysis)
+    return analysis
