@@ -151,3 +151,16 @@ def test_literal_port_misses_on_resticking():
     assert np.abs(out["bit_speed"] - ref_w).max(axis=1).min() > 1.0
     # ... while the package's kernel on the same samples is within W_TOL
     assert max_errors(config, P, refs)[0].max() < W_TOL
+
+
+@pytest.mark.parametrize("shape", ["step", "linear"])
+def test_fast_path_changes_no_result(shape):
+    # The vectorised fast path computes exactly what the exact path would: bit for bit, for
+    # every kind of sample (re-sticking ones, low damping, a group shorter than the lanes).
+    config = paper_config(shape=shape, c_b=0.01)
+    P = drillmc.parameter_matrix(config.replace(n_samples=70))
+    fast = drillmc.integrate(config, P, dtype="float64")
+    exact = drillmc.integrate(config, P, dtype="float64", vector=False)
+    for a, b in zip(fast, exact, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+    assert fast[2][:, drillmc.SUMMARY_NAMES.index("n_stick")].max() >= 5

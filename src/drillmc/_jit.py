@@ -8,7 +8,12 @@ code is kept on disk, so a warm start does not compile.
 from numba import njit
 
 kernel_function = njit(cache=True, error_model="numpy")
-"""Decorator for the kernel's scalar functions."""
+"""Decorator for the kernel's larger scalar functions (the exact path, the drivers)."""
+
+kernel_inline = njit(cache=True, error_model="numpy", inline="always")
+"""Decorator for the small functions of the fast path: inlined in numba's IR, so that a loop over
+lanes calling them has no call left in it and LLVM can vectorise it (LLVM's own inliner gives up
+on the RK4 step, whose four stages are too large for its threshold)."""
 
 kernel_entry = njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 """Decorator for the block driver: threads over samples, the GIL released."""

@@ -1,16 +1,25 @@
 """The ensemble kernel: every sample of a block over the whole time span (MODEL.md section 5).
 
-:func:`simulate_block` is the single ``@njit(parallel=True)`` entry point; each sample is
-independent (:func:`simulate_sample`), so a block's result does not depend on the thread count.
+:func:`simulate_block` is the single ``@njit(parallel=True)`` entry point. It threads over groups
+of :data:`LANES` samples; within a group the samples are SIMD lanes, their state held as rows of
+small arrays (structure of arrays). Each sample is independent of the others, so a result does not
+depend on the thread count, the block size or which samples share a group.
 
-Per sample the time loop walks the nominal grid ``t = k*output_dt + i*dt``. Inside a nominal
-step the integrator stops at every profile breakpoint and every mode change:
+Per nominal step ``[t, t + dt]`` of the grid ``t = k*output_dt + i*dt``:
 
-- slip: RK4 with the slip direction frozen (:mod:`drillmc.rk4`), the step cut in ``refine``
-  while ``|w| < refine_speed`` (where the decaying slip torque is a negative damping of up to
-  ~160 1/s, and plain RK4's error concentrates);
-- slip to stick, stick to slip: located exactly (:mod:`drillmc.karnopp`);
-- stick: exact, no integration.
+- fast path (:func:`fast_steps`, vectorised across lanes, one RK4 stage at a time): a lane in
+  slip with ``|w| >= refine_speed`` and no profile breakpoint inside the step takes one RK4 step,
+  kept if the bit speed keeps its sign; a stuck lane whose break-away is known to lie beyond the
+  step (``T_RELEASE``) just twists, exactly;
+- exact path (:func:`advance`, one lane at a time) for every other lane: stick phases (exact, no
+  integration), break-away and zero-speed instants located inside the step
+  (:mod:`drillmc.karnopp`), profile breakpoints as step boundaries, and the step cut in
+  ``refine`` while ``|w| < refine_speed``, where the decaying slip torque is a negative damping of
+  up to ~160 1/s and plain RK4's error concentrates.
+
+The fast path computes exactly what the exact path would for such a step (the same functions on
+the same values), so it changes the speed, never a result (``vector=False`` runs every lane
+through the exact path; the tests compare the two bit for bit).
 
 Outputs are the right-continuous state on the output grid; summaries follow MODEL.md section 6.
 """
@@ -22,11 +31,19 @@ import math
 import numpy as np
 from numba import prange
 
-from ._jit import kernel_entry, kernel_function
+from ._jit import kernel_entry, kernel_function, kernel_inline
 from .config import Config
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
-from .profile import SHAPE_CODES, STEP_AT_CODES, breakpoints, jump_time, piece, value_at
-from .rk4 import rk4_step
+from .profile import (
+    SHAPE_CODES,
+    STEP_AT_CODES,
+    breakpoints,
+    jump_time,
+    piece,
+    ramp_slope,
+    value_at,
+)
+from .rk4 import combine, rk4_step, slip_acceleration, stage2, stage3, stage4
 
 #: Per-sample summary columns, in the order of the kernel's summary matrix.
 SUMMARY_NAMES: tuple[str, ...] = (
@@ -42,18 +59,41 @@ SUMMARY_NAMES: tuple[str, ...] = (
     "int_T2",
     "t_breakaway",
 )
-_NONFINITE, _BEFORE, _AFTER, _N_STICK, _STUCK, _PEAK, _SEV_B, _SEV_A, _W2, _T2, _T0 = range(11)
 
+#: Samples advanced together as SIMD lanes.
+LANES = 64
+#: Output times staged in a lane-contiguous tile before they are copied to the output rows.
+TILE = 64
+#: A stuck lane takes the fast path only for steps ending this long before its release [s].
+RELEASE_MARGIN = 1e-9
 #: Mode changes allowed inside one nominal step before a sample is declared stalled.
 MAX_EVENTS_PER_STEP = 64
-
 #: Window lengths [s] for the stick-slip severity: [t1 - 5, t1) and [t_end - 10, t_end].
 SEVERITY_WINDOW_BEFORE = 5.0
 SEVERITY_WINDOW_AFTER = 10.0
 
+# Rows of a group's parameter array: the parameter matrix's columns, then derived values.
+J_B, C, C_B, K, D_V, GAMMA_B, OMEGA, T_CB1, T_CB2, T_SB1, T_SB2, T1, T2 = range(13)
+INV_J_B, T_S, B0, B1, SLOPE_CB, SLOPE_SB = range(13, 19)
+N_PAR = 19
+
+# Rows of a group's state array. PHI, W, S: twist [rad], bit speed [rad/s], slip direction;
+# STUCK: 1 in a stick phase that began at T_STICK with twist PHI_STICK, and that cannot end
+# before T_RELEASE; then the event record ...
+PHI, W, S, STUCK, T_STICK, PHI_STICK, T_RELEASE, FAILED = range(8)
+T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
+# ... and what the output grid accumulates.
+PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, INT_W2, INT_T2, W_PREV, T_PREV = range(13, 22)
+N_STATE = 22
+
+# Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages.
+PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4 = range(9)
+N_WORK = 9
+SLOW, FAST_SLIP, FAST_STUCK = 0.0, 1.0, 2.0
+
 
 def integrate(
-    config: Config, P: np.ndarray, dtype: str | None = None
+    config: Config, P: np.ndarray, dtype: str | None = None, *, vector: bool = True
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the samples ``P`` under ``config``'s transition and numerics.
 
@@ -65,6 +105,9 @@ def integrate(
         ``(n, 13)`` parameter rows (:func:`drillmc.sampling.parameter_matrix`).
     dtype
         Of the trajectories; ``config.dtype`` by default.
+    vector
+        Use the vectorised fast path (``False``: every step through the exact path; slower,
+        bit-for-bit the same result).
 
     Returns
     -------
@@ -79,7 +122,7 @@ def integrate(
     simulate_block(
         P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
         config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
-        bit_speed, torque_on_bit, summary,
+        bit_speed, torque_on_bit, summary, vector,
     )  # fmt: skip
     return bit_speed, torque_on_bit, summary
 
@@ -97,8 +140,9 @@ def simulate_block(
     bit_speed: np.ndarray,
     torque_on_bit: np.ndarray,
     summary: np.ndarray,
+    vector: bool,
 ) -> None:
-    """Integrate every row of the parameter block ``P`` in parallel.
+    """Integrate every row of the parameter block ``P``, groups of lanes in parallel.
 
     Parameters
     ----------
@@ -109,170 +153,333 @@ def simulate_block(
     dt, output_dt
         Integration step and output spacing [s]; ``output_dt = steps_per_output * dt``.
     refine, refine_speed
-        Step cut while ``|w| < refine_speed`` [rad/s].
+        The step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
     bit_speed, torque_on_bit
         ``(n, n_times)`` outputs [rad/s], [N m], float32 or float64, filled in place.
     summary
         ``(n, len(SUMMARY_NAMES))`` float64, filled in place.
+    vector
+        Use the vectorised fast path.
     """
-    for i in prange(P.shape[0]):
-        simulate_sample(
-            P[i], shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed,
-            bit_speed[i], torque_on_bit[i], summary[i],
+    n = P.shape[0]
+    for g in prange((n + LANES - 1) // LANES):
+        lo = g * LANES
+        hi = min(lo + LANES, n)
+        simulate_lanes(
+            P[lo:hi], shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed,
+            bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi], vector,
         )  # fmt: skip
 
 
 @kernel_function
-def simulate_sample(
-    p, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, w_out, T_out, out
-):
-    """Integrate one sample; see :func:`simulate_block` for the arguments."""
-    # p[4], D_v, is not needed: the zero-speed instant is located exactly (see karnopp).
-    J_b, c, c_b, k, gamma_b, Omega = p[0], p[1], p[2], p[3], p[5], p[6]
-    T_cb1, T_cb2, T_sb1, T_sb2, t1, t2 = p[7], p[8], p[9], p[10], p[11], p[12]
-    m = (J_b, c, c_b, k, gamma_b, Omega)
-    t_s = jump_time(step_at, t1, t2)
-    b0, b1 = breakpoints(shape, t1, t2, t_s)
-    n_times = w_out.shape[0]
+def simulate_lanes(
+    P, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, w_out, T_out, out,
+    vector,
+):  # fmt: skip
+    """One group of samples as lanes; see :func:`simulate_block` for the arguments."""
+    nl = P.shape[0]
+    n_times = w_out.shape[1]
     t_end = (n_times - 1) * output_dt
-    h_small = dt / refine
+    par = lane_parameters(P, shape, step_at)
+    st = np.zeros((N_STATE, nl))
+    work = np.zeros((N_WORK, nl))
+    done = np.zeros(nl, dtype=np.bool_)
+    tile_w = np.empty((TILE, nl))
+    tile_T = np.empty((TILE, nl))
+    # At rest and untwisted, stuck (the start-up stick).
+    for j in range(nl):
+        st[S, j] = 1.0
+        st[STUCK, j] = 1.0
+        st[T_BREAK, j] = math.nan
+        st[PEAK, j] = -math.inf
+        st[W_MAX_B, j] = -math.inf
+        st[W_MIN_B, j] = math.inf
+        st[W_MAX_A, j] = -math.inf
+        st[W_MIN_A, j] = math.inf
 
-    # State: at rest and untwisted, stuck (the start-up stick).
     t = 0.0
-    phi = 0.0
-    w = 0.0
-    s = 1.0
-    stuck = True
-    t_stick = 0.0
-    phi_stick = 0.0
-
-    t_break = math.nan
-    n_stick = 0
-    before = 0
-    after = 0
-    stuck_time = 0.0
-    peak = -math.inf
-    w_max_b, w_min_b = -math.inf, math.inf
-    w_max_a, w_min_a = -math.inf, math.inf
-    int_w2 = 0.0
-    int_T2 = 0.0
-    w_prev = 0.0
-    T_prev = 0.0
-
     for kk in range(n_times):
         t_k = kk * output_dt
         if kk > 0:
             for ii in range(1, steps_per_output + 1):
                 t_target = t_k if ii == steps_per_output else (kk - 1) * output_dt + ii * dt
-                events = 0
-                while t < t_target:
-                    # The interval up to the next breakpoint or the end of the nominal step.
-                    t_b = t_target
-                    if t < b0 < t_b:
-                        t_b = b0
-                    if t < b1 < t_b:
-                        t_b = b1
-                    span = t_b - t
-                    Tc0, Tc_d = piece(t, t_b, T_cb1, T_cb2, shape, t1, t2, t_s)
-                    Ts0, Ts_d = piece(t, t_b, T_sb1, T_sb2, shape, t1, t2, t_s)
-                    if stuck:
-                        T_eb0 = c * Omega + k * phi
-                        tau = breakaway_delay(T_eb0, k * Omega, Ts0, Ts_d, span)
-                        if tau < 0.0:
-                            t = t_b
-                            phi = phi_stick + Omega * (t - t_stick)
-                            continue
-                        # Stick -> slip: |T_eb| reaches T_sb; the bit slips the way T_eb pulls.
-                        t = t_b if tau >= span else t + tau
-                        phi = phi_stick + Omega * (t - t_stick)
-                        s = 1.0 if T_eb0 + k * Omega * tau >= 0.0 else -1.0
-                        w = 0.0
-                        stuck = False
-                        stuck_time += t - t_stick
-                        if math.isnan(t_break):
-                            t_break = t
-                        events += 1
-                    else:
-                        prof = (Tc0, Tc_d, Ts0, Ts_d)
-                        h = h_small if abs(w) < refine_speed else dt
-                        if h >= span * (1.0 - 1e-9):
-                            h = span
-                        phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof)
-                        if not (math.isfinite(phi1) and math.isfinite(w1)):
-                            _fail(w_out, T_out, out)
-                            return
-                        if s * w1 > 0.0:
-                            t = t_b if h == span else t + h
-                            phi = phi1
-                            w = w1
-                            continue
-                        # Slip -> zero speed inside the step: locate the instant, w = 0 there.
-                        delay, phi = locate_zero_speed(0.0, phi, w, h, s, w1, m, prof)
-                        t = t_b if (h == span and delay >= h) else t + delay
-                        w = 0.0
-                        T_eb = c * Omega + k * phi
-                        if abs(T_eb) <= Ts0 + Ts_d * delay:
-                            # Slip -> stick: static friction holds the string's torque.
-                            stuck = True
-                            t_stick = t
-                            phi_stick = phi
-                            n_stick += 1
-                            if t < t1:
-                                before = 1
-                            if t >= t2:
-                                after = 1
-                        else:
-                            # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
-                            s = 1.0 if T_eb >= 0.0 else -1.0
-                        events += 1
-                    if events > MAX_EVENTS_PER_STEP:
-                        _fail(w_out, T_out, out)
-                        return
-
-        # Record the right-continuous state at t_k.
-        T_cb = value_at(t_k, T_cb1, T_cb2, shape, t1, t2, t_s)
-        T_sb = value_at(t_k, T_sb1, T_sb2, shape, t1, t2, t_s)
-        if stuck:
-            w_k = 0.0
-            T_k = stick_torque(c * Omega + k * phi, T_sb)
-        else:
-            w_k = w
-            T_k = slip_torque(s, w, T_cb, T_sb, gamma_b)
-        w_out[kk] = w_k
-        T_out[kk] = T_k
-        peak = max(peak, w_k)
-        if t1 - SEVERITY_WINDOW_BEFORE <= t_k < t1:
-            w_max_b = max(w_max_b, w_k)
-            w_min_b = min(w_min_b, w_k)
-        if t_k >= t_end - SEVERITY_WINDOW_AFTER:
-            w_max_a = max(w_max_a, w_k)
-            w_min_a = min(w_min_a, w_k)
-        if kk > 0:
-            int_w2 += 0.5 * output_dt * (w_prev * w_prev + w_k * w_k)
-            int_T2 += 0.5 * output_dt * (T_prev * T_prev + T_k * T_k)
-        w_prev = w_k
-        T_prev = T_k
-
-    if stuck:
-        stuck_time += t_end - t_stick
-    scale = 2.0 * abs(Omega)
-    out[_NONFINITE] = 0.0
-    out[_BEFORE] = before
-    out[_AFTER] = after
-    out[_N_STICK] = n_stick
-    out[_STUCK] = stuck_time / t_end
-    out[_PEAK] = peak
-    out[_SEV_B] = (w_max_b - w_min_b) / scale if w_max_b >= w_min_b and scale > 0 else math.nan
-    out[_SEV_A] = (w_max_a - w_min_a) / scale if w_max_a >= w_min_a and scale > 0 else math.nan
-    out[_W2] = int_w2
-    out[_T2] = int_T2
-    out[_T0] = t_break
+                n_done = 0
+                if vector:
+                    n_done = fast_steps(t, t_target, shape, par, st, work, refine_speed, done)
+                if n_done < nl:
+                    for j in range(nl):
+                        if not (vector and done[j]):
+                            advance(j, t, t_target, shape, dt, refine, refine_speed, par, st)
+                t = t_target
+        row = kk % TILE
+        record(kk, row, t_k, output_dt, t_end, shape, par, st, tile_w, tile_T)
+        if row == TILE - 1 or kk == n_times - 1:
+            for j in range(nl):
+                for r in range(row + 1):
+                    w_out[j, kk - row + r] = tile_w[r, j]
+                    T_out[j, kk - row + r] = tile_T[r, j]
+    finish(t_end, par, st, w_out, T_out, out)
 
 
 @kernel_function
-def _fail(w_out, T_out, out):
-    """Mark a sample whose state left the finite range (or whose switching stalled)."""
-    w_out[:] = math.nan
-    T_out[:] = math.nan
-    out[:] = math.nan
-    out[_NONFINITE] = 1.0
+def lane_parameters(P, shape, step_at):
+    """The group's parameters as rows (one lane a column), with derived values appended."""
+    nl = P.shape[0]
+    par = np.empty((N_PAR, nl))
+    for j in range(nl):
+        for i in range(13):
+            par[i, j] = P[j, i]
+        t1, t2 = P[j, T1], P[j, T2]
+        t_s = jump_time(step_at, t1, t2)
+        b0, b1 = breakpoints(shape, t1, t2, t_s)
+        par[INV_J_B, j] = 1.0 / P[j, J_B]
+        par[T_S, j] = t_s
+        par[B0, j] = b0
+        par[B1, j] = b1
+        par[SLOPE_CB, j] = ramp_slope(P[j, T_CB1], P[j, T_CB2], t1, t2)
+        par[SLOPE_SB, j] = ramp_slope(P[j, T_SB1], P[j, T_SB2], t1, t2)
+    return par
+
+
+@kernel_inline
+def constants(par, j):
+    """Lane ``j``'s constants ``m = (1/J_b, c, c_b, k, gamma_b, Omega)`` for :mod:`drillmc.rk4`."""
+    return (par[INV_J_B, j], par[C, j], par[C_B, j], par[K, j], par[GAMMA_B, j], par[OMEGA, j])
+
+
+@kernel_inline
+def profile_on(ta, tb, shape, par, j):
+    """Lane ``j``'s rock profile ``(T_cb, dT_cb/dt, T_sb, dT_sb/dt)`` on ``[ta, tb]``."""
+    t1, t2, t_s = par[T1, j], par[T2, j], par[T_S, j]
+    Tc0, Tc_d = piece(ta, tb, par[T_CB1, j], par[T_CB2, j], par[SLOPE_CB, j], shape, t1, t2, t_s)
+    Ts0, Ts_d = piece(ta, tb, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
+    return (Tc0, Tc_d, Ts0, Ts_d)
+
+
+@kernel_function
+def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
+    """The fast path over ``[t, t_target]``, across lanes, one RK4 stage at a time.
+
+    A lane in slip with ``|w| >= refine_speed`` and no breakpoint inside the step takes the RK4
+    step (kept if ``w`` keeps its sign); a stuck lane released only after the step twists.
+    ``done[j]`` tells which lanes it advanced (the count is returned); the others are left as
+    they were.
+    """
+    nl = st.shape[1]
+    h = t_target - t
+    half = 0.5 * h
+    n_done = 0
+    for j in range(nl):
+        b0, b1 = par[B0, j], par[B1, j]
+        inside = ((t < b0) & (b0 < t_target)) | ((t < b1) & (b1 < t_target))
+        stuck = st[STUCK, j] != 0.0
+        slips_fast = ~stuck & (abs(st[W, j]) >= refine_speed) & ~inside
+        stays_stuck = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
+        work[PATH, j] = FAST_SLIP if slips_fast else (FAST_STUCK if stays_stuck else SLOW)
+    for j in range(nl):
+        work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j] = profile_on(
+            t, t_target, shape, par, j
+        )
+    for j in range(nl):
+        m = constants(par, j)
+        work[A1, j] = slip_acceleration(0.0, st[PHI, j], st[W, j], st[S, j], m, _prof(work, j))
+    for j in range(nl):
+        phi2, w2 = stage2(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A1, j])
+        work[A2, j] = slip_acceleration(
+            half, phi2, w2, st[S, j], constants(par, j), _prof(work, j)
+        )
+    for j in range(nl):
+        phi3, w3 = stage3(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A1, j], work[A2, j])
+        work[A3, j] = slip_acceleration(
+            half, phi3, w3, st[S, j], constants(par, j), _prof(work, j)
+        )
+    for j in range(nl):
+        phi4, w4 = stage4(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A2, j], work[A3, j])
+        work[A4, j] = slip_acceleration(h, phi4, w4, st[S, j], constants(par, j), _prof(work, j))
+    for j in range(nl):
+        phi, w, Omega = st[PHI, j], st[W, j], par[OMEGA, j]
+        phi1, w1 = combine(phi, w, h, Omega, work[A1, j], work[A2, j], work[A3, j], work[A4, j])
+        slipped = (work[PATH, j] == FAST_SLIP) & (st[S, j] * w1 > 0.0)
+        twisted = work[PATH, j] == FAST_STUCK
+        phi_stuck = st[PHI_STICK, j] + Omega * (t_target - st[T_STICK, j])
+        st[PHI, j] = phi1 if slipped else (phi_stuck if twisted else phi)
+        st[W, j] = w1 if slipped else w
+        done[j] = slipped | twisted
+        n_done += slipped | twisted
+    return n_done
+
+
+@kernel_inline
+def _prof(work, j):
+    return (work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j])
+
+
+@kernel_function
+def advance(j, t, t_target, shape, dt, refine, refine_speed, par, st):
+    """The exact path: lane ``j`` from ``t`` to ``t_target``, through every mode change."""
+    if st[FAILED, j] != 0.0:
+        return
+    c, k, Omega = par[C, j], par[K, j], par[OMEGA, j]
+    b0, b1, t1, t2 = par[B0, j], par[B1, j], par[T1, j], par[T2, j]
+    m = constants(par, j)
+    h_small = dt / refine
+    phi, w, s = st[PHI, j], st[W, j], st[S, j]
+    stuck = st[STUCK, j] != 0.0
+    t_stick, phi_stick = st[T_STICK, j], st[PHI_STICK, j]
+    events = 0
+    while t < t_target:
+        # The interval up to the next breakpoint or the end of the nominal step.
+        t_b = t_target
+        if t < b0 < t_b:
+            t_b = b0
+        if t < b1 < t_b:
+            t_b = b1
+        span = t_b - t
+        prof = profile_on(t, t_b, shape, par, j)
+        if stuck:
+            T_eb0 = c * Omega + k * phi
+            tau = breakaway_delay(T_eb0, k * Omega, prof[2], prof[3], span)
+            if tau < 0.0:
+                t = t_b
+                phi = phi_stick + Omega * (t - t_stick)
+                continue
+            # Stick -> slip: |T_eb| reaches T_sb; the bit slips the way T_eb pulls.
+            t = t_b if tau >= span else t + tau
+            phi = phi_stick + Omega * (t - t_stick)
+            s = 1.0 if T_eb0 + k * Omega * tau >= 0.0 else -1.0
+            w = 0.0
+            stuck = False
+            st[STUCK_TIME, j] += t - t_stick
+            if math.isnan(st[T_BREAK, j]):
+                st[T_BREAK, j] = t
+            events += 1
+        else:
+            h = h_small if abs(w) < refine_speed else dt
+            if h >= span * (1.0 - 1e-9):
+                h = span
+            phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof)
+            if not (math.isfinite(phi1) and math.isfinite(w1)):
+                st[FAILED, j] = 1.0
+                return
+            if s * w1 > 0.0:
+                t = t_b if h == span else t + h
+                phi = phi1
+                w = w1
+                continue
+            # Slip -> zero speed inside the step: locate the instant, w = 0 there.
+            delay, phi = locate_zero_speed(0.0, phi, w, h, s, w1, m, prof)
+            t = t_b if (h == span and delay >= h) else t + delay
+            w = 0.0
+            T_eb = c * Omega + k * phi
+            if abs(T_eb) <= prof[2] + prof[3] * delay:
+                # Slip -> stick: static friction holds the string's torque.
+                stuck = True
+                t_stick = t
+                phi_stick = phi
+                st[N_STICK, j] += 1.0
+                if t < t1:
+                    st[BEFORE, j] = 1.0
+                if t >= t2:
+                    st[AFTER, j] = 1.0
+            else:
+                # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
+                s = 1.0 if T_eb >= 0.0 else -1.0
+            events += 1
+        if events > MAX_EVENTS_PER_STEP:
+            st[FAILED, j] = 1.0
+            return
+    st[PHI, j] = phi
+    st[W, j] = w
+    st[S, j] = s
+    st[STUCK, j] = 1.0 if stuck else 0.0
+    st[T_STICK, j] = t_stick
+    st[PHI_STICK, j] = phi_stick
+    if stuck:
+        st[T_RELEASE, j] = release_time(t, phi, shape, par, j)
+
+
+@kernel_function
+def release_time(t, phi, shape, par, j):
+    """The earliest instant a lane stuck at ``t`` can break away: its break-away within the
+    current profile piece, else the piece's end [s]."""
+    b0, b1 = par[B0, j], par[B1, j]
+    t_b = math.inf
+    if t < b0:
+        t_b = b0
+    if t < b1 < t_b:
+        t_b = b1
+    k, Omega = par[K, j], par[OMEGA, j]
+    prof = profile_on(t, t_b if t_b < math.inf else t + 1.0, shape, par, j)
+    tau = breakaway_delay(par[C, j] * Omega + k * phi, k * Omega, prof[2], prof[3], t_b - t)
+    return t_b if tau < 0.0 else t + tau
+
+
+@kernel_function
+def record(kk, row, t_k, output_dt, t_end, shape, par, st, tile_w, tile_T):
+    """Every lane's right-continuous bit speed and torque on bit at output time ``t_k`` into
+    row ``row`` of the tiles, and the summaries' running maxima, minima and integrals."""
+    late = t_k >= t_end - SEVERITY_WINDOW_AFTER
+    for j in range(st.shape[1]):
+        t1, t2, t_s = par[T1, j], par[T2, j], par[T_S, j]
+        T_cb = value_at(t_k, par[T_CB1, j], par[T_CB2, j], par[SLOPE_CB, j], shape, t1, t2, t_s)
+        T_sb = value_at(t_k, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
+        stuck = st[STUCK, j] != 0.0
+        w = st[W, j]
+        T_slip = slip_torque(st[S, j], w, T_cb, T_sb, par[GAMMA_B, j])
+        T_stick = stick_torque(par[C, j] * par[OMEGA, j] + par[K, j] * st[PHI, j], T_sb)
+        w_k = 0.0 if stuck else w
+        T_k = T_stick if stuck else T_slip
+        tile_w[row, j] = w_k
+        tile_T[row, j] = T_k
+    for j in range(st.shape[1]):
+        t1 = par[T1, j]
+        w_k = tile_w[row, j]
+        T_k = tile_T[row, j]
+        st[PEAK, j] = max(st[PEAK, j], w_k)
+        early = (t1 - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1)
+        st[W_MAX_B, j] = max(st[W_MAX_B, j], w_k) if early else st[W_MAX_B, j]
+        st[W_MIN_B, j] = min(st[W_MIN_B, j], w_k) if early else st[W_MIN_B, j]
+        st[W_MAX_A, j] = max(st[W_MAX_A, j], w_k) if late else st[W_MAX_A, j]
+        st[W_MIN_A, j] = min(st[W_MIN_A, j], w_k) if late else st[W_MIN_A, j]
+        if kk > 0:
+            w_prev, T_prev = st[W_PREV, j], st[T_PREV, j]
+            st[INT_W2, j] += 0.5 * output_dt * (w_prev * w_prev + w_k * w_k)
+            st[INT_T2, j] += 0.5 * output_dt * (T_prev * T_prev + T_k * T_k)
+        st[W_PREV, j] = w_k
+        st[T_PREV, j] = T_k
+
+
+@kernel_function
+def finish(t_end, par, st, w_out, T_out, out):
+    """Per-sample summaries (MODEL.md section 6); a failed sample is flagged and blanked."""
+    for j in range(st.shape[1]):
+        if st[FAILED, j] != 0.0:
+            # The state left the finite range (or the switching stalled): never stored as data.
+            w_out[j, :] = math.nan
+            T_out[j, :] = math.nan
+            out[j, :] = math.nan
+            out[j, 0] = 1.0
+            continue
+        stuck_time = st[STUCK_TIME, j]
+        if st[STUCK, j] != 0.0:
+            stuck_time += t_end - st[T_STICK, j]
+        scale = 2.0 * abs(par[OMEGA, j])
+        out[j, 0] = 0.0
+        out[j, 1] = st[BEFORE, j]
+        out[j, 2] = st[AFTER, j]
+        out[j, 3] = st[N_STICK, j]
+        out[j, 4] = stuck_time / t_end
+        out[j, 5] = st[PEAK, j]
+        out[j, 6] = _severity(st[W_MAX_B, j], st[W_MIN_B, j], scale)
+        out[j, 7] = _severity(st[W_MAX_A, j], st[W_MIN_A, j], scale)
+        out[j, 8] = st[INT_W2, j]
+        out[j, 9] = st[INT_T2, j]
+        out[j, 10] = st[T_BREAK, j]
+
+
+@kernel_inline
+def _severity(w_max, w_min, scale):
+    """``(max w - min w) / (2 |Omega|)``, NaN for an empty window or ``Omega = 0``."""
+    if w_max < w_min or scale <= 0.0:
+        return math.nan
+    return (w_max - w_min) / scale

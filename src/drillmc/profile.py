@@ -11,7 +11,7 @@ slope, chosen from the interval's midpoint so that a jump is always seen from th
 
 from __future__ import annotations
 
-from ._jit import kernel_function
+from ._jit import kernel_inline
 
 LINEAR = 0
 STEP = 1
@@ -23,7 +23,7 @@ AT_T2 = 2
 STEP_AT_CODES = {"midpoint": AT_MIDPOINT, "t1": AT_T1, "t2": AT_T2}
 
 
-@kernel_function
+@kernel_inline
 def jump_time(step_at: int, t1: float, t2: float) -> float:
     """Instant ``t_s`` of a step transition [s]."""
     if step_at == AT_T1:
@@ -33,7 +33,7 @@ def jump_time(step_at: int, t1: float, t2: float) -> float:
     return 0.5 * (t1 + t2)
 
 
-@kernel_function
+@kernel_inline
 def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, float]:
     """The profile's kinks (``linear``) or its jump, twice (``step``) [s]."""
     if shape == LINEAR:
@@ -41,11 +41,27 @@ def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, fl
     return t_s, t_s
 
 
-@kernel_function
+@kernel_inline
+def ramp_slope(v1: float, v2: float, t1: float, t2: float) -> float:
+    """Slope of the linear ramp from ``v1`` at ``t1`` to ``v2`` at ``t2`` [units/s]."""
+    return (v2 - v1) / (t2 - t1)
+
+
+@kernel_inline
 def piece(
-    ta: float, tb: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float
+    ta: float,
+    tb: float,
+    v1: float,
+    v2: float,
+    slope: float,
+    shape: int,
+    t1: float,
+    t2: float,
+    t_s: float,
 ) -> tuple[float, float]:
     """The profile on ``[ta, tb]``, an interval with no breakpoint inside.
+
+    ``slope`` is :func:`ramp_slope` (unused for a step).
 
     Returns
     -------
@@ -58,16 +74,15 @@ def piece(
             return v1, 0.0
         if tm >= t2:
             return v2, 0.0
-        slope = (v2 - v1) / (t2 - t1)
         return v1 + slope * (ta - t1), slope
     if tm < t_s:
         return v1, 0.0
     return v2, 0.0
 
 
-@kernel_function
+@kernel_inline
 def value_at(
-    t: float, v1: float, v2: float, shape: int, t1: float, t2: float, t_s: float
+    t: float, v1: float, v2: float, slope: float, shape: int, t1: float, t2: float, t_s: float
 ) -> float:
     """The right-continuous profile at one instant ``t`` [s]."""
     if shape == LINEAR:
@@ -75,7 +90,7 @@ def value_at(
             return v1
         if t >= t2:
             return v2
-        return v1 + (v2 - v1) * (t - t1) / (t2 - t1)
+        return v1 + slope * (t - t1)
     if t < t_s:
         return v1
     return v2

@@ -10,46 +10,82 @@ In slip the state is the twist ``phi = Omega*t - theta_b`` [rad] and the bit spe
 with the slip direction ``s = sign(w)`` frozen for the step, so that a stage that overshoots
 zero sees the smooth continuation of the decaying slip torque, not a kink.
 
-``m`` holds the sample's constants ``(J_b, c, c_b, k, gamma_b, Omega)``; ``prof`` holds the rock
+``m`` holds the sample's constants ``(1/J_b, c, c_b, k, gamma_b, Omega)``; ``prof`` holds the rock
 profile on the current interval, ``(T_cb, dT_cb/dt, T_sb, dT_sb/dt)`` at its start ``tau = 0``.
 """
 
 from __future__ import annotations
 
-import math
+from ._jit import kernel_inline
+from .fastexp import exp
 
-from ._jit import kernel_function
 
-
-@kernel_function
+@kernel_inline
 def slip_acceleration(tau: float, phi: float, w: float, s: float, m, prof) -> float:
     """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start."""
-    J_b, c, c_b, k, gamma_b, Omega = m
+    inv_J_b, c, c_b, k, gamma_b, Omega = m
     T_cb = prof[0] + prof[1] * tau
     T_sb = prof[2] + prof[3] * tau
     T_eb = c * (Omega - w) + k * phi - c_b * w
-    T_fb = s * (T_cb + (T_sb - T_cb) * math.exp(-gamma_b * s * w))
-    return (T_eb - T_fb) / J_b
+    T_fb = s * (T_cb + (T_sb - T_cb) * exp(-gamma_b * s * w))
+    return (T_eb - T_fb) * inv_J_b
 
 
-@kernel_function
-def rk4_step(tau: float, phi: float, w: float, h: float, s: float, m, prof) -> tuple[float, float]:
-    """Advance ``(phi, w)`` in slip from ``tau`` by ``h`` seconds with classical RK4."""
-    Omega = m[5]
+@kernel_inline
+def stage2(phi: float, w: float, h: float, Omega: float, a1: float) -> tuple[float, float]:
+    """RK4's second stage point ``(phi, w) + h/2 * f(stage 1)``."""
     half = 0.5 * h
-    a1 = slip_acceleration(tau, phi, w, s, m, prof)
+    return phi + half * (Omega - w), w + half * a1
+
+
+@kernel_inline
+def stage3(
+    phi: float, w: float, h: float, Omega: float, a1: float, a2: float
+) -> tuple[float, float]:
+    """RK4's third stage point ``(phi, w) + h/2 * f(stage 2)``."""
+    half = 0.5 * h
+    return phi + half * (Omega - (w + half * a1)), w + half * a2
+
+
+@kernel_inline
+def stage4(
+    phi: float, w: float, h: float, Omega: float, a2: float, a3: float
+) -> tuple[float, float]:
+    """RK4's fourth stage point ``(phi, w) + h * f(stage 3)``."""
+    return phi + h * (Omega - (w + 0.5 * h * a2)), w + h * a3
+
+
+@kernel_inline
+def combine(
+    phi: float, w: float, h: float, Omega: float, a1: float, a2: float, a3: float, a4: float
+) -> tuple[float, float]:
+    """The RK4 update from the four stages' accelerations ``a1..a4``."""
+    half = 0.5 * h
     p1 = Omega - w
-    w2 = w + half * a1
-    a2 = slip_acceleration(tau + half, phi + half * p1, w2, s, m, prof)
-    p2 = Omega - w2
-    w3 = w + half * a2
-    a3 = slip_acceleration(tau + half, phi + half * p2, w3, s, m, prof)
-    p3 = Omega - w3
-    w4 = w + h * a3
-    a4 = slip_acceleration(tau + h, phi + h * p3, w4, s, m, prof)
-    p4 = Omega - w4
+    p2 = Omega - (w + half * a1)
+    p3 = Omega - (w + half * a2)
+    p4 = Omega - (w + h * a3)
     sixth = h / 6.0
     return (
         phi + sixth * (p1 + 2.0 * p2 + 2.0 * p3 + p4),
         w + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
     )
+
+
+@kernel_inline
+def rk4_step(tau: float, phi: float, w: float, h: float, s: float, m, prof) -> tuple[float, float]:
+    """Advance ``(phi, w)`` in slip from ``tau`` by ``h`` seconds with classical RK4.
+
+    The stages are the functions above, which the kernel's fast path also calls across lanes,
+    one stage at a time: both compute the same values.
+    """
+    Omega = m[5]
+    half = 0.5 * h
+    a1 = slip_acceleration(tau, phi, w, s, m, prof)
+    phi2, w2 = stage2(phi, w, h, Omega, a1)
+    a2 = slip_acceleration(tau + half, phi2, w2, s, m, prof)
+    phi3, w3 = stage3(phi, w, h, Omega, a1, a2)
+    a3 = slip_acceleration(tau + half, phi3, w3, s, m, prof)
+    phi4, w4 = stage4(phi, w, h, Omega, a2, a3)
+    a4 = slip_acceleration(tau + h, phi4, w4, s, m, prof)
+    return combine(phi, w, h, Omega, a1, a2, a3, a4)
