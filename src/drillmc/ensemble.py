@@ -3,7 +3,9 @@
 The parameter matrix is built whole from the seed first; it is then cut into blocks of
 ``config.chunk_samples`` samples (one row of HDF5 chunks each). A block is computed from its
 slice of the matrix alone, so neither the thread count nor the block size changes a result. The
-kernel releases the GIL, so one writer thread stores block ``i`` while block ``i + 1`` computes.
+kernel releases the GIL, so one writer thread stores block ``i`` while block ``i + 1`` computes,
+into the other of two reused sets of buffers: memory stays at two blocks, and no fresh pages are
+faulted in per block.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import Config
-from .kernel import integrate
+from .kernel import SUMMARY_NAMES, integrate
 from .sampling import parameter_matrix
 from .store import HDF5Store, MemoryStore, Result, block_slice, n_blocks
 
@@ -73,17 +75,24 @@ def _compute(
     n, size = config.n_samples, store.block_size
     todo = [i for i in range(n_blocks(n, size)) if i not in store.done_blocks()]
     show = sys.stderr.isatty() if progress is None else progress
+    buffers = [_buffers(config, min(size, n)) for _ in range(2)]
     with (
         tqdm(total=n, unit="sample", disable=not show, desc="drillmc", smoothing=0.1) as bar,
         ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer") as writer,
     ):
         pending: Future[None] | None = None
-        for i in todo:
+        for k, i in enumerate(todo):
             rows = block_slice(i, n, size)
-            arrays = integrate(config, P[rows])
+            arrays = integrate(config, P[rows], out=buffers[k % 2])
             if pending is not None:
                 pending.result()
             pending = writer.submit(store.write_block, i, *arrays)
             bar.update(rows.stop - rows.start)
         if pending is not None:
             pending.result()
+
+
+def _buffers(config: Config, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One block's output arrays, touched once so that their pages are in place."""
+    trajectories = [np.zeros((rows, config.n_times), config.dtype) for _ in range(2)]
+    return trajectories[0], trajectories[1], np.zeros((rows, len(SUMMARY_NAMES)))

@@ -93,7 +93,12 @@ SLOW, FAST_SLIP, FAST_STUCK = 0.0, 1.0, 2.0
 
 
 def integrate(
-    config: Config, P: np.ndarray, dtype: str | None = None, *, vector: bool = True
+    config: Config,
+    P: np.ndarray,
+    dtype: str | None = None,
+    *,
+    vector: bool = True,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the samples ``P`` under ``config``'s transition and numerics.
 
@@ -108,6 +113,8 @@ def integrate(
     vector
         Use the vectorised fast path (``False``: every step through the exact path; slower,
         bit-for-bit the same result).
+    out
+        Arrays to fill instead of new ones (at least ``n`` rows each; the first ``n`` are used).
 
     Returns
     -------
@@ -116,9 +123,12 @@ def integrate(
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
     n = P.shape[0]
-    bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
-    torque_on_bit = np.empty_like(bit_speed)
-    summary = np.empty((n, len(SUMMARY_NAMES)))
+    if out is None:
+        bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
+        torque_on_bit = np.empty_like(bit_speed)
+        summary = np.empty((n, len(SUMMARY_NAMES)))
+    else:
+        bit_speed, torque_on_bit, summary = (a[:n] for a in out)
     simulate_block(
         P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
         config.steps_per_output, config.output_dt, config.refine, config.refine_speed,

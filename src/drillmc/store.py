@@ -179,6 +179,10 @@ class HDF5Store:
         self.config = config
         self.path = path
         self.block_size = int(file.attrs["block_size"])
+        # handles looked up once: h5py resolves a path on every f["..."]
+        self._trajectories = [file[name] for name in TRAJECTORIES]
+        self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
+        self._done = file["progress/block_done"]
 
     @classmethod
     def create(
@@ -209,21 +213,20 @@ class HDF5Store:
     def write_block(
         self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
     ) -> None:
-        f = self.file
         rows = block_slice(i, self.config.n_samples, self.block_size)
-        f["bit_speed"][rows] = bit_speed
-        f["torque_on_bit"][rows] = torque_on_bit
-        for j, name in enumerate(SUMMARY_NAMES):
-            f["summary"][name][rows] = summary[:, j]
-        f.flush()
-        f["progress/block_done"][i] = 1
-        f.flush()
+        for ds, data in zip(self._trajectories, (bit_speed, torque_on_bit), strict=True):
+            ds[rows] = data
+        for j, ds in enumerate(self._summary):
+            ds[rows] = summary[:, j]
+        self.file.flush()  # the block's data first, then its done record
+        self._done[i] = 1
+        self.file.flush()
 
     def done_blocks(self) -> set[int]:
-        return set(np.flatnonzero(self.file["progress/block_done"][:]).tolist())
+        return set(np.flatnonzero(self._done[:]).tolist())
 
     def finalize(self) -> None:
-        if bool(np.all(self.file["progress/block_done"][:])):
+        if bool(np.all(self._done[:])):
             self.file.attrs["complete"] = 1
         self.file.flush()
 
