@@ -57,8 +57,12 @@ def simulate(
     output_dt: float = 0.01,
     rtol: float = 1e-12,
     atol: float = 1e-12,
+    method: str = "DOP853",
 ) -> dict[str, np.ndarray]:
-    """Solve one sample; return the output grid, bit speed, torque on bit and event times."""
+    """Solve one sample; return the output grid, bit speed, torque on bit and event times.
+
+    ``method`` and the tolerances are ``solve_ivp``'s; the defaults make this the reference.
+    """
     J_b, c, c_b, k = p["J_b"], p["c"], p["c_b"], p["k"]
     gamma_b, Omega = p["gamma_b"], p["Omega"]
     prof = Profile(p, shape, step_at)
@@ -135,7 +139,9 @@ def simulate(
             ph, ww = y
             Tc, Ts = T_cb_seg(x), T_sb_seg(x)
             Teb = c * (Omega - ww) + k * ph - c_b * ww
-            Tfb = s * (Tc + (Ts - Tc) * math.exp(-gamma_b * s * ww))
+            # (capped: a trial step far past w = 0 at loose tolerance must not overflow; the
+            # error control rejects it)
+            Tfb = s * (Tc + (Ts - Tc) * math.exp(min(-gamma_b * s * ww, 700.0)))
             return [Omega - ww, (Teb - Tfb) / J_b]
 
         def zero_speed(x, y, s=s):
@@ -144,7 +150,7 @@ def simulate(
         zero_speed.terminal = True
         zero_speed.direction = -1
         sol = solve_ivp(
-            rhs, (t, te), [phi, w], method="DOP853", rtol=rtol, atol=atol,
+            rhs, (t, te), [phi, w], method=method, rtol=rtol, atol=atol,
             events=zero_speed, dense_output=True,
         )  # fmt: skip
         if sol.status == 1:

@@ -83,8 +83,8 @@ N_PAR = 19
 PHI, W, S, STUCK, T_STICK, PHI_STICK, T_RELEASE, FAILED = range(8)
 T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
 # ... and what the output grid accumulates.
-PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, INT_W2, INT_T2, W_PREV, T_PREV = range(13, 22)
-N_STATE = 22
+PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2 = range(13, 20)
+N_STATE = 20
 
 # Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages.
 PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4 = range(9)
@@ -222,13 +222,14 @@ def simulate_lanes(
                             advance(j, t, t_target, shape, dt, refine, refine_speed, par, st)
                 t = t_target
         row = kk % TILE
-        record(kk, row, t_k, output_dt, t_end, shape, par, st, tile_w, tile_T)
+        weight = 0.5 if kk == 0 or kk == n_times - 1 else 1.0  # the trapezoidal rule's
+        record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T)
         if row == TILE - 1 or kk == n_times - 1:
             for j in range(nl):
                 for r in range(row + 1):
                     w_out[j, kk - row + r] = tile_w[r, j]
                     T_out[j, kk - row + r] = tile_T[r, j]
-    finish(t_end, par, st, w_out, T_out, out)
+    finish(t_end, output_dt, par, st, w_out, T_out, out)
 
 
 @kernel_function
@@ -425,9 +426,10 @@ def release_time(t, phi, shape, par, j):
 
 
 @kernel_function
-def record(kk, row, t_k, output_dt, t_end, shape, par, st, tile_w, tile_T):
+def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
     """Every lane's right-continuous bit speed and torque on bit at output time ``t_k`` into
-    row ``row`` of the tiles, and the summaries' running maxima, minima and integrals."""
+    row ``row`` of the tiles, and the summaries' running maxima, minima and the sums of the
+    trapezoidal rule (``weight`` 1/2 at the ends of the grid, else 1)."""
     late = t_k >= t_end - SEVERITY_WINDOW_AFTER
     for j in range(st.shape[1]):
         t1, t2, t_s = par[T1, j], par[T2, j], par[T_S, j]
@@ -451,16 +453,12 @@ def record(kk, row, t_k, output_dt, t_end, shape, par, st, tile_w, tile_T):
         st[W_MIN_B, j] = min(st[W_MIN_B, j], w_k) if early else st[W_MIN_B, j]
         st[W_MAX_A, j] = max(st[W_MAX_A, j], w_k) if late else st[W_MAX_A, j]
         st[W_MIN_A, j] = min(st[W_MIN_A, j], w_k) if late else st[W_MIN_A, j]
-        if kk > 0:
-            w_prev, T_prev = st[W_PREV, j], st[T_PREV, j]
-            st[INT_W2, j] += 0.5 * output_dt * (w_prev * w_prev + w_k * w_k)
-            st[INT_T2, j] += 0.5 * output_dt * (T_prev * T_prev + T_k * T_k)
-        st[W_PREV, j] = w_k
-        st[T_PREV, j] = T_k
+        st[SUM_W2, j] += weight * (w_k * w_k)
+        st[SUM_T2, j] += weight * (T_k * T_k)
 
 
 @kernel_function
-def finish(t_end, par, st, w_out, T_out, out):
+def finish(t_end, output_dt, par, st, w_out, T_out, out):
     """Per-sample summaries (MODEL.md section 6); a failed sample is flagged and blanked."""
     for j in range(st.shape[1]):
         if st[FAILED, j] != 0.0:
@@ -482,8 +480,8 @@ def finish(t_end, par, st, w_out, T_out, out):
         out[j, 5] = st[PEAK, j]
         out[j, 6] = _severity(st[W_MAX_B, j], st[W_MIN_B, j], scale)
         out[j, 7] = _severity(st[W_MAX_A, j], st[W_MIN_A, j], scale)
-        out[j, 8] = st[INT_W2, j]
-        out[j, 9] = st[INT_T2, j]
+        out[j, 8] = output_dt * st[SUM_W2, j]
+        out[j, 9] = output_dt * st[SUM_T2, j]
         out[j, 10] = st[T_BREAK, j]
 
 

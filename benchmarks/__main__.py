@@ -1,0 +1,250 @@
+"""drillmc against its alternatives, in one process: ``python -m benchmarks [--quick]``.
+
+Prints a markdown table (samples/s, ratio to drillmc's kernel, max error against the event-driven
+reference on shared samples), the rate per RK4 step beside the speed of light, memory, scaling and
+the performance goals; writes the same as JSON with the machine, versions, threads and date.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from benchmarks import suite
+
+SHAPES = ("step", "linear")
+FULL = {
+    "samples": 10_000, "reference": 20, "naive": 100, "naive_fine": 10, "memory": 100_000,
+    "scaling": (1_000, 10_000, 100_000), "t_ends": (50.0, 100.0, 200.0), "scale_n": 1_000,
+    "repeat": 3,
+}  # fmt: skip
+QUICK = {
+    "samples": 512, "reference": 3, "naive": 16, "naive_fine": 2, "memory": 2_000,
+    "scaling": (256, 512), "t_ends": (20.0, 40.0), "scale_n": 128, "repeat": 1,
+}  # fmt: skip
+
+
+def machine() -> dict[str, object]:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import h5py  # noqa: PLC0415
+    import llvmlite  # noqa: PLC0415
+    import scipy  # noqa: PLC0415
+
+    return {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "threads": numba.config.NUMBA_NUM_THREADS,
+        "versions": {
+            "python": platform.python_version(),
+            "drillmc": suite.drillmc.__version__,
+            "numpy": np.__version__,
+            "numba": numba.__version__,
+            "llvmlite": llvmlite.__version__,
+            "scipy": scipy.__version__,
+            "h5py": h5py.__version__,
+        },  # fmt: skip
+    }
+
+
+def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
+    """The contenders, both shapes; returns the rates the goals need."""
+    n = size["samples"]
+    key: dict[str, float] = {}
+    for shape in SHAPES:
+        config = suite.paper(shape, n)
+        P = suite.drillmc.parameter_matrix(config)
+        shared = P[: size["reference"]]
+        steps = round(config.t_end / config.dt)
+        ref_s, ref_w = suite.reference_runs(config, shared)
+        w, _, _ = suite.drillmc.integrate(config, shared, dtype="float64")
+        err_drillmc = suite.max_error(w, ref_w)
+
+        def add(name, threads, seconds, samples, error, note="", shape=shape, steps=steps):
+            rows.append({
+                "contender": name, "shape": shape, "threads": threads,
+                "samples_per_s": samples / seconds, "ns_per_sample_step": seconds / samples
+                / steps * 1e9, "max_err": error, "note": note,
+            })  # fmt: skip
+            log(f"  {name}, {shape}, {threads} thread(s): {samples / seconds:,.0f} samples/s")
+            return samples / seconds
+
+        for threads in (1, 2):
+            s = suite.kernel_seconds(config, P, threads, size["repeat"])
+            key[f"kernel_{shape}_{threads}"] = add("drillmc kernel (in memory)", threads, s, n,
+                                                   err_drillmc)  # fmt: skip
+            s = suite.speed_of_light_seconds(config, P, threads, size["repeat"])
+            key[f"sol_{shape}_{threads}"] = add("speed of light (no events, no output)",
+                                                threads, s, n, None)  # fmt: skip
+        with tempfile.TemporaryDirectory() as cache:
+            cold = suite.cli_run(shape, n, 2, cache_dir=cache)  # compiles into an empty cache
+            warm = suite.cli_run(shape, n, 2, cache_dir=cache)
+        add("drillmc end to end, cold (JIT compile)", 2, cold.seconds, n, err_drillmc,
+            "CLI, TOML to complete HDF5")  # fmt: skip
+        key[f"e2e_{shape}_2"] = add("drillmc end to end, warm (cache)", 2, warm.seconds, n,
+                                    err_drillmc, "CLI, TOML to complete HDF5")  # fmt: skip
+        warm1 = suite.cli_run(shape, n, 1)
+        key[f"e2e_{shape}_1"] = add("drillmc end to end, warm (cache)", 1, warm1.seconds, n,
+                                    err_drillmc, "CLI, TOML to complete HDF5")  # fmt: skip
+        key[f"e2e_peak_{n}"] = max(key.get(f"e2e_peak_{n}", 0), warm.peak_rss)
+        name = "scipy event-driven reference (DOP853, rtol 1e-12)"
+        key[f"reference_{shape}"] = add(name, 1, ref_s, len(shared), 0.0, "kernels/reference.py")
+        s, w = suite.reference_runs(config, shared, rtol=1e-6, atol=1e-9, method="RK45")
+        key[f"ivp6_{shape}"] = add("solve_ivp (RK45) with the same events, rtol 1e-6", 1, s,
+                                   len(shared), suite.max_error(w, ref_w))  # fmt: skip
+        s, w = suite.naive_run(config, P[: size["naive"]], config.dt)
+        err = suite.max_error(w[: len(shared)], ref_w)
+        add("naive NumPy port (Karnopp law per stage), dt 5 ms", 1, s, size["naive"], err,
+            "kernels/naive.py")  # fmt: skip
+        s, w = suite.naive_run(config, shared[: size["naive_fine"]], config.dt / 10)
+        err = suite.max_error(w, ref_w[: size["naive_fine"]])
+        add("naive NumPy port, dt 0.5 ms", 1, s, size["naive_fine"], err,
+            "falls with dt only where no sample re-sticks")  # fmt: skip
+    return key
+
+
+def memory(size: dict, log) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for n in (size["memory"] // 10, size["memory"]):
+        p = suite.cli_run("step", n, 2, extra=("--set", "simulation.t_end=20.0"))
+        out[str(n)] = {
+            "seconds": p.seconds,
+            "peak_rss": p.peak_rss,
+            "rss": [(round(t, 2), r) for t, r in p.rss[:: max(1, len(p.rss) // 50)]],
+        }
+        log(f"  {n} samples, t_end 20 s: {p.seconds:.1f} s, peak RSS {p.peak_rss / 2**20:.0f} MiB")
+    warm = suite.cli_run("step", 100, 2)
+    out["warm_100_seconds"] = warm.seconds
+    log(f"  warm drillmc run of 100 samples: {warm.seconds:.2f} s")
+    return out
+
+
+def scaling(size: dict, log) -> list[dict]:
+    out = []
+    numba.set_num_threads(2)
+    for n in size["scaling"]:
+        t_end = 20.0 if n >= 100_000 else 100.0
+        config = suite.paper("step", n, t_end=t_end)
+        P = suite.drillmc.parameter_matrix(config)
+        s = suite.kernel_seconds(config, P, 2, 1)
+        out.append({"samples": n, "t_end": t_end, "dt": config.dt, "seconds": s,
+                    "samples_per_s_at_100s": n / s * t_end / 100.0})  # fmt: skip
+    for t_end in size["t_ends"]:
+        config = suite.paper("step", size["scale_n"], t_end=t_end)
+        s = suite.kernel_seconds(config, suite.drillmc.parameter_matrix(config), 2, 1)
+        out.append({"samples": size["scale_n"], "t_end": t_end, "dt": config.dt, "seconds": s})
+    for dt in (0.0025, 0.005, 0.01):
+        config = suite.paper("step", size["scale_n"], dt=dt, output_dt=0.01)
+        s = suite.kernel_seconds(config, suite.drillmc.parameter_matrix(config), 2, 1)
+        out.append({"samples": size["scale_n"], "t_end": config.t_end, "dt": dt, "seconds": s})
+    for row in out:
+        log(f"  {row['samples']} samples, T {row['t_end']:g} s, dt {row['dt'] * 1e3:g} ms: "
+            f"{row['seconds']:.2f} s")  # fmt: skip
+    return out
+
+
+def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, bool]]:
+    out = []
+    for shape in SHAPES:
+        r = key[f"kernel_{shape}_2"] / key[f"sol_{shape}_2"]
+        out.append((f"kernel >= 70 % of the speed of light per sample-step ({shape}, 2 threads)",
+                    f"{100 * r:.0f} %", r >= 0.7))  # fmt: skip
+        r = key[f"e2e_{shape}_2"] / key[f"sol_{shape}_2"]
+        out.append((f"end to end >= 50 % of the speed of light ({shape}, 2 threads)",
+                    f"{100 * r:.0f} %", r >= 0.5))  # fmt: skip
+        r = key[f"kernel_{shape}_2"] / key[f"e2e_{shape}_2"] - 1
+        out.append((f"end to end within 15 % of the kernel alone ({shape})",
+                    f"+{100 * r:.0f} %", r <= 0.15))  # fmt: skip
+        r = key[f"kernel_{shape}_2"] / key[f"kernel_{shape}_1"]
+        out.append((f"1 -> 2 threads >= 1.8x, kernel ({shape})", f"{r:.2f}x", r >= 1.8))
+        r = key[f"e2e_{shape}_2"] / key[f"e2e_{shape}_1"]
+        out.append((f"1 -> 2 threads, end to end ({shape}; no goal)", f"{r:.2f}x", True))
+        r1 = key[f"kernel_{shape}_1"] / key[f"reference_{shape}"]
+        r2 = key[f"kernel_{shape}_1"] / key[f"ivp6_{shape}"]
+        out.append((f"per core: x reference / x solve_ivp rtol 1e-6 ({shape}; expect 100-1000x)",
+                    f"{r1:,.0f}x / {r2:,.0f}x", r2 >= 100))  # fmt: skip
+    big, small = mem[str(size["memory"])]["peak_rss"], mem[str(size["memory"] // 10)]["peak_rss"]
+    out.append((f"peak memory at {size['memory']} samples (t_end 20 s) < 1.5 GB",
+                f"{big / 1e9:.2f} GB", big < 1.5e9))  # fmt: skip
+    out.append(("... and within 2x of the run with 10x fewer samples", f"{big / small:.2f}x",
+                big / small <= 2))  # fmt: skip
+    out.append(("warm drillmc run of 100 samples < 3 s", f"{mem['warm_100_seconds']:.2f} s",
+                mem["warm_100_seconds"] < 3))  # fmt: skip
+    return out
+
+
+def markdown(result: dict) -> str:
+    lines = [
+        f"drillmc benchmarks, {result['machine']['date']}, {result['machine']['cpu']}, "
+        f"{result['machine']['cores']} cores; paper configuration (T = 100 s, dt = 5 ms, output "
+        f"every 10 ms, float32), {result['size']['samples']} samples per shape.",
+        "",
+        "| contender | shape | threads | samples/s | ns per sample-step | x drillmc kernel "
+        "| max err [rad/s] | note |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    kernel = {(r["shape"], r["threads"]): r["samples_per_s"] for r in result["rows"]
+              if r["contender"].startswith("drillmc kernel")}  # fmt: skip
+    for r in result["rows"]:
+        ratio = r["samples_per_s"] / kernel[(r["shape"], r["threads"] if r["threads"] in (1, 2)
+                                             else 1)]  # fmt: skip
+        err = "—" if r["max_err"] is None else f"{r['max_err']:.1e}"
+        lines.append(
+            f"| {r['contender']} | {r['shape']} | {r['threads']} | {r['samples_per_s']:,.1f} | "
+            f"{r['ns_per_sample_step']:.1f} | {ratio:.3g} | {err} | {r['note']} |"
+        )
+    lines += ["", "| goal | measured | met |", "|---|---|---|"]
+    lines += [f"| {g} | {v} | {'yes' if ok else '**no**'} |" for g, v, ok in result["goals"]]
+    lines += ["", "| samples | T [s] | dt [ms] | kernel, 2 threads [s] |", "|---|---|---|---|"]
+    lines += [f"| {s['samples']} | {s['t_end']:g} | {s['dt'] * 1e3:g} | {s['seconds']:.2f} |"
+              for s in result["scaling"]]  # fmt: skip
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
+    parser.add_argument("--json", type=Path, help="where to write the JSON (default: "
+                        "benchmarks/results/<date>.json)")  # fmt: skip
+    args = parser.parse_args()
+    size = QUICK if args.quick else FULL
+
+    def log(text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+
+    result: dict[str, object] = {"machine": machine(), "size": size, "rows": []}
+    log("comparison:")
+    key = comparison(size, result["rows"], log)
+    log("memory:")
+    result["memory"] = memory(size, log)
+    log("scaling:")
+    result["scaling"] = scaling(size, log)
+    result["goals"] = goals(key, result["memory"], size)
+    text = markdown(result)
+    print(text)
+    target = args.json or (suite.ROOT / "benchmarks" / "results" /
+                           f"{result['machine']['date'][:19].replace(':', '')}.json")  # fmt: skip
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(result, indent=1, default=float))
+    log(f"wrote {target}")
+
+
+if __name__ == "__main__":
+    main()
