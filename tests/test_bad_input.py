@@ -58,6 +58,8 @@ CASES = {
     "output_dt negative": ("", ["--set", "simulation.output_dt=-0.01"], "simulation.output_dt"),
     "t_end zero": ("", ["--set", "simulation.t_end=0"], "simulation.t_end"),
     "n_samples zero": ("", ["--samples", "0"], "simulation.n_samples"),
+    "refine huge": ("", ["--set", "simulation.refine=1e19"], "simulation.refine"),
+    "dt tiny": ("", ["--set", "simulation.dt=1e-300"], "simulation.dt"),
     "output_dt not a multiple": (
         "", ["--set", "simulation.output_dt=0.012"], "simulation.output_dt",
     ),

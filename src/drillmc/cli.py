@@ -7,9 +7,13 @@ status 2; anything else is a bug and keeps its traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import shlex
+import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from ._version import __version__
@@ -24,6 +28,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DrillmcError as exc:
         print(f"drillmc: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `drillmc info F | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -65,10 +72,28 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="one sample, every random parameter at its mean (a uniform at its midpoint)",
     )
-    run.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite an existing output file (or an interrupted run of it)",
+    )
+    run.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run into the same file (same configuration); does "
+        "nothing if the file is complete, starts the run if there is none",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
     run.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
     run.set_defaults(func=_run)
+
+    info = commands.add_parser(
+        "info",
+        help="describe a result file: shape, configuration, completeness, what --resume would do",
+        description="Describe a result file, or the interrupted run of it (OUT.h5.partial).",
+    )
+    info.add_argument("file", type=Path, help="HDF5 file written by `drillmc run`")
+    info.set_defaults(func=_info)
 
     post = commands.add_parser(
         "post",
@@ -138,14 +163,21 @@ def _run(args: argparse.Namespace) -> int:
         parameter_table=args.parameters,
         deterministic=args.deterministic,
     )
+    if args.force and args.resume:
+        raise ConfigError("--resume", "cannot be combined with --force (which starts over)")
     start = time.perf_counter()
-    result = ensemble.run(
-        config,
-        args.output,
-        force=args.force,
-        progress=False if args.quiet else None,
-        threads=args.threads,
-    )
+    try:
+        with _signals_interrupt():
+            result = ensemble.run(
+                config,
+                args.output,
+                force=args.force,
+                resume=args.resume,
+                progress=False if args.quiet else None,
+                threads=args.threads,
+            )
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc, args.output)
     result.close()
     elapsed = time.perf_counter() - start
     if not args.quiet:
@@ -214,3 +246,91 @@ def _reproduce(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (SIGINT, SIGTERM)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into :class:`Interrupted` in the main thread, for the block."""
+
+    def handler(signum: int, frame: object) -> None:
+        raise Interrupted(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _interrupted(exc: KeyboardInterrupt, output: Path) -> int:
+    from .store import output_state  # noqa: PLC0415
+
+    signum = getattr(exc, "signum", signal.SIGINT)
+    argv = [a for a in sys.argv[1:] if a not in ("--force", "--resume")]
+    again = "drillmc " + " ".join(shlex.quote(a) for a in argv) + " --resume"
+    try:
+        state = output_state(output)
+        saved = f"{state.samples_done} of {state.n_samples} samples are saved in {state.file}"
+    except DrillmcError:
+        saved = "no sample was saved yet"
+    print(
+        f"drillmc: interrupted by {signal.Signals(signum).name}; {saved}; continue with: {again}",
+        file=sys.stderr,
+    )
+    return 128 + signum
+
+
+def _info(args: argparse.Namespace) -> int:
+    from .store import output_state  # noqa: PLC0415
+
+    state = output_state(args.file)
+    if state.complete:
+        status = "complete"
+    else:
+        status = f"incomplete: {state.samples_done} of {state.n_samples} samples written"
+        if state.writer is not None:
+            status += f", being written by process {state.writer['pid']}"
+    print(f"file: {state.file} ({status})")
+    chunks = " x ".join(map(str, state.chunks)) if state.chunks else "none"
+    print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
+          f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
+    print("post-processed (/post): " + ("yes" if state.post else "no"))
+    print("configuration:")
+    for line in _config_summary(state.config_text):
+        print(f"  {line}")
+    print(f"--resume would: {state.resume_action}")
+    return 0
+
+
+def _config_summary(text: str) -> list[str]:
+    import tomllib  # noqa: PLC0415
+
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return ["(unreadable)"]
+    tr, sim = raw.get("transition", {}), raw.get("simulation", {})
+    lines = [
+        f"transition: {tr.get('shape')} (step at {tr.get('step_at')})",
+        f"time: t_end {sim.get('t_end')} s, dt {sim.get('dt')} s, output every "
+        f"{sim.get('output_dt')} s; seed {sim.get('seed')}",
+    ]
+    fixed, random = [], []
+    for name, value in raw.get("parameters", {}).items():
+        if isinstance(value, dict):
+            detail = ", ".join(f"{k}={v}" for k, v in value.items() if k != "distribution")
+            random.append(f"{name} {value.get('distribution')}({detail})")
+        else:
+            fixed.append(f"{name}={value}")
+    lines.append("fixed: " + ", ".join(fixed))
+    lines += [f"random: {r}" for r in random] or ["random: none"]
+    return lines

@@ -90,6 +90,13 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     },
 }
 
+# Bounds that keep every count a machine integer (and a run from being unending by mistake).
+MAX_SAMPLES = 2**40
+MAX_REFINE = 1024
+MAX_CHUNK = 2**24
+MAX_STEPS_PER_OUTPUT = 10**6
+MAX_TIMES = 2**31
+
 SHAPES = ("step", "linear")
 STEP_AT = ("midpoint", "t1", "t2")
 DTYPES = ("float32", "float64")
@@ -501,18 +508,18 @@ def _validate(
     t_end = _positive("simulation.t_end", sim["t_end"])
     dt = _positive("simulation.dt", sim["dt"])
     output_dt = _positive("simulation.output_dt", sim["output_dt"])
-    n_samples = _positive_int("simulation.n_samples", sim["n_samples"])
+    n_samples = _positive_int("simulation.n_samples", sim["n_samples"], MAX_SAMPLES)
     seed = _integer("simulation.seed", sim["seed"])
-    if seed < 0:
-        raise ConfigError("simulation.seed", f"{seed} is negative; use an integer >= 0")
-    refine = _positive_int("simulation.refine", sim["refine"])
+    if not 0 <= seed < 2**128:
+        raise ConfigError("simulation.seed", f"{seed} is not in [0, 2**128)")
+    refine = _positive_int("simulation.refine", sim["refine"], MAX_REFINE)
     refine_speed = _number("simulation.refine_speed", sim["refine_speed"])
     if refine_speed < 0:
         raise ConfigError("simulation.refine_speed", "must be >= 0 rad/s")
     dtype = _choice("output.dtype", out["dtype"], DTYPES)
     compression = _choice("output.compression", out["compression"], COMPRESSIONS)
-    chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"])
-    chunk_times = _positive_int("output.chunk_times", out["chunk_times"])
+    chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"], MAX_CHUNK)
+    chunk_times = _positive_int("output.chunk_times", out["chunk_times"], MAX_CHUNK)
 
     if not _is_multiple(output_dt, dt):
         raise ConfigError(
@@ -523,6 +530,18 @@ def _validate(
         raise ConfigError(
             "simulation.t_end",
             f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
+        )
+    if output_dt / dt > MAX_STEPS_PER_OUTPUT:
+        raise ConfigError(
+            "simulation.dt",
+            f"{dt} s makes {output_dt / dt:.3g} steps per output interval; at most "
+            f"{MAX_STEPS_PER_OUTPUT:,} are allowed (raise simulation.dt or lower output_dt)",
+        )
+    if t_end / output_dt >= MAX_TIMES:
+        raise ConfigError(
+            "simulation.output_dt",
+            f"{output_dt} s makes {t_end / output_dt:.3g} output times; at most {MAX_TIMES:,} "
+            "are allowed",
         )
 
     if tables:
@@ -743,10 +762,10 @@ def _integer(key: str, value: Any) -> int:
     return value
 
 
-def _positive_int(key: str, value: Any) -> int:
+def _positive_int(key: str, value: Any, largest: int) -> int:
     number = _integer(key, value)
-    if number <= 0:
-        raise ConfigError(key, f"{number} is not positive; need a whole number >= 1")
+    if not 1 <= number <= largest:
+        raise ConfigError(key, f"{number} is not allowed; need a whole number in [1, {largest:,}]")
     return number
 
 

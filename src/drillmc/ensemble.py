@@ -2,10 +2,10 @@
 
 The parameter matrix is built whole from the seed first; it is then cut into blocks of
 ``config.chunk_samples`` samples (one row of HDF5 chunks each). A block is computed from its
-slice of the matrix alone, so neither the thread count nor the block size changes a result. The
-kernel releases the GIL, so one writer thread stores block ``i`` while block ``i + 1`` computes,
-into the other of two reused sets of buffers: memory stays at two blocks, and no fresh pages are
-faulted in per block.
+slice of the matrix alone, so neither the thread count nor the block size changes a result, and
+an interrupted run resumed later gives the same file bit for bit. The kernel releases the GIL, so
+one writer thread stores block ``i`` while block ``i + 1`` computes, into the other of two reused
+sets of buffers: memory stays at two blocks, and no fresh pages are faulted in per block.
 """
 
 from __future__ import annotations
@@ -18,9 +18,22 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import Config
+from .errors import StoreError
 from .kernel import SUMMARY_NAMES, integrate
 from .sampling import parameter_matrix
-from .store import HDF5Store, MemoryStore, Result, block_slice, n_blocks
+from .store import (
+    HDF5Store,
+    MemoryStore,
+    Result,
+    block_slice,
+    check_same_run,
+    check_writable,
+    n_blocks,
+    open_result,
+    partial_path,
+    preflight,
+    samples_in,
+)
 
 
 def run(
@@ -28,6 +41,7 @@ def run(
     path: str | Path | None = None,
     *,
     force: bool = False,
+    resume: bool = False,
     progress: bool | None = None,
     threads: int | None = None,
 ) -> Result:
@@ -40,7 +54,10 @@ def run(
     path
         An HDF5 file to write; ``None`` keeps the results in memory.
     force
-        Overwrite an existing file.
+        Overwrite an existing file (or an interrupted run of it).
+    resume
+        Continue an interrupted run of the same configuration into ``path`` (computing only the
+        samples not yet written); a complete file is left as it is; no file starts the run.
     progress
         Show a progress bar on stderr; by default only when stderr is a terminal.
     threads
@@ -50,17 +67,33 @@ def run(
     -------
     Result
         In memory, or the file opened for reading (close it, or use ``with``).
+
+    Raises
+    ------
+    StoreError
+        The output cannot be written, or ``resume`` finds a different run there.
+    KeyboardInterrupt
+        Interrupted: the block being written is finished, the file is left resumable.
     """
     if threads is not None:
         import numba  # noqa: PLC0415  (only to set the thread count)
 
         numba.set_num_threads(threads)
-    P = parameter_matrix(config)
-    store: HDF5Store | MemoryStore
     if path is None:
-        store = MemoryStore(config, P)
+        P = parameter_matrix(config)
+        store: HDF5Store | MemoryStore = MemoryStore(config, P)
     else:
-        store = HDF5Store.create(path, config, P, force=force)
+        path = Path(path)
+        if resume and path.exists():
+            return _already_complete(path, config)
+        if resume and partial_path(path).exists():
+            check_writable(path, force=False)
+            P = parameter_matrix(config)
+            store = HDF5Store.resume(path, config, P)
+        else:
+            preflight(path, config, force=force)  # refuse before sampling, however large
+            P = parameter_matrix(config)
+            store = HDF5Store.create(path, config, P, force=force)
     try:
         _compute(config, P, store, progress)
         store.finalize()
@@ -69,15 +102,35 @@ def run(
     return store.result()
 
 
+def _already_complete(path: Path, config: Config) -> Result:
+    result = open_result(path)
+    try:
+        if not result.complete:
+            raise StoreError(f"{str(path)!r} is not a complete drillmc run; use --force")
+        check_same_run(result._file, config, path)  # noqa: SLF001
+    except BaseException:
+        result.close()
+        raise
+    return result
+
+
 def _compute(
     config: Config, P: np.ndarray, store: HDF5Store | MemoryStore, progress: bool | None
 ) -> None:
     n, size = config.n_samples, store.block_size
-    todo = [i for i in range(n_blocks(n, size)) if i not in store.done_blocks()]
+    done = store.done_blocks()
+    todo = [i for i in range(n_blocks(n, size)) if i not in done]
     show = sys.stderr.isatty() if progress is None else progress
     buffers = [_buffers(config, min(size, n)) for _ in range(2)]
     with (
-        tqdm(total=n, unit="sample", disable=not show, desc="drillmc", smoothing=0.1) as bar,
+        tqdm(
+            total=n,
+            initial=samples_in(done, n, size),
+            unit="sample",
+            disable=not show,
+            desc="drillmc",
+            smoothing=0.1,
+        ) as bar,  # fmt: skip
         ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer") as writer,
     ):
         pending: Future[None] | None = None

@@ -83,8 +83,8 @@ N_PAR = 19
 PHI, W, S, STUCK, T_STICK, PHI_STICK, T_RELEASE, FAILED = range(8)
 T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
 # ... and what the output grid accumulates.
-PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2 = range(13, 20)
-N_STATE = 20
+PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2, MAX_ABS = range(13, 21)
+N_STATE = 21
 
 # Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages.
 PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4 = range(9)
@@ -132,7 +132,7 @@ def integrate(
     simulate_block(
         P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
         config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
-        bit_speed, torque_on_bit, summary, vector,
+        bit_speed, torque_on_bit, summary, vector, float(np.finfo(bit_speed.dtype).max),
     )  # fmt: skip
     return bit_speed, torque_on_bit, summary
 
@@ -151,6 +151,7 @@ def simulate_block(
     torque_on_bit: np.ndarray,
     summary: np.ndarray,
     vector: bool,
+    limit: float,
 ) -> None:
     """Integrate every row of the parameter block ``P``, groups of lanes in parallel.
 
@@ -170,6 +171,8 @@ def simulate_block(
         ``(n, len(SUMMARY_NAMES))`` float64, filled in place.
     vector
         Use the vectorised fast path.
+    limit
+        The largest magnitude the output dtype holds; a sample beyond it is flagged.
     """
     n = P.shape[0]
     for g in prange((n + LANES - 1) // LANES):
@@ -177,14 +180,14 @@ def simulate_block(
         hi = min(lo + LANES, n)
         simulate_lanes(
             P[lo:hi], shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed,
-            bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi], vector,
+            bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi], vector, limit,
         )  # fmt: skip
 
 
 @kernel_function
 def simulate_lanes(
     P, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, w_out, T_out, out,
-    vector,
+    vector, limit,
 ):  # fmt: skip
     """One group of samples as lanes; see :func:`simulate_block` for the arguments."""
     nl = P.shape[0]
@@ -229,7 +232,7 @@ def simulate_lanes(
                 for r in range(row + 1):
                     w_out[j, kk - row + r] = tile_w[r, j]
                     T_out[j, kk - row + r] = tile_T[r, j]
-    finish(t_end, output_dt, par, st, w_out, T_out, out)
+    finish(t_end, output_dt, limit, par, st, w_out, T_out, out)
 
 
 @kernel_function
@@ -455,14 +458,16 @@ def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
         st[W_MIN_A, j] = min(st[W_MIN_A, j], w_k) if late else st[W_MIN_A, j]
         st[SUM_W2, j] += weight * (w_k * w_k)
         st[SUM_T2, j] += weight * (T_k * T_k)
+        st[MAX_ABS, j] = max(st[MAX_ABS, j], max(abs(w_k), abs(T_k)))
 
 
 @kernel_function
-def finish(t_end, output_dt, par, st, w_out, T_out, out):
+def finish(t_end, output_dt, limit, par, st, w_out, T_out, out):
     """Per-sample summaries (MODEL.md section 6); a failed sample is flagged and blanked."""
     for j in range(st.shape[1]):
-        if st[FAILED, j] != 0.0:
-            # The state left the finite range (or the switching stalled): never stored as data.
+        if st[FAILED, j] != 0.0 or not st[MAX_ABS, j] <= limit:
+            # The state left the finite range, or an output the stored dtype's (or the
+            # switching stalled): never stored as data.
             w_out[j, :] = math.nan
             T_out[j, :] = math.nan
             out[j, :] = math.nan
@@ -482,12 +487,13 @@ def finish(t_end, output_dt, par, st, w_out, T_out, out):
         out[j, 7] = _severity(st[W_MAX_A, j], st[W_MIN_A, j], scale)
         out[j, 8] = output_dt * st[SUM_W2, j]
         out[j, 9] = output_dt * st[SUM_T2, j]
-        out[j, 10] = st[T_BREAK, j]
+        # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
+        out[j, 10] = t_end if math.isnan(st[T_BREAK, j]) else st[T_BREAK, j]
 
 
 @kernel_inline
 def _severity(w_max, w_min, scale):
-    """``(max w - min w) / (2 |Omega|)``, NaN for an empty window or ``Omega = 0``."""
+    """``(max w - min w) / (2 |Omega|)``; 0 for a window with no output time or ``Omega = 0``."""
     if w_max < w_min or scale <= 0.0:
-        return math.nan
+        return 0.0
     return (w_max - w_min) / scale

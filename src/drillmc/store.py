@@ -19,7 +19,9 @@ being one row of chunks; unwritten values read as NaN (the fill value).
 from __future__ import annotations
 
 import os
+import shutil
 import tomllib
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +39,7 @@ from .config import (
 )
 from .errors import DrillmcError, StoreError
 from .kernel import SUMMARY_NAMES
+from .lock import Lock, holder
 
 #: Per-sample summaries: (stored dtype, units, long name).
 SUMMARY_META: dict[str, tuple[str, str, str]] = {
@@ -47,14 +50,16 @@ SUMMARY_META: dict[str, tuple[str, str, str]] = {
     "stuck_fraction": ("float64", "1", "fraction of [0, t_end] spent stuck"),
     "peak_speed": ("float64", "rad/s", "largest bit speed on the output grid"),
     "severity_before": (
-        "float64", "1", "stick-slip severity (max w - min w)/(2 Omega) over [t1 - 5 s, t1)",
+        "float64", "1",
+        "stick-slip severity (max w - min w)/(2 Omega) over [t1 - 5 s, t1); 0 if the run ends "
+        "before that window",
     ),
     "severity_after": (
         "float64", "1", "stick-slip severity (max w - min w)/(2 Omega) over [t_end - 10 s, t_end]",
     ),
     "int_w2": ("float64", "rad2/s", "integral of w^2 over [0, t_end], trapezoidal"),
     "int_T2": ("float64", "N2 m2 s", "integral of T_fb^2 over [0, t_end], trapezoidal"),
-    "t_breakaway": ("float64", "s", "instant of the first break-away"),
+    "t_breakaway": ("float64", "s", "first break-away; t_end if the bit never breaks away"),
 }  # fmt: skip
 assert tuple(SUMMARY_META) == SUMMARY_NAMES
 
@@ -148,12 +153,7 @@ class MemoryStore:
             bit_speed=self.arrays["bit_speed"],
             torque_on_bit=self.arrays["torque_on_bit"],
             parameters={n: self.parameters[:, j].copy() for j, n in enumerate(PARAMETER_NAMES)},
-            summary={
-                n: self.summary[:, j].astype(SUMMARY_META[n][0])
-                if n in _INTEGER
-                else self.summary[:, j].copy()
-                for j, n in enumerate(SUMMARY_NAMES)
-            },  # fmt: skip
+            summary=dict(zip(SUMMARY_NAMES, summary_columns(self.summary), strict=True)),
             complete=self.complete,
         )
 
@@ -166,76 +166,292 @@ def output_times(config: Config) -> np.ndarray:
     return np.arange(config.n_times) * config.output_dt
 
 
-class HDF5Store:
-    """Writes a run into a chunked HDF5 file, one block of samples at a time.
+PARTIAL = ".partial"
+CREATING = ".creating"
 
-    The file is created with every dataset (fill value NaN) and the parameters; each
-    :meth:`write_block` writes one row of chunks and then marks its block done; :meth:`finalize`
-    sets ``complete = 1`` once every block is done.
+
+def partial_path(path: Path) -> Path:
+    """Where a run writes until it is complete: ``OUT.h5.partial``."""
+    return path.with_name(path.name + PARTIAL)
+
+
+def estimated_bytes(config: Config) -> int:
+    """Disk space a run's file needs, uncompressed [bytes]."""
+    n = config.n_samples
+    itemsize = np.dtype(config.dtype).itemsize
+    per_sample = 2 * config.n_times * itemsize + 8 * (len(PARAMETER_NAMES) + len(SUMMARY_NAMES))
+    return n * per_sample + 8 * config.n_times + 1_000_000
+
+
+class HDF5Store:
+    """Writes a run into a chunked HDF5 file, one block of samples at a time, crash-safely.
+
+    The run writes ``OUT.h5.partial`` and renames it to ``OUT.h5`` once every block is written
+    and ``complete = 1``: a file under the output's own name is always complete. The partial
+    file's whole layout (every dataset, the parameters; without compression every chunk
+    allocated at its final place) is written and flushed before any sample, so that afterwards
+    a run writes raw data only, never HDF5 metadata, and a kill at any moment leaves a file that
+    opens. Each block is written, flushed, then recorded with its CRC32 in ``/progress`` and
+    flushed again; ``--resume`` keeps the recorded blocks whose data still match their CRC32 and
+    computes the rest. A lock file (:mod:`drillmc.lock`) keeps a second writer out.
     """
 
-    def __init__(self, file: h5py.File, config: Config, path: Path) -> None:
+    def __init__(self, file: h5py.File, config: Config, path: Path, lock: Lock) -> None:
         self.file = file
         self.config = config
         self.path = path
+        self.partial = partial_path(path)
+        self.lock = lock
         self.block_size = int(file.attrs["block_size"])
         # handles looked up once: h5py resolves a path on every f["..."]
         self._trajectories = [file[name] for name in TRAJECTORIES]
         self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
         self._done = file["progress/block_done"]
+        self._crc = file["progress/block_crc32"]
 
     @classmethod
     def create(
         cls, path: str | Path, config: Config, parameters: np.ndarray, *, force: bool = False
     ) -> HDF5Store:
-        """Create the file at ``path`` for ``config`` with the parameter matrix ``parameters``.
+        """Start the run of ``config`` (parameter matrix ``parameters``) into ``path``.
 
         Raises
         ------
         StoreError
-            The file exists (and ``force`` is false) or cannot be created.
+            The output (or an interrupted run of it) exists and ``force`` is false, another run
+            is writing it, the disk is too small, or the file cannot be created.
         """
         path = Path(path)
-        check_writable(path, force=force)
+        partial = partial_path(path)
+        preflight(path, config, force=force)
+        lock = Lock.acquire(path)
+        staging = path.with_name(path.name + CREATING)
         try:
-            file = h5py.File(path, "w")
-        except OSError as exc:
-            raise StoreError(f"cannot create {str(path)!r}: {exc}") from None
-        try:
-            _layout(file, config, parameters)
-            file.flush()
+            if force:
+                path.unlink(missing_ok=True)
+                partial.unlink(missing_ok=True)
+            check_space(path, estimated_bytes(config))
+            try:
+                with h5py.File(staging, "w") as file:
+                    _layout(file, config, parameters)
+                os.replace(staging, partial)
+                file = _open_for_writing(partial)
+            except OSError as exc:
+                raise StoreError(f"cannot create {str(partial)!r}: {exc}") from None
         except BaseException:
-            file.close()
-            path.unlink(missing_ok=True)
+            staging.unlink(missing_ok=True)
+            lock.release()
             raise
-        return cls(file, config, path)
+        return cls(file, config, path, lock)
+
+    @classmethod
+    def resume(cls, path: str | Path, config: Config, parameters: np.ndarray) -> HDF5Store:
+        """Reopen the interrupted run of ``config`` in ``OUT.h5.partial`` to finish it.
+
+        ``parameters`` (the matrix sampled again from the seed) must equal the stored one.
+
+        Raises
+        ------
+        StoreError
+            The partial file is damaged, or holds a different run (the message says what
+            differs), or another run is writing it.
+        """
+        path = Path(path)
+        partial = partial_path(path)
+        lock = Lock.acquire(path)
+        try:
+            try:
+                file = _open_for_writing(partial)
+            except OSError as exc:
+                raise StoreError(
+                    f"{str(partial)!r} cannot be resumed: it is damaged ({exc}); start over "
+                    "with --force"
+                ) from None
+            try:
+                check_same_run(file, config, partial)
+                for j, name in enumerate(PARAMETER_NAMES):
+                    if not np.array_equal(file["parameters"][name][:], parameters[:, j]):
+                        raise StoreError(
+                            f"{str(partial)!r} holds a different run: its parameters.{name} "
+                            "differ from those sampled now (a changed parameter table?)"
+                        )
+                store = cls(file, config, path, lock)
+                store._verify()
+            except BaseException:
+                file.close()
+                raise
+        except BaseException:
+            lock.release()
+            raise
+        return store
+
+    def _verify(self) -> None:
+        """Forget every recorded block whose data no longer match its CRC32."""
+        n = self.config.n_samples
+        for i in sorted(self.done_blocks()):
+            rows = block_slice(i, n, self.block_size)
+            try:
+                arrays = [ds[rows] for ds in self._trajectories + self._summary]
+            except OSError as exc:
+                raise StoreError(
+                    f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable ({exc}); "
+                    "start over with --force"
+                ) from None
+            if block_crc32(*arrays) != int(self._crc[i]):
+                self._done[i] = 0
+        self.file.flush()
 
     def write_block(
         self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
     ) -> None:
         rows = block_slice(i, self.config.n_samples, self.block_size)
-        for ds, data in zip(self._trajectories, (bit_speed, torque_on_bit), strict=True):
-            ds[rows] = data
-        for j, ds in enumerate(self._summary):
-            ds[rows] = summary[:, j]
-        self.file.flush()  # the block's data first, then its done record
-        self._done[i] = 1
-        self.file.flush()
+        arrays = [bit_speed, torque_on_bit, *summary_columns(summary)]
+        try:
+            for ds, data in zip(self._trajectories + self._summary, arrays, strict=True):
+                ds[rows] = data
+            self.file.flush()  # the block's data first, then its record
+            self._crc[i] = block_crc32(*arrays)
+            self._done[i] = 1
+            self.file.flush()
+        except (OSError, RuntimeError) as exc:  # h5py raises RuntimeError for a failed flush
+            raise StoreError(
+                f"cannot write samples {rows.start}-{rows.stop - 1} to {str(self.partial)!r}: "
+                f"{_reason(exc)}; the {self.samples_done()} samples written before are kept: "
+                "free space and continue with --resume"
+            ) from None
 
     def done_blocks(self) -> set[int]:
         return set(np.flatnonzero(self._done[:]).tolist())
 
+    def samples_done(self) -> int:
+        return samples_in(self.done_blocks(), self.config.n_samples, self.block_size)
+
     def finalize(self) -> None:
-        if bool(np.all(self._done[:])):
-            self.file.attrs["complete"] = 1
+        """Mark the file complete and give it the output's name (once every block is done)."""
+        if len(self.done_blocks()) < n_blocks(self.config.n_samples, self.block_size):
+            return
+        self.file.attrs["complete"] = 1
         self.file.flush()
+        self.file.close()
+        os.replace(self.partial, self.path)
 
     def close(self) -> None:
-        self.file.close()
+        """Close the file (resumable if not complete) and release the lock."""
+        self._trajectories, self._summary = [], []
+        try:
+            if self.file.id.valid:
+                self.file.close()
+        except (OSError, RuntimeError):
+            pass  # e.g. a full disk refusing the last flush; the recorded blocks stay valid
+        finally:
+            self.lock.release()
 
     def result(self) -> Result:
         """The written file, opened again for reading (call after :meth:`close`)."""
-        return open_result(self.path)
+        return open_result(self.path if self.path.exists() else self.partial)
+
+
+def _open_for_writing(path: Path) -> h5py.File:
+    """Open a partial file to write blocks: without HDF5's raw-chunk cache (every block covers
+    whole chunks), so that a failed write fails at once and leaves nothing unwritten behind."""
+    return h5py.File(path, "r+", rdcc_nbytes=0)
+
+
+def _reason(exc: BaseException) -> str:
+    """The OS's words for an HDF5 write failure (its messages run over several lines)."""
+    text = str(exc)
+    for marker in ("error message = '", "errno = "):
+        if marker in text:
+            tail = text.split(marker, 1)[1]
+            return tail.split("'", 1)[0] if marker.endswith("'") else f"errno {tail.split(',')[0]}"
+    return " ".join(text.split())
+
+
+def block_crc32(*arrays: np.ndarray) -> int:
+    """CRC32 of a block's arrays as stored (bit speed, torque on bit, summary columns)."""
+    crc = 0
+    for a in arrays:
+        crc = zlib.crc32(np.ascontiguousarray(a), crc)
+    return crc
+
+
+def summary_columns(summary: np.ndarray) -> list[np.ndarray]:
+    """The kernel's summary matrix as stored: one array per column, in its dtype (a flag or
+    count of a non-finite sample, NaN in the kernel's float matrix, is stored as 0)."""
+    columns = []
+    for j, name in enumerate(SUMMARY_NAMES):
+        dtype = SUMMARY_META[name][0]
+        column = summary[:, j]
+        if name in _INTEGER:
+            column = np.where(np.isnan(column), 0.0, column)
+        columns.append(column.astype(dtype))
+    return columns
+
+
+def samples_in(blocks: set[int], n_samples: int, block_size: int) -> int:
+    return sum(
+        block_slice(i, n_samples, block_size).stop - block_slice(i, n_samples, block_size).start
+        for i in blocks
+    )
+
+
+def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
+    """Refuse to continue a file that holds another run, saying what differs."""
+    differences = []
+    stored = str(file.attrs.get("config", ""))
+    try:
+        old = flatten(tomllib.loads(stored))
+    except tomllib.TOMLDecodeError:
+        old = {}
+    new = flatten(config.to_dict())
+    for key in sorted(set(old) | set(new)):
+        if old.get(key) != new.get(key):
+            differences.append(f"{key} is {old.get(key)!r} in the file, {new.get(key)!r} now")
+    version = str(file.attrs.get("drillmc_version", "?"))
+    if version != __version__:
+        differences.append(f"written by drillmc {version}, this is {__version__}")
+    if int(file.attrs.get("n_times", -1)) != config.n_times:
+        differences.append("the number of output times differs")
+    if differences:
+        shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
+        raise StoreError(f"{str(where)!r} holds a different run: {shown}")
+
+
+def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested configuration as ``{"section.key": value}``."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not (prefix.startswith("parameters") and "distribution"
+                                            in value):  # fmt: skip
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def preflight(path: Path, config: Config, *, force: bool) -> None:
+    """Every check a new run of ``config`` into ``path`` can fail, before any work is done."""
+    check_writable(path, force=force)
+    partial = partial_path(path)
+    if partial.exists() and not force:
+        raise StoreError(
+            f"an interrupted run of {str(path)!r} is in {str(partial)!r}; continue it with "
+            "--resume, or start over with --force"
+        )
+    check_space(path, estimated_bytes(config) - (partial.stat().st_size if force and
+                                                 partial.exists() else 0))  # fmt: skip
+
+
+def check_space(path: Path, needed: int) -> None:
+    """Refuse a run whose file would not fit the free disk space."""
+    parent = path.parent if str(path.parent) else Path(".")
+    free = shutil.disk_usage(parent).free
+    if needed > free:
+        raise StoreError(
+            f"the output needs about {needed / 1e9:.3g} GB and {str(parent)!r} has "
+            f"{free / 1e9:.3g} GB free; free space, or run fewer samples, times or float32"
+        )
 
 
 def check_writable(path: Path, *, force: bool) -> None:
@@ -270,11 +486,19 @@ def _layout(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     sample.make_scale("sample")
 
     chunks = (min(block, n), min(config.chunk_times, n_times))
-    compression = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    if config.compression == "gzip":
+        # compressed chunks are placed as they are written (their size is not known before)
+        storage = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    else:
+        # every chunk at its final place now (the file stays sparse until written): writing
+        # samples later changes no metadata, so a kill mid-run cannot corrupt the file
+        dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+        dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+        storage = {"dcpl": dcpl, "fill_time": "never"}
     for name, (units, long_name) in TRAJECTORIES.items():
         ds = f.create_dataset(
             name, shape=(n, n_times), dtype=config.dtype, chunks=chunks, fillvalue=np.nan,
-            **(compression if config.compression == "gzip" else {}),
+            **storage,
         )  # fmt: skip
         _describe(ds, units, long_name)
         ds.dims[0].attach_scale(sample)
@@ -289,13 +513,15 @@ def _layout(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     group = f.create_group("summary")
     for name, (dtype, units, long_name) in SUMMARY_META.items():
         fill = 0 if name in _INTEGER else np.nan
-        ds = group.create_dataset(name, shape=(n,), dtype=dtype, fillvalue=fill)
+        ds = group.create_dataset(name, data=np.full(n, fill, dtype), fillvalue=fill)
         _describe(ds, units, long_name)
         ds.dims[0].attach_scale(sample)
 
     group = f.create_group("progress")
-    ds = group.create_dataset("block_done", shape=(n_blocks(n, block),), dtype="int8")
+    ds = group.create_dataset("block_done", data=np.zeros(n_blocks(n, block), "int8"))
     _describe(ds, "1", f"1 once samples [i*{block}, (i+1)*{block}) are written")
+    ds = group.create_dataset("block_crc32", data=np.zeros(n_blocks(n, block), "uint32"))
+    _describe(ds, "1", "CRC32 of the block's trajectories and summaries as stored")
 
 
 def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
@@ -315,7 +541,10 @@ def open_result(path: str | Path) -> Result:
     if not path.exists():
         raise StoreError(f"{str(path)!r} does not exist")
     try:
-        f = h5py.File(path, "r")
+        # without HDF5's file lock, so that a run being written (OUT.h5.partial) can be
+        # inspected; its layout never changes after creation, and drillmc's own lock keeps
+        # writers apart
+        f = h5py.File(path, "r", locking=False)
     except OSError as exc:
         raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({exc})") from None
     try:
@@ -426,3 +655,70 @@ def read_group(path: str | Path, name: str) -> tuple[dict[str, np.ndarray], dict
                 value = np.array([v.decode() if isinstance(v, bytes) else v for v in value])
             data[key] = value
         return data, dict(group.attrs)
+
+
+@dataclass(frozen=True)
+class OutputState:
+    """What is at an output path: the file found, how far its run got, and its layout."""
+
+    file: Path
+    complete: bool
+    samples_done: int
+    n_samples: int
+    n_times: int
+    block_size: int
+    blocks_left: int
+    dtype: str
+    chunks: tuple[int, ...] | None
+    compression: str | None
+    config_text: str
+    post: bool
+    writer: dict | None
+
+    @property
+    def resume_action(self) -> str:
+        """What ``drillmc run ... --resume`` would do with it."""
+        if self.complete:
+            return "nothing: the run is complete"
+        if self.writer is not None:
+            return f"refuse: drillmc process {self.writer['pid']} is writing it"
+        left = self.n_samples - self.samples_done
+        return (
+            f"compute the remaining {left} samples ({self.blocks_left} blocks of "
+            f"{self.block_size}), keeping the {self.samples_done} already written and verified"
+        )
+
+
+def output_state(path: str | Path) -> OutputState:
+    """Describe the output ``path``: the complete file, or else the interrupted ``.partial``.
+
+    Raises
+    ------
+    StoreError
+        Neither exists, or the file is not a readable drillmc result.
+    """
+    path = Path(path)
+    target = path
+    if not path.exists() and not path.name.endswith(PARTIAL) and partial_path(path).exists():
+        target = partial_path(path)
+    output = Path(str(target)[: -len(PARTIAL)]) if target.name.endswith(PARTIAL) else target
+    with open_result(target) as result:
+        f = result._file  # noqa: SLF001  (its layout, beyond what Result exposes)
+        done = f["progress/block_done"][:] if "progress/block_done" in f else np.ones(1)
+        block = int(f.attrs.get("block_size", result.n_samples))
+        ds = f["bit_speed"]
+        return OutputState(
+            file=target,
+            complete=result.complete,
+            samples_done=samples_in(set(np.flatnonzero(done).tolist()), result.n_samples, block),
+            n_samples=result.n_samples,
+            n_times=len(result.time),
+            block_size=block,
+            blocks_left=int((done == 0).sum()),
+            dtype=str(ds.dtype),
+            chunks=ds.chunks,
+            compression=ds.compression,
+            config_text=result.config_text,
+            post="post" in f,
+            writer=None if result.complete else holder(output),
+        )
