@@ -521,27 +521,27 @@ def _validate(
     chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"], MAX_CHUNK)
     chunk_times = _positive_int("output.chunk_times", out["chunk_times"], MAX_CHUNK)
 
-    if not _is_multiple(output_dt, dt):
-        raise ConfigError(
-            "simulation.output_dt",
-            f"{output_dt} s is not a whole multiple of simulation.dt = {dt} s",
-        )
-    if not _is_multiple(t_end, output_dt):
-        raise ConfigError(
-            "simulation.t_end",
-            f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
-        )
     if output_dt / dt > MAX_STEPS_PER_OUTPUT:
         raise ConfigError(
             "simulation.dt",
             f"{dt} s makes {output_dt / dt:.3g} steps per output interval; at most "
             f"{MAX_STEPS_PER_OUTPUT:,} are allowed (raise simulation.dt or lower output_dt)",
         )
-    if t_end / output_dt >= MAX_TIMES:
+    if not _is_multiple(output_dt, dt):
         raise ConfigError(
             "simulation.output_dt",
-            f"{output_dt} s makes {t_end / output_dt:.3g} output times; at most {MAX_TIMES:,} "
+            f"{output_dt} s is not a whole multiple of simulation.dt = {dt} s",
+        )
+    if t_end / output_dt >= MAX_TIMES:
+        raise ConfigError(
+            "simulation.t_end",
+            f"{t_end} s makes {t_end / output_dt:.3g} output times; at most {MAX_TIMES:,} "
             "are allowed",
+        )
+    if not _is_multiple(t_end, output_dt):
+        raise ConfigError(
+            "simulation.t_end",
+            f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
         )
 
     if tables:
