@@ -210,3 +210,44 @@ def test_never_breaking_away_is_finite(tmp_path):
         assert np.all(r.summary["t_breakaway"] == 5.0)
         assert np.all(r.summary["stuck_fraction"] == 1.0)
         assert np.all(r.summary["severity_after"] == 0.0)
+
+
+sections = st.dictionaries(
+    st.sampled_from([*DEFAULTS, "junk"]),
+    st.one_of(
+        st.dictionaries(
+            st.sampled_from([*(k for t in DEFAULTS.values() for k in t), "junk"]),
+            values, max_size=4,
+        ),
+        scalars,
+    ),
+    max_size=3,
+)  # fmt: skip
+
+
+def _toml_file(raw: dict) -> str:
+    lines = []
+    for section, table in raw.items():
+        if not isinstance(table, dict):
+            lines.insert(0, f"{section} = {_toml(table)}")
+            continue
+        lines.append(f"[{section}]")
+        for key, value in table.items():
+            if f"{section}.{key}" in TIMING:
+                value = 1.0 if key == "t_end" else value
+                if key in ("dt", "output_dt") and isinstance(value, int | float) and value < 1e-3:
+                    value = 0.005  # a valid tiny step would make a long run, not a bug
+            lines.append(f"{key} = {_toml(value)}")
+    return "\n".join(lines) + "\n"
+
+
+@FUZZ
+@given(raw=sections)
+def test_fuzzed_configuration_files(raw, tmp_path_factory, capsys):
+    tmp = tmp_path_factory.mktemp("toml")
+    config = tmp / "c.toml"
+    config.write_text(_toml_file(raw))
+    out = tmp / "out.h5"
+    code = main(["run", str(config), "-o", str(out), "--quiet", "--samples", "2",
+                 "--set", "simulation.t_end=1.0"])  # fmt: skip
+    _check(code, capsys.readouterr().err, out)

@@ -60,37 +60,48 @@ def uninterrupted(tmp_path_factory) -> Path:
     return out
 
 
+def _blocks_done(out: Path) -> int:
+    """Blocks the partial file of ``out`` records as written (0 if there is none yet)."""
+    try:
+        with h5py.File(partial_path(out), "r", locking=False) as f:
+            return int(f["progress/block_done"][:].sum())
+    except (OSError, KeyError):
+        return 0
+
+
 def _wait_for_blocks(out: Path, n: int, timeout: float = 60.0) -> None:
     """Until the partial file records at least ``n`` written blocks."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            with h5py.File(partial_path(out), "r", locking=False) as f:
-                if f["progress/block_done"][:].sum() >= n:
-                    return
-        except (OSError, KeyError):
-            pass
+    while _blocks_done(out) < n:
+        if time.monotonic() > deadline:
+            raise AssertionError("the run wrote no block in time")
         time.sleep(0.05)
-    raise AssertionError("the run wrote no block in time")
 
 
-def test_sigkill_at_ten_random_moments_then_resume(uninterrupted, tmp_path):
+KILL_RUN = ["--samples", "4000", "--set", "output.chunk_samples=64", "--quiet"]
+
+
+def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
+    # 4000 samples of the paper's 100 s in 63 blocks: about 1 s of work after 0.7 s of start-up
+    reference = tmp_path / "reference.h5"
+    subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(reference), *KILL_RUN], check=True)
     out = tmp_path / "killed.h5"
     rng = random.Random(20171203)
-    kills = 0
-    while kills < 10:
-        proc = subprocess.Popen(_cli(out, "--resume"))
-        time.sleep(rng.uniform(0.05, 1.6))  # start-up, layout, any block or the finish
-        if proc.poll() is not None:
-            break  # it finished before the kill: the remaining kills are moot
+    progress = []
+    for _ in range(10):
+        proc = subprocess.Popen([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN,
+                                 "--resume"])  # fmt: skip
+        time.sleep(rng.uniform(0.1, 1.2))  # start-up, layout, any block
+        assert proc.poll() is None, "the run finished before its kill"
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        kills += 1
-    assert kills >= 5
-    subprocess.run(_cli(out, "--resume"), check=True)
+        progress.append(_blocks_done(out))
+    assert progress[-1] > 0 and progress[-1] < 63  # killed mid-run, with work saved
+    subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN, "--resume"],
+                   check=True)  # fmt: skip
     assert out.exists() and not partial_path(out).exists()
     assert not out.with_name(out.name + ".lock").exists()
-    _assert_same_file(out, uninterrupted)
+    _assert_same_file(out, reference)
 
 
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
