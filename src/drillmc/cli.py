@@ -85,6 +85,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
     run.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
+    run.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the blocks on a Dask cluster: a scheduler address (tcp://host:8786), or "
+        "local[:N] for a local cluster of N worker processes (needs drillmc[dask])",
+    )
     run.set_defaults(func=_run)
 
     info = commands.add_parser(
@@ -175,6 +181,7 @@ def _run(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=False if args.quiet else None,
                 threads=args.threads,
+                scheduler=args.scheduler,
             )
     except KeyboardInterrupt as exc:
         return _interrupted(exc, args.output)

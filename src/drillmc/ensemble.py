@@ -44,6 +44,7 @@ def run(
     resume: bool = False,
     progress: bool | None = None,
     threads: int | None = None,
+    scheduler: str | None = None,
 ) -> Result:
     """Run the ensemble ``config`` describes.
 
@@ -62,6 +63,9 @@ def run(
         Show a progress bar on stderr; by default only when stderr is a terminal.
     threads
         Numba threads for the kernel; by default numba's (``NUMBA_NUM_THREADS``, else all cores).
+    scheduler
+        Run the blocks on a Dask cluster: a scheduler's address, or ``local[:N]`` for a
+        ``LocalCluster`` of N worker processes (:mod:`drillmc.cluster`). The file is the same.
 
     Returns
     -------
@@ -79,6 +83,15 @@ def run(
         import numba  # noqa: PLC0415  (only to set the thread count)
 
         numba.set_num_threads(threads)
+    if scheduler is None:
+        return _run(config, path, force, resume, progress, None)
+    from . import cluster  # noqa: PLC0415  (Dask only when asked for)
+
+    with cluster.connect(scheduler) as connection:  # before any file is made
+        return _run(config, path, force, resume, progress, connection)
+
+
+def _run(config, path, force, resume, progress, connection) -> Result:
     if path is None:
         P = parameter_matrix(config)
         store: HDF5Store | MemoryStore = MemoryStore(config, P)
@@ -95,7 +108,12 @@ def run(
             P = parameter_matrix(config)
             store = HDF5Store.create(path, config, P, force=force)
     try:
-        _compute(config, P, store, progress)
+        if connection is None:
+            _compute(config, P, store, progress)
+        else:
+            from . import cluster  # noqa: PLC0415
+
+            cluster.compute(config, P, store, progress, *connection)
         store.finalize()
     finally:
         store.close()

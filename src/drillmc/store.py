@@ -139,7 +139,9 @@ class MemoryStore:
         return set(np.flatnonzero(self.done).tolist())
 
     def finalize(self) -> None:
-        self.complete = bool(self.done.all())
+        if not self.done.all():
+            raise RuntimeError(f"{int((~self.done).sum())} blocks were never computed")
+        self.complete = True
 
     def close(self) -> None:
         pass
@@ -327,9 +329,16 @@ class HDF5Store:
         return samples_in(self.done_blocks(), self.config.n_samples, self.block_size)
 
     def finalize(self) -> None:
-        """Mark the file complete and give it the output's name (once every block is done)."""
-        if len(self.done_blocks()) < n_blocks(self.config.n_samples, self.block_size):
-            return
+        """Mark the file complete and give it the output's name.
+
+        Raises
+        ------
+        RuntimeError
+            A block is missing (a bug: a run computes every block before it finalizes).
+        """
+        missing = n_blocks(self.config.n_samples, self.block_size) - len(self.done_blocks())
+        if missing:
+            raise RuntimeError(f"{missing} blocks of {self.partial} were never written")
         self.file.attrs["complete"] = 1
         self.file.flush()
         self.file.close()

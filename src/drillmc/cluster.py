@@ -1,0 +1,141 @@
+"""Running the blocks on a Dask cluster (``drillmc run ... --scheduler ADDRESS``).
+
+The same blocks as a local run (one row of HDF5 chunks each): each task gets its slice of the
+parameter matrix, built once from the seed on the client, so a result depends neither on the
+number nor on the speed of the workers. Tasks have an explicit key per block and run and are
+retried when they fail or their worker is lost. The client is the one writer: it writes blocks
+into the store as they complete, in any order, recording each, so ``--resume`` works the same
+way. At most a few blocks per worker are in flight, which bounds the client's memory.
+
+Imported only when a scheduler is asked for: without it nothing about Dask is imported.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+from tqdm import tqdm
+
+from .config import Config
+from .errors import ConfigError, DrillmcError
+from .kernel import integrate
+from .store import HDF5Store, MemoryStore, block_slice, n_blocks, samples_in
+
+#: How long to wait for a scheduler to answer [s].
+CONNECT_TIMEOUT = 10
+#: Blocks in flight per worker.
+BLOCKS_PER_WORKER = 2
+#: Attempts of a block whose task fails (a lost worker is rescheduled by Dask itself).
+RETRIES = 2
+
+
+def run_block(config: Config, rows: np.ndarray, threads: int | None) -> tuple[np.ndarray, ...]:
+    """The task: one block of samples through the kernel, on a worker."""
+    if threads is not None:
+        import numba  # noqa: PLC0415
+
+        numba.set_num_threads(threads)
+    return integrate(config, rows)
+
+
+@contextmanager
+def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
+    """A Dask client for ``scheduler``: an address, or ``local[:N]`` for a ``LocalCluster``.
+
+    Yields
+    ------
+    (client, threads)
+        ``threads`` is the numba thread count for each task (``None``: the worker's default).
+
+    Raises
+    ------
+    ConfigError
+        Dask is not installed, ``local:N`` is malformed, or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client, LocalCluster  # noqa: PLC0415
+    except ImportError:
+        raise ConfigError("--scheduler", "needs Dask: pip install 'drillmc[dask]'") from None
+    if scheduler == "local" or scheduler.startswith("local:"):
+        count = scheduler.partition(":")[2] or str(os.cpu_count() or 1)
+        if not count.isdigit() or int(count) < 1:
+            raise ConfigError("--scheduler", f"{scheduler!r}: use local or local:N, N >= 1")
+        workers = int(count)
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        with (
+            LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            ) as cluster,  # fmt: skip
+            Client(cluster) as client,
+        ):
+            yield client, threads
+        return
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConfigError(
+            "--scheduler",
+            f"cannot reach the Dask scheduler at {scheduler!r} within {CONNECT_TIMEOUT} s "
+            f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})",
+        ) from None
+    with client:
+        yield client, None
+
+
+def compute(
+    config: Config,
+    P: np.ndarray,
+    store: HDF5Store | MemoryStore,
+    progress: bool | None,
+    client,
+    threads: int | None,
+) -> None:
+    """Every block the store lacks, on the cluster; the client writes them as they come."""
+    from distributed import as_completed  # noqa: PLC0415
+
+    n, size = config.n_samples, store.block_size
+    done = store.done_blocks()
+    todo = [i for i in range(n_blocks(n, size)) if i not in done]
+    token = uuid.uuid4().hex[:12]
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    window = BLOCKS_PER_WORKER * workers + 1
+    config_future = client.scatter(config, broadcast=True)
+    show = sys.stderr.isatty() if progress is None else progress
+    pending: dict[object, int] = {}
+
+    def submit(i: int):
+        rows = block_slice(i, n, size)
+        future = client.submit(run_block, config_future, P[rows], threads,
+                               key=f"drillmc-block-{i}-{token}", retries=RETRIES)  # fmt: skip
+        pending[future] = i
+        return future
+
+    queue = iter(todo)
+    with tqdm(total=n, initial=samples_in(done, n, size), unit="sample", disable=not show,
+              desc="drillmc", smoothing=0.1) as bar:  # fmt: skip
+        stream = as_completed([submit(i) for i in itertools.islice(queue, window)])
+        try:
+            for future in stream:
+                i = pending.pop(future)
+                try:
+                    arrays = future.result()
+                except Exception as exc:  # noqa: BLE001  (any worker error, reported here)
+                    rows = block_slice(i, n, size)
+                    raise DrillmcError(
+                        f"block {i} (samples {rows.start}-{rows.stop - 1}) failed on the "
+                        f"cluster: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+                    ) from None
+                store.write_block(i, *arrays)
+                future.release()
+                bar.update(block_slice(i, n, size).stop - block_slice(i, n, size).start)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    stream.add(submit(nxt))
+        finally:
+            client.cancel(list(pending))

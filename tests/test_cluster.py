@@ -1,0 +1,143 @@
+"""The same run on a Dask cluster (LocalCluster, 2 worker processes), with identical results."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import drillmc
+from drillmc import cluster, ensemble
+from drillmc.cli import main
+from drillmc.store import HDF5Store, partial_path
+
+distributed = pytest.importorskip("distributed")
+
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
+ARGS = ["--samples", "640", "--set", "simulation.t_end=40.0", "--set", "output.chunk_samples=64",
+        "--quiet"]  # fmt: skip
+
+
+def _same(a: Path, b: Path) -> None:
+    with h5py.File(a, "r") as x, h5py.File(b, "r") as y:
+        names = []
+        x.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+        for name in names:
+            assert np.array_equal(x[name][()], y[name][()], equal_nan=True), name
+        assert x.attrs["config"] == y.attrs["config"] and y.attrs["complete"] == 1
+
+
+@pytest.fixture(scope="module")
+def plain(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("plain") / "plain.h5"
+    assert main(["run", str(PAPER), "-o", str(out), *ARGS]) == 0
+    return out
+
+
+def test_local_cluster_gives_the_plain_file_bit_for_bit(plain, tmp_path):
+    out = tmp_path / "cluster.h5"
+    assert main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler", "local:2"]) == 0
+    _same(plain, out)
+
+
+def test_a_worker_killed_mid_run(tmp_path, monkeypatch):
+    config = drillmc.load_config(PAPER, samples=6400, overrides=["output.chunk_samples=64"])
+    reference = tmp_path / "reference.h5"
+    ensemble.run(config, reference).close()
+    out = tmp_path / "killed.h5"
+    written = {"blocks": 0}
+    started = threading.Event()
+    real = HDF5Store.write_block
+
+    def counting(self, i, *arrays):
+        real(self, i, *arrays)
+        written["blocks"] += 1
+        if written["blocks"] == 3:
+            started.set()
+
+    monkeypatch.setattr(HDF5Store, "write_block", counting)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as local,  # fmt: skip
+        distributed.Client(local) as client,
+    ):
+        pids = client.run(os.getpid)
+        errors: list[BaseException] = []
+
+        def work() -> None:
+            try:
+                ensemble.run(config, out, scheduler=local.scheduler_address).close()
+            except BaseException as exc:  # noqa: BLE001
+                errors.append(exc)
+
+        runner = threading.Thread(target=work)
+        runner.start()
+        assert started.wait(timeout=120)
+        os.kill(next(iter(pids.values())), signal.SIGKILL)  # one worker dies mid-run
+        killed_at = written["blocks"]
+        runner.join(timeout=300)
+    assert not errors, errors
+    assert killed_at < 100 - 10  # it died with most of the run still to do
+    assert written["blocks"] == 100
+    _same(reference, out)
+
+
+def _some_blocks(out: Path) -> bool:
+    try:
+        with h5py.File(partial_path(out), "r", locking=False) as f:
+            return f["progress/block_done"][:].sum() >= 2
+    except (OSError, KeyError):
+        return False
+
+
+def test_unreachable_scheduler(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 2)
+    out = tmp_path / "nowhere.h5"
+    start = time.monotonic()
+    code = main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler", "tcp://127.0.0.1:1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot reach the Dask scheduler" in err and "--scheduler" in err
+    assert len(err.strip().splitlines()) == 1
+    assert time.monotonic() - start < 30
+    assert not out.exists() and not partial_path(out).exists()
+
+
+@pytest.mark.parametrize("bad", ["local:0", "local:two"])
+def test_bad_local_cluster_size(bad, tmp_path, capsys):
+    assert main(["run", str(PAPER), "-o", str(tmp_path / "x.h5"), *ARGS, "--scheduler", bad]) == 2
+    assert "local:N" in capsys.readouterr().err
+
+
+def test_resume_on_a_cluster(plain, tmp_path):
+    # an interrupted plain run, finished on the cluster: the same file
+    out = tmp_path / "resumed.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
+                             *ARGS])  # fmt: skip
+    while proc.poll() is None and not _some_blocks(out):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert main(["run", str(PAPER), "-o", str(out), *ARGS, "--resume",
+                 "--scheduler", "local:2"]) == 0  # fmt: skip
+    _same(plain, out)
+
+
+def test_dask_is_not_imported_without_the_flag(tmp_path):
+    out = tmp_path / "plain.h5"
+    code = (
+        "import sys; from drillmc.cli import main; "
+        f"main(['run', {str(PAPER)!r}, '-o', {str(out)!r}, '--samples', '2', '--quiet', "
+        "'--set', 'simulation.t_end=1.0']); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "[]"
