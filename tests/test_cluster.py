@@ -17,7 +17,7 @@ import pytest
 import drillmc
 from drillmc import cluster, ensemble
 from drillmc.cli import main
-from drillmc.store import HDF5Store, partial_path
+from drillmc.store import HDF5Store, MemoryStore, partial_path
 
 distributed = pytest.importorskip("distributed")
 
@@ -141,3 +141,14 @@ def test_dask_is_not_imported_without_the_flag(tmp_path):
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+def test_a_worker_error_names_the_block_and_samples():
+    config = drillmc.load_config(
+        PAPER, samples=200, overrides=["simulation.t_end=2.0", "output.chunk_samples=64"]
+    )
+    P = drillmc.parameter_matrix(config)[:, :5]  # malformed: the kernel fails on the worker
+    store = MemoryStore(config, drillmc.parameter_matrix(config))
+    with cluster.connect("local:2") as (client, threads):
+        with pytest.raises(drillmc.DrillmcError, match=r"block \d \(samples \d+-\d+\) failed"):
+            cluster.compute(config, P, store, False, client, threads)

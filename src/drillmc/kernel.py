@@ -122,6 +122,8 @@ def integrate(
         ``(n, n_times)`` [rad/s] and [N m]; ``(n, len(SUMMARY_NAMES))`` float64.
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != T2 + 1:
+        raise ValueError(f"P must be (n, {T2 + 1}) parameter rows, got shape {P.shape}")
     n = P.shape[0]
     if out is None:
         bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
