@@ -216,47 +216,16 @@ def test_real_disk_full(small_disk, capsys):
     store = HDF5Store.create(out, config, drillmc.parameter_matrix(config))
     store.close()
     filler.write_bytes(b"\0" * (shutil.disk_usage(small_disk).free - 1_000_000))
-    code = main(
-        [
-            "run",
-            str(PAPER),
-            "-o",
-            str(out),
-            "--samples",
-            "96",
-            "--quiet",
-            "--resume",
-            "--set",
-            "simulation.t_end=60.0",
-            "--set",
-            "output.chunk_samples=16",
-        ]
-    )
+    args = ["run", str(PAPER), "-o", str(out), "--samples", "96", "--quiet", "--resume",
+            "--set", "simulation.t_end=60.0", "--set", "output.chunk_samples=16"]  # fmt: skip
+    code = main(args)
     err = capsys.readouterr().err
     assert code == 2 and "No space left" in err and "Traceback" not in err, err
     assert not out.exists() and partial_path(out).exists()
     with h5py.File(partial_path(out), "r") as f:
         assert f.attrs["complete"] == 0
     filler.unlink()
-    assert (
-        main(
-            [
-                "run",
-                str(PAPER),
-                "-o",
-                str(out),
-                "--samples",
-                "96",
-                "--quiet",
-                "--resume",
-                "--set",
-                "simulation.t_end=60.0",
-                "--set",
-                "output.chunk_samples=16",
-            ]
-        )
-        == 0
-    )
+    assert main(args) == 0
     assert drillmc.open_result(out).complete
 
 

@@ -22,7 +22,9 @@ from .errors import DrillmcError
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
     except DrillmcError as exc:
@@ -184,7 +186,7 @@ def _run(args: argparse.Namespace) -> int:
                 scheduler=args.scheduler,
             )
     except KeyboardInterrupt as exc:
-        return _interrupted(exc, args.output)
+        return _interrupted(exc, args.output, args.argv)
     result.close()
     elapsed = time.perf_counter() - start
     if not args.quiet:
@@ -278,12 +280,12 @@ def _signals_interrupt() -> Iterator[None]:
             signal.signal(sig, old)
 
 
-def _interrupted(exc: KeyboardInterrupt, output: Path) -> int:
+def _interrupted(exc: KeyboardInterrupt, output: Path, argv: list[str]) -> int:
     from .store import output_state  # noqa: PLC0415
 
     signum = getattr(exc, "signum", signal.SIGINT)
-    argv = [a for a in sys.argv[1:] if a not in ("--force", "--resume")]
-    again = "drillmc " + " ".join(shlex.quote(a) for a in argv) + " --resume"
+    kept = [a for a in argv if a not in ("--force", "--resume")]
+    again = "drillmc " + " ".join(shlex.quote(a) for a in kept) + " --resume"
     try:
         state = output_state(output)
         saved = f"{state.samples_done} of {state.n_samples} samples are saved in {state.file}"
