@@ -228,3 +228,14 @@ def test_paper_findings_with_2000_samples():
     width = {k: (a.torque_on_bit_quantiles[-1] - a.torque_on_bit_quantiles[0])[end].mean()
              for k, a in analyses.items()}  # fmt: skip
     assert width["linear"] < 1.5 < width["step"]
+
+
+def test_plot_reads_the_stored_analysis(small_file, monkeypatch):
+    assert main(["post", str(small_file), "--quiet"]) == 0
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("plot recomputed the analysis instead of reading /post")
+
+    monkeypatch.setattr(post, "analyse", refuse)
+    run = plots.Run.from_file(small_file)
+    assert run.analysis.n_valid == 40

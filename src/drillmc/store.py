@@ -650,7 +650,7 @@ def read_group(path: str | Path, name: str) -> tuple[dict[str, np.ndarray], dict
         The file is unreadable or has no such group.
     """
     try:
-        f = h5py.File(path, "r")
+        f = h5py.File(path, "r", locking=False)  # as open_result: the two may share the file
     except OSError as exc:
         raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({exc})") from None
     with f:
