@@ -123,17 +123,17 @@ def compute(
         try:
             for future in stream:
                 i = pending.pop(future)
+                rows = block_slice(i, n, size)
                 try:
                     arrays = future.result()
                 except Exception as exc:  # noqa: BLE001  (any worker error, reported here)
-                    rows = block_slice(i, n, size)
                     raise DrillmcError(
                         f"block {i} (samples {rows.start}-{rows.stop - 1}) failed on the "
                         f"cluster: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
                     ) from None
                 store.write_block(i, *arrays)
                 future.release()
-                bar.update(block_slice(i, n, size).stop - block_slice(i, n, size).start)
+                bar.update(rows.stop - rows.start)
                 nxt = next(queue, None)
                 if nxt is not None:
                     stream.add(submit(nxt))

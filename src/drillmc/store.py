@@ -398,10 +398,8 @@ def summary_columns(summary: np.ndarray) -> list[np.ndarray]:
 
 
 def samples_in(blocks: set[int], n_samples: int, block_size: int) -> int:
-    return sum(
-        block_slice(i, n_samples, block_size).stop - block_slice(i, n_samples, block_size).start
-        for i in blocks
-    )
+    """How many samples the blocks ``blocks`` hold."""
+    return sum(len(range(n_samples)[block_slice(i, n_samples, block_size)]) for i in blocks)
 
 
 def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
