@@ -4,7 +4,8 @@ drillmc's own RK4 slip equations (:mod:`drillmc.rk4`: the same acceleration and 
 the same vectorisable ``exp``) over the same samples at the same step, with no events, no
 branches, no output and the upper layer's torques throughout: samples are SIMD lanes and each RK4
 stage is computed across all lanes before the next. No correct kernel of this method can beat it
-by much; drillmc's kernel is measured against it per sample-step.
+by much; drillmc's kernel is measured against it per sample-step. It is compiled with the kernel's
+own numba options (fused multiply-adds included).
 """
 
 from __future__ import annotations
@@ -12,12 +13,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from drillmc._jit import OPTIONS
 from drillmc.rk4 import combine, slip_acceleration, stage2, stage3, stage4
 
 LANES = 64
 
 
-@njit(parallel=True, error_model="numpy", cache=True)
+@njit(parallel=True, **OPTIONS)
 def speed_of_light(P: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
     """Advance every row of ``P`` (drillmc's column order) ``n_steps`` RK4 steps in slip."""
     n = P.shape[0]

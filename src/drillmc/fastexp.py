@@ -4,7 +4,9 @@ Cody-Waite range reduction ``x = k*ln2 + r`` with ``|r| <= ln2/2``, a degree-13 
 for ``exp(r)`` (truncation error below 4e-18), and ``2**k`` assembled in the exponent bits. The
 rounding of ``x/ln2`` to the integer ``k`` uses the 1.5*2**52 shifter, so no float-to-integer
 conversion is needed (AVX2 has none for 64-bit integers). Accurate to 1 ulp over the clamped range
-``[-708, 709]``; it needs IEEE arithmetic (no ``fastmath``, which would fold the shifter away).
+``[-708, 709]``. It needs IEEE arithmetic (``fastmath`` would fold the shifter away). The
+reduction and the Horner steps are explicit fused multiply-adds (:func:`fma`): one rounding each,
+half the instructions, and the same value wherever the function is inlined.
 """
 
 from __future__ import annotations
@@ -51,25 +53,37 @@ def _bits_float(typingctx, x):
     return types.float64(types.int64), codegen
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a*b + c`` rounded once (``llvm.fma``: one instruction where the CPU has FMA)."""
+    if not (a == b == c == types.float64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
 @kernel_inline
 def exp(x: float) -> float:
     """``e**x`` to 1 ulp for ``x`` in [-708, 709] (clamped outside)."""
     x = min(max(x, -708.0), 709.0)
-    t = x * LOG2E + SHIFTER
+    t = fma(x, LOG2E, SHIFTER)
     k = t - SHIFTER
-    r = (x - k * LN2_HI) - k * LN2_LO
-    p = C12 + r * C13
-    p = C11 + r * p
-    p = C10 + r * p
-    p = C9 + r * p
-    p = C8 + r * p
-    p = C7 + r * p
-    p = C6 + r * p
-    p = C5 + r * p
-    p = C4 + r * p
-    p = C3 + r * p
-    p = C2 + r * p
-    p = C1 + r * p
-    p = C0 + r * p
+    r = fma(-k, LN2_LO, fma(-k, LN2_HI, x))
+    p = fma(r, C13, C12)
+    p = fma(r, p, C11)
+    p = fma(r, p, C10)
+    p = fma(r, p, C9)
+    p = fma(r, p, C8)
+    p = fma(r, p, C7)
+    p = fma(r, p, C6)
+    p = fma(r, p, C5)
+    p = fma(r, p, C4)
+    p = fma(r, p, C3)
+    p = fma(r, p, C2)
+    p = fma(r, p, C1)
+    p = fma(r, p, C0)
     two_k = _bits_float((_float_bits(t) - SHIFTER_BITS + 1023) << 52)
     return p * two_k
