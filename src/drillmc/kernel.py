@@ -213,6 +213,7 @@ def simulate_lanes(
         st[W_MIN_A, j] = math.inf
 
     t = 0.0
+    t_fresh = -math.inf  # the profile rows in ``work`` hold for steps ending by this time
     for kk in range(n_times):
         t_k = kk * output_dt
         if kk > 0:
@@ -220,6 +221,8 @@ def simulate_lanes(
                 t_target = t_k if ii == steps_per_output else (kk - 1) * output_dt + ii * dt
                 n_done = 0
                 if vector:
+                    if t_target > t_fresh:
+                        t_fresh = fast_profile(t, t_target, shape, par, work)
                     n_done = fast_steps(t, t_target, shape, par, st, work, refine_speed, done)
                 if n_done < nl:
                     for j in range(nl):
@@ -278,8 +281,8 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
 
     A lane in slip with ``|w| >= refine_speed`` and no breakpoint inside the step takes the RK4
     step (kept if ``w`` keeps its sign); a stuck lane released only after the step twists.
-    ``done[j]`` tells which lanes it advanced (the count is returned); the others are left as
-    they were.
+    The profile on the step is read from ``work`` (:func:`fast_profile`). ``done[j]`` tells
+    which lanes it advanced (the count is returned); the others are left as they were.
     """
     nl = st.shape[1]
     h = t_target - t
@@ -292,10 +295,6 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
         slips_fast = ~stuck & (abs(st[W, j]) >= refine_speed) & ~inside
         stays_stuck = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
         work[PATH, j] = FAST_SLIP if slips_fast else (FAST_STUCK if stays_stuck else SLOW)
-    for j in range(nl):
-        work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j] = profile_on(
-            t, t_target, shape, par, j
-        )
     for j in range(nl):
         m = constants(par, j)
         work[A1, j] = slip_acceleration(0.0, st[PHI, j], st[W, j], st[S, j], m, _prof(work, j))
@@ -323,6 +322,26 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
         done[j] = slipped | twisted
         n_done += slipped | twisted
     return n_done
+
+
+@kernel_function
+def fast_profile(t, t_target, shape, par, work):
+    """Every lane's profile on ``[t, t_target]`` into ``work``; returns until when it holds.
+
+    Off the ramps the profile is constant, and :func:`drillmc.profile.piece` gives the same value
+    and slope for every step up to the next breakpoint: the rows are recomputed only for a step
+    that ends past the earliest of the lanes' next breakpoints (every step while a lane is on a
+    ramp or its step holds a breakpoint).
+    """
+    fresh = math.inf
+    for j in range(work.shape[1]):
+        work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j] = profile_on(
+            t, t_target, shape, par, j
+        )
+        b0, b1 = par[B0, j], par[B1, j]
+        holds = b0 if t_target <= b0 else (math.inf if t >= b1 else t)
+        fresh = min(fresh, holds)
+    return fresh
 
 
 @kernel_inline
