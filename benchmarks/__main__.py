@@ -93,6 +93,9 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
             s = suite.speed_of_light_seconds(config, P, threads, size["repeat"])
             key[f"sol_{shape}_{threads}"] = add("speed of light (no events, no output)",
                                                 threads, s, n, None)  # fmt: skip
+        s = suite.run_seconds(config, 2, size["repeat"])
+        key[f"run_{shape}_2"] = add("drillmc.run in process (no start-up)", 2, s, n, err_drillmc,
+                                    "kernel and overlapped HDF5 write")  # fmt: skip
         with tempfile.TemporaryDirectory() as cache:
             cold = suite.cli_run(shape, n, 2, cache_dir=cache)  # compiles into an empty cache
             warm = suite.cli_run(shape, n, 2, cache_dir=cache)
@@ -172,6 +175,9 @@ def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, 
         r = key[f"kernel_{shape}_2"] / key[f"e2e_{shape}_2"] - 1
         out.append((f"end to end within 15 % of the kernel alone ({shape})",
                     f"+{100 * r:.0f} %", r <= 0.15))  # fmt: skip
+        r = key[f"kernel_{shape}_2"] / key[f"run_{shape}_2"] - 1
+        out.append((f"... in process, start-up excluded ({shape}; no goal)", f"+{100 * r:.0f} %",
+                    True))  # fmt: skip
         r = key[f"kernel_{shape}_2"] / key[f"kernel_{shape}_1"]
         out.append((f"1 -> 2 threads >= 1.8x, kernel ({shape})", f"{r:.2f}x", r >= 1.8))
         r = key[f"e2e_{shape}_2"] / key[f"e2e_{shape}_1"]

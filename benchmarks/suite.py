@@ -60,6 +60,19 @@ def kernel_seconds(config: drillmc.Config, P: np.ndarray, threads: int, repeat: 
     return best_of(run, repeat)
 
 
+def run_seconds(config: drillmc.Config, threads: int, repeat: int = 2) -> float:
+    """``drillmc.run`` to a complete HDF5 file inside this process: the kernel and the
+    overlapped write, without the command line's start-up (imports, cache load) [s]."""
+    numba.set_num_threads(threads)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run.h5"
+
+        def run() -> None:
+            drillmc.run(config, out, force=True, progress=False).close()
+
+        return best_of(run, repeat)
+
+
 def speed_of_light_seconds(
     config: drillmc.Config, P: np.ndarray, threads: int, repeat: int = 3
 ) -> float:

@@ -15,7 +15,7 @@ import pytest
 import drillmc
 from drillmc.cli import main
 from drillmc.config import PARAMETER_NAMES, PARAMETER_UNITS
-from drillmc.store import SUMMARY_META
+from drillmc.store import SUMMARY_META, HDF5Store
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 SMALL = ["--samples", "20", "--set", "simulation.t_end=8.0", "--quiet"]
@@ -166,3 +166,49 @@ def test_open_result_errors(tmp_path):
         f["x"] = 1
     with pytest.raises(drillmc.StoreError, match="not a drillmc result"):
         drillmc.open_result(other)
+
+
+def _raw_data(file: h5py.File) -> list[tuple[int, int]]:
+    """(offset, size) of every dataset's raw data in the file: its chunks, or its one block."""
+    regions = []
+
+    def visit(name, obj):
+        if not isinstance(obj, h5py.Dataset):
+            return
+        if obj.chunks is None:
+            regions.append((obj.id.get_offset(), obj.id.get_storage_size()))
+        else:
+            for k in range(obj.id.get_num_chunks()):
+                info = obj.id.get_chunk_info(k)
+                regions.append((info.byte_offset, info.size))
+
+    file.visititems(visit)
+    return regions
+
+
+def test_writing_blocks_changes_raw_data_only(tmp_path):
+    # After creation a run writes no HDF5 metadata, so a kill at any moment leaves a file that
+    # opens; whole chunks are written directly, edge chunks included (20 samples in blocks of
+    # 8, 801 output times in chunks of 300), and read back as the kernel computed them.
+    config = drillmc.load_config(PAPER, samples=20, overrides=[
+        "simulation.t_end=8.0", "output.chunk_samples=8", "output.chunk_times=300"])  # fmt: skip
+    P = drillmc.parameter_matrix(config)
+    w, T, S = drillmc.integrate(config, P)
+    path = tmp_path / "raw.h5"
+    store = HDF5Store.create(path, config, P)
+    before = np.frombuffer(store.partial.read_bytes(), np.uint8)
+    for i in range(3):
+        rows = slice(8 * i, min(20, 8 * i + 8))
+        store.write_block(i, w[rows], T[rows], S[rows])
+    after = np.frombuffer(store.partial.read_bytes(), np.uint8)
+    metadata = np.ones(after.size, bool)
+    for offset, size in _raw_data(store.file):
+        metadata[offset : offset + size] = False
+    assert after.size == before.size
+    assert np.array_equal(after[metadata], before[metadata])
+    assert not np.array_equal(after, before)
+    store.finalize()
+    store.close()
+    with drillmc.open_result(path) as r:
+        assert r.bit_speed.chunks == (8, 300)
+        assert np.array_equal(r.bit_speed[:], w) and np.array_equal(r.torque_on_bit[:], T)

@@ -210,6 +210,9 @@ class HDF5Store:
         self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
+        # uncompressed: whole chunks are written as they lie in the file (ChunkWriter)
+        first = self._trajectories[0]
+        self._chunks = None if first.compression else ChunkWriter(first.chunks, first.dtype)
 
     @classmethod
     def create(
@@ -307,12 +310,17 @@ class HDF5Store:
         self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
     ) -> None:
         rows = block_slice(i, self.config.n_samples, self.block_size)
-        arrays = [bit_speed, torque_on_bit, *summary_columns(summary)]
+        trajectories, columns = (bit_speed, torque_on_bit), summary_columns(summary)
         try:
-            for ds, data in zip(self._trajectories + self._summary, arrays, strict=True):
+            for ds, data in zip(self._trajectories, trajectories, strict=True):
+                if self._chunks is None:
+                    ds[rows] = data
+                else:
+                    self._chunks.write(ds, rows.start, data)
+            for ds, data in zip(self._summary, columns, strict=True):
                 ds[rows] = data
             self.file.flush()  # the block's data first, then its record
-            self._crc[i] = block_crc32(*arrays)
+            self._crc[i] = block_crc32(*trajectories, *columns)
             self._done[i] = 1
             self.file.flush()
         except (OSError, RuntimeError) as exc:  # h5py raises RuntimeError for a failed flush
@@ -358,6 +366,32 @@ class HDF5Store:
     def result(self) -> Result:
         """The written file, opened again for reading (call after :meth:`close`)."""
         return open_result(self.path if self.path.exists() else self.partial)
+
+
+class ChunkWriter:
+    """Writes a block of rows of an uncompressed chunked dataset one whole chunk at a time,
+    with HDF5's direct chunk write: the chunk's bytes go to its place in the file as they are.
+
+    Half the time of a hyperslab write, which gathers the chunk through HDF5's own buffers;
+    a chunk allocated at creation is overwritten in place, so no metadata changes. The rows and
+    columns of an edge chunk beyond the dataset are written as NaN (never read).
+    """
+
+    def __init__(self, chunks: tuple[int, int], dtype: np.dtype) -> None:
+        self.buffer = np.full(chunks, np.nan, dtype)
+
+    def write(self, ds: h5py.Dataset, row: int, data: np.ndarray) -> None:
+        """Write ``data`` (``(rows, n_times)``) at rows ``row..`` (a multiple of the chunk's
+        rows; ``data`` at most one chunk high)."""
+        buf = self.buffer
+        n_rows, n_times = data.shape
+        width = buf.shape[1]
+        for t0 in range(0, n_times, width):
+            cols = min(width, n_times - t0)
+            buf[:n_rows, :cols] = data[:, t0 : t0 + cols]
+            buf[n_rows:] = np.nan
+            buf[:, cols:] = np.nan
+            ds.id.write_direct_chunk((row, t0), buf)
 
 
 def _open_for_writing(path: Path) -> h5py.File:
