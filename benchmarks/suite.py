@@ -25,6 +25,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import drillmc  # noqa: E402
+from drillmc import kernel  # noqa: E402
 from drillmc.config import PARAMETER_NAMES  # noqa: E402
 from kernels import naive, reference  # noqa: E402
 
@@ -48,14 +49,21 @@ def best_of(fn: Callable[[], object], repeat: int) -> float:
 
 
 def kernel_seconds(config: drillmc.Config, P: np.ndarray, threads: int, repeat: int = 3) -> float:
-    """drillmc's kernel alone, in memory, block by block as a run does it [s]."""
+    """drillmc's kernel alone, in memory, as a run drives it: block by block, each window by
+    window of ``chunk_times`` output times into one reused pair of buffers [s]."""
     numba.set_num_threads(threads)
-    block = config.chunk_samples
+    block, width, n_times = config.chunk_samples, config.chunk_times, config.n_times
+    w, T = (np.zeros((block, min(width, n_times)), config.dtype) for _ in range(2))
+    summary = np.zeros((block, len(drillmc.SUMMARY_NAMES)))
     drillmc.integrate(config, P[:block])  # load or compile
 
     def run() -> None:
         for i in range(0, len(P), block):
-            drillmc.integrate(config, P[i : i + block])
+            rows = np.ascontiguousarray(P[i : i + block])
+            state = kernel.start(len(rows))
+            for k0 in range(0, n_times, width):
+                window = (k0, min(k0 + width, n_times))
+                kernel.advance(config, rows, state, window, w, T, summary)
 
     return best_of(run, repeat)
 

@@ -7,6 +7,7 @@ import pytest
 from conftest import max_errors, paper_config, reference_runs
 
 import drillmc
+from drillmc import kernel
 from kernels import naive
 
 # Bounds of the integrator issue, at the default dt = 5 ms.
@@ -164,3 +165,24 @@ def test_fast_path_changes_no_result(shape):
     for a, b in zip(fast, exact, strict=True):
         assert np.array_equal(a, b, equal_nan=True)
     assert fast[2][:, drillmc.SUMMARY_NAMES.index("n_stick")].max() >= 5
+
+
+@pytest.mark.parametrize("widths", [(1, 7, 300), (1024,), (64, 5000)])
+def test_windows_change_no_result(widths):
+    # A run integrated window by window (the state carried across) equals the run in one
+    # window, bit for bit, however the output grid is cut.
+    config = paper_config(shape="linear", c_b=0.01).replace(t_end=30.0)
+    P = drillmc.parameter_matrix(config.replace(n_samples=70))
+    whole = drillmc.integrate(config, P, dtype="float64")
+    w, T = (np.full((70, config.n_times), np.nan) for _ in range(2))
+    summary = np.full((70, len(drillmc.SUMMARY_NAMES)), np.nan)
+    state = kernel.start(70)
+    k0, k = 0, 0
+    while k0 < config.n_times:
+        k1 = min(k0 + widths[k % len(widths)], config.n_times)
+        w_k, T_k = np.empty((70, k1 - k0)), np.empty((70, k1 - k0))
+        kernel.advance(config, P, state, (k0, k1), w_k, T_k, summary)
+        w[:, k0:k1], T[:, k0:k1] = w_k, T_k
+        k0, k = k1, k + 1
+    for a, b in zip(whole, (w, T, summary), strict=True):
+        assert np.array_equal(a, b, equal_nan=True)

@@ -172,7 +172,7 @@ def _config_for(out_dir: Path, samples: int) -> drillmc.Config:
 
 def test_simulated_write_failure_leaves_a_resumable_file(uninterrupted, tmp_path, monkeypatch):
     out = tmp_path / "full.h5"
-    real = HDF5Store.write_block
+    real = HDF5Store.write_summary
     calls = {"n": 0}
 
     def failing(self, i, *arrays):
@@ -183,10 +183,10 @@ def test_simulated_write_failure_leaves_a_resumable_file(uninterrupted, tmp_path
             )
         return real(self, i, *arrays)
 
-    monkeypatch.setattr(HDF5Store, "write_block", failing)
+    monkeypatch.setattr(HDF5Store, "write_summary", failing)
     with pytest.raises(drillmc.StoreError, match="No space left"):
         ensemble.run(_config_for(tmp_path, 1920), out)
-    monkeypatch.setattr(HDF5Store, "write_block", real)
+    monkeypatch.setattr(HDF5Store, "write_summary", real)
     assert not out.exists() and partial_path(out).exists()
     with h5py.File(partial_path(out), "r") as f:
         assert f.attrs["complete"] == 0 and f["progress/block_done"][:].sum() == 3

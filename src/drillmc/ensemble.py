@@ -3,14 +3,19 @@
 The parameter matrix is built whole from the seed first; it is then cut into blocks of
 ``config.chunk_samples`` samples (one row of HDF5 chunks each). A block is computed from its
 slice of the matrix alone, so neither the thread count nor the block size changes a result, and
-an interrupted run resumed later gives the same file bit for bit. The kernel releases the GIL, so
-one writer thread stores block ``i`` while block ``i + 1`` computes, into the other of two reused
-sets of buffers: memory stays at two blocks, and no fresh pages are faulted in per block.
+an interrupted run resumed later gives the same file bit for bit.
+
+A block is integrated window by window of ``config.chunk_times`` output times (one HDF5 chunk
+per trajectory), the kernel's state carried across (:func:`drillmc.kernel.advance`): a window's
+outputs stay in the cores' caches, where a whole block's (10 MB for the paper's) would not. The
+kernel releases the GIL, so one writer thread stores window ``w`` while ``w + 1`` computes, into
+the other of two reused buffers; a block is recorded once its summaries are written.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -19,7 +24,7 @@ from tqdm import tqdm
 
 from .config import Config
 from .errors import StoreError
-from .kernel import SUMMARY_NAMES, integrate
+from .kernel import SUMMARY_NAMES, advance, integrate, start
 from .sampling import parameter_matrix
 from .store import (
     HDF5Store,
@@ -139,7 +144,11 @@ def _compute(
     done = store.done_blocks()
     todo = [i for i in range(n_blocks(n, size)) if i not in done]
     show = sys.stderr.isatty() if progress is None else progress
-    buffers = [_buffers(config, min(size, n)) for _ in range(2)]
+    rows_max, n_times = min(size, n), config.n_times
+    width = min(config.chunk_times, n_times)
+    windows = [(k0, min(k0 + width, n_times)) for k0 in range(0, n_times, width)]
+    buffers = [_buffers(config, rows_max, width) for _ in range(2)]
+    summary = np.zeros((rows_max, len(SUMMARY_NAMES)))
     with (
         tqdm(
             total=n,
@@ -149,21 +158,64 @@ def _compute(
             desc="drillmc",
             smoothing=0.1,
         ) as bar,  # fmt: skip
-        ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer") as writer,
+        _Writer() as writer,
     ):
-        pending: Future[None] | None = None
-        for k, i in enumerate(todo):
+        # writing[b]: the last write that reads buffers[b]
+        writing: list[Future[None] | None] = [None, None]
+        for i in todo:
             rows = block_slice(i, n, size)
-            arrays = integrate(config, P[rows], out=buffers[k % 2])
-            if pending is not None:
-                pending.result()
-            pending = writer.submit(store.write_block, i, *arrays)
-            bar.update(rows.stop - rows.start)
-        if pending is not None:
-            pending.result()
+            block_P = np.ascontiguousarray(P[rows])
+            nb = rows.stop - rows.start
+            state = start(nb)
+            for k, (k0, k1) in enumerate(windows):
+                b = k % 2
+                if writing[b] is not None:
+                    writing[b].result()
+                w, T = buffers[b]
+                advance(config, block_P, state, (k0, k1), w, T, summary)
+                writing[b] = writer.submit(store.write_window, i, k0, w[:nb, : k1 - k0],
+                                           T[:nb, : k1 - k0])  # fmt: skip
+            if summary[:nb, 0].any():
+                # a sample went non-finite: blank it in every window, the whole block at once
+                writer.submit(store.write_block, i, *integrate(config, block_P)).result()
+            else:
+                writer.submit(store.write_summary, i, summary[:nb].copy())
+            bar.update(nb)
 
 
-def _buffers(config: Config, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One block's output arrays, touched once so that their pages are in place."""
-    trajectories = [np.zeros((rows, config.n_times), config.dtype) for _ in range(2)]
-    return trajectories[0], trajectories[1], np.zeros((rows, len(SUMMARY_NAMES)))
+class _Writer:
+    """One thread that runs the store's writes in the order submitted (the kernel releases the
+    GIL, so they overlap the computing). The first failure skips every write after it and is
+    raised in the caller: at its next :meth:`submit`, or on leaving the ``with``."""
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer")
+        self._error: BaseException | None = None
+
+    def submit(self, write: Callable[..., None], *args: object) -> Future[None]:
+        self._raise()
+        return self._pool.submit(self._run, write, args)
+
+    def _run(self, write: Callable[..., None], args: tuple[object, ...]) -> None:
+        if self._error is None:
+            try:
+                write(*args)
+            except BaseException as exc:  # noqa: BLE001  (raised in the caller's thread)
+                self._error = exc
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def __enter__(self) -> _Writer:
+        return self
+
+    def __exit__(self, kind: object, *rest: object) -> None:
+        self._pool.shutdown(wait=True)
+        if kind is None:
+            self._raise()
+
+
+def _buffers(config: Config, rows: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """One window's trajectories, touched once so that their pages are in place."""
+    return np.zeros((rows, width), config.dtype), np.zeros((rows, width), config.dtype)

@@ -1,6 +1,8 @@
-"""The ensemble kernel: every sample of a block over the whole time span (MODEL.md section 5).
+"""The ensemble kernel: every sample of a block over a window of output times (MODEL.md section 5).
 
-:func:`simulate_block` is the single ``@njit(parallel=True)`` entry point. It threads over groups
+:func:`simulate_block` is the single ``@njit(parallel=True)`` entry point; :func:`advance` calls
+it for one window of the output grid, carrying the state (:func:`start`) from window to window,
+and :func:`integrate` for the whole grid at once. It threads over groups
 of :data:`LANES` samples; within a group the samples are SIMD lanes, their state held as rows of
 small arrays (structure of arrays). Each sample is independent of the others, so a result does not
 depend on the thread count, the block size or which samples share a group.
@@ -11,8 +13,8 @@ Per nominal step ``[t, t + dt]`` of the grid ``t = k*output_dt + i*dt``:
   slip with ``|w| >= refine_speed`` and no profile breakpoint inside the step takes one RK4 step,
   kept if the bit speed keeps its sign; a stuck lane whose break-away is known to lie beyond the
   step (``T_RELEASE``) just twists, exactly;
-- exact path (:func:`advance`, one lane at a time) for every other lane: stick phases (exact, no
-  integration), break-away and zero-speed instants located inside the step
+- exact path (:func:`advance_lane`, one lane at a time) for every other lane: stick phases
+  (exact, no integration), break-away and zero-speed instants located inside the step
   (:mod:`drillmc.karnopp`), profile breakpoints as step boundaries, and the step cut in
   ``refine`` while ``|w| < refine_speed``, where the decaying slip torque is a negative damping of
   up to ~160 1/s and plain RK4's error concentrates.
@@ -92,6 +94,74 @@ N_WORK = 9
 SLOW, FAST_SLIP, FAST_STUCK = 0.0, 1.0, 2.0
 
 
+def start(n: int) -> np.ndarray:
+    """The kernel's state of ``n`` samples at ``t = 0``: at rest, untwisted, stuck (the start-up
+    stick). One ``(N_STATE, LANES)`` slab per group of lanes; :func:`advance` carries it on."""
+    state = np.zeros(((n + LANES - 1) // LANES, N_STATE, LANES))
+    state[:, S] = 1.0
+    state[:, STUCK] = 1.0
+    state[:, T_BREAK] = np.nan
+    state[:, [PEAK, W_MAX_B, W_MAX_A]] = -np.inf
+    state[:, [W_MIN_B, W_MIN_A]] = np.inf
+    return state
+
+
+def advance(
+    config: Config,
+    P: np.ndarray,
+    state: np.ndarray,
+    window: tuple[int, int],
+    bit_speed: np.ndarray,
+    torque_on_bit: np.ndarray,
+    summary: np.ndarray,
+    *,
+    vector: bool = True,
+) -> None:
+    """Integrate the samples ``P`` over the output times ``k0 <= k < k1`` of ``window``.
+
+    A run is a sequence of windows from ``k0 = 0`` to ``k1 = config.n_times``; each continues
+    from the ``state`` the one before left (:func:`start` for the first), so the result does
+    not depend on how the output grid is cut. A window's outputs fit in cache where a whole
+    run's do not; a run streams them out chunk by chunk.
+
+    Parameters
+    ----------
+    config
+        Supplies the transition, ``t_end``, ``dt``, ``output_dt`` and the refinement.
+    P
+        ``(n, 13)`` parameter rows (:func:`drillmc.sampling.parameter_matrix`), C-ordered float64.
+    state
+        :func:`start` ``(n)``, advanced in place.
+    window
+        ``(k0, k1)``, output-time indices.
+    bit_speed, torque_on_bit
+        At least ``(n, k1 - k0)``: column ``k - k0`` gets output time ``k`` [rad/s], [N m].
+    summary
+        ``(n, len(SUMMARY_NAMES))``: the per-sample summaries, filled by the last window.
+    vector
+        Use the vectorised fast path (``False``: every step through the exact path; slower,
+        bit-for-bit the same result).
+    """
+    n = P.shape[0]
+    k0, k1 = window
+    if not (P.ndim == 2 and P.shape[1] == T2 + 1 and P.dtype == np.float64
+            and P.flags.c_contiguous):  # fmt: skip
+        raise ValueError(f"P must be C-ordered float64 (n, {T2 + 1}) rows, got {P.shape}")
+    if state.shape != ((n + LANES - 1) // LANES, N_STATE, LANES):
+        raise ValueError(f"state {state.shape} is not the state of {n} samples")
+    if not 0 <= k0 < k1 <= config.n_times:
+        raise ValueError(f"window {window} is not within 0..{config.n_times}")
+    for a in (bit_speed, torque_on_bit):
+        if a.ndim != 2 or a.shape[0] < n or a.shape[1] < k1 - k0:
+            raise ValueError(f"an output of shape {a.shape} cannot hold {n} x {k1 - k0}")
+    simulate_block(
+        P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
+        config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
+        state, k0, k1, config.n_times, bit_speed, torque_on_bit, summary, vector,
+        float(np.finfo(bit_speed.dtype).max),
+    )  # fmt: skip
+
+
 def integrate(
     config: Config,
     P: np.ndarray,
@@ -100,7 +170,7 @@ def integrate(
     vector: bool = True,
     out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Integrate the samples ``P`` under ``config``'s transition and numerics.
+    """Integrate the samples ``P`` under ``config``'s transition and numerics, in one window.
 
     Parameters
     ----------
@@ -131,11 +201,8 @@ def integrate(
         summary = np.empty((n, len(SUMMARY_NAMES)))
     else:
         bit_speed, torque_on_bit, summary = (a[:n] for a in out)
-    simulate_block(
-        P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
-        config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
-        bit_speed, torque_on_bit, summary, vector, float(np.finfo(bit_speed.dtype).max),
-    )  # fmt: skip
+    advance(config, P, start(n), (0, config.n_times), bit_speed, torque_on_bit, summary,
+            vector=vector)  # fmt: skip
     return bit_speed, torque_on_bit, summary
 
 
@@ -149,13 +216,18 @@ def simulate_block(
     output_dt: float,
     refine: int,
     refine_speed: float,
+    state: np.ndarray,
+    k0: int,
+    k1: int,
+    n_times: int,
     bit_speed: np.ndarray,
     torque_on_bit: np.ndarray,
     summary: np.ndarray,
     vector: bool,
     limit: float,
 ) -> None:
-    """Integrate every row of the parameter block ``P``, groups of lanes in parallel.
+    """Integrate every row of the parameter block ``P`` over the output times ``k0 <= k < k1``,
+    groups of lanes in parallel.
 
     Parameters
     ----------
@@ -167,10 +239,14 @@ def simulate_block(
         Integration step and output spacing [s]; ``output_dt = steps_per_output * dt``.
     refine, refine_speed
         The step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
+    state
+        ``(n_groups, N_STATE, LANES)``, carried from one window to the next.
+    k0, k1, n_times
+        The window of output times, and the run's number of output times.
     bit_speed, torque_on_bit
-        ``(n, n_times)`` outputs [rad/s], [N m], float32 or float64, filled in place.
+        ``(n, >= k1 - k0)`` outputs [rad/s], [N m], float32 or float64, filled in place.
     summary
-        ``(n, len(SUMMARY_NAMES))`` float64, filled in place.
+        ``(n, len(SUMMARY_NAMES))`` float64, filled in place by the run's last window.
     vector
         Use the vectorised fast path.
     limit
@@ -182,39 +258,29 @@ def simulate_block(
         hi = min(lo + LANES, n)
         simulate_lanes(
             P[lo:hi], shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed,
-            bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi], vector, limit,
+            state[g], k0, k1, n_times, bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi],
+            vector, limit,
         )  # fmt: skip
 
 
 @kernel_function
 def simulate_lanes(
-    P, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, w_out, T_out, out,
-    vector, limit,
+    P, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, state, k0, k1,
+    n_times, w_out, T_out, out, vector, limit,
 ):  # fmt: skip
     """One group of samples as lanes; see :func:`simulate_block` for the arguments."""
     nl = P.shape[0]
-    n_times = w_out.shape[1]
     t_end = (n_times - 1) * output_dt
     par = lane_parameters(P, shape, step_at)
-    st = np.zeros((N_STATE, nl))
+    st = state[:, :nl].copy()  # contiguous rows, so that the loops over lanes vectorise
     work = np.zeros((N_WORK, nl))
     done = np.zeros(nl, dtype=np.bool_)
     tile_w = np.empty((TILE, nl))
     tile_T = np.empty((TILE, nl))
-    # At rest and untwisted, stuck (the start-up stick).
-    for j in range(nl):
-        st[S, j] = 1.0
-        st[STUCK, j] = 1.0
-        st[T_BREAK, j] = math.nan
-        st[PEAK, j] = -math.inf
-        st[W_MAX_B, j] = -math.inf
-        st[W_MIN_B, j] = math.inf
-        st[W_MAX_A, j] = -math.inf
-        st[W_MIN_A, j] = math.inf
 
-    t = 0.0
+    t = (k0 - 1) * output_dt if k0 > 0 else 0.0  # the window before's last output time
     t_fresh = -math.inf  # the profile rows in ``work`` hold for steps ending by this time
-    for kk in range(n_times):
+    for kk in range(k0, k1):
         t_k = kk * output_dt
         if kk > 0:
             for ii in range(1, steps_per_output + 1):
@@ -227,17 +293,20 @@ def simulate_lanes(
                 if n_done < nl:
                     for j in range(nl):
                         if not (vector and done[j]):
-                            advance(j, t, t_target, shape, dt, refine, refine_speed, par, st)
+                            advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st)
                 t = t_target
-        row = kk % TILE
+        row = (kk - k0) % TILE
         weight = 0.5 if kk == 0 or kk == n_times - 1 else 1.0  # the trapezoidal rule's
         record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T)
-        if row == TILE - 1 or kk == n_times - 1:
+        if row == TILE - 1 or kk == k1 - 1:
+            first = kk - k0 - row
             for j in range(nl):
                 for r in range(row + 1):
-                    w_out[j, kk - row + r] = tile_w[r, j]
-                    T_out[j, kk - row + r] = tile_T[r, j]
-    finish(t_end, output_dt, limit, par, st, w_out, T_out, out)
+                    w_out[j, first + r] = tile_w[r, j]
+                    T_out[j, first + r] = tile_T[r, j]
+    state[:, :nl] = st
+    if k1 == n_times:
+        finish(t_end, output_dt, limit, par, st, w_out[:, : k1 - k0], T_out[:, : k1 - k0], out)
 
 
 @kernel_function
@@ -350,7 +419,7 @@ def _prof(work, j):
 
 
 @kernel_function
-def advance(j, t, t_target, shape, dt, refine, refine_speed, par, st):
+def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
     """The exact path: lane ``j`` from ``t`` to ``t_target``, through every mode change."""
     if st[FAILED, j] != 0.0:
         return
@@ -484,7 +553,8 @@ def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
 
 @kernel_function
 def finish(t_end, output_dt, limit, par, st, w_out, T_out, out):
-    """Per-sample summaries (MODEL.md section 6); a failed sample is flagged and blanked."""
+    """Per-sample summaries (MODEL.md section 6); a failed sample is flagged, and blanked in the
+    last window's outputs (a run redoes its block in one window to blank it throughout)."""
     for j in range(st.shape[1]):
         if st[FAILED, j] != 0.0 or not st[MAX_ABS, j] <= limit:
             # The state left the finite range, or an output the stored dtype's (or the

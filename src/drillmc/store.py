@@ -22,6 +22,8 @@ import os
 import shutil
 import tomllib
 import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -126,14 +128,23 @@ class MemoryStore:
         self.done = np.zeros(n_blocks(n, self.block_size), bool)
         self.complete = False
 
+    def write_window(
+        self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
+    ) -> None:
+        rows = block_slice(i, self.config.n_samples, self.block_size)
+        cols = slice(k0, k0 + bit_speed.shape[1])
+        self.arrays["bit_speed"][rows, cols] = bit_speed
+        self.arrays["torque_on_bit"][rows, cols] = torque_on_bit
+
+    def write_summary(self, i: int, summary: np.ndarray) -> None:
+        self.summary[block_slice(i, self.config.n_samples, self.block_size)] = summary
+        self.done[i] = True
+
     def write_block(
         self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
     ) -> None:
-        rows = block_slice(i, self.config.n_samples, self.block_size)
-        self.arrays["bit_speed"][rows] = bit_speed
-        self.arrays["torque_on_bit"][rows] = torque_on_bit
-        self.summary[rows] = summary
-        self.done[i] = True
+        self.write_window(i, 0, bit_speed, torque_on_bit)
+        self.write_summary(i, summary)
 
     def done_blocks(self) -> set[int]:
         return set(np.flatnonzero(self.done).tolist())
@@ -210,9 +221,9 @@ class HDF5Store:
         self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
-        # uncompressed: whole chunks are written as they lie in the file (ChunkWriter)
         first = self._trajectories[0]
-        self._chunks = None if first.compression else ChunkWriter(first.chunks, first.dtype)
+        self._chunks = Chunks(first.chunks, first.dtype, direct=first.compression is None)
+        self._block = (-1, 0, 0)  # the block being written: (i, CRC32 so far, next output time)
 
     @classmethod
     def create(
@@ -302,27 +313,59 @@ class HDF5Store:
                     f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable ({exc}); "
                     "start over with --force"
                 ) from None
-            if block_crc32(*arrays) != int(self._crc[i]):
+            crc = self._chunks.crc32(arrays[:2])
+            if summary_crc32(arrays[2:], crc) != int(self._crc[i]):
                 self._done[i] = 0
         self.file.flush()
+
+    def write_window(
+        self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
+    ) -> None:
+        """Write block ``i``'s trajectories at output times ``k0..`` (``(rows, width)`` each).
+
+        A block's windows come in order from ``k0 = 0``, each starting on a chunk boundary;
+        the block counts as written only once :meth:`write_summary` records it.
+        """
+        rows = block_slice(i, self.config.n_samples, self.block_size)
+        block, crc, k_next = self._block
+        if k0 == 0:
+            crc = 0
+        elif block != i or k0 != k_next:
+            raise RuntimeError(f"block {i}: window at {k0} does not follow the one before")
+        with self._failures(rows):
+            crc = self._chunks.write(self._trajectories, rows.start, k0,
+                                     (bit_speed, torque_on_bit), crc)  # fmt: skip
+        self._block = (i, crc, k0 + bit_speed.shape[1])
+
+    def write_summary(self, i: int, summary: np.ndarray) -> None:
+        """Write block ``i``'s summaries and record the block, with its CRC32, as written."""
+        rows = block_slice(i, self.config.n_samples, self.block_size)
+        block, crc, k_next = self._block
+        if block != i or k_next != self.config.n_times:
+            raise RuntimeError(f"block {i}: its trajectories are not all written")
+        columns = summary_columns(summary)
+        with self._failures(rows):
+            for ds, data in zip(self._summary, columns, strict=True):
+                ds[rows] = data
+            self.file.flush()  # the block's data first, then its record
+            self._crc[i] = summary_crc32(columns, crc)
+            self._done[i] = 1
+            self.file.flush()
+        self._block = (-1, 0, 0)
 
     def write_block(
         self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
     ) -> None:
-        rows = block_slice(i, self.config.n_samples, self.block_size)
-        trajectories, columns = (bit_speed, torque_on_bit), summary_columns(summary)
+        """Write block ``i`` whole: :meth:`write_window` over all output times, then
+        :meth:`write_summary`."""
+        self.write_window(i, 0, bit_speed, torque_on_bit)
+        self.write_summary(i, summary)
+
+    @contextmanager
+    def _failures(self, rows: slice) -> Iterator[None]:
+        """A failed write as a :class:`StoreError` that says what is kept and what to do."""
         try:
-            for ds, data in zip(self._trajectories, trajectories, strict=True):
-                if self._chunks is None:
-                    ds[rows] = data
-                else:
-                    self._chunks.write(ds, rows.start, data)
-            for ds, data in zip(self._summary, columns, strict=True):
-                ds[rows] = data
-            self.file.flush()  # the block's data first, then its record
-            self._crc[i] = block_crc32(*trajectories, *columns)
-            self._done[i] = 1
-            self.file.flush()
+            yield
         except (OSError, RuntimeError) as exc:  # h5py raises RuntimeError for a failed flush
             raise StoreError(
                 f"cannot write samples {rows.start}-{rows.stop - 1} to {str(self.partial)!r}: "
@@ -368,30 +411,60 @@ class HDF5Store:
         return open_result(self.path if self.path.exists() else self.partial)
 
 
-class ChunkWriter:
-    """Writes a block of rows of an uncompressed chunked dataset one whole chunk at a time,
-    with HDF5's direct chunk write: the chunk's bytes go to its place in the file as they are.
+class Chunks:
+    """Writes the trajectories of a block a column of chunks at a time, and checksums them.
 
-    Half the time of a hyperslab write, which gathers the chunk through HDF5's own buffers;
-    a chunk allocated at creation is overwritten in place, so no metadata changes. The rows and
-    columns of an edge chunk beyond the dataset are written as NaN (never read).
+    Without compression (``direct``) each chunk is written whole with HDF5's direct chunk
+    write: its bytes go to its place in the file as they are, in half the time of a hyperslab
+    write (which gathers the chunk through HDF5's own buffers), and a chunk allocated at
+    creation is overwritten in place, so no metadata changes. The CRC32 covers the chunks as
+    laid out in the file, column of chunks by column, bit speed before torque on bit; the rows
+    and columns of an edge chunk beyond the dataset are NaN (never read).
     """
 
-    def __init__(self, chunks: tuple[int, int], dtype: np.dtype) -> None:
+    def __init__(self, chunks: tuple[int, int], dtype: np.dtype, *, direct: bool) -> None:
         self.buffer = np.full(chunks, np.nan, dtype)
+        self.direct = direct
 
-    def write(self, ds: h5py.Dataset, row: int, data: np.ndarray) -> None:
-        """Write ``data`` (``(rows, n_times)``) at rows ``row..`` (a multiple of the chunk's
-        rows; ``data`` at most one chunk high)."""
+    def write(
+        self,
+        datasets: list[h5py.Dataset],
+        row: int,
+        k0: int,
+        arrays: tuple[np.ndarray, ...],
+        crc: int,
+    ) -> int:
+        """Write ``arrays`` (``(rows, width)``, one a dataset) at row ``row`` (a block's first)
+        and column ``k0`` (a chunk's first); returns ``crc`` carried over their chunks."""
+        width = self.buffer.shape[1]
+        for t0 in range(0, arrays[0].shape[1], width):
+            for ds, data in zip(datasets, arrays, strict=True):
+                chunk = self._chunk(data, t0)
+                crc = zlib.crc32(chunk, crc)
+                if self.direct:
+                    ds.id.write_direct_chunk((row, k0 + t0), chunk)
+                else:
+                    part = data[:, t0 : t0 + width]
+                    ds[row : row + part.shape[0], k0 + t0 : k0 + t0 + part.shape[1]] = part
+        return crc
+
+    def crc32(self, arrays: list[np.ndarray]) -> int:
+        """The CRC32 :meth:`write` gives for a whole block's trajectories, read back."""
+        crc = 0
+        for t0 in range(0, arrays[0].shape[1], self.buffer.shape[1]):
+            for data in arrays:
+                crc = zlib.crc32(self._chunk(data, t0), crc)
+        return crc
+
+    def _chunk(self, data: np.ndarray, t0: int) -> np.ndarray:
+        """The chunk of ``data`` from column ``t0``, padded with NaN, in the reused buffer."""
         buf = self.buffer
-        n_rows, n_times = data.shape
-        width = buf.shape[1]
-        for t0 in range(0, n_times, width):
-            cols = min(width, n_times - t0)
-            buf[:n_rows, :cols] = data[:, t0 : t0 + cols]
-            buf[n_rows:] = np.nan
-            buf[:, cols:] = np.nan
-            ds.id.write_direct_chunk((row, t0), buf)
+        part = data[:, t0 : t0 + buf.shape[1]]
+        rows, cols = part.shape
+        buf[:rows, :cols] = part
+        buf[rows:] = np.nan
+        buf[:, cols:] = np.nan
+        return buf
 
 
 def _open_for_writing(path: Path) -> h5py.File:
@@ -410,10 +483,9 @@ def _reason(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
-def block_crc32(*arrays: np.ndarray) -> int:
-    """CRC32 of a block's arrays as stored (bit speed, torque on bit, summary columns)."""
-    crc = 0
-    for a in arrays:
+def summary_crc32(columns: list[np.ndarray], crc: int) -> int:
+    """``crc`` (the block's trajectories', :class:`Chunks`) carried over its summary columns."""
+    for a in columns:
         crc = zlib.crc32(np.ascontiguousarray(a), crc)
     return crc
 
