@@ -536,19 +536,27 @@ def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
         T_k = T_stick if stuck else T_slip
         tile_w[row, j] = w_k
         tile_T[row, j] = T_k
+    n_early = 0
     for j in range(st.shape[1]):
-        t1 = par[T1, j]
         w_k = tile_w[row, j]
         T_k = tile_T[row, j]
         st[PEAK, j] = max(st[PEAK, j], w_k)
-        early = (t1 - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1)
-        st[W_MAX_B, j] = max(st[W_MAX_B, j], w_k) if early else st[W_MAX_B, j]
-        st[W_MIN_B, j] = min(st[W_MIN_B, j], w_k) if early else st[W_MIN_B, j]
-        st[W_MAX_A, j] = max(st[W_MAX_A, j], w_k) if late else st[W_MAX_A, j]
-        st[W_MIN_A, j] = min(st[W_MIN_A, j], w_k) if late else st[W_MIN_A, j]
         st[SUM_W2, j] += weight * (w_k * w_k)
         st[SUM_T2, j] += weight * (T_k * T_k)
         st[MAX_ABS, j] = max(st[MAX_ABS, j], max(abs(w_k), abs(T_k)))
+    for j in range(st.shape[1]):
+        n_early += (par[T1, j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < par[T1, j])
+    if n_early > 0:  # the window before t1 (each lane its own)
+        for j in range(st.shape[1]):
+            t1 = par[T1, j]
+            w_k = tile_w[row, j]
+            early = (t1 - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1)
+            st[W_MAX_B, j] = max(st[W_MAX_B, j], w_k) if early else st[W_MAX_B, j]
+            st[W_MIN_B, j] = min(st[W_MIN_B, j], w_k) if early else st[W_MIN_B, j]
+    if late:  # the window before t_end (every lane's)
+        for j in range(st.shape[1]):
+            st[W_MAX_A, j] = max(st[W_MAX_A, j], tile_w[row, j])
+            st[W_MIN_A, j] = min(st[W_MIN_A, j], tile_w[row, j])
 
 
 @kernel_function
