@@ -457,9 +457,12 @@ class Chunks:
         return crc
 
     def _chunk(self, data: np.ndarray, t0: int) -> np.ndarray:
-        """The chunk of ``data`` from column ``t0``, padded with NaN, in the reused buffer."""
+        """The chunk of ``data`` from column ``t0``: itself if it is one whole chunk, else
+        copied into the reused buffer and padded with NaN."""
         buf = self.buffer
         part = data[:, t0 : t0 + buf.shape[1]]
+        if part.shape == buf.shape and part.dtype == buf.dtype and part.flags.c_contiguous:
+            return part
         rows, cols = part.shape
         buf[:rows, :cols] = part
         buf[rows:] = np.nan
