@@ -4,9 +4,10 @@ Cody-Waite range reduction ``x = k*ln2 + r`` with ``|r| <= ln2/2``, a degree-13 
 for ``exp(r)`` (truncation error below 4e-18), and ``2**k`` assembled in the exponent bits. The
 rounding of ``x/ln2`` to the integer ``k`` uses the 1.5*2**52 shifter, so no float-to-integer
 conversion is needed (AVX2 has none for 64-bit integers). Accurate to 1 ulp over the clamped range
-``[-708, 709]``. It needs IEEE arithmetic (``fastmath`` would fold the shifter away). The
-reduction and the Horner steps are explicit fused multiply-adds (:func:`fma`): one rounding each,
-half the instructions, and the same value wherever the function is inlined.
+``[-708, 709]`` (2 ulp when evaluated for latency, ``serial``). It needs IEEE arithmetic
+(``fastmath`` would fold the shifter away). The reduction and the polynomial are explicit fused
+multiply-adds (:func:`fma`): one rounding each, half the instructions, and the same value
+wherever the function is inlined.
 """
 
 from __future__ import annotations
@@ -66,24 +67,38 @@ def fma(typingctx, a, b, c):
 
 
 @kernel_inline
-def exp(x: float) -> float:
-    """``e**x`` to 1 ulp for ``x`` in [-708, 709] (clamped outside)."""
+def exp(x: float, serial: bool = False) -> float:
+    """``e**x`` to 1 ulp for ``x`` in [-708, 709] (clamped outside).
+
+    ``serial``: the polynomial by Estrin's scheme, a dependency chain of 5 multiply-adds instead
+    of 13, for code that computes one value at a time and waits for it (the exact path's
+    refined steps), to 2 ulp; by default Horner's, fewer instructions, for the vectorised
+    lanes. A constant ``serial`` is folded away where the function is inlined.
+    """
     x = min(max(x, -708.0), 709.0)
     t = fma(x, LOG2E, SHIFTER)
     k = t - SHIFTER
     r = fma(-k, LN2_LO, fma(-k, LN2_HI, x))
-    p = fma(r, C13, C12)
-    p = fma(r, p, C11)
-    p = fma(r, p, C10)
-    p = fma(r, p, C9)
-    p = fma(r, p, C8)
-    p = fma(r, p, C7)
-    p = fma(r, p, C6)
-    p = fma(r, p, C5)
-    p = fma(r, p, C4)
-    p = fma(r, p, C3)
-    p = fma(r, p, C2)
-    p = fma(r, p, C1)
-    p = fma(r, p, C0)
+    if serial:
+        r2 = r * r
+        r4 = r2 * r2
+        low = fma(r2, fma(r, C3, C2), fma(r, C1, C0))
+        mid = fma(r2, fma(r, C7, C6), fma(r, C5, C4))
+        high = fma(r2, fma(r, C11, C10), fma(r, C9, C8))
+        p = fma(r4 * r4, fma(r4, fma(r, C13, C12), high), fma(r4, mid, low))
+    else:
+        p = fma(r, C13, C12)
+        p = fma(r, p, C11)
+        p = fma(r, p, C10)
+        p = fma(r, p, C9)
+        p = fma(r, p, C8)
+        p = fma(r, p, C7)
+        p = fma(r, p, C6)
+        p = fma(r, p, C5)
+        p = fma(r, p, C4)
+        p = fma(r, p, C3)
+        p = fma(r, p, C2)
+        p = fma(r, p, C1)
+        p = fma(r, p, C0)
     two_k = _bits_float((_float_bits(t) - SHIFTER_BITS + 1023) << 52)
     return p * two_k

@@ -69,7 +69,7 @@ def locate_zero_speed(
 
     ``s*w0 >= 0`` at the start and ``s*w1 <= 0`` after the full step ``h``. The crossing is
     found by safeguarded Newton iteration on the RK4 step length, so it is as accurate as the
-    step itself.
+    step itself (the exact path's alone: its steps use the ``serial`` exp).
 
     Returns
     -------
@@ -77,14 +77,14 @@ def locate_zero_speed(
         Seconds after ``tau0`` at which ``w = 0`` [s], and the twist there [rad].
     """
     if s * w1 == 0.0:
-        return h, rk4_step(tau0, phi0, w0, h, s, m, prof)[0]
+        return h, rk4_step(tau0, phi0, w0, h, s, m, prof, True)[0]
     lo = 0.0
     hi = 1.0
     g_lo = s * w0
     theta = g_lo / (g_lo - s * w1)
     phi = phi0
     for _ in range(60):
-        phi, w = rk4_step(tau0, phi0, w0, theta * h, s, m, prof)
+        phi, w = rk4_step(tau0, phi0, w0, theta * h, s, m, prof, True)
         g = s * w
         if g > 0.0:
             lo = theta
@@ -92,7 +92,7 @@ def locate_zero_speed(
             hi = theta
         if abs(g) <= 1e-13 or hi - lo <= 1e-16:
             break
-        slope = s * h * slip_acceleration(tau0 + theta * h, phi, w, s, m, prof)
+        slope = s * h * slip_acceleration(tau0 + theta * h, phi, w, s, m, prof, True)
         new = theta - g / slope if slope != 0.0 else -1.0
         if not lo < new < hi:
             new = 0.5 * (lo + hi)

@@ -458,10 +458,11 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
                 st[T_BREAK, j] = t
             events += 1
         else:
-            h = h_small if abs(w) < refine_speed else dt
+            refined = abs(w) < refine_speed  # a step the fast path never takes
+            h = h_small if refined else dt
             if h >= span * (1.0 - 1e-9):
                 h = span
-            phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof)
+            phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof, refined)
             if not (math.isfinite(phi1) and math.isfinite(w1)):
                 st[FAILED, j] = 1.0
                 return

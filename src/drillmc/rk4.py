@@ -21,13 +21,16 @@ from .fastexp import exp
 
 
 @kernel_inline
-def slip_acceleration(tau: float, phi: float, w: float, s: float, m, prof) -> float:
-    """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start."""
+def slip_acceleration(
+    tau: float, phi: float, w: float, s: float, m, prof, serial: bool = False
+) -> float:
+    """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start (``serial``:
+    the ``exp`` for one value at a time, :func:`drillmc.fastexp.exp`)."""
     inv_J_b, c, c_b, k, gamma_b, Omega = m
     T_cb = prof[0] + prof[1] * tau
     T_sb = prof[2] + prof[3] * tau
     T_eb = c * (Omega - w) + k * phi - c_b * w
-    T_fb = s * (T_cb + (T_sb - T_cb) * exp(-gamma_b * s * w))
+    T_fb = s * (T_cb + (T_sb - T_cb) * exp(-gamma_b * s * w, serial))
     return (T_eb - T_fb) * inv_J_b
 
 
@@ -73,19 +76,22 @@ def combine(
 
 
 @kernel_inline
-def rk4_step(tau: float, phi: float, w: float, h: float, s: float, m, prof) -> tuple[float, float]:
+def rk4_step(
+    tau: float, phi: float, w: float, h: float, s: float, m, prof, serial: bool = False
+) -> tuple[float, float]:
     """Advance ``(phi, w)`` in slip from ``tau`` by ``h`` seconds with classical RK4.
 
     The stages are the functions above, which the kernel's fast path also calls across lanes,
-    one stage at a time: both compute the same values.
+    one stage at a time: both compute the same values (with ``serial`` false; ``serial`` is for
+    steps only the exact path takes, whose latency it shortens).
     """
     Omega = m[5]
     half = 0.5 * h
-    a1 = slip_acceleration(tau, phi, w, s, m, prof)
+    a1 = slip_acceleration(tau, phi, w, s, m, prof, serial)
     phi2, w2 = stage2(phi, w, h, Omega, a1)
-    a2 = slip_acceleration(tau + half, phi2, w2, s, m, prof)
+    a2 = slip_acceleration(tau + half, phi2, w2, s, m, prof, serial)
     phi3, w3 = stage3(phi, w, h, Omega, a1, a2)
-    a3 = slip_acceleration(tau + half, phi3, w3, s, m, prof)
+    a3 = slip_acceleration(tau + half, phi3, w3, s, m, prof, serial)
     phi4, w4 = stage4(phi, w, h, Omega, a2, a3)
-    a4 = slip_acceleration(tau + h, phi4, w4, s, m, prof)
+    a4 = slip_acceleration(tau + h, phi4, w4, s, m, prof, serial)
     return combine(phi, w, h, Omega, a1, a2, a3, a4)
