@@ -93,17 +93,19 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
             s = suite.speed_of_light_seconds(config, P, threads, size["repeat"])
             key[f"sol_{shape}_{threads}"] = add("speed of light (no events, no output)",
                                                 threads, s, n, None)  # fmt: skip
-        s = suite.run_seconds(config, 2, size["repeat"])
+        s = suite.run_seconds(config, 2, size["repeat"])  # best of, as for the kernel
         key[f"run_{shape}_2"] = add("drillmc.run in process (no start-up)", 2, s, n, err_drillmc,
                                     "kernel and overlapped HDF5 write")  # fmt: skip
         with tempfile.TemporaryDirectory() as cache:
             cold = suite.cli_run(shape, n, 2, cache_dir=cache)  # compiles into an empty cache
-            warm = suite.cli_run(shape, n, 2, cache_dir=cache)
+            warm = min((suite.cli_run(shape, n, 2, cache_dir=cache)
+                        for _ in range(size["repeat"])), key=lambda p: p.seconds)  # fmt: skip
         add("drillmc end to end, cold (JIT compile)", 2, cold.seconds, n, err_drillmc,
             "CLI, TOML to complete HDF5")  # fmt: skip
         key[f"e2e_{shape}_2"] = add("drillmc end to end, warm (cache)", 2, warm.seconds, n,
                                     err_drillmc, "CLI, TOML to complete HDF5")  # fmt: skip
-        warm1 = suite.cli_run(shape, n, 1)
+        warm1 = min((suite.cli_run(shape, n, 1) for _ in range(size["repeat"])),
+                    key=lambda p: p.seconds)  # fmt: skip
         key[f"e2e_{shape}_1"] = add("drillmc end to end, warm (cache)", 1, warm1.seconds, n,
                                     err_drillmc, "CLI, TOML to complete HDF5")  # fmt: skip
         key[f"e2e_peak_{n}"] = max(key.get(f"e2e_peak_{n}", 0), warm.peak_rss)
