@@ -87,10 +87,14 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
             return samples / seconds
 
         for threads in (1, 2):
-            s = suite.kernel_seconds(config, P, threads, size["repeat"])
+            # taken in turns, best of each: a shared machine's slow spells hit both alike
+            times = [(suite.kernel_seconds(config, P, threads, 1),
+                      suite.speed_of_light_seconds(config, P, threads, 1))
+                     for _ in range(size["repeat"])]  # fmt: skip
+            s = min(k for k, _ in times)
             key[f"kernel_{shape}_{threads}"] = add("drillmc kernel (in memory)", threads, s, n,
                                                    err_drillmc)  # fmt: skip
-            s = suite.speed_of_light_seconds(config, P, threads, size["repeat"])
+            s = min(sol for _, sol in times)
             key[f"sol_{shape}_{threads}"] = add("speed of light (no events, no output)",
                                                 threads, s, n, None)  # fmt: skip
         s = suite.run_seconds(config, 2, size["repeat"])  # best of, as for the kernel
