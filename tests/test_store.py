@@ -136,12 +136,15 @@ def test_nonfinite_sample_is_flagged_not_stored():
 
 def test_float64_and_gzip(tmp_path):
     out = tmp_path / "f64.h5"
+    # chunks of 300 output times: three windows, the last one short
     assert main(["run", str(PAPER), "-o", str(out), *SMALL, "--set", "output.dtype=float64",
-                 "--set", "output.compression=gzip"]) == 0  # fmt: skip
+                 "--set", "output.compression=gzip",
+                 "--set", "output.chunk_times=300"]) == 0  # fmt: skip
     config = drillmc.load_config(PAPER, samples=20, overrides=["simulation.t_end=8.0"])
     w, _, _ = drillmc.integrate(config, drillmc.parameter_matrix(config), dtype="float64")
     with h5py.File(out, "r") as f:
         assert f["bit_speed"].dtype == np.float64 and f["bit_speed"].compression == "gzip"
+        assert f["bit_speed"].chunks[1] == 300
         assert np.array_equal(f["bit_speed"][:], w)
 
 
