@@ -39,12 +39,13 @@ def test_random_arguments(x, serial):
     assert _ulps(np.array([x]), serial)[0] <= ULPS[serial]
 
 
-def test_clamped_outside_and_exact_at_zero():
-    x = np.array([0.0, -1000.0, 1000.0])
-    out = np.empty(3)
-    _exp_all(x, out, False)
+@pytest.mark.parametrize("serial", [False, True])
+def test_clamped_outside_and_exact_at_zero(serial):
+    x = np.array([0.0, -1000.0, 1000.0, np.inf, -np.inf])
+    out = np.empty(5)
+    _exp_all(x, out, serial)
     assert out[0] == 1.0
     inside = np.array([-708.0, 709.0])
     clamped = np.empty(2)
-    _exp_all(inside, clamped, False)
-    assert out[1] == clamped[0] and out[2] == clamped[1]
+    _exp_all(inside, clamped, serial)
+    assert out[1] == out[4] == clamped[0] and out[2] == out[3] == clamped[1]
