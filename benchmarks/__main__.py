@@ -73,7 +73,8 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
         P = suite.drillmc.parameter_matrix(config)
         shared = P[: size["reference"]]
         steps = round(config.t_end / config.dt)
-        ref_s, ref_w = suite.reference_runs(config, shared)
+        runs = [suite.reference_runs(config, shared) for _ in range(size["repeat"])]
+        ref_s, ref_w = min(r[0] for r in runs), runs[0][1]  # best of, like the others
         w, _, _ = suite.drillmc.integrate(config, shared, dtype="float64")
         err_drillmc = suite.max_error(w, ref_w)
 
@@ -115,7 +116,9 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
         key[f"e2e_peak_{n}"] = max(key.get(f"e2e_peak_{n}", 0), warm.peak_rss)
         name = "scipy event-driven reference (DOP853, rtol 1e-12)"
         key[f"reference_{shape}"] = add(name, 1, ref_s, len(shared), 0.0, "kernels/reference.py")
-        s, w = suite.reference_runs(config, shared, rtol=1e-6, atol=1e-9, method="RK45")
+        runs = [suite.reference_runs(config, shared, rtol=1e-6, atol=1e-9, method="RK45")
+                for _ in range(size["repeat"])]  # fmt: skip
+        s, w = min(r[0] for r in runs), runs[0][1]
         key[f"ivp6_{shape}"] = add("solve_ivp (RK45) with the same events, rtol 1e-6", 1, s,
                                    len(shared), suite.max_error(w, ref_w))  # fmt: skip
         s, w = suite.naive_run(config, P[: size["naive"]], config.dt)
