@@ -215,3 +215,16 @@ def test_writing_blocks_changes_raw_data_only(tmp_path):
     with drillmc.open_result(path) as r:
         assert r.bit_speed.chunks == (8, 300)
         assert np.array_equal(r.bit_speed[:], w) and np.array_equal(r.torque_on_bit[:], T)
+
+
+def test_flagged_sample_is_blank_in_every_window(tmp_path):
+    # A sample whose outputs leave float32's range is flagged and stored as NaN at every output
+    # time, though the run writes it window by window (201 output times in chunks of 50).
+    out = tmp_path / "flagged.h5"
+    assert main(["run", str(PAPER), "-o", str(out), "--samples", "3", "--quiet",
+                 "--set", "simulation.t_end=2.0", "--set", "output.chunk_times=50",
+                 "--set", "parameters.Omega=4.7e38"]) == 0  # fmt: skip
+    with h5py.File(out, "r") as f:
+        assert f["bit_speed"].chunks == (3, 50)
+        assert (f["summary/nonfinite"][:] == 1).all()
+        assert np.isnan(f["bit_speed"][:]).all() and np.isnan(f["torque_on_bit"][:]).all()
