@@ -20,14 +20,14 @@ from __future__ import annotations
 import math
 
 from ._jit import kernel_function, kernel_inline
-from .fastexp import exp
 from .rk4 import rk4_step, slip_acceleration
 
 
 @kernel_inline
-def slip_torque(s: float, w: float, T_cb: float, T_sb: float, gamma_b: float) -> float:
-    """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``."""
-    return s * (T_cb + (T_sb - T_cb) * exp(-gamma_b * s * w))
+def slip_torque(s: float, decay: float, T_cb: float, T_sb: float) -> float:
+    """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``
+    (``decay``: :func:`drillmc.rk4.slip_decay`)."""
+    return s * (T_cb + (T_sb - T_cb) * decay)
 
 
 @kernel_inline

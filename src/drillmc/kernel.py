@@ -45,7 +45,16 @@ from .profile import (
     ramp_slope,
     value_at,
 )
-from .rk4 import combine, rk4_step, slip_acceleration, stage2, stage3, stage4
+from .rk4 import (
+    combine,
+    decayed_acceleration,
+    rk4_step,
+    slip_acceleration,
+    slip_decay,
+    stage2,
+    stage3,
+    stage4,
+)
 
 #: Per-sample summary columns, in the order of the kernel's summary matrix.
 SUMMARY_NAMES: tuple[str, ...] = (
@@ -88,9 +97,10 @@ T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
 PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2, MAX_ABS = range(13, 21)
 N_STATE = 21
 
-# Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages.
-PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4 = range(9)
-N_WORK = 9
+# Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages,
+# and the slip torque's decay at the last output time.
+PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4, DECAY = range(10)
+N_WORK = 10
 SLOW, FAST_SLIP, FAST_STUCK = 0.0, 1.0, 2.0
 
 
@@ -289,7 +299,9 @@ def simulate_lanes(
                 if vector:
                     if t_target > t_fresh:
                         t_fresh = fast_profile(t, t_target, shape, par, work)
-                    n_done = fast_steps(t, t_target, shape, par, st, work, refine_speed, done)
+                    after_output = ii == 1 and kk > k0  # record() ran on this state
+                    n_done = fast_steps(t, t_target, shape, par, st, work, refine_speed, done,
+                                        after_output)  # fmt: skip
                 if n_done < nl:
                     for j in range(nl):
                         if not (vector and done[j]):
@@ -297,7 +309,7 @@ def simulate_lanes(
                 t = t_target
         row = (kk - k0) % TILE
         weight = 0.5 if kk == 0 or kk == n_times - 1 else 1.0  # the trapezoidal rule's
-        record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T)
+        record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T)
         if row == TILE - 1 or kk == k1 - 1:
             first = kk - k0 - row
             for j in range(nl):
@@ -345,7 +357,7 @@ def profile_on(ta, tb, shape, par, j):
 
 
 @kernel_function
-def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
+def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_output):
     """The fast path over ``[t, t_target]``, across lanes, one RK4 stage at a time.
 
     A lane in slip with ``|w| >= refine_speed`` and no breakpoint inside the step takes the RK4
@@ -364,9 +376,16 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done):
         slips_fast = ~stuck & (abs(st[W, j]) >= refine_speed) & ~inside
         stays_stuck = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
         work[PATH, j] = FAST_SLIP if slips_fast else (FAST_STUCK if stays_stuck else SLOW)
-    for j in range(nl):
-        m = constants(par, j)
-        work[A1, j] = slip_acceleration(0.0, st[PHI, j], st[W, j], st[S, j], m, _prof(work, j))
+    if after_output:  # record() computed the first stage's decay from this same state
+        for j in range(nl):
+            m = constants(par, j)
+            decay = work[DECAY, j]
+            work[A1, j] = decayed_acceleration(decay, 0.0, st[PHI, j], st[W, j], st[S, j], m,
+                                               _prof(work, j))  # fmt: skip
+    else:
+        for j in range(nl):
+            m = constants(par, j)
+            work[A1, j] = slip_acceleration(0.0, st[PHI, j], st[W, j], st[S, j], m, _prof(work, j))
     for j in range(nl):
         phi2, w2 = stage2(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A1, j])
         work[A2, j] = slip_acceleration(
@@ -520,7 +539,7 @@ def release_time(t, phi, shape, par, j):
 
 
 @kernel_function
-def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
+def record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T):
     """Every lane's right-continuous bit speed and torque on bit at output time ``t_k`` into
     row ``row`` of the tiles, and the summaries' running maxima, minima and the sums of the
     trapezoidal rule (``weight`` 1/2 at the ends of the grid, else 1)."""
@@ -531,7 +550,9 @@ def record(weight, row, t_k, t_end, shape, par, st, tile_w, tile_T):
         T_sb = value_at(t_k, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
         stuck = st[STUCK, j] != 0.0
         w = st[W, j]
-        T_slip = slip_torque(st[S, j], w, T_cb, T_sb, par[GAMMA_B, j])
+        decay = slip_decay(w, st[S, j], par[GAMMA_B, j])
+        work[DECAY, j] = decay  # the next step's first stage starts from this state
+        T_slip = slip_torque(st[S, j], decay, T_cb, T_sb)
         T_stick = stick_torque(par[C, j] * par[OMEGA, j] + par[K, j] * st[PHI, j], T_sb)
         w_k = 0.0 if stuck else w
         T_k = T_stick if stuck else T_slip

@@ -21,16 +21,28 @@ from .fastexp import exp
 
 
 @kernel_inline
+def slip_decay(w: float, s: float, gamma_b: float, serial: bool = False) -> float:
+    """``exp(-gamma_b*s*w)``: how far the slip torque has fallen from ``T_sb`` towards ``T_cb``
+    (``serial``: the ``exp`` for one value at a time, :func:`drillmc.fastexp.exp`)."""
+    return exp(-gamma_b * s * w, serial)
+
+
+@kernel_inline
 def slip_acceleration(
     tau: float, phi: float, w: float, s: float, m, prof, serial: bool = False
 ) -> float:
-    """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start (``serial``:
-    the ``exp`` for one value at a time, :func:`drillmc.fastexp.exp`)."""
+    """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start."""
+    return decayed_acceleration(slip_decay(w, s, m[4], serial), tau, phi, w, s, m, prof)
+
+
+@kernel_inline
+def decayed_acceleration(decay: float, tau: float, phi: float, w: float, s: float, m, prof):
+    """:func:`slip_acceleration` with its :func:`slip_decay` already known [rad/s^2]."""
     inv_J_b, c, c_b, k, gamma_b, Omega = m
     T_cb = prof[0] + prof[1] * tau
     T_sb = prof[2] + prof[3] * tau
     T_eb = c * (Omega - w) + k * phi - c_b * w
-    T_fb = s * (T_cb + (T_sb - T_cb) * exp(-gamma_b * s * w, serial))
+    T_fb = s * (T_cb + (T_sb - T_cb) * decay)
     return (T_eb - T_fb) * inv_J_b
 
 
