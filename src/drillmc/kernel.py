@@ -97,11 +97,10 @@ T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
 PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2, MAX_ABS = range(13, 21)
 N_STATE = 21
 
-# Rows of the fast path's scratch array: which path, the profile on the step, RK4's stages,
-# and the slip torque's decay at the last output time.
-PATH, TC0, TC_D, TS0, TS_D, A1, A2, A3, A4, DECAY = range(10)
-N_WORK = 10
-SLOW, FAST_SLIP, FAST_STUCK = 0.0, 1.0, 2.0
+# Rows of the fast path's scratch array: the profile on the step, RK4's stages, and the slip
+# torque's decay at the last output time.
+TC0, TC_D, TS0, TS_D, A1, A2, A3, A4, DECAY = range(9)
+N_WORK = 9
 
 
 def start(n: int) -> np.ndarray:
@@ -369,13 +368,6 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_outp
     h = t_target - t
     half = 0.5 * h
     n_done = 0
-    for j in range(nl):
-        b0, b1 = par[B0, j], par[B1, j]
-        inside = ((t < b0) & (b0 < t_target)) | ((t < b1) & (b1 < t_target))
-        stuck = st[STUCK, j] != 0.0
-        slips_fast = ~stuck & (abs(st[W, j]) >= refine_speed) & ~inside
-        stays_stuck = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
-        work[PATH, j] = FAST_SLIP if slips_fast else (FAST_STUCK if stays_stuck else SLOW)
     if after_output:  # record() computed the first stage's decay from this same state
         for j in range(nl):
             m = constants(par, j)
@@ -400,10 +392,14 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_outp
         phi4, w4 = stage4(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A2, j], work[A3, j])
         work[A4, j] = slip_acceleration(h, phi4, w4, st[S, j], constants(par, j), _prof(work, j))
     for j in range(nl):
+        # which lanes the fast path may take (every stage above was computed for all of them)
+        b0, b1 = par[B0, j], par[B1, j]
+        inside = ((t < b0) & (b0 < t_target)) | ((t < b1) & (b1 < t_target))
+        stuck = st[STUCK, j] != 0.0
         phi, w, Omega = st[PHI, j], st[W, j], par[OMEGA, j]
         phi1, w1 = combine(phi, w, h, Omega, work[A1, j], work[A2, j], work[A3, j], work[A4, j])
-        slipped = (work[PATH, j] == FAST_SLIP) & (st[S, j] * w1 > 0.0)
-        twisted = work[PATH, j] == FAST_STUCK
+        slipped = ~stuck & (abs(w) >= refine_speed) & ~inside & (st[S, j] * w1 > 0.0)
+        twisted = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
         phi_stuck = st[PHI_STICK, j] + Omega * (t_target - st[T_STICK, j])
         st[PHI, j] = phi1 if slipped else (phi_stuck if twisted else phi)
         st[W, j] = w1 if slipped else w
