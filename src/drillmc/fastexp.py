@@ -75,10 +75,7 @@ def exp(x: float, serial: bool = False) -> float:
     refined steps), to 2 ulp; by default Horner's, fewer instructions, for the vectorised
     lanes. A constant ``serial`` is folded away where the function is inlined.
     """
-    if serial:
-        if not (-708.0 <= x <= 709.0):  # rare: off the dependency chain
-            x = min(max(x, -708.0), 709.0)
-    else:
+    if not (serial and -708.0 <= x <= 709.0):  # serial: a rare branch, off the dependency chain
         x = min(max(x, -708.0), 709.0)
     t = fma(x, LOG2E, SHIFTER)
     k = t - SHIFTER

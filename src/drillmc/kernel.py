@@ -151,11 +151,9 @@ def advance(
         Use the vectorised fast path (``False``: every step through the exact path; slower,
         bit-for-bit the same result).
     """
+    _check_rows(P)
     n = P.shape[0]
     k0, k1 = window
-    if not (P.ndim == 2 and P.shape[1] == T2 + 1 and P.dtype == np.float64
-            and P.flags.c_contiguous):  # fmt: skip
-        raise ValueError(f"P must be C-ordered float64 (n, {T2 + 1}) rows, got {P.shape}")
     if state.shape != ((n + LANES - 1) // LANES, N_STATE, LANES):
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
     if not 0 <= k0 < k1 <= config.n_times:
@@ -201,8 +199,7 @@ def integrate(
         ``(n, n_times)`` [rad/s] and [N m]; ``(n, len(SUMMARY_NAMES))`` float64.
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
-    if P.ndim != 2 or P.shape[1] != T2 + 1:
-        raise ValueError(f"P must be (n, {T2 + 1}) parameter rows, got shape {P.shape}")
+    _check_rows(P)
     n = P.shape[0]
     if out is None:
         bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
@@ -213,6 +210,15 @@ def integrate(
     advance(config, P, start(n), (0, config.n_times), bit_speed, torque_on_bit, summary,
             vector=vector)  # fmt: skip
     return bit_speed, torque_on_bit, summary
+
+
+def _check_rows(P: np.ndarray) -> None:
+    """Refuse anything but C-ordered float64 ``(n, 13)`` parameter rows (numba reads past a
+    matrix of the wrong shape unchecked)."""
+    if not (P.ndim == 2 and P.shape[1] == T2 + 1 and P.dtype == np.float64
+            and P.flags.c_contiguous):  # fmt: skip
+        raise ValueError(f"P must be C-ordered float64 (n, {T2 + 1}) parameter rows, "
+                         f"got {P.dtype} {P.shape}")  # fmt: skip
 
 
 @kernel_entry

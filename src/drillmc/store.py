@@ -115,7 +115,20 @@ class Result:
         self.close()
 
 
-class MemoryStore:
+class _Blocks:
+    """What both stores share: a whole block is its windows (``write_window``), then its
+    summaries (``write_summary``), each store's own."""
+
+    def write_block(
+        self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
+    ) -> None:
+        """Write block ``i`` whole: :meth:`write_window` over all output times, then
+        :meth:`write_summary`."""
+        self.write_window(i, 0, bit_speed, torque_on_bit)
+        self.write_summary(i, summary)
+
+
+class MemoryStore(_Blocks):
     """Holds a run in memory; the interface of :class:`HDF5Store`."""
 
     def __init__(self, config: Config, parameters: np.ndarray) -> None:
@@ -139,12 +152,6 @@ class MemoryStore:
     def write_summary(self, i: int, summary: np.ndarray) -> None:
         self.summary[block_slice(i, self.config.n_samples, self.block_size)] = summary
         self.done[i] = True
-
-    def write_block(
-        self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
-    ) -> None:
-        self.write_window(i, 0, bit_speed, torque_on_bit)
-        self.write_summary(i, summary)
 
     def done_blocks(self) -> set[int]:
         return set(np.flatnonzero(self.done).tolist())
@@ -196,7 +203,7 @@ def estimated_bytes(config: Config) -> int:
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
-class HDF5Store:
+class HDF5Store(_Blocks):
     """Writes a run into a chunked HDF5 file, one block of samples at a time, crash-safely.
 
     The run writes ``OUT.h5.partial`` and renames it to ``OUT.h5`` once every block is written
@@ -353,14 +360,6 @@ class HDF5Store:
             self.file.flush()
         self._block = (-1, 0, 0)
 
-    def write_block(
-        self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
-    ) -> None:
-        """Write block ``i`` whole: :meth:`write_window` over all output times, then
-        :meth:`write_summary`."""
-        self.write_window(i, 0, bit_speed, torque_on_bit)
-        self.write_summary(i, summary)
-
     @contextmanager
     def _failures(self, rows: slice) -> Iterator[None]:
         """A failed write as a :class:`StoreError` that says what is kept and what to do."""
@@ -436,38 +435,40 @@ class Chunks:
     ) -> int:
         """Write ``arrays`` (``(rows, width)``, one a dataset) at row ``row`` (a block's first)
         and column ``k0`` (a chunk's first); returns ``crc`` carried over their chunks."""
-        width = self.buffer.shape[1]
-        for t0 in range(0, arrays[0].shape[1], width):
-            for ds, data in zip(datasets, arrays, strict=True):
-                chunk = self._chunk(data, t0)
-                crc = zlib.crc32(chunk, crc)
-                if self.direct:
-                    ds.id.write_direct_chunk((row, k0 + t0), chunk)
-                else:
-                    part = data[:, t0 : t0 + width]
-                    ds[row : row + part.shape[0], k0 + t0 : k0 + t0 + part.shape[1]] = part
+        for t0, j, part, chunk in self._chunks(arrays):
+            crc = zlib.crc32(chunk, crc)
+            if self.direct:
+                datasets[j].id.write_direct_chunk((row, k0 + t0), chunk)
+            else:
+                rows, cols = part.shape
+                datasets[j][row : row + rows, k0 + t0 : k0 + t0 + cols] = part
         return crc
 
     def crc32(self, arrays: list[np.ndarray]) -> int:
         """The CRC32 :meth:`write` gives for a whole block's trajectories, read back."""
         crc = 0
-        for t0 in range(0, arrays[0].shape[1], self.buffer.shape[1]):
-            for data in arrays:
-                crc = zlib.crc32(self._chunk(data, t0), crc)
+        for *_, chunk in self._chunks(arrays):
+            crc = zlib.crc32(chunk, crc)
         return crc
 
-    def _chunk(self, data: np.ndarray, t0: int) -> np.ndarray:
-        """The chunk of ``data`` from column ``t0``: itself if it is one whole chunk, else
-        copied into the reused buffer and padded with NaN."""
+    def _chunks(
+        self, arrays: tuple[np.ndarray, ...] | list[np.ndarray]
+    ) -> Iterator[tuple[int, int, np.ndarray, np.ndarray]]:
+        """``(t0, j, part, chunk)`` in file order: column of chunks ``t0`` by column, array
+        ``j`` within it; ``part`` is the array's own piece, ``chunk`` the chunk as stored (the
+        piece itself if it is one whole chunk, else the reused buffer, padded with NaN)."""
         buf = self.buffer
-        part = data[:, t0 : t0 + buf.shape[1]]
-        if part.shape == buf.shape and part.dtype == buf.dtype and part.flags.c_contiguous:
-            return part
-        rows, cols = part.shape
-        buf[:rows, :cols] = part
-        buf[rows:] = np.nan
-        buf[:, cols:] = np.nan
-        return buf
+        for t0 in range(0, arrays[0].shape[1], buf.shape[1]):
+            for j, data in enumerate(arrays):
+                part = data[:, t0 : t0 + buf.shape[1]]
+                if part.shape == buf.shape and part.dtype == buf.dtype and part.flags.c_contiguous:
+                    yield t0, j, part, part
+                    continue
+                rows, cols = part.shape
+                buf[:rows, :cols] = part
+                buf[rows:] = np.nan
+                buf[:, cols:] = np.nan
+                yield t0, j, part, buf
 
 
 def _open_for_writing(path: Path) -> h5py.File:
