@@ -4,6 +4,10 @@ A configuration is read into plain nested dictionaries, overridden (``--set``, `
 ``--seed``, ``--parameters``, ``--deterministic``), and only then validated into a frozen
 :class:`Config`. Every key has the paper's value as its default (MODEL.md section 4), so a
 user's file lists only what it changes. Every error names the setting by its dotted key path.
+
+Whatever a user gives is refused in one line rather than a traceback or a hang: a path that is not
+a regular file (a FIFO, a device, a directory) is never read, a value nested deeper than any
+setting is refused before anything walks it, and values echoed in a message are abbreviated.
 """
 
 from __future__ import annotations
@@ -12,10 +16,14 @@ import copy
 import csv
 import json
 import math
+import os
+import reprlib
+import stat
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -87,6 +95,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "compression": "none",
         "chunk_samples": 128,
         "chunk_times": 1024,
+        "fsync": False,
     },
 }
 
@@ -96,6 +105,15 @@ MAX_REFINE = 1024
 MAX_CHUNK = 2**24
 MAX_STEPS_PER_OUTPUT = 10**6
 MAX_TIMES = 2**31
+#: Largest chunk of a trajectory [bytes], ``min(chunk_samples, n_samples) * min(chunk_times,
+#: n_times) * itemsize``: a run holds five chunks' worth of buffers (two windows of two
+#: trajectories, and the padding buffer), and HDF5 refuses chunks of 4 GiB or more.
+MAX_CHUNK_BYTES = 256 * 2**20
+#: Deepest nesting of tables and arrays below the root of a configuration; a valid one nests
+#: three deep (section, parameter table, support array), so this only refuses nonsense, early.
+MAX_NESTING = 8
+#: Largest configuration file [bytes]; the paper's is 3 kB.
+MAX_CONFIG_BYTES = 2**24
 
 SHAPES = ("step", "linear")
 STEP_AT = ("midpoint", "t1", "t2")
@@ -167,7 +185,12 @@ class Uniform:
 
 @dataclass(frozen=True, eq=False)
 class Tabulated:
-    """One value per sample, read from a column of a CSV parameter table."""
+    """One value per sample, from a column of a CSV parameter table.
+
+    ``values`` are read from the table once, when the configuration is first loaded; a result
+    file stores them (``/parameters/<name>``) and is read back with them
+    (:func:`config_from_dict`'s ``table_values``), so ``file`` is only the table's provenance.
+    """
 
     values: np.ndarray
     file: str
@@ -212,6 +235,12 @@ class Config:
         The integration step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
     dtype, compression, chunk_samples, chunk_times
         How trajectories are stored; ``chunk_samples`` is also the kernel's block size.
+    fsync
+        ``fsync`` each block before recording it, and the file and its directory at the rename,
+        so that a power loss cannot leave a block recorded (or the output's name) before its
+        data reached the disk; it forces every byte to the disk as it is written (about
+        3 s for the paper's 800 MB here, as much as the run), so it is off by default. It is
+        not part of a run's identity: ``--resume`` accepts either.
     """
 
     parameters: dict[str, Parameter]
@@ -228,6 +257,7 @@ class Config:
     compression: str
     chunk_samples: int
     chunk_times: int
+    fsync: bool = False
 
     @property
     def n_times(self) -> int:
@@ -261,6 +291,7 @@ class Config:
                 "compression": self.compression,
                 "chunk_samples": self.chunk_samples,
                 "chunk_times": self.chunk_times,
+                "fsync": self.fsync,
             },
         }
 
@@ -269,14 +300,16 @@ class Config:
         return dumps_toml(self.to_dict())
 
     def replace(self, **changes: Any) -> Config:
-        """A copy with some attributes changed, validated again."""
+        """A copy with some attributes changed, validated again (a tabulated parameter keeps
+        its values: its table is not read again)."""
         raw = self.to_dict()
         for name, value in changes.items():
             section = _SECTION_OF.get(name)
             if section is None:
                 raise TypeError(f"Config has no attribute {name!r}")
             raw[section][name] = value
-        return _validate(raw, explicit_samples=True)
+        tabulated = {n: p.values for n, p in self.parameters.items() if isinstance(p, Tabulated)}
+        return _validate(raw, explicit_samples=True, table_values=tabulated)
 
 
 _SECTION_OF = {
@@ -341,11 +374,34 @@ def config_from_dict(
     parameter_table: str | Path | None = None,
     deterministic: bool = False,
     base_dir: Path | None = None,
+    table_values: Mapping[str, np.ndarray] | None = None,
 ) -> Config:
-    """Like :func:`load_config`, from the nested dictionary a TOML file would give."""
-    raw = copy.deepcopy(raw)
+    """Like :func:`load_config`, from the nested dictionary a TOML file would give.
+
+    Parameters
+    ----------
+    base_dir
+        Where a relative ``file`` of a tabulated parameter is found; the working directory by
+        default.
+    table_values
+        The values of the tabulated parameters by name, e.g. a result file's
+        ``/parameters/<name>`` (one float64 per sample): a ``{distribution = "table", file =
+        ...}`` parameter takes its values from here and its file is never opened (``file``
+        stays as the table's provenance). Entries of parameters that are not tabulated are
+        ignored. ``None``: read every table from its file.
+    overrides, samples, seed, parameter_table, deterministic
+        As for :func:`load_config`.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`load_config`; also when ``table_values`` lacks a tabulated parameter, or holds
+        values that are not one finite number per sample.
+    """
     if not isinstance(raw, dict):
         raise ConfigError("config", "expected a table of sections")
+    _check_nesting(raw)  # before copy.deepcopy recurses over it
+    raw = copy.deepcopy(raw)
     for item in overrides:
         key, value = parse_override(item)
         set_key(raw, key, value)
@@ -361,7 +417,12 @@ def config_from_dict(
         params = _section(raw, "parameters")
         for name in names:
             params[name] = {"distribution": "table", "file": str(Path(parameter_table))}
-    config = _validate(raw, explicit_samples=explicit_samples, base_dir=base_dir or Path.cwd())
+    config = _validate(
+        raw,
+        explicit_samples=explicit_samples,
+        base_dir=base_dir or Path.cwd(),
+        table_values=table_values,
+    )
     if deterministic:
         config = _deterministic(config)
     return config
@@ -372,12 +433,18 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key:
-        raise ConfigError("--set", f"{item!r} is not KEY=VALUE (e.g. parameters.c_b=0.003)")
+        raise ConfigError("--set", f"{_short(item)} is not KEY=VALUE (e.g. parameters.c_b=0.003)")
     text = text.strip()
     try:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         value = text
+    except RecursionError:
+        raise ConfigError(
+            "--set", f"{_short(key)}: the value nests tables or arrays too deeply to be read"
+        ) from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise ConfigError("--set", f"{_short(key)}: the value cannot be read: {exc}") from None
     return key, value
 
 
@@ -385,21 +452,26 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set a dotted key in a raw configuration, reaching into parameter tables."""
     parts = key.split(".")
     if parts[0] not in DEFAULTS:
-        raise ConfigError(key, f"unknown section {parts[0]!r}; allowed: {_list(DEFAULTS)}")
+        raise ConfigError(
+            _short_key(key), f"unknown section {_short(parts[0])}; allowed: {_list(DEFAULTS)}"
+        )
     if len(parts) == 1:
-        raise ConfigError(key, "name a key inside the section, e.g. simulation.dt=0.0025")
+        raise ConfigError(
+            _short_key(key), "name a key inside the section, e.g. simulation.dt=0.0025"
+        )
     section = _section(raw, parts[0])
     if parts[0] == "parameters" and len(parts) > 2:
         name = parts[1]
         if name not in PARAMETER_NAMES:
             raise ConfigError(
-                ".".join(parts[:2]), f"unknown parameter; allowed: {_list(PARAMETER_NAMES)}"
+                _short_key(".".join(parts[:2])),
+                f"unknown parameter; allowed: {_list(PARAMETER_NAMES)}",
             )
         current = section.get(name, copy.deepcopy(DEFAULTS["parameters"][name]))
         if not isinstance(current, dict):
             raise ConfigError(
-                key,
-                f"parameters.{name} is the fixed number {current!r}, not a table; set it to "
+                _short_key(key),
+                f"parameters.{name} is the fixed number {_short(current)}, not a table; set it to "
                 f'a table first, e.g. parameters.{name}={{distribution="uniform", '
                 "support=[lo, hi]}",
             )
@@ -407,42 +479,126 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         for part in parts[2:-1]:
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
-                raise ConfigError(key, "reaches into a value that is not a table")
+                raise ConfigError(_short_key(key), "reaches into a value that is not a table")
         table[parts[-1]] = value
         section[name] = current
         return
     if len(parts) > 2:
-        raise ConfigError(key, f"section {parts[0]!r} has no nested tables")
+        raise ConfigError(_short_key(key), f"section {parts[0]!r} has no nested tables")
     section[parts[1]] = value
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    handle = _open_regular(path, "config", "a TOML file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("config", f"file {str(path)!r} does not exist") from None
+        with handle:
+            text = handle.read(MAX_CONFIG_BYTES + 1)
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError("config", f"cannot read {str(path)!r}: {exc}") from None
+    if len(text) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            "config",
+            f"{str(path)!r} is larger than {MAX_CONFIG_BYTES // 2**20} MiB; a configuration is "
+            "a few kB (give the parameter table as a CSV file)",
+        )
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("config", f"{str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(
+            "config", f"{str(path)!r} nests tables or arrays too deeply to be read"
+        ) from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise ConfigError("config", f"{str(path)!r} cannot be read: {exc}") from None
 
 
-def read_parameter_table(path: Path) -> dict[str, np.ndarray]:
+#: What a path that is not a regular file is, by its mode.
+_FILE_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _open_regular(path: Path, key: str, what: str, *, newline: str | None = None) -> IO[str]:
+    """Open ``path`` to read as UTF-8 text, refusing anything but a regular file unread.
+
+    The path is examined (``os.stat``) before it is opened, so a FIFO, whose opening would wait
+    for a writer, is never opened; the file opened is examined again (``os.fstat``, opened
+    non-blocking and without becoming a controlling terminal), so a path swapped in between is
+    refused too.
+
+    Parameters
+    ----------
+    path
+        The file (a symbolic link is followed).
+    key
+        The setting or option that named it, for the error.
+    what
+        What it should be, e.g. ``"a CSV file"``.
+    newline
+        As for :func:`open`.
+
+    Raises
+    ------
+    ConfigError
+        The path does not exist, cannot be opened, or is not a regular file.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise ConfigError(key, f"file {str(path)!r} does not exist") from None
+    except OSError as exc:
+        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
+    except ValueError:  # an embedded NUL
+        raise ConfigError(
+            key, f"{_short(str(path))} is not a usable path (a NUL character)"
+        ) from None
+    _refuse_irregular(mode, path, key, what)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
+    try:
+        _refuse_irregular(os.fstat(fd).st_mode, path, key, what)
+        if flags & getattr(os, "O_NONBLOCK", 0):
+            os.set_blocking(fd, True)
+        return open(fd, encoding="utf-8", newline=newline)  # noqa: SIM115  (the caller closes)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _refuse_irregular(mode: int, path: Path, key: str, what: str) -> None:
+    if stat.S_ISREG(mode):
+        return
+    kind = next((name for test, name in _FILE_KINDS if test(mode)), "not a file")
+    raise ConfigError(key, f"{str(path)!r} is not a regular file ({kind}); give {what}")
+
+
+def read_parameter_table(path: Path, *, key: str = "--parameters") -> dict[str, np.ndarray]:
     """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
+
+    Parameters
+    ----------
+    path
+        A regular file (a FIFO, a device or a directory is refused unread).
+    key
+        The option or setting that named the table, for the errors.
 
     Returns
     -------
     dict
         Each column as a float64 array, by parameter name.
     """
-    key = "--parameters"
+    handle = _open_regular(path, key, "a CSV file", newline="")
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
+        with handle:
             rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
-    except FileNotFoundError:
-        raise ConfigError(key, f"file {str(path)!r} does not exist") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
     if not rows:
@@ -451,7 +607,7 @@ def read_parameter_table(path: Path) -> dict[str, np.ndarray]:
     for name in header:
         if name not in PARAMETER_NAMES:
             raise ConfigError(
-                key, f"column {name!r} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
+                key, f"column {_short(name)} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
             )
     if len(set(header)) != len(header):
         raise ConfigError(key, "a column name appears twice in the header")
@@ -468,11 +624,12 @@ def read_parameter_table(path: Path) -> dict[str, np.ndarray]:
                 value = float(cell)
             except ValueError:
                 raise ConfigError(
-                    key, f"row {i + 1}, column {header[j]!r}: {cell!r} is not a number"
+                    key, f"row {i + 1}, column {header[j]!r}: {_short(cell)} is not a number"
                 ) from None
             if not math.isfinite(value):
                 raise ConfigError(
-                    key, f"row {i + 1}, column {header[j]!r}: {cell!r} is not a finite number"
+                    key,
+                    f"row {i + 1}, column {header[j]!r}: {_short(cell)} is not a finite number",
                 )
             data[i, j] = value
     return {name: data[:, j].copy() for j, name in enumerate(header)}
@@ -483,23 +640,31 @@ def read_parameter_table(path: Path) -> dict[str, np.ndarray]:
 
 
 def _validate(
-    raw: dict[str, Any], *, explicit_samples: bool, base_dir: Path | None = None
+    raw: dict[str, Any],
+    *,
+    explicit_samples: bool,
+    base_dir: Path | None = None,
+    table_values: Mapping[str, np.ndarray] | None = None,
 ) -> Config:
     for section in raw:
         if section not in DEFAULTS:
-            raise ConfigError(section, f"unknown section; allowed: {_list(DEFAULTS)}")
+            raise ConfigError(_short_key(section), f"unknown section; allowed: {_list(DEFAULTS)}")
         if not isinstance(raw[section], dict):
             raise ConfigError(section, "expected a table")
         for key in raw[section]:
             if key not in DEFAULTS[section]:
                 allowed = PARAMETER_NAMES if section == "parameters" else DEFAULTS[section]
                 what = "parameter" if section == "parameters" else "key"
-                raise ConfigError(f"{section}.{key}", f"unknown {what}; allowed: {_list(allowed)}")
+                raise ConfigError(
+                    f"{section}.{_short_key(key)}", f"unknown {what}; allowed: {_list(allowed)}"
+                )
     merged = {s: {**copy.deepcopy(DEFAULTS[s]), **raw.get(s, {})} for s in DEFAULTS}
 
     tables: dict[str, dict[str, np.ndarray]] = {}
     parameters = {
-        name: _parameter(f"parameters.{name}", merged["parameters"][name], tables, base_dir)
+        name: _parameter(
+            f"parameters.{name}", merged["parameters"][name], tables, base_dir, table_values
+        )
         for name in PARAMETER_NAMES
     }
     tr, sim, out = merged["transition"], merged["simulation"], merged["output"]
@@ -511,7 +676,7 @@ def _validate(
     n_samples = _positive_int("simulation.n_samples", sim["n_samples"], MAX_SAMPLES)
     seed = _integer("simulation.seed", sim["seed"])
     if not 0 <= seed < 2**128:
-        raise ConfigError("simulation.seed", f"{seed} is not in [0, 2**128)")
+        raise ConfigError("simulation.seed", f"{_short(seed)} is not in [0, 2**128)")
     refine = _positive_int("simulation.refine", sim["refine"], MAX_REFINE)
     refine_speed = _number("simulation.refine_speed", sim["refine_speed"])
     if refine_speed < 0:
@@ -520,6 +685,7 @@ def _validate(
     compression = _choice("output.compression", out["compression"], COMPRESSIONS)
     chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"], MAX_CHUNK)
     chunk_times = _positive_int("output.chunk_times", out["chunk_times"], MAX_CHUNK)
+    fsync = _boolean("output.fsync", out["fsync"])
 
     if output_dt / dt > MAX_STEPS_PER_OUTPUT:
         raise ConfigError(
@@ -554,6 +720,7 @@ def _validate(
                 f"{n_rows} rows (one sample per row); drop --samples or make them agree",
             )
         n_samples = n_rows
+    _check_chunk(chunk_samples, chunk_times, n_samples, round(t_end / output_dt) + 1, dtype)
 
     _check_physics(parameters)
     _check_step_size(parameters, dt, refine, refine_speed)
@@ -572,11 +739,38 @@ def _validate(
         compression=compression,
         chunk_samples=chunk_samples,
         chunk_times=chunk_times,
+        fsync=fsync,
+    )
+
+
+def _check_chunk(
+    chunk_samples: int, chunk_times: int, n_samples: int, n_times: int, dtype: str
+) -> None:
+    """Refuse a chunk (as used: no larger than the run) of more than :data:`MAX_CHUNK_BYTES`."""
+    rows, cols = min(chunk_samples, n_samples), min(chunk_times, n_times)
+    size = rows * cols * np.dtype(dtype).itemsize
+    if size <= MAX_CHUNK_BYTES:
+        return
+    clipped = (
+        f" (clipped to the run's {n_samples:,} samples and {n_times:,} times)"
+        if (rows, cols) != (chunk_samples, chunk_times)
+        else ""
+    )
+    raise ConfigError(
+        "output.chunk_samples",
+        f"a chunk of output.chunk_samples x output.chunk_times = {chunk_samples:,} x "
+        f"{chunk_times:,} values of {dtype}{clipped} is {size / 2**20:,.0f} MiB; at most "
+        f"{MAX_CHUNK_BYTES // 2**20} MiB is allowed, as a run holds up to five chunks' worth of "
+        "buffers; lower either (the defaults are 128 x 1024)",
     )
 
 
 def _parameter(
-    key: str, value: Any, tables: dict[str, dict[str, np.ndarray]], base_dir: Path | None
+    key: str,
+    value: Any,
+    tables: dict[str, dict[str, np.ndarray]],
+    base_dir: Path | None,
+    table_values: Mapping[str, np.ndarray] | None = None,
 ) -> Parameter:
     if not isinstance(value, dict):
         return Fixed(_number(key, value))
@@ -604,26 +798,46 @@ def _parameter(
         file = value["file"]
         if not isinstance(file, str) or not file:
             raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
-        path = Path(file)
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        resolved = str(path.resolve())
-        if resolved not in tables:
-            tables[resolved] = read_parameter_table(path)
-        table = tables[resolved]
         name = key.split(".")[-1]
-        if name not in table:
-            raise ConfigError(f"{key}.file", f"{file!r} has no column {name!r}")
+        if table_values is not None:
+            where = file
+            if not os.path.isabs(file):  # as given, without looking at the file system
+                where = os.path.abspath(os.path.join(base_dir or os.getcwd(), file))
+            column = _stored_column(key, file, table_values.get(name))
+            table = tables.setdefault(where, {})
+            if table and len(next(iter(table.values()))) != len(column):
+                other = next(iter(table))
+                raise ConfigError(
+                    key,
+                    f"{len(column):,} values were given, but parameters.{other} of the same "
+                    f"table has {len(next(iter(table.values()))):,}",
+                )
+            table[name] = column
+        else:
+            path = Path(file)
+            if not path.is_absolute() and base_dir is not None:
+                path = base_dir / path
+            try:
+                where = str(path.resolve())
+            except (OSError, RuntimeError, ValueError) as exc:  # a loop of links, a NUL
+                raise ConfigError(f"{key}.file", f"{_short(file)} is not usable: {exc}") from None
+            if where not in tables:
+                tables[where] = read_parameter_table(path, key=f"{key}.file")
+            table = tables[where]
+            if name not in table:
+                raise ConfigError(f"{key}.file", f"{_short(file)} has no column {name!r}")
         if len(tables) > 1:
             raise ConfigError(f"{key}.file", "all tabulated parameters must come from one table")
-        return Tabulated(values=table[name], file=resolved)
+        return Tabulated(values=table[name], file=where)
     support = value["support"]
     if (
         not isinstance(support, list)
         or len(support) != 2
         or not all(_is_number(v) for v in support)
     ):
-        raise ConfigError(f"{key}.support", f"expected [lo, hi], two numbers; got {support!r}")
+        raise ConfigError(
+            f"{key}.support", f"expected [lo, hi], two numbers; got {_short(support)}"
+        )
     lo, hi = (_number(f"{key}.support", v) for v in support)
     if not lo < hi:
         raise ConfigError(f"{key}.support", f"[{lo}, {hi}] is empty; need lo < hi")
@@ -640,6 +854,34 @@ def _parameter(
             "the support must contain the mean",
         )
     return TruncNormal(mean, std, lo, hi)
+
+
+def _stored_column(key: str, file: str, values: Any) -> np.ndarray:
+    """A tabulated parameter's values given to :func:`config_from_dict` (``table_values``),
+    checked as a table's column is: one finite number per sample."""
+    if values is None:
+        raise ConfigError(
+            key,
+            f"is tabulated (from {_short(file)}), but no values were given for it; the table "
+            "is not read again",
+        )
+    try:
+        array = np.asarray(values)
+    except (TypeError, ValueError) as exc:  # e.g. a ragged list
+        raise ConfigError(key, f"the values given are not an array of numbers ({exc})") from None
+    if array.dtype.kind not in "iuf":
+        raise ConfigError(key, f"the values given are {array.dtype}, not real numbers")
+    if array.ndim != 1 or array.size == 0:
+        raise ConfigError(
+            key, f"the values given have shape {array.shape}; expected one per sample"
+        )
+    column = array.astype(np.float64)  # a copy: the configuration owns its values
+    bad = np.flatnonzero(~np.isfinite(column))
+    if bad.size:
+        raise ConfigError(
+            key, f"the value of sample {bad[0]} is {column[bad[0]]}, not a finite number"
+        )
+    return column
 
 
 def _check_physics(parameters: dict[str, Parameter]) -> None:
@@ -741,7 +983,10 @@ def _is_number(value: Any) -> bool:
 def _number(key: str, value: Any) -> float:
     if not _is_number(value):
         raise ConfigError(key, f"expected a number, got {_describe(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ConfigError(key, f"{_short(value)} is too large for a number") from None
     if not math.isfinite(value):
         raise ConfigError(key, f"{value} is not a finite number")
     return value
@@ -765,13 +1010,21 @@ def _integer(key: str, value: Any) -> int:
 def _positive_int(key: str, value: Any, largest: int) -> int:
     number = _integer(key, value)
     if not 1 <= number <= largest:
-        raise ConfigError(key, f"{number} is not allowed; need a whole number in [1, {largest:,}]")
+        raise ConfigError(
+            key, f"{_short(number)} is not allowed; need a whole number in [1, {largest:,}]"
+        )
     return number
 
 
+def _boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(key, f"{_short(value)} is not allowed; need true or false")
+    return value
+
+
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ConfigError(key, f"{value!r} is not allowed; choose one of {_list(allowed)}")
+    if not isinstance(value, str) or value not in allowed:
+        raise ConfigError(key, f"{_short(value)} is not allowed; choose one of {_list(allowed)}")
     return value
 
 
@@ -782,12 +1035,56 @@ def _is_multiple(a: float, b: float) -> bool:
 
 def _describe(value: Any) -> str:
     if isinstance(value, str):
-        return f"the string {value!r}"
+        return f"the string {_short(value)}"
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
         return "an array"
-    return repr(value)
+    return _short(value)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxdict = _REPR.maxlist = _REPR.maxtuple = _REPR.maxset = 4
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlong = 40
+
+
+def _short(value: Any) -> str:
+    """A user's value for a message: its ``repr``, abbreviated (``...``) if long or deep."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        sign = "-" if value < 0 else ""
+        return f"{sign}an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    try:
+        return _REPR.repr(value)
+    except (ValueError, RecursionError):  # e.g. an integer too long to print, inside a list
+        return {dict: "a table", list: "an array"}.get(type(value), "a value")
+
+
+def _short_key(key: Any) -> str:
+    """A user's key for a message: as it is if short, abbreviated if not."""
+    return key if isinstance(key, str) and len(key) <= 60 else _short(key)
+
+
+def _check_nesting(raw: dict[str, Any]) -> None:
+    """Refuse tables or arrays nested deeper than :data:`MAX_NESTING` below the root, walking
+    them without recursion, before anything recurses over them (``copy.deepcopy``)."""
+    stack: list[tuple[Any, str, int]] = [(raw, "", 0)]
+    while stack:
+        item, where, depth = stack.pop()
+        if isinstance(item, dict):
+            children = [(v, f"{where}.{k}" if where else str(k)) for k, v in item.items()]
+        elif isinstance(item, list):
+            children = [(v, where) for v in item]
+        else:
+            continue
+        if depth >= MAX_NESTING:
+            raise ConfigError(
+                _short_key(where or "config"),
+                f"tables or arrays nested more than {MAX_NESTING} deep; a configuration nests "
+                "three (section, parameter table, array)",
+            )
+        stack.extend((child, path, depth + 1) for child, path in children)
 
 
 def _list(items: Any) -> str:

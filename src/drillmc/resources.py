@@ -1,0 +1,401 @@
+"""Memory: what a run will hold, against what this process may have.
+
+:func:`memory_needed` counts, by the setting that drives it, the memory a run of a configuration
+holds (:mod:`drillmc.ensemble`, :mod:`drillmc.store`, :mod:`drillmc.kernel`); it is what
+``drillmc run`` checks (:func:`check_memory`) before it samples or allocates anything, so that a
+run too large for the machine is refused in one line instead of failing with a ``MemoryError``
+(or being killed) part of the way through. :func:`memory_available` is the least of the limits
+this process is under: the physical memory available, the address space left under ``ulimit -v``
+(``RLIMIT_AS``), and the memory left under the process's cgroup limit (a container's, a batch
+job's), whichever are set.
+
+The figures count the large arrays and are meant not to undercount them; they are not exact to
+the byte (Python objects, HDF5's own buffers and numba's compiled code are in the margin).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import PARAMETER_NAMES, Config
+from .errors import ConfigError
+
+try:
+    import resource
+except ImportError:  # not on Windows
+    resource = None  # type: ignore[assignment]
+
+#: Per-sample summary columns (:data:`drillmc.kernel.SUMMARY_NAMES`; the kernel is not imported
+#: here, to keep numba out of this module).
+N_SUMMARY = 11
+#: The kernel's state slab: ``(groups, N_STATE, LANES)`` float64 (:func:`drillmc.kernel.start`).
+N_STATE, LANES = 21, 64
+#: The kernel's per-thread scratch of one group of lanes (parameters 19 rows, state 21, work 9,
+#: and two tiles of 64 output times) [bytes].
+THREAD_SCRATCH = (19 + 21 + 9 + 2 * 64) * LANES * 8
+#: What a Python list entry of a small tuple or integer costs, roughly [bytes].
+LIST_ENTRY = 128
+#: The run must fit with this factor and this many bytes to spare.
+MARGIN_FACTOR = 1.25
+MARGIN_BYTES = 200 * 10**6
+
+#: The settings :func:`memory_needed` keys its figures by.
+KEYS = ("simulation.t_end", "simulation.n_samples", "output.chunk_samples", "output.chunk_times")
+
+
+@dataclass(frozen=True)
+class _Item:
+    key: str  # the setting that drives it
+    nbytes: int
+    what: str  # for a message: what it is
+    hint: str  # for a message: what to change
+
+
+def memory_needed(config: Config, *, in_memory: bool) -> dict[str, int]:
+    """The memory a run of ``config`` holds at most, by the setting that drives it [bytes].
+
+    ``drillmc run`` checks this (:func:`check_memory`) before it samples or allocates anything.
+
+    Parameters
+    ----------
+    config
+        A validated configuration.
+    in_memory
+        The run keeps its results in memory (``drillmc.run(config)`` with no path) rather than
+        writing them to a file.
+
+    Returns
+    -------
+    dict
+        Bytes by setting (:data:`KEYS`):
+
+        ``"simulation.t_end"``
+            The time grid (16 bytes an output time: the grid and the integers it is made
+            from), a whole block's trajectories (``2 x min(chunk_samples, n_samples) x n_times``
+            values: a block is integrated again in one piece if one of its samples fails, and
+            read whole to check it when a run is resumed), and the list of windows.
+        ``"output.chunk_samples"``, ``"output.chunk_times"``
+            The run's buffers: two windows of both trajectories, ``min(chunk_samples,
+            n_samples) x min(chunk_times, n_times)`` values each, and for a file the padding
+            chunk (and HDF5's filter buffers under gzip), under whichever of the two settings
+            exceeds its default more; under ``output.chunk_samples`` also a block's parameters,
+            kernel state and summaries.
+        ``"simulation.n_samples"``
+            The parameter matrix (13 float64 a sample); what the result holds: its parameters
+            (13 a sample, read twice from a file: once to read its configuration back) and
+            per-sample summaries (11 a sample, and in memory the store's matrix of them too);
+            the bookkeeping of blocks; and ``in_memory``: the whole trajectories, ``2 x
+            n_samples x n_times`` values of ``output.dtype``.
+    """
+    totals = dict.fromkeys(KEYS, 0)
+    for item in _items(config, in_memory=in_memory):
+        totals[item.key] += item.nbytes
+    return totals
+
+
+def memory_available() -> int:
+    """The memory this process may still take [bytes]: the least of the physical memory
+    available (``MemAvailable`` of ``/proc/meminfo``, else ``sysconf``), the address space left
+    under ``ulimit -v`` (``RLIMIT_AS`` less this process's ``VmSize``; unlimited: no limit),
+    and what is left under the process's cgroup memory limit, if any; ``sys.maxsize`` if none
+    of them can be read."""
+    limits = _limits()
+    return min(nbytes for nbytes, _ in limits) if limits else sys.maxsize
+
+
+def check_memory(config: Config, *, in_memory: bool) -> None:
+    """Refuse a run of ``config`` that would not fit the memory this process may have.
+
+    The run must fit with a margin: ``need * MARGIN_FACTOR + MARGIN_BYTES`` bytes.
+
+    Parameters
+    ----------
+    config
+        A validated configuration.
+    in_memory
+        As for :func:`memory_needed`.
+
+    Raises
+    ------
+    ConfigError
+        Naming the setting that needs the most memory, what it holds, how much the process can
+        have under which limit (physical memory, ``ulimit -v``, cgroup), and what to change.
+    """
+    limits = _limits()
+    if not limits:
+        return
+    items = _items(config, in_memory=in_memory)
+    need = sum(item.nbytes for item in items)
+    wanted = math.ceil(need * MARGIN_FACTOR) + MARGIN_BYTES
+    have, where = min(limits)
+    if wanted <= have:
+        return
+    totals = memory_needed(config, in_memory=in_memory)
+    key = max(totals, key=lambda k: totals[k])
+    mine = sorted((i for i in items if i.key == key), key=lambda i: -i.nbytes)
+    parts = "; ".join(f"{i.what}: {_size(i.nbytes)}" for i in mine[:2] if i.nbytes)
+    raise ConfigError(
+        key,
+        f"the run needs about {_size(need)} of memory ({parts}), {_size(wanted)} with a safety "
+        f"margin, and this process can have {_size(have)} ({where}); {mine[0].hint}",
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# What a run holds
+
+
+def _items(config: Config, *, in_memory: bool) -> list[_Item]:
+    n, n_times = config.n_samples, config.n_times
+    itemsize = np.dtype(config.dtype).itemsize
+    rows = min(config.chunk_samples, n)
+    width = min(config.chunk_times, n_times)
+    chunk = rows * width * itemsize
+    n_windows = -(-n_times // width)
+    n_blocks = -(-n // config.chunk_samples)
+    groups = -(-rows // LANES)
+    threads = _threads()
+    n_par = len(PARAMETER_NAMES)
+    dtype = config.dtype
+
+    longer = "lower simulation.t_end or raise simulation.output_dt"
+    chunks = "lower output.chunk_samples or output.chunk_times (the defaults are 128 x 1024)"
+    samples = "lower simulation.n_samples"
+    # the buffers under the chunk setting raised furthest above its default
+    chunk_key = "output.chunk_samples" if rows / 128 >= width / 1024 else "output.chunk_times"
+    buffers = 4 * chunk
+    buffer_what = f"two windows of both trajectories, {rows:,} x {width:,} {dtype} each"
+    if not in_memory:
+        # the padding chunk (store.Chunks), and under gzip HDF5's chunk and its compressed copy
+        buffers += chunk * (3 if config.compression == "gzip" else 1)
+        buffer_what += ", and the padding chunk"
+    items = [
+        _Item(
+            "simulation.t_end",
+            16 * n_times,
+            f"the time grid of {n_times:,} output times",
+            longer,
+        ),
+        _Item(
+            "simulation.t_end",
+            2 * rows * n_times * itemsize + rows * N_SUMMARY * 8,
+            f"a whole block's trajectories, {_count(rows, 'sample')} x {n_times:,} times of "
+            f"{dtype}, computed in one piece to blank a failed sample",
+            f"{longer}, or lower output.chunk_samples (the samples of a block)",
+        ),
+        _Item(
+            "simulation.t_end",
+            n_windows * LIST_ENTRY,
+            f"the list of {n_windows:,} windows of {width:,} output times",
+            f"{longer}, or raise output.chunk_times (the default is 1024)",
+        ),
+        _Item(chunk_key, buffers, buffer_what, chunks),
+        _Item(
+            "output.chunk_samples",
+            rows * (n_par + 3 * N_SUMMARY) * 8
+            + groups * N_STATE * LANES * 8
+            + threads * THREAD_SCRATCH,
+            f"a block's parameters, kernel state and summaries ({rows:,} samples)",
+            chunks,
+        ),
+        _Item(
+            "simulation.n_samples",
+            n * n_par * 8,
+            f"the parameter matrix of {n:,} samples x {n_par} float64",
+            samples,
+        ),
+        _Item(
+            "simulation.n_samples",
+            # the result's parameters and summaries; from a file the parameters are read twice
+            # (once to read the stored configuration back), in memory the summaries are held
+            # both as the store's matrix and as the result's columns
+            n * (2 * n_par + N_SUMMARY) * 8 if not in_memory else n * (n_par + 2 * N_SUMMARY) * 8,
+            f"the result's parameters and per-sample summaries of {n:,} samples",
+            samples,
+        ),
+        _Item(
+            "simulation.n_samples",
+            n_blocks * LIST_ENTRY,
+            f"the list of {n_blocks:,} blocks",
+            f"{samples}, or raise output.chunk_samples",
+        ),
+    ]
+    if in_memory:
+        hint = f"{samples}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
+        if dtype != "float32":
+            hint += ", or store float32 (output.dtype)"
+        items.append(
+            _Item(
+                "simulation.n_samples",
+                2 * n * n_times * itemsize,
+                f"the trajectories held in memory, 2 x {n:,} samples x {n_times:,} times of "
+                f"{dtype}",
+                hint,
+            )
+        )
+    return items
+
+
+def _threads() -> int:
+    """The kernel's thread count as numba will choose it, without importing numba."""
+    try:
+        return max(1, int(os.environ.get("NUMBA_NUM_THREADS", "")))
+    except ValueError:
+        return os.cpu_count() or 1
+
+
+# --------------------------------------------------------------------------------------------
+# What this process may have
+
+
+def _limits() -> list[tuple[int, str]]:
+    """Every memory limit that can be read: ``(bytes left, what it is)``."""
+    limits = []
+    for find in (_physical, _address_space, _cgroup):
+        try:
+            found = find()
+        except (OSError, ValueError):
+            found = None
+        if found is not None:
+            limits.append(found)
+    return limits
+
+
+def _physical() -> tuple[int, str] | None:
+    kb = _field(Path("/proc/meminfo"), "MemAvailable")
+    if kb is not None:
+        return kb * 1024, "the physical memory available"
+    try:
+        pages = os.sysconf("SC_AVPHYS_PAGES")
+        page = os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+    return (pages * page, "the physical memory free") if pages > 0 and page > 0 else None
+
+
+def _address_space() -> tuple[int, str] | None:
+    if resource is None:
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    kb = _field(Path("/proc/self/status"), "VmSize")
+    mapped = 1024 * kb if kb is not None else 0
+    return (
+        max(soft - mapped, 0),
+        f"ulimit -v {soft // 1024:,} kB, of which this process already maps {_size(mapped)}",
+    )
+
+
+def _cgroup(proc: Path = Path("/proc")) -> tuple[int, str] | None:
+    """The least memory left under the limits of this process's cgroup and its ancestors
+    (cgroup v2 ``memory.max``, or v1 ``memory.limit_in_bytes``); reclaimable page cache
+    (``inactive_file``) counts as left. ``proc``: where procfs is."""
+    best: tuple[int, str] | None = None
+    for directory, (limit_file, usage_file, inactive) in _cgroup_directories(proc):
+        limit = _read_int(directory / limit_file)
+        if limit is None or limit >= 2**62:  # "max", or v1's "unlimited" (2**63 - a page)
+            continue
+        usage = _read_int(directory / usage_file) or 0
+        cache = _field(directory / "memory.stat", inactive, separator=" ") or 0
+        left = max(limit - usage + cache, 0)
+        if best is None or left < best[0]:
+            best = (
+                left,
+                f"the cgroup memory limit {_size(limit)} ({directory / limit_file}), of which "
+                f"{_size(max(usage - cache, 0))} is in use",
+            )
+    return best
+
+
+_V2 = ("memory.max", "memory.current", "inactive_file")
+_V1 = ("memory.limit_in_bytes", "memory.usage_in_bytes", "total_inactive_file")
+
+
+def _cgroup_directories(proc: Path) -> list[tuple[Path, tuple[str, str, str]]]:
+    """This process's memory cgroup directories, its own first and then its ancestors up to
+    the mount, with the names of their limit, usage and reclaimable-cache entries."""
+    paths: dict[str, str] = {}  # "v2" or "v1" -> the cgroup's path
+    for line in (proc / "self" / "cgroup").read_text().splitlines():
+        number, _, rest = line.partition(":")
+        controllers, _, path = rest.partition(":")
+        if number == "0" and controllers == "":
+            paths.setdefault("v2", path)
+        elif "memory" in controllers.split(","):
+            paths["v1"] = path
+    mounts: dict[str, tuple[str, str]] = {}  # "v2"/"v1" -> (root within the hierarchy, mount)
+    for line in (proc / "self" / "mountinfo").read_text().splitlines():
+        fields, _, tail = line.partition(" - ")
+        first, second = fields.split(), tail.split()
+        if len(first) < 5 or len(second) < 3:
+            continue
+        root, mount = _unescape(first[3]), _unescape(first[4])
+        if second[0] == "cgroup2":
+            mounts.setdefault("v2", (root, mount))
+        elif second[0] == "cgroup" and "memory" in second[2].split(","):
+            mounts.setdefault("v1", (root, mount))
+    found = []
+    for version, names in (("v1", _V1), ("v2", _V2)):
+        if version not in paths or version not in mounts:
+            continue
+        root, mount = mounts[version]
+        path = paths[version]
+        relative = os.path.relpath(path, root) if path.startswith(root) else path.lstrip("/")
+        top = Path(mount)
+        directory = top / relative if relative != "." else top
+        if not directory.is_dir():  # a cgroup namespace: the mount is the process's own cgroup
+            directory = top
+        while True:
+            if (directory / names[0]).exists():
+                found.append((directory, names))
+            if directory == top or directory.parent == directory:
+                break
+            directory = directory.parent
+    return found
+
+
+def _unescape(field: str) -> str:
+    """A mountinfo path, its octal escapes (``\\040`` for a space) undone."""
+    return re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), field)
+
+
+def _read_int(path: Path) -> int | None:
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+def _field(path: Path, name: str, *, separator: str = ":") -> int | None:
+    """The first number after ``name`` in a ``name: value`` file (``/proc/meminfo``), or
+    ``None`` if the file or the line is missing."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return None
+    for line in text.splitlines():
+        key, sep, value = line.partition(separator)
+        if sep and key.strip() == name:
+            words = value.split()
+            return int(words[0]) if words and words[0].isdigit() else None
+    return None
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n:,} {noun}" + ("" if n == 1 else "s")
+
+
+def _size(nbytes: float) -> str:
+    """Bytes as a short decimal figure: ``16.1 GB``."""
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{int(nbytes)} bytes"
