@@ -98,9 +98,16 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
             s = min(sol for _, sol in times)
             key[f"sol_{shape}_{threads}"] = add("speed of light (no events, no output)",
                                                 threads, s, n, None)  # fmt: skip
-        s = suite.run_seconds(config, 2, size["repeat"])  # best of, as for the kernel
-        key[f"run_{shape}_2"] = add("drillmc.run in process (no start-up)", 2, s, n, err_drillmc,
+        # without and with output.fsync in turns, best of each (what durability costs)
+        times = [(suite.run_seconds(config, 2, 1), suite.run_seconds(config, 2, 1, fsync=True))
+                 for _ in range(size["repeat"])]  # fmt: skip
+        key[f"run_{shape}_2"] = add("drillmc.run in process (no start-up)", 2,
+                                    min(t for t, _ in times), n, err_drillmc,
                                     "kernel and overlapped HDF5 write")  # fmt: skip
+        key[f"run_fsync_{shape}_2"] = add(
+            "drillmc.run in process, output.fsync = true", 2, min(t for _, t in times), n,
+            err_drillmc, "every block forced to the disk",
+        )  # fmt: skip
         with tempfile.TemporaryDirectory() as cache:
             cold = suite.cli_run(shape, n, 2, cache_dir=cache)  # compiles into an empty cache
             warm = min((suite.cli_run(shape, n, 2, cache_dir=cache)
@@ -187,6 +194,9 @@ def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, 
         r = key[f"kernel_{shape}_2"] / key[f"run_{shape}_2"] - 1
         out.append((f"... in process, start-up excluded ({shape}; no goal)", f"+{100 * r:.0f} %",
                     True))  # fmt: skip
+        r = key[f"run_{shape}_2"] / key[f"run_fsync_{shape}_2"] - 1
+        out.append((f"output.fsync costs (a setting, off by default, as > 5 %; {shape})",
+                    f"{100 * r:+.1f} %", True))  # fmt: skip
         r = key[f"kernel_{shape}_2"] / key[f"kernel_{shape}_1"]
         out.append((f"1 -> 2 threads >= 1.8x, kernel ({shape})", f"{r:.2f}x", r >= 1.8))
         r = key[f"e2e_{shape}_2"] / key[f"e2e_{shape}_1"]

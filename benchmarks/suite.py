@@ -68,17 +68,27 @@ def kernel_seconds(config: drillmc.Config, P: np.ndarray, threads: int, repeat: 
     return best_of(run, repeat)
 
 
-def run_seconds(config: drillmc.Config, threads: int, repeat: int = 2) -> float:
+def run_seconds(
+    config: drillmc.Config, threads: int, repeat: int = 2, *, fsync: bool = False
+) -> float:
     """``drillmc.run`` to a complete HDF5 file inside this process: the kernel and the
-    overlapped write, without the command line's start-up (imports, cache load) [s]."""
+    overlapped write, without the command line's start-up (imports, cache load) [s]. With
+    ``fsync=True`` (``output.fsync``) every block is forced to the disk as it is written."""
     numba.set_num_threads(threads)
-    with tempfile.TemporaryDirectory() as tmp:
+    config = config.replace(fsync=fsync)
+    with tempfile.TemporaryDirectory(dir=suite_tmp()) as tmp:
         out = Path(tmp) / "run.h5"
 
         def run() -> None:
             drillmc.run(config, out, force=True, progress=False).close()
 
         return best_of(run, repeat)
+
+
+def suite_tmp() -> str | None:
+    """Where the benchmarks write their files: ``DRILLMC_BENCH_DIR``, else the system's temporary
+    directory (which may be a RAM disk, where fsync costs nothing: set it to a real disk)."""
+    return os.environ.get("DRILLMC_BENCH_DIR")
 
 
 def speed_of_light_seconds(

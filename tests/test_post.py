@@ -132,18 +132,20 @@ def test_severity_and_peak_follow_their_definitions(small):
 def test_post_command_writes_and_replaces(small_file):
     assert main(["post", str(small_file), "--quiet"]) == 0
     assert main(["post", str(small_file), "--quiet", "--levels", "1", "50", "99"]) == 0
-    with h5py.File(small_file, "r") as f:
-        g = f["post"]
+    side = post.analysis_path(small_file)
+    assert side.name == "small.post.h5"
+    with h5py.File(side, "r") as g:
         assert g["level"][:].tolist() == [1.0, 50.0, 99.0]
         assert g["bit_speed_quantiles"].shape == (3, 601)
         assert g["bit_speed_quantiles"].attrs["units"] == "rad/s"
         assert g.attrs["quantile_method"] == "linear"
         assert g["convergence_bit_speed"].shape == (40,)
     xr = pytest.importorskip("xarray")
-    with xr.open_dataset(small_file, engine="h5netcdf", group="post") as ds:
+    with xr.open_dataset(side, engine="h5netcdf") as ds:
         assert ds["bit_speed_quantiles"].dims == ("level", "time")
         assert ds["stick_slip_fraction"].dims == ("window",)
-    loaded = post.load(small_file)
+    with drillmc.open_result(small_file) as result:
+        loaded = post.load(result)
     assert np.array_equal(loaded.levels, [1.0, 50.0, 99.0])
 
 
@@ -198,7 +200,8 @@ def test_reproduce_end_to_end(tmp_path, capsys):
     assert "stick-slip after t2" in report and "samples/s" in report
     for shape in ("step", "linear"):
         with h5py.File(out / f"{shape}.h5", "r") as f:
-            assert f.attrs["complete"] == 1 and "post" in f and f.attrs["n_samples"] == 500
+            assert f.attrs["complete"] == 1 and f.attrs["n_samples"] == 500
+        assert (out / f"{shape}.post.h5").exists()
     figures = list(out.glob("*.png"))
     assert len(figures) == 3 * len(plots.FIGURES)  # step, linear, compare
     for figure in figures:
@@ -234,7 +237,7 @@ def test_plot_reads_the_stored_analysis(small_file, monkeypatch):
     assert main(["post", str(small_file), "--quiet"]) == 0
 
     def refuse(*args, **kwargs):
-        raise AssertionError("plot recomputed the analysis instead of reading /post")
+        raise AssertionError("plot recomputed the analysis instead of reading OUT.post.h5")
 
     monkeypatch.setattr(post, "analyse", refuse)
     run = plots.Run.from_file(small_file)

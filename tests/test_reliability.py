@@ -231,7 +231,7 @@ def test_real_disk_full(small_disk, capsys):
 
 def test_output_larger_than_the_free_disk_is_refused(tmp_path, capsys):
     out = tmp_path / "huge.h5"
-    code = main(["run", str(PAPER), "-o", str(out), "--samples", "100000000"])
+    code = main(["run", str(PAPER), "-o", str(out), "--samples", "4000000"])  # 320 GB
     err = capsys.readouterr().err
     assert code == 2 and "GB free" in err
     assert not out.exists() and not partial_path(out).exists()

@@ -26,7 +26,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.argv = argv
     try:
-        return args.func(args)
+        with _signals_interrupt():
+            try:
+                return args.func(args)
+            except Interrupted as exc:  # further signals are ignored while this is reported
+                return _interrupted(exc, args)
     except DrillmcError as exc:
         print(f"drillmc: error: {exc}", file=sys.stderr)
         return 2
@@ -100,15 +104,30 @@ def _parser() -> argparse.ArgumentParser:
         help="describe a result file: shape, configuration, completeness, what --resume would do",
         description="Describe a result file, or the interrupted run of it (OUT.h5.partial).",
     )
-    info.add_argument("file", type=Path, help="HDF5 file written by `drillmc run`")
+    info.add_argument(
+        "file", type=Path, help="HDF5 file written by `drillmc run` (or an analysis file)"
+    )
     info.set_defaults(func=_info)
+
+    verify = commands.add_parser(
+        "verify",
+        help="check every block's CRC32 and a file's structure (e.g. after a copy)",
+        description="Read every block of a result file and check its CRC32, its structure "
+        "against its stored configuration and its parameters against its seed; for an analysis "
+        "file (OUT.post.h5), check it and that its source still matches, then the source. Exit "
+        "status 0 if sound, 2 with what is wrong where.",
+    )
+    verify.add_argument("file", type=Path, help="result (OUT.h5) or analysis (OUT.post.h5) file")
+    verify.add_argument("--quiet", action="store_true", help="no progress bar; print only errors")
+    verify.set_defaults(func=_verify)
 
     post = commands.add_parser(
         "post",
-        help="post-process a complete run into its file's /post group",
+        help="post-process a complete run into OUT.post.h5 beside it",
         description="Compute percentile envelopes, mean and standard deviation, mean-square "
-        "convergence and stick-slip statistics of a complete run, and write them into the same "
-        "file under /post (replacing an earlier /post).",
+        "convergence and stick-slip statistics of a complete run OUT.h5 and write them into "
+        "OUT.post.h5 beside it (replacing an earlier one whole once the new one is complete). "
+        "The result file is only read.",
     )
     post.add_argument("file", type=Path, help="HDF5 file written by `drillmc run`")
     post.add_argument(
@@ -174,19 +193,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.force and args.resume:
         raise ConfigError("--resume", "cannot be combined with --force (which starts over)")
     start = time.perf_counter()
-    try:
-        with _signals_interrupt():
-            result = ensemble.run(
-                config,
-                args.output,
-                force=args.force,
-                resume=args.resume,
-                progress=False if args.quiet else None,
-                threads=args.threads,
-                scheduler=args.scheduler,
-            )
-    except KeyboardInterrupt as exc:
-        return _interrupted(exc, args.output, args.argv)
+    result = ensemble.run(
+        config,
+        args.output,
+        force=args.force,
+        resume=args.resume,
+        progress=False if args.quiet else None,
+        threads=args.threads,
+        scheduler=args.scheduler,
+    )
     result.close()
     elapsed = time.perf_counter() - start
     if not args.quiet:
@@ -207,7 +222,7 @@ def _post(args: argparse.Namespace) -> int:
     if not args.quiet:
         before, after = analysis.stick_slip_fraction
         print(
-            f"wrote {args.file}:/post for {analysis.n_valid} samples "
+            f"wrote {post.analysis_path(args.file)} for {analysis.n_valid} samples "
             f"({analysis.n_nonfinite} non-finite excluded); stick-slip before t1 "
             f"{100 * before:.2f} %, after t2 {100 * after:.2f} %",
             file=sys.stderr,
@@ -258,7 +273,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 class Interrupted(KeyboardInterrupt):
-    """A run stopped by a signal (SIGINT, SIGTERM)."""
+    """A command stopped by a signal (SIGINT, SIGTERM)."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
@@ -267,56 +282,95 @@ class Interrupted(KeyboardInterrupt):
 
 @contextlib.contextmanager
 def _signals_interrupt() -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into :class:`Interrupted` in the main thread, for the block."""
+    """Turn the first SIGINT or SIGTERM into :class:`Interrupted` in the main thread, and ignore
+    any after it (a second Ctrl-C while the first is being cleaned up would leave a traceback,
+    or half of the clean-up) until the process exits; without a signal the previous handlers
+    come back on leaving."""
+    interrupted = False
 
     def handler(signum: int, frame: object) -> None:
+        nonlocal interrupted
+        interrupted = True
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
         raise Interrupted(signum)
 
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, handler)
     try:
         yield
     finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+        if not interrupted:
+            for sig, old in previous.items():
+                signal.signal(sig, old)
 
 
-def _interrupted(exc: KeyboardInterrupt, output: Path, argv: list[str]) -> int:
-    from .store import output_state  # noqa: PLC0415
+def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
+    name = signal.Signals(exc.signum).name
+    if args.func is _run:
+        from .store import output_state  # noqa: PLC0415
 
-    signum = getattr(exc, "signum", signal.SIGINT)
-    kept = [a for a in argv if a not in ("--force", "--resume")]
-    again = "drillmc " + " ".join(shlex.quote(a) for a in kept) + " --resume"
-    try:
-        state = output_state(output)
-        saved = f"{state.samples_done} of {state.n_samples} samples are saved in {state.file}"
-    except DrillmcError:
-        saved = "no sample was saved yet"
-    print(
-        f"drillmc: interrupted by {signal.Signals(signum).name}; {saved}; continue with: {again}",
-        file=sys.stderr,
-    )
-    return 128 + signum
+        kept = [a for a in args.argv if a not in ("--force", "--resume")]
+        again = "drillmc " + " ".join(shlex.quote(a) for a in kept) + " --resume"
+        try:
+            state = output_state(args.output)
+            saved = f"{state.samples_done} of {state.n_samples} samples are saved in {state.file}"
+        except DrillmcError:
+            saved = "no sample was saved yet"
+        print(f"drillmc: interrupted by {name}; {saved}; continue with: {again}", file=sys.stderr)
+    else:
+        print(f"drillmc: interrupted by {name}; every complete file is as it was",
+              file=sys.stderr)  # fmt: skip
+    return 128 + exc.signum
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .store import output_state  # noqa: PLC0415
+    from . import post  # noqa: PLC0415
+    from .lock import writer_name  # noqa: PLC0415
+    from .sidecar import check_source, is_analysis_file, read_sidecar  # noqa: PLC0415
+    from .store import open_result, output_state  # noqa: PLC0415
 
+    if is_analysis_file(args.file):
+        sidecar = read_sidecar(args.file)
+        print(f"file: {sidecar.path} ({sidecar.kind} analysis, written by drillmc "
+              f"{sidecar.attrs.get('drillmc_version')})")  # fmt: skip
+        try:
+            with open_result(sidecar.source) as result:
+                check_source(sidecar, result.identity)
+            source = "matches"
+        except DrillmcError as exc:
+            source = f"refused: {exc}"
+        print(f"source: {sidecar.source} ({source})")
+        print("datasets: " + ", ".join(sorted(sidecar.data)))
+        return 0
     state = output_state(args.file)
     if state.complete:
         status = "complete"
     else:
         status = f"incomplete: {state.samples_done} of {state.n_samples} samples written"
         if state.writer is not None:
-            status += f", being written by process {state.writer['pid']}"
+            status += f", being written by {writer_name(state.writer)}"
     print(f"file: {state.file} ({status})")
     chunks = " x ".join(map(str, state.chunks)) if state.chunks else "none"
     print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
           f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
-    print("post-processed (/post): " + ("yes" if state.post else "no"))
+    if state.complete:
+        with open_result(state.file) as result:
+            print(f"post-processed: {post.status(result)}")
     print("configuration:")
     for line in _config_summary(state.config_text):
         print(f"  {line}")
     print(f"--resume would: {state.resume_action}")
+    return 0
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from .verify import verify_or_raise  # noqa: PLC0415
+
+    report = verify_or_raise(args.file, progress=False if args.quiet else None)
+    if not args.quiet:
+        print(f"{args.file}: OK: " + "; ".join(report.checked))
     return 0
 
 

@@ -14,6 +14,7 @@ the other of two reused buffers; a block is recorded once its summaries are writ
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -23,8 +24,9 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import Config
-from .errors import StoreError
+from .errors import ConfigError, StoreError
 from .kernel import SUMMARY_NAMES, advance, integrate, start
+from .resources import check_memory
 from .sampling import parameter_matrix
 from .store import (
     HDF5Store,
@@ -87,7 +89,14 @@ def run(
     if threads is not None:
         import numba  # noqa: PLC0415  (only to set the thread count)
 
+        largest = numba.config.NUMBA_NUM_THREADS
+        if not 1 <= threads <= largest:
+            raise ConfigError(
+                "--threads", f"{threads} is not allowed; this machine runs 1 to {largest} "
+                "kernel threads (NUMBA_NUM_THREADS)"
+            )
         numba.set_num_threads(threads)
+    check_memory(config, in_memory=path is None)  # before anything is allocated or started
     if scheduler is None:
         return _run(config, path, force, resume, progress, None)
     from . import cluster  # noqa: PLC0415  (Dask only when asked for)
@@ -102,9 +111,9 @@ def _run(config, path, force, resume, progress, connection) -> Result:
         store: HDF5Store | MemoryStore = MemoryStore(config, P)
     else:
         path = Path(path)
-        if resume and path.exists():
+        if resume and os.path.lexists(path):
             return _already_complete(path, config)
-        if resume and partial_path(path).exists():
+        if resume and os.path.lexists(partial_path(path)):
             check_writable(path, force=False)
             P = parameter_matrix(config)
             store = HDF5Store.resume(path, config, P)

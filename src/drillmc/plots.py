@@ -7,6 +7,7 @@ axes (``drillmc plot A.h5 B.h5 --compare``).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,7 +40,8 @@ class Run:
 
     @classmethod
     def from_file(cls, path: str | Path, label: str | None = None) -> Run:
-        """Read a complete result file, using its ``/post`` group if it has one."""
+        """Read a complete result file, using its analysis file (``OUT.post.h5``) if it has
+        one, else analysing it in memory; an analysis file of another result is refused."""
         path = Path(path)
         with open_result(path) as result:
             if not result.complete:
@@ -47,9 +49,9 @@ class Run:
                     f"{str(path)!r} is an incomplete run (not every sample is written); "
                     "finish it before plotting"
                 )
-            try:
-                analysis = post.load(path)
-            except StoreError:
+            if post.analysis_path(path).exists():
+                analysis = post.load(result)
+            else:
                 analysis = post.analyse(result)
             valid = np.flatnonzero(result.summary["nonfinite"] == 0)[:N_TRAJECTORIES]
             return cls(
@@ -167,6 +169,22 @@ FIGURES = {
 }
 
 
+def save(fig: Figure, target: Path, fmt: str) -> None:
+    """Save a figure under ``target`` whole: drawn into ``target.partial``, then renamed, so a
+    kill or a full disk leaves the earlier figure (or none), never half of one."""
+    partial = target.with_name(target.name + ".partial")
+    try:
+        fig.savefig(partial, dpi=200, format=fmt)
+        os.replace(partial, target)
+    except OSError as exc:
+        partial.unlink(missing_ok=True)
+        reason = exc.strerror or str(exc)
+        raise StoreError(f"cannot write the figure {str(target)!r}: {reason}") from None
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+
+
 def plot_files(
     paths: list[str | Path],
     out_dir: str | Path,
@@ -190,13 +208,18 @@ def plot_files(
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")
     labels = labels or [None] * len(paths)
     runs = [Run.from_file(p, label) for p, label in zip(paths, labels, strict=True)]
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(f"cannot create the directory {str(out)!r}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise StoreError(f"cannot write figures into {str(out)!r}: the directory is not writable")
     groups = {"compare": runs} if compare else {run.label: [run] for run in runs}
     written = []
     with matplotlib.rc_context(RC):
         for prefix, group in groups.items():
             for name, draw in FIGURES.items():
                 target = out / f"{prefix}_{name}.{fmt}"
-                draw(group).savefig(target, dpi=200)
+                save(draw(group), target, fmt)
                 written.append(target)
     return written

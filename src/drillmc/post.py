@@ -14,13 +14,15 @@ Samples flagged ``nonfinite`` are excluded everywhere and counted.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from .errors import StoreError
-from .store import Result, Variable, open_result, read_group, write_group
+from .sidecar import Variable, check_source, read_sidecar, sidecar_path, write_sidecar
+from .store import Result, open_result
 
 #: Envelope levels [%]: the paper's 99 % envelope and the median.
 DEFAULT_LEVELS: tuple[float, ...] = (0.5, 50.0, 99.5)
@@ -214,9 +216,12 @@ def _chunk_times(result: Result) -> int:
 
 
 # --------------------------------------------------------------------------------------------
-# In the result file, under /post
+# In an analysis file of its own beside the result: OUT.post.h5 (drillmc.sidecar)
+
+KIND = "post"
 
 _META: dict[str, tuple[tuple[str, ...], str, str]] = {
+    "time": (("time",), "s", "time"),
     "level": (("level",), "percent", "envelope level"),
     "window": (("window",), "1", "stick-slip window: before t1, after t2"),
     "n": (("n",), "1", "number of samples in the mean"),
@@ -241,8 +246,19 @@ _META: dict[str, tuple[tuple[str, ...], str, str]] = {
 _SCALES = {"level": "levels", "dist_level": "distribution_levels"}
 
 
-def write(path: str | Path, analysis: Analysis) -> None:
-    """Write ``analysis`` into the result file's ``/post`` group, replacing an earlier one."""
+def analysis_path(result: str | Path) -> Path:
+    """Where the post-processing of result ``OUT.h5`` lives: ``OUT.post.h5`` beside it."""
+    return sidecar_path(result, KIND)
+
+
+def write(path: str | Path, analysis: Analysis, source: Result) -> Path:
+    """Write ``analysis`` of ``source`` into its own file ``path`` (crash-safely, whole).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     variables = {}
     for name, (dims, units, long_name) in _META.items():
         if name == "window":
@@ -253,34 +269,66 @@ def write(path: str | Path, analysis: Analysis) -> None:
             data = getattr(analysis, _SCALES.get(name, name))
         variables[name] = Variable(dims, data, units, long_name)
     attrs = {
+        "title": "drillmc post-processing: envelopes, convergence, stick-slip statistics",
         "quantile_method": QUANTILE_METHOD,
         "n_samples": analysis.n_samples,
         "n_valid": analysis.n_valid,
         "n_nonfinite": analysis.n_nonfinite,
         "interval": "95 % Wilson score",
     }
-    write_group(path, "post", variables, attrs)
+    if source.path is None:
+        raise StoreError("only a result file can have an analysis file")
+    return write_sidecar(path, KIND, source.path, source.identity, variables, attrs)
 
 
-def load(path: str | Path) -> Analysis:
-    """Read the ``/post`` group written by :func:`write`."""
-    data, attrs = read_group(path, "post")
-    values = {}
-    for f in fields(Analysis):
-        if f.name in ("n_samples", "n_valid"):
-            values[f.name] = int(attrs[f.name])
-        elif f.name == "time":
-            with open_result(path) as result:
-                values["time"] = result.time
-        else:
-            key = {v: k for k, v in _SCALES.items()}.get(f.name, f.name)
-            values[f.name] = data[key]
+def load(result: Result) -> Analysis:
+    """The analysis of ``result`` from ``OUT.post.h5``, refused if it is not of this result.
+
+    Raises
+    ------
+    StoreError
+        There is no analysis file, or it is damaged, or its source changed since.
+    """
+    if result.path is None:
+        raise StoreError("an in-memory result has no analysis file")
+    path = analysis_path(result.path)
+    if not path.exists():
+        raise StoreError(f"{str(path)!r} does not exist; run `drillmc post {result.path}` first")
+    sidecar = read_sidecar(path, KIND)
+    check_source(sidecar, result.identity)
+    data, attrs = sidecar.data, sidecar.attrs
+    values: dict[str, object] = {}
+    try:
+        for f in fields(Analysis):
+            if f.name in ("n_samples", "n_valid"):
+                values[f.name] = int(attrs[f.name])
+            else:
+                key = {v: k for k, v in _SCALES.items()}.get(f.name, f.name)
+                values[f.name] = data[key]
+    except KeyError as exc:
+        raise StoreError(f"{str(path)!r} is damaged: {exc.args[0]!r} is missing") from None
     return Analysis(**values)
 
 
 def post_file(path: str | Path, levels: tuple[float, ...] = DEFAULT_LEVELS) -> Analysis:
-    """Post-process a result file in place (``drillmc post``)."""
+    """Post-process a complete result file into ``OUT.post.h5`` beside it (``drillmc post``).
+
+    The result is only read; an earlier analysis file is replaced whole once the new one is
+    complete.
+    """
     with open_result(path) as result:
         analysis = analyse(result, levels)
-    write(path, analysis)
+        write(analysis_path(path), analysis, result)
     return analysis
+
+
+def status(result: Result) -> str:
+    """One line on the analysis file of ``result``: absent, up to date, or why it is refused."""
+    path = analysis_path(result.path) if result.path is not None else None
+    if path is None or not os.path.lexists(path):
+        return "none"
+    try:
+        load(result)
+    except StoreError as exc:
+        return f"{path.name}, refused: {exc}"
+    return f"{path.name} (up to date)"

@@ -1,12 +1,13 @@
 """The paper's study from scratch: both transitions run, post-processed, drawn and reported.
 
 :func:`reproduce` is what ``drillmc reproduce`` (the main job) does: ``DIR/step.h5`` and
-``DIR/linear.h5`` with ``/post``, every figure, and ``DIR/report.md`` with the table that
-:func:`table` prints.
+``DIR/linear.h5`` with their analyses (``DIR/step.post.h5``, ...), every figure, and
+``DIR/report.md`` with the table that :func:`table` prints.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +16,7 @@ import numpy as np
 
 from . import ensemble, plots, post
 from .config import Config, load_config
+from .errors import StoreError
 
 SHAPES = ("step", "linear")
 #: The start-up stick ends by about 4.1 s: the envelope's minimum is taken after this [s].
@@ -70,7 +72,14 @@ def reproduce(
     paths = [out / f"{shape}.h5" for shape in SHAPES]
     figures = plots.plot_files(paths, out, fmt=fmt)
     figures += plots.plot_files(paths, out, fmt=fmt, compare=True)
-    (out / "report.md").write_text(markdown(rows, [f.name for f in figures]))
+    report = out / "report.md"
+    partial = report.with_name(report.name + ".partial")
+    try:
+        partial.write_text(markdown(rows, [f.name for f in figures]))
+        os.replace(partial, report)  # whole, or the earlier one
+    except OSError as exc:
+        partial.unlink(missing_ok=True)
+        raise StoreError(f"cannot write {str(report)!r}: {exc.strerror or exc}") from None
     return rows
 
 

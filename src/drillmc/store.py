@@ -18,8 +18,10 @@ being one row of chunks; unwritten values read as NaN (the fill value).
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
+import stat
 import tomllib
 import zlib
 from collections.abc import Iterator
@@ -41,7 +43,8 @@ from .config import (
 )
 from .errors import DrillmcError, StoreError
 from .kernel import SUMMARY_NAMES
-from .lock import Lock, holder
+from .lock import Lock, holder, writer_name
+from .sidecar import file_kind, fsync_directory
 
 #: Per-sample summaries: (stored dtype, units, long name).
 SUMMARY_META: dict[str, tuple[str, str, str]] = {
@@ -97,7 +100,19 @@ class Result:
     summary: dict[str, np.ndarray]
     complete: bool
     path: Path | None = None
+    block_crc32: np.ndarray | None = None
+    version: str = __version__
     _file: h5py.File | None = field(default=None, repr=False)
+
+    @property
+    def identity(self) -> str:
+        """A digest naming this result: its configuration, the drillmc version that wrote it and
+        every block's CRC32 (what an analysis file records as its source)."""
+        h = hashlib.sha256()
+        h.update(self.config_text.encode() + b"\0" + self.version.encode() + b"\0")
+        if self.block_crc32 is not None:
+            h.update(np.ascontiguousarray(self.block_crc32, dtype="<u4").tobytes())
+        return h.hexdigest()
 
     @property
     def n_samples(self) -> int:
@@ -188,6 +203,8 @@ def output_times(config: Config) -> np.ndarray:
 
 PARTIAL = ".partial"
 CREATING = ".creating"
+#: Settings that do not change a run's results: ``--resume`` accepts another value.
+OPERATIONAL = ("output.fsync",)
 
 
 def partial_path(path: Path) -> Path:
@@ -222,7 +239,8 @@ class HDF5Store(_Blocks):
         self.path = path
         self.partial = partial_path(path)
         self.lock = lock
-        self.block_size = int(file.attrs["block_size"])
+        self.block_size = config.chunk_samples  # the file's attribute is checked against it
+        self.fsync = config.fsync  # off: a power loss may lose blocks (--resume recomputes them)
         # handles looked up once: h5py resolves a path on every f["..."]
         self._trajectories = [file[name] for name in TRAJECTORIES]
         self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
@@ -246,21 +264,22 @@ class HDF5Store(_Blocks):
         """
         path = Path(path)
         partial = partial_path(path)
-        preflight(path, config, force=force)
-        lock = Lock.acquire(path)
+        check_writable(path, force=force)
+        lock = Lock.acquire(path)  # first: a second run is told who writes, nothing else
         staging = path.with_name(path.name + CREATING)
         try:
+            # again, now that no other run can interfere
+            preflight(path, config, force=force, locked=True)
+            check_writable(staging, force=True)
             if force:
-                path.unlink(missing_ok=True)
                 partial.unlink(missing_ok=True)
-            check_space(path, estimated_bytes(config))
             try:
                 with h5py.File(staging, "w") as file:
                     _layout(file, config, parameters)
                 os.replace(staging, partial)
                 file = _open_for_writing(partial)
             except OSError as exc:
-                raise StoreError(f"cannot create {str(partial)!r}: {exc}") from None
+                raise StoreError(f"cannot create {str(partial)!r}: {_reason(exc)}") from None
         except BaseException:
             staging.unlink(missing_ok=True)
             lock.release()
@@ -283,15 +302,19 @@ class HDF5Store(_Blocks):
         partial = partial_path(path)
         lock = Lock.acquire(path)
         try:
+            if os.path.lexists(path):  # finished by another run since we looked
+                raise StoreError(f"{str(path)!r} was completed by another run; nothing to resume")
+            check_writable(partial, force=True)
             try:
                 file = _open_for_writing(partial)
             except OSError as exc:
                 raise StoreError(
-                    f"{str(partial)!r} cannot be resumed: it is damaged ({exc}); start over "
-                    "with --force"
+                    f"{str(partial)!r} cannot be resumed: it is damaged ({_reason(exc)}); start "
+                    "over with --force"
                 ) from None
             try:
                 check_same_run(file, config, partial)
+                check_layout(file, partial, resumable=True)
                 for j, name in enumerate(PARAMETER_NAMES):
                     if not np.array_equal(file["parameters"][name][:], parameters[:, j]):
                         raise StoreError(
@@ -315,10 +338,10 @@ class HDF5Store(_Blocks):
             rows = block_slice(i, n, self.block_size)
             try:
                 arrays = [ds[rows] for ds in self._trajectories + self._summary]
-            except OSError as exc:
+            except _H5_ERRORS as exc:
                 raise StoreError(
-                    f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable ({exc}); "
-                    "start over with --force"
+                    f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable "
+                    f"({_reason(exc)}); start over with --force"
                 ) from None
             crc = self._chunks.crc32(arrays[:2])
             if summary_crc32(arrays[2:], crc) != int(self._crc[i]):
@@ -354,11 +377,17 @@ class HDF5Store(_Blocks):
         with self._failures(rows):
             for ds, data in zip(self._summary, columns, strict=True):
                 ds[rows] = data
-            self.file.flush()  # the block's data first, then its record
+            self._sync()  # the block's data on disk first, then its record
             self._crc[i] = summary_crc32(columns, crc)
             self._done[i] = 1
-            self.file.flush()
+            self._sync()
         self._block = (-1, 0, 0)
+
+    def _sync(self) -> None:
+        """Flush HDF5's buffers to the file and, with ``fsync``, the file to the disk."""
+        self.file.flush()
+        if self.fsync:
+            os.fsync(self.file.id.get_vfd_handle())
 
     @contextmanager
     def _failures(self, rows: slice) -> Iterator[None]:
@@ -390,9 +419,11 @@ class HDF5Store(_Blocks):
         if missing:
             raise RuntimeError(f"{missing} blocks of {self.partial} were never written")
         self.file.attrs["complete"] = 1
-        self.file.flush()
+        self._sync()
         self.file.close()
         os.replace(self.partial, self.path)
+        if self.fsync:
+            fsync_directory(self.path.parent)
 
     def close(self) -> None:
         """Close the file (resumable if not complete) and release the lock."""
@@ -521,7 +552,7 @@ def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
     except tomllib.TOMLDecodeError:
         old = {}
     new = flatten(config.to_dict())
-    for key in sorted(set(old) | set(new)):
+    for key in sorted((set(old) | set(new)) - set(OPERATIONAL)):
         if old.get(key) != new.get(key):
             differences.append(f"{key} is {old.get(key)!r} in the file, {new.get(key)!r} now")
     version = str(file.attrs.get("drillmc_version", "?"))
@@ -547,17 +578,32 @@ def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def preflight(path: Path, config: Config, *, force: bool) -> None:
-    """Every check a new run of ``config`` into ``path`` can fail, before any work is done."""
+def preflight(path: Path, config: Config, *, force: bool, locked: bool = False) -> None:
+    """Every check a new run of ``config`` into ``path`` can fail, before any work is done.
+
+    Called once before sampling (to refuse early) and again under the output's lock (where
+    the answer cannot change under us).
+    """
     check_writable(path, force=force)
     partial = partial_path(path)
-    if partial.exists() and not force:
+    check_writable(partial, force=True)  # its own partial: replaced by --force, if regular
+    writer = None if locked else holder(path)
+    if writer is not None:
+        raise StoreError(_being_written(path, writer))
+    if os.path.lexists(partial) and not force:
         raise StoreError(
             f"an interrupted run of {str(path)!r} is in {str(partial)!r}; continue it with "
             "--resume, or start over with --force"
         )
     check_space(path, estimated_bytes(config) - (partial.stat().st_size if force and
                                                  partial.exists() else 0))  # fmt: skip
+
+
+def _being_written(path: Path, writer: dict) -> str:
+    return (
+        f"{str(path)!r} is being written by {writer_name(writer)}; wait for it to finish or "
+        "stop it"
+    )
 
 
 def check_space(path: Path, needed: int) -> None:
@@ -572,11 +618,24 @@ def check_space(path: Path, needed: int) -> None:
 
 
 def check_writable(path: Path, *, force: bool) -> None:
-    """Refuse an existing output without ``force``, and a directory we cannot write into."""
-    if path.is_dir():
-        raise StoreError(f"cannot write {str(path)!r}: it is a directory; give a file name")
-    if path.exists() and not force:
-        raise StoreError(f"{str(path)!r} exists; use --force to overwrite it")
+    """Refuse an existing output without ``force`` (a dangling symbolic link included), anything
+    but a regular file or a link even with it, and a directory we cannot write into."""
+    try:
+        mode: int | None = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise StoreError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+    if mode is not None:
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+            raise StoreError(
+                f"cannot write {str(path)!r}: it is {file_kind(mode)}, not a regular file; "
+                "give another name (--force replaces regular files only)"
+            )
+        if not force:
+            what = "a symbolic link" if stat.S_ISLNK(mode) else "exists"
+            what = f"is {what}" if stat.S_ISLNK(mode) else what
+            raise StoreError(f"{str(path)!r} {what}; use --force to overwrite it")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise StoreError(f"cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
@@ -646,42 +705,56 @@ def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
     ds.attrs["long_name"] = long_name
 
 
+#: What h5py raises for a damaged file or a missing object (beside its own messages).
+_H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError, AttributeError)
+
+
 def open_result(path: str | Path) -> Result:
-    """Open a drillmc HDF5 file for reading.
+    """Open a drillmc HDF5 file for reading (never for writing: a result is immutable).
 
     Raises
     ------
     StoreError
-        The file is missing, not HDF5, or not a drillmc result.
+        The file is missing, not HDF5, not a drillmc result, or structurally damaged (one line
+        saying what is wrong where; :func:`check_layout`).
     """
     path = Path(path)
-    if not path.exists():
+    if not os.path.lexists(path):
         raise StoreError(f"{str(path)!r} does not exist")
+    if not path.is_file():
+        raise StoreError(f"{str(path)!r} is not a regular file")
     try:
         # without HDF5's file lock, so that a run being written (OUT.h5.partial) can be
         # inspected; its layout never changes after creation, and drillmc's own lock keeps
         # writers apart
         f = h5py.File(path, "r", locking=False)
     except OSError as exc:
-        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({exc})") from None
+        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({_reason(exc)})") from None
     try:
-        if "config" not in f.attrs or "bit_speed" not in f:
-            raise StoreError(f"{str(path)!r} is not a drillmc result file")
-        text = str(f.attrs["config"])
+        if "drillmc_kind" in f.attrs:
+            raise StoreError(
+                f"{str(path)!r} is a drillmc {_text(f.attrs['drillmc_kind'])!r} analysis file, "
+                f"not a result; give the result it names ({_text(f.attrs.get('source'))!r})"
+            )
+        config, facts = check_layout(f, path)
         try:
-            config = config_from_dict(tomllib.loads(text))
-        except (DrillmcError, tomllib.TOMLDecodeError):  # one this version cannot read back
-            config = None
+            time = f["time"][:]
+            parameters = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
+            summary = {n: f["summary"][n][:] for n in SUMMARY_NAMES}
+        except _H5_ERRORS as exc:
+            raise StoreError(f"{str(path)!r} is damaged ({_reason(exc)})") from None
         return Result(
             config=config,
-            config_text=text,
-            time=f["time"][:],
+            config_text=str(f.attrs["config"]),
+            time=time,
             bit_speed=f["bit_speed"],
             torque_on_bit=f["torque_on_bit"],
-            parameters={n: f["parameters"][n][:] for n in PARAMETER_NAMES},
-            summary={n: f["summary"][n][:] for n in SUMMARY_NAMES},
-            complete=int(f.attrs.get("complete", 0)) == 1,
+            parameters=parameters,
+            summary=summary,
+            complete=facts.complete and not path.name.endswith(PARTIAL),
             path=path,
+            block_crc32=facts.block_crc32,
+            version=_text(f.attrs["drillmc_version"]),
             _file=f,
         )
     except BaseException:
@@ -690,88 +763,114 @@ def open_result(path: str | Path) -> Result:
 
 
 @dataclass(frozen=True)
-class Variable:
-    """A dataset to write into a result file's group: dimension names, data, units, long name.
+class Layout:
+    """What :func:`check_layout` found in a result file, beyond its configuration."""
 
-    A variable whose only dimension is its own name becomes a dimension scale; any other
-    dimension names a scale in the same group or at the root (``time``, ``sample``).
-    """
-
-    dims: tuple[str, ...]
-    data: np.ndarray
-    units: str
-    long_name: str
+    complete: bool  # ``complete = 1`` and every block recorded as written
+    block_done: np.ndarray
+    block_crc32: np.ndarray
 
 
-def write_group(
-    path: str | Path, name: str, variables: dict[str, Variable], attrs: dict[str, Any]
-) -> None:
-    """(Re)write the group ``name`` of a result file, replacing what was there.
-
-    Raises
-    ------
-    StoreError
-        The file cannot be opened for writing.
-    """
-    try:
-        f = h5py.File(path, "r+")
-    except OSError as exc:
-        raise StoreError(f"cannot open {str(path)!r} for writing: {exc}") from None
-    with f:
-        if name in f:
-            _delete_group(f[name])
-            del f[name]
-        group = f.create_group(name)
-        for key, value in attrs.items():
-            group.attrs[key] = value
-        scales = [v for v, var in variables.items() if var.dims == (v,)]
-        for v in scales + [v for v in variables if v not in scales]:
-            var = variables[v]
-            data = np.asarray(var.data)
-            if data.dtype.kind == "U":
-                data = data.astype(h5py.string_dtype())
-            ds = group.create_dataset(v, data=data)
-            _describe(ds, var.units, var.long_name)
-            if v in scales:
-                ds.make_scale(v)
-                continue
-            for axis, dim in enumerate(var.dims):
-                ds.dims[axis].attach_scale(group[dim] if dim in group else f[dim])
+def _text(value: Any) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def _delete_group(group: h5py.Group) -> None:
-    """Detach a group's datasets from their dimension scales, so none is left dangling."""
-    for ds in group.values():
-        if not isinstance(ds, h5py.Dataset) or ds.is_scale:
-            continue
-        for axis in range(ds.ndim):
-            for scale in list(ds.dims[axis].values()):
-                ds.dims[axis].detach_scale(scale)
+def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[Config, Layout]:
+    """Check a result file's structure against its own stored configuration.
 
+    Every attribute (``n_samples``, ``n_times``, ``block_size``, ``seed``, ``complete``) and
+    every dataset's presence, shape and dtype must agree with the configuration the file stores;
+    none is trusted alone. The stored configuration is read back with its tabulated parameters
+    taken from the file (``/parameters``), never from the table's path.
 
-def read_group(path: str | Path, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Every dataset of group ``name`` in memory, and the group's attributes.
+    Returns
+    -------
+    (Config, Layout)
 
     Raises
     ------
     StoreError
-        The file is unreadable or has no such group.
+        One line naming the first thing that is wrong, and where.
     """
+    where = repr(str(path))
     try:
-        f = h5py.File(path, "r", locking=False)  # as open_result: the two may share the file
-    except OSError as exc:
-        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({exc})") from None
-    with f:
-        if name not in f:
-            raise StoreError(f"{str(path)!r} has no /{name}; run `drillmc post {path}` first")
-        group = f[name]
-        data = {}
-        for key, ds in group.items():
-            value = ds[()]
-            if ds.dtype.kind == "O":
-                value = np.array([v.decode() if isinstance(v, bytes) else v for v in value])
-            data[key] = value
-        return data, dict(group.attrs)
+        attrs = f.attrs
+        if "config" not in attrs or "bit_speed" not in f:
+            raise StoreError(f"{where} is not a drillmc result file")
+        for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
+            if name not in attrs:
+                raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
+        for group in ("parameters", "summary", "progress"):
+            if not isinstance(f.get(group), h5py.Group):
+                raise StoreError(f"{where} is damaged: the group /{group} is missing")
+        for name in PARAMETER_NAMES:
+            if not isinstance(f["parameters"].get(name), h5py.Dataset):
+                raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
+        text = _text(attrs["config"])
+        try:
+            raw = tomllib.loads(text)
+        except (tomllib.TOMLDecodeError, RecursionError):
+            raise StoreError(f"{where} is damaged: its configuration is not TOML") from None
+        tables = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
+        try:
+            config = config_from_dict(raw, table_values=tables)
+        except DrillmcError as exc:
+            version = _text(attrs["drillmc_version"])
+            raise StoreError(
+                f"{where}: its stored configuration cannot be read by drillmc {__version__} "
+                f"(written by {version}): {exc}"
+            ) from None
+        n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
+        for name, expected in (("n_samples", n), ("n_times", n_times), ("block_size", block),
+                               ("seed", config.seed)):  # fmt: skip
+            value = attrs[name]
+            if not np.isscalar(value) or int(value) != expected:
+                raise StoreError(
+                    f"{where} is damaged: its attribute {name} = {value!r} disagrees with its "
+                    f"configuration ({expected})"
+                )
+        complete_attr = attrs["complete"]
+        if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
+            raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
+        chunks = (min(block, n), min(config.chunk_times, n_times))
+        expected_datasets = {
+            "time": ((n_times,), "f"),
+            "sample": ((n,), "i"),
+            **{name: ((n, n_times), "f") for name in TRAJECTORIES},
+            **{f"parameters/{name}": ((n,), "f") for name in PARAMETER_NAMES},
+            **{f"summary/{name}": ((n,), SUMMARY_META[name][0][0]) for name in SUMMARY_NAMES},
+            "progress/block_done": ((n_blocks(n, block),), "i"),
+            "progress/block_crc32": ((n_blocks(n, block),), "u"),
+        }
+        for name, (shape, kind) in expected_datasets.items():
+            ds = f.get(name)
+            if not isinstance(ds, h5py.Dataset):
+                raise StoreError(f"{where} is damaged: /{name} is missing")
+            if ds.shape != shape or ds.dtype.kind != kind:
+                raise StoreError(
+                    f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
+                )
+        for name in TRAJECTORIES:
+            ds = f[name]
+            if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
+                raise StoreError(
+                    f"{where} is damaged: /{name} is {ds.dtype} in chunks {ds.chunks}; its "
+                    f"configuration says {config.dtype} in chunks {chunks}"
+                )
+        done = f["progress/block_done"][:]
+        crc = f["progress/block_crc32"][:]
+    except StoreError:
+        raise
+    except _H5_ERRORS as exc:
+        raise StoreError(f"{where} is damaged ({_reason(exc)})") from None
+    all_done = bool(np.all(done == 1))
+    if int(complete_attr) == 1 and not all_done and not resumable:
+        raise StoreError(
+            f"{where} is damaged: it says complete, but {int((done != 1).sum())} of its "
+            f"{len(done)} blocks are not recorded as written"
+        )
+    return config, Layout(complete=int(complete_attr) == 1 and all_done, block_done=done,
+                          block_crc32=crc)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -789,7 +888,6 @@ class OutputState:
     chunks: tuple[int, ...] | None
     compression: str | None
     config_text: str
-    post: bool
     writer: dict | None
 
     @property
@@ -798,7 +896,7 @@ class OutputState:
         if self.complete:
             return "nothing: the run is complete"
         if self.writer is not None:
-            return f"refuse: drillmc process {self.writer['pid']} is writing it"
+            return f"refuse: {writer_name(self.writer)} is writing it"
         left = self.n_samples - self.samples_done
         return (
             f"compute the remaining {left} samples ({self.blocks_left} blocks of "
@@ -820,22 +918,22 @@ def output_state(path: str | Path) -> OutputState:
         target = partial_path(path)
     output = Path(str(target)[: -len(PARTIAL)]) if target.name.endswith(PARTIAL) else target
     with open_result(target) as result:
-        f = result._file  # noqa: SLF001  (its layout, beyond what Result exposes)
-        done = f["progress/block_done"][:] if "progress/block_done" in f else np.ones(1)
-        block = int(f.attrs.get("block_size", result.n_samples))
-        ds = f["bit_speed"]
+        ds = result.bit_speed
+        config = result.config
+        done = result._file["progress/block_done"][:]  # noqa: SLF001  (checked by open_result)
+        block = config.chunk_samples
         return OutputState(
             file=target,
             complete=result.complete,
-            samples_done=samples_in(set(np.flatnonzero(done).tolist()), result.n_samples, block),
+            samples_done=samples_in(set(np.flatnonzero(done == 1).tolist()), result.n_samples,
+                                    block),  # fmt: skip
             n_samples=result.n_samples,
             n_times=len(result.time),
             block_size=block,
-            blocks_left=int((done == 0).sum()),
+            blocks_left=int((done != 1).sum()),
             dtype=str(ds.dtype),
             chunks=ds.chunks,
             compression=ds.compression,
             config_text=result.config_text,
-            post="post" in f,
             writer=None if result.complete else holder(output),
         )

@@ -1,0 +1,336 @@
+"""Analysis files: what is computed from a complete result, in a file of its own beside it.
+
+A complete result file (``OUT.h5``) is never opened for writing again. Every analysis of it
+(``drillmc post`` today; sweeps, sensitivity studies and fits later) is a file of its own,
+``OUT.<kind>.h5`` beside it (``OUT.post.h5``), written by one discipline:
+
+- the whole file is built in memory first (an HDF5 file image: HDF5 never touches the disk, so
+  a full disk or a kill cannot leave it half-made), then written to ``OUT.<kind>.h5.partial``
+  with plain ``write`` calls, ``fsync``-ed, renamed over the name and the directory
+  ``fsync``-ed: a reader sees the earlier analysis whole, or the new one whole, never a mix;
+- a lock (:mod:`drillmc.lock`) keeps two writers of the same analysis apart;
+- the file names its **source**: its file name (beside it), and a digest of its identity (the
+  stored configuration, the drillmc version that wrote it and the CRC32 of every block), so an
+  analysis whose result was rerun, replaced or damaged is refused, not silently shown;
+- its datasets sit at the root with units, long names and dimension scales, so that
+  ``xarray.open_dataset("OUT.post.h5", engine="h5netcdf")`` or ``ncdump`` show everything with
+  no group to name; the root attribute ``content_crc32`` covers every dataset's bytes.
+
+Root attributes: ``drillmc_kind`` (e.g. ``"post"``), ``drillmc_version``, ``source``,
+``source_digest``, ``content_crc32``, and those the analysis adds.
+"""
+
+from __future__ import annotations
+
+import errno
+import io
+import os
+import shutil
+import stat
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from ._version import __version__
+from .errors import StoreError
+from .lock import Lock
+
+PARTIAL = ".partial"
+#: Bytes per ``write`` call when a file image goes to disk.
+WRITE_BYTES = 1 << 20
+#: Free space kept beyond the file itself (the lock file, the file system's own blocks) [bytes].
+SPACE_MARGIN = 64 * 1024
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A dataset of an analysis file: dimension names, data, units, long name.
+
+    A variable whose only dimension is its own name becomes a dimension scale; any other
+    dimension must name such a scale in the same file.
+    """
+
+    dims: tuple[str, ...]
+    data: np.ndarray
+    units: str
+    long_name: str
+
+
+def sidecar_path(result: str | Path, kind: str) -> Path:
+    """Where the ``kind`` analysis of result ``result`` lives: ``OUT.h5`` -> ``OUT.<kind>.h5``."""
+    result = Path(result)
+    stem = result.name
+    for suffix in (".h5", ".hdf5"):
+        if stem.endswith(suffix):
+            stem = stem[: -len(suffix)]
+            break
+    return result.with_name(f"{stem}.{kind}.h5")
+
+
+def content_crc32(variables: Mapping[str, np.ndarray]) -> int:
+    """CRC32 over the datasets' names and bytes, in name order (strings as UTF-8)."""
+    crc = 0
+    for name in sorted(variables):
+        crc = zlib.crc32(name.encode(), crc)
+        data = np.asarray(variables[name])
+        if data.dtype.kind in "OUS":
+            for item in data.ravel():
+                text = item.decode() if isinstance(item, bytes) else str(item)
+                crc = zlib.crc32(text.encode() + b"\0", crc)
+        else:
+            crc = zlib.crc32(np.ascontiguousarray(data), crc)
+    return crc
+
+
+def write_sidecar(
+    path: str | Path,
+    kind: str,
+    source: str | Path,
+    source_digest: str,
+    variables: Mapping[str, Variable],
+    attrs: Mapping[str, Any],
+) -> Path:
+    """Write the analysis file ``path`` of ``source`` whole, crash-safely (see the module).
+
+    Returns
+    -------
+    Path
+        ``path``, now complete.
+
+    Raises
+    ------
+    StoreError
+        The path is not a regular file, another process writes it, or the disk refuses it
+        (the earlier analysis, if any, is left as it was).
+    """
+    path = Path(path)
+    _check_target(path)
+    image = _image(kind, source, source_digest, variables, attrs)
+    partial = path.with_name(path.name + PARTIAL)
+    if len(image) + SPACE_MARGIN > shutil.disk_usage(path.parent).free:
+        raise StoreError(_write_failure(path, len(image), OSError(errno.ENOSPC, "")))
+    with Lock.acquire(path):
+        _check_target(partial)
+        try:
+            _write_image(partial, image)
+            os.replace(partial, path)
+            fsync_directory(path.parent)
+        except OSError as exc:
+            partial.unlink(missing_ok=True)
+            raise StoreError(_write_failure(path, len(image), exc)) from None
+        except BaseException:
+            partial.unlink(missing_ok=True)
+            raise
+    return path
+
+
+def _image(
+    kind: str,
+    source: str | Path,
+    source_digest: str,
+    variables: Mapping[str, Variable],
+    attrs: Mapping[str, Any],
+) -> bytes:
+    """The analysis file as bytes, built by HDF5 in memory."""
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        f.attrs["drillmc_kind"] = kind
+        f.attrs["drillmc_version"] = __version__
+        f.attrs["source"] = Path(source).name
+        f.attrs["source_digest"] = source_digest
+        for key, value in attrs.items():
+            f.attrs[key] = value
+        data = {v: np.asarray(var.data) for v, var in variables.items()}
+        f.attrs["content_crc32"] = np.uint32(content_crc32(data))
+        scales = [v for v, var in variables.items() if var.dims == (v,)]
+        for v in scales + [v for v in variables if v not in scales]:
+            var, values = variables[v], data[v]
+            if values.dtype.kind == "U":
+                values = values.astype(h5py.string_dtype())
+            ds = f.create_dataset(v, data=values)
+            ds.attrs["units"] = var.units
+            ds.attrs["long_name"] = var.long_name
+            if v in scales:
+                ds.make_scale(v)
+                continue
+            for axis, dim in enumerate(var.dims):
+                if dim not in f:
+                    raise ValueError(f"{v}: dimension {dim!r} has no scale")  # a bug
+                ds.dims[axis].attach_scale(f[dim])
+    return buffer.getvalue()
+
+
+def _write_image(partial: Path, image: bytes) -> None:
+    fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(image)
+        while view:
+            written = os.write(fd, view[:WRITE_BYTES])
+            view = view[written:]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_directory(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (where the file system allows it)."""
+    try:
+        fd = os.open(directory if str(directory) else ".", os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory; the rename is still atomic
+    finally:
+        os.close(fd)
+
+
+def _write_failure(path: Path, size: int, exc: OSError) -> str:
+    reason = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        parent = path.parent if str(path.parent) else Path(".")
+        free = shutil.disk_usage(parent).free
+        return (
+            f"cannot write {str(path)!r}: no space left on the device; it needs "
+            f"{_size(size)} and {str(parent)!r} has {_size(free)} free (nothing was changed)"
+        )
+    return f"cannot write {str(path)!r}: {reason} (nothing was changed)"
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n} bytes"
+
+
+def _check_target(path: Path) -> None:
+    """Refuse to replace anything but a regular file (or a symbolic link, replaced itself)."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise StoreError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise StoreError(
+            f"cannot write {str(path)!r}: it is {file_kind(mode)}, not a regular file; "
+            "give another name"
+        )
+
+
+def file_kind(mode: int) -> str:
+    """A file type in words, from ``st_mode``."""
+    for test, words in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISLNK, "a symbolic link"),
+    ):
+        if test(mode):
+            return words
+    return "not a regular file"
+
+
+@dataclass
+class Sidecar:
+    """An analysis file read into memory: its datasets and root attributes."""
+
+    path: Path
+    kind: str
+    data: dict[str, np.ndarray]
+    attrs: dict[str, Any]
+
+    @property
+    def source(self) -> Path:
+        """The result it was computed from (beside it)."""
+        return self.path.with_name(str(self.attrs["source"]))
+
+
+def is_analysis_file(path: str | Path) -> bool:
+    """Whether ``path`` is a drillmc analysis file (false for anything else, unreadable too)."""
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            return "drillmc_kind" in f.attrs
+    except (OSError, KeyError, RuntimeError, ValueError, TypeError):
+        return False
+
+
+def read_sidecar(path: str | Path, kind: str | None = None) -> Sidecar:
+    """Read an analysis file whole (it is small) and check its own integrity.
+
+    Raises
+    ------
+    StoreError
+        Missing, not HDF5, not an analysis file (of ``kind``), or damaged.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise StoreError(f"{str(path)!r} does not exist")
+    try:
+        f = h5py.File(path, "r", locking=False)
+    except OSError as exc:
+        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({_oneline(exc)})") from None
+    with f:
+        try:
+            found = str(f.attrs.get("drillmc_kind", ""))
+            if not found or "source_digest" not in f.attrs:
+                raise StoreError(f"{str(path)!r} is not a drillmc analysis file")
+            if kind is not None and found != kind:
+                raise StoreError(f"{str(path)!r} is a {found!r} analysis, not {kind!r}")
+            data = {}
+            for name, ds in f.items():
+                if not isinstance(ds, h5py.Dataset):
+                    continue
+                value = ds[()]
+                if ds.dtype.kind == "O":
+                    value = np.array([v.decode() if isinstance(v, bytes) else v for v in value])
+                data[name] = value
+            attrs = {k: _plain(v) for k, v in f.attrs.items()}
+        except StoreError:
+            raise
+        except (OSError, KeyError, RuntimeError, ValueError, TypeError) as exc:
+            raise StoreError(f"{str(path)!r} is damaged ({_oneline(exc)})") from None
+    if int(attrs.get("content_crc32", -1)) != content_crc32(data):
+        raise StoreError(f"{str(path)!r} is damaged: its datasets do not match its CRC32")
+    return Sidecar(path, found, data, attrs)
+
+
+def check_source(sidecar: Sidecar, digest: str | None) -> None:
+    """Refuse an analysis whose source is gone or is no longer the result it was made from.
+
+    ``digest`` is the source's identity now (:attr:`drillmc.store.Result.identity`; ``None``:
+    the source is missing).
+    """
+    if digest is None:
+        raise StoreError(
+            f"{str(sidecar.path)!r} was computed from {str(sidecar.source)!r}, which is missing"
+        )
+    if digest != sidecar.attrs.get("source_digest"):
+        raise StoreError(
+            f"{str(sidecar.path)!r} was computed from another {str(sidecar.source)!r} (its "
+            f"configuration, version or data changed since); run `drillmc {sidecar.kind} "
+            f"{sidecar.source}` again"
+        )
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _oneline(exc: BaseException) -> str:
+    """An HDF5 error's gist on one line (its messages run over several)."""
+    text = " ".join(str(exc).split())
+    return text[:200]

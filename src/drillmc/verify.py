@@ -1,0 +1,146 @@
+"""``drillmc verify``: is a file what it says it is, every byte of it?
+
+The check an analyst runs on a file copied off a cluster. For a result file (``OUT.h5``, or an
+interrupted ``OUT.h5.partial``): its structure against its own stored configuration
+(:func:`drillmc.store.check_layout`), every recorded block read back and its CRC32 recomputed,
+and its parameters against those its configuration's seed gives. For an analysis file
+(``OUT.post.h5``): its own CRC32, that its source is beside it and is still the result it was
+computed from, and then the source, as above.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .config import PARAMETER_NAMES
+from .errors import DrillmcError, StoreError
+from .sidecar import check_source, is_analysis_file, read_sidecar
+from .store import (
+    _H5_ERRORS,
+    SUMMARY_NAMES,
+    TRAJECTORIES,
+    Chunks,
+    Result,
+    _reason,
+    block_slice,
+    open_result,
+    summary_crc32,
+)
+
+
+@dataclass
+class Report:
+    """What :func:`verify` checked, and every problem found (empty: the file is sound)."""
+
+    path: Path
+    checked: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def verify(path: str | Path, *, progress: bool | None = None) -> Report:
+    """Verify a result or analysis file (see the module).
+
+    Parameters
+    ----------
+    path
+        The file.
+    progress
+        A progress bar over the blocks on stderr; by default only on a terminal.
+
+    Returns
+    -------
+    Report
+        ``problems`` lists what is wrong where, one phrase each.
+
+    Raises
+    ------
+    StoreError
+        The file cannot be opened as a drillmc file at all (missing, not HDF5, structurally
+        damaged): one line.
+    """
+    path = Path(path)
+    report = Report(path)
+    if is_analysis_file(path):
+        sidecar = read_sidecar(path)
+        report.checked.append(f"{sidecar.kind} analysis, its CRC32 matches")
+        try:
+            with open_result(sidecar.source) as result:
+                check_source(sidecar, result.identity)
+                report.checked.append(f"its source {sidecar.source.name} is the result it names")
+                _verify_result(result, report, progress)
+        except DrillmcError as exc:
+            report.problems.append(str(exc))
+        return report
+    with open_result(path) as result:
+        _verify_result(result, report, progress)
+    return report
+
+
+def _verify_result(result: Result, report: Report, progress: bool | None) -> None:
+    from .sampling import parameter_matrix  # noqa: PLC0415  (scipy only when verifying)
+
+    f = result._file  # noqa: SLF001  (the raw layout: chunks and progress records)
+    config = result.config
+    n, block = result.n_samples, config.chunk_samples
+    done = f["progress/block_done"][:]
+    recorded = f["progress/block_crc32"][:]
+    trajectories = [f[name] for name in TRAJECTORIES]
+    summaries = [f["summary"][name] for name in SUMMARY_NAMES]
+    chunks = Chunks(trajectories[0].chunks, trajectories[0].dtype, direct=True)
+    where = result.path.name if result.path else "result"
+    report.checked.append(f"structure agrees with its configuration ({n} samples x "
+                          f"{len(result.time)} times)")  # fmt: skip
+    show = sys.stderr.isatty() if progress is None else progress
+    bad = []
+    for i in tqdm(range(len(done)), desc="verify", unit="block", disable=not show):
+        if done[i] != 1:
+            continue
+        rows = block_slice(i, n, block)
+        try:
+            arrays = [ds[rows] for ds in trajectories + summaries]
+        except _H5_ERRORS as exc:
+            bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
+                       f"({_reason(exc)})")  # fmt: skip
+            continue
+        crc = summary_crc32(arrays[len(trajectories):], chunks.crc32(arrays[: len(trajectories)]))
+        if crc != int(recorded[i]):
+            bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match its "
+                       "CRC32")  # fmt: skip
+    n_done = int((done == 1).sum())
+    if bad:
+        report.problems.extend(f"{where}: {b}" for b in bad)
+    else:
+        report.checked.append(f"{n_done} of {len(done)} blocks recorded, each matches its CRC32")
+    if not result.complete:
+        report.problems.append(f"{where}: incomplete ({n_done} of {len(done)} blocks written)")
+    try:
+        expected = parameter_matrix(config)
+    except DrillmcError as exc:
+        report.problems.append(f"{where}: its parameters cannot be sampled again ({exc})")
+        return
+    differ = [name for j, name in enumerate(PARAMETER_NAMES)
+              if not np.array_equal(result.parameters[name], expected[:, j])]  # fmt: skip
+    if differ:
+        report.problems.append(f"{where}: /parameters/{', '.join(differ)} differ from those "
+                               "its configuration's seed gives")  # fmt: skip
+    else:
+        report.checked.append("parameters equal those its configuration's seed gives")
+
+
+def verify_or_raise(path: str | Path, *, progress: bool | None = None) -> Report:
+    """:func:`verify`, raising one :class:`StoreError` that lists every problem."""
+    report = verify(path, progress=progress)
+    if not report.ok:
+        shown = "; ".join(report.problems[:5])
+        more = f"; and {len(report.problems) - 5} more" if len(report.problems) > 5 else ""
+        raise StoreError(f"{str(path)!r} failed verification: {shown}{more}")
+    return report
