@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from drillmc.fastexp import exp
+from drillmc.kernel.fastexp import exp
 
 #: Horner's scheme to 1 ulp; Estrin's (``serial``) rounds a few more times, to 2.
 ULPS = {False: 1.0, True: 2.0}

@@ -1,11 +1,14 @@
-"""The ensemble kernel: every sample of a block over a window of output times (MODEL.md section 5).
+"""The ensemble driver: every sample of a block over a window of output times (MODEL.md
+section 5).
 
 :func:`simulate_block` is the single ``@njit(parallel=True)`` entry point; :func:`advance` calls
 it for one window of the output grid, carrying the state (:func:`start`) from window to window,
-and :func:`integrate` for the whole grid at once. It threads over groups
-of :data:`LANES` samples; within a group the samples are SIMD lanes, their state held as rows of
-small arrays (structure of arrays). Each sample is independent of the others, so a result does not
-depend on the thread count, the block size or which samples share a group.
+and :func:`integrate` for the whole grid at once. Both build the run's :class:`Numerics` from the
+configuration once and pass it down. The block threads over groups of :data:`LANES` samples
+(:func:`simulate_lanes`); within a group the samples are SIMD lanes, their state held as rows of
+small arrays (structure of arrays, :mod:`drillmc.kernel.layout`). Each sample is independent of
+the others, so a result does not depend on the thread count, the block size or which samples
+share a group.
 
 Per nominal step ``[t, t + dt]`` of the grid ``t = k*output_dt + i*dt``:
 
@@ -15,7 +18,7 @@ Per nominal step ``[t, t + dt]`` of the grid ``t = k*output_dt + i*dt``:
   step (``T_RELEASE``) just twists, exactly;
 - exact path (:func:`advance_lane`, one lane at a time) for every other lane: stick phases
   (exact, no integration), break-away and zero-speed instants located inside the step
-  (:mod:`drillmc.karnopp`), profile breakpoints as step boundaries, and the step cut in
+  (:mod:`drillmc.kernel.karnopp`), profile breakpoints as step boundaries, and the step cut in
   ``refine`` while ``|w| < refine_speed``, where the decaying slip torque is a negative damping of
   up to ~160 1/s and plain RK4's error concentrates.
 
@@ -23,22 +26,93 @@ The fast path computes exactly what the exact path would for such a step (the sa
 the same values), so it changes the speed, never a result (``vector=False`` runs every lane
 through the exact path; the tests compare the two bit for bit).
 
-Outputs are the right-continuous state on the output grid; summaries follow MODEL.md section 6.
+Outputs are the right-continuous state on the output grid (:func:`record`); the summaries follow
+MODEL.md section 6 (:func:`finish`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import prange
 
+from ..config import Config
+from ..schema import SUMMARY_NAMES
 from ._jit import kernel_entry, kernel_function, kernel_inline
-from .config import Config
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
+from .layout import (
+    ACCEL1,
+    ACCEL2,
+    ACCEL3,
+    ACCEL4,
+    BIT_SPEED,
+    C_B,
+    DIRECTION,
+    FAILED,
+    FIRST_BREAK,
+    GAMMA_B,
+    INV_J_B,
+    J_B,
+    LANES,
+    LAST_BREAK,
+    MAX_OUTPUT,
+    MAX_SPEED_AFTER,
+    MAX_SPEED_BEFORE,
+    MIN_SPEED_AFTER,
+    MIN_SPEED_BEFORE,
+    N_PARAMETER_ROWS,
+    N_PARAMETERS,
+    N_STATE,
+    N_STICK,
+    N_SUMMARIES,
+    N_WORK,
+    OMEGA,
+    OUTPUT_DECAY,
+    PEAK_SPEED,
+    S_INT_T2,
+    S_INT_W2,
+    S_N_STICK,
+    S_NONFINITE,
+    S_PEAK_SPEED,
+    S_SEVERITY_AFTER,
+    S_SEVERITY_BEFORE,
+    S_STICK_SLIP_AFTER,
+    S_STICK_SLIP_BEFORE,
+    S_STUCK_FRACTION,
+    S_T_BREAKAWAY,
+    SLOPE_CB,
+    SLOPE_SB,
+    STEP_DT_CB,
+    STEP_DT_SB,
+    STEP_T_CB,
+    STEP_T_SB,
+    STICK_AFTER,
+    STICK_BEFORE,
+    STUCK,
+    STUCK_TIME,
+    SUM_T2,
+    SUM_W2,
+    T1,
+    T2,
+    T_BREAKAWAY,
+    T_CB1,
+    T_CB2,
+    T_JUMP,
+    T_RELEASE,
+    T_SB1,
+    T_SB2,
+    T_STICK,
+    TWIST,
+    TWIST_AT_STICK,
+    C,
+    K,
+)
 from .profile import (
     SHAPE_CODES,
     STEP_AT_CODES,
+    Profile,
     breakpoints,
     jump_time,
     piece,
@@ -46,6 +120,7 @@ from .profile import (
     value_at,
 )
 from .rk4 import (
+    Constants,
     combine,
     decayed_acceleration,
     rk4_step,
@@ -56,23 +131,6 @@ from .rk4 import (
     stage4,
 )
 
-#: Per-sample summary columns, in the order of the kernel's summary matrix.
-SUMMARY_NAMES: tuple[str, ...] = (
-    "nonfinite",
-    "stick_slip_before",
-    "stick_slip_after",
-    "n_stick",
-    "stuck_fraction",
-    "peak_speed",
-    "severity_before",
-    "severity_after",
-    "int_w2",
-    "int_T2",
-    "t_breakaway",
-)
-
-#: Samples advanced together as SIMD lanes.
-LANES = 64
 #: Output times staged in a lane-contiguous tile before they are copied to the output rows.
 TILE = 64
 #: A stuck lane takes the fast path only for steps ending this long before its release [s].
@@ -83,35 +141,63 @@ MAX_EVENTS_PER_STEP = 64
 SEVERITY_WINDOW_BEFORE = 5.0
 SEVERITY_WINDOW_AFTER = 10.0
 
-# Rows of a group's parameter array: the parameter matrix's columns, then derived values.
-J_B, C, C_B, K, D_V, GAMMA_B, OMEGA, T_CB1, T_CB2, T_SB1, T_SB2, T1, T2 = range(13)
-INV_J_B, T_S, B0, B1, SLOPE_CB, SLOPE_SB = range(13, 19)
-N_PAR = 19
 
-# Rows of a group's state array. PHI, W, S: twist [rad], bit speed [rad/s], slip direction;
-# STUCK: 1 in a stick phase that began at T_STICK with twist PHI_STICK, and that cannot end
-# before T_RELEASE; then the event record ...
-PHI, W, S, STUCK, T_STICK, PHI_STICK, T_RELEASE, FAILED = range(8)
-T_BREAK, N_STICK, BEFORE, AFTER, STUCK_TIME = range(8, 13)
-# ... and what the output grid accumulates.
-PEAK, W_MAX_B, W_MIN_B, W_MAX_A, W_MIN_A, SUM_W2, SUM_T2, MAX_ABS = range(13, 21)
-N_STATE = 21
+class Numerics(NamedTuple):
+    """How a run is integrated and what its outputs hold: what :func:`simulate_block` takes
+    from the configuration, built once by :func:`numerics` (a numba named tuple)."""
 
-# Rows of the fast path's scratch array: the profile on the step, RK4's stages, and the slip
-# torque's decay at the last output time.
-TC0, TC_D, TS0, TS_D, A1, A2, A3, A4, DECAY = range(9)
-N_WORK = 9
+    shape: int
+    """``transition.shape``, a code of :data:`drillmc.kernel.profile.SHAPE_CODES`."""
+    step_at: int
+    """``transition.step_at``, a code of :data:`drillmc.kernel.profile.STEP_AT_CODES`."""
+    dt: float
+    """The nominal integration step [s]."""
+    steps_per_output: int
+    """Nominal steps per output interval: ``output_dt = steps_per_output * dt``."""
+    output_dt: float
+    """Spacing of the output grid [s]."""
+    n_times: int
+    """The run's number of output times, ``0`` and ``t_end`` included."""
+    t_end: float
+    """The last output time, ``(n_times - 1) * output_dt`` [s]."""
+    refine: int
+    """The step is cut in ``refine`` parts while ``|w| < refine_speed`` ..."""
+    refine_speed: float
+    """... [rad/s]."""
+    vector: bool
+    """Take the vectorised fast path (``False``: every step through the exact path)."""
+    limit: float
+    """The largest magnitude the trajectories' dtype holds; a sample beyond it is flagged."""
+
+
+def numerics(config: Config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:
+    """The :class:`Numerics` of ``config``, for trajectories of ``dtype``."""
+    n_times = int(config.n_times)
+    output_dt = float(config.output_dt)
+    return Numerics(
+        shape=SHAPE_CODES[config.shape],
+        step_at=STEP_AT_CODES[config.step_at],
+        dt=float(config.dt),
+        steps_per_output=int(config.steps_per_output),
+        output_dt=output_dt,
+        n_times=n_times,
+        t_end=(n_times - 1) * output_dt,
+        refine=int(config.refine),
+        refine_speed=float(config.refine_speed),
+        vector=bool(vector),
+        limit=float(np.finfo(dtype).max),
+    )
 
 
 def start(n: int) -> np.ndarray:
     """The kernel's state of ``n`` samples at ``t = 0``: at rest, untwisted, stuck (the start-up
     stick). One ``(N_STATE, LANES)`` slab per group of lanes; :func:`advance` carries it on."""
     state = np.zeros(((n + LANES - 1) // LANES, N_STATE, LANES))
-    state[:, S] = 1.0
+    state[:, DIRECTION] = 1.0
     state[:, STUCK] = 1.0
-    state[:, T_BREAK] = np.nan
-    state[:, [PEAK, W_MAX_B, W_MAX_A]] = -np.inf
-    state[:, [W_MIN_B, W_MIN_A]] = np.inf
+    state[:, T_BREAKAWAY] = np.nan
+    state[:, [PEAK_SPEED, MAX_SPEED_BEFORE, MAX_SPEED_AFTER]] = -np.inf
+    state[:, [MIN_SPEED_BEFORE, MIN_SPEED_AFTER]] = np.inf
     return state
 
 
@@ -161,12 +247,10 @@ def advance(
     for a in (bit_speed, torque_on_bit):
         if a.ndim != 2 or a.shape[0] < n or a.shape[1] < k1 - k0:
             raise ValueError(f"an output of shape {a.shape} cannot hold {n} x {k1 - k0}")
-    simulate_block(
-        P, SHAPE_CODES[config.shape], STEP_AT_CODES[config.step_at], config.dt,
-        config.steps_per_output, config.output_dt, config.refine, config.refine_speed,
-        state, k0, k1, config.n_times, bit_speed, torque_on_bit, summary, vector,
-        float(np.finfo(bit_speed.dtype).max),
-    )  # fmt: skip
+    if summary.ndim != 2 or summary.shape[0] < n or summary.shape[1] != N_SUMMARIES:
+        raise ValueError(f"a summary of shape {summary.shape} cannot hold {n} x {N_SUMMARIES}")
+    run = numerics(config, bit_speed.dtype, vector=vector)
+    simulate_block(P, run, state, k0, k1, bit_speed, torque_on_bit, summary)
 
 
 def integrate(
@@ -215,31 +299,22 @@ def integrate(
 def _check_rows(P: np.ndarray) -> None:
     """Refuse anything but C-ordered float64 ``(n, 13)`` parameter rows (numba reads past a
     matrix of the wrong shape unchecked)."""
-    if not (P.ndim == 2 and P.shape[1] == T2 + 1 and P.dtype == np.float64
+    if not (P.ndim == 2 and P.shape[1] == N_PARAMETERS and P.dtype == np.float64
             and P.flags.c_contiguous):  # fmt: skip
-        raise ValueError(f"P must be C-ordered float64 (n, {T2 + 1}) parameter rows, "
+        raise ValueError(f"P must be C-ordered float64 (n, {N_PARAMETERS}) parameter rows, "
                          f"got {P.dtype} {P.shape}")  # fmt: skip
 
 
 @kernel_entry
 def simulate_block(
     P: np.ndarray,
-    shape: int,
-    step_at: int,
-    dt: float,
-    steps_per_output: int,
-    output_dt: float,
-    refine: int,
-    refine_speed: float,
+    run: Numerics,
     state: np.ndarray,
     k0: int,
     k1: int,
-    n_times: int,
     bit_speed: np.ndarray,
     torque_on_bit: np.ndarray,
     summary: np.ndarray,
-    vector: bool,
-    limit: float,
 ) -> None:
     """Integrate every row of the parameter block ``P`` over the output times ``k0 <= k < k1``,
     groups of lanes in parallel.
@@ -247,74 +322,59 @@ def simulate_block(
     Parameters
     ----------
     P
-        ``(n, 13)`` parameters in :data:`drillmc.config.PARAMETER_NAMES` order.
-    shape, step_at
-        Codes from :mod:`drillmc.profile`.
-    dt, output_dt
-        Integration step and output spacing [s]; ``output_dt = steps_per_output * dt``.
-    refine, refine_speed
-        The step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
+        ``(n, 13)`` parameters in :data:`drillmc.schema.PARAMETER_NAMES` order.
+    run
+        The run's :class:`Numerics`.
     state
         ``(n_groups, N_STATE, LANES)``, carried from one window to the next.
-    k0, k1, n_times
-        The window of output times, and the run's number of output times.
+    k0, k1
+        The window of output times.
     bit_speed, torque_on_bit
         ``(n, >= k1 - k0)`` outputs [rad/s], [N m], float32 or float64, filled in place.
     summary
         ``(n, len(SUMMARY_NAMES))`` float64, filled in place by the run's last window.
-    vector
-        Use the vectorised fast path.
-    limit
-        The largest magnitude the output dtype holds; a sample beyond it is flagged.
     """
     n = P.shape[0]
     for g in prange((n + LANES - 1) // LANES):
         lo = g * LANES
         hi = min(lo + LANES, n)
-        simulate_lanes(
-            P[lo:hi], shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed,
-            state[g], k0, k1, n_times, bit_speed[lo:hi], torque_on_bit[lo:hi], summary[lo:hi],
-            vector, limit,
-        )  # fmt: skip
+        simulate_lanes(P[lo:hi], run, state[g], k0, k1, bit_speed[lo:hi], torque_on_bit[lo:hi],
+                       summary[lo:hi])  # fmt: skip
 
 
 @kernel_function
-def simulate_lanes(
-    P, shape, step_at, dt, steps_per_output, output_dt, refine, refine_speed, state, k0, k1,
-    n_times, w_out, T_out, out, vector, limit,
-):  # fmt: skip
+def simulate_lanes(P, run, state, k0, k1, w_out, T_out, out):
     """One group of samples as lanes; see :func:`simulate_block` for the arguments."""
     nl = P.shape[0]
-    t_end = (n_times - 1) * output_dt
-    par = lane_parameters(P, shape, step_at)
+    par = lane_parameters(P, run.shape, run.step_at)
     st = state[:, :nl].copy()  # contiguous rows, so that the loops over lanes vectorise
     work = np.zeros((N_WORK, nl))
     done = np.zeros(nl, dtype=np.bool_)
     tile_w = np.empty((TILE, nl))
     tile_T = np.empty((TILE, nl))
+    dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
 
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0  # the window before's last output time
     t_fresh = -math.inf  # the profile rows in ``work`` hold for steps ending by this time
     for kk in range(k0, k1):
         t_k = kk * output_dt
         if kk > 0:
-            for ii in range(1, steps_per_output + 1):
-                t_target = t_k if ii == steps_per_output else (kk - 1) * output_dt + ii * dt
+            for ii in range(1, steps + 1):
+                t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
                 n_done = 0
-                if vector:
+                if run.vector:
                     if t_target > t_fresh:
-                        t_fresh = fast_profile(t, t_target, shape, par, work)
+                        t_fresh = fast_profile(t, t_target, run.shape, par, work)
                     after_output = ii == 1 and kk > k0  # record() ran on this state
-                    n_done = fast_steps(t, t_target, shape, par, st, work, refine_speed, done,
-                                        after_output)  # fmt: skip
+                    n_done = fast_steps(t, t_target, run, par, st, work, done, after_output)
                 if n_done < nl:
                     for j in range(nl):
-                        if not (vector and done[j]):
-                            advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st)
+                        if not (run.vector and done[j]):
+                            advance_lane(j, t, t_target, run, par, st)
                 t = t_target
         row = (kk - k0) % TILE
-        weight = 0.5 if kk == 0 or kk == n_times - 1 else 1.0  # the trapezoidal rule's
-        record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T)
+        weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0  # the trapezoidal rule's
+        record(weight, row, t_k, run, par, st, work, tile_w, tile_T)
         if row == TILE - 1 or kk == k1 - 1:
             first = kk - k0 - row
             for j in range(nl):
@@ -322,25 +382,25 @@ def simulate_lanes(
                     w_out[j, first + r] = tile_w[r, j]
                     T_out[j, first + r] = tile_T[r, j]
     state[:, :nl] = st
-    if k1 == n_times:
-        finish(t_end, output_dt, limit, par, st, w_out[:, : k1 - k0], T_out[:, : k1 - k0], out)
+    if k1 == run.n_times:
+        finish(run, par, st, w_out[:, : k1 - k0], T_out[:, : k1 - k0], out)
 
 
 @kernel_function
 def lane_parameters(P, shape, step_at):
     """The group's parameters as rows (one lane a column), with derived values appended."""
     nl = P.shape[0]
-    par = np.empty((N_PAR, nl))
+    par = np.empty((N_PARAMETER_ROWS, nl))
     for j in range(nl):
-        for i in range(13):
+        for i in range(N_PARAMETERS):
             par[i, j] = P[j, i]
         t1, t2 = P[j, T1], P[j, T2]
         t_s = jump_time(step_at, t1, t2)
         b0, b1 = breakpoints(shape, t1, t2, t_s)
         par[INV_J_B, j] = 1.0 / P[j, J_B]
-        par[T_S, j] = t_s
-        par[B0, j] = b0
-        par[B1, j] = b1
+        par[T_JUMP, j] = t_s
+        par[FIRST_BREAK, j] = b0
+        par[LAST_BREAK, j] = b1
         par[SLOPE_CB, j] = ramp_slope(P[j, T_CB1], P[j, T_CB2], t1, t2)
         par[SLOPE_SB, j] = ramp_slope(P[j, T_SB1], P[j, T_SB2], t1, t2)
     return par
@@ -348,27 +408,47 @@ def lane_parameters(P, shape, step_at):
 
 @kernel_inline
 def constants(par, j):
-    """Lane ``j``'s constants ``m = (1/J_b, c, c_b, k, gamma_b, Omega)`` for :mod:`drillmc.rk4`."""
-    return (par[INV_J_B, j], par[C, j], par[C_B, j], par[K, j], par[GAMMA_B, j], par[OMEGA, j])
+    """Lane ``j``'s :class:`drillmc.kernel.rk4.Constants`."""
+    return Constants(
+        inv_J_b=par[INV_J_B, j],
+        c=par[C, j],
+        c_b=par[C_B, j],
+        k=par[K, j],
+        gamma_b=par[GAMMA_B, j],
+        Omega=par[OMEGA, j],
+    )
 
 
 @kernel_inline
 def profile_on(ta, tb, shape, par, j):
-    """Lane ``j``'s rock profile ``(T_cb, dT_cb/dt, T_sb, dT_sb/dt)`` on ``[ta, tb]``."""
-    t1, t2, t_s = par[T1, j], par[T2, j], par[T_S, j]
-    Tc0, Tc_d = piece(ta, tb, par[T_CB1, j], par[T_CB2, j], par[SLOPE_CB, j], shape, t1, t2, t_s)
-    Ts0, Ts_d = piece(ta, tb, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
-    return (Tc0, Tc_d, Ts0, Ts_d)
+    """Lane ``j``'s rock :class:`drillmc.kernel.profile.Profile` on ``[ta, tb]``, an interval
+    with no breakpoint inside."""
+    t1, t2, t_s = par[T1, j], par[T2, j], par[T_JUMP, j]
+    T_cb, dT_cb = piece(ta, tb, par[T_CB1, j], par[T_CB2, j], par[SLOPE_CB, j], shape, t1, t2, t_s)
+    T_sb, dT_sb = piece(ta, tb, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
+    return Profile(T_cb=T_cb, dT_cb=dT_cb, T_sb=T_sb, dT_sb=dT_sb)
+
+
+@kernel_inline
+def step_profile(work, j):
+    """Lane ``j``'s profile on the current step, as :func:`fast_profile` left it in ``work``."""
+    return Profile(
+        T_cb=work[STEP_T_CB, j],
+        dT_cb=work[STEP_DT_CB, j],
+        T_sb=work[STEP_T_SB, j],
+        dT_sb=work[STEP_DT_SB, j],
+    )
 
 
 @kernel_function
-def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_output):
+def fast_steps(t, t_target, run, par, st, work, done, after_output):
     """The fast path over ``[t, t_target]``, across lanes, one RK4 stage at a time.
 
     A lane in slip with ``|w| >= refine_speed`` and no breakpoint inside the step takes the RK4
     step (kept if ``w`` keeps its sign); a stuck lane released only after the step twists.
     The profile on the step is read from ``work`` (:func:`fast_profile`). ``done[j]`` tells
     which lanes it advanced (the count is returned); the others are left as they were.
+    ``after_output``: :func:`record` has just computed the first stage's slip decay.
     """
     nl = st.shape[1]
     h = t_target - t
@@ -376,39 +456,49 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_outp
     n_done = 0
     if after_output:  # record() computed the first stage's decay from this same state
         for j in range(nl):
-            m = constants(par, j)
-            decay = work[DECAY, j]
-            work[A1, j] = decayed_acceleration(decay, 0.0, st[PHI, j], st[W, j], st[S, j], m,
-                                               _prof(work, j))  # fmt: skip
+            work[ACCEL1, j] = decayed_acceleration(
+                work[OUTPUT_DECAY, j], 0.0, st[TWIST, j], st[BIT_SPEED, j], st[DIRECTION, j],
+                constants(par, j), step_profile(work, j),
+            )  # fmt: skip
     else:
         for j in range(nl):
-            m = constants(par, j)
-            work[A1, j] = slip_acceleration(0.0, st[PHI, j], st[W, j], st[S, j], m, _prof(work, j))
+            work[ACCEL1, j] = slip_acceleration(
+                0.0, st[TWIST, j], st[BIT_SPEED, j], st[DIRECTION, j], constants(par, j),
+                step_profile(work, j),
+            )  # fmt: skip
     for j in range(nl):
-        phi2, w2 = stage2(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A1, j])
-        work[A2, j] = slip_acceleration(
-            half, phi2, w2, st[S, j], constants(par, j), _prof(work, j)
+        phi2, w2 = stage2(st[TWIST, j], st[BIT_SPEED, j], h, par[OMEGA, j], work[ACCEL1, j])
+        work[ACCEL2, j] = slip_acceleration(
+            half, phi2, w2, st[DIRECTION, j], constants(par, j), step_profile(work, j)
         )
     for j in range(nl):
-        phi3, w3 = stage3(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A1, j], work[A2, j])
-        work[A3, j] = slip_acceleration(
-            half, phi3, w3, st[S, j], constants(par, j), _prof(work, j)
+        phi3, w3 = stage3(st[TWIST, j], st[BIT_SPEED, j], h, par[OMEGA, j], work[ACCEL1, j],
+                          work[ACCEL2, j])  # fmt: skip
+        work[ACCEL3, j] = slip_acceleration(
+            half, phi3, w3, st[DIRECTION, j], constants(par, j), step_profile(work, j)
         )
     for j in range(nl):
-        phi4, w4 = stage4(st[PHI, j], st[W, j], h, par[OMEGA, j], work[A2, j], work[A3, j])
-        work[A4, j] = slip_acceleration(h, phi4, w4, st[S, j], constants(par, j), _prof(work, j))
+        phi4, w4 = stage4(st[TWIST, j], st[BIT_SPEED, j], h, par[OMEGA, j], work[ACCEL2, j],
+                          work[ACCEL3, j])  # fmt: skip
+        work[ACCEL4, j] = slip_acceleration(
+            h, phi4, w4, st[DIRECTION, j], constants(par, j), step_profile(work, j)
+        )
     for j in range(nl):
         # which lanes the fast path may take (every stage above was computed for all of them)
-        b0, b1 = par[B0, j], par[B1, j]
+        b0, b1 = par[FIRST_BREAK, j], par[LAST_BREAK, j]
         inside = ((t < b0) & (b0 < t_target)) | ((t < b1) & (b1 < t_target))
         stuck = st[STUCK, j] != 0.0
-        phi, w, Omega = st[PHI, j], st[W, j], par[OMEGA, j]
-        phi1, w1 = combine(phi, w, h, Omega, work[A1, j], work[A2, j], work[A3, j], work[A4, j])
-        slipped = ~stuck & (abs(w) >= refine_speed) & ~inside & (st[S, j] * w1 > 0.0)
+        phi, w, Omega = st[TWIST, j], st[BIT_SPEED, j], par[OMEGA, j]
+        phi1, w1 = combine(phi, w, h, Omega, work[ACCEL1, j], work[ACCEL2, j], work[ACCEL3, j],
+                           work[ACCEL4, j])  # fmt: skip
+        # slip -> slip: a plain RK4 step, kept while w keeps its sign
+        slipped = (~stuck & (abs(w) >= run.refine_speed) & ~inside
+                   & (st[DIRECTION, j] * w1 > 0.0))  # fmt: skip
+        # stick -> stick: the twist grows as Omega*t until the release
         twisted = stuck & (t_target < st[T_RELEASE, j] - RELEASE_MARGIN)
-        phi_stuck = st[PHI_STICK, j] + Omega * (t_target - st[T_STICK, j])
-        st[PHI, j] = phi1 if slipped else (phi_stuck if twisted else phi)
-        st[W, j] = w1 if slipped else w
+        phi_stuck = st[TWIST_AT_STICK, j] + Omega * (t_target - st[T_STICK, j])
+        st[TWIST, j] = phi1 if slipped else (phi_stuck if twisted else phi)
+        st[BIT_SPEED, j] = w1 if slipped else w
         done[j] = slipped | twisted
         n_done += slipped | twisted
     return n_done
@@ -418,39 +508,36 @@ def fast_steps(t, t_target, shape, par, st, work, refine_speed, done, after_outp
 def fast_profile(t, t_target, shape, par, work):
     """Every lane's profile on ``[t, t_target]`` into ``work``; returns until when it holds.
 
-    Off the ramps the profile is constant, and :func:`drillmc.profile.piece` gives the same value
-    and slope for every step up to the next breakpoint: the rows are recomputed only for a step
-    that ends past the earliest of the lanes' next breakpoints (every step while a lane is on a
-    ramp or its step holds a breakpoint).
+    Off the ramps the profile is constant, and :func:`drillmc.kernel.profile.piece` gives the
+    same value and slope for every step up to the next breakpoint: the rows are recomputed only
+    for a step that ends past the earliest of the lanes' next breakpoints (every step while a
+    lane is on a ramp or its step holds a breakpoint).
     """
     fresh = math.inf
     for j in range(work.shape[1]):
-        work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j] = profile_on(
-            t, t_target, shape, par, j
-        )
-        b0, b1 = par[B0, j], par[B1, j]
+        prof = profile_on(t, t_target, shape, par, j)
+        work[STEP_T_CB, j] = prof.T_cb
+        work[STEP_DT_CB, j] = prof.dT_cb
+        work[STEP_T_SB, j] = prof.T_sb
+        work[STEP_DT_SB, j] = prof.dT_sb
+        b0, b1 = par[FIRST_BREAK, j], par[LAST_BREAK, j]
         holds = b0 if t_target <= b0 else (math.inf if t >= b1 else t)
         fresh = min(fresh, holds)
     return fresh
 
 
-@kernel_inline
-def _prof(work, j):
-    return (work[TC0, j], work[TC_D, j], work[TS0, j], work[TS_D, j])
-
-
 @kernel_function
-def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
+def advance_lane(j, t, t_target, run, par, st):
     """The exact path: lane ``j`` from ``t`` to ``t_target``, through every mode change."""
     if st[FAILED, j] != 0.0:
         return
     c, k, Omega = par[C, j], par[K, j], par[OMEGA, j]
-    b0, b1, t1, t2 = par[B0, j], par[B1, j], par[T1, j], par[T2, j]
+    b0, b1, t1, t2 = par[FIRST_BREAK, j], par[LAST_BREAK, j], par[T1, j], par[T2, j]
     m = constants(par, j)
-    h_small = dt / refine
-    phi, w, s = st[PHI, j], st[W, j], st[S, j]
+    h_small = run.dt / run.refine
+    phi, w, s = st[TWIST, j], st[BIT_SPEED, j], st[DIRECTION, j]
     stuck = st[STUCK, j] != 0.0
-    t_stick, phi_stick = st[T_STICK, j], st[PHI_STICK, j]
+    t_stick, phi_stick = st[T_STICK, j], st[TWIST_AT_STICK, j]
     events = 0
     while t < t_target:
         # The interval up to the next breakpoint or the end of the nominal step.
@@ -460,11 +547,12 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
         if t < b1 < t_b:
             t_b = b1
         span = t_b - t
-        prof = profile_on(t, t_b, shape, par, j)
+        prof = profile_on(t, t_b, run.shape, par, j)
         if stuck:
             T_eb0 = c * Omega + k * phi
-            tau = breakaway_delay(T_eb0, k * Omega, prof[2], prof[3], span)
+            tau = breakaway_delay(T_eb0, k * Omega, prof.T_sb, prof.dT_sb, span)
             if tau < 0.0:
+                # Stick -> stick: T_sb holds |T_eb| over the whole interval.
                 t = t_b
                 phi = phi_stick + Omega * (t - t_stick)
                 continue
@@ -475,12 +563,12 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
             w = 0.0
             stuck = False
             st[STUCK_TIME, j] += t - t_stick
-            if math.isnan(st[T_BREAK, j]):
-                st[T_BREAK, j] = t
+            if math.isnan(st[T_BREAKAWAY, j]):
+                st[T_BREAKAWAY, j] = t
             events += 1
         else:
-            refined = abs(w) < refine_speed  # a step the fast path never takes
-            h = h_small if refined else dt
+            refined = abs(w) < run.refine_speed  # a step the fast path never takes
+            h = h_small if refined else run.dt
             if h >= span * (1.0 - 1e-9):
                 h = span
             phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof, refined)
@@ -488,6 +576,7 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
                 st[FAILED, j] = 1.0
                 return
             if s * w1 > 0.0:
+                # Slip -> slip: w keeps its sign over the step.
                 t = t_b if h == span else t + h
                 phi = phi1
                 w = w1
@@ -497,16 +586,16 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
             t = t_b if (h == span and delay >= h) else t + delay
             w = 0.0
             T_eb = c * Omega + k * phi
-            if abs(T_eb) <= prof[2] + prof[3] * delay:
+            if abs(T_eb) <= prof.T_sb + prof.dT_sb * delay:
                 # Slip -> stick: static friction holds the string's torque.
                 stuck = True
                 t_stick = t
                 phi_stick = phi
                 st[N_STICK, j] += 1.0
                 if t < t1:
-                    st[BEFORE, j] = 1.0
+                    st[STICK_BEFORE, j] = 1.0
                 if t >= t2:
-                    st[AFTER, j] = 1.0
+                    st[STICK_AFTER, j] = 1.0
             else:
                 # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
                 s = 1.0 if T_eb >= 0.0 else -1.0
@@ -514,21 +603,21 @@ def advance_lane(j, t, t_target, shape, dt, refine, refine_speed, par, st):
         if events > MAX_EVENTS_PER_STEP:
             st[FAILED, j] = 1.0
             return
-    st[PHI, j] = phi
-    st[W, j] = w
-    st[S, j] = s
+    st[TWIST, j] = phi
+    st[BIT_SPEED, j] = w
+    st[DIRECTION, j] = s
     st[STUCK, j] = 1.0 if stuck else 0.0
     st[T_STICK, j] = t_stick
-    st[PHI_STICK, j] = phi_stick
+    st[TWIST_AT_STICK, j] = phi_stick
     if stuck:
-        st[T_RELEASE, j] = release_time(t, phi, shape, par, j)
+        st[T_RELEASE, j] = release_time(t, phi, run.shape, par, j)
 
 
 @kernel_function
 def release_time(t, phi, shape, par, j):
     """The earliest instant a lane stuck at ``t`` can break away: its break-away within the
     current profile piece, else the piece's end [s]."""
-    b0, b1 = par[B0, j], par[B1, j]
+    b0, b1 = par[FIRST_BREAK, j], par[LAST_BREAK, j]
     t_b = math.inf
     if t < b0:
         t_b = b0
@@ -536,26 +625,27 @@ def release_time(t, phi, shape, par, j):
         t_b = b1
     k, Omega = par[K, j], par[OMEGA, j]
     prof = profile_on(t, t_b if t_b < math.inf else t + 1.0, shape, par, j)
-    tau = breakaway_delay(par[C, j] * Omega + k * phi, k * Omega, prof[2], prof[3], t_b - t)
+    tau = breakaway_delay(par[C, j] * Omega + k * phi, k * Omega, prof.T_sb, prof.dT_sb, t_b - t)
     return t_b if tau < 0.0 else t + tau
 
 
 @kernel_function
-def record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T):
+def record(weight, row, t_k, run, par, st, work, tile_w, tile_T):
     """Every lane's right-continuous bit speed and torque on bit at output time ``t_k`` into
     row ``row`` of the tiles, and the summaries' running maxima, minima and the sums of the
     trapezoidal rule (``weight`` 1/2 at the ends of the grid, else 1)."""
-    late = t_k >= t_end - SEVERITY_WINDOW_AFTER
+    shape = run.shape
+    late = t_k >= run.t_end - SEVERITY_WINDOW_AFTER
     for j in range(st.shape[1]):
-        t1, t2, t_s = par[T1, j], par[T2, j], par[T_S, j]
+        t1, t2, t_s = par[T1, j], par[T2, j], par[T_JUMP, j]
         T_cb = value_at(t_k, par[T_CB1, j], par[T_CB2, j], par[SLOPE_CB, j], shape, t1, t2, t_s)
         T_sb = value_at(t_k, par[T_SB1, j], par[T_SB2, j], par[SLOPE_SB, j], shape, t1, t2, t_s)
         stuck = st[STUCK, j] != 0.0
-        w = st[W, j]
-        decay = slip_decay(w, st[S, j], par[GAMMA_B, j])
-        work[DECAY, j] = decay  # the next step's first stage starts from this state
-        T_slip = slip_torque(st[S, j], decay, T_cb, T_sb)
-        T_stick = stick_torque(par[C, j] * par[OMEGA, j] + par[K, j] * st[PHI, j], T_sb)
+        w = st[BIT_SPEED, j]
+        decay = slip_decay(w, st[DIRECTION, j], par[GAMMA_B, j])
+        work[OUTPUT_DECAY, j] = decay  # the next step's first stage starts from this state
+        T_slip = slip_torque(st[DIRECTION, j], decay, T_cb, T_sb)
+        T_stick = stick_torque(par[C, j] * par[OMEGA, j] + par[K, j] * st[TWIST, j], T_sb)
         w_k = 0.0 if stuck else w
         T_k = T_stick if stuck else T_slip
         tile_w[row, j] = w_k
@@ -564,10 +654,10 @@ def record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T):
     for j in range(st.shape[1]):
         w_k = tile_w[row, j]
         T_k = tile_T[row, j]
-        st[PEAK, j] = max(st[PEAK, j], w_k)
+        st[PEAK_SPEED, j] = max(st[PEAK_SPEED, j], w_k)
         st[SUM_W2, j] += weight * (w_k * w_k)
         st[SUM_T2, j] += weight * (T_k * T_k)
-        st[MAX_ABS, j] = max(st[MAX_ABS, j], max(abs(w_k), abs(T_k)))
+        st[MAX_OUTPUT, j] = max(st[MAX_OUTPUT, j], max(abs(w_k), abs(T_k)))
     for j in range(st.shape[1]):
         n_early += (par[T1, j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < par[T1, j])
     if n_early > 0:  # the window before t1 (each lane its own)
@@ -575,43 +665,49 @@ def record(weight, row, t_k, t_end, shape, par, st, work, tile_w, tile_T):
             t1 = par[T1, j]
             w_k = tile_w[row, j]
             early = (t1 - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1)
-            st[W_MAX_B, j] = max(st[W_MAX_B, j], w_k) if early else st[W_MAX_B, j]
-            st[W_MIN_B, j] = min(st[W_MIN_B, j], w_k) if early else st[W_MIN_B, j]
+            st[MAX_SPEED_BEFORE, j] = (max(st[MAX_SPEED_BEFORE, j], w_k) if early
+                                       else st[MAX_SPEED_BEFORE, j])  # fmt: skip
+            st[MIN_SPEED_BEFORE, j] = (min(st[MIN_SPEED_BEFORE, j], w_k) if early
+                                       else st[MIN_SPEED_BEFORE, j])  # fmt: skip
     if late:  # the window before t_end (every lane's)
         for j in range(st.shape[1]):
-            st[W_MAX_A, j] = max(st[W_MAX_A, j], tile_w[row, j])
-            st[W_MIN_A, j] = min(st[W_MIN_A, j], tile_w[row, j])
+            st[MAX_SPEED_AFTER, j] = max(st[MAX_SPEED_AFTER, j], tile_w[row, j])
+            st[MIN_SPEED_AFTER, j] = min(st[MIN_SPEED_AFTER, j], tile_w[row, j])
 
 
 @kernel_function
-def finish(t_end, output_dt, limit, par, st, w_out, T_out, out):
-    """Per-sample summaries (MODEL.md section 6); a failed sample is flagged, and blanked in the
-    last window's outputs (a run redoes its block in one window to blank it throughout)."""
+def finish(run, par, st, w_out, T_out, out):
+    """Per-sample summaries (MODEL.md section 6) into the columns of ``out``; a failed sample
+    is flagged, and blanked in the last window's outputs (a run redoes its block in one window
+    to blank it throughout)."""
+    t_end = run.t_end
     for j in range(st.shape[1]):
-        if st[FAILED, j] != 0.0 or not st[MAX_ABS, j] <= limit:
+        if st[FAILED, j] != 0.0 or not st[MAX_OUTPUT, j] <= run.limit:
             # The state left the finite range, or an output the stored dtype's (or the
             # switching stalled): never stored as data.
             w_out[j, :] = math.nan
             T_out[j, :] = math.nan
             out[j, :] = math.nan
-            out[j, 0] = 1.0
+            out[j, S_NONFINITE] = 1.0
             continue
         stuck_time = st[STUCK_TIME, j]
         if st[STUCK, j] != 0.0:
             stuck_time += t_end - st[T_STICK, j]
         scale = 2.0 * abs(par[OMEGA, j])
-        out[j, 0] = 0.0
-        out[j, 1] = st[BEFORE, j]
-        out[j, 2] = st[AFTER, j]
-        out[j, 3] = st[N_STICK, j]
-        out[j, 4] = stuck_time / t_end
-        out[j, 5] = st[PEAK, j]
-        out[j, 6] = _severity(st[W_MAX_B, j], st[W_MIN_B, j], scale)
-        out[j, 7] = _severity(st[W_MAX_A, j], st[W_MIN_A, j], scale)
-        out[j, 8] = output_dt * st[SUM_W2, j]
-        out[j, 9] = output_dt * st[SUM_T2, j]
+        out[j, S_NONFINITE] = 0.0
+        out[j, S_STICK_SLIP_BEFORE] = st[STICK_BEFORE, j]
+        out[j, S_STICK_SLIP_AFTER] = st[STICK_AFTER, j]
+        out[j, S_N_STICK] = st[N_STICK, j]
+        out[j, S_STUCK_FRACTION] = stuck_time / t_end
+        out[j, S_PEAK_SPEED] = st[PEAK_SPEED, j]
+        out[j, S_SEVERITY_BEFORE] = _severity(st[MAX_SPEED_BEFORE, j], st[MIN_SPEED_BEFORE, j],
+                                              scale)  # fmt: skip
+        out[j, S_SEVERITY_AFTER] = _severity(st[MAX_SPEED_AFTER, j], st[MIN_SPEED_AFTER, j],
+                                             scale)  # fmt: skip
+        out[j, S_INT_W2] = run.output_dt * st[SUM_W2, j]
+        out[j, S_INT_T2] = run.output_dt * st[SUM_T2, j]
         # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
-        out[j, 10] = t_end if math.isnan(st[T_BREAK, j]) else st[T_BREAK, j]
+        out[j, S_T_BREAKAWAY] = t_end if math.isnan(st[T_BREAKAWAY, j]) else st[T_BREAKAWAY, j]
 
 
 @kernel_inline

@@ -1,11 +1,11 @@
-"""The one set of numba options every kernel function is compiled with.
+"""The one set of numba options every kernel function is compiled with, as three decorators.
 
 ``error_model="numpy"``: a division by zero gives inf or nan (then flagged as non-finite by the
 kernel) instead of raising inside a parallel loop, and saves the checks. No ``fastmath``, not
 even contraction: LLVM would fuse ``a*b + c`` differently in the vectorised fast path and the
-scalar exact path, and they must agree bit for bit (fused multiply-adds are written out where they
-pay, in :func:`drillmc.fastexp.exp`). ``cache=True``: compiled code is kept on disk, so a warm
-start does not compile.
+scalar exact path, and they must agree bit for bit (fused multiply-adds are written out where
+they pay, in :func:`drillmc.kernel.fastexp.exp`). ``cache=True``: compiled code is kept on disk,
+so a warm start does not compile.
 """
 
 from numba import njit

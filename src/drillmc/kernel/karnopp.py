@@ -26,7 +26,7 @@ from .rk4 import rk4_step, slip_acceleration
 @kernel_inline
 def slip_torque(s: float, decay: float, T_cb: float, T_sb: float) -> float:
     """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``
-    (``decay``: :func:`drillmc.rk4.slip_decay`)."""
+    (``decay``: :func:`drillmc.kernel.rk4.slip_decay`)."""
     return s * (T_cb + (T_sb - T_cb) * decay)
 
 

@@ -10,20 +10,41 @@ In slip the state is the twist ``phi = Omega*t - theta_b`` [rad] and the bit spe
 with the slip direction ``s = sign(w)`` frozen for the step, so that a stage that overshoots
 zero sees the smooth continuation of the decaying slip torque, not a kink.
 
-``m`` holds the sample's constants ``(1/J_b, c, c_b, k, gamma_b, Omega)``; ``prof`` holds the rock
-profile on the current interval, ``(T_cb, dT_cb/dt, T_sb, dT_sb/dt)`` at its start ``tau = 0``.
+``m`` holds the sample's constants (:class:`Constants`); ``prof`` the rock profile on the current
+interval (:class:`drillmc.kernel.profile.Profile`), from its start ``tau = 0``. The stage
+functions are shared by the kernel's two paths and by the speed-of-light kernel in
+``benchmarks/``.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 from ._jit import kernel_inline
 from .fastexp import exp
 
 
+class Constants(NamedTuple):
+    """One sample's constants of the slip equations (a numba named tuple)."""
+
+    inv_J_b: float
+    """``1/J_b``, the inverse bottom-hole assembly inertia [1/(kg m2)]."""
+    c: float
+    """Drill-pipe torsional damping [N m s/rad]."""
+    c_b: float
+    """Drilling-mud viscous damping at the bit [N m s/rad]."""
+    k: float
+    """Drill-pipe torsional stiffness [N m/rad]."""
+    gamma_b: float
+    """Decay rate of the slip torque with bit speed [s/rad]."""
+    Omega: float
+    """Top-drive speed [rad/s]."""
+
+
 @kernel_inline
 def slip_decay(w: float, s: float, gamma_b: float, serial: bool = False) -> float:
     """``exp(-gamma_b*s*w)``: how far the slip torque has fallen from ``T_sb`` towards ``T_cb``
-    (``serial``: the ``exp`` for one value at a time, :func:`drillmc.fastexp.exp`)."""
+    (``serial``: the ``exp`` for one value at a time, :func:`drillmc.kernel.fastexp.exp`)."""
     return exp(-gamma_b * s * w, serial)
 
 
@@ -32,18 +53,17 @@ def slip_acceleration(
     tau: float, phi: float, w: float, s: float, m, prof, serial: bool = False
 ) -> float:
     """``dw/dt`` in slip [rad/s^2], ``tau`` seconds after the interval's start."""
-    return decayed_acceleration(slip_decay(w, s, m[4], serial), tau, phi, w, s, m, prof)
+    return decayed_acceleration(slip_decay(w, s, m.gamma_b, serial), tau, phi, w, s, m, prof)
 
 
 @kernel_inline
 def decayed_acceleration(decay: float, tau: float, phi: float, w: float, s: float, m, prof):
     """:func:`slip_acceleration` with its :func:`slip_decay` already known [rad/s^2]."""
-    inv_J_b, c, c_b, k, gamma_b, Omega = m
-    T_cb = prof[0] + prof[1] * tau
-    T_sb = prof[2] + prof[3] * tau
-    T_eb = c * (Omega - w) + k * phi - c_b * w
+    T_cb = prof.T_cb + prof.dT_cb * tau
+    T_sb = prof.T_sb + prof.dT_sb * tau
+    T_eb = m.c * (m.Omega - w) + m.k * phi - m.c_b * w
     T_fb = s * (T_cb + (T_sb - T_cb) * decay)
-    return (T_eb - T_fb) * inv_J_b
+    return (T_eb - T_fb) * m.inv_J_b
 
 
 @kernel_inline
@@ -97,7 +117,7 @@ def rk4_step(
     one stage at a time: both compute the same values (with ``serial`` false; ``serial`` is for
     steps only the exact path takes, whose latency it shortens).
     """
-    Omega = m[5]
+    Omega = m.Omega
     half = 0.5 * h
     a1 = slip_acceleration(tau, phi, w, s, m, prof, serial)
     phi2, w2 = stage2(phi, w, h, Omega, a1)

@@ -6,17 +6,37 @@ right-continuous: at the jump instant itself it has the lower layer's value.
 
 The integrator never steps across a kink or a jump: :func:`breakpoints` gives the instants that
 end a step, and :func:`piece` gives the profile on a breakpoint-free interval as a value and a
-slope, chosen from the interval's midpoint so that a jump is always seen from the correct side.
+slope, chosen from the interval's midpoint so that a jump is always seen from the correct side;
+the kernel passes both torques' pieces on as a :class:`Profile`.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from ._jit import kernel_inline
 
+
+class Profile(NamedTuple):
+    """Both friction torques on one breakpoint-free interval, linear in the time ``tau`` since
+    its start: ``T_cb + dT_cb * tau`` and ``T_sb + dT_sb * tau`` (a numba named tuple)."""
+
+    T_cb: float
+    """Coulomb friction torque at the interval's start [N m]."""
+    dT_cb: float
+    """Its slope [N m/s]."""
+    T_sb: float
+    """Static friction torque at the interval's start [N m]."""
+    dT_sb: float
+    """Its slope [N m/s]."""
+
+
+#: Codes of ``transition.shape``, as the kernel takes them.
 LINEAR = 0
 STEP = 1
 SHAPE_CODES = {"linear": LINEAR, "step": STEP}
 
+#: Codes of ``transition.step_at``.
 AT_MIDPOINT = 0
 AT_T1 = 1
 AT_T2 = 2

@@ -1,0 +1,126 @@
+"""Every name drillmc stores, once: the model's parameters, the per-sample summaries, the
+trajectories and the post-processing's variables, in order, with units, long names and dtypes.
+
+Numba-free and import-free (the standard library only), at the bottom of the package: the
+kernel derives its parameter rows and summary columns from it (checked when the kernel is
+imported), and the store, the analyses, the figures and ``drillmc info`` read it. Adding a
+summary is one entry in :data:`SUMMARIES` plus its computation in the kernel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Field:
+    """One named quantity: its UDUNITS units, long name and stored dtype."""
+
+    name: str
+    units: str
+    long_name: str
+    dtype: str = "float64"
+
+
+#: The model's parameters, in the order of the parameter matrix's columns (MODEL.md section 4).
+PARAMETERS: tuple[Field, ...] = (
+    Field("J_b", "kg m2", "bottom-hole assembly inertia"),
+    Field("c", "N m s/rad", "drill-pipe torsional damping"),
+    Field("c_b", "N m s/rad", "drilling-mud viscous damping at the bit"),
+    Field("k", "N m/rad", "drill-pipe torsional stiffness"),
+    Field("D_v", "rad/s", "Karnopp zero-velocity band"),
+    Field("gamma_b", "s/rad", "decay rate of the slip torque with bit speed"),
+    Field("Omega", "rad/s", "top-drive speed"),
+    Field("T_cb1", "N m", "Coulomb friction torque, upper layer"),
+    Field("T_cb2", "N m", "Coulomb friction torque, lower layer"),
+    Field("T_sb1", "N m", "static friction torque, upper layer"),
+    Field("T_sb2", "N m", "static friction torque, lower layer"),
+    Field("t1", "s", "start of the rock transition"),
+    Field("t2", "s", "end of the rock transition"),
+)
+
+#: Per-sample summaries (MODEL.md section 6), in the order of the kernel's summary columns.
+SUMMARIES: tuple[Field, ...] = (
+    Field("nonfinite", "1", "1 if the state left the finite range (sample excluded)", "int8"),
+    Field("stick_slip_before", "1", "1 if a stick phase begins in (t_breakaway, t1)", "int8"),
+    Field("stick_slip_after", "1", "1 if a stick phase begins in [t2, t_end]", "int8"),
+    Field("n_stick", "1", "number of stick phases after the first break-away", "int32"),
+    Field("stuck_fraction", "1", "fraction of [0, t_end] spent stuck"),
+    Field("peak_speed", "rad/s", "largest bit speed on the output grid"),
+    Field("severity_before", "1", "stick-slip severity (max w - min w)/(2 Omega) over "
+          "[t1 - 5 s, t1); 0 if the run ends before that window"),  # fmt: skip
+    Field("severity_after", "1", "stick-slip severity (max w - min w)/(2 Omega) over "
+          "[t_end - 10 s, t_end]"),  # fmt: skip
+    Field("int_w2", "rad2/s", "integral of w^2 over [0, t_end], trapezoidal"),
+    Field("int_T2", "N2 m2 s", "integral of T_fb^2 over [0, t_end], trapezoidal"),
+    Field("t_breakaway", "s", "first break-away; t_end if the bit never breaks away"),
+)
+
+#: The stored trajectories, ``(sample, time)``; their dtype is ``output.dtype``.
+TRAJECTORIES: tuple[Field, ...] = (
+    Field("bit_speed", "rad/s", "bit speed"),
+    Field("torque_on_bit", "N m", "torque on bit"),
+)
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A variable of an analysis file: its dimensions by name, units and long name."""
+
+    name: str
+    dims: tuple[str, ...]
+    units: str
+    long_name: str
+
+
+#: The post-processing's variables (``OUT.post.h5``), coordinates first.
+POST: tuple[Variable, ...] = (
+    Variable("time", ("time",), "s", "time"),
+    Variable("level", ("level",), "percent", "envelope level"),
+    Variable("window", ("window",), "1", "stick-slip window: before t1, after t2"),
+    Variable("n", ("n",), "1", "number of samples in the mean"),
+    Variable("dist_level", ("dist_level",), "percent", "level of the per-sample distributions"),
+    Variable("bit_speed_quantiles", ("level", "time"), "rad/s", "bit speed quantile over samples"),
+    Variable("bit_speed_mean", ("time",), "rad/s", "bit speed, mean over samples"),
+    Variable("bit_speed_std", ("time",), "rad/s", "bit speed, standard deviation over samples"),
+    Variable("torque_on_bit_quantiles", ("level", "time"), "N m",
+             "torque on bit quantile over samples"),  # fmt: skip
+    Variable("torque_on_bit_mean", ("time",), "N m", "torque on bit, mean over samples"),
+    Variable("torque_on_bit_std", ("time",), "N m",
+             "torque on bit, standard deviation over samples"),  # fmt: skip
+    Variable("stuck_probability", ("time",), "1", "fraction of samples stuck (bit speed 0)"),
+    Variable("convergence_bit_speed", ("n",), "rad s-1/2",
+             "mean-square convergence of the bit speed"),  # fmt: skip
+    Variable("convergence_torque_on_bit", ("n",), "N m s1/2",
+             "mean-square convergence of torque on bit"),  # fmt: skip
+    Variable("stick_slip_count", ("window",), "1", "samples in stick-slip"),
+    Variable("stick_slip_fraction", ("window",), "1", "fraction of samples in stick-slip"),
+    Variable("stick_slip_low", ("window",), "1",
+             "95 % Wilson interval of the fraction, lower end"),  # fmt: skip
+    Variable("stick_slip_high", ("window",), "1",
+             "95 % Wilson interval of the fraction, upper end"),  # fmt: skip
+    Variable("peak_speed", ("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
+    Variable("severity_before", ("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
+    Variable("severity_after", ("dist_level",), "1",
+             "severity over [t_end - 10 s, t_end], quantile"),  # fmt: skip
+)
+
+PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in PARAMETERS)
+SUMMARY_NAMES: tuple[str, ...] = tuple(f.name for f in SUMMARIES)
+TRAJECTORY_NAMES: tuple[str, ...] = tuple(f.name for f in TRAJECTORIES)
+PARAMETER_UNITS: dict[str, str] = {f.name: f.units for f in PARAMETERS}
+PARAMETER_LONG_NAMES: dict[str, str] = {f.name: f.long_name for f in PARAMETERS}
+#: Column of each parameter in the parameter matrix, of each summary in the summary matrix.
+PARAMETER_INDEX: dict[str, int] = {name: j for j, name in enumerate(PARAMETER_NAMES)}
+SUMMARY_INDEX: dict[str, int] = {name: j for j, name in enumerate(SUMMARY_NAMES)}
+SUMMARY_BY_NAME: dict[str, Field] = {f.name: f for f in SUMMARIES}
+TRAJECTORY_BY_NAME: dict[str, Field] = {f.name: f for f in TRAJECTORIES}
+
+
+def units(name: str) -> str:
+    """The units of any stored name (a parameter, summary, trajectory or post variable)."""
+    for table in (PARAMETERS, SUMMARIES, TRAJECTORIES, POST):
+        for item in table:
+            if item.name == name:
+                return item.units
+    raise KeyError(name)
