@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 import drillmc
-from drillmc.config import PARAMETER_NAMES, TruncNormal
+from drillmc.config import PARAMETER_NAMES
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def test_moments_within_sampling_error(paper_step, matrix):
     n = len(matrix)
     for j, name in enumerate(PARAMETER_NAMES):
         p = paper_step.parameters[name]
-        if not isinstance(p, TruncNormal):
+        if not p.is_random:
             assert np.all(matrix[:, j] == p.value)
             continue
         dist = stats.truncnorm((p.lo - p.mean) / p.std, (p.hi - p.mean) / p.std, p.mean, p.std)

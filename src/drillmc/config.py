@@ -23,40 +23,17 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, ClassVar, Protocol
 
 import numpy as np
 
 from .errors import ConfigError
 
-#: The model's parameters, in the order of the parameter matrix's columns.
-PARAMETER_NAMES: tuple[str, ...] = (
-    "J_b", "c", "c_b", "k", "D_v", "gamma_b", "Omega",
-    "T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2",
-)  # fmt: skip
-
-#: UDUNITS strings of the parameters.
-PARAMETER_UNITS: dict[str, str] = {
-    "J_b": "kg m2", "c": "N m s/rad", "c_b": "N m s/rad", "k": "N m/rad", "D_v": "rad/s",
-    "gamma_b": "s/rad", "Omega": "rad/s", "T_cb1": "N m", "T_cb2": "N m", "T_sb1": "N m",
-    "T_sb2": "N m", "t1": "s", "t2": "s",
-}  # fmt: skip
-
-PARAMETER_LONG_NAMES: dict[str, str] = {
-    "J_b": "bottom-hole assembly inertia",
-    "c": "drill-pipe torsional damping",
-    "c_b": "drilling-mud viscous damping at the bit",
-    "k": "drill-pipe torsional stiffness",
-    "D_v": "Karnopp zero-velocity band",
-    "gamma_b": "decay rate of the slip torque with bit speed",
-    "Omega": "top-drive speed",
-    "T_cb1": "Coulomb friction torque, upper layer",
-    "T_cb2": "Coulomb friction torque, lower layer",
-    "T_sb1": "static friction torque, upper layer",
-    "T_sb2": "static friction torque, lower layer",
-    "t1": "start of the rock transition",
-    "t2": "end of the rock transition",
-}
+# The parameters' names (in the matrix's column order), UDUNITS units and long names live in
+# drillmc.schema; they are re-exported here, where most of the package has imported them from.
+from .schema import PARAMETER_LONG_NAMES as PARAMETER_LONG_NAMES
+from .schema import PARAMETER_NAMES as PARAMETER_NAMES
+from .schema import PARAMETER_UNITS as PARAMETER_UNITS
 
 
 def _truncnorm(mean: float, std: float, lo: float, hi: float) -> dict[str, Any]:
@@ -127,6 +104,54 @@ _NON_NEGATIVE = ("c", "c_b", "D_v", "gamma_b", "T_cb1", "T_cb2", "T_sb1", "T_sb2
 
 # --------------------------------------------------------------------------------------------
 # Parameter kinds
+#
+# Each kind answers for itself what the sampler and the checks ask of a parameter (its range, its
+# centre, its inverse CDF, its TOML value), so that no caller asks which kind it is.
+
+
+class ParameterKind(Protocol):
+    """How one model parameter varies over the samples: what the sampler and the checks ask.
+
+    :func:`~drillmc.sampling.parameter_matrix` builds a parameter's column as ``ppf(u)``, ``u``
+    the column's own uniforms; the validation reads :attr:`bounds` and :attr:`sample_values`,
+    ``--deterministic`` :meth:`centre`, and :meth:`Config.to_toml` :meth:`to_toml_value`.
+    Values are in the parameter's own units (:data:`PARAMETER_UNITS`). :class:`Fixed`,
+    :class:`TruncNormal`, :class:`Uniform` and :class:`Tabulated` are the configurable kinds.
+    """
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """``(lo, hi)``: the smallest and the largest value a sample can take."""
+        ...
+
+    @property
+    def is_random(self) -> bool:
+        """Whether samples can take different values."""
+        ...
+
+    @property
+    def sample_values(self) -> np.ndarray | None:
+        """Each sample's value, when the configuration itself lists them (a parameter table),
+        so that two such parameters are paired sample by sample; ``None`` otherwise."""
+        ...
+
+    def centre(self) -> float:
+        """The one value ``--deterministic`` gives the parameter.
+
+        Raises
+        ------
+        ConfigError
+            Keyed ``--deterministic``, when the kind has no centre (a table).
+        """
+        ...
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """The inverse CDF: each sample's value from its uniform ``u`` on [0, 1), float64."""
+        ...
+
+    def to_toml_value(self) -> Any:
+        """The parameter as its value in the TOML file (a number or an inline table)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -139,6 +164,21 @@ class Fixed:
     def bounds(self) -> tuple[float, float]:
         return (self.value, self.value)
 
+    @property
+    def is_random(self) -> bool:
+        return False
+
+    @property
+    def sample_values(self) -> np.ndarray | None:
+        return None
+
+    def centre(self) -> float:
+        return self.value
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """``value`` for every sample; ``u`` gives only their number."""
+        return np.full(np.shape(u), self.value)
+
     def to_toml_value(self) -> Any:
         return self.value
 
@@ -146,6 +186,9 @@ class Fixed:
 @dataclass(frozen=True)
 class TruncNormal:
     """A normal distribution (``mean``, ``std``) truncated to ``[lo, hi]``."""
+
+    distribution: ClassVar[str] = "truncnorm"
+    fields: ClassVar[tuple[str, ...]] = ("distribution", "mean", "std", "support")
 
     mean: float
     std: float
@@ -157,8 +200,38 @@ class TruncNormal:
         return (self.lo, self.hi)
 
     @property
-    def central(self) -> float:
+    def is_random(self) -> bool:
+        return True
+
+    @property
+    def sample_values(self) -> np.ndarray | None:
+        return None
+
+    def centre(self) -> float:
+        """The mean of the untruncated normal (the configured ``mean``)."""
         return self.mean
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """The exact inverse CDF of the truncated normal, ``u`` on [0, 1).
+
+        ``mean + std * ndtri(Phi(a) + (Phi(b) - Phi(a)) u)``, ``a, b`` the support in standard
+        deviations from the mean, clipped to ``[a, b]`` against rounding; worked in the lower
+        tail, where ``ndtr`` keeps its relative precision.
+        """
+        from scipy.special import ndtr, ndtri  # noqa: PLC0415  (0.14 s; not for `drillmc info`)
+
+        a = (self.lo - self.mean) / self.std
+        b = (self.hi - self.mean) / self.std
+        # Flip a support that lies above the mean (a validated one contains its mean).
+        flip = a > 0
+        if flip:
+            a, b = -b, -a
+        lo_cdf, hi_cdf = ndtr(a), ndtr(b)
+        z = ndtri(lo_cdf + (hi_cdf - lo_cdf) * u)
+        z = np.clip(z, a, b)
+        if flip:
+            z = -z
+        return self.mean + self.std * z
 
     def to_toml_value(self) -> Any:
         return _truncnorm(self.mean, self.std, self.lo, self.hi)
@@ -168,6 +241,9 @@ class TruncNormal:
 class Uniform:
     """A uniform distribution on ``[lo, hi]``."""
 
+    distribution: ClassVar[str] = "uniform"
+    fields: ClassVar[tuple[str, ...]] = ("distribution", "support")
+
     lo: float
     hi: float
 
@@ -176,11 +252,23 @@ class Uniform:
         return (self.lo, self.hi)
 
     @property
-    def central(self) -> float:
+    def is_random(self) -> bool:
+        return True
+
+    @property
+    def sample_values(self) -> np.ndarray | None:
+        return None
+
+    def centre(self) -> float:
+        """The midpoint of the support."""
         return 0.5 * (self.lo + self.hi)
 
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """``lo + (hi - lo) u``."""
+        return self.lo + (self.hi - self.lo) * u
+
     def to_toml_value(self) -> Any:
-        return {"distribution": "uniform", "support": [self.lo, self.hi]}
+        return {"distribution": self.distribution, "support": [self.lo, self.hi]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,6 +280,9 @@ class Tabulated:
     (:func:`config_from_dict`'s ``table_values``), so ``file`` is only the table's provenance.
     """
 
+    distribution: ClassVar[str] = "table"
+    fields: ClassVar[tuple[str, ...]] = ("distribution", "file")
+
     values: np.ndarray
     file: str
 
@@ -199,8 +290,31 @@ class Tabulated:
     def bounds(self) -> tuple[float, float]:
         return (float(self.values.min()), float(self.values.max()))
 
+    @property
+    def is_random(self) -> bool:
+        return True
+
+    @property
+    def sample_values(self) -> np.ndarray | None:
+        return self.values
+
+    def centre(self) -> float:
+        raise ConfigError(
+            "--deterministic", "cannot be combined with a parameter table (--parameters)"
+        )
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """The table's values in sample order (row ``i`` is sample ``i``), not drawn through
+        ``u``, which gives only the number of samples: the table's rows."""
+        if np.shape(u) != self.values.shape:
+            raise ValueError(
+                f"{np.shape(u)} uniforms asked of a table of {len(self.values)} rows; a "
+                "tabulated run has one sample per row"
+            )
+        return self.values.copy()
+
     def to_toml_value(self) -> Any:
-        return {"distribution": "table", "file": self.file}
+        return {"distribution": self.distribution, "file": self.file}
 
     def __eq__(self, other: object) -> bool:
         return (
@@ -210,7 +324,14 @@ class Tabulated:
         )
 
 
+#: The kinds a configuration can give a parameter; a number is :class:`Fixed`, a table names
+#: one of the others by its ``distribution``.
 Parameter = Fixed | TruncNormal | Uniform | Tabulated
+
+#: The random kinds by their ``distribution`` key.
+_DISTRIBUTIONS: dict[str, type[TruncNormal] | type[Uniform] | type[Tabulated]] = {
+    kind.distribution: kind for kind in (TruncNormal, Uniform, Tabulated)
+}
 
 
 # --------------------------------------------------------------------------------------------
@@ -224,7 +345,9 @@ class Config:
     Attributes
     ----------
     parameters
-        Every model parameter by its paper name (:data:`PARAMETER_NAMES`).
+        Every model parameter by its paper name (:data:`PARAMETER_NAMES`), as its kind
+        (:class:`Fixed`, :class:`TruncNormal`, :class:`Uniform` or :class:`Tabulated`; the
+        sampler asks of it only :class:`ParameterKind`).
     shape, step_at
         The rock transition: ``"step"`` or ``"linear"``; where a step jumps.
     t_end, dt, output_dt
@@ -270,7 +393,8 @@ class Config:
 
     @property
     def random_names(self) -> tuple[str, ...]:
-        return tuple(n for n, p in self.parameters.items() if not isinstance(p, Fixed))
+        """The parameters whose samples can differ (drawn or tabulated)."""
+        return tuple(n for n, p in self.parameters.items() if p.is_random)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The configuration as the nested dictionary its TOML text holds."""
@@ -308,7 +432,8 @@ class Config:
             if section is None:
                 raise TypeError(f"Config has no attribute {name!r}")
             raw[section][name] = value
-        tabulated = {n: p.values for n, p in self.parameters.items() if isinstance(p, Tabulated)}
+        listed = {n: p.sample_values for n, p in self.parameters.items()}
+        tabulated = {n: values for n, values in listed.items() if values is not None}
         return _validate(raw, explicit_samples=True, table_values=tabulated)
 
 
@@ -774,11 +899,7 @@ def _parameter(
 ) -> Parameter:
     if not isinstance(value, dict):
         return Fixed(_number(key, value))
-    allowed = {
-        "truncnorm": ("distribution", "mean", "std", "support"),
-        "uniform": ("distribution", "support"),
-        "table": ("distribution", "file"),
-    }
+    allowed = {name: kind.fields for name, kind in _DISTRIBUTIONS.items()}
     kind = value.get("distribution")
     if kind is None:
         raise ConfigError(
@@ -794,7 +915,7 @@ def _parameter(
     for field in allowed[kind]:
         if field not in value:
             raise ConfigError(f"{key}.{field}", f"missing; a {kind} needs {_list(allowed[kind])}")
-    if kind == "table":
+    if kind == Tabulated.distribution:
         file = value["file"]
         if not isinstance(file, str) or not file:
             raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
@@ -841,7 +962,7 @@ def _parameter(
     lo, hi = (_number(f"{key}.support", v) for v in support)
     if not lo < hi:
         raise ConfigError(f"{key}.support", f"[{lo}, {hi}] is empty; need lo < hi")
-    if kind == "uniform":
+    if kind == Uniform.distribution:
         return Uniform(lo, hi)
     mean = _number(f"{key}.mean", value["mean"])
     std = _number(f"{key}.std", value["std"])
@@ -901,8 +1022,9 @@ def _check_physics(parameters: dict[str, Parameter]) -> None:
     ):
         a, b = parameters[low], parameters[high]
         strict = low == "t1"
-        if isinstance(a, Tabulated) and isinstance(b, Tabulated):
-            bad = np.flatnonzero(a.values >= b.values if strict else a.values > b.values)
+        values_a, values_b = a.sample_values, b.sample_values
+        if values_a is not None and values_b is not None:  # paired sample by sample
+            bad = np.flatnonzero(values_a >= values_b if strict else values_a > values_b)
             if bad.size:
                 raise ConfigError(
                     f"parameters.{low}", f"row {bad[0] + 1} of the parameter table has {what}"
@@ -917,21 +1039,27 @@ def _check_physics(parameters: dict[str, Parameter]) -> None:
             )
 
 
-def growth_rate_bound(parameters: dict[str, Parameter]) -> float:
+def growth_rate_bound(parameters: Mapping[str, ParameterKind]) -> float:
     """The largest near-zero-speed growth rate over the configured values [1/s].
 
     ``lambda = (gamma_b * (T_sb - T_cb) - c - c_b) / J_b`` (MODEL.md section 5): the negative
     damping of the decaying slip torque at small ``|w|``, maximised over every parameter's range.
+
+    Parameters
+    ----------
+    parameters
+        Every model parameter by name, as its kind; when all four friction torques list their
+        values sample by sample (a parameter table), the torque gap is taken row by row.
     """
     lo = {n: p.bounds[0] for n, p in parameters.items()}
     hi = {n: p.bounds[1] for n, p in parameters.items()}
     gap = max(hi["T_sb1"] - lo["T_cb1"], hi["T_sb2"] - lo["T_cb2"])
-    if all(isinstance(parameters[n], Tabulated) for n in ("T_sb1", "T_cb1", "T_sb2", "T_cb2")):
-        p = parameters
+    listed = {n: parameters[n].sample_values for n in ("T_sb1", "T_cb1", "T_sb2", "T_cb2")}
+    if all(values is not None for values in listed.values()):  # paired sample by sample
         gap = float(
             max(
-                np.max(p["T_sb1"].values - p["T_cb1"].values),
-                np.max(p["T_sb2"].values - p["T_cb2"].values),
+                np.max(listed["T_sb1"] - listed["T_cb1"]),
+                np.max(listed["T_sb2"] - listed["T_cb2"]),
             )
         )
     net = hi["gamma_b"] * gap - lo["c"] - lo["c_b"]
@@ -955,13 +1083,10 @@ def _check_step_size(
 
 
 def _deterministic(config: Config) -> Config:
-    parameters: dict[str, Parameter] = {}
-    for name, p in config.parameters.items():
-        if isinstance(p, Tabulated):
-            raise ConfigError(
-                "--deterministic", "cannot be combined with a parameter table (--parameters)"
-            )
-        parameters[name] = p if isinstance(p, Fixed) else Fixed(float(p.central))
+    """One sample, every parameter fixed at its kind's centre (a table has none)."""
+    parameters: dict[str, Parameter] = {
+        name: Fixed(float(p.centre())) for name, p in config.parameters.items()
+    }
     return replace(config, parameters=parameters, n_samples=1)
 
 

@@ -45,7 +45,25 @@ class ShapeReport:
 
 
 def paper_config(shape: str, n_samples: int | None = None, seed: int | None = None) -> Config:
-    """The paper's configuration for one transition shape (``configs/paper_<shape>.toml``)."""
+    """The paper's configuration for one transition shape, built from the defaults.
+
+    Built from :data:`~drillmc.config.DEFAULTS` (MODEL.md section 4), not read from
+    ``configs/paper_<shape>.toml``: an installed package has no ``configs/``, and a run must not
+    depend on where it is started. The two files write the same configuration out key by key
+    (``tests/test_config_files.py`` holds them equal).
+
+    Parameters
+    ----------
+    shape
+        ``"step"`` or ``"linear"`` (``transition.shape``).
+    n_samples, seed
+        Replace ``simulation.n_samples`` (10,000) and ``simulation.seed`` (20171203).
+
+    Raises
+    ------
+    ConfigError
+        A shape, sample count or seed that is not allowed.
+    """
     return load_config(None, overrides=[f"transition.shape={shape}"], samples=n_samples, seed=seed)
 
 

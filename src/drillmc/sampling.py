@@ -5,18 +5,25 @@ depend on the block size, the thread count or the number of workers. Each parame
 its own random stream (``SeedSequence(seed, spawn_key=(column,))``), so fixing one parameter
 leaves the others' samples as they were, and the first ``n`` rows of a larger run equal a run of
 ``n`` samples.
+
+A column is its parameter's inverse CDF (:meth:`~drillmc.config.ParameterKind.ppf`) of the
+stream's uniforms: the sampler never asks which kind a parameter is, so any object with the
+methods of :class:`~drillmc.config.ParameterKind` can stand in a configuration's place.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import ndtr, ndtri
 
-from .config import PARAMETER_NAMES, Config, Fixed, Tabulated, TruncNormal, Uniform
+from .config import PARAMETER_NAMES, Config
 
 
 def parameter_matrix(config: Config) -> np.ndarray:
     """Sample every parameter of ``config``.
+
+    Column ``j`` is ``config.parameters[PARAMETER_NAMES[j]].ppf(u)``, ``u`` the first
+    ``config.n_samples`` uniforms on [0, 1) of the stream ``SeedSequence(config.seed,
+    spawn_key=(j,))``; a fixed or tabulated parameter ignores (or only counts) its uniforms.
 
     Returns
     -------
@@ -27,35 +34,19 @@ def parameter_matrix(config: Config) -> np.ndarray:
     n = config.n_samples
     matrix = np.empty((n, len(PARAMETER_NAMES)))
     for column, name in enumerate(PARAMETER_NAMES):
-        p = config.parameters[name]
-        if isinstance(p, Fixed):
-            matrix[:, column] = p.value
-        elif isinstance(p, Tabulated):
-            matrix[:, column] = p.values
-        else:
-            u = _stream(config.seed, column).random(n)
-            matrix[:, column] = _inverse_cdf(p, u)
+        u = _stream(config.seed, column).random(n)
+        matrix[:, column] = config.parameters[name].ppf(u)
     return matrix
 
 
 def _stream(seed: int, column: int) -> np.random.Generator:
+    """The random stream of one column of the parameter matrix.
+
+    Parameters
+    ----------
+    seed
+        ``simulation.seed``, in [0, 2**128).
+    column
+        The parameter's column, its index in :data:`~drillmc.config.PARAMETER_NAMES`.
+    """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(column,))))
-
-
-def _inverse_cdf(p: TruncNormal | Uniform, u: np.ndarray) -> np.ndarray:
-    """Map uniforms on [0, 1) through the exact inverse CDF of ``p``."""
-    if isinstance(p, Uniform):
-        return p.lo + (p.hi - p.lo) * u
-    a = (p.lo - p.mean) / p.std
-    b = (p.hi - p.mean) / p.std
-    # Work in the lower tail, where ndtr keeps its relative precision: flip a support that
-    # lies above the mean.
-    flip = a > 0
-    if flip:
-        a, b = -b, -a
-    lo_cdf, hi_cdf = ndtr(a), ndtr(b)
-    z = ndtri(lo_cdf + (hi_cdf - lo_cdf) * u)
-    z = np.clip(z, a, b)
-    if flip:
-        z = -z
-    return p.mean + p.std * z
