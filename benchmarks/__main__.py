@@ -152,7 +152,23 @@ def memory(size: dict, log) -> dict[str, object]:
     warm = suite.cli_run("step", 100, 2)
     out["warm_100_seconds"] = warm.seconds
     log(f"  warm drillmc run of 100 samples: {warm.seconds:.2f} s")
+    out.update(startup(size))
+    log(f"  drillmc info: {out['info_seconds']:.2f} s, --help: {out['help_seconds']:.2f} s")
     return out
+
+
+def startup(size: dict) -> dict[str, float]:
+    """Start-up of the reading commands (best of ``repeat`` + 2): they import no numba."""
+    config = suite.paper("step", 40, t_end=10.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "small.h5"
+        suite.drillmc.run(config, path, progress=False).close()
+        times = {}
+        for name, args in (("info", ["info", str(path)]), ("help", ["--help"])):
+            runs = [suite.run_process([sys.executable, "-m", "drillmc", *args])
+                    for _ in range(size["repeat"] + 2)]  # fmt: skip
+            times[f"{name}_seconds"] = min(p.seconds for p in runs)
+    return times
 
 
 def scaling(size: dict, log) -> list[dict]:
@@ -212,6 +228,10 @@ def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, 
                 big / small <= 2))  # fmt: skip
     out.append(("warm drillmc run of 100 samples < 3 s", f"{mem['warm_100_seconds']:.2f} s",
                 mem["warm_100_seconds"] < 3))  # fmt: skip
+    out.append(("drillmc info start-up (no numba; issue 13 asks <= 0.3 s)",
+                f"{mem['info_seconds']:.2f} s", mem["info_seconds"] <= 0.3))  # fmt: skip
+    out.append(("drillmc --help start-up (issue 13 asks <= 0.3 s)", f"{mem['help_seconds']:.2f} s",
+                mem["help_seconds"] <= 0.3))  # fmt: skip
     return out
 
 

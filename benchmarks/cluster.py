@@ -46,10 +46,10 @@ def write_rate(n_blocks: int = 40) -> float:
     P = suite.drillmc.parameter_matrix(config)
     w = np.ones((128, config.n_times), np.float32)
     S = np.zeros((128, len(suite.drillmc.SUMMARY_NAMES)))
-    from drillmc.store import HDF5Store  # noqa: PLC0415
+    from drillmc.store import open_run  # noqa: PLC0415
 
     with tempfile.TemporaryDirectory() as tmp:
-        store = HDF5Store.create(Path(tmp) / "w.h5", config, P)
+        store = open_run(config, Path(tmp) / "w.h5", lambda _: P).store
         start = time.perf_counter()
         for i in range(n_blocks):
             store.write_block(i, w, w, S)

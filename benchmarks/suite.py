@@ -149,7 +149,8 @@ def run_process(args: list[str], env: dict[str, str] | None = None) -> Process:
     """Run a command, sampling its resident memory every 20 ms (Linux ``/proc``)."""
     samples: list[tuple[float, int]] = []
     start = time.perf_counter()
-    proc = subprocess.Popen(args, env=env, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
     stop = threading.Event()
 
     def watch() -> None:

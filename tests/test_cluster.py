@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import drillmc
-from drillmc import cluster, ensemble
+from drillmc import ensemble
 from drillmc.cli import main
+from drillmc.executors import cluster, drive
 from drillmc.store import HDF5Store, MemoryStore, partial_path
 
 distributed = pytest.importorskip("distributed")
@@ -151,4 +152,4 @@ def test_a_worker_error_names_the_block_and_samples():
     store = MemoryStore(config, drillmc.parameter_matrix(config))
     with cluster.connect("local:2") as (client, threads):
         with pytest.raises(drillmc.DrillmcError, match=r"block \d \(samples \d+-\d+\) failed"):
-            cluster.compute(config, P, store, False, client, threads)
+            drive(config, P, store, cluster.DaskExecutor(client, threads), False)

@@ -12,7 +12,7 @@ from conftest import paper_config, reference_runs
 import drillmc
 from drillmc import plots, post
 from drillmc.cli import main
-from drillmc.store import HDF5Store
+from drillmc.store import open_run
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 
@@ -153,7 +153,7 @@ def test_post_command_writes_and_replaces(small_file):
 def incomplete(tmp_path):
     config = drillmc.load_config(PAPER, samples=3)
     path = tmp_path / "incomplete.h5"
-    HDF5Store.create(path, config, drillmc.parameter_matrix(config)).close()
+    open_run(config, path, drillmc.parameter_matrix).store.close()
     return path
 
 

@@ -19,7 +19,7 @@ import pytest
 import drillmc
 from drillmc import ensemble
 from drillmc.cli import main
-from drillmc.store import HDF5Store, partial_path
+from drillmc.store import HDF5Store, open_run, partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 # A run of about 1.5 s in 30 blocks: long enough to be killed at many moments.
@@ -144,7 +144,7 @@ def test_resume_without_a_file_starts_the_run(tmp_path):
 def test_resume_refuses_a_partial_run_of_another_configuration(tmp_path, capsys):
     out = tmp_path / "other.h5"
     config = drillmc.load_config(PAPER, samples=8)
-    HDF5Store.create(out, config, drillmc.parameter_matrix(config)).close()
+    open_run(config, out, drillmc.parameter_matrix).store.close()
     assert main(["run", str(PAPER), "-o", str(out), "--samples", "9", "--resume"]) == 2
     err = capsys.readouterr().err
     assert "simulation.n_samples" in err and "8" in err and "9" in err
@@ -213,7 +213,7 @@ def test_real_disk_full(small_disk, capsys):
     filler = small_disk / "filler"
     config = drillmc.load_config(PAPER, samples=96, overrides=[
         "simulation.t_end=60.0", "output.chunk_samples=16"])  # fmt: skip
-    store = HDF5Store.create(out, config, drillmc.parameter_matrix(config))
+    store = open_run(config, out, drillmc.parameter_matrix).store
     store.close()
     filler.write_bytes(b"\0" * (shutil.disk_usage(small_disk).free - 1_000_000))
     args = ["run", str(PAPER), "-o", str(out), "--samples", "96", "--quiet", "--resume",
@@ -256,7 +256,7 @@ def test_force_on_a_file_being_written_is_refused(tmp_path, capsys):
 def test_existing_partial_needs_resume_or_force(tmp_path, capsys):
     out = tmp_path / "p.h5"
     config = drillmc.load_config(PAPER, samples=4)
-    HDF5Store.create(out, config, drillmc.parameter_matrix(config)).close()
+    open_run(config, out, drillmc.parameter_matrix).store.close()
     assert main(["run", str(PAPER), "-o", str(out), "--samples", "4"]) == 2
     assert "--resume" in capsys.readouterr().err
     assert main(["run", str(PAPER), "-o", str(out), "--samples", "4", "--force", "--quiet",

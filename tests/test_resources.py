@@ -257,7 +257,8 @@ def test_resources_imports_neither_numba_nor_the_kernel():
         elif isinstance(node, ast.ImportFrom):
             imported.add("." * node.level + (node.module or ""))
     assert "numba" not in imported and ".kernel" not in imported
-    assert imported <= set(sys.stdlib_module_names) | {"numpy", ".config", ".errors", "__future__"}
+    assert imported <= set(sys.stdlib_module_names) | {"numpy", ".config", ".errors", ".schema",
+                                                       "__future__"}
 
 
 def test_summary_count_matches_the_kernel():

@@ -15,7 +15,8 @@ import pytest
 import drillmc
 from drillmc.cli import main
 from drillmc.config import PARAMETER_NAMES, PARAMETER_UNITS
-from drillmc.store import SUMMARY_META, HDF5Store
+from drillmc.schema import SUMMARIES
+from drillmc.store import open_run
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 SMALL = ["--samples", "20", "--set", "simulation.t_end=8.0", "--quiet"]
@@ -45,7 +46,7 @@ def test_layout_names_units_and_attributes(small_file):
         for name in PARAMETER_NAMES:
             ds = f["parameters"][name]
             assert ds.shape == (20,) and ds.attrs["units"] == PARAMETER_UNITS[name]
-        for name, (dtype, units, _) in SUMMARY_META.items():
+        for name, dtype, units in ((f.name, f.dtype, f.units) for f in SUMMARIES):
             ds = f["summary"][name]
             assert ds.dtype == np.dtype(dtype) and ds.attrs["units"] == units
         assert f["summary/nonfinite"][:].sum() == 0
@@ -198,7 +199,7 @@ def test_writing_blocks_changes_raw_data_only(tmp_path):
     P = drillmc.parameter_matrix(config)
     w, T, S = drillmc.integrate(config, P)
     path = tmp_path / "raw.h5"
-    store = HDF5Store.create(path, config, P)
+    store = open_run(config, path, lambda _: P).store
     before = np.frombuffer(store.partial.read_bytes(), np.uint8)
     for i in range(3):
         rows = slice(8 * i, min(20, 8 * i + 8))

@@ -11,13 +11,32 @@ The public API, flat::
     with drillmc.open_result("step.h5") as r: ...
 """
 
+from typing import TYPE_CHECKING
+
 from ._version import __version__
-from .config import PARAMETER_NAMES, Config, config_from_dict, load_config
-from .ensemble import run
+from .config import Config, config_from_dict, load_config
 from .errors import ConfigError, DrillmcError, StoreError
-from .kernel import SUMMARY_NAMES, integrate
-from .sampling import parameter_matrix
+from .schema import PARAMETER_NAMES, SUMMARY_NAMES
 from .store import Result, open_result
+
+if TYPE_CHECKING:
+    from .ensemble import run
+    from .kernel import integrate
+    from .sampling import parameter_matrix
+
+#: Imported on first use: reading a result (open_result, info, post, plot, verify) never
+#: imports numba, nor scipy.
+_LAZY = {"run": "ensemble", "integrate": "kernel", "parameter_matrix": "sampling"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib  # noqa: PLC0415
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'drillmc' has no attribute {name!r}")
 
 __all__ = [
     "PARAMETER_NAMES",

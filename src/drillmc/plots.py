@@ -15,7 +15,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import post
-from .errors import StoreError
+from .errors import ConfigError, StoreError
+from .schema import SUMMARY_BY_NAME, TRAJECTORY_BY_NAME
 from .store import open_result
 
 FORMATS = ("png", "pdf", "svg")
@@ -100,7 +101,7 @@ def envelope(runs: list[Run], name: str) -> Figure:
     """Paper Fig. 5 (``bit_speed``) or Fig. 6 (``torque_on_bit``): the percentile envelope."""
     fig, (ax,) = _figure()
     _shade_transition(ax, runs)
-    units = "rad/s" if name == "bit_speed" else "N m"
+    units = TRAJECTORY_BY_NAME[name].units
     for colour, run in zip(COLOURS, runs, strict=False):
         a = run.analysis
         t = a.time
@@ -142,7 +143,7 @@ def distributions(runs: list[Run]) -> Figure:
     """Histograms of the peak speed and of the severity before and after the transition."""
     fig, axes = _figure(3)
     labels = {
-        "peak_speed": "peak bit speed [rad/s]",
+        "peak_speed": f"peak bit speed [{SUMMARY_BY_NAME['peak_speed'].units}]",
         "severity_before": "severity before t1 [1]",
         "severity_after": "severity at the end [1]",
     }
@@ -202,7 +203,8 @@ def plot_files(
     import matplotlib  # noqa: PLC0415  (rc settings only)
 
     if fmt not in FORMATS:
-        raise StoreError(f"--format {fmt!r} is not allowed; choose one of {', '.join(FORMATS)}")
+        allowed = ", ".join(FORMATS)
+        raise ConfigError("--format", f"{fmt!r} is not allowed; choose one of {allowed}")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")

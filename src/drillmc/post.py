@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import StoreError
+from .errors import ConfigError, StoreError
+from .schema import POST, TRAJECTORY_NAMES
 from .sidecar import Variable, check_source, read_sidecar, sidecar_path, write_sidecar
 from .store import Result, open_result
 
@@ -33,7 +34,7 @@ BLOCK_BYTES = 256 * 2**20
 QUANTILE_METHOD = "linear"
 Z_95 = 1.959963984540054
 WINDOWS = ("before", "after")
-TRAJECTORIES = ("bit_speed", "torque_on_bit")
+TRAJECTORIES = TRAJECTORY_NAMES
 DISTRIBUTIONS = ("peak_speed", "severity_before", "severity_after")
 
 
@@ -135,16 +136,21 @@ def analyse(
     ------
     StoreError
         The result is incomplete.
+    ConfigError
+        A level outside [0, 100].
     """
+    levels_arr = np.asarray(levels, dtype=float)
+    if (levels_arr.ndim != 1 or levels_arr.size == 0
+            or not np.all((levels_arr >= 0) & (levels_arr <= 100))):  # fmt: skip
+        raise ConfigError(
+            "--levels", f"envelope levels must be percentages in [0, 100], got {list(levels)}"
+        )
     if not result.complete:
         where = f" {str(result.path)!r}" if result.path else ""
         raise StoreError(
             f"the run{where} is incomplete (not every sample is written); finish it before "
             "post-processing"
         )
-    levels_arr = np.asarray(levels, dtype=float)
-    if levels_arr.ndim != 1 or not np.all((levels_arr >= 0) & (levels_arr <= 100)):
-        raise StoreError(f"envelope levels must be percentages in [0, 100], got {list(levels)}")
     valid = result.summary["nonfinite"] == 0
     n_valid = int(valid.sum())
     if n_valid == 0:
@@ -220,29 +226,6 @@ def _chunk_times(result: Result) -> int:
 
 KIND = "post"
 
-_META: dict[str, tuple[tuple[str, ...], str, str]] = {
-    "time": (("time",), "s", "time"),
-    "level": (("level",), "percent", "envelope level"),
-    "window": (("window",), "1", "stick-slip window: before t1, after t2"),
-    "n": (("n",), "1", "number of samples in the mean"),
-    "dist_level": (("dist_level",), "percent", "level of the per-sample distributions"),
-    "bit_speed_quantiles": (("level", "time"), "rad/s", "bit speed quantile over samples"),
-    "bit_speed_mean": (("time",), "rad/s", "bit speed, mean over samples"),
-    "bit_speed_std": (("time",), "rad/s", "bit speed, standard deviation over samples"),
-    "torque_on_bit_quantiles": (("level", "time"), "N m", "torque on bit quantile over samples"),
-    "torque_on_bit_mean": (("time",), "N m", "torque on bit, mean over samples"),
-    "torque_on_bit_std": (("time",), "N m", "torque on bit, standard deviation over samples"),
-    "stuck_probability": (("time",), "1", "fraction of samples stuck (bit speed 0)"),
-    "convergence_bit_speed": (("n",), "rad s-1/2", "mean-square convergence of the bit speed"),
-    "convergence_torque_on_bit": (("n",), "N m s1/2", "mean-square convergence of torque on bit"),
-    "stick_slip_count": (("window",), "1", "samples in stick-slip"),
-    "stick_slip_fraction": (("window",), "1", "fraction of samples in stick-slip"),
-    "stick_slip_low": (("window",), "1", "95 % Wilson interval of the fraction, lower end"),
-    "stick_slip_high": (("window",), "1", "95 % Wilson interval of the fraction, upper end"),
-    "peak_speed": (("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
-    "severity_before": (("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
-    "severity_after": (("dist_level",), "1", "severity over [t_end - 10 s, t_end], quantile"),
-}  # fmt: skip
 _SCALES = {"level": "levels", "dist_level": "distribution_levels"}
 
 
@@ -260,14 +243,15 @@ def write(path: str | Path, analysis: Analysis, source: Result) -> Path:
         ``path``.
     """
     variables = {}
-    for name, (dims, units, long_name) in _META.items():
+    for var in POST:
+        name = var.name
         if name == "window":
             data = np.array(WINDOWS)
         elif name == "n":
             data = np.arange(1, analysis.n_valid + 1)
         else:
             data = getattr(analysis, _SCALES.get(name, name))
-        variables[name] = Variable(dims, data, units, long_name)
+        variables[name] = Variable(var.dims, data, var.units, var.long_name)
     attrs = {
         "title": "drillmc post-processing: envelopes, convergence, stick-slip statistics",
         "quantile_method": QUANTILE_METHOD,

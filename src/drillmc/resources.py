@@ -26,16 +26,17 @@ import numpy as np
 
 from .config import PARAMETER_NAMES, Config
 from .errors import ConfigError
+from .schema import SUMMARY_NAMES
 
 try:
     import resource
 except ImportError:  # not on Windows
     resource = None  # type: ignore[assignment]
 
-#: Per-sample summary columns (:data:`drillmc.kernel.SUMMARY_NAMES`; the kernel is not imported
-#: here, to keep numba out of this module).
-N_SUMMARY = 11
-#: The kernel's state slab: ``(groups, N_STATE, LANES)`` float64 (:func:`drillmc.kernel.start`).
+#: Per-sample summary columns (:data:`drillmc.schema.SUMMARY_NAMES`).
+N_SUMMARY = len(SUMMARY_NAMES)
+#: The kernel's state slab: ``(groups, N_STATE, LANES)`` float64 (:func:`drillmc.kernel.start`;
+#: not imported, which would import numba; a test holds the two equal).
 N_STATE, LANES = 21, 64
 #: The kernel's per-thread scratch of one group of lanes (parameters 19 rows, state 21, work 9,
 #: and two tiles of 64 output times) [bytes].

@@ -38,6 +38,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import StoreError
+from .files import H5_ERRORS, file_kind, fsync_directory, open_for_reading, reason
 from .lock import Lock
 
 PARTIAL = ".partial"
@@ -177,20 +178,6 @@ def _write_image(partial: Path, image: bytes) -> None:
         os.close(fd)
 
 
-def fsync_directory(directory: Path) -> None:
-    """Make a rename in ``directory`` durable (where the file system allows it)."""
-    try:
-        fd = os.open(directory if str(directory) else ".", os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass  # some file systems cannot fsync a directory; the rename is still atomic
-    finally:
-        os.close(fd)
-
-
 def _write_failure(path: Path, size: int, exc: OSError) -> str:
     reason = exc.strerror or str(exc)
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):
@@ -223,21 +210,6 @@ def _check_target(path: Path) -> None:
             f"cannot write {str(path)!r}: it is {file_kind(mode)}, not a regular file; "
             "give another name"
         )
-
-
-def file_kind(mode: int) -> str:
-    """A file type in words, from ``st_mode``."""
-    for test, words in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISFIFO, "a FIFO"),
-        (stat.S_ISSOCK, "a socket"),
-        (stat.S_ISLNK, "a symbolic link"),
-    ):
-        if test(mode):
-            return words
-    return "not a regular file"
 
 
 @dataclass
@@ -273,12 +245,7 @@ def read_sidecar(path: str | Path, kind: str | None = None) -> Sidecar:
         Missing, not HDF5, not an analysis file (of ``kind``), or damaged.
     """
     path = Path(path)
-    if not path.exists():
-        raise StoreError(f"{str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r", locking=False)
-    except OSError as exc:
-        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({_oneline(exc)})") from None
+    f = open_for_reading(path)
     with f:
         try:
             found = str(f.attrs.get("drillmc_kind", ""))
@@ -297,8 +264,8 @@ def read_sidecar(path: str | Path, kind: str | None = None) -> Sidecar:
             attrs = {k: _plain(v) for k, v in f.attrs.items()}
         except StoreError:
             raise
-        except (OSError, KeyError, RuntimeError, ValueError, TypeError) as exc:
-            raise StoreError(f"{str(path)!r} is damaged ({_oneline(exc)})") from None
+        except H5_ERRORS as exc:
+            raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
     if int(attrs.get("content_crc32", -1)) != content_crc32(data):
         raise StoreError(f"{str(path)!r} is damaged: its datasets do not match its CRC32")
     return Sidecar(path, found, data, attrs)
@@ -328,9 +295,3 @@ def _plain(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
-
-
-def _oneline(exc: BaseException) -> str:
-    """An HDF5 error's gist on one line (its messages run over several)."""
-    text = " ".join(str(exc).split())
-    return text[:200]

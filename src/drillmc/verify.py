@@ -17,20 +17,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .config import PARAMETER_NAMES
 from .errors import DrillmcError, StoreError
+from .files import H5_ERRORS, reason
+from .schema import PARAMETER_NAMES, SUMMARY_NAMES, TRAJECTORY_NAMES
 from .sidecar import check_source, is_analysis_file, read_sidecar
-from .store import (
-    _H5_ERRORS,
-    SUMMARY_NAMES,
-    TRAJECTORIES,
-    Chunks,
-    Result,
-    _reason,
-    block_slice,
-    open_result,
-    summary_crc32,
-)
+from .store import Chunks, Result, block_slice, open_result, summary_crc32
 
 
 @dataclass
@@ -93,7 +84,7 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     n, block = result.n_samples, config.chunk_samples
     done = f["progress/block_done"][:]
     recorded = f["progress/block_crc32"][:]
-    trajectories = [f[name] for name in TRAJECTORIES]
+    trajectories = [f[name] for name in TRAJECTORY_NAMES]
     summaries = [f["summary"][name] for name in SUMMARY_NAMES]
     chunks = Chunks(trajectories[0].chunks, trajectories[0].dtype, direct=True)
     where = result.path.name if result.path else "result"
@@ -107,9 +98,9 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
         rows = block_slice(i, n, block)
         try:
             arrays = [ds[rows] for ds in trajectories + summaries]
-        except _H5_ERRORS as exc:
+        except H5_ERRORS as exc:
             bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
-                       f"({_reason(exc)})")  # fmt: skip
+                       f"({reason(exc)})")  # fmt: skip
             continue
         crc = summary_crc32(arrays[len(trajectories):], chunks.crc32(arrays[: len(trajectories)]))
         if crc != int(recorded[i]):

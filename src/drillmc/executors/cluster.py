@@ -1,31 +1,32 @@
-"""Running the blocks on a Dask cluster (``drillmc run ... --scheduler ADDRESS``).
+"""The blocks on a Dask cluster (``drillmc run ... --scheduler ADDRESS``).
 
 The same blocks as a local run (one row of HDF5 chunks each): each task gets its slice of the
 parameter matrix, built once from the seed on the client, so a result depends neither on the
 number nor on the speed of the workers. Tasks have an explicit key per block and run and are
-retried when they fail or their worker is lost. The client is the one writer: it writes blocks
-into the store as they complete, in any order, recording each, so ``--resume`` works the same
-way. At most a few blocks per worker are in flight, which bounds the client's memory.
+retried when they fail or their worker is lost. The client is the one writer: the drive loop
+(:func:`drillmc.executors.drive`) stores blocks as they complete, in any order, recording each,
+so ``--resume`` works the same way. At most a few blocks per worker are in flight, which
+bounds the client's memory.
 
 Imported only when a scheduler is asked for: without it nothing about Dask is imported.
 """
 
 from __future__ import annotations
 
+import collections
 import itertools
 import os
-import sys
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numpy as np
-from tqdm import tqdm
 
-from .config import Config
-from .errors import ConfigError, DrillmcError
-from .kernel import integrate
-from .store import HDF5Store, MemoryStore, block_slice, n_blocks, samples_in
+from ..config import Config
+from ..errors import ConfigError, DrillmcError
+from ..kernel import integrate
+from ..store import block_slice
+from . import Piece
 
 #: How long to wait for a scheduler to answer [s].
 CONNECT_TIMEOUT = 10
@@ -88,52 +89,52 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         yield client, None
 
 
-def compute(
-    config: Config,
-    P: np.ndarray,
-    store: HDF5Store | MemoryStore,
-    progress: bool | None,
-    client,
-    threads: int | None,
-) -> None:
-    """Every block the store lacks, on the cluster; the client writes them as they come."""
-    from distributed import as_completed  # noqa: PLC0415
+class DaskExecutor:
+    """Blocks as Dask tasks on the cluster of ``client``; each yielded as a whole block as it
+    completes, in any order. At most a few blocks per worker are in flight, and at most as many
+    finished ones wait to be written, which bounds the client's memory."""
 
-    n, size = config.n_samples, store.block_size
-    done = store.done_blocks()
-    todo = [i for i in range(n_blocks(n, size)) if i not in done]
-    token = uuid.uuid4().hex[:12]
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
-    window = BLOCKS_PER_WORKER * workers + 1
-    config_future = client.scatter(config, broadcast=True)
-    show = sys.stderr.isatty() if progress is None else progress
-    pending: dict[object, int] = {}
+    def __init__(self, client, threads: int | None) -> None:
+        self.client = client
+        self.threads = threads
 
-    def submit(i: int):
-        rows = block_slice(i, n, size)
-        future = client.submit(run_block, config_future, P[rows], threads,
-                               key=f"drillmc-block-{i}-{token}", retries=RETRIES)  # fmt: skip
-        pending[future] = i
-        return future
+    def pieces(
+        self, config: Config, P: np.ndarray, todo: list[int], block_size: int
+    ) -> Iterator[Piece]:
+        from distributed import as_completed  # noqa: PLC0415
 
-    queue = iter(todo)
-    with tqdm(total=n, initial=samples_in(done, n, size), unit="sample", disable=not show,
-              desc="drillmc", smoothing=0.1) as bar:  # fmt: skip
+        client, n = self.client, config.n_samples
+        token = uuid.uuid4().hex[:12]
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        window = BLOCKS_PER_WORKER * workers + 1
+        config_future = client.scatter(config, broadcast=True)
+        pending: dict[object, int] = {}
+        writes: collections.deque = collections.deque()
+
+        def submit(i: int):
+            rows = block_slice(i, n, block_size)
+            future = client.submit(run_block, config_future, P[rows], self.threads,
+                                   key=f"drillmc-block-{i}-{token}", retries=RETRIES)  # fmt: skip
+            pending[future] = i
+            return future
+
+        queue = iter(todo)
         stream = as_completed([submit(i) for i in itertools.islice(queue, window)])
         try:
             for future in stream:
                 i = pending.pop(future)
-                rows = block_slice(i, n, size)
+                rows = block_slice(i, n, block_size)
                 try:
-                    arrays = future.result()
+                    bit_speed, torque_on_bit, summary = future.result()
                 except Exception as exc:  # noqa: BLE001  (any worker error, reported here)
                     raise DrillmcError(
                         f"block {i} (samples {rows.start}-{rows.stop - 1}) failed on the "
                         f"cluster: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
                     ) from None
-                store.write_block(i, *arrays)
                 future.release()
-                bar.update(rows.stop - rows.start)
+                while len(writes) >= window:
+                    writes.popleft().result()
+                yield Piece(i, 0, bit_speed, torque_on_bit, summary, writes.append)
                 nxt = next(queue, None)
                 if nxt is not None:
                     stream.add(submit(nxt))

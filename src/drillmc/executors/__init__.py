@@ -1,0 +1,114 @@
+"""Running the blocks of a run: executors yield finished pieces, one drive loop stores them.
+
+An executor computes the blocks it is given, from their slices of the parameter matrix alone,
+and yields :class:`Piece` s: a window of a block's output times (:mod:`~.local`, which keeps a
+window's outputs in cache and writes while the next computes) or a whole block (:mod:`~.cluster`,
+one Dask task per block). :func:`drive` is the one loop that stores them: one writer thread (the
+kernel releases the GIL, so writing overlaps computing), one progress bar, one way of writing a
+finished block, whichever executor ran it (the idea of a ``pool.map``).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from ..config import Config
+from ..store import Store, n_blocks, samples_in
+
+
+@dataclass
+class Piece:
+    """Output times ``k0..k0 + width`` of block ``block``; with ``summary`` the block's last.
+
+    ``k0 == 0`` with ``summary`` and every output time is a whole block. ``submitted``, if
+    given, is told the write's future (an executor that reuses the piece's buffers waits on it).
+    """
+
+    block: int
+    k0: int
+    bit_speed: np.ndarray
+    torque_on_bit: np.ndarray
+    summary: np.ndarray | None = None
+    submitted: Callable[[Future[None]], None] | None = None
+
+
+class Executor(Protocol):
+    """Computes blocks; :meth:`pieces` yields each block's pieces in output-time order."""
+
+    def pieces(self, config: Config, P: np.ndarray, todo: list[int], block_size: int
+               ) -> Iterator[Piece]: ...  # fmt: skip
+
+
+def drive(
+    config: Config, P: np.ndarray, store: Store, executor: Executor, progress: bool | None
+) -> None:
+    """Compute every block ``store`` lacks with ``executor`` and store it.
+
+    Parameters
+    ----------
+    progress
+        A progress bar on stderr (samples, samples/s, ETA); by default only on a terminal.
+    """
+    n, size = config.n_samples, store.block_size
+    done = store.done_blocks()
+    todo = [i for i in range(n_blocks(n, size)) if i not in done]
+    show = sys.stderr.isatty() if progress is None else progress
+    with (
+        tqdm(total=n, initial=samples_in(done, n, size), unit="sample", disable=not show,
+             desc="drillmc", smoothing=0.1) as bar,  # fmt: skip
+        Writer() as writer,
+    ):
+        for piece in executor.pieces(config, P, todo, size):
+            whole = piece.k0 == 0 and piece.bit_speed.shape[1] == config.n_times
+            if piece.summary is not None and whole:
+                future = writer.submit(store.write_block, piece.block, piece.bit_speed,
+                                       piece.torque_on_bit, piece.summary)  # fmt: skip
+            else:
+                future = writer.submit(store.write_window, piece.block, piece.k0,
+                                       piece.bit_speed, piece.torque_on_bit)  # fmt: skip
+                if piece.summary is not None:
+                    future = writer.submit(store.write_summary, piece.block, piece.summary)
+            if piece.submitted is not None:
+                piece.submitted(future)
+            if piece.summary is not None:
+                bar.update(len(piece.summary))
+
+
+class Writer:
+    """One thread that runs the store's writes in the order submitted (the kernel releases the
+    GIL, so they overlap the computing). The first failure skips every write after it and is
+    raised in the caller: at its next :meth:`submit`, or on leaving the ``with``."""
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="drillmc-writer")
+        self._error: BaseException | None = None
+
+    def submit(self, write: Callable[..., None], *args: object) -> Future[None]:
+        self._raise()
+        return self._pool.submit(self._run, write, args)
+
+    def _run(self, write: Callable[..., None], args: tuple[object, ...]) -> None:
+        if self._error is None:
+            try:
+                write(*args)
+            except BaseException as exc:  # noqa: BLE001  (raised in the caller's thread)
+                self._error = exc
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def __enter__(self) -> Writer:
+        return self
+
+    def __exit__(self, kind: object, *rest: object) -> None:
+        self._pool.shutdown(wait=True)
+        if kind is None:
+            self._raise()

@@ -1,0 +1,74 @@
+"""Files on disk as drillmc meets them: what kind a path is, HDF5 opened for reading, HDF5's
+errors in a line, and making a rename durable."""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import h5py
+
+from .errors import StoreError
+
+#: What h5py raises for a damaged file or a missing object (beside its own messages).
+H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError, AttributeError)
+
+
+def open_for_reading(path: Path) -> h5py.File:
+    """An HDF5 file opened read-only, without HDF5's file lock (so that a run being written can
+    be inspected: its layout never changes after creation, and drillmc's own lock keeps writers
+    apart).
+
+    Raises
+    ------
+    StoreError
+        Missing, not a regular file, or not HDF5.
+    """
+    if not os.path.lexists(path):
+        raise StoreError(f"{str(path)!r} does not exist")
+    if not path.is_file():
+        raise StoreError(f"{str(path)!r} is not a regular file")
+    try:
+        return h5py.File(path, "r", locking=False)
+    except OSError as exc:
+        raise StoreError(f"{str(path)!r} is not a readable HDF5 file ({reason(exc)})") from None
+
+
+def reason(exc: BaseException) -> str:
+    """The OS's words for an HDF5 write failure (its messages run over several lines)."""
+    text = str(exc)
+    for marker in ("error message = '", "errno = "):
+        if marker in text:
+            tail = text.split(marker, 1)[1]
+            return tail.split("'", 1)[0] if marker.endswith("'") else f"errno {tail.split(',')[0]}"
+    return " ".join(text.split())
+
+
+def file_kind(mode: int) -> str:
+    """A file type in words, from ``st_mode``."""
+    for test, words in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISLNK, "a symbolic link"),
+    ):
+        if test(mode):
+            return words
+    return "not a regular file"
+
+
+def fsync_directory(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (where the file system allows it)."""
+    try:
+        fd = os.open(directory if str(directory) else ".", os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory; the rename is still atomic
+    finally:
+        os.close(fd)

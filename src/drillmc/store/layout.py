@@ -1,0 +1,276 @@
+"""The HDF5 layout of a result file: how it is made, and how a file is checked against it.
+
+Names are part of the interface (:mod:`drillmc.schema`); every dataset has ``units`` and
+``long_name``::
+
+    /time                  (time)           float64  s       dimension scale
+    /sample                (sample)         int64    1       dimension scale
+    /bit_speed             (sample, time)   float32|float64  rad/s   chunked
+    /torque_on_bit         (sample, time)   float32|float64  N m     chunked
+    /parameters/<name>     (sample)         float64  one per model parameter, fixed ones too
+    /summary/<name>        (sample)         int8 flags, int32 counts, float64 otherwise
+    /progress/block_done   (block)          int8     1 once a block of samples is written
+    /progress/block_crc32  (block)          uint32   the block's CRC32 (drillmc.store.chunks)
+
+Root attributes: ``config`` (the effective configuration as TOML), ``drillmc_version``,
+``seed``, ``n_samples``, ``n_times``, ``block_size`` and ``complete`` (0 until every sample is
+written, then 1). Trajectories are written a block of ``block_size`` samples at a time, a block
+being one row of chunks; unwritten values read as NaN (the fill value).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from .._version import __version__
+from ..config import Config, config_from_dict
+from ..errors import DrillmcError, StoreError
+from ..files import H5_ERRORS, reason
+from ..schema import (
+    PARAMETER_LONG_NAMES,
+    PARAMETER_NAMES,
+    PARAMETER_UNITS,
+    SUMMARIES,
+    SUMMARY_NAMES,
+    TRAJECTORIES,
+    TRAJECTORY_NAMES,
+)
+from .base import _INTEGER, n_blocks, output_times
+
+PARTIAL = ".partial"
+CREATING = ".creating"
+#: Settings that do not change a run's results: ``--resume`` accepts another value.
+OPERATIONAL = ("output.fsync",)
+
+
+def partial_path(path: Path) -> Path:
+    """Where a run writes until it is complete: ``OUT.h5.partial``."""
+    return path.with_name(path.name + PARTIAL)
+
+
+def estimated_bytes(config: Config) -> int:
+    """Disk space a run's file needs, uncompressed [bytes]."""
+    n = config.n_samples
+    itemsize = np.dtype(config.dtype).itemsize
+    per_sample = 2 * config.n_times * itemsize + 8 * (len(PARAMETER_NAMES) + len(SUMMARY_NAMES))
+    return n * per_sample + 8 * config.n_times + 1_000_000
+
+
+
+
+def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
+    n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
+    f.attrs["title"] = "drillmc ensemble: drill-string stick-slip through a rock transition"
+    f.attrs["config"] = config.to_toml()
+    f.attrs["drillmc_version"] = __version__
+    f.attrs["seed"] = config.seed
+    f.attrs["n_samples"] = n
+    f.attrs["n_times"] = n_times
+    f.attrs["block_size"] = block
+    f.attrs["complete"] = 0
+
+    time = f.create_dataset("time", data=output_times(config))
+    _describe(time, "s", "time")
+    time.make_scale("time")
+    sample = f.create_dataset("sample", data=np.arange(n, dtype=np.int64))
+    _describe(sample, "1", "sample index")
+    sample.make_scale("sample")
+
+    chunks = (min(block, n), min(config.chunk_times, n_times))
+    if config.compression == "gzip":
+        # compressed chunks are placed as they are written (their size is not known before)
+        storage = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    else:
+        # every chunk at its final place now (the file stays sparse until written): writing
+        # samples later changes no metadata, so a kill mid-run cannot corrupt the file
+        dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+        dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+        storage = {"dcpl": dcpl, "fill_time": "never"}
+    for field in TRAJECTORIES:
+        name, units, long_name = field.name, field.units, field.long_name
+        ds = f.create_dataset(
+            name, shape=(n, n_times), dtype=config.dtype, chunks=chunks, fillvalue=np.nan,
+            **storage,
+        )  # fmt: skip
+        _describe(ds, units, long_name)
+        ds.dims[0].attach_scale(sample)
+        ds.dims[1].attach_scale(time)
+
+    group = f.create_group("parameters")
+    for j, name in enumerate(PARAMETER_NAMES):
+        ds = group.create_dataset(name, data=parameters[:, j])
+        _describe(ds, PARAMETER_UNITS[name], PARAMETER_LONG_NAMES[name])
+        ds.dims[0].attach_scale(sample)
+
+    group = f.create_group("summary")
+    for field in SUMMARIES:
+        name, dtype, units, long_name = field.name, field.dtype, field.units, field.long_name
+        fill = 0 if name in _INTEGER else np.nan
+        ds = group.create_dataset(name, data=np.full(n, fill, dtype), fillvalue=fill)
+        _describe(ds, units, long_name)
+        ds.dims[0].attach_scale(sample)
+
+    group = f.create_group("progress")
+    ds = group.create_dataset("block_done", data=np.zeros(n_blocks(n, block), "int8"))
+    _describe(ds, "1", f"1 once samples [i*{block}, (i+1)*{block}) are written")
+    ds = group.create_dataset("block_crc32", data=np.zeros(n_blocks(n, block), "uint32"))
+    _describe(ds, "1", "CRC32 of the block's trajectories and summaries as stored")
+
+
+def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
+    ds.attrs["units"] = units
+    ds.attrs["long_name"] = long_name
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What :func:`check_layout` found in a result file, beyond its configuration."""
+
+    complete: bool  # ``complete = 1`` and every block recorded as written
+    block_done: np.ndarray
+    block_crc32: np.ndarray
+
+
+def text_attr(value: Any) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[Config, Layout]:
+    """Check a result file's structure against its own stored configuration.
+
+    Every attribute (``n_samples``, ``n_times``, ``block_size``, ``seed``, ``complete``) and
+    every dataset's presence, shape and dtype must agree with the configuration the file stores;
+    none is trusted alone. The stored configuration is read back with its tabulated parameters
+    taken from the file (``/parameters``), never from the table's path.
+
+    Returns
+    -------
+    (Config, Layout)
+
+    Raises
+    ------
+    StoreError
+        One line naming the first thing that is wrong, and where.
+    """
+    where = repr(str(path))
+    try:
+        attrs = f.attrs
+        if "config" not in attrs or "bit_speed" not in f:
+            raise StoreError(f"{where} is not a drillmc result file")
+        for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
+            if name not in attrs:
+                raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
+        for group in ("parameters", "summary", "progress"):
+            if not isinstance(f.get(group), h5py.Group):
+                raise StoreError(f"{where} is damaged: the group /{group} is missing")
+        for name in PARAMETER_NAMES:
+            if not isinstance(f["parameters"].get(name), h5py.Dataset):
+                raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
+        text = text_attr(attrs["config"])
+        try:
+            raw = tomllib.loads(text)
+        except (tomllib.TOMLDecodeError, RecursionError):
+            raise StoreError(f"{where} is damaged: its configuration is not TOML") from None
+        tables = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
+        try:
+            config = config_from_dict(raw, table_values=tables)
+        except DrillmcError as exc:
+            version = text_attr(attrs["drillmc_version"])
+            raise StoreError(
+                f"{where}: its stored configuration cannot be read by drillmc {__version__} "
+                f"(written by {version}): {exc}"
+            ) from None
+        n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
+        for name, expected in (("n_samples", n), ("n_times", n_times), ("block_size", block),
+                               ("seed", config.seed)):  # fmt: skip
+            value = attrs[name]
+            if not np.isscalar(value) or int(value) != expected:
+                raise StoreError(
+                    f"{where} is damaged: its attribute {name} = {value!r} disagrees with its "
+                    f"configuration ({expected})"
+                )
+        complete_attr = attrs["complete"]
+        if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
+            raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
+        chunks = (min(block, n), min(config.chunk_times, n_times))
+        expected_datasets = {
+            "time": ((n_times,), "f"),
+            "sample": ((n,), "i"),
+            **{name: ((n, n_times), "f") for name in TRAJECTORY_NAMES},
+            **{f"parameters/{name}": ((n,), "f") for name in PARAMETER_NAMES},
+            **{f"summary/{f.name}": ((n,), f.dtype[0]) for f in SUMMARIES},
+            "progress/block_done": ((n_blocks(n, block),), "i"),
+            "progress/block_crc32": ((n_blocks(n, block),), "u"),
+        }
+        for name, (shape, kind) in expected_datasets.items():
+            ds = f.get(name)
+            if not isinstance(ds, h5py.Dataset):
+                raise StoreError(f"{where} is damaged: /{name} is missing")
+            if ds.shape != shape or ds.dtype.kind != kind:
+                raise StoreError(
+                    f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
+                )
+        for name in TRAJECTORY_NAMES:
+            ds = f[name]
+            if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
+                raise StoreError(
+                    f"{where} is damaged: /{name} is {ds.dtype} in chunks {ds.chunks}; its "
+                    f"configuration says {config.dtype} in chunks {chunks}"
+                )
+        done = f["progress/block_done"][:]
+        crc = f["progress/block_crc32"][:]
+    except StoreError:
+        raise
+    except H5_ERRORS as exc:
+        raise StoreError(f"{where} is damaged ({reason(exc)})") from None
+    all_done = bool(np.all(done == 1))
+    if int(complete_attr) == 1 and not all_done and not resumable:
+        raise StoreError(
+            f"{where} is damaged: it says complete, but {int((done != 1).sum())} of its "
+            f"{len(done)} blocks are not recorded as written"
+        )
+    return config, Layout(complete=int(complete_attr) == 1 and all_done, block_done=done,
+                          block_crc32=crc)  # fmt: skip
+
+
+
+
+def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
+    """Refuse to continue a file that holds another run, saying what differs."""
+    differences = []
+    stored = str(file.attrs.get("config", ""))
+    try:
+        old = flatten(tomllib.loads(stored))
+    except tomllib.TOMLDecodeError:
+        old = {}
+    new = flatten(config.to_dict())
+    for key in sorted((set(old) | set(new)) - set(OPERATIONAL)):
+        if old.get(key) != new.get(key):
+            differences.append(f"{key} is {old.get(key)!r} in the file, {new.get(key)!r} now")
+    version = str(file.attrs.get("drillmc_version", "?"))
+    if version != __version__:
+        differences.append(f"written by drillmc {version}, this is {__version__}")
+    if int(file.attrs.get("n_times", -1)) != config.n_times:
+        differences.append("the number of output times differs")
+    if differences:
+        shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
+        raise StoreError(f"{str(where)!r} holds a different run: {shown}")
+
+
+def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested configuration as ``{"section.key": value}``."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not (prefix.startswith("parameters") and "distribution"
+                                            in value):  # fmt: skip
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out

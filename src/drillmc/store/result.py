@@ -1,0 +1,111 @@
+"""A run's results to read: :class:`Result`, from memory or an open HDF5 file."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from .._version import __version__
+from ..config import Config
+from ..errors import StoreError
+from ..files import H5_ERRORS, open_for_reading, reason
+from ..schema import PARAMETER_NAMES, SUMMARY_NAMES
+from .layout import PARTIAL, check_layout, text_attr
+
+
+@dataclass
+class Result:
+    """An ensemble's results, from memory or from an open HDF5 file.
+
+    ``bit_speed`` and ``torque_on_bit`` are ``(sample, time)`` arrays [rad/s], [N m] (h5py
+    datasets for a file: index them to read); everything else is read into memory.
+    """
+
+    config: Config | None
+    config_text: str
+    time: np.ndarray
+    bit_speed: Any
+    torque_on_bit: Any
+    parameters: dict[str, np.ndarray]
+    summary: dict[str, np.ndarray]
+    complete: bool
+    path: Path | None = None
+    block_crc32: np.ndarray | None = None
+    version: str = __version__
+    _file: h5py.File | None = field(default=None, repr=False)
+
+    @property
+    def identity(self) -> str:
+        """A digest naming this result: its configuration, the drillmc version that wrote it and
+        every block's CRC32 (what an analysis file records as its source)."""
+        h = hashlib.sha256()
+        h.update(self.config_text.encode() + b"\0" + self.version.encode() + b"\0")
+        if self.block_crc32 is not None:
+            h.update(np.ascontiguousarray(self.block_crc32, dtype="<u4").tobytes())
+        return h.hexdigest()
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.bit_speed.shape[0])
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> Result:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_result(path: str | Path) -> Result:
+    """Open a drillmc HDF5 file for reading (never for writing: a result is immutable).
+
+    Raises
+    ------
+    StoreError
+        The file is missing, not HDF5, not a drillmc result, or structurally damaged (one line
+        saying what is wrong where; :func:`check_layout`).
+    """
+    path = Path(path)
+    f = open_for_reading(path)
+    try:
+        if "drillmc_kind" in f.attrs:
+            raise StoreError(
+                f"{str(path)!r} is a drillmc {text_attr(f.attrs['drillmc_kind'])!r} analysis "
+                f"file, not a result; give the result it names "
+                f"({text_attr(f.attrs.get('source'))!r})"
+            )
+        config, facts = check_layout(f, path)
+        try:
+            time = f["time"][:]
+            parameters = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
+            summary = {n: f["summary"][n][:] for n in SUMMARY_NAMES}
+        except H5_ERRORS as exc:
+            raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
+        return Result(
+            config=config,
+            config_text=str(f.attrs["config"]),
+            time=time,
+            bit_speed=f["bit_speed"],
+            torque_on_bit=f["torque_on_bit"],
+            parameters=parameters,
+            summary=summary,
+            complete=facts.complete and not path.name.endswith(PARTIAL),
+            path=path,
+            block_crc32=facts.block_crc32,
+            version=text_attr(f.attrs["drillmc_version"]),
+            _file=f,
+        )
+    except BaseException:
+        f.close()
+        raise
+
+
