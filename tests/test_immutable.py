@@ -485,3 +485,27 @@ def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
     assert all(src == dst + ".partial" for src, dst in calls if dst.endswith(".png"))
     assert sum(dst.endswith(".png") for _, dst in calls) == len(plots.FIGURES)
     assert not list(out.glob("*.partial"))
+
+
+def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
+    """`reproduce --force` over an earlier reproduction, killed at several moments: each run
+    file is always a complete, verified result (the earlier or the new one), each analysis
+    file whole or absent, and the next `reproduce` succeeds."""
+    out = tmp_path / "paper"
+    args = [*DRILLMC, "reproduce", "-o", str(out), "--samples", "300", "--quiet"]
+    subprocess.run(args, check=True, capture_output=True)
+    for delay in (0.8, 1.6, 2.4, 3.2):
+        proc = subprocess.Popen([*args, "--force"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)  # fmt: skip
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        for shape in ("step", "linear"):
+            result = out / f"{shape}.h5"
+            assert main(["verify", str(result), "--quiet"]) == 0, (delay, shape)
+            side = post.analysis_path(result)
+            if side.exists():
+                read_sidecar(side, "post")  # whole (it may be of the result before)
+    subprocess.run([*args, "--force"], check=True, capture_output=True)
+    for shape in ("step", "linear"):
+        assert main(["verify", str(post.analysis_path(out / f"{shape}.h5")), "--quiet"]) == 0
