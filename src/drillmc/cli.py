@@ -227,6 +227,12 @@ def _post(args: argparse.Namespace) -> int:
             f"{100 * before:.2f} %, after t2 {100 * after:.2f} %",
             file=sys.stderr,
         )
+        if analysis.bit_speed_mean is None:
+            print(
+                "a summary-only run: no envelopes, means or P(stuck) against time (they need "
+                "the trajectories: output.trajectories = true)",
+                file=sys.stderr,
+            )
     return 0
 
 
@@ -353,8 +359,12 @@ def _info(args: argparse.Namespace) -> int:
             status += f", being written by {writer_name(state.writer)}"
     print(f"file: {state.file} ({status})")
     chunks = " x ".join(map(str, state.chunks)) if state.chunks else "none"
-    print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
-          f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
+    if state.chunks is None:
+        print(f"data: {state.n_samples} samples x {state.n_times} times, summary-only (no "
+              "trajectories: output.trajectories = false)")  # fmt: skip
+    else:
+        print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
+              f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
     if state.complete:
         with open_result(state.file) as result:
             print(f"post-processed: {post.status(result)}")

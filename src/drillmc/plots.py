@@ -65,7 +65,7 @@ class Run:
                 trajectories={
                     name: np.asarray(getattr(result, name)[valid.tolist()])
                     for name in post.TRAJECTORIES
-                },
+                } if result.has_trajectories else {},  # fmt: skip
             )
 
 
@@ -161,6 +161,9 @@ def distributions(runs: list[Run]) -> Figure:
     return fig
 
 
+#: The figures drawn from the trajectories' statistics (not for a summary-only run).
+NEEDS_TRAJECTORIES = ("fig5_bit_speed_envelope", "fig6_torque_envelope", "stuck_probability")
+
 FIGURES = {
     "fig4_convergence": convergence,
     "fig5_bit_speed_envelope": lambda runs: envelope(runs, "bit_speed"),
@@ -221,6 +224,9 @@ def plot_files(
     with matplotlib.rc_context(RC):
         for prefix, group in groups.items():
             for name, draw in FIGURES.items():
+                if name in NEEDS_TRAJECTORIES and any(r.analysis.bit_speed_mean is None
+                                                      for r in group):  # fmt: skip
+                    continue  # a summary-only run: no envelopes, no P(stuck) against time
                 target = out / f"{prefix}_{name}.{fmt}"
                 save(draw(group), target, fmt)
                 written.append(target)

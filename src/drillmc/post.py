@@ -36,6 +36,12 @@ Z_95 = 1.959963984540054
 WINDOWS = ("before", "after")
 TRAJECTORIES = TRAJECTORY_NAMES
 DISTRIBUTIONS = ("peak_speed", "severity_before", "severity_after")
+#: What a summary-only run (``output.trajectories = false``) cannot give: ``None`` in its
+#: :class:`Analysis`, absent from its analysis file (whose ``needs_trajectories`` lists them).
+NEEDS_TRAJECTORIES = (
+    "bit_speed_quantiles", "bit_speed_mean", "bit_speed_std", "torque_on_bit_quantiles",
+    "torque_on_bit_mean", "torque_on_bit_std", "stuck_probability",
+)  # fmt: skip
 
 
 @dataclass
@@ -58,17 +64,20 @@ class Analysis:
     distribution_levels : (dist_level,) %
     peak_speed, severity_before, severity_after : (dist_level,) quantiles over samples
     n_samples, n_valid : all samples, and those not flagged non-finite
+
+    The arrays over time (:data:`NEEDS_TRAJECTORIES`) are ``None`` for a summary-only run; the
+    convergence needs only the per-sample integrals, so every run has it.
     """
 
     time: np.ndarray
     levels: np.ndarray
-    bit_speed_quantiles: np.ndarray
-    bit_speed_mean: np.ndarray
-    bit_speed_std: np.ndarray
-    torque_on_bit_quantiles: np.ndarray
-    torque_on_bit_mean: np.ndarray
-    torque_on_bit_std: np.ndarray
-    stuck_probability: np.ndarray
+    bit_speed_quantiles: np.ndarray | None
+    bit_speed_mean: np.ndarray | None
+    bit_speed_std: np.ndarray | None
+    torque_on_bit_quantiles: np.ndarray | None
+    torque_on_bit_mean: np.ndarray | None
+    torque_on_bit_std: np.ndarray | None
+    stuck_probability: np.ndarray | None
     convergence_bit_speed: np.ndarray
     convergence_torque_on_bit: np.ndarray
     stick_slip_count: np.ndarray
@@ -155,33 +164,10 @@ def analyse(
     n_valid = int(valid.sum())
     if n_valid == 0:
         raise StoreError("every sample is flagged non-finite; nothing to analyse")
-    n_times = len(result.time)
-    chunk_times = _chunk_times(result)
-    if time_block is None:
-        itemsize = np.dtype(result.bit_speed.dtype).itemsize
-        time_block = time_block_size(result.n_samples, n_times, itemsize, chunk_times)
-    out: dict[str, np.ndarray] = {}
-    for name in TRAJECTORIES:
-        out[f"{name}_quantiles"] = np.empty((len(levels_arr), n_times))
-        out[f"{name}_mean"] = np.empty(n_times)
-        out[f"{name}_std"] = np.empty(n_times)
-    stuck = np.empty(n_times)
-    all_valid = bool(valid.all())
-    for start in range(0, n_times, time_block):
-        cols = slice(start, min(start + time_block, n_times))
-        for name in TRAJECTORIES:
-            block = np.asarray(getattr(result, name)[:, cols])
-            if not all_valid:
-                block = block[valid]
-            out[f"{name}_quantiles"][:, cols] = np.quantile(
-                block, levels_arr / 100.0, axis=0, method=QUANTILE_METHOD
-            )
-            out[f"{name}_mean"][cols] = block.mean(axis=0, dtype=np.float64)
-            out[f"{name}_std"][cols] = block.std(axis=0, dtype=np.float64)
-            if name == "bit_speed":
-                stuck[cols] = (block == 0).mean(axis=0)
-            del block
-
+    if result.has_trajectories:
+        out = _over_time(result, valid, levels_arr, time_block)
+    else:  # a summary-only run: what needs the trajectories is absent, and says so
+        out = dict.fromkeys(NEEDS_TRAJECTORIES)
     s = result.summary
     counts = np.array(
         [int(s["stick_slip_before"][valid].sum()), int(s["stick_slip_after"][valid].sum())]
@@ -194,7 +180,6 @@ def analyse(
     return Analysis(
         time=np.asarray(result.time),
         levels=levels_arr,
-        stuck_probability=stuck,
         convergence_bit_speed=convergence(s["int_w2"][valid]),
         convergence_torque_on_bit=convergence(s["int_T2"][valid]),
         stick_slip_count=counts,
@@ -207,6 +192,40 @@ def analyse(
         **distributions,
         **out,
     )
+
+
+def _over_time(
+    result: Result, valid: np.ndarray, levels: np.ndarray, time_block: int | None
+) -> dict[str, np.ndarray]:
+    """The envelopes, means, standard deviations and P(stuck) at every output time, computed by
+    blocks of whole chunk columns of time, so memory stays bounded."""
+    n_times = len(result.time)
+    chunk_times = _chunk_times(result)
+    if time_block is None:
+        itemsize = np.dtype(result.bit_speed.dtype).itemsize
+        time_block = time_block_size(result.n_samples, n_times, itemsize, chunk_times)
+    out: dict[str, np.ndarray] = {}
+    for name in TRAJECTORIES:
+        out[f"{name}_quantiles"] = np.empty((len(levels), n_times))
+        out[f"{name}_mean"] = np.empty(n_times)
+        out[f"{name}_std"] = np.empty(n_times)
+    out["stuck_probability"] = stuck = np.empty(n_times)
+    all_valid = bool(valid.all())
+    for start in range(0, n_times, time_block):
+        cols = slice(start, min(start + time_block, n_times))
+        for name in TRAJECTORIES:
+            block = np.asarray(getattr(result, name)[:, cols])
+            if not all_valid:
+                block = block[valid]
+            out[f"{name}_quantiles"][:, cols] = np.quantile(
+                block, levels / 100.0, axis=0, method=QUANTILE_METHOD
+            )
+            out[f"{name}_mean"][cols] = block.mean(axis=0, dtype=np.float64)
+            out[f"{name}_std"][cols] = block.std(axis=0, dtype=np.float64)
+            if name == "bit_speed":
+                stuck[cols] = (block == 0).mean(axis=0)
+            del block
+    return out
 
 
 def _nan_quantiles(values: np.ndarray, levels: np.ndarray) -> np.ndarray:
@@ -251,7 +270,8 @@ def write(path: str | Path, analysis: Analysis, source: Result) -> Path:
             data = np.arange(1, analysis.n_valid + 1)
         else:
             data = getattr(analysis, _SCALES.get(name, name))
-        variables[name] = Variable(var.dims, data, var.units, var.long_name)
+        if data is not None:
+            variables[name] = Variable(var.dims, data, var.units, var.long_name)
     attrs = {
         "title": "drillmc post-processing: envelopes, convergence, stick-slip statistics",
         "quantile_method": QUANTILE_METHOD,
@@ -259,6 +279,7 @@ def write(path: str | Path, analysis: Analysis, source: Result) -> Path:
         "n_valid": analysis.n_valid,
         "n_nonfinite": analysis.n_nonfinite,
         "interval": "95 % Wilson score",
+        "needs_trajectories": ", ".join(n for n in NEEDS_TRAJECTORIES if n not in variables),
     }
     if source.path is None:
         raise StoreError("only a result file can have an analysis file")
@@ -286,6 +307,8 @@ def load(result: Result) -> Analysis:
         for f in fields(Analysis):
             if f.name in ("n_samples", "n_valid"):
                 values[f.name] = int(attrs[f.name])
+            elif f.name in NEEDS_TRAJECTORIES and f.name not in data:
+                values[f.name] = None  # a summary-only run's
             else:
                 key = {v: k for k, v in _SCALES.items()}.get(f.name, f.name)
                 values[f.name] = data[key]

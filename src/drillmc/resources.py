@@ -228,7 +228,7 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
             f"{samples}, or raise output.chunk_samples",
         ),
     ]
-    if in_memory:
+    if in_memory and config.trajectories:
         hint = f"{samples}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
         if dtype != "float32":
             hint += ", or store float32 (output.dtype)"

@@ -84,9 +84,10 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     n, block = result.n_samples, config.chunk_samples
     done = f["progress/block_done"][:]
     recorded = f["progress/block_crc32"][:]
-    trajectories = [f[name] for name in TRAJECTORY_NAMES]
+    trajectories = [f[name] for name in TRAJECTORY_NAMES] if result.has_trajectories else []
     summaries = [f["summary"][name] for name in SUMMARY_NAMES]
-    chunks = Chunks(trajectories[0].chunks, trajectories[0].dtype, direct=True)
+    chunks = Chunks(trajectories[0].chunks, trajectories[0].dtype, direct=True) if (
+        trajectories) else None  # fmt: skip
     where = result.path.name if result.path else "result"
     report.checked.append(f"structure agrees with its configuration ({n} samples x "
                           f"{len(result.time)} times)")  # fmt: skip
@@ -102,7 +103,8 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
             bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
                        f"({reason(exc)})")  # fmt: skip
             continue
-        crc = summary_crc32(arrays[len(trajectories):], chunks.crc32(arrays[: len(trajectories)]))
+        k = len(trajectories)
+        crc = summary_crc32(arrays[k:], chunks.crc32(arrays[:k]) if chunks is not None else 0)
         if crc != int(recorded[i]):
             bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match its "
                        "CRC32")  # fmt: skip

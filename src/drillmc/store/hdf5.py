@@ -44,12 +44,15 @@ class HDF5Store(Store):
         self.block_size = config.chunk_samples  # the file's attribute is checked against it
         self.fsync = config.fsync  # off: a power loss may lose blocks (--resume recomputes them)
         # handles looked up once: h5py resolves a path on every f["..."]
-        self._trajectories = [file[name] for name in TRAJECTORY_NAMES]
+        # a summary-only run (output.trajectories = false) has none: its windows write nothing
+        names = TRAJECTORY_NAMES if config.trajectories else ()
+        self._trajectories = [file[name] for name in names]
         self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
-        first = self._trajectories[0]
-        self._chunks = Chunks(first.chunks, first.dtype, direct=first.compression is None)
+        first = self._trajectories[0] if self._trajectories else None
+        self._chunks = None if first is None else Chunks(first.chunks, first.dtype,
+                                                         direct=first.compression is None)
         self._block = (-1, 0, 0)  # the block being written: (i, CRC32 so far, next output time)
 
     @classmethod
@@ -134,8 +137,9 @@ class HDF5Store(Store):
                     f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable "
                     f"({reason(exc)}); start over with --force"
                 ) from None
-            crc = self._chunks.crc32(arrays[:2])
-            if summary_crc32(arrays[2:], crc) != int(self._crc[i]):
+            k = len(self._trajectories)
+            crc = self._chunks.crc32(arrays[:k]) if self._chunks is not None else 0
+            if summary_crc32(arrays[k:], crc) != int(self._crc[i]):
                 self._done[i] = 0
         self.file.flush()
 
@@ -153,9 +157,10 @@ class HDF5Store(Store):
             crc = 0
         elif block != i or k0 != k_next:
             raise RuntimeError(f"block {i}: window at {k0} does not follow the one before")
-        with self._failures(rows):
-            crc = self._chunks.write(self._trajectories, rows.start, k0,
-                                     (bit_speed, torque_on_bit), crc)  # fmt: skip
+        if self._chunks is not None:
+            with self._failures(rows):
+                crc = self._chunks.write(self._trajectories, rows.start, k0,
+                                         (bit_speed, torque_on_bit), crc)  # fmt: skip
         self._block = (i, crc, k0 + bit_speed.shape[1])
 
     def write_summary(self, i: int, summary: np.ndarray) -> None:

@@ -54,11 +54,17 @@ def partial_path(path: Path) -> Path:
     return path.with_name(path.name + PARTIAL)
 
 
+def trajectory_names(config: Config) -> tuple[str, ...]:
+    """The trajectories a run stores: both, or none for a summary-only run."""
+    return TRAJECTORY_NAMES if config.trajectories else ()
+
+
 def estimated_bytes(config: Config) -> int:
     """Disk space a run's file needs, uncompressed [bytes]."""
     n = config.n_samples
     itemsize = np.dtype(config.dtype).itemsize
-    per_sample = 2 * config.n_times * itemsize + 8 * (len(PARAMETER_NAMES) + len(SUMMARY_NAMES))
+    stored = len(TRAJECTORY_NAMES) * config.n_times * itemsize if config.trajectories else 0
+    per_sample = stored + 8 * (len(PARAMETER_NAMES) + len(SUMMARY_NAMES))
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
@@ -92,7 +98,7 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
         dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
         dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
         storage = {"dcpl": dcpl, "fill_time": "never"}
-    for field in TRAJECTORIES:
+    for field in TRAJECTORIES if config.trajectories else ():
         name, units, long_name = field.name, field.units, field.long_name
         ds = f.create_dataset(
             name, shape=(n, n_times), dtype=config.dtype, chunks=chunks, fillvalue=np.nan,
@@ -161,7 +167,7 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
     where = repr(str(path))
     try:
         attrs = f.attrs
-        if "config" not in attrs or "bit_speed" not in f:
+        if "config" not in attrs or "summary" not in f:
             raise StoreError(f"{where} is not a drillmc result file")
         for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
             if name not in attrs:
@@ -199,10 +205,11 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
         if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
             raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
         chunks = (min(block, n), min(config.chunk_times, n_times))
+        stored = trajectory_names(config)
         expected_datasets = {
             "time": ((n_times,), "f"),
             "sample": ((n,), "i"),
-            **{name: ((n, n_times), "f") for name in TRAJECTORY_NAMES},
+            **{name: ((n, n_times), "f") for name in stored},
             **{f"parameters/{name}": ((n,), "f") for name in PARAMETER_NAMES},
             **{f"summary/{f.name}": ((n,), f.dtype[0]) for f in SUMMARIES},
             "progress/block_done": ((n_blocks(n, block),), "i"),
@@ -216,7 +223,10 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
                 raise StoreError(
                     f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
                 )
-        for name in TRAJECTORY_NAMES:
+        for name in set(TRAJECTORY_NAMES) - set(stored):
+            if name in f:
+                raise StoreError(f"{where} is damaged: a summary-only run with a /{name}")
+        for name in stored:
             ds = f[name]
             if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
                 raise StoreError(

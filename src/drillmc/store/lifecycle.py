@@ -215,9 +215,9 @@ def output_state(path: str | Path) -> OutputState:
             n_times=len(result.time),
             block_size=block,
             blocks_left=int((done != 1).sum()),
-            dtype=str(ds.dtype),
-            chunks=ds.chunks,
-            compression=ds.compression,
+            dtype=str(ds.dtype) if ds is not None else "none (summary-only)",
+            chunks=ds.chunks if ds is not None else None,
+            compression=ds.compression if ds is not None else None,
             config_text=result.config_text,
             writer=None if result.complete else holder(output),
         )

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
-from ..schema import PARAMETER_NAMES, SUMMARY_NAMES, TRAJECTORY_NAMES
+from ..schema import PARAMETER_NAMES, SUMMARY_NAMES
 from .base import Store, block_slice, n_blocks, output_times, summary_columns
+from .layout import trajectory_names
 from .result import Result
 
 
@@ -19,7 +20,7 @@ class MemoryStore(Store):
         n, n_times = config.n_samples, config.n_times
         self.parameters = parameters
         self.arrays = {
-            name: np.full((n, n_times), np.nan, config.dtype) for name in TRAJECTORY_NAMES
+            name: np.full((n, n_times), np.nan, config.dtype) for name in trajectory_names(config)
         }
         self.summary = np.full((n, len(SUMMARY_NAMES)), np.nan)
         self.done = np.zeros(n_blocks(n, self.block_size), bool)
@@ -28,6 +29,8 @@ class MemoryStore(Store):
     def write_window(
         self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
     ) -> None:
+        if not self.arrays:
+            return  # a summary-only run
         rows = block_slice(i, self.config.n_samples, self.block_size)
         cols = slice(k0, k0 + bit_speed.shape[1])
         self.arrays["bit_speed"][rows, cols] = bit_speed
@@ -54,8 +57,8 @@ class MemoryStore(Store):
             config=c,
             config_text=c.to_toml(),
             time=output_times(c),
-            bit_speed=self.arrays["bit_speed"],
-            torque_on_bit=self.arrays["torque_on_bit"],
+            bit_speed=self.arrays.get("bit_speed"),
+            torque_on_bit=self.arrays.get("torque_on_bit"),
             parameters={n: self.parameters[:, j].copy() for j, n in enumerate(PARAMETER_NAMES)},
             summary=dict(zip(SUMMARY_NAMES, summary_columns(self.summary), strict=True)),
             complete=self.complete,

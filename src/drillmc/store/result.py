@@ -23,7 +23,8 @@ class Result:
     """An ensemble's results, from memory or from an open HDF5 file.
 
     ``bit_speed`` and ``torque_on_bit`` are ``(sample, time)`` arrays [rad/s], [N m] (h5py
-    datasets for a file: index them to read); everything else is read into memory.
+    datasets for a file: index them to read), ``None`` for a summary-only run
+    (``output.trajectories = false``); everything else is read into memory.
     """
 
     config: Config | None
@@ -51,7 +52,12 @@ class Result:
 
     @property
     def n_samples(self) -> int:
-        return int(self.bit_speed.shape[0])
+        return len(self.summary["nonfinite"])
+
+    @property
+    def has_trajectories(self) -> bool:
+        """Whether the bit speed and torque on bit are stored (not a summary-only run)."""
+        return self.bit_speed is not None
 
     def close(self) -> None:
         if self._file is not None:
@@ -94,8 +100,8 @@ def open_result(path: str | Path) -> Result:
             config=config,
             config_text=str(f.attrs["config"]),
             time=time,
-            bit_speed=f["bit_speed"],
-            torque_on_bit=f["torque_on_bit"],
+            bit_speed=f["bit_speed"] if config.trajectories else None,
+            torque_on_bit=f["torque_on_bit"] if config.trajectories else None,
             parameters=parameters,
             summary=summary,
             complete=facts.complete and not path.name.endswith(PARTIAL),
