@@ -66,6 +66,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "seed": 20171203,
         "refine": 4,
         "refine_speed": 4.0,
+        "sampler": "random",
     },
     "output": {
         "dtype": "float32",
@@ -73,6 +74,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "chunk_samples": 128,
         "chunk_times": 1024,
         "fsync": False,
+        "trajectories": True,
     },
 }
 
@@ -93,6 +95,7 @@ MAX_NESTING = 8
 MAX_CONFIG_BYTES = 2**24
 
 SHAPES = ("step", "linear")
+SAMPLERS = ("random", "sobol")
 STEP_AT = ("midpoint", "t1", "t2")
 DTYPES = ("float32", "float64")
 COMPRESSIONS = ("none", "gzip")
@@ -356,6 +359,9 @@ class Config:
         Monte Carlo sample count and the seed of the parameter matrix.
     refine, refine_speed
         The integration step is cut in ``refine`` while ``|w| < refine_speed`` [rad/s].
+    sampler
+        ``"random"`` (pseudo-random, a stream per parameter) or ``"sobol"`` (scrambled Sobol
+        points, one dimension per random parameter; quasi-Monte Carlo).
     dtype, compression, chunk_samples, chunk_times
         How trajectories are stored; ``chunk_samples`` is also the kernel's block size.
     fsync
@@ -364,6 +370,9 @@ class Config:
         data reached the disk; it forces every byte to the disk as it is written (about
         3 s for the paper's 800 MB here, as much as the run), so it is off by default. It is
         not part of a run's identity: ``--resume`` accepts either.
+    trajectories
+        Store the bit speed and torque on bit at every output time; ``False`` stores only the
+        parameters and the per-sample summaries (a summary-only run, about 250 bytes a sample).
     """
 
     parameters: dict[str, Parameter]
@@ -381,6 +390,8 @@ class Config:
     chunk_samples: int
     chunk_times: int
     fsync: bool = False
+    trajectories: bool = True
+    sampler: str = "random"
 
     @property
     def n_times(self) -> int:
@@ -409,6 +420,7 @@ class Config:
                 "seed": self.seed,
                 "refine": self.refine,
                 "refine_speed": self.refine_speed,
+                "sampler": self.sampler,
             },
             "output": {
                 "dtype": self.dtype,
@@ -416,6 +428,7 @@ class Config:
                 "chunk_samples": self.chunk_samples,
                 "chunk_times": self.chunk_times,
                 "fsync": self.fsync,
+                "trajectories": self.trajectories,
             },
         }
 
@@ -806,11 +819,13 @@ def _validate(
     refine_speed = _number("simulation.refine_speed", sim["refine_speed"])
     if refine_speed < 0:
         raise ConfigError("simulation.refine_speed", "must be >= 0 rad/s")
+    sampler = _choice("simulation.sampler", sim["sampler"], SAMPLERS)
     dtype = _choice("output.dtype", out["dtype"], DTYPES)
     compression = _choice("output.compression", out["compression"], COMPRESSIONS)
     chunk_samples = _positive_int("output.chunk_samples", out["chunk_samples"], MAX_CHUNK)
     chunk_times = _positive_int("output.chunk_times", out["chunk_times"], MAX_CHUNK)
     fsync = _boolean("output.fsync", out["fsync"])
+    trajectories = _boolean("output.trajectories", out["trajectories"])
 
     if output_dt / dt > MAX_STEPS_PER_OUTPUT:
         raise ConfigError(
@@ -860,11 +875,13 @@ def _validate(
         seed=seed,
         refine=refine,
         refine_speed=refine_speed,
+        sampler=sampler,
         dtype=dtype,
         compression=compression,
         chunk_samples=chunk_samples,
         chunk_times=chunk_times,
         fsync=fsync,
+        trajectories=trajectories,
     )
 
 
