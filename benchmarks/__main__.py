@@ -25,7 +25,7 @@ SHAPES = ("step", "linear")
 FULL = {
     "samples": 10_000, "reference": 20, "naive": 100, "naive_fine": 10, "memory": 100_000,
     "scaling": (1_000, 10_000, 100_000), "t_ends": (50.0, 100.0, 200.0), "scale_n": 1_000,
-    "repeat": 3,
+    "repeat": 3, "summary_only": 100_000,
 }  # fmt: skip
 QUICK = {
     "samples": 512, "reference": 3, "naive": 16, "naive_fine": 2, "memory": 2_000,
@@ -149,6 +149,18 @@ def memory(size: dict, log) -> dict[str, object]:
             "rss": [(round(t, 2), r) for t, r in p.rss[:: max(1, len(p.rss) // 50)]],
         }
         log(f"  {n} samples, t_end 20 s: {p.seconds:.1f} s, peak RSS {p.peak_rss / 2**20:.0f} MiB")
+    n = size["summary_only"]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "summary.h5"
+        p = suite.run_process([sys.executable, "-m", "drillmc", "run",
+                               str(suite.CONFIGS / "paper_step.toml"), "-o", str(path),
+                               "--samples", str(n), "--set", "output.trajectories=false",
+                               "--quiet"])  # fmt: skip
+        out["summary_only"] = {"samples": n, "seconds": p.seconds, "peak_rss": p.peak_rss,
+                               "bytes_per_sample": path.stat().st_size / n}  # fmt: skip
+    log(f"  summary-only, {n} samples, T 100 s: {p.seconds:.1f} s ({n / p.seconds:,.0f} "
+        f"samples/s), peak RSS {p.peak_rss / 2**20:.0f} MiB, "
+        f"{out['summary_only']['bytes_per_sample']:.0f} bytes a sample")  # fmt: skip
     warm = suite.cli_run("step", 100, 2)
     out["warm_100_seconds"] = warm.seconds
     log(f"  warm drillmc run of 100 samples: {warm.seconds:.2f} s")
@@ -228,6 +240,14 @@ def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, 
                 big / small <= 2))  # fmt: skip
     out.append(("warm drillmc run of 100 samples < 3 s", f"{mem['warm_100_seconds']:.2f} s",
                 mem["warm_100_seconds"] < 3))  # fmt: skip
+    so = mem["summary_only"]
+    out.append((f"summary-only run of {so['samples']} samples (T 100 s): peak memory < 1 GB",
+                f"{so['peak_rss'] / 1e9:.2f} GB", so["peak_rss"] < 1e9))  # fmt: skip
+    out.append(("... its file < 300 bytes a sample", f"{so['bytes_per_sample']:.0f} bytes",
+                so["bytes_per_sample"] < 300))  # fmt: skip
+    rate = so["samples"] / so["seconds"] / key["e2e_step_2"]
+    out.append(("... >= 1.3x the samples/s of the 10,000-sample run with trajectories",
+                f"{rate:.2f}x", rate >= 1.3))  # fmt: skip
     out.append(("drillmc info start-up (no numba; issue 13 asks <= 0.3 s)",
                 f"{mem['info_seconds']:.2f} s", mem["info_seconds"] <= 0.3))  # fmt: skip
     out.append(("drillmc --help start-up (issue 13 asks <= 0.3 s)", f"{mem['help_seconds']:.2f} s",
