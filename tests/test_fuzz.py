@@ -107,7 +107,8 @@ def _check(code: int, err: str, out: Path) -> None:
         assert f.attrs["complete"] == 1
         valid = f["summary/nonfinite"][:] == 0
         for name in ("bit_speed", "torque_on_bit"):
-            assert np.isfinite(f[name][:][valid]).all(), name
+            if name in f:  # not in a summary-only run
+                assert np.isfinite(f[name][:][valid]).all(), name
         for name in f["summary"]:
             assert np.isfinite(f["summary"][name][:][valid]).all(), name
         for name in f["parameters"]:

@@ -39,9 +39,10 @@ def test_summary_columns_are_the_schemas():
     [
         (("INV_J_B", "T_JUMP", "FIRST_BREAK", "LAST_BREAK", "SLOPE_CB", "SLOPE_SB"), None),
         (("TWIST", "BIT_SPEED", "DIRECTION", "STUCK", "T_STICK", "TWIST_AT_STICK", "T_RELEASE",
-          "FAILED", "T_BREAKAWAY", "N_STICK", "STICK_BEFORE", "STICK_AFTER", "STUCK_TIME",
-          "PEAK_SPEED", "MAX_SPEED_BEFORE", "MIN_SPEED_BEFORE", "MAX_SPEED_AFTER",
-          "MIN_SPEED_AFTER", "SUM_W2", "SUM_T2", "MAX_OUTPUT"), "N_STATE"),
+          "FAILED", "T_BREAKAWAY", "N_STICK", "STICK_BEFORE", "N_STICK_AFTER",
+          "FIRST_STICK_AFTER", "STUCK_TIME", "STUCK_TIME_AFTER", "PEAK_SPEED",
+          "MAX_SPEED_BEFORE", "MIN_SPEED_BEFORE", "MAX_SPEED_AFTER", "MIN_SPEED_AFTER", "SUM_W2",
+          "SUM_T2", "MAX_ABS_SPEED", "MAX_TORQUE", "MAX_TORQUE_AFTER"), "N_STATE"),
         (("STEP_T_CB", "STEP_DT_CB", "STEP_T_SB", "STEP_DT_SB", "ACCEL1", "ACCEL2", "ACCEL3",
           "ACCEL4", "OUTPUT_DECAY"), "N_WORK"),
     ],
@@ -157,6 +158,11 @@ def test_every_summary_column_is_filled_with_its_quantity():
     late = t >= t[-1] - 10.0
     after = (w[:, late].max(axis=1) - w[:, late].min(axis=1)) / (2 * omega)
     np.testing.assert_array_equal(S[:, col["severity_after"]], after)
+    np.testing.assert_array_equal(S[:, col["max_torque"]], np.abs(T).max(axis=1))
+    # the run ends before every sample's t2 (about 70 s): nothing lies in [t2, t_end]
+    assert (P[:, schema.PARAMETER_INDEX["t2"]] > t[-1]).all()
+    for name in ("stick_slip_period", "stuck_fraction_after", "max_torque_after"):
+        assert (S[:, col[name]] == 0).all(), name
 
 
 def test_a_misplaced_kernel_index_refuses_the_import():

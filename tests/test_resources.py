@@ -51,9 +51,10 @@ def test_big_items_are_not_undercounted():
     to_file = resources.memory_needed(config, in_memory=False)
     in_memory = resources.memory_needed(config, in_memory=True)
     # the parameter matrix and the result's parameters and summaries
-    assert to_file["simulation.n_samples"] >= n * (13 + 13 + 11) * 8
+    n_summary = len(drillmc.SUMMARY_NAMES)
+    assert to_file["simulation.n_samples"] >= n * (13 + 13 + n_summary) * 8
     # ... and in memory the whole trajectories
-    assert in_memory["simulation.n_samples"] >= 2 * n * t * 8 + n * (13 + 11) * 8
+    assert in_memory["simulation.n_samples"] >= 2 * n * t * 8 + n * (13 + n_summary) * 8
     # two windows of both trajectories, and the padding chunk of a file
     buffers = to_file["output.chunk_samples"] + to_file["output.chunk_times"]
     assert buffers >= 5 * rows * width * 8

@@ -37,7 +37,7 @@ except ImportError:  # not on Windows
 N_SUMMARY = len(SUMMARY_NAMES)
 #: The kernel's state slab: ``(groups, N_STATE, LANES)`` float64 (:func:`drillmc.kernel.start`;
 #: not imported, which would import numba; a test holds the two equal).
-N_STATE, LANES = 21, 64
+N_STATE, LANES = 25, 64
 #: The kernel's per-thread scratch of one group of lanes (parameters 19 rows, state 21, work 9,
 #: and two tiles of 64 output times) [bytes].
 THREAD_SCRATCH = (19 + 21 + 9 + 2 * 64) * LANES * 8

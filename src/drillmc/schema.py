@@ -54,6 +54,12 @@ SUMMARIES: tuple[Field, ...] = (
     Field("int_w2", "rad2/s", "integral of w^2 over [0, t_end], trapezoidal"),
     Field("int_T2", "N2 m2 s", "integral of T_fb^2 over [0, t_end], trapezoidal"),
     Field("t_breakaway", "s", "first break-away; t_end if the bit never breaks away"),
+    Field("stick_slip_period", "s", "mean time between the starts of consecutive stick phases "
+          "that begin in [t2, t_end]; 0 if fewer than two begin there"),  # fmt: skip
+    Field("stuck_fraction_after", "1", "fraction of [t2, t_end] spent stuck; 0 if t2 >= t_end"),
+    Field("max_torque_after", "N m", "largest |torque on bit| on the output grid in [t2, t_end]; "
+          "0 if no output time lies there"),  # fmt: skip
+    Field("max_torque", "N m", "largest |torque on bit| on the output grid"),
 )
 
 #: The stored trajectories, ``(sample, time)``; their dtype is ``output.dtype``.

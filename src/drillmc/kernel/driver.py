@@ -52,20 +52,24 @@ from .layout import (
     DIRECTION,
     FAILED,
     FIRST_BREAK,
+    FIRST_STICK_AFTER,
     GAMMA_B,
     INV_J_B,
     J_B,
     LANES,
     LAST_BREAK,
-    MAX_OUTPUT,
+    MAX_ABS_SPEED,
     MAX_SPEED_AFTER,
     MAX_SPEED_BEFORE,
+    MAX_TORQUE,
+    MAX_TORQUE_AFTER,
     MIN_SPEED_AFTER,
     MIN_SPEED_BEFORE,
     N_PARAMETER_ROWS,
     N_PARAMETERS,
     N_STATE,
     N_STICK,
+    N_STICK_AFTER,
     N_SUMMARIES,
     N_WORK,
     OMEGA,
@@ -73,6 +77,8 @@ from .layout import (
     PEAK_SPEED,
     S_INT_T2,
     S_INT_W2,
+    S_MAX_TORQUE,
+    S_MAX_TORQUE_AFTER,
     S_N_STICK,
     S_NONFINITE,
     S_PEAK_SPEED,
@@ -80,7 +86,9 @@ from .layout import (
     S_SEVERITY_BEFORE,
     S_STICK_SLIP_AFTER,
     S_STICK_SLIP_BEFORE,
+    S_STICK_SLIP_PERIOD,
     S_STUCK_FRACTION,
+    S_STUCK_FRACTION_AFTER,
     S_T_BREAKAWAY,
     SLOPE_CB,
     SLOPE_SB,
@@ -88,10 +96,10 @@ from .layout import (
     STEP_DT_SB,
     STEP_T_CB,
     STEP_T_SB,
-    STICK_AFTER,
     STICK_BEFORE,
     STUCK,
     STUCK_TIME,
+    STUCK_TIME_AFTER,
     SUM_T2,
     SUM_W2,
     T1,
@@ -356,6 +364,7 @@ def simulate_lanes(P, run, state, k0, k1, w_out, T_out, out):
 
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0  # the window before's last output time
     t_fresh = -math.inf  # the profile rows in ``work`` hold for steps ending by this time
+    t2_first = par[T2].min()  # no output before it is in any lane's [t2, t_end]
     for kk in range(k0, k1):
         t_k = kk * output_dt
         if kk > 0:
@@ -374,7 +383,7 @@ def simulate_lanes(P, run, state, k0, k1, w_out, T_out, out):
                 t = t_target
         row = (kk - k0) % TILE
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0  # the trapezoidal rule's
-        record(weight, row, t_k, run, par, st, work, tile_w, tile_T)
+        record(weight, row, t_k, t2_first, run, par, st, work, tile_w, tile_T)
         if row == TILE - 1 or kk == k1 - 1:
             first = kk - k0 - row
             for j in range(nl):
@@ -563,6 +572,7 @@ def advance_lane(j, t, t_target, run, par, st):
             w = 0.0
             stuck = False
             st[STUCK_TIME, j] += t - t_stick
+            st[STUCK_TIME_AFTER, j] += max(t - max(t_stick, t2), 0.0)  # its part in [t2, t]
             if math.isnan(st[T_BREAKAWAY, j]):
                 st[T_BREAKAWAY, j] = t
             events += 1
@@ -595,7 +605,9 @@ def advance_lane(j, t, t_target, run, par, st):
                 if t < t1:
                     st[STICK_BEFORE, j] = 1.0
                 if t >= t2:
-                    st[STICK_AFTER, j] = 1.0
+                    if st[N_STICK_AFTER, j] == 0.0:
+                        st[FIRST_STICK_AFTER, j] = t
+                    st[N_STICK_AFTER, j] += 1.0
             else:
                 # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
                 s = 1.0 if T_eb >= 0.0 else -1.0
@@ -630,10 +642,12 @@ def release_time(t, phi, shape, par, j):
 
 
 @kernel_function
-def record(weight, row, t_k, run, par, st, work, tile_w, tile_T):
+def record(weight, row, t_k, t2_first, run, par, st, work, tile_w, tile_T):
     """Every lane's right-continuous bit speed and torque on bit at output time ``t_k`` into
     row ``row`` of the tiles, and the summaries' running maxima, minima and the sums of the
-    trapezoidal rule (``weight`` 1/2 at the ends of the grid, else 1)."""
+    trapezoidal rule (``weight`` 1/2 at the ends of the grid, else 1). From the group's
+    earliest ``t2``, ``t2_first``, on: the largest ``|T_fb|`` of each lane's outputs at or
+    after its own ``t2``."""
     shape = run.shape
     late = t_k >= run.t_end - SEVERITY_WINDOW_AFTER
     for j in range(st.shape[1]):
@@ -657,7 +671,8 @@ def record(weight, row, t_k, run, par, st, work, tile_w, tile_T):
         st[PEAK_SPEED, j] = max(st[PEAK_SPEED, j], w_k)
         st[SUM_W2, j] += weight * (w_k * w_k)
         st[SUM_T2, j] += weight * (T_k * T_k)
-        st[MAX_OUTPUT, j] = max(st[MAX_OUTPUT, j], max(abs(w_k), abs(T_k)))
+        st[MAX_ABS_SPEED, j] = max(st[MAX_ABS_SPEED, j], abs(w_k))
+        st[MAX_TORQUE, j] = max(st[MAX_TORQUE, j], abs(T_k))
     for j in range(st.shape[1]):
         n_early += (par[T1, j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < par[T1, j])
     if n_early > 0:  # the window before t1 (each lane its own)
@@ -669,6 +684,11 @@ def record(weight, row, t_k, run, par, st, work, tile_w, tile_T):
                                        else st[MAX_SPEED_BEFORE, j])  # fmt: skip
             st[MIN_SPEED_BEFORE, j] = (min(st[MIN_SPEED_BEFORE, j], w_k) if early
                                        else st[MIN_SPEED_BEFORE, j])  # fmt: skip
+    if t_k >= t2_first:  # the window from t2 (each lane its own)
+        for j in range(st.shape[1]):
+            T_abs = abs(tile_T[row, j])
+            st[MAX_TORQUE_AFTER, j] = (max(st[MAX_TORQUE_AFTER, j], T_abs) if t_k >= par[T2, j]
+                                       else st[MAX_TORQUE_AFTER, j])  # fmt: skip
     if late:  # the window before t_end (every lane's)
         for j in range(st.shape[1]):
             st[MAX_SPEED_AFTER, j] = max(st[MAX_SPEED_AFTER, j], tile_w[row, j])
@@ -682,7 +702,7 @@ def finish(run, par, st, w_out, T_out, out):
     to blank it throughout)."""
     t_end = run.t_end
     for j in range(st.shape[1]):
-        if st[FAILED, j] != 0.0 or not st[MAX_OUTPUT, j] <= run.limit:
+        if st[FAILED, j] != 0.0 or not max(st[MAX_ABS_SPEED, j], st[MAX_TORQUE, j]) <= run.limit:
             # The state left the finite range, or an output the stored dtype's (or the
             # switching stalled): never stored as data.
             w_out[j, :] = math.nan
@@ -690,13 +710,18 @@ def finish(run, par, st, w_out, T_out, out):
             out[j, :] = math.nan
             out[j, S_NONFINITE] = 1.0
             continue
+        t2 = par[T2, j]
         stuck_time = st[STUCK_TIME, j]
+        stuck_after = st[STUCK_TIME_AFTER, j]
         if st[STUCK, j] != 0.0:
             stuck_time += t_end - st[T_STICK, j]
+            stuck_after += max(t_end - max(st[T_STICK, j], t2), 0.0)
+        # stick phases begun in [t2, t_end]: the first at FIRST_STICK_AFTER, the last at T_STICK
+        n_after = st[N_STICK_AFTER, j]
         scale = 2.0 * abs(par[OMEGA, j])
         out[j, S_NONFINITE] = 0.0
         out[j, S_STICK_SLIP_BEFORE] = st[STICK_BEFORE, j]
-        out[j, S_STICK_SLIP_AFTER] = st[STICK_AFTER, j]
+        out[j, S_STICK_SLIP_AFTER] = 1.0 if n_after > 0.0 else 0.0
         out[j, S_N_STICK] = st[N_STICK, j]
         out[j, S_STUCK_FRACTION] = stuck_time / t_end
         out[j, S_PEAK_SPEED] = st[PEAK_SPEED, j]
@@ -708,6 +733,11 @@ def finish(run, par, st, w_out, T_out, out):
         out[j, S_INT_T2] = run.output_dt * st[SUM_T2, j]
         # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
         out[j, S_T_BREAKAWAY] = t_end if math.isnan(st[T_BREAKAWAY, j]) else st[T_BREAKAWAY, j]
+        span = st[T_STICK, j] - st[FIRST_STICK_AFTER, j]  # from the first start to the last
+        out[j, S_STICK_SLIP_PERIOD] = span / (n_after - 1.0) if n_after >= 2.0 else 0.0
+        out[j, S_STUCK_FRACTION_AFTER] = stuck_after / (t_end - t2) if t_end > t2 else 0.0
+        out[j, S_MAX_TORQUE_AFTER] = st[MAX_TORQUE_AFTER, j]
+        out[j, S_MAX_TORQUE] = st[MAX_TORQUE, j]
 
 
 @kernel_inline

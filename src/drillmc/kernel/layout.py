@@ -78,6 +78,10 @@ S_SEVERITY_AFTER = _summary("severity_after")
 S_INT_W2 = _summary("int_w2")
 S_INT_T2 = _summary("int_T2")
 S_T_BREAKAWAY = _summary("t_breakaway")
+S_STICK_SLIP_PERIOD = _summary("stick_slip_period")
+S_STUCK_FRACTION_AFTER = _summary("stuck_fraction_after")
+S_MAX_TORQUE_AFTER = _summary("max_torque_after")
+S_MAX_TORQUE = _summary("max_torque")
 #: The summary matrix's width.
 N_SUMMARIES = len(SUMMARY_NAMES)
 
@@ -94,21 +98,28 @@ SUMMARY_COLUMNS: dict[str, int] = {
     "int_w2": S_INT_W2,
     "int_T2": S_INT_T2,
     "t_breakaway": S_T_BREAKAWAY,
+    "stick_slip_period": S_STICK_SLIP_PERIOD,
+    "stuck_fraction_after": S_STUCK_FRACTION_AFTER,
+    "max_torque_after": S_MAX_TORQUE_AFTER,
+    "max_torque": S_MAX_TORQUE,
 }
 
 # Rows of a group's state array. The mode: twist phi [rad], bit speed w [rad/s], slip direction
 # s; STUCK is 1 in a stick phase that began at T_STICK with twist TWIST_AT_STICK and cannot end
 # before T_RELEASE; FAILED is 1 once the sample left the finite range or stalled ...
 TWIST, BIT_SPEED, DIRECTION, STUCK, T_STICK, TWIST_AT_STICK, T_RELEASE, FAILED = range(8)
-# ... the event record: first break-away [s], stick phases, whether one began before t1 or
-# after t2, the time spent stuck in finished stick phases [s] ...
-T_BREAKAWAY, N_STICK, STICK_BEFORE, STICK_AFTER, STUCK_TIME = range(8, 13)
+# ... the event record: first break-away [s], stick phases, whether one began before t1, the
+# stick phases that began at or after t2 and the first such start [s] (the last is T_STICK),
+# the time spent stuck in finished stick phases [s], and the part of it at or after t2 [s] ...
+T_BREAKAWAY, N_STICK, STICK_BEFORE, N_STICK_AFTER, FIRST_STICK_AFTER = range(8, 13)
+STUCK_TIME, STUCK_TIME_AFTER = range(13, 15)
 # ... and what the output grid accumulates: the peak bit speed, the bit speed's extremes in the
-# severity windows before t1 and before t_end, the trapezoidal sums of w^2 and T_fb^2, and the
-# largest magnitude of any output.
-PEAK_SPEED, MAX_SPEED_BEFORE, MIN_SPEED_BEFORE, MAX_SPEED_AFTER, MIN_SPEED_AFTER = range(13, 18)
-SUM_W2, SUM_T2, MAX_OUTPUT = range(18, 21)
-N_STATE = 21
+# severity windows before t1 and before t_end, the trapezoidal sums of w^2 and T_fb^2, the
+# largest |w| and |T_fb| of all outputs (together the largest magnitude of any output), and
+# the largest |T_fb| of the outputs at or after t2.
+PEAK_SPEED, MAX_SPEED_BEFORE, MIN_SPEED_BEFORE, MAX_SPEED_AFTER, MIN_SPEED_AFTER = range(15, 20)
+SUM_W2, SUM_T2, MAX_ABS_SPEED, MAX_TORQUE, MAX_TORQUE_AFTER = range(20, 25)
+N_STATE = 25
 
 # Rows of the fast path's scratch array: the profile on the step (T_cb, dT_cb/dt, T_sb,
 # dT_sb/dt), the accelerations of RK4's four stages, and the slip torque's decay at the last

@@ -215,8 +215,14 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
             "progress/block_done": ((n_blocks(n, block),), "i"),
             "progress/block_crc32": ((n_blocks(n, block),), "u"),
         }
+        version = text_attr(attrs["drillmc_version"])
         for name, (shape, kind) in expected_datasets.items():
             ds = f.get(name)
+            if not isinstance(ds, h5py.Dataset) and name not in f and version != __version__:
+                raise StoreError(
+                    f"{where} was written by drillmc {version}, which did not store /{name}; "
+                    f"this is drillmc {__version__}: run it again (or read it with {version})"
+                )
             if not isinstance(ds, h5py.Dataset):
                 raise StoreError(f"{where} is damaged: /{name} is missing")
             if ds.shape != shape or ds.dtype.kind != kind:
