@@ -30,6 +30,7 @@ FULL = {
 QUICK = {
     "samples": 512, "reference": 3, "naive": 16, "naive_fine": 2, "memory": 2_000,
     "scaling": (256, 512), "t_ends": (20.0, 40.0), "scale_n": 128, "repeat": 1,
+    "summary_only": 2_000,
 }  # fmt: skip
 
 
