@@ -167,13 +167,8 @@ class Fixed:
     def bounds(self) -> tuple[float, float]:
         return (self.value, self.value)
 
-    @property
-    def is_random(self) -> bool:
-        return False
-
-    @property
-    def sample_values(self) -> np.ndarray | None:
-        return None
+    is_random: ClassVar[bool] = False
+    sample_values: ClassVar[None] = None  # drawn, not tabulated
 
     def centre(self) -> float:
         return self.value
@@ -202,13 +197,8 @@ class TruncNormal:
     def bounds(self) -> tuple[float, float]:
         return (self.lo, self.hi)
 
-    @property
-    def is_random(self) -> bool:
-        return True
-
-    @property
-    def sample_values(self) -> np.ndarray | None:
-        return None
+    is_random: ClassVar[bool] = True
+    sample_values: ClassVar[None] = None  # drawn, not tabulated
 
     def centre(self) -> float:
         """The mean of the untruncated normal (the configured ``mean``)."""
@@ -254,13 +244,8 @@ class Uniform:
     def bounds(self) -> tuple[float, float]:
         return (self.lo, self.hi)
 
-    @property
-    def is_random(self) -> bool:
-        return True
-
-    @property
-    def sample_values(self) -> np.ndarray | None:
-        return None
+    is_random: ClassVar[bool] = True
+    sample_values: ClassVar[None] = None  # drawn, not tabulated
 
     def centre(self) -> float:
         """The midpoint of the support."""
