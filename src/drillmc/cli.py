@@ -55,17 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("config", type=Path, help="TOML configuration (e.g. configs/paper_step.toml)")
     run.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
-    run.add_argument("--samples", type=int, metavar="N", help="number of Monte Carlo samples")
-    run.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
-    run.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a setting by its dotted key, e.g. parameters.c_b=0.003 or "
-        "parameters.T_cb1.std=0.2 (repeatable; the value is TOML, a bare word is a string)",
-    )
+    _ensemble_options(run, samples="number of Monte Carlo samples")
     run.add_argument(
         "--parameters",
         type=Path,
@@ -78,26 +68,49 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="one sample, every random parameter at its mean (a uniform at its midpoint)",
     )
-    run.add_argument(
-        "--force",
-        action="store_true",
-        help="overwrite an existing output file (or an interrupted run of it)",
-    )
-    run.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue an interrupted run into the same file (same configuration); does "
-        "nothing if the file is complete, starts the run if there is none",
-    )
-    run.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
-    run.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
-    run.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run the blocks on a Dask cluster: a scheduler address (tcp://host:8786), or "
-        "local[:N] for a local cluster of N worker processes (needs drillmc[dask])",
-    )
     run.set_defaults(func=_run)
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="a stability map: a grid of settings as one summary-only ensemble, analysed",
+        description="Run every cell of a grid of settings with N samples each and the same seed "
+        "(common random numbers: cell (i, j) equals `drillmc run CONFIG --set KEY_1=V_i --set "
+        "KEY_2=V_j --samples N` sample for sample) as one summary-only ensemble into MAP.h5, "
+        "then write its per-cell statistics into MAP.sweep.h5 beside it.",
+    )
+    sweep.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
+    sweep.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
+    sweep.add_argument(
+        "--grid",
+        dest="grids",
+        action="append",
+        required=True,
+        metavar="KEY=SPEC",
+        help="an axis of the grid: a numeric dotted setting (parameters.Omega, "
+        "parameters.T_sb1.mean, simulation.dt, ...) and its values, START:STOP:N (N values, "
+        "both ends included), log:START:STOP:N or a comma list (repeatable: one axis each)",
+    )
+    _ensemble_options(sweep, samples="samples per cell")
+    sweep.add_argument(
+        "--deterministic",
+        action="store_true",
+        help="one sample per cell, every random parameter at its mean",
+    )
+    sweep.set_defaults(func=_sweep)
+
+    sensitivity = commands.add_parser(
+        "sensitivity",
+        help="Sobol indices of every summary with respect to every random parameter",
+        description="Estimate the first-order and total Sobol indices of every per-sample "
+        "summary with respect to every random parameter (Saltelli 2010, scipy.stats."
+        "sobol_indices), with 95 %% bootstrap intervals: the N (d + 2) runs are one "
+        "summary-only ensemble into S.h5, the indices go into S.sensitivity.h5 beside it.",
+    )
+    sensitivity.add_argument("config", type=Path, help="TOML configuration")
+    sensitivity.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
+    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2; "
+                      "default 256)")  # fmt: skip
+    sensitivity.set_defaults(func=_sensitivity)
 
     info = commands.add_parser(
         "info",
@@ -175,33 +188,95 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _run(args: argparse.Namespace) -> int:
-    from . import ensemble  # noqa: PLC0415  (keeps `drillmc --help` fast)
+def _ensemble_options(parser: argparse.ArgumentParser, *, samples: str) -> None:
+    """The options every command that runs an ensemble shares, meaning the same in each."""
+    parser.add_argument("--samples", type=int, metavar="N", help=samples)
+    parser.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting by its dotted key, e.g. parameters.c_b=0.003 or "
+        "parameters.T_cb1.std=0.2 (repeatable; the value is TOML, a bare word is a string)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite an existing output file (or an interrupted run of it)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run into the same file (same configuration); does "
+        "nothing if the file is complete, starts the run if there is none",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
+    parser.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the blocks on a Dask cluster: a scheduler address (tcp://host:8786), or "
+        "local[:N] for a local cluster of N worker processes (needs drillmc[dask])",
+    )
+
+
+def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):
+    """The configuration of a command that runs an ensemble, its shared options checked."""
     from .config import load_config  # noqa: PLC0415
     from .errors import ConfigError  # noqa: PLC0415
 
     if args.threads is not None and args.threads < 1:
         raise ConfigError("--threads", f"{args.threads} is not a positive whole number")
-    config = load_config(
-        args.config,
-        overrides=args.overrides,
-        samples=args.samples,
-        seed=args.seed,
-        parameter_table=args.parameters,
-        deterministic=args.deterministic,
-    )
     if args.force and args.resume:
         raise ConfigError("--resume", "cannot be combined with --force (which starts over)")
+    return load_config(args.config, overrides=args.overrides,
+                       samples=args.samples if args.samples is not None else samples,
+                       seed=args.seed, **extra)  # fmt: skip
+
+
+def _run_options(args: argparse.Namespace) -> dict:
+    return {"force": args.force, "resume": args.resume,
+            "progress": False if args.quiet else None, "threads": args.threads,
+            "scheduler": args.scheduler}  # fmt: skip
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from . import design, sweep  # noqa: PLC0415
+
+    grid = design.grid([design.parse_grid(item) for item in args.grids])
+    config = _load(args, deterministic=args.deterministic)
     start = time.perf_counter()
-    result = ensemble.run(
-        config,
-        args.output,
-        force=args.force,
-        resume=args.resume,
-        progress=False if args.quiet else None,
-        threads=args.threads,
-        scheduler=args.scheduler,
-    )
+    written = sweep.run(config, grid, args.output, **_run_options(args))
+    if not args.quiet:
+        elapsed = time.perf_counter() - start
+        rows = grid.rows(config.n_samples)
+        shape = " x ".join(map(str, grid.shape))
+        print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and {written} "
+              f"in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)", file=sys.stderr)  # fmt: skip
+    return 0
+
+
+def _sensitivity(args: argparse.Namespace) -> int:
+    from . import sensitivity  # noqa: PLC0415
+
+    config = _load(args, samples=sensitivity.DEFAULT_SAMPLES)
+    start = time.perf_counter()
+    written = sensitivity.run(config, args.output, **_run_options(args))
+    if not args.quiet:
+        elapsed = time.perf_counter() - start
+        print(sensitivity.table(sensitivity.load(args.output)))
+        print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from . import ensemble  # noqa: PLC0415  (keeps `drillmc --help` fast)
+
+    config = _load(args, parameter_table=args.parameters, deterministic=args.deterministic)
+    start = time.perf_counter()
+    result = ensemble.run(config, args.output, **_run_options(args))
     result.close()
     elapsed = time.perf_counter() - start
     if not args.quiet:
@@ -314,7 +389,7 @@ def _signals_interrupt() -> Iterator[None]:
 
 def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
     name = signal.Signals(exc.signum).name
-    if args.func is _run:
+    if args.func in (_run, _sweep, _sensitivity):
         from .store import output_state  # noqa: PLC0415
 
         kept = [a for a in args.argv if a not in ("--force", "--resume")]
@@ -406,4 +481,11 @@ def _config_summary(text: str) -> list[str]:
             fixed.append(f"{name}={value}")
     lines.append("fixed: " + ", ".join(fixed))
     lines += [f"random: {r}" for r in random] or ["random: none"]
+    study = raw.get("study")
+    if isinstance(study, dict) and study.get("kind") == "sweep":
+        keys, values = study.get("keys", []), study.get("values", [])
+        axes = [f"{k} ({len(v)} values)" for k, v in zip(keys, values, strict=False)]
+        lines.append(f"study: sweep over {' x '.join(axes)}")
+    elif isinstance(study, dict):
+        lines.append(f"study: {study.get('kind')}, n = {study.get('base_samples')} per matrix")
     return lines

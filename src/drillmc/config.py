@@ -22,11 +22,14 @@ import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import IO, Any, ClassVar, Protocol
 
 import numpy as np
 
+from . import design
+from .design import Grid, Saltelli, Study
 from .errors import ConfigError
 
 # The parameters' names (in the matrix's column order), UDUNITS units and long names live in
@@ -358,6 +361,9 @@ class Config:
     trajectories
         Store the bit speed and torque on bit at every output time; ``False`` stores only the
         parameters and the per-sample summaries (a summary-only run, about 250 bytes a sample).
+    study
+        The design of a study's rows (:mod:`drillmc.design`): a sweep's grid or a sensitivity
+        study's Saltelli matrices; ``None`` for a plain run. ``n_samples`` counts all its rows.
     """
 
     parameters: dict[str, Parameter]
@@ -377,6 +383,7 @@ class Config:
     fsync: bool = False
     trajectories: bool = True
     sampler: str = "random"
+    study: Study | None = None
 
     @property
     def n_times(self) -> int:
@@ -415,7 +422,7 @@ class Config:
                 "fsync": self.fsync,
                 "trajectories": self.trajectories,
             },
-        }
+        } | ({"study": self.study.to_table()} if self.study is not None else {})
 
     def to_toml(self) -> str:
         """The effective configuration as TOML text that :func:`load_config` reads back."""
@@ -433,6 +440,59 @@ class Config:
         listed = {n: p.sample_values for n, p in self.parameters.items()}
         tabulated = {n: values for n, values in listed.items() if values is not None}
         return _validate(raw, explicit_samples=True, table_values=tabulated)
+
+    @property
+    def samples_per_cell(self) -> int:
+        """A sweep's samples per cell (every other run: ``n_samples``)."""
+        return self.n_samples // self.study.n_cells if isinstance(self.study, Grid) else \
+            self.n_samples
+
+    @cached_property
+    def cells(self) -> tuple[Config, ...]:
+        """A sweep's cells, each the plain run (``samples_per_cell`` samples, the same seed)
+        of its settings, in the grid's C order; a plain run or a sensitivity study is its own
+        one cell.
+
+        Raises
+        ------
+        ConfigError
+            A cell's settings are not a valid configuration (the message names the cell).
+        """
+        if not isinstance(self.study, Grid):
+            return (self,)
+        base = self.to_dict()
+        del base["study"]
+        base["simulation"]["n_samples"] = self.samples_per_cell
+        cells = []
+        for c in range(self.study.n_cells):
+            raw = copy.deepcopy(base)
+            for key, value in zip(self.study.keys, self.study.cell(c), strict=True):
+                set_key(raw, key, value)
+            try:
+                cells.append(_validate(raw, explicit_samples=True))
+            except ConfigError as exc:
+                raise ConfigError(
+                    exc.key, f"{exc.message} (in the grid cell {self.study.describe(c)})"
+                ) from None
+        return tuple(cells)
+
+
+def with_study(config: Config, study: Study) -> Config:
+    """``config`` (its ``n_samples`` the samples per cell, or ``n`` of a sensitivity study) as
+    the one ensemble of ``study``, summary-only, validated.
+
+    Raises
+    ------
+    ConfigError
+        The study does not fit the configuration (the message names the setting or the cell).
+    """
+    if config.study is not None:
+        raise ConfigError("study", "the configuration is a study already")
+    raw = config.to_dict()
+    raw["study"] = study.to_table()
+    raw["simulation"]["n_samples"] = study.rows(config.n_samples)
+    raw["output"]["trajectories"] = False
+    return _validate(raw, explicit_samples=True)
 
 
 _SECTION_OF = {
@@ -769,6 +829,8 @@ def _validate(
     base_dir: Path | None = None,
     table_values: Mapping[str, np.ndarray] | None = None,
 ) -> Config:
+    study = design.from_table(raw["study"]) if "study" in raw else None
+    raw = {s: table for s, table in raw.items() if s != "study"}
     for section in raw:
         if section not in DEFAULTS:
             raise ConfigError(_short_key(section), f"unknown section; allowed: {_list(DEFAULTS)}")
@@ -849,7 +911,7 @@ def _validate(
 
     _check_physics(parameters)
     _check_step_size(parameters, dt, refine, refine_speed)
-    return Config(
+    config = Config(
         parameters=parameters,
         shape=shape,
         step_at=step_at,
@@ -868,6 +930,43 @@ def _validate(
         fsync=fsync,
         trajectories=trajectories,
     )
+    if study is not None:
+        config = replace(config, study=study)
+        _check_study(config)
+    return config
+
+
+def _check_study(config: Config) -> None:
+    """Refuse a study whose design does not fit its configuration."""
+    study = config.study
+    if any(p.sample_values is not None for p in config.parameters.values()):
+        raise ConfigError("study", "a study draws its samples; it cannot use a parameter table")
+    if study.rows(config.n_samples) != config.n_samples if isinstance(study, Saltelli) else \
+            config.n_samples % study.n_cells:  # fmt: skip
+        raise ConfigError(
+            "simulation.n_samples",
+            f"{config.n_samples:,} rows do not fit the study's design of "
+            + (f"{study.rows():,} rows" if isinstance(study, Saltelli) else
+               f"{study.n_cells:,} cells (a whole number of samples per cell)"),
+        )  # fmt: skip
+    if isinstance(study, Saltelli):
+        drawn = tuple(n for n, p in config.parameters.items() if p.is_random)
+        if study.names != drawn:
+            raise ConfigError(
+                "study.parameters",
+                f"{list(study.names)} are not the configuration's random parameters "
+                f"{list(drawn)}",
+            )
+        if not drawn:
+            raise ConfigError("study", "a sensitivity study needs at least one random parameter")
+        return
+    if study.numerics_keys and config.trajectories:
+        raise ConfigError(
+            "output.trajectories",
+            f"a sweep of {study.numerics_keys[0]} changes the output grid between cells, so it "
+            "is summary-only: set output.trajectories = false",
+        )
+    config.cells  # noqa: B018  (every cell validated, the errors naming the cell)
 
 
 def _check_chunk(

@@ -1,4 +1,5 @@
-"""Figures from post-processed results: the paper's Fig. 4-6 and the stick-slip statistics.
+"""Figures from post-processed results: the paper's Fig. 4-6 and the stick-slip statistics;
+a sweep's stability map and a sensitivity study's Sobol indices.
 
 Matplotlib's object interface only (``Figure``, no pyplot state, no display needed). Each
 function takes one or more :class:`Run` and returns a figure; several runs are overlaid on common
@@ -189,6 +190,104 @@ def save(fig: Figure, target: Path, fmt: str) -> None:
         raise
 
 
+def stick_slip_map(sidecar, config) -> Figure:
+    """A sweep's P(stick-slip) before t1 and after t2: curves with their 95 % intervals (one
+    grid key) or heat maps (the first two keys; any further key at its first value), with the
+    linear-stability boundary of steady sliding (:func:`drillmc.sweep.stability_margin` = 0,
+    the other parameters at their means) where a key sets one of its parameters."""
+    from . import sweep  # noqa: PLC0415
+
+    grid, data = config.study, sidecar.data
+    dims = grid.dims[:2]
+    first = tuple(slice(None) if d in dims else 0 for d in grid.dims)
+    centres = sweep.centres(config)
+    names = [sweep.stability_parameter(k) for k in grid.keys[:2]]
+    fig, axes = _figure(2)
+    for ax, window, layer in zip(axes, ("before", "after"), (1, 2), strict=True):
+        fraction = data[f"stick_slip_{window}_fraction"][first]
+        title = f"P(stick-slip {'before t1' if window == 'before' else 'after t2'})"
+        if len(dims) == 1:
+            x = data[dims[0]]
+            low, high = (data[f"stick_slip_{window}_fraction_{e}"][first] for e in ("low", "high"))
+            ax.fill_between(x, low, high, color="C0", alpha=0.25, label="95 % Wilson interval")
+            ax.plot(x, fraction, "o-", color="C0", label=title)
+            if names[0] is not None:
+                fine = np.linspace(x.min(), x.max(), 2001)
+                margin = sweep.stability_margin({**centres, names[0]: fine}, layer)
+                for crossing in fine[1:][np.diff(np.sign(margin)) != 0]:
+                    ax.axvline(crossing, color="C3", ls="--",
+                               label=f"linear stability boundary, layer {layer}")  # fmt: skip
+            ax.set(xlabel=grid.keys[0], ylabel=title, ylim=(-0.02, 1.02))
+            ax.legend(loc="best")
+            continue
+        x, y = data[dims[0]], data[dims[1]]
+        mesh = ax.pcolormesh(x, y, fraction.T, shading="nearest", vmin=0, vmax=1,
+                             cmap="viridis")  # fmt: skip
+        if any(n is not None for n in names):
+            X, Y = np.meshgrid(np.linspace(x.min(), x.max(), 400),
+                               np.linspace(y.min(), y.max(), 400))  # fmt: skip
+            p = {**centres, **{n: v for n, v in zip(names, (X, Y), strict=True) if n}}
+            margin = sweep.stability_margin(p, layer)
+            if margin.min() < 0 < margin.max():
+                ax.contour(X, Y, margin, levels=[0.0], colors="C3", linestyles="--")
+                ax.plot([], [], "C3--", label=f"linear stability boundary, layer {layer}")
+                ax.legend(loc="upper right")
+        fig.colorbar(mesh, ax=ax, label=title)
+        ax.set(xlabel=grid.keys[0], ylabel=grid.keys[1], title=title)
+    rest = [f"{k} = {v[0]}" for k, v in zip(grid.keys[2:], grid.values[2:], strict=True)]
+    fig.suptitle(f"Stability map, {config.samples_per_cell} samples a cell"
+                 + (f" ({', '.join(rest)})" if rest else ""))  # fmt: skip
+    return fig
+
+
+def sobol_indices(sidecar) -> Figure:
+    """A sensitivity study's first-order and total Sobol indices of a few summaries, with their
+    95 % bootstrap intervals as whiskers."""
+    from .sensitivity import TABLE_SUMMARIES  # noqa: PLC0415
+
+    data = sidecar.data
+    parameters = [str(p) for p in data["parameter"]]
+    summaries = [str(s) for s in data["summary"]]
+    shown = [s for s in TABLE_SUMMARIES if s in summaries]
+    fig, axes = _figure(2)
+    x = np.arange(len(parameters))
+    width = 0.8 / max(1, len(shown))
+    for ax, index in zip(axes, ("S1", "ST"), strict=True):
+        for k, (name, colour) in enumerate(zip(shown, [f"C{i}" for i in range(10)],
+                                               strict=False)):  # fmt: skip
+            i = summaries.index(name)
+            value = data[index][i]
+            low, high = data[f"{index}_low"][i], data[f"{index}_high"][i]
+            err = np.nan_to_num(np.clip([value - low, high - value], 0, None))
+            ax.bar(x + (k - (len(shown) - 1) / 2) * width, value, width, yerr=err,
+                   color=colour, capsize=2, label=name)  # fmt: skip
+        ax.set_xticks(x, parameters)
+        top = np.nanmax([data[f"{index}_high"][summaries.index(n)] for n in shown] + [1.0])
+        ax.set(ylabel=f"{'first-order' if index == 'S1' else 'total'} Sobol index {index}",
+               ylim=(0, max(1.05, 1.05 * top)))  # fmt: skip
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"Sobol indices (n = {sidecar.attrs.get('base_samples')}, 95 % bootstrap "
+                 "intervals)")  # fmt: skip
+    return fig
+
+
+def _study_kind(path: Path) -> str | None:
+    """``"sweep"`` or ``"sensitivity"`` for a study's run file, ``None`` for a plain run."""
+    with open_result(path) as result:
+        return result.config.study.kind if result.config.study is not None else None
+
+
+def _study_figures(path: Path, kind: str) -> dict[str, Figure]:
+    """A study's figures by name, from its analysis (read and checked against its source)."""
+    from . import sensitivity, sweep  # noqa: PLC0415
+
+    if kind == sweep.KIND:
+        return {"stick_slip_map": stick_slip_map(*sweep.load(path))}
+    if kind == sensitivity.KIND:
+        return {"sobol_indices": sobol_indices(sensitivity.load(path))}
+    raise ValueError(kind)
+
+
 def plot_files(
     paths: list[str | Path],
     out_dir: str | Path,
@@ -212,7 +311,9 @@ def plot_files(
     if out.exists() and not out.is_dir():
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")
     labels = labels or [None] * len(paths)
-    runs = [Run.from_file(p, label) for p, label in zip(paths, labels, strict=True)]
+    studies = {Path(p): _study_kind(Path(p)) for p in paths}
+    runs = [Run.from_file(p, label) for p, label in zip(paths, labels, strict=True)
+            if studies[Path(p)] is None]  # fmt: skip
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -222,6 +323,11 @@ def plot_files(
     groups = {"compare": runs} if compare else {run.label: [run] for run in runs}
     written = []
     with matplotlib.rc_context(RC):
+        for path, kind in studies.items():
+            for name, fig in (_study_figures(path, kind) if kind else {}).items():
+                target = out / f"{path.stem}_{name}.{fmt}"
+                save(fig, target, fmt)
+                written.append(target)
         for prefix, group in groups.items():
             for name, draw in FIGURES.items():
                 if name in NEEDS_TRAJECTORIES and any(r.analysis.bit_speed_mean is None

@@ -111,7 +111,10 @@ def wilson_interval(k: int | np.ndarray, n: int, z: float = Z_95) -> tuple[np.nd
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    # exact at the ends (rounding leaves centre - half ~1e-17 at k = 0)
+    low = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))
+    high = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
+    return low, high
 
 
 def convergence(integrals: np.ndarray) -> np.ndarray:

@@ -25,6 +25,60 @@ from .config import PARAMETER_NAMES, Config
 
 
 def parameter_matrix(config: Config) -> np.ndarray:
+    """The parameter matrix of ``config``: its samples, or a study's rows (:mod:`drillmc.design`).
+
+    A sweep's cells are each :func:`samples` of the cell's configuration, stacked (common random
+    numbers: the same seed in every cell); a sensitivity study's rows are :func:`saltelli_rows`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(config.n_samples, 13)`` float64, columns in :data:`~drillmc.config.PARAMETER_NAMES`
+        order, in the parameters' own units.
+    """
+    if config.study is None:
+        return samples(config)
+    return _STUDY_ROWS[config.study.kind](config)
+
+
+def saltelli_uniforms(n: int, d: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``A`` and ``B``, ``(n, d)`` each: the two halves of ``n`` scrambled Sobol points in
+    ``2 d`` dimensions (as :func:`scipy.stats.sobol_indices` draws them), scrambled from the
+    seed's own stream (spawn key 14: no column's, nor the Sobol sampler's)."""
+    engine = _sobol_engine(2 * d, _stream(seed, len(PARAMETER_NAMES) + 1))
+    points = engine.random(n)
+    return points[:, :d], points[:, d:]
+
+
+def saltelli_stack(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The rows ``A``, ``B``, ``AB_1 .. AB_d`` (``AB_i``: ``A`` with column ``i`` of ``B``),
+    ``(n (d + 2), d)``: the order :func:`drillmc.sensitivity.indices` reads them in."""
+    blocks = [A, B]
+    for i in range(A.shape[1]):
+        AB = A.copy()
+        AB[:, i] = B[:, i]
+        blocks.append(AB)
+    return np.concatenate(blocks)
+
+
+def saltelli_rows(config: Config) -> np.ndarray:
+    """A sensitivity study's rows: :func:`saltelli_stack` of :func:`saltelli_uniforms`, each
+    random parameter's column through its inverse CDF, the fixed ones at their values."""
+    study = config.study
+    U = saltelli_stack(*saltelli_uniforms(study.base_samples, study.d, config.seed))
+    matrix = np.empty((len(U), len(PARAMETER_NAMES)))
+    for column, name in enumerate(PARAMETER_NAMES):
+        u = U[:, study.names.index(name)] if name in study.names else np.zeros(len(U))
+        matrix[:, column] = config.parameters[name].ppf(u)
+    return matrix
+
+
+def _grid_rows(config: Config) -> np.ndarray:
+    """A sweep's rows: every cell's :func:`samples`, in the grid's order."""
+    return np.concatenate([samples(cell) for cell in config.cells])
+
+
+def samples(config: Config) -> np.ndarray:
     """Sample every parameter of ``config``.
 
     Column ``j`` is ``config.parameters[PARAMETER_NAMES[j]].ppf(u)``, ``u`` the first
@@ -50,22 +104,25 @@ def _sobol(config: Config) -> dict[str, np.ndarray]:
     """The scrambled Sobol uniforms of the random (not tabulated) parameters, by name."""
     import warnings  # noqa: PLC0415
 
-    from scipy.stats import qmc  # noqa: PLC0415  (only for a quasi-Monte Carlo run)
-
     names = [n for n in PARAMETER_NAMES if config.parameters[n].is_random
              and config.parameters[n].sample_values is None]  # fmt: skip
     if not names:
         return {}
     # the scrambling's own stream, apart from the columns' (spawn key 13 is no column)
-    rng = _stream(config.seed, len(PARAMETER_NAMES))
-    try:
-        engine = qmc.Sobol(d=len(names), scramble=True, rng=rng)
-    except TypeError:  # scipy before 1.15 names it seed
-        engine = qmc.Sobol(d=len(names), scramble=True, seed=rng)
+    engine = _sobol_engine(len(names), _stream(config.seed, len(PARAMETER_NAMES)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "balance ... needs a power of 2": in the docs instead
         points = engine.random(config.n_samples)
     return {name: points[:, j] for j, name in enumerate(names)}
+
+
+def _sobol_engine(d: int, rng: np.random.Generator):
+    from scipy.stats import qmc  # noqa: PLC0415  (only for quasi-Monte Carlo)
+
+    try:
+        return qmc.Sobol(d=d, scramble=True, rng=rng)
+    except TypeError:  # scipy before 1.15 names it seed
+        return qmc.Sobol(d=d, scramble=True, seed=rng)
 
 
 def _stream(seed: int, column: int) -> np.random.Generator:
@@ -79,3 +136,7 @@ def _stream(seed: int, column: int) -> np.random.Generator:
         The parameter's column, its index in :data:`~drillmc.config.PARAMETER_NAMES`.
     """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(column,))))
+
+
+#: The rows of each kind of study (:mod:`drillmc.design`), by ``study.kind``.
+_STUDY_ROWS = {"sweep": _grid_rows, "sensitivity": saltelli_rows}

@@ -111,6 +111,51 @@ POST: tuple[Variable, ...] = (
              "severity over [t_end - 10 s, t_end], quantile"),  # fmt: skip
 )
 
+#: Stands for a sweep's grid axes in :data:`SWEEP`: one dimension per ``--grid`` key, in order,
+#: named by :func:`drillmc.design.dim_name` (``Omega``, ``T_sb1_mean``), its values its scale.
+GRID = "*grid*"
+
+
+def _fraction(window: str, what: str) -> tuple[Variable, ...]:
+    name = f"stick_slip_{window}_fraction"
+    return (
+        Variable(name, (GRID,), "1", f"fraction of the cell's samples with a stick phase {what}"),
+        Variable(f"{name}_low", (GRID,), "1", "95 % Wilson interval of the fraction, lower end"),
+        Variable(f"{name}_high", (GRID,), "1", "95 % Wilson interval of the fraction, upper end"),
+    )
+
+
+#: A sweep's variables (``MAP.sweep.h5``), the ``quantile`` coordinate first; per cell, over
+#: the cell's samples not flagged non-finite.
+SWEEP: tuple[Variable, ...] = (
+    Variable("quantile", ("quantile",), "1", "quantile level of the per-cell distributions"),
+    Variable("n_valid", (GRID,), "1", "samples of the cell not flagged non-finite"),
+    *_fraction("before", "beginning in (t_breakaway, t1)"),
+    *_fraction("after", "beginning in [t2, t_end]"),
+    Variable("stuck_fraction_mean", (GRID,), "1", "fraction of [0, t_end] spent stuck, mean"),
+    Variable("stuck_fraction_after_mean", (GRID,), "1",
+             "fraction of [t2, t_end] spent stuck, mean"),  # fmt: skip
+    Variable("severity_before_quantiles", (GRID, "quantile"), "1",
+             "severity over [t1 - 5 s, t1), quantile over the cell's samples"),  # fmt: skip
+    Variable("severity_after_quantiles", (GRID, "quantile"), "1",
+             "severity over [t_end - 10 s, t_end], quantile over the cell's samples"),  # fmt: skip
+    Variable("peak_speed_quantiles", (GRID, "quantile"), "rad/s",
+             "peak bit speed, quantile over the cell's samples"),  # fmt: skip
+)
+
+#: A sensitivity study's variables (``S.sensitivity.h5``): Sobol indices of every scalar summary
+#: (``summary``) with respect to every random parameter (``parameter``), bootstrap intervals.
+SENSITIVITY: tuple[Variable, ...] = (
+    Variable("summary", ("summary",), "1", "per-sample summary the indices are of"),
+    Variable("parameter", ("parameter",), "1", "random parameter the indices are with respect to"),
+    Variable("S1", ("summary", "parameter"), "1", "first-order Sobol index"),
+    Variable("S1_low", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, lower end"),
+    Variable("S1_high", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, upper end"),
+    Variable("ST", ("summary", "parameter"), "1", "total Sobol index"),
+    Variable("ST_low", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, lower end"),
+    Variable("ST_high", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, upper end"),
+)
+
 PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in PARAMETERS)
 SUMMARY_NAMES: tuple[str, ...] = tuple(f.name for f in SUMMARIES)
 TRAJECTORY_NAMES: tuple[str, ...] = tuple(f.name for f in TRAJECTORIES)
@@ -125,7 +170,7 @@ TRAJECTORY_BY_NAME: dict[str, Field] = {f.name: f for f in TRAJECTORIES}
 
 def units(name: str) -> str:
     """The units of any stored name (a parameter, summary, trajectory or post variable)."""
-    for table in (PARAMETERS, SUMMARIES, TRAJECTORIES, POST):
+    for table in (PARAMETERS, SUMMARIES, TRAJECTORIES, POST, SWEEP, SENSITIVITY):
         for item in table:
             if item.name == name:
                 return item.units

@@ -20,6 +20,8 @@ import numpy as np
 from tqdm import tqdm
 
 from ..config import Config
+from ..design import Grid
+from ..schema import SUMMARY_NAMES
 from ..store import Store, n_blocks, samples_in
 
 
@@ -66,7 +68,8 @@ def drive(
         Writer() as writer,
     ):
         for piece in executor.pieces(config, P, todo, size):
-            whole = piece.k0 == 0 and piece.bit_speed.shape[1] == config.n_times
+            whole = piece.k0 == 0 and (piece.bit_speed.shape[1] == config.n_times
+                                       or not config.trajectories)  # fmt: skip
             if piece.summary is not None and whole:
                 future = writer.submit(store.write_block, piece.block, piece.bit_speed,
                                        piece.torque_on_bit, piece.summary)  # fmt: skip
@@ -79,6 +82,28 @@ def drive(
                 piece.submitted(future)
             if piece.summary is not None:
                 bar.update(len(piece.summary))
+
+
+def by_cell(config: Config) -> bool:
+    """Whether the blocks of ``config`` are integrated cell by cell: a sweep of a setting
+    outside ``parameters`` (``simulation.dt``), whose cells differ in more than their rows."""
+    return isinstance(config.study, Grid) and bool(config.study.numerics_keys)
+
+
+def cell_summaries(config: Config, P: np.ndarray, first: int) -> np.ndarray:
+    """The summaries of the rows ``P`` (rows ``first ..`` of the matrix of a sweep
+    :func:`by_cell`), each cell's rows under the cell's own configuration."""
+    from ..kernel import summarize  # noqa: PLC0415  (numba only where blocks are computed)
+
+    per_cell = config.samples_per_cell
+    out = np.empty((len(P), len(SUMMARY_NAMES)))
+    row = 0
+    while row < len(P):
+        c = (first + row) // per_cell
+        stop = min(len(P), (c + 1) * per_cell - first)
+        out[row:stop] = summarize(config.cells[c], P[row:stop])
+        row = stop
+    return out
 
 
 class Writer:

@@ -26,7 +26,7 @@ from ..config import Config
 from ..errors import ConfigError, DrillmcError
 from ..kernel import integrate
 from ..store import block_slice
-from . import Piece
+from . import Piece, by_cell, cell_summaries
 
 #: How long to wait for a scheduler to answer [s].
 CONNECT_TIMEOUT = 10
@@ -36,12 +36,19 @@ BLOCKS_PER_WORKER = 2
 RETRIES = 2
 
 
-def run_block(config: Config, rows: np.ndarray, threads: int | None) -> tuple[np.ndarray, ...]:
-    """The task: one block of samples through the kernel, on a worker."""
+def run_block(
+    config: Config, rows: np.ndarray, threads: int | None, first: int = 0
+) -> tuple[np.ndarray, ...]:
+    """The task: one block of samples (matrix rows ``first ..``) through the kernel, on a
+    worker."""
     if threads is not None:
         import numba  # noqa: PLC0415
 
         numba.set_num_threads(threads)
+    if by_cell(config):
+        summary = cell_summaries(config, rows, first)
+        empty = np.empty((len(rows), 0), config.dtype)
+        return empty, empty, summary
     return integrate(config, rows)
 
 
@@ -113,7 +120,7 @@ class DaskExecutor:
 
         def submit(i: int):
             rows = block_slice(i, n, block_size)
-            future = client.submit(run_block, config_future, P[rows], self.threads,
+            future = client.submit(run_block, config_future, P[rows], self.threads, rows.start,
                                    key=f"drillmc-block-{i}-{token}", retries=RETRIES)  # fmt: skip
             pending[future] = i
             return future

@@ -19,7 +19,7 @@ from ..config import Config
 from ..kernel import advance, integrate, start
 from ..schema import SUMMARY_INDEX, SUMMARY_NAMES
 from ..store import block_slice
-from . import Piece
+from . import Piece, by_cell, cell_summaries
 
 
 class LocalExecutor:
@@ -29,6 +29,13 @@ class LocalExecutor:
         self, config: Config, P: np.ndarray, todo: list[int], block_size: int
     ) -> Iterator[Piece]:
         n, n_times = config.n_samples, config.n_times
+        if by_cell(config):  # summary-only, each cell's rows under its own numerics
+            for i in todo:
+                rows = block_slice(i, n, block_size)
+                summary = cell_summaries(config, P[rows], rows.start)
+                empty = np.empty((len(summary), 0), config.dtype)
+                yield Piece(i, 0, empty, empty, summary)
+            return
         rows_max = min(block_size, n)
         width = min(config.chunk_times, n_times)
         buffers = [_buffers(config, rows_max, width) for _ in range(2)]

@@ -1,8 +1,8 @@
 """The numerics: the ensemble kernel and its parts, one concept a module (MODEL.md section 5).
 
-- :mod:`~drillmc.kernel.driver`: the driver, :func:`start`, :func:`advance`, :func:`integrate`
-  and the parallel :func:`simulate_block`; the groups of lanes, the fast and the exact path, the
-  output grid and the summaries;
+- :mod:`~drillmc.kernel.driver`: the driver, :func:`start`, :func:`advance`, :func:`integrate`,
+  :func:`summarize` and the parallel :func:`simulate_block`; the groups of lanes, the fast and
+  the exact path, the output grid and the summaries;
 - :mod:`~drillmc.kernel.layout`: the rows and columns of the kernel's arrays, from
   :mod:`drillmc.schema` (checked on import);
 - :mod:`~drillmc.kernel.rk4`: the slip equations and the RK4 stages;
@@ -13,7 +13,7 @@
 """
 
 from ..schema import SUMMARY_NAMES
-from .driver import Numerics, advance, integrate, numerics, simulate_block, start
+from .driver import Numerics, advance, integrate, numerics, simulate_block, start, summarize
 from .layout import LANES, N_STATE
 
 __all__ = [
@@ -26,4 +26,5 @@ __all__ = [
     "numerics",
     "simulate_block",
     "start",
+    "summarize",
 ]

@@ -304,6 +304,29 @@ def integrate(
     return bit_speed, torque_on_bit, summary
 
 
+def summarize(config: Config, P: np.ndarray, *, vector: bool = True) -> np.ndarray:
+    """The summaries of the samples ``P`` under ``config``, the trajectories discarded window
+    by window (``config.chunk_times`` output times each), so memory stays a window's.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, len(SUMMARY_NAMES))`` float64, as :func:`integrate`'s summary.
+    """
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    _check_rows(P)
+    n, n_times = P.shape[0], config.n_times
+    width = min(config.chunk_times, n_times)
+    bit_speed = np.empty((n, width), config.dtype)
+    torque_on_bit = np.empty_like(bit_speed)
+    summary = np.empty((n, len(SUMMARY_NAMES)))
+    state = start(n)
+    for k0 in range(0, n_times, width):
+        advance(config, P, state, (k0, min(k0 + width, n_times)), bit_speed, torque_on_bit,
+                summary, vector=vector)  # fmt: skip
+    return summary
+
+
 def _check_rows(P: np.ndarray) -> None:
     """Refuse anything but C-ordered float64 ``(n, 13)`` parameter rows (numba reads past a
     matrix of the wrong shape unchecked)."""

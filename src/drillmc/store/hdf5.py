@@ -167,8 +167,10 @@ class HDF5Store(Store):
         """Write block ``i``'s summaries and record the block, with its CRC32, as written."""
         rows = block_slice(i, self.config.n_samples, self.block_size)
         block, crc, k_next = self._block
-        if block != i or k_next != self.config.n_times:
+        if self._chunks is not None and (block != i or k_next != self.config.n_times):
             raise RuntimeError(f"block {i}: its trajectories are not all written")
+        if self._chunks is None:
+            crc = 0  # a summary-only run: its CRC32 covers the summaries alone
         columns = summary_columns(summary)
         with self._failures(rows):
             for ds, data in zip(self._summary, columns, strict=True):

@@ -1,0 +1,279 @@
+"""A study's design: how the rows of a sweep's or a sensitivity study's parameter matrix are laid
+out, so that the whole study is one ensemble.
+
+A plain run's rows are ``n`` samples of the configured distributions. A study is one ensemble
+too (one parameter matrix, one file, one ``--resume``, one ``--scheduler``); its configuration
+carries its design in a ``[study]`` table, so that the matrix is rebuilt from the configuration
+and the seed alone, as a plain run's is (``drillmc verify`` checks it that way):
+
+- :class:`Grid` (``drillmc sweep``): cell ``c`` of a grid of settings is rows ``c N .. (c + 1)
+  N - 1``, the cells in C order over the keys (the last key varies fastest). Every cell is drawn
+  from the same seed: **common random numbers**, so cell ``c`` equals ``drillmc run --set
+  KEY=V_c --samples N`` sample for sample::
+
+      [study]
+      kind = "sweep"
+      keys = ["parameters.Omega", "parameters.T_sb1.mean"]
+      values = [[5.0, 10.0, 20.0], [5.5, 6.0]]
+
+- :class:`Saltelli` (``drillmc sensitivity``): the ``n (d + 2)`` rows Saltelli's estimator of
+  the first-order and total Sobol indices asks for, ``A``, ``B``, then ``AB_1 .. AB_d`` (``A``
+  with the column of parameter ``i`` from ``B``), ``n`` rows each, over the ``d`` random
+  parameters::
+
+      [study]
+      kind = "sensitivity"
+      base_samples = 256
+      parameters = ["T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2"]
+
+``simulation.n_samples`` is always the matrix's row count. This module is the designs as data
+and the parsing of ``--grid KEY=SPEC``; :mod:`drillmc.config` validates a design against the
+configuration, :mod:`drillmc.sampling` builds its rows, :mod:`drillmc.sweep` and
+:mod:`drillmc.sensitivity` reduce its summaries.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import ConfigError
+
+#: Settings a grid cannot sweep, and why.
+UNSWEEPABLE = {
+    "simulation.n_samples": "is the samples per cell (--samples)",
+    "simulation.seed": "is the study's seed: every cell uses it (common random numbers)",
+    "simulation.sampler": "is not a number",
+    "transition.shape": "is not a number",
+    "transition.step_at": "is not a number",
+}
+#: Most cells a grid may have.
+MAX_CELLS = 10**6
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A grid of settings (``drillmc sweep``): every combination of ``values`` of ``keys``.
+
+    Attributes
+    ----------
+    keys
+        Dotted settings (``parameters.Omega``, ``parameters.T_sb1.mean``, ``simulation.dt``),
+        in the order of the grid's axes.
+    values
+        Each key's values, in order (numbers; ``int`` where the setting is a whole number).
+    """
+
+    keys: tuple[str, ...]
+    values: tuple[tuple[float, ...], ...]
+
+    kind = "sweep"
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(v) for v in self.values)
+
+    @property
+    def n_cells(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        """The axes' names: each key without its section, dots as underscores."""
+        return tuple(dim_name(k) for k in self.keys)
+
+    @property
+    def numerics_keys(self) -> tuple[str, ...]:
+        """The keys outside ``parameters``: they change how a cell is integrated, not its
+        parameter rows."""
+        return tuple(k for k in self.keys if not k.startswith("parameters."))
+
+    def cell(self, c: int) -> tuple[float, ...]:
+        """The values of the keys in cell ``c`` (C order: the last key varies fastest)."""
+        out = []
+        for values in reversed(self.values):
+            c, i = divmod(c, len(values))
+            out.append(values[i])
+        return tuple(reversed(out))
+
+    def describe(self, c: int) -> str:
+        return ", ".join(f"{k}={v}" for k, v in zip(self.keys, self.cell(c), strict=True))
+
+    def rows(self, samples: int) -> int:
+        """The matrix's rows for ``samples`` per cell."""
+        return self.n_cells * samples
+
+    def to_table(self) -> dict[str, Any]:
+        return {"kind": self.kind, "keys": list(self.keys), "values": [list(v) for v in
+                                                                      self.values]}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Saltelli:
+    """The rows of Saltelli's estimator of Sobol indices (``drillmc sensitivity``).
+
+    Attributes
+    ----------
+    base_samples
+        ``n``, the rows of each of ``A``, ``B`` and every ``AB_i``; a power of 2 (the balance
+        of the Sobol points ``A`` and ``B`` are drawn from).
+    names
+        The ``d`` random parameters, in matrix-column order: ``AB_i`` is for ``names[i]``.
+    """
+
+    base_samples: int
+    names: tuple[str, ...]
+
+    kind = "sensitivity"
+
+    @property
+    def d(self) -> int:
+        return len(self.names)
+
+    def rows(self, samples: int | None = None) -> int:
+        """The matrix's rows, ``n (d + 2)``."""
+        return self.base_samples * (self.d + 2)
+
+    def to_table(self) -> dict[str, Any]:
+        return {"kind": self.kind, "base_samples": self.base_samples,
+                "parameters": list(self.names)}  # fmt: skip
+
+
+Study = Grid | Saltelli
+
+
+def dim_name(key: str) -> str:
+    """``parameters.T_sb1.mean`` -> ``T_sb1_mean``; ``simulation.dt`` -> ``dt``."""
+    return key.split(".", 1)[-1].replace(".", "_")
+
+
+def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
+    """One ``--grid KEY=SPEC``: SPEC is ``START:STOP:N`` (``numpy.linspace``, both ends
+    included), ``log:START:STOP:N`` (``numpy.geomspace``) or a comma list of numbers.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--grid``: the item is malformed, a number is not one, or values repeat.
+    """
+    key, sep, spec = item.partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not sep or not key or not spec:
+        raise ConfigError("--grid", f"{item!r} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)")
+    if key in UNSWEEPABLE:
+        raise ConfigError("--grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}")
+    if key.split(".")[0] == "output":
+        raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
+    parts = spec.split(":")
+    log = parts[0].strip() == "log"
+    if log:
+        parts = parts[1:]
+    if len(parts) == 3:
+        start, stop = (_number(key, p) for p in parts[:2])
+        count = _count(key, parts[2])
+        if log and not (start > 0 and stop > 0):
+            raise ConfigError("--grid", f"{key}: log:START:STOP:N needs START and STOP > 0")
+        values = _spaced(start, stop, count, log)
+    elif log or len(parts) != 1:
+        raise ConfigError(
+            "--grid", f"{key}: {spec!r} is not START:STOP:N, log:START:STOP:N or a comma list"
+        )
+    else:
+        values = tuple(_number(key, v, whole=True) for v in spec.split(","))
+    if len(set(values)) != len(values):
+        raise ConfigError("--grid", f"{key}: the values {list(values)} repeat one")
+    return key, values
+
+
+def _spaced(start: float, stop: float, count: int, log: bool) -> tuple[float, ...]:
+    import numpy as np  # noqa: PLC0415
+
+    points = np.geomspace(start, stop, count) if log else np.linspace(start, stop, count)
+    return tuple(float(v) for v in points)
+
+
+def _number(key: str, text: str, *, whole: bool = False) -> float:
+    text = text.strip()
+    try:
+        value = int(text) if whole and text.lstrip("+-").isdigit() else float(text)
+    except ValueError:
+        raise ConfigError("--grid", f"{key}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ConfigError("--grid", f"{key}: {text!r} is not a finite number")
+    return value
+
+
+def _count(key: str, text: str) -> int:
+    text = text.strip()
+    if not text.isdigit() or int(text) < 1:
+        raise ConfigError("--grid", f"{key}: N = {text!r} is not a whole number >= 1")
+    return int(text)
+
+
+def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
+    """The grid of parsed ``--grid`` items, in their order.
+
+    Raises
+    ------
+    ConfigError
+        No item, a key given twice, two keys of one dimension name, or too many cells.
+    """
+    if not items:
+        raise ConfigError("--grid", "give at least one KEY=SPEC")
+    keys = tuple(k for k, _ in items)
+    names = [dim_name(k) for k in keys]
+    for i, key in enumerate(keys):
+        if keys.index(key) != i:
+            raise ConfigError("--grid", f"{key} is given twice")
+        if names.index(names[i]) != i:
+            raise ConfigError("--grid", f"{key} and {keys[names.index(names[i])]} both name the "
+                              f"axis {names[i]!r}")  # fmt: skip
+    study = Grid(keys, tuple(v for _, v in items))
+    if study.n_cells > MAX_CELLS:
+        raise ConfigError("--grid", f"{study.n_cells:,} cells; at most {MAX_CELLS:,} are allowed")
+    return study
+
+
+def from_table(table: Any) -> Study:
+    """A design from a configuration's ``[study]`` table (checked for form; the configuration
+    checks it against itself).
+
+    Raises
+    ------
+    ConfigError
+        Keyed by the ``study.*`` setting that is wrong.
+    """
+    if not isinstance(table, dict):
+        raise ConfigError("study", "expected a table")
+    kind = table.get("kind")
+    allowed = {"sweep": ("kind", "keys", "values"),
+               "sensitivity": ("kind", "base_samples", "parameters")}  # fmt: skip
+    if kind not in allowed:
+        raise ConfigError("study.kind", f"{kind!r} is not allowed; choose sweep or sensitivity")
+    for key in table:
+        if key not in allowed[kind]:
+            raise ConfigError(f"study.{key}", f"unknown key for a {kind}; allowed: "
+                              f"{', '.join(allowed[kind])}")  # fmt: skip
+    for key in allowed[kind]:
+        if key not in table:
+            raise ConfigError(f"study.{key}", f"missing; a {kind} needs it")
+    if kind == "sensitivity":
+        n, names = table["base_samples"], table["parameters"]
+        if not isinstance(n, int) or isinstance(n, bool) or n < 2 or n & (n - 1):
+            raise ConfigError("study.base_samples", f"{n!r} is not a power of 2 >= 2")
+        if not isinstance(names, list) or not all(isinstance(x, str) for x in names):
+            raise ConfigError("study.parameters", "expected a list of parameter names")
+        return Saltelli(n, tuple(names))
+    keys, values = table["keys"], table["values"]
+    if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+        raise ConfigError("study.keys", "expected a list of dotted settings")
+    if (not isinstance(values, list) or len(values) != len(keys)
+            or not all(isinstance(v, list) and v for v in values)):  # fmt: skip
+        raise ConfigError("study.values", "expected one non-empty list of numbers per key")
+    items = []
+    for key, vals in zip(keys, values, strict=True):
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
+            raise ConfigError("study.values", f"{key}: expected numbers")
+        items.append((key, ",".join(repr(v) for v in vals)))
+    return grid([parse_grid(f"{k}={spec}") for k, spec in items])

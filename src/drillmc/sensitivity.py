@@ -1,0 +1,224 @@
+"""Global sensitivity (``drillmc sensitivity``): first-order and total Sobol indices of every
+scalar summary with respect to every random parameter, with bootstrap 95 % intervals.
+
+The estimator is :func:`scipy.stats.sobol_indices` (Saltelli et al. 2010, the estimator SALib's
+``sobol.analyze`` also uses): scipy is a dependency already, is well kept, and its
+bootstrap (:func:`scipy.stats.bootstrap`, percentile intervals, resampled from the seed)
+gives intervals of both indices where SALib gives a normal half-width. The ``n (d + 2)``
+rows it asks for (:class:`drillmc.design.Saltelli`: ``A``, ``B``, ``AB_1 .. AB_d``, the
+parameters through their inverse CDFs) are one ensemble through the
+kernel, store, ``--resume`` and ``--scheduler``; :func:`indices` reduces any such rows'
+outputs, so a function with known indices (Ishigami) checks the same path.
+
+A summary that is not finite in every row (a sample flagged non-finite) gets NaN indices; a
+summary that does not vary (variance 0) gets indices 0 and NaN intervals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import Config, with_study
+from .design import Saltelli
+from .errors import StoreError
+from .schema import SENSITIVITY, SUMMARY_NAMES
+from .sidecar import Sidecar, Variable, check_source, read_sidecar, sidecar_path, write_sidecar
+from .store import Result, open_result
+
+KIND = "sensitivity"
+#: The summaries indices are computed of: every per-sample summary but the non-finite flag.
+SUMMARIES = tuple(name for name in SUMMARY_NAMES if name != "nonfinite")
+#: ``n`` when none is given: 256 (d + 2) runs, 2048 for the paper's six random parameters.
+DEFAULT_SAMPLES = 256
+#: The summaries :func:`table` shows.
+TABLE_SUMMARIES = ("stick_slip_after", "severity_after", "peak_speed", "int_w2",
+                   "stick_slip_period")  # fmt: skip
+#: Bootstrap resamples of the intervals.
+N_RESAMPLES = 999
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class Indices:
+    """Sobol indices, ``(s, d)`` each: ``s`` outputs, ``d`` parameters."""
+
+    S1: np.ndarray
+    S1_low: np.ndarray
+    S1_high: np.ndarray
+    ST: np.ndarray
+    ST_low: np.ndarray
+    ST_high: np.ndarray
+
+
+def indices(values: np.ndarray, n: int, d: int, *, seed: int = 0) -> Indices:
+    """Sobol indices from the outputs of the ``n (d + 2)`` Saltelli rows.
+
+    Parameters
+    ----------
+    values
+        ``(n (d + 2), s)``: the ``s`` outputs of rows ``A``, ``B``, ``AB_1 .. AB_d``, in the
+        order of :func:`drillmc.sampling.saltelli_stack`.
+    n, d
+        Rows per matrix (a power of 2) and parameters.
+    seed
+        Of the bootstrap's resampling.
+    """
+    from scipy.stats import bootstrap  # noqa: PLC0415
+
+    values = np.asarray(values, float)
+    if values.ndim == 1:
+        values = values[:, None]
+    if values.shape[0] != n * (d + 2):
+        raise ValueError(f"{values.shape[0]} rows are not n (d + 2) = {n * (d + 2)}")
+    s = values.shape[1]
+    out = {name: np.full((s, d), np.nan) for name in Indices.__dataclass_fields__}
+    finite = np.isfinite(values).all(axis=0)
+    if finite.any():
+        v = values[:, finite].T  # (s', rows)
+        f = {"f_A": v[:, :n], "f_B": v[:, n:2 * n],
+             "f_AB": np.stack([v[:, (2 + i) * n:(3 + i) * n] for i in range(d)])}  # fmt: skip
+        found = _first_total(f, n)
+        # SobolResult.bootstrap draws from fresh entropy; a bootstrap over the rows' index from
+        # the seed keeps an analysis reproducible bit for bit (percentile intervals: BCa's
+        # jackknife would ask the estimator for n - 1 rows, which it refuses)
+        boot = bootstrap(
+            [np.arange(n)],
+            lambda idx: _first_total({k: a[..., idx] for k, a in f.items()}, n),
+            method="percentile", n_resamples=N_RESAMPLES, confidence_level=CONFIDENCE,
+            vectorized=False, rng=np.random.default_rng(seed),
+        )  # fmt: skip
+        low, high = boot.confidence_interval
+        for key, array in (("S1", found[0]), ("ST", found[1]), ("S1_low", low[0]),
+                           ("S1_high", high[0]), ("ST_low", low[1]), ("ST_high", high[1])):
+            out[key][finite] = np.asarray(array, float).reshape(-1, d)
+    return Indices(**out)
+
+
+def _first_total(f: dict[str, np.ndarray], n: int) -> np.ndarray:
+    """``(2, s, d)``: the first-order and total indices of the evaluations ``f``."""
+    from scipy.stats import sobol_indices  # noqa: PLC0415
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        found = sobol_indices(func=f, n=n)
+    return np.stack([np.reshape(found.first_order, (len(f["f_A"]), -1)),
+                     np.reshape(found.total_order, (len(f["f_A"]), -1))])  # fmt: skip
+
+
+def analysis_path(result: str | Path) -> Path:
+    """``S.h5`` -> ``S.sensitivity.h5``."""
+    return sidecar_path(result, KIND)
+
+
+def run(
+    config: Config,
+    path: str | Path,
+    *,
+    force: bool = False,
+    resume: bool = False,
+    progress: bool | None = None,
+    threads: int | None = None,
+    scheduler: str | None = None,
+) -> Path:
+    """The Sobol indices of ``config``'s random parameters: ``config.n_samples`` is ``n`` (a
+    power of 2), the ``n (d + 2)`` rows run into ``path``, the indices written beside it.
+
+    Returns
+    -------
+    Path
+        The analysis file, ``S.sensitivity.h5``.
+    """
+    from . import ensemble  # noqa: PLC0415
+
+    study = with_study(config, design(config))
+    result = ensemble.run(study, path, force=force, resume=resume, progress=progress,
+                          threads=threads, scheduler=scheduler)  # fmt: skip
+    with result:
+        return write(result)
+
+
+def design(config: Config) -> Saltelli:
+    """The Saltelli design of ``config``: ``n = config.n_samples``, its random parameters.
+
+    Raises
+    ------
+    ConfigError
+        ``n`` is not a power of 2, or no parameter is random.
+    """
+    from .errors import ConfigError  # noqa: PLC0415
+
+    n = config.n_samples
+    if n < 2 or n & (n - 1):
+        below = 1 << max(1, n.bit_length() - 1)
+        raise ConfigError("--samples", f"{n} is not a power of 2 (Sobol points balance only "
+                          f"then), e.g. {below} or {2 * below}")  # fmt: skip
+    names = config.random_names
+    if not names:
+        raise ConfigError("parameters", "no parameter is random: there is nothing to rank")
+    return Saltelli(n, names)
+
+
+def analyse(result: Result) -> dict[str, Variable]:
+    """The indices of a complete sensitivity study (:data:`drillmc.schema.SENSITIVITY`)."""
+    study = result.config.study
+    if not isinstance(study, Saltelli):
+        raise StoreError(f"{str(result.path)!r} is not a sensitivity study")
+    values = np.column_stack([np.asarray(result.summary[name], float) for name in SUMMARIES])
+    values[np.asarray(result.summary["nonfinite"]) != 0] = np.nan
+    found = indices(values, study.base_samples, study.d, seed=result.config.seed)
+    data = {"summary": np.array(SUMMARIES), "parameter": np.array(study.names),
+            **{k: getattr(found, k) for k in Indices.__dataclass_fields__}}  # fmt: skip
+    return {v.name: Variable(v.dims, data[v.name], v.units, v.long_name) for v in SENSITIVITY}
+
+
+def write(result: Result) -> Path:
+    """Write the indices of the complete study ``result`` into ``S.sensitivity.h5``."""
+    if result.path is None:
+        raise StoreError("only a result file can have an analysis file")
+    if not result.complete:
+        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
+    study = result.config.study
+    attrs = {
+        "title": "drillmc sensitivity: Sobol indices of the summaries",
+        "estimator": "Saltelli et al. 2010, scipy.stats.sobol_indices",
+        "base_samples": study.base_samples if isinstance(study, Saltelli) else 0,
+        "interval": f"{100 * CONFIDENCE:g} % bootstrap percentile ({N_RESAMPLES} resamples)",
+    }
+    return write_sidecar(analysis_path(result.path), KIND, result.path, result.identity,
+                         analyse(result), attrs)  # fmt: skip
+
+
+def load(path: str | Path) -> Sidecar:
+    """The indices of the study ``S.h5``, refused if its source changed since."""
+    path = Path(path)
+    target = analysis_path(path)
+    if not target.exists():
+        raise StoreError(f"{str(target)!r} does not exist; run `drillmc sensitivity` with "
+                         "--resume to write it")  # fmt: skip
+    sidecar = read_sidecar(target, KIND)
+    with open_result(path) as result:
+        check_source(sidecar, result.identity)
+    return sidecar
+
+
+def table(sidecar: Sidecar, summaries: tuple[str, ...] = TABLE_SUMMARIES) -> str:
+    """Total indices ``ST`` (and their intervals) of a few summaries, as a plain-text table."""
+    names = [str(x) for x in sidecar.data["parameter"]]
+    rows = [str(x) for x in sidecar.data["summary"]]
+    width = max(len(n) for n in summaries) + 2
+    lines = ["total Sobol index ST [95 % interval]".ljust(width),
+             " " * width + "".join(f"{n:>20}" for n in names)]  # fmt: skip
+    for name in summaries:
+        if name not in rows:
+            continue
+        i = rows.index(name)
+        cells = [
+            f"{st:6.3f} [{lo:5.2f},{hi:5.2f}]" if np.isfinite(st) and np.isfinite(lo)
+            else f"{st:6.3f}" + " " * 13
+            for st, lo, hi in zip(sidecar.data["ST"][i], sidecar.data["ST_low"][i],
+                                  sidecar.data["ST_high"][i], strict=True)
+        ]  # fmt: skip
+        lines.append(name.ljust(width) + "".join(f"{c:>20}" for c in cells))
+    return "\n".join(lines)

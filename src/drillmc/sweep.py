@@ -1,0 +1,201 @@
+"""Stability maps (``drillmc sweep``): a grid of settings run as one summary-only ensemble, and
+its analysis per cell.
+
+Every cell of the grid (:class:`drillmc.design.Grid`) is the plain run of its settings with the
+same seed (common random numbers), so neighbouring cells differ by the settings alone and a
+map's differences are not sampling noise. The run file ``MAP.h5`` is an ordinary summary-only
+result (``drillmc info``, ``verify``, ``--resume``, ``--scheduler`` as for any run); the analysis
+``MAP.sweep.h5`` beside it (:mod:`drillmc.sidecar`'s rules) holds, per cell, the variables of
+:data:`drillmc.schema.SWEEP`, with one dimension per grid key.
+
+The linear stability of steady sliding explains a map's shape. Linearised about ``w = Omega``,
+the slip equation's damping is ``c + c_b - gamma_b (T_sb - T_cb) exp(-gamma_b Omega)``, so
+sliding at the top-drive speed is unstable (stick-slip must follow) where
+:func:`stability_margin` ``> 0``, i.e. below ``Omega* = ln(gamma_b (T_sb - T_cb) / (c + c_b)) /
+gamma_b`` (5.0 rad/s for the paper's means); above it stable sliding and a stick-slip cycle can
+coexist, and the start-up decides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .config import Config, with_study
+from .design import Grid
+from .errors import StoreError
+from .post import wilson_interval
+from .schema import GRID, SWEEP
+from .sidecar import Sidecar, Variable, check_source, read_sidecar, sidecar_path, write_sidecar
+from .store import Result, open_result
+
+KIND = "sweep"
+#: Quantile levels of the per-cell distributions.
+QUANTILES = (0.05, 0.5, 0.95)
+#: The parameters of the linear stability of steady sliding, by layer.
+LAYER_PARAMETERS = {1: ("T_sb1", "T_cb1"), 2: ("T_sb2", "T_cb2")}
+STABILITY_PARAMETERS = ("gamma_b", "c", "c_b", "Omega", "T_sb1", "T_cb1", "T_sb2", "T_cb2")
+
+
+def analysis_path(result: str | Path) -> Path:
+    """``MAP.h5`` -> ``MAP.sweep.h5``."""
+    return sidecar_path(result, KIND)
+
+
+def run(
+    config: Config,
+    grid: Grid,
+    path: str | Path,
+    *,
+    force: bool = False,
+    resume: bool = False,
+    progress: bool | None = None,
+    threads: int | None = None,
+    scheduler: str | None = None,
+) -> Path:
+    """Run the grid ``grid`` over ``config`` (``n_samples`` per cell) into ``path`` and write
+    its analysis beside it.
+
+    The options are :func:`drillmc.run`'s; ``resume`` on a complete map only writes the
+    analysis again if it is missing or stale.
+
+    Returns
+    -------
+    Path
+        The analysis file, ``MAP.sweep.h5``.
+    """
+    from . import ensemble  # noqa: PLC0415  (the kernel only when a map is run)
+
+    study = with_study(config, grid)
+    result = ensemble.run(study, path, force=force, resume=resume, progress=progress,
+                          threads=threads, scheduler=scheduler)  # fmt: skip
+    with result:
+        return write(result)
+
+
+def analyse(result: Result) -> dict[str, Variable]:
+    """The per-cell statistics of a complete sweep (:data:`drillmc.schema.SWEEP`).
+
+    Raises
+    ------
+    StoreError
+        ``result`` is not a sweep.
+    """
+    grid = result.config.study
+    if not isinstance(grid, Grid):
+        raise StoreError(f"{str(result.path)!r} is not a sweep (drillmc sweep)")
+    shape, per_cell = grid.shape, result.config.samples_per_cell
+
+    def cells(name: str) -> np.ndarray:
+        return np.asarray(result.summary[name]).reshape(*shape, per_cell)
+
+    valid = cells("nonfinite") == 0
+    n_valid = valid.sum(axis=-1)
+    data: dict[str, np.ndarray] = {"quantile": np.array(QUANTILES), "n_valid": n_valid}
+    for window in ("before", "after"):
+        count = (cells(f"stick_slip_{window}") * valid).sum(axis=-1)
+        low, high = np.empty(shape), np.empty(shape)
+        for index in np.ndindex(*shape):
+            low[index], high[index] = wilson_interval(count[index], int(n_valid[index]))
+        name = f"stick_slip_{window}_fraction"
+        with np.errstate(invalid="ignore", divide="ignore"):
+            data[name] = np.where(n_valid > 0, count / np.maximum(n_valid, 1), np.nan)
+        data[f"{name}_low"], data[f"{name}_high"] = low, high
+    with np.errstate(invalid="ignore"):
+        for name in ("stuck_fraction", "stuck_fraction_after"):
+            data[f"{name}_mean"] = np.nanmean(np.where(valid, cells(name), np.nan), axis=-1)
+    for name in ("severity_before", "severity_after", "peak_speed"):
+        values = np.where(valid, cells(name), np.nan)
+        with np.errstate(invalid="ignore"):
+            q = np.nanquantile(values, QUANTILES, axis=-1) if valid.any() else \
+                np.full((len(QUANTILES), *shape), np.nan)  # fmt: skip
+        data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
+    variables = {
+        dim: Variable((dim,), np.asarray(values), _key_units(key), f"grid axis {key}")
+        for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
+    }
+    for var in SWEEP:
+        dims = tuple(d for axis in var.dims for d in (grid.dims if axis == GRID else (axis,)))
+        variables[var.name] = Variable(dims, data[var.name], var.units, var.long_name)
+    return variables
+
+
+def _key_units(key: str) -> str:
+    from .schema import PARAMETER_UNITS  # noqa: PLC0415
+
+    parts = key.split(".")
+    if parts[0] == "parameters" and parts[1] in PARAMETER_UNITS and parts[-1] in (
+            parts[1], "mean", "std"):  # fmt: skip
+        return PARAMETER_UNITS[parts[1]]
+    return {"simulation.dt": "s", "simulation.t_end": "s", "simulation.output_dt": "s",
+            "simulation.refine_speed": "rad/s"}.get(key, "1")  # fmt: skip
+
+
+def write(result: Result) -> Path:
+    """Write the analysis of the complete sweep ``result`` into ``MAP.sweep.h5`` beside it."""
+    if result.path is None:
+        raise StoreError("only a result file can have an analysis file")
+    if not result.complete:
+        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
+    grid = result.config.study
+    variables = analyse(result)
+    attrs = {
+        "title": "drillmc sweep: stick-slip statistics per cell of a grid of settings",
+        "grid_keys": ", ".join(grid.keys) if isinstance(grid, Grid) else "",
+        "samples_per_cell": result.config.samples_per_cell,
+        "interval": "95 % Wilson score",
+        "common_random_numbers": "every cell drawn from the same seed",
+    }
+    return write_sidecar(analysis_path(result.path), KIND, result.path, result.identity,
+                         variables, attrs)  # fmt: skip
+
+
+def load(path: str | Path) -> tuple[Sidecar, Config]:
+    """The analysis of the sweep ``MAP.h5`` and the sweep's configuration, the analysis refused
+    if its source changed since.
+
+    Raises
+    ------
+    StoreError
+        No analysis (``drillmc sweep ... --resume`` writes it again), damaged, or stale.
+    """
+    path = Path(path)
+    target = analysis_path(path)
+    if not target.exists():
+        raise StoreError(f"{str(target)!r} does not exist; run `drillmc sweep` with --resume "
+                         "to write it")  # fmt: skip
+    sidecar = read_sidecar(target, KIND)
+    with open_result(path) as result:
+        check_source(sidecar, result.identity)
+        return sidecar, result.config
+
+
+def stability_margin(p: Mapping[str, np.ndarray | float], layer: int) -> np.ndarray:
+    """``gamma_b (T_sb - T_cb) exp(-gamma_b Omega) - (c + c_b)`` [N m s/rad] of rock layer
+    ``layer`` (1 or 2): steady sliding at ``Omega`` is linearly unstable where it is ``> 0``."""
+    T_sb, T_cb = (np.asarray(p[n], float) for n in LAYER_PARAMETERS[layer])
+    gamma_b, Omega = np.asarray(p["gamma_b"], float), np.asarray(p["Omega"], float)
+    return gamma_b * (T_sb - T_cb) * np.exp(-gamma_b * Omega) - (p["c"] + p["c_b"])
+
+
+def critical_speed(p: Mapping[str, float], layer: int) -> float:
+    """``Omega*`` [rad/s]: below it steady sliding in ``layer`` is unstable (NaN: never)."""
+    T_sb, T_cb = (p[n] for n in LAYER_PARAMETERS[layer])
+    ratio = p["gamma_b"] * (T_sb - T_cb) / (p["c"] + p["c_b"])
+    return float(np.log(ratio) / p["gamma_b"]) if ratio > 0 and p["gamma_b"] > 0 else np.nan
+
+
+def stability_parameter(key: str) -> str | None:
+    """The stability parameter a grid key sets (``parameters.T_sb1.mean`` -> ``T_sb1``)."""
+    parts = key.split(".")
+    if parts[0] != "parameters" or parts[1] not in STABILITY_PARAMETERS:
+        return None
+    return parts[1] if len(parts) == 2 or parts[2:] == ["mean"] else None
+
+
+def centres(config: Config) -> dict[str, float]:
+    """Each stability parameter's centre (a random one's mean) in the first cell of a sweep."""
+    cell = config.cells[0]
+    return {name: float(cell.parameters[name].centre()) for name in STABILITY_PARAMETERS}
