@@ -21,7 +21,7 @@ import pytest
 import drillmc
 from drillmc import post
 from drillmc.cli import main
-from drillmc.sidecar import read_sidecar
+from drillmc.sidecar import read_sidecar, sidecar_path
 from drillmc.store import partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
@@ -494,18 +494,20 @@ def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
     out = tmp_path / "paper"
     args = [*DRILLMC, "reproduce", "-o", str(out), "--samples", "300", "--quiet"]
     subprocess.run(args, check=True, capture_output=True)
-    for delay in (0.8, 1.6, 2.4, 3.2):
+    for delay in (0.8, 1.6, 2.4, 3.2, 4.5, 6.0):
         proc = subprocess.Popen([*args, "--force"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)  # fmt: skip
         time.sleep(delay)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        for shape in ("step", "linear"):
-            result = out / f"{shape}.h5"
-            assert main(["verify", str(result), "--quiet"]) == 0, (delay, shape)
-            side = post.analysis_path(result)
+        for name, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
+                           ("sobol", "sensitivity")):  # fmt: skip
+            result = out / f"{name}.h5"
+            assert main(["verify", str(result), "--quiet"]) == 0, (delay, name)
+            side = sidecar_path(result, kind)
             if side.exists():
-                read_sidecar(side, "post")  # whole (it may be of the result before)
+                read_sidecar(side, kind)  # whole (it may be of the result before)
     subprocess.run([*args, "--force"], check=True, capture_output=True)
-    for shape in ("step", "linear"):
-        assert main(["verify", str(post.analysis_path(out / f"{shape}.h5")), "--quiet"]) == 0
+    for name, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
+                       ("sobol", "sensitivity")):  # fmt: skip
+        assert main(["verify", str(sidecar_path(out / f"{name}.h5", kind)), "--quiet"]) == 0

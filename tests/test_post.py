@@ -203,11 +203,24 @@ def test_reproduce_end_to_end(tmp_path, capsys):
             assert f.attrs["complete"] == 1 and f.attrs["n_samples"] == 500
         assert (out / f"{shape}.post.h5").exists()
     figures = list(out.glob("*.png"))
-    assert len(figures) == 3 * len(plots.FIGURES)  # step, linear, compare
+    assert len(figures) == 3 * len(plots.FIGURES) + 2  # step, linear, compare; map, indices
     for figure in figures:
         assert f"({figure.name})" in report
+    # beyond the paper: the stability map and the Sobol indices, stated in the report
+    assert "## Beyond the paper" in report and "Omega* = 5.00 rad/s" in report
+    with h5py.File(out / "map.sweep.h5", "r") as f:
+        assert f["stick_slip_before_fraction"].shape == (13, 5)
+    with h5py.File(out / "sobol.sensitivity.h5", "r") as f:
+        assert f["ST"].shape[1] == 6
     # existing runs are kept unless --force
     assert main(["reproduce", "-o", str(out), "--samples", "5", "--quiet"]) == 2
+
+
+def test_reproduce_paper_only(tmp_path):
+    out = tmp_path / "paper"
+    assert main(["reproduce", "-o", str(out), "--samples", "64", "--quiet", "--paper-only"]) == 0
+    assert not (out / "map.h5").exists() and not (out / "sobol.h5").exists()
+    assert "Beyond the paper" not in (out / "report.md").read_text()
 
 
 def test_paper_findings_with_2000_samples():

@@ -170,9 +170,11 @@ def _parser() -> argparse.ArgumentParser:
 
     reproduce = commands.add_parser(
         "reproduce",
-        help="reproduce the paper: both transitions, post-processing, figures and a report",
+        help="reproduce the paper (both transitions, figures, report) and go beyond it",
         description="Run both paper configurations into DIR/step.h5 and DIR/linear.h5, "
-        "post-process them, draw every figure into DIR and write DIR/report.md.",
+        "post-process them, draw every figure into DIR and write DIR/report.md; then a "
+        "stability map over Omega x T_sb1.mean (DIR/map.h5) and the Sobol indices of the six "
+        "random parameters (DIR/sobol.h5), with figures and a section of the report.",
     )
     reproduce.add_argument(
         "-o", "--output", type=Path, default=Path("paper"), help="directory (default: paper)"
@@ -183,6 +185,11 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
     reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
+    reproduce.add_argument(
+        "--paper-only",
+        action="store_true",
+        help="only the paper's study: skip the stability map and the Sobol indices",
+    )
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     reproduce.set_defaults(func=_reproduce)
     return parser
@@ -329,7 +336,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.samples is not None and args.samples < 1:
         raise ConfigError("--samples", f"{args.samples} is not a positive whole number")
     if not args.force:
-        for shape in report.SHAPES:
+        for shape in report.SHAPES + (() if args.paper_only else report.STUDIES):
             existing = args.output / f"{shape}.h5"
             if existing.exists():
                 raise ConfigError(
@@ -343,6 +350,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         force=args.force,
         progress=False if args.quiet else None,
         fmt=args.format,
+        paper_only=args.paper_only,
     )
     if not args.quiet:
         print(report.table(rows))

@@ -262,7 +262,8 @@ def sobol_indices(sidecar) -> Figure:
             ax.bar(x + (k - (len(shown) - 1) / 2) * width, value, width, yerr=err,
                    color=colour, capsize=2, label=name)  # fmt: skip
         ax.set_xticks(x, parameters)
-        top = np.nanmax([data[f"{index}_high"][summaries.index(n)] for n in shown] + [1.0])
+        highs = [np.nanmax(data[f"{index}_high"][summaries.index(n)]) for n in shown]
+        top = np.nanmax([1.0, *highs])
         ax.set(ylabel=f"{'first-order' if index == 'S1' else 'total'} Sobol index {index}",
                ylim=(0, max(1.05, 1.05 * top)))  # fmt: skip
     axes[1].legend(fontsize=7)

@@ -1,8 +1,13 @@
-"""The paper's study from scratch: both transitions run, post-processed, drawn and reported.
+"""The paper's study from scratch: both transitions run, post-processed, drawn and reported,
+and the two studies the paper could not afford.
 
 :func:`reproduce` is what ``drillmc reproduce`` (the main job) does: ``DIR/step.h5`` and
 ``DIR/linear.h5`` with their analyses (``DIR/step.post.h5``, ...), every figure, and
-``DIR/report.md`` with the table that :func:`table` prints.
+``DIR/report.md`` with the table that :func:`table` prints; then (unless ``paper_only``) a
+stability map of the step transition over ``Omega x T_sb1.mean`` (``DIR/map.h5``,
+``DIR/map.sweep.h5``) and the Sobol indices of its six random parameters (``DIR/sobol.h5``,
+``DIR/sobol.sensitivity.h5``), with their figures and a section of the report that states what
+they show (:func:`beyond`).
 """
 
 from __future__ import annotations
@@ -14,11 +19,20 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ensemble, plots, post
+from . import design, ensemble, plots, post, sensitivity, sweep
 from .config import Config, load_config
 from .errors import StoreError
 
 SHAPES = ("step", "linear")
+#: The studies beyond the paper: their files in DIR.
+STUDIES = ("map", "sobol")
+#: The stability map's grid (step transition) and samples per cell.
+MAP_GRID = ("parameters.Omega=2:26:13", "parameters.T_sb1.mean=5.0:7.0:5")
+MAP_SAMPLES = 64
+#: The sensitivity study's rows per Saltelli matrix (n (d + 2) = 2048 runs for d = 6).
+SOBOL_SAMPLES = 256
+#: Summaries the report ranks the parameters of.
+RANKED = ("stick_slip_after", "severity_after", "peak_speed", "int_w2")
 #: The start-up stick ends by about 4.1 s: the envelope's minimum is taken after this [s].
 AFTER_STARTUP = 5.0
 
@@ -75,8 +89,10 @@ def reproduce(
     force: bool = False,
     progress: bool | None = None,
     fmt: str = "png",
+    paper_only: bool = False,
 ) -> list[ShapeReport]:
-    """Run, post-process and draw both paper transitions into ``out_dir``; write the report."""
+    """Run, post-process and draw both paper transitions into ``out_dir``, then (unless
+    ``paper_only``) the stability map and the Sobol indices; write the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -90,10 +106,20 @@ def reproduce(
     paths = [out / f"{shape}.h5" for shape in SHAPES]
     figures = plots.plot_files(paths, out, fmt=fmt)
     figures += plots.plot_files(paths, out, fmt=fmt, compare=True)
+    text = markdown(rows, [f.name for f in figures])
+    if not paper_only:
+        base = paper_config("step", seed=seed)
+        grid = design.grid([design.parse_grid(item) for item in MAP_GRID])
+        options = {"force": force, "progress": progress}
+        sweep.run(base.replace(n_samples=MAP_SAMPLES), grid, out / "map.h5", **options)
+        sensitivity.run(base.replace(n_samples=SOBOL_SAMPLES), out / "sobol.h5", **options)
+        studies = [out / f"{name}.h5" for name in STUDIES]
+        extra = plots.plot_files(studies, out, fmt=fmt)
+        text += beyond(out / "map.h5", out / "sobol.h5", [f.name for f in extra])
     report = out / "report.md"
     partial = report.with_name(report.name + ".partial")
     try:
-        partial.write_text(markdown(rows, [f.name for f in figures]))
+        partial.write_text(text)
         os.replace(partial, report)  # whole, or the earlier one
     except OSError as exc:
         partial.unlink(missing_ok=True)
@@ -159,3 +185,97 @@ def markdown(rows: list[ShapeReport], figures: list[str]) -> str:
     for name in figures:
         parts += [f"![{name}]({name})", ""]
     return "\n".join(parts)
+
+
+def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
+    """The report's section on the stability map and the Sobol indices: what they show, in
+    numbers read from their analyses."""
+    sidecar, config = sweep.load(map_path)
+    data = sidecar.data
+    omega, means = data["Omega"], data["T_sb1_mean"]
+    centres = sweep.centres(config)
+    critical = sweep.critical_speed({**centres, "T_sb1": 6.0}, 1)
+    lines = [
+        "",
+        "## Beyond the paper",
+        "",
+        f"### Stability map (step transition, {config.samples_per_cell} samples a cell, common "
+        "random numbers)",
+        "",
+        "Where P(stick-slip before t1) falls through 1/2 as the top-drive speed rises, for each "
+        "mean static friction of the upper layer (linear interpolation between cells):",
+        "",
+        "| T_sb1 mean [N m] | Omega at P = 1/2 [rad/s] | linear stability boundary Omega* "
+        "[rad/s] |",
+        "|---|---|---|",
+    ]
+    for j, mean in enumerate(means):
+        p = data["stick_slip_before_fraction"][:, j]
+        star = sweep.critical_speed({**centres, "T_sb1": float(mean)}, 1)
+        edge = _crossing(omega, p, 0.5)
+        lines.append(f"| {mean:.2f} | {'not in the map' if edge is None else f'{edge:.1f}'} | "
+                     f"{star:.2f} |")  # fmt: skip
+    j = int(np.argmin(abs(means - 6.0)))
+    p = data["stick_slip_before_fraction"][:, j]
+    sure = omega[(p >= 0.95) & (omega > critical)]
+    edges = [_crossing(omega, data["stick_slip_before_fraction"][:, k], 0.5)
+             for k in range(len(means))]  # fmt: skip
+    rising = all(isinstance(e, float) for e in edges) and bool(np.all(np.diff(edges) > 0))
+    at_paper = np.flatnonzero(np.isclose(omega, 20.0))
+    lines += [
+        "",
+        f"Steady sliding at the paper's means is linearly unstable only below Omega* = "
+        f"{critical:.2f} rad/s (gamma_b (T_sb - T_cb) exp(-gamma_b Omega) > c + c_b)"
+        + (f", yet stick-slip before t1 is near-certain (P >= 0.95) up to Omega = "
+           f"{sure.max():g} rad/s: above Omega* stable sliding and a stick-slip cycle "
+           "coexist, and the start-up from rest decides which the bit settles on."
+           if sure.size else ".")
+        + (" A larger static friction moves the edge of the stick-slip band to higher speeds."
+           if rising else "")
+        + (f" At the paper's Omega = 20 rad/s and T_sb1 mean = {means[j]:g} N m, P = "
+           f"{p[at_paper[0]]:.2f} [{data['stick_slip_before_fraction_low'][at_paper[0], j]:.2f}"
+           f", {data['stick_slip_before_fraction_high'][at_paper[0], j]:.2f}]."
+           if at_paper.size else ""),
+        "",
+    ]  # fmt: skip
+    indices = sensitivity.load(sobol_path)
+    d = indices.data
+    summaries = [str(x) for x in d["summary"]]
+    names = [str(x) for x in d["parameter"]]
+    lines += [
+        f"### Sobol indices (step transition, n = {indices.attrs['base_samples']}, "
+        f"{indices.attrs['base_samples'] * (len(names) + 2)} runs)",
+        "",
+        "| summary | largest total index ST [95 % interval] | negligible (ST interval < 0.05) |",
+        "|---|---|---|",
+    ]
+    for name in RANKED:
+        i = summaries.index(name)
+        st = d["ST"][i]
+        if not np.isfinite(st).any():
+            continue
+        k = int(np.nanargmax(st))
+        small = [names[j] for j in range(len(names)) if d["ST_high"][i, j] < 0.05]
+        lines.append(f"| {name} | {names[k]}: {st[k]:.2f} [{d['ST_low'][i, k]:.2f}, "
+                     f"{d['ST_high'][i, k]:.2f}] | {', '.join(small) or 'none'} |")  # fmt: skip
+    ranked = [summaries.index(n) for n in RANKED]
+    never = [names[j] for j in range(len(names)) if np.all(d["ST_high"][ranked, j] < 0.05)]
+    lines += [
+        "",
+        (f"{', '.join(never)} matter to none of these summaries (every ST interval below "
+         "0.05). " if never else "")
+        + "ST above 1 is the estimator's sampling error at this n; --samples in "
+        "`drillmc sensitivity` narrows the intervals as 1/sqrt(n).",
+        "",
+    ]  # fmt: skip
+    for name in figures:
+        lines += [f"![{name}]({name})", ""]
+    return "\n".join(lines)
+
+
+def _crossing(x: np.ndarray, p: np.ndarray, level: float) -> float | None:
+    """The first ``x`` where ``p`` falls through ``level`` (linear between points)."""
+    for k in range(len(x) - 1):
+        if p[k] >= level > p[k + 1]:
+            return float(x[k] + (x[k + 1] - x[k]) * (p[k] - level) / (p[k] - p[k + 1]))
+    return None
