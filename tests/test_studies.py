@@ -347,3 +347,31 @@ def test_the_indices_figure(indexed, tmp_path):
 def test_verify_rebuilds_a_study_s_rows_from_its_seed(indexed, swept, capsys):
     assert main(["verify", str(indexed), "--quiet"]) == 0
     assert main(["verify", str(swept), "--quiet"]) == 0
+
+
+def test_resume_refuses_another_grid_and_force_is_needed_to_replace(swept, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "map.h5"
+    shutil.copy(swept, out)
+    args = ["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
+            "--grid", "parameters.T_sb1.mean=5.4,6.0,6.7", "--samples", "24", *SHORT]  # fmt: skip
+    assert main([*args, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "study.values" in err and "different run" in err
+    assert main(args) == 2
+    assert "--force" in capsys.readouterr().err
+
+
+def test_a_sweep_on_a_cluster_equals_the_local_one(tmp_path):
+    pytest.importorskip("distributed")
+    args = ["--grid", "simulation.dt=0.005,0.0025", "--grid", "parameters.Omega=10,20",
+            "--samples", "12", *SHORT, "--set", "output.chunk_samples=8"]  # fmt: skip
+    local, remote = tmp_path / "local.h5", tmp_path / "remote.h5"
+    assert main(["sweep", str(PAPER), "-o", str(local), *args]) == 0
+    assert main(["sweep", str(PAPER), "-o", str(remote), *args, "--scheduler", "local:1"]) == 0
+    with drillmc.open_result(local) as a, drillmc.open_result(remote) as b:
+        for name in drillmc.SUMMARY_NAMES:
+            assert np.array_equal(a.summary[name], b.summary[name], equal_nan=True), name
+    with h5py.File(sweep.analysis_path(local)) as x, h5py.File(sweep.analysis_path(remote)) as y:
+        assert x.attrs["content_crc32"] == y.attrs["content_crc32"]
