@@ -387,7 +387,9 @@ def simulate_lanes(P, run, state, k0, k1, w_out, T_out, out):
 
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0  # the window before's last output time
     t_fresh = -math.inf  # the profile rows in ``work`` hold for steps ending by this time
-    t2_first = par[T2].min()  # no output before it is in any lane's [t2, t_end]
+    t2_first = math.inf  # no output before it is in any lane's [t2, t_end]
+    for j in range(nl):
+        t2_first = min(t2_first, par[T2, j])
     for kk in range(k0, k1):
         t_k = kk * output_dt
         if kk > 0:
@@ -413,7 +415,9 @@ def simulate_lanes(P, run, state, k0, k1, w_out, T_out, out):
                 for r in range(row + 1):
                     w_out[j, first + r] = tile_w[r, j]
                     T_out[j, first + r] = tile_T[r, j]
-    state[:, :nl] = st
+    for r in range(st.shape[0]):  # loops: a slice assignment compiles numba's shape messages
+        for j in range(nl):
+            state[r, j] = st[r, j]
     if k1 == run.n_times:
         finish(run, par, st, w_out[:, : k1 - k0], T_out[:, : k1 - k0], out)
 
@@ -728,9 +732,11 @@ def finish(run, par, st, w_out, T_out, out):
         if st[FAILED, j] != 0.0 or not max(st[MAX_ABS_SPEED, j], st[MAX_TORQUE, j]) <= run.limit:
             # The state left the finite range, or an output the stored dtype's (or the
             # switching stalled): never stored as data.
-            w_out[j, :] = math.nan
-            T_out[j, :] = math.nan
-            out[j, :] = math.nan
+            for k in range(w_out.shape[1]):
+                w_out[j, k] = math.nan
+                T_out[j, k] = math.nan
+            for c in range(out.shape[1]):
+                out[j, c] = math.nan
             out[j, S_NONFINITE] = 1.0
             continue
         t2 = par[T2, j]

@@ -73,7 +73,7 @@ def exp(x: float, serial: bool = False) -> float:
     ``serial``: the polynomial by Estrin's scheme, a dependency chain of 5 multiply-adds instead
     of 13, for code that computes one value at a time and waits for it (the exact path's
     refined steps), to 2 ulp; by default Horner's, fewer instructions, for the vectorised
-    lanes. A constant ``serial`` is folded away where the function is inlined.
+    lanes. A constant ``serial`` is folded away (numba compiles a specialisation for it).
     """
     if not (serial and -708.0 <= x <= 709.0):  # serial: a rare branch, off the dependency chain
         x = min(max(x, -708.0), 709.0)
