@@ -22,6 +22,9 @@ import numpy as np
 from benchmarks import suite
 
 SHAPES = ("step", "linear")
+#: The naive port's step [s]: what such a port is written with (its error does not fall with dt
+#: where a sample re-sticks, so a finer step buys it little).
+NAIVE_DT = 0.005
 FULL = {
     "samples": 10_000, "reference": 20, "naive": 100, "naive_fine": 10, "memory": 100_000,
     "scaling": (1_000, 10_000, 100_000), "t_ends": (50.0, 100.0, 200.0), "scale_n": 1_000,
@@ -129,11 +132,11 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
         s, w = min(r[0] for r in runs), runs[0][1]
         key[f"ivp6_{shape}"] = add("solve_ivp (RK45) with the same events, rtol 1e-6", 1, s,
                                    len(shared), suite.max_error(w, ref_w))  # fmt: skip
-        s, w = suite.naive_run(config, P[: size["naive"]], config.dt)
+        s, w = suite.naive_run(config, P[: size["naive"]], NAIVE_DT)
         err = suite.max_error(w[: len(shared)], ref_w)
         add("naive NumPy port (Karnopp law per stage), dt 5 ms", 1, s, size["naive"], err,
             "kernels/naive.py")  # fmt: skip
-        s, w = suite.naive_run(config, shared[: size["naive_fine"]], config.dt / 10)
+        s, w = suite.naive_run(config, shared[: size["naive_fine"]], NAIVE_DT / 10)
         err = suite.max_error(w, ref_w[: size["naive_fine"]])
         add("naive NumPy port, dt 0.5 ms", 1, s, size["naive_fine"], err,
             "falls with dt only where no sample re-sticks")  # fmt: skip
@@ -259,8 +262,9 @@ def goals(key: dict[str, float], mem: dict, size: dict) -> list[tuple[str, str, 
 def markdown(result: dict) -> str:
     lines = [
         f"drillmc benchmarks, {result['machine']['date']}, {result['machine']['cpu']}, "
-        f"{result['machine']['cores']} cores; paper configuration (T = 100 s, dt = 5 ms, output "
-        f"every 10 ms, float32), {result['size']['samples']} samples per shape.",
+        f"{result['machine']['cores']} cores; paper configuration (T = 100 s, dt = "
+        f"{suite.drillmc.load_config(None).dt * 1e3:g} ms, refined 16 times near zero speed, "
+        f"output every 10 ms, float32), {result['size']['samples']} samples per shape.",
         "",
         "| contender | shape | threads | samples/s | ns per sample-step | x drillmc kernel "
         "| max err [rad/s] | note |",

@@ -64,7 +64,7 @@ CASES = {
         "", ["--set", "simulation.output_dt=0.012"], "simulation.output_dt",
     ),
     "t_end not a multiple": ("", ["--set", "simulation.t_end=100.005"], "simulation.t_end"),
-    "dt too large": ("", ["--set", "simulation.dt=0.05", "--set", "simulation.output_dt=0.1"],
+    "dt too large": ("", ["--set", "simulation.dt=0.2", "--set", "simulation.output_dt=0.2"],
                      "simulation.dt"),
     "T_cb above T_sb possible": (
         "", ["--set", "parameters.T_cb2.support=[4.0, 6.5]"], "parameters.T_cb2",
@@ -103,11 +103,11 @@ def test_bad_configuration(case, tmp_path, capsys):
 
 def test_dt_too_large_names_the_largest_allowed(tmp_path, capsys):
     code, err, _ = _run(
-        tmp_path, "", ["--set", "simulation.dt=0.05", "--set", "simulation.output_dt=0.1"], capsys
+        tmp_path, "", ["--set", "simulation.dt=0.2", "--set", "simulation.output_dt=0.2"], capsys
     )
     # growth rate over Table 1's supports: (0.9*(9.6 - 4.0) - 1e-4 - 0.03)/0.0318 = 157.5 1/s;
-    # with the step cut in 4 near zero speed, dt <= 4/157.5 = 0.0254 s
-    assert code == 2 and "157.5" in err and "0.02539" in err
+    # with the step cut in 16 near zero speed, dt <= 16/157.5 = 0.1016 s
+    assert code == 2 and "157.5" in err and "0.1016" in err
 
 
 def test_growth_rate_matches_model_md():

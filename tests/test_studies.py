@@ -164,7 +164,7 @@ def test_a_sweep_of_the_integration_step_runs_each_cell_under_its_own(tmp_path):
     grid = design.grid([design.parse_grid("simulation.dt=0.005,0.0025")])
     result = drillmc.run(with_study(base, grid))
     fine = drillmc.run(base.replace(dt=0.0025, trajectories=False))
-    coarse = drillmc.run(base.replace(trajectories=False))
+    coarse = drillmc.run(base.replace(dt=0.005, trajectories=False))
     for name in drillmc.SUMMARY_NAMES:
         assert np.array_equal(result.summary[name][20:], fine.summary[name], equal_nan=True)
         assert np.array_equal(result.summary[name][:20], coarse.summary[name], equal_nan=True)

@@ -53,8 +53,6 @@ def _parser() -> argparse.ArgumentParser:
         description="Run the ensemble a TOML configuration describes and write it to an HDF5 "
         "file, chunk by chunk. Every setting defaults to the paper's value.",
     )
-    run.add_argument("config", type=Path, help="TOML configuration (e.g. configs/paper_step.toml)")
-    run.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     _ensemble_options(run, samples="number of Monte Carlo samples")
     run.add_argument(
         "--parameters",
@@ -78,8 +76,6 @@ def _parser() -> argparse.ArgumentParser:
         "KEY_2=V_j --samples N` sample for sample) as one summary-only ensemble into MAP.h5, "
         "then write its per-cell statistics into MAP.sweep.h5 beside it.",
     )
-    sweep.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
-    sweep.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     sweep.add_argument(
         "--grid",
         dest="grids",
@@ -106,8 +102,6 @@ def _parser() -> argparse.ArgumentParser:
         "sobol_indices), with 95 %% bootstrap intervals: the N (d + 2) runs are one "
         "summary-only ensemble into S.h5, the indices go into S.sensitivity.h5 beside it.",
     )
-    sensitivity.add_argument("config", type=Path, help="TOML configuration")
-    sensitivity.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2; "
                       "default 256)")  # fmt: skip
     sensitivity.set_defaults(func=_sensitivity)
@@ -196,7 +190,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _ensemble_options(parser: argparse.ArgumentParser, *, samples: str) -> None:
-    """The options every command that runs an ensemble shares, meaning the same in each."""
+    """The arguments every command that runs an ensemble shares, meaning the same in each."""
+    parser.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     parser.add_argument("--samples", type=int, metavar="N", help=samples)
     parser.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
     parser.add_argument(

@@ -63,11 +63,11 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "transition": {"shape": "step", "step_at": "midpoint"},
     "simulation": {
         "t_end": 100.0,
-        "dt": 0.005,
+        "dt": 0.01,
         "output_dt": 0.01,
         "n_samples": 10000,
         "seed": 20171203,
-        "refine": 4,
+        "refine": 16,
         "refine_speed": 4.0,
         "sampler": "random",
     },

@@ -12,6 +12,7 @@ threads, or Dask) computes the blocks the store lacks and the one drive loop sto
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from .config import Config
@@ -84,6 +85,22 @@ def run(
 
     with cluster.connect(scheduler) as connection:  # before any file is made
         return _run(config, path, force, resume, progress, connection)
+
+
+def run_and_analyse(
+    config: Config, path: str | Path, write: Callable[[Result], Path], **options: object
+) -> Path:
+    """Run ``config`` into the file ``path`` (``options`` as :func:`run`'s), then write its
+    analysis with ``write`` (a study's: :func:`drillmc.sweep.write`, ...); a complete run is
+    not run again, its analysis is written again.
+
+    Returns
+    -------
+    Path
+        The analysis file.
+    """
+    with run(config, path, **options) as result:
+        return write(result)
 
 
 def _run(config, path, force, resume, progress, connection) -> Result:

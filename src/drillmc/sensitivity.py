@@ -25,8 +25,8 @@ from .config import Config, with_study
 from .design import Saltelli
 from .errors import StoreError
 from .schema import SENSITIVITY, SUMMARY_NAMES
-from .sidecar import Sidecar, Variable, check_source, read_sidecar, sidecar_path, write_sidecar
-from .store import Result, open_result
+from .sidecar import Sidecar, Variable, read_analysis, sidecar_path, write_analysis
+from .store import Result
 
 KIND = "sensitivity"
 #: The summaries indices are computed of: every per-sample summary but the non-finite flag.
@@ -112,16 +112,7 @@ def analysis_path(result: str | Path) -> Path:
     return sidecar_path(result, KIND)
 
 
-def run(
-    config: Config,
-    path: str | Path,
-    *,
-    force: bool = False,
-    resume: bool = False,
-    progress: bool | None = None,
-    threads: int | None = None,
-    scheduler: str | None = None,
-) -> Path:
+def run(config: Config, path: str | Path, **options: object) -> Path:
     """The Sobol indices of ``config``'s random parameters: ``config.n_samples`` is ``n`` (a
     power of 2), the ``n (d + 2)`` rows run into ``path``, the indices written beside it.
 
@@ -130,13 +121,9 @@ def run(
     Path
         The analysis file, ``S.sensitivity.h5``.
     """
-    from . import ensemble  # noqa: PLC0415
+    from . import ensemble  # noqa: PLC0415  (the kernel only when a study is run)
 
-    study = with_study(config, design(config))
-    result = ensemble.run(study, path, force=force, resume=resume, progress=progress,
-                          threads=threads, scheduler=scheduler)  # fmt: skip
-    with result:
-        return write(result)
+    return ensemble.run_and_analyse(with_study(config, design(config)), path, write, **options)
 
 
 def design(config: Config) -> Saltelli:
@@ -175,10 +162,6 @@ def analyse(result: Result) -> dict[str, Variable]:
 
 def write(result: Result) -> Path:
     """Write the indices of the complete study ``result`` into ``S.sensitivity.h5``."""
-    if result.path is None:
-        raise StoreError("only a result file can have an analysis file")
-    if not result.complete:
-        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
     study = result.config.study
     attrs = {
         "title": "drillmc sensitivity: Sobol indices of the summaries",
@@ -186,22 +169,13 @@ def write(result: Result) -> Path:
         "base_samples": study.base_samples if isinstance(study, Saltelli) else 0,
         "interval": f"{100 * CONFIDENCE:g} % bootstrap percentile ({N_RESAMPLES} resamples)",
     }
-    return write_sidecar(analysis_path(result.path), KIND, result.path, result.identity,
-                         analyse(result), attrs)  # fmt: skip
+    return write_analysis(result, KIND, analyse(result), attrs)
 
 
 def load(path: str | Path) -> Sidecar:
-    """The indices of the study ``S.h5``, refused if its source changed since."""
-    path = Path(path)
-    target = analysis_path(path)
-    if not target.exists():
-        raise StoreError(f"{str(target)!r} does not exist; run `drillmc sensitivity` with "
-                         "--resume to write it")  # fmt: skip
-    sidecar = read_sidecar(target, KIND)
-    with open_result(path) as result:
-        check_source(sidecar, result.identity)
-    return sidecar
-
+    """The indices of the study ``S.h5``, refused if its source changed since
+    (:func:`drillmc.sidecar.read_analysis`)."""
+    return read_analysis(path, KIND, "sensitivity")[0]
 
 def table(sidecar: Sidecar, summaries: tuple[str, ...] = TABLE_SUMMARIES) -> str:
     """Total indices ``ST`` (and their intervals) of a few summaries, as a plain-text table."""

@@ -289,6 +289,46 @@ def check_source(sidecar: Sidecar, digest: str | None) -> None:
         )
 
 
+def write_analysis(
+    result: Any, kind: str, variables: Mapping[str, Variable], attrs: Mapping[str, Any]
+) -> Path:
+    """Write the ``kind`` analysis of the complete result file ``result`` (a
+    :class:`drillmc.store.Result`) beside it, ``OUT.<kind>.h5``, by :func:`write_sidecar`.
+
+    Raises
+    ------
+    StoreError
+        ``result`` is in memory or incomplete, or the analysis cannot be written.
+    """
+    if result.path is None:
+        raise StoreError("only a result file can have an analysis file")
+    if not result.complete:
+        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
+    return write_sidecar(sidecar_path(result.path, kind), kind, result.path, result.identity,
+                         variables, attrs)  # fmt: skip
+
+
+def read_analysis(result: str | Path, kind: str, command: str) -> tuple[Sidecar, Any]:
+    """The ``kind`` analysis beside the result file ``result`` and the result's configuration,
+    the analysis refused if its source changed since.
+
+    Raises
+    ------
+    StoreError
+        No analysis (``drillmc COMMAND ... --resume`` writes it again), damaged, or stale.
+    """
+    from .store import open_result  # noqa: PLC0415  (the store reads no analysis)
+
+    target = sidecar_path(result, kind)
+    if not target.exists():
+        raise StoreError(f"{str(target)!r} does not exist; run `drillmc {command}` with --resume "
+                         "to write it")  # fmt: skip
+    sidecar = read_sidecar(target, kind)
+    with open_result(result) as source:
+        check_source(sidecar, source.identity)
+        return sidecar, source.config
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode()

@@ -28,8 +28,8 @@ from .design import Grid
 from .errors import StoreError
 from .post import wilson_interval
 from .schema import GRID, SWEEP
-from .sidecar import Sidecar, Variable, check_source, read_sidecar, sidecar_path, write_sidecar
-from .store import Result, open_result
+from .sidecar import Sidecar, Variable, read_analysis, sidecar_path, write_analysis
+from .store import Result
 
 KIND = "sweep"
 #: Quantile levels of the per-cell distributions.
@@ -44,35 +44,21 @@ def analysis_path(result: str | Path) -> Path:
     return sidecar_path(result, KIND)
 
 
-def run(
-    config: Config,
-    grid: Grid,
-    path: str | Path,
-    *,
-    force: bool = False,
-    resume: bool = False,
-    progress: bool | None = None,
-    threads: int | None = None,
-    scheduler: str | None = None,
-) -> Path:
+def run(config: Config, grid: Grid, path: str | Path, **options: object) -> Path:
     """Run the grid ``grid`` over ``config`` (``n_samples`` per cell) into ``path`` and write
     its analysis beside it.
 
-    The options are :func:`drillmc.run`'s; ``resume`` on a complete map only writes the
-    analysis again if it is missing or stale.
+    ``options`` are :func:`drillmc.run`'s (``force``, ``resume``, ``progress``, ``threads``,
+    ``scheduler``); ``resume`` on a complete map writes its analysis again.
 
     Returns
     -------
     Path
         The analysis file, ``MAP.sweep.h5``.
     """
-    from . import ensemble  # noqa: PLC0415  (the kernel only when a map is run)
+    from . import ensemble  # noqa: PLC0415  (the kernel only when a study is run)
 
-    study = with_study(config, grid)
-    result = ensemble.run(study, path, force=force, resume=resume, progress=progress,
-                          threads=threads, scheduler=scheduler)  # fmt: skip
-    with result:
-        return write(result)
+    return ensemble.run_and_analyse(with_study(config, grid), path, write, **options)
 
 
 def analyse(result: Result) -> dict[str, Variable]:
@@ -135,10 +121,6 @@ def _key_units(key: str) -> str:
 
 def write(result: Result) -> Path:
     """Write the analysis of the complete sweep ``result`` into ``MAP.sweep.h5`` beside it."""
-    if result.path is None:
-        raise StoreError("only a result file can have an analysis file")
-    if not result.complete:
-        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
     grid = result.config.study
     variables = analyse(result)
     attrs = {
@@ -148,29 +130,13 @@ def write(result: Result) -> Path:
         "interval": "95 % Wilson score",
         "common_random_numbers": "every cell drawn from the same seed",
     }
-    return write_sidecar(analysis_path(result.path), KIND, result.path, result.identity,
-                         variables, attrs)  # fmt: skip
+    return write_analysis(result, KIND, variables, attrs)
 
 
 def load(path: str | Path) -> tuple[Sidecar, Config]:
     """The analysis of the sweep ``MAP.h5`` and the sweep's configuration, the analysis refused
-    if its source changed since.
-
-    Raises
-    ------
-    StoreError
-        No analysis (``drillmc sweep ... --resume`` writes it again), damaged, or stale.
-    """
-    path = Path(path)
-    target = analysis_path(path)
-    if not target.exists():
-        raise StoreError(f"{str(target)!r} does not exist; run `drillmc sweep` with --resume "
-                         "to write it")  # fmt: skip
-    sidecar = read_sidecar(target, KIND)
-    with open_result(path) as result:
-        check_source(sidecar, result.identity)
-        return sidecar, result.config
-
+    if its source changed since (:func:`drillmc.sidecar.read_analysis`)."""
+    return read_analysis(path, KIND, "sweep")
 
 def stability_margin(p: Mapping[str, np.ndarray | float], layer: int) -> np.ndarray:
     """``gamma_b (T_sb - T_cb) exp(-gamma_b Omega) - (c + c_b)`` [N m s/rad] of rock layer
