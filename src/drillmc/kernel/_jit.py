@@ -1,4 +1,4 @@
-"""The one set of numba options every kernel function is compiled with, as three decorators.
+"""The one set of numba options every kernel function is compiled with, as two decorators.
 
 ``error_model="numpy"``: a division by zero gives inf or nan (then flagged as non-finite by the
 kernel) instead of raising inside a parallel loop, and saves the checks. No ``fastmath``, not
@@ -9,18 +9,18 @@ so a warm start does not compile.
 """
 
 from numba import njit
+from numba.extending import register_jitable
 
 OPTIONS = {"cache": True, "error_model": "numpy"}
 """Shared by every kernel function (and by the speed-of-light kernel in ``benchmarks/``)."""
 
-kernel_function = njit(**OPTIONS)
-"""Decorator for the kernel's larger scalar functions (the exact path, the drivers)."""
-
-kernel_inline = njit(**OPTIONS)
-"""Decorator for the small functions of the fast path. They are left to LLVM's inliner, which
-inlines them once numba links a caller's module (the kernel's rate is the same as with numba's
-IR-level ``inline="always"``, and its results bit for bit): IR-level inlining retyped every
-inlined body at every call site and cost 6 of the 21 s of a cold start."""
+kernel_function = register_jitable(error_model="numpy")
+"""Decorator for every kernel function but the entry: compiled into its caller (a numba
+overload), so that only the entry is a dispatcher with a library of its own, and left to LLVM's
+inliner, which inlines the small ones into the lane loops and vectorises those. Numba's IR-level
+``inline="always"`` retyped every inlined body at every call site (6 of the 21 s a cold start
+took), and a dispatcher per function emitted machine code for each (0.8 s more); the kernel's
+rate and results are the same either way, bit for bit."""
 
 kernel_entry = njit(parallel=True, nogil=True, **OPTIONS)
 """Decorator for the block driver: threads over samples, the GIL released."""

@@ -40,7 +40,7 @@ from numba import prange
 
 from ..config import Config
 from ..schema import SUMMARY_NAMES
-from ._jit import kernel_entry, kernel_function, kernel_inline
+from ._jit import kernel_entry, kernel_function
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
 from .layout import (
     ACCEL1,
@@ -442,7 +442,7 @@ def lane_parameters(P, shape, step_at):
     return par
 
 
-@kernel_inline
+@kernel_function
 def constants(par, j):
     """Lane ``j``'s :class:`drillmc.kernel.rk4.Constants`."""
     return Constants(
@@ -455,7 +455,7 @@ def constants(par, j):
     )
 
 
-@kernel_inline
+@kernel_function
 def profile_on(ta, tb, shape, par, j):
     """Lane ``j``'s rock :class:`drillmc.kernel.profile.Profile` on ``[ta, tb]``, an interval
     with no breakpoint inside."""
@@ -465,7 +465,7 @@ def profile_on(ta, tb, shape, par, j):
     return Profile(T_cb=T_cb, dT_cb=dT_cb, T_sb=T_sb, dT_sb=dT_sb)
 
 
-@kernel_inline
+@kernel_function
 def step_profile(work, j):
     """Lane ``j``'s profile on the current step, as :func:`fast_profile` left it in ``work``."""
     return Profile(
@@ -769,7 +769,7 @@ def finish(run, par, st, w_out, T_out, out):
         out[j, S_MAX_TORQUE] = st[MAX_TORQUE, j]
 
 
-@kernel_inline
+@kernel_function
 def _severity(w_max, w_min, scale):
     """``(max w - min w) / (2 |Omega|)``; 0 for a window with no output time or ``Omega = 0``."""
     if w_max < w_min or scale <= 0.0:

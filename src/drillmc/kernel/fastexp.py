@@ -16,7 +16,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from ._jit import kernel_inline
+from ._jit import kernel_function
 
 LOG2E = 1.4426950408889634
 LN2_HI = 6.93147180369123816490e-01  # ln 2 split so that k * LN2_HI is exact
@@ -66,7 +66,7 @@ def fma(typingctx, a, b, c):
     return types.float64(types.float64, types.float64, types.float64), codegen
 
 
-@kernel_inline
+@kernel_function
 def exp(x: float, serial: bool = False) -> float:
     """``e**x`` to 1 ulp for ``x`` in [-708, 709] (clamped outside).
 

@@ -19,18 +19,18 @@ from __future__ import annotations
 
 import math
 
-from ._jit import kernel_function, kernel_inline
+from ._jit import kernel_function
 from .rk4 import rk4_step, slip_acceleration
 
 
-@kernel_inline
+@kernel_function
 def slip_torque(s: float, decay: float, T_cb: float, T_sb: float) -> float:
     """Torque on bit in slip [N m] (Eq. 3): ``T_b * s``, decaying from ``T_sb`` to ``T_cb``
     (``decay``: :func:`drillmc.kernel.rk4.slip_decay`)."""
     return s * (T_cb + (T_sb - T_cb) * decay)
 
 
-@kernel_inline
+@kernel_function
 def stick_torque(T_eb: float, T_sb: float) -> float:
     """Torque on bit at zero speed [N m] (Eq. 2): ``T_eb``, limited to ``+-T_sb``."""
     if abs(T_eb) <= T_sb:
@@ -38,7 +38,7 @@ def stick_torque(T_eb: float, T_sb: float) -> float:
     return math.copysign(T_sb, T_eb)
 
 
-@kernel_inline
+@kernel_function
 def breakaway_delay(T_eb0: float, dT_eb: float, T_sb0: float, dT_sb: float, span: float) -> float:
     """Seconds until ``|T_eb|`` reaches ``T_sb`` in stick, or -1 if not within ``span``.
 

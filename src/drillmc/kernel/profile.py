@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ._jit import kernel_inline
+from ._jit import kernel_function
 
 
 class Profile(NamedTuple):
@@ -43,7 +43,7 @@ AT_T2 = 2
 STEP_AT_CODES = {"midpoint": AT_MIDPOINT, "t1": AT_T1, "t2": AT_T2}
 
 
-@kernel_inline
+@kernel_function
 def jump_time(step_at: int, t1: float, t2: float) -> float:
     """Instant ``t_s`` of a step transition [s]."""
     if step_at == AT_T1:
@@ -53,7 +53,7 @@ def jump_time(step_at: int, t1: float, t2: float) -> float:
     return 0.5 * (t1 + t2)
 
 
-@kernel_inline
+@kernel_function
 def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, float]:
     """The profile's kinks (``linear``) or its jump, twice (``step``) [s]."""
     if shape == LINEAR:
@@ -61,13 +61,13 @@ def breakpoints(shape: int, t1: float, t2: float, t_s: float) -> tuple[float, fl
     return t_s, t_s
 
 
-@kernel_inline
+@kernel_function
 def ramp_slope(v1: float, v2: float, t1: float, t2: float) -> float:
     """Slope of the linear ramp from ``v1`` at ``t1`` to ``v2`` at ``t2`` [units/s]."""
     return (v2 - v1) / (t2 - t1)
 
 
-@kernel_inline
+@kernel_function
 def piece(
     ta: float,
     tb: float,
@@ -100,7 +100,7 @@ def piece(
     return v2, 0.0
 
 
-@kernel_inline
+@kernel_function
 def value_at(
     t: float, v1: float, v2: float, slope: float, shape: int, t1: float, t2: float, t_s: float
 ) -> float:

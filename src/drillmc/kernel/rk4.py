@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ._jit import kernel_inline
+from ._jit import kernel_function
 from .fastexp import exp
 
 
@@ -41,14 +41,14 @@ class Constants(NamedTuple):
     """Top-drive speed [rad/s]."""
 
 
-@kernel_inline
+@kernel_function
 def slip_decay(w: float, s: float, gamma_b: float, serial: bool = False) -> float:
     """``exp(-gamma_b*s*w)``: how far the slip torque has fallen from ``T_sb`` towards ``T_cb``
     (``serial``: the ``exp`` for one value at a time, :func:`drillmc.kernel.fastexp.exp`)."""
     return exp(-gamma_b * s * w, serial)
 
 
-@kernel_inline
+@kernel_function
 def slip_acceleration(
     tau: float, phi: float, w: float, s: float, m, prof, serial: bool = False
 ) -> float:
@@ -56,7 +56,7 @@ def slip_acceleration(
     return decayed_acceleration(slip_decay(w, s, m.gamma_b, serial), tau, phi, w, s, m, prof)
 
 
-@kernel_inline
+@kernel_function
 def decayed_acceleration(decay: float, tau: float, phi: float, w: float, s: float, m, prof):
     """:func:`slip_acceleration` with its :func:`slip_decay` already known [rad/s^2]."""
     T_cb = prof.T_cb + prof.dT_cb * tau
@@ -66,14 +66,14 @@ def decayed_acceleration(decay: float, tau: float, phi: float, w: float, s: floa
     return (T_eb - T_fb) * m.inv_J_b
 
 
-@kernel_inline
+@kernel_function
 def stage2(phi: float, w: float, h: float, Omega: float, a1: float) -> tuple[float, float]:
     """RK4's second stage point ``(phi, w) + h/2 * f(stage 1)``."""
     half = 0.5 * h
     return phi + half * (Omega - w), w + half * a1
 
 
-@kernel_inline
+@kernel_function
 def stage3(
     phi: float, w: float, h: float, Omega: float, a1: float, a2: float
 ) -> tuple[float, float]:
@@ -82,7 +82,7 @@ def stage3(
     return phi + half * (Omega - (w + half * a1)), w + half * a2
 
 
-@kernel_inline
+@kernel_function
 def stage4(
     phi: float, w: float, h: float, Omega: float, a2: float, a3: float
 ) -> tuple[float, float]:
@@ -90,7 +90,7 @@ def stage4(
     return phi + h * (Omega - (w + 0.5 * h * a2)), w + h * a3
 
 
-@kernel_inline
+@kernel_function
 def combine(
     phi: float, w: float, h: float, Omega: float, a1: float, a2: float, a3: float, a4: float
 ) -> tuple[float, float]:
@@ -107,7 +107,7 @@ def combine(
     )
 
 
-@kernel_inline
+@kernel_function
 def rk4_step(
     tau: float, phi: float, w: float, h: float, s: float, m, prof, serial: bool = False
 ) -> tuple[float, float]:
