@@ -48,8 +48,9 @@ UNSWEEPABLE = {
     "transition.shape": "is not a number",
     "transition.step_at": "is not a number",
 }
-#: Most cells a grid may have.
-MAX_CELLS = 10**6
+#: Most cells a grid may have: each is a configuration, validated (about 0.1 ms) whenever the
+#: map's file is opened, and sampled once (about 0.2 ms): 10^5 cells cost about 30 s of that.
+MAX_CELLS = 10**5
 
 
 @dataclass(frozen=True)
