@@ -375,3 +375,12 @@ def test_a_sweep_on_a_cluster_equals_the_local_one(tmp_path):
             assert np.array_equal(a.summary[name], b.summary[name], equal_nan=True), name
     with h5py.File(sweep.analysis_path(local)) as x, h5py.File(sweep.analysis_path(remote)) as y:
         assert x.attrs["content_crc32"] == y.attrs["content_crc32"]
+
+
+def test_compare_over_studies_alone_draws_each_map(swept, tmp_path):
+    one = tmp_path / "one.h5"
+    assert main(["sweep", str(PAPER), "-o", str(one), "--grid", "parameters.Omega=4,16",
+                 "--samples", "4", *SHORT]) == 0  # fmt: skip
+    assert main(["plot", str(swept), str(one), "-o", str(tmp_path), "--compare", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["map_stick_slip_map.png",
+                                                             "one_stick_slip_map.png"]  # fmt: skip

@@ -321,7 +321,7 @@ def plot_files(
         raise StoreError(f"cannot create the directory {str(out)!r}: {exc.strerror}") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise StoreError(f"cannot write figures into {str(out)!r}: the directory is not writable")
-    groups = {"compare": runs} if compare else {run.label: [run] for run in runs}
+    groups = {"compare": runs} if compare and runs else {run.label: [run] for run in runs}
     written = []
     with matplotlib.rc_context(RC):
         for path, kind in studies.items():
