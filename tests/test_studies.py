@@ -384,3 +384,16 @@ def test_compare_over_studies_alone_draws_each_map(swept, tmp_path):
     assert main(["plot", str(swept), str(one), "-o", str(tmp_path), "--compare", "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["map_stick_slip_map.png",
                                                              "one_stick_slip_map.png"]  # fmt: skip
+
+
+def test_a_cell_without_a_valid_sample_is_nan_and_counted(recwarn):
+    base = drillmc.load_config(PAPER, samples=3, overrides=["simulation.t_end=10.0"])
+    grid = design.grid([design.parse_grid("parameters.Omega=10,20")])
+    result = drillmc.run(with_study(base, grid))
+    result.summary["nonfinite"][:3] = 1  # every sample of the first cell left the finite range
+    variables = sweep.analyse(result)
+    assert variables["n_valid"].data.tolist() == [0, 3]
+    for name in ("stick_slip_after_fraction", "stuck_fraction_mean"):
+        assert np.isnan(variables[name].data[0]) and np.isfinite(variables[name].data[1])
+    assert np.isnan(variables["peak_speed_quantiles"].data[0]).all()
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]

@@ -18,6 +18,7 @@ coexist, and the start-up decides.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -89,15 +90,13 @@ def analyse(result: Result) -> dict[str, Variable]:
         with np.errstate(invalid="ignore", divide="ignore"):
             data[name] = np.where(n_valid > 0, count / np.maximum(n_valid, 1), np.nan)
         data[f"{name}_low"], data[f"{name}_high"] = low, high
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():  # a cell with no valid sample gets NaN, said in n_valid
+        warnings.simplefilter("ignore", RuntimeWarning)
         for name in ("stuck_fraction", "stuck_fraction_after"):
             data[f"{name}_mean"] = np.nanmean(np.where(valid, cells(name), np.nan), axis=-1)
-    for name in ("severity_before", "severity_after", "peak_speed"):
-        values = np.where(valid, cells(name), np.nan)
-        with np.errstate(invalid="ignore"):
-            q = np.nanquantile(values, QUANTILES, axis=-1) if valid.any() else \
-                np.full((len(QUANTILES), *shape), np.nan)  # fmt: skip
-        data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
+        for name in ("severity_before", "severity_after", "peak_speed"):
+            q = np.nanquantile(np.where(valid, cells(name), np.nan), QUANTILES, axis=-1)
+            data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
     variables = {
         dim: Variable((dim,), np.asarray(values), _key_units(key), f"grid axis {key}")
         for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
