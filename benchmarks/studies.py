@@ -38,7 +38,12 @@ def main() -> None:
     parser.add_argument("--samples-per-cell", type=int, default=4000, metavar="N")
     parser.add_argument("--sobol-n", type=int, default=1024, metavar="N")
     parser.add_argument("--summary-only", type=int, default=100_000, metavar="N")
+    parser.add_argument("--trajectories", type=int, default=10_000, metavar="N")
+    parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
     args = parser.parse_args()
+    if args.quick:
+        args.samples_per_cell, args.sobol_n, args.summary_only = 2, 16, 1000
+        args.trajectories = 100
     rows = []
     with tempfile.TemporaryDirectory(dir=suite.suite_tmp()) as tmp:
         out = Path(tmp)
@@ -51,8 +56,9 @@ def main() -> None:
         n = args.summary_only
         rows.append(_row(f"run, summary-only, {n}", n, ["run", PAPER, "--samples", str(n),
                          "--set", "output.trajectories=false"], out / "so.h5"))  # fmt: skip
-        rows.append(_row("run, trajectories, 10000", 10_000,
-                         ["run", PAPER, "--samples", "10000"], out / "tr.h5"))  # fmt: skip
+        n = args.trajectories
+        rows.append(_row(f"run, trajectories, {n}", n, ["run", PAPER, "--samples", str(n)],
+                         out / "tr.h5"))  # fmt: skip
     print("| command | samples | s | samples/s | peak RSS [MB] | bytes a sample |")
     print("|---|---|---|---|---|---|")
     for r in rows:

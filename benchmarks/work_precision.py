@@ -71,7 +71,7 @@ def drillmc_rows(cases) -> list[dict]:
 
 def ivp_rows(cases) -> list[dict]:
     config, P, ref = cases[0]
-    n = 8
+    n = min(8, len(P))
     rows = []
     for rtol in RTOLS:
         seconds, w = suite.reference_runs(config, P[:n], rtol=rtol, atol=rtol * 1e-3,
@@ -110,7 +110,7 @@ def figure(rows: list[dict], path: Path) -> None:
 
     fig = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = fig.subplots()
-    for refine, marker in zip(REFINES, "o^sDv", strict=True):
+    for refine, marker in zip(REFINES, "o^sDv", strict=False):
         pts = [r for r in rows if r["method"] == "drillmc" and r["refine"] == refine]
         ax.scatter([r["us_per_sample"] for r in pts], [r["max_err"] for r in pts],
                    marker=marker, label=f"drillmc, refine {refine}")  # fmt: skip
@@ -128,8 +128,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.work_precision",
                                      description=__doc__)  # fmt: skip
     parser.add_argument("--figure", type=Path, help="draw the figure into this file")
+    parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
     args = parser.parse_args()
     start = time.perf_counter()
+    if args.quick:
+        global CASES, DTS, REFINES, REFINE_SPEEDS, RTOLS, TIMED  # noqa: PLW0603
+        CASES, DTS, REFINES, REFINE_SPEEDS = (("step", 0.03, 4),), (0.01,), (4, 16), (4.0,)
+        RTOLS, TIMED = (1e-4,), 64
     cases = _cases()
     rows = drillmc_rows(cases) + ivp_rows(cases)
     print(table(rows))
