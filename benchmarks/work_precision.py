@@ -24,18 +24,23 @@ from benchmarks import suite
 
 #: The accuracy goal [rad/s]: max |error| of the bit speed on every sample.
 GOAL = 5e-4
-CASES = (("step", 0.03, 48), ("linear", 0.03, 48), ("step", 0.003, 16))
-DTS = (0.01, 0.005, 0.0025)
-REFINES = (1, 2, 4, 8, 16)
-REFINE_SPEEDS = (2.0, 4.0, 8.0)
-RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8)
-TIMED = 1024
+#: What is measured: the cases (shape, c_b, samples), the settings, solve_ivp's tolerances and
+#: the samples timed; ``--quick`` the smallest (CI).
+FULL = {
+    "cases": (("step", 0.03, 48), ("linear", 0.03, 48), ("step", 0.003, 16)),
+    "dts": (0.01, 0.005, 0.0025), "refines": (1, 2, 4, 8, 16), "speeds": (2.0, 4.0, 8.0),
+    "rtols": (1e-3, 1e-4, 1e-5, 1e-6, 1e-8), "timed": 1024,
+}  # fmt: skip
+QUICK = {
+    "cases": (("step", 0.03, 4),), "dts": (0.01,), "refines": (4, 16), "speeds": (4.0,),
+    "rtols": (1e-4,), "timed": 64,
+}  # fmt: skip
 
 
-def _cases() -> list[tuple[object, np.ndarray, np.ndarray]]:
+def _cases(size: dict) -> list[tuple[object, np.ndarray, np.ndarray]]:
     """Each case's configuration, parameter rows and reference bit speed."""
     out = []
-    for shape, c_b, n in CASES:
+    for shape, c_b, n in size["cases"]:
         config = suite.drillmc.load_config(None, samples=n, overrides=[
             f"transition.shape={shape}", f"parameters.c_b={c_b}"])  # fmt: skip
         P = suite.drillmc.parameter_matrix(config)
@@ -45,13 +50,14 @@ def _cases() -> list[tuple[object, np.ndarray, np.ndarray]]:
     return out
 
 
-def drillmc_rows(cases) -> list[dict]:
+def drillmc_rows(cases, size: dict) -> list[dict]:
     numba.set_num_threads(2)
-    timed = suite.paper("step", TIMED)
+    n_timed = size["timed"]
+    timed = suite.paper("step", n_timed)
     P_timed = suite.drillmc.parameter_matrix(timed)
     rows = []
-    for dt, refine, speed in itertools.product(DTS, REFINES, REFINE_SPEEDS):
-        if refine == 1 and speed != REFINE_SPEEDS[0]:
+    for dt, refine, speed in itertools.product(size["dts"], size["refines"], size["speeds"]):
+        if refine == 1 and speed != size["speeds"][0]:
             continue  # no refinement: refine_speed does not matter
         try:
             settings = {"dt": dt, "refine": refine, "refine_speed": speed}
@@ -65,15 +71,15 @@ def drillmc_rows(cases) -> list[dict]:
         seconds = suite.kernel_seconds(config, P_timed, 2, 2)
         rows.append({"method": "drillmc", "dt": dt, "refine": refine, "refine_speed": speed,
                      "max_err": max(errors), "errors": errors,
-                     "us_per_sample": 1e6 * seconds / TIMED})  # fmt: skip
+                     "us_per_sample": 1e6 * seconds / n_timed})  # fmt: skip
     return rows
 
 
-def ivp_rows(cases) -> list[dict]:
+def ivp_rows(cases, size: dict) -> list[dict]:
     config, P, ref = cases[0]
     n = min(8, len(P))
     rows = []
-    for rtol in RTOLS:
+    for rtol in size["rtols"]:
         seconds, w = suite.reference_runs(config, P[:n], rtol=rtol, atol=rtol * 1e-3,
                                           method="RK45")  # fmt: skip
         rows.append({"method": "solve_ivp RK45", "rtol": rtol,
@@ -110,7 +116,8 @@ def figure(rows: list[dict], path: Path) -> None:
 
     fig = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = fig.subplots()
-    for refine, marker in zip(REFINES, "o^sDv", strict=False):
+    for refine, marker in zip(sorted({r["refine"] for r in rows if "refine" in r}), "o^sDv",
+                              strict=False):  # fmt: skip
         pts = [r for r in rows if r["method"] == "drillmc" and r["refine"] == refine]
         ax.scatter([r["us_per_sample"] for r in pts], [r["max_err"] for r in pts],
                    marker=marker, label=f"drillmc, refine {refine}")  # fmt: skip
@@ -131,12 +138,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
     args = parser.parse_args()
     start = time.perf_counter()
-    if args.quick:
-        global CASES, DTS, REFINES, REFINE_SPEEDS, RTOLS, TIMED  # noqa: PLW0603
-        CASES, DTS, REFINES, REFINE_SPEEDS = (("step", 0.03, 4),), (0.01,), (4, 16), (4.0,)
-        RTOLS, TIMED = (1e-4,), 64
-    cases = _cases()
-    rows = drillmc_rows(cases) + ivp_rows(cases)
+    size = QUICK if args.quick else FULL
+    cases = _cases(size)
+    rows = drillmc_rows(cases, size) + ivp_rows(cases, size)
     print(table(rows))
     best = cheapest(rows)
     if best is not None:

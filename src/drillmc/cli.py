@@ -53,18 +53,18 @@ def _parser() -> argparse.ArgumentParser:
         description="Run the ensemble a TOML configuration describes and write it to an HDF5 "
         "file, chunk by chunk. Every setting defaults to the paper's value.",
     )
-    _ensemble_options(run, samples="number of Monte Carlo samples")
+    _ensemble_options(
+        run,
+        samples="number of Monte Carlo samples",
+        deterministic="one sample, every random parameter at its mean (a uniform at its "
+        "midpoint)",
+    )
     run.add_argument(
         "--parameters",
         type=Path,
         metavar="TABLE.csv",
         help="CSV table (header of parameter names, one row per sample) whose columns replace "
         "the configured parameters; the run has one sample per row",
-    )
-    run.add_argument(
-        "--deterministic",
-        action="store_true",
-        help="one sample, every random parameter at its mean (a uniform at its midpoint)",
     )
     run.set_defaults(func=_run)
 
@@ -86,12 +86,8 @@ def _parser() -> argparse.ArgumentParser:
         "parameters.T_sb1.mean, simulation.dt, ...) and its values, START:STOP:N (N values, "
         "both ends included), log:START:STOP:N or a comma list (repeatable: one axis each)",
     )
-    _ensemble_options(sweep, samples="samples per cell")
-    sweep.add_argument(
-        "--deterministic",
-        action="store_true",
-        help="one sample per cell, every random parameter at its mean",
-    )
+    _ensemble_options(sweep, samples="samples per cell",
+                      deterministic="one sample per cell, every random parameter at its mean")
     sweep.set_defaults(func=_sweep)
 
     sensitivity = commands.add_parser(
@@ -189,8 +185,11 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _ensemble_options(parser: argparse.ArgumentParser, *, samples: str) -> None:
-    """The arguments every command that runs an ensemble shares, meaning the same in each."""
+def _ensemble_options(
+    parser: argparse.ArgumentParser, *, samples: str, deterministic: str | None = None
+) -> None:
+    """The arguments every command that runs an ensemble shares, meaning the same in each
+    (``--deterministic`` where its help is given)."""
     parser.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     parser.add_argument("--samples", type=int, metavar="N", help=samples)
@@ -223,6 +222,8 @@ def _ensemble_options(parser: argparse.ArgumentParser, *, samples: str) -> None:
         help="run the blocks on a Dask cluster: a scheduler address (tcp://host:8786), or "
         "local[:N] for a local cluster of N worker processes (needs drillmc[dask])",
     )
+    if deterministic is not None:
+        parser.add_argument("--deterministic", action="store_true", help=deterministic)
 
 
 def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):

@@ -162,10 +162,7 @@ def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
         raise ConfigError("--grid", f"{item!r} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)")
-    if key in UNSWEEPABLE:
-        raise ConfigError("--grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}")
-    if key.split(".")[0] == "output":
-        raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
+    _check_key(key)
     parts = spec.split(":")
     log = parts[0].strip() == "log"
     if log:
@@ -182,9 +179,20 @@ def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
         )
     else:
         values = tuple(_number(key, v, whole=True) for v in spec.split(","))
+    _check_distinct(key, values)
+    return key, values
+
+
+def _check_key(key: str) -> None:
+    if key in UNSWEEPABLE:
+        raise ConfigError("--grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}")
+    if key.split(".")[0] == "output":
+        raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
+
+
+def _check_distinct(key: str, values: tuple[float, ...]) -> None:
     if len(set(values)) != len(values):
         raise ConfigError("--grid", f"{key}: the values {list(values)} repeat one")
-    return key, values
 
 
 def _spaced(start: float, stop: float, count: int, log: bool) -> tuple[float, ...]:
@@ -274,7 +282,10 @@ def from_table(table: Any) -> Study:
         raise ConfigError("study.values", "expected one non-empty list of numbers per key")
     items = []
     for key, vals in zip(keys, values, strict=True):
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
-            raise ConfigError("study.values", f"{key}: expected numbers")
-        items.append((key, ",".join(repr(v) for v in vals)))
-    return grid([parse_grid(f"{k}={spec}") for k, spec in items])
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                   for v in vals):  # fmt: skip
+            raise ConfigError("study.values", f"{key}: expected finite numbers")
+        _check_key(key)
+        _check_distinct(key, tuple(vals))
+        items.append((key, tuple(vals)))
+    return grid(items)

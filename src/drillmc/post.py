@@ -102,19 +102,23 @@ class Analysis:
         return float(abs(conv[-1] - conv[start]) / conv[-1])
 
 
-def wilson_interval(k: int | np.ndarray, n: int, z: float = Z_95) -> tuple[np.ndarray, np.ndarray]:
-    """The Wilson score interval of a binomial proportion ``k/n``."""
+def wilson_interval(
+    k: int | np.ndarray, n: int | np.ndarray, z: float = Z_95
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Wilson score interval of binomial proportions ``k/n`` (elementwise; NaN where
+    ``n == 0``)."""
     k = np.asarray(k, dtype=float)
-    if n == 0:
-        return np.full(k.shape, np.nan), np.full(k.shape, np.nan)
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    n = np.asarray(n, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        denom = 1.0 + z * z / n
+        centre = (p + z * z / (2 * n)) / denom
+        half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     # exact at the ends (rounding leaves centre - half ~1e-17 at k = 0)
     low = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))
     high = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
-    return low, high
+    empty = n == 0
+    return np.where(empty, np.nan, low), np.where(empty, np.nan, high)
 
 
 def convergence(integrals: np.ndarray) -> np.ndarray:

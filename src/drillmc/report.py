@@ -209,17 +209,15 @@ def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
         "[rad/s] |",
         "|---|---|---|",
     ]
-    for j, mean in enumerate(means):
-        p = data["stick_slip_before_fraction"][:, j]
+    edges = [_crossing(omega, data["stick_slip_before_fraction"][:, j], 0.5)
+             for j in range(len(means))]  # fmt: skip
+    for mean, edge in zip(means, edges, strict=True):
         star = sweep.critical_speed({**centres, "T_sb1": float(mean)}, 1)
-        edge = _crossing(omega, p, 0.5)
         lines.append(f"| {mean:.2f} | {'not in the map' if edge is None else f'{edge:.1f}'} | "
                      f"{star:.2f} |")  # fmt: skip
     j = int(np.argmin(abs(means - 6.0)))
     p = data["stick_slip_before_fraction"][:, j]
     sure = omega[(p >= 0.95) & (omega > critical)]
-    edges = [_crossing(omega, data["stick_slip_before_fraction"][:, k], 0.5)
-             for k in range(len(means))]  # fmt: skip
     rising = all(isinstance(e, float) for e in edges) and bool(np.all(np.diff(edges) > 0))
     at_paper = np.flatnonzero(np.isclose(omega, 20.0))
     lines += [

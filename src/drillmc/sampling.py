@@ -74,16 +74,28 @@ def saltelli_rows(config: Config) -> np.ndarray:
 
 
 def _grid_rows(config: Config) -> np.ndarray:
-    """A sweep's rows: every cell's :func:`samples`, in the grid's order."""
-    return np.concatenate([samples(cell) for cell in config.cells])
+    """A sweep's rows: every cell's :func:`samples`, in the grid's order. Pseudo-random columns
+    depend on the seed and the sample count alone, the same in every cell: drawn once."""
+    shared = uniforms(config.cells[0]) if config.sampler == "random" else None
+    return np.concatenate([samples(cell, shared) for cell in config.cells])
 
 
-def samples(config: Config) -> np.ndarray:
+def uniforms(config: Config) -> list[np.ndarray]:
+    """Each column's ``config.n_samples`` uniforms on [0, 1): the stream ``SeedSequence(
+    config.seed, spawn_key=(j,))`` of column ``j``, or the random parameters' scrambled Sobol
+    points with ``simulation.sampler = "sobol"``."""
+    n = config.n_samples
+    sobol = _sobol(config) if config.sampler == "sobol" else {}
+    return [sobol[name] if name in sobol else _stream(config.seed, column).random(n)
+            for column, name in enumerate(PARAMETER_NAMES)]  # fmt: skip
+
+
+def samples(config: Config, u: list[np.ndarray] | None = None) -> np.ndarray:
     """Sample every parameter of ``config``.
 
-    Column ``j`` is ``config.parameters[PARAMETER_NAMES[j]].ppf(u)``, ``u`` the first
-    ``config.n_samples`` uniforms on [0, 1) of the stream ``SeedSequence(config.seed,
-    spawn_key=(j,))``; a fixed or tabulated parameter ignores (or only counts) its uniforms.
+    Column ``j`` is ``config.parameters[PARAMETER_NAMES[j]].ppf(u[j])``, ``u`` the columns'
+    :func:`uniforms` (given, or drawn); a fixed or tabulated parameter ignores (or only counts)
+    its uniforms.
 
     Returns
     -------
@@ -91,12 +103,10 @@ def samples(config: Config) -> np.ndarray:
         ``(config.n_samples, 13)`` float64, columns in :data:`~drillmc.config.PARAMETER_NAMES`
         order, in the parameters' own units.
     """
-    n = config.n_samples
-    matrix = np.empty((n, len(PARAMETER_NAMES)))
-    sobol = _sobol(config) if config.sampler == "sobol" else {}
+    u = uniforms(config) if u is None else u
+    matrix = np.empty((config.n_samples, len(PARAMETER_NAMES)))
     for column, name in enumerate(PARAMETER_NAMES):
-        u = sobol[name] if name in sobol else _stream(config.seed, column).random(n)
-        matrix[:, column] = config.parameters[name].ppf(u)
+        matrix[:, column] = config.parameters[name].ppf(u[column])
     return matrix
 
 

@@ -83,13 +83,9 @@ def analyse(result: Result) -> dict[str, Variable]:
     data: dict[str, np.ndarray] = {"quantile": np.array(QUANTILES), "n_valid": n_valid}
     for window in ("before", "after"):
         count = (cells(f"stick_slip_{window}") * valid).sum(axis=-1)
-        low, high = np.empty(shape), np.empty(shape)
-        for index in np.ndindex(*shape):
-            low[index], high[index] = wilson_interval(count[index], int(n_valid[index]))
         name = f"stick_slip_{window}_fraction"
-        with np.errstate(invalid="ignore", divide="ignore"):
-            data[name] = np.where(n_valid > 0, count / np.maximum(n_valid, 1), np.nan)
-        data[f"{name}_low"], data[f"{name}_high"] = low, high
+        data[name] = np.where(n_valid > 0, count / np.maximum(n_valid, 1), np.nan)
+        data[f"{name}_low"], data[f"{name}_high"] = wilson_interval(count, n_valid)
     with warnings.catch_warnings():  # a cell with no valid sample gets NaN, said in n_valid
         warnings.simplefilter("ignore", RuntimeWarning)
         for name in ("stuck_fraction", "stuck_fraction_after"):

@@ -90,20 +90,22 @@ def by_cell(config: Config) -> bool:
     return isinstance(config.study, Grid) and bool(config.study.numerics_keys)
 
 
-def cell_summaries(config: Config, P: np.ndarray, first: int) -> np.ndarray:
-    """The summaries of the rows ``P`` (rows ``first ..`` of the matrix of a sweep
-    :func:`by_cell`), each cell's rows under the cell's own configuration."""
+def cell_block(config: Config, P: np.ndarray, first: int) -> tuple[np.ndarray, ...]:
+    """The block of rows ``P`` (rows ``first ..`` of the matrix of a sweep :func:`by_cell`),
+    each cell's rows under the cell's own configuration: no trajectories (a zero-width window,
+    as the sweep stores none) and the summaries."""
     from ..kernel import summarize  # noqa: PLC0415  (numba only where blocks are computed)
 
     per_cell = config.samples_per_cell
-    out = np.empty((len(P), len(SUMMARY_NAMES)))
+    summary = np.empty((len(P), len(SUMMARY_NAMES)))
     row = 0
     while row < len(P):
         c = (first + row) // per_cell
         stop = min(len(P), (c + 1) * per_cell - first)
-        out[row:stop] = summarize(config.cells[c], P[row:stop])
+        summary[row:stop] = summarize(config.cells[c], P[row:stop])
         row = stop
-    return out
+    empty = np.empty((len(P), 0), config.dtype)
+    return empty, empty, summary
 
 
 class Writer:

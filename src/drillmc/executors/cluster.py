@@ -26,7 +26,7 @@ from ..config import Config
 from ..errors import ConfigError, DrillmcError
 from ..kernel import integrate
 from ..store import block_slice
-from . import Piece, by_cell, cell_summaries
+from . import Piece, by_cell, cell_block
 
 #: How long to wait for a scheduler to answer [s].
 CONNECT_TIMEOUT = 10
@@ -46,9 +46,7 @@ def run_block(
 
         numba.set_num_threads(threads)
     if by_cell(config):
-        summary = cell_summaries(config, rows, first)
-        empty = np.empty((len(rows), 0), config.dtype)
-        return empty, empty, summary
+        return cell_block(config, rows, first)
     return integrate(config, rows)
 
 

@@ -19,7 +19,7 @@ from ..config import Config
 from ..kernel import advance, integrate, start
 from ..schema import SUMMARY_INDEX, SUMMARY_NAMES
 from ..store import block_slice
-from . import Piece, by_cell, cell_summaries
+from . import Piece, by_cell, cell_block
 
 
 class LocalExecutor:
@@ -32,9 +32,7 @@ class LocalExecutor:
         if by_cell(config):  # summary-only, each cell's rows under its own numerics
             for i in todo:
                 rows = block_slice(i, n, block_size)
-                summary = cell_summaries(config, P[rows], rows.start)
-                empty = np.empty((len(summary), 0), config.dtype)
-                yield Piece(i, 0, empty, empty, summary)
+                yield Piece(i, 0, *cell_block(config, P[rows], rows.start))
             return
         rows_max = min(block_size, n)
         width = min(config.chunk_times, n_times)
