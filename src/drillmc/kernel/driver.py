@@ -835,49 +835,55 @@ def record(weight, row, t_k, t2_first, run, drive, i_drive, par, st, work, tile_
 
 @kernel_function
 def finish(run, par, st, w_out, T_out, out):
-    """Per-sample summaries (MODEL.md section 6) into the columns of ``out``; a failed sample
-    is flagged, and blanked in the last window's outputs (a run redoes its block in one window
-    to blank it throughout)."""
-    t_end = run.t_end
+    """Per-sample summaries (MODEL.md section 6) into the columns of ``out``
+    (:func:`finish_lane`); a failed sample is flagged, and blanked in the last window's
+    outputs (a run redoes its block in one window to blank it throughout)."""
     for j in range(st.shape[1]):
-        if st[FAILED, j] != 0.0 or not max(st[MAX_ABS_SPEED, j], st[MAX_TORQUE, j]) <= run.limit:
-            # The state left the finite range, or an output the stored dtype's (or the
-            # switching stalled): never stored as data.
+        scale = 2.0 * abs(run.drive_mean if run.driven else par[OMEGA, j])
+        if not finish_lane(st, j, run.t_end, run.output_dt, run.limit, par[T2, j], scale, out[j]):
             for k in range(w_out.shape[1]):
                 w_out[j, k] = math.nan
                 T_out[j, k] = math.nan
-            for c in range(out.shape[1]):
-                out[j, c] = math.nan
-            out[j, S_NONFINITE] = 1.0
-            continue
-        t2 = par[T2, j]
-        stuck_time = st[STUCK_TIME, j]
-        stuck_after = st[STUCK_TIME_AFTER, j]
-        if st[STUCK, j] != 0.0:
-            stuck_time += t_end - st[T_STICK, j]
-            stuck_after += max(t_end - max(st[T_STICK, j], t2), 0.0)
-        # stick phases begun in [t2, t_end]: the first at FIRST_STICK_AFTER, the last at T_STICK
-        n_after = st[N_STICK_AFTER, j]
-        scale = 2.0 * abs(run.drive_mean if run.driven else par[OMEGA, j])
-        out[j, S_NONFINITE] = 0.0
-        out[j, S_STICK_SLIP_BEFORE] = st[STICK_BEFORE, j]
-        out[j, S_STICK_SLIP_AFTER] = 1.0 if n_after > 0.0 else 0.0
-        out[j, S_N_STICK] = st[N_STICK, j]
-        out[j, S_STUCK_FRACTION] = stuck_time / t_end
-        out[j, S_PEAK_SPEED] = st[PEAK_SPEED, j]
-        out[j, S_SEVERITY_BEFORE] = _severity(st[MAX_SPEED_BEFORE, j], st[MIN_SPEED_BEFORE, j],
-                                              scale)  # fmt: skip
-        out[j, S_SEVERITY_AFTER] = _severity(st[MAX_SPEED_AFTER, j], st[MIN_SPEED_AFTER, j],
-                                             scale)  # fmt: skip
-        out[j, S_INT_W2] = run.output_dt * st[SUM_W2, j]
-        out[j, S_INT_T2] = run.output_dt * st[SUM_T2, j]
-        # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
-        out[j, S_T_BREAKAWAY] = t_end if math.isnan(st[T_BREAKAWAY, j]) else st[T_BREAKAWAY, j]
-        span = st[T_STICK, j] - st[FIRST_STICK_AFTER, j]  # from the first start to the last
-        out[j, S_STICK_SLIP_PERIOD] = span / (n_after - 1.0) if n_after >= 2.0 else 0.0
-        out[j, S_STUCK_FRACTION_AFTER] = stuck_after / (t_end - t2) if t_end > t2 else 0.0
-        out[j, S_MAX_TORQUE_AFTER] = st[MAX_TORQUE_AFTER, j]
-        out[j, S_MAX_TORQUE] = st[MAX_TORQUE, j]
+
+
+@kernel_function
+def finish_lane(st, j, t_end, output_dt, limit, t2, scale, out):
+    """Lane ``j``'s summaries (MODEL.md section 6) from its record ``st[:, j]`` into the row
+    ``out``, the integrals on the grid of spacing ``output_dt`` [s], the severity over
+    ``scale`` (twice the top's speed) [rad/s]; ``False`` for a sample
+    that failed (its row NaN but the flag ``nonfinite``), also used by the chain kernel."""
+    if st[FAILED, j] != 0.0 or not max(st[MAX_ABS_SPEED, j], st[MAX_TORQUE, j]) <= limit:
+        # The state left the finite range, or an output the stored dtype's (or the
+        # switching stalled): never stored as data.
+        for c in range(out.shape[0]):
+            out[c] = math.nan
+        out[S_NONFINITE] = 1.0
+        return False
+    stuck_time = st[STUCK_TIME, j]
+    stuck_after = st[STUCK_TIME_AFTER, j]
+    if st[STUCK, j] != 0.0:
+        stuck_time += t_end - st[T_STICK, j]
+        stuck_after += max(t_end - max(st[T_STICK, j], t2), 0.0)
+    # stick phases begun in [t2, t_end]: the first at FIRST_STICK_AFTER, the last at T_STICK
+    n_after = st[N_STICK_AFTER, j]
+    out[S_NONFINITE] = 0.0
+    out[S_STICK_SLIP_BEFORE] = st[STICK_BEFORE, j]
+    out[S_STICK_SLIP_AFTER] = 1.0 if n_after > 0.0 else 0.0
+    out[S_N_STICK] = st[N_STICK, j]
+    out[S_STUCK_FRACTION] = stuck_time / t_end
+    out[S_PEAK_SPEED] = st[PEAK_SPEED, j]
+    out[S_SEVERITY_BEFORE] = _severity(st[MAX_SPEED_BEFORE, j], st[MIN_SPEED_BEFORE, j], scale)
+    out[S_SEVERITY_AFTER] = _severity(st[MAX_SPEED_AFTER, j], st[MIN_SPEED_AFTER, j], scale)
+    out[S_INT_W2] = output_dt * st[SUM_W2, j]
+    out[S_INT_T2] = output_dt * st[SUM_T2, j]
+    # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
+    out[S_T_BREAKAWAY] = t_end if math.isnan(st[T_BREAKAWAY, j]) else st[T_BREAKAWAY, j]
+    span = st[T_STICK, j] - st[FIRST_STICK_AFTER, j]  # from the first start to the last
+    out[S_STICK_SLIP_PERIOD] = span / (n_after - 1.0) if n_after >= 2.0 else 0.0
+    out[S_STUCK_FRACTION_AFTER] = stuck_after / (t_end - t2) if t_end > t2 else 0.0
+    out[S_MAX_TORQUE_AFTER] = st[MAX_TORQUE_AFTER, j]
+    out[S_MAX_TORQUE] = st[MAX_TORQUE, j]
+    return True
 
 
 @kernel_function

@@ -1,0 +1,576 @@
+"""The chain driver: strings of N inertias under any top and any bit-rock law (MODEL.md
+sections 7 and 8), every sample of a block over a window of output times.
+
+:func:`simulate_chain` is the chain models' single ``@njit(parallel=True)`` entry point, as
+:func:`drillmc.kernel.driver.simulate_block` is the paper model's; it threads over samples, each
+integrated on its own (a chain's state is a vector, ``2N`` rows and the top's own).
+
+The state vector ``y``: the twists ``phi_1 .. phi_N`` [rad], the speeds ``w_1 .. w_N`` [rad/s]
+(``w_N`` the bit's), then the top's rows (:attr:`drillmc.tops.base.Top.states`: a driven top's
+speed ``w_0``, a PI controller's integral). In slip every row moves; in stick the bit's row
+leaves the system (``w_N = 0``, ``dw_N/dt = 0``) and the rest moves on, so, unlike the 1-DOF
+model, a stick phase is integrated too. Per nominal step:
+
+- the interval ends at the rock profile's breakpoints and the drive's knots, as in the paper
+  model's driver;
+- slip: one RK4 step with the slip direction ``s`` frozen (the law's smooth continuation through
+  zero), cut in ``refine`` while ``|w_N| < refine_speed``; if it carries ``w_N`` through zero,
+  the instant is located on the step's own RK4 solution (:func:`locate`: RK4 over a fraction of
+  the step, root-found in the fraction), so the event is as accurate as the step;
+- at the zero-speed instant the bit sticks if ``|T_eb| <= T_sb``, else slips on along ``T_eb``;
+- stick: one RK4 step of the reduced system; where ``|T_eb|`` (which now moves with the inertias
+  above) passes ``T_sb`` inside it, break-away is located the same way, and the bit slips the
+  way ``T_eb`` pulls.
+
+A law without a static torque (``field``) never sticks: the run has no events.
+Outputs are the right-continuous state on the output grid; the summaries are the paper model's
+(:func:`drillmc.kernel.driver.finish_lane`) and the motor torque's swing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import prange
+
+from ._jit import kernel_entry, kernel_function
+from .driver import MAX_EVENTS_PER_STEP, SEVERITY_WINDOW_AFTER, SEVERITY_WINDOW_BEFORE, finish_lane
+from .karnopp import stick_torque
+from .layout import (
+    DIRECTION,
+    FAILED,
+    FIRST_STICK_AFTER,
+    MAX_ABS_SPEED,
+    MAX_SPEED_AFTER,
+    MAX_SPEED_BEFORE,
+    MAX_TORQUE,
+    MAX_TORQUE_AFTER,
+    MIN_SPEED_AFTER,
+    MIN_SPEED_BEFORE,
+    N_STATE,
+    N_STICK,
+    N_STICK_AFTER,
+    N_SUMMARIES,
+    PEAK_SPEED,
+    STICK_BEFORE,
+    STUCK,
+    STUCK_TIME,
+    STUCK_TIME_AFTER,
+    SUM_T2,
+    SUM_W2,
+    T_BREAKAWAY,
+    T_STICK,
+)
+from .physics import law_torque, top_motor_torque, top_rates, top_reference, top_speed
+from .profile import Profile, breakpoints, jump_time, piece, ramp_slope, value_at
+from .top_drive import drive_at, drive_piece, knot_index, next_piece, slope_field
+
+# Rows of a sample's record beyond the paper model's (:mod:`drillmc.kernel.layout`, whose
+# TWIST, BIT_SPEED, TWIST_AT_STICK and T_RELEASE rows a chain leaves unused): the motor torque's
+# extremes and the top speed's sum and count over the last severity window, the drive's piece.
+MAX_MOTOR_AFTER, MIN_MOTOR_AFTER, SUM_TOP_AFTER, N_TOP_AFTER, DRIVE_PIECE = range(
+    N_STATE, N_STATE + 5
+)
+N_RECORD = N_STATE + 5
+#: The chain's summary columns beyond the paper model's.
+S_MOTOR_TORQUE_SWING = N_SUMMARIES
+N_CHAIN_SUMMARIES = N_SUMMARIES + 1
+#: Event kinds for :func:`locate`: the bit's speed reaching zero; ``|T_eb|`` reaching ``T_sb``.
+ZERO_SPEED = 0
+BREAKAWAY = 1
+#: Relative tolerance of an event's residual (its speed [rad/s] or torque [N m]).
+EVENT_TOLERANCE = 1e-13
+
+
+class ChainRun(NamedTuple):
+    """How a chain run is integrated and what its outputs hold (a numba named tuple)."""
+
+    n: int
+    """Inertias below the top, the bit last (``N``)."""
+    n_y: int
+    """Rows of the state vector: ``2N`` and the top's own."""
+    shape: int
+    """``transition.shape``, a code of :data:`drillmc.kernel.profile.SHAPE_CODES`."""
+    step_at: int
+    """``transition.step_at``, a code of :data:`drillmc.kernel.profile.STEP_AT_CODES`."""
+    dt: float
+    """The nominal integration step [s]."""
+    steps_per_output: int
+    """Nominal steps per output interval."""
+    output_dt: float
+    """Spacing of the output grid [s]."""
+    n_times: int
+    """The run's number of output times."""
+    t_end: float
+    """The last output time [s]."""
+    refine: int
+    """The step is cut in ``refine`` parts while ``|w_N| < refine_speed`` ..."""
+    refine_speed: float
+    """... [rad/s]."""
+    limit: float
+    """The largest magnitude the trajectories' dtype holds."""
+    sticks: bool
+    """The law has a static torque (stick phases, events)."""
+    referenced: bool
+    """The top follows a reference speed (the severity's scale); else the top's mean speed."""
+    driven: bool
+    """The reference speed is the measured table, not ``parameters.Omega``."""
+    drive_mean: float
+    """The table's mean speed over the run [rad/s] (0 if not ``driven``)."""
+    top_inertia: bool
+    """The top is an inertia: its speed is the first of ``speeds``."""
+    all_speeds: bool
+    """Store every inertia's speed."""
+
+
+class Rock(NamedTuple):
+    """Columns of the parameter matrix: the mud damping at the bit and the rock transition's
+    two quantities in each layer (``T_cb``, ``T_sb``; a one-quantity law's twice) and times."""
+
+    c_b: int
+    A1: int
+    A2: int
+    B1: int
+    B2: int
+    t1: int
+    t2: int
+
+
+# Rows of a sample's string array ``G`` (one column per inertia or spring, top to bottom):
+# 1/J_i [1/(kg m2)], k_i [N m/rad], c_i [N m s/rad], local damping d_i [N m s/rad], and the spring
+# torques S_i [N m] as scratch.
+INV_J, STIFFNESS, DAMPING, LOCAL, SPRING = range(5)
+# Rows of a sample's work array ``W`` (one column per state row): the state y, RK4's four
+# stages, a stage point and a trial step.
+Y, K1, K2, K3, K4, MID, TRIAL = range(7)
+N_WORK_ROWS = 7
+
+
+@kernel_entry
+def simulate_chain(
+    P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out, S_out, speeds,
+    summary,
+):  # fmt: skip
+    """Integrate every row of ``P`` over the output times ``k0 <= k < k1``, samples in
+    parallel.
+
+    Parameters
+    ----------
+    P
+        ``(n, n_parameters)`` parameter rows in the model's column order.
+    run
+        The run's :class:`ChainRun`.
+    cols
+        ``(4, N)`` int64: the columns of ``J_i``, ``k_i``, ``c_i`` and ``d_i`` (``-1``: none).
+    rock, law, top
+        The columns of the rock transition (:class:`Rock`), the law's and the top's parameters
+        (their ``columns`` tuples: the law and the top are compiled in by their types).
+    drive
+        The measured reference speed's knots, ``None`` for ``parameters.Omega``.
+    state
+        ``(n, n_y + N_RECORD)``, carried from one window to the next.
+    w_out, T_out, Tm_out, S_out
+        ``(n, >= k1 - k0)``: bit speed [rad/s], torque on bit, motor torque and the string's
+        torque above the bit [N m].
+    speeds
+        ``(n, n_inertias, >= k1 - k0)`` every inertia's speed, top first (``all_speeds``).
+    summary
+        ``(n, N_CHAIN_SUMMARIES)``, filled by the run's last window.
+    """
+    for j in prange(P.shape[0]):
+        simulate_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, k1, w_out[j],
+                        T_out[j], Tm_out[j], S_out[j], speeds[j], summary[j])  # fmt: skip
+
+
+@kernel_function
+def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
+                    S_out, speeds, summary):  # fmt: skip
+    """One sample over a window; see :func:`simulate_chain` for the arguments."""
+    n, n_y = run.n, run.n_y
+    G = string_rows(p, cols, n)
+    c_b = p[rock.c_b]
+    shape = run.shape
+    t1, t2 = p[rock.t1], p[rock.t2]
+    t_s = jump_time(run.step_at, t1, t2)
+    b0, b1 = breakpoints(shape, t1, t2, t_s)
+    A1, A2, B1, B2 = p[rock.A1], p[rock.A2], p[rock.B1], p[rock.B2]
+    slope_A, slope_B = ramp_slope(A1, A2, t1, t2), ramp_slope(B1, B2, t1, t2)
+    W = np.zeros((N_WORK_ROWS, n_y + 2))  # two more columns: a top's unused state slots are 0
+    for i in range(n_y):
+        W[Y, i] = state[i]
+    rec = np.empty((N_RECORD, 1))  # the paper model's record rows, one lane
+    for r in range(N_RECORD):
+        rec[r, 0] = state[n_y + r]
+    Omega_c = top_reference(top, p)
+    dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
+    t = (k0 - 1) * output_dt if k0 > 0 else 0.0
+    i_drive = knot_index(drive, t, int(rec[DRIVE_PIECE, 0]))
+    for kk in range(k0, k1):
+        t_k = kk * output_dt
+        if kk > 0:
+            for ii in range(1, steps + 1):
+                t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
+                i_drive = advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top,
+                                         W, rec, b0, b1, shape, t1, t2, t_s, A1, A2, B1, B2,
+                                         slope_A, slope_B, Omega_c)  # fmt: skip
+                t = t_target
+        i_drive = knot_index(drive, t_k, i_drive)
+        ref = drive_piece(drive, Omega_c, i_drive, t_k)[0]
+        A = value_at(t_k, A1, A2, slope_A, shape, t1, t2, t_s)
+        B = value_at(t_k, B1, B2, slope_B, shape, t1, t2, t_s)
+        weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
+        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
+               T_out, Tm_out, S_out, speeds)  # fmt: skip
+    rec[DRIVE_PIECE, 0] = i_drive
+    for i in range(n_y):
+        state[i] = W[Y, i]
+    for r in range(N_RECORD):
+        state[n_y + r] = rec[r, 0]
+    if k1 == run.n_times:
+        finish_chain(run, rec, t2, Omega_c, summary)
+
+
+@kernel_function
+def string_rows(p, cols, n):
+    """The sample's string array ``G`` (rows :data:`INV_J` ... :data:`SPRING`) from its
+    parameter row ``p`` and the columns ``cols`` of its ``J_i``, ``k_i``, ``c_i``, ``d_i``."""
+    G = np.zeros((5, n))
+    for i in range(n):
+        G[INV_J, i] = 1.0 / p[cols[0, i]]
+        G[STIFFNESS, i] = p[cols[1, i]]
+        G[DAMPING, i] = p[cols[2, i]]
+        if cols[3, i] >= 0:
+            G[LOCAL, i] = p[cols[3, i]]
+    return G
+
+
+@kernel_function
+def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
+    """``dy/dt`` of the chain at the state ``W[src]``, ``tau`` seconds into the interval of
+    ``prof``, into ``W[dst]`` (MODEL.md section 7):
+
+        d(phi_i)/dt = w_(i-1) - w_i
+        J_i dw_i/dt = S_i - S_(i+1) - d_i w_i,      S_i = c_i (w_(i-1) - w_i) + k_i phi_i
+        J_N dw_N/dt = T_eb - T_fb,  T_eb = S_N - c_b w_N,  T_fb = s T_b(s w_N)   (slip)
+        dw_N/dt = 0                                                            (stick)
+
+    and the top's rows; ``s`` is the slip direction, frozen for the step."""
+    ref = drive_at(prof.Omega, prof.dOmega, tau)
+    i0 = 2 * n
+    x0, x1 = W[src, i0], W[src, i0 + 1]
+    w_above = top_speed(top, p, x0, x1, ref)
+    for i in range(n):
+        w = W[src, n + i]
+        W[dst, i] = w_above - w
+        G[SPRING, i] = G[DAMPING, i] * (w_above - w) + G[STIFFNESS, i] * W[src, i]
+        w_above = w
+    for i in range(n - 1):
+        W[dst, n + i] = (G[SPRING, i] - G[SPRING, i + 1] - G[LOCAL, i] * W[src, n + i]
+                         ) * G[INV_J, i]  # fmt: skip
+    bit = 2 * n - 1
+    if stuck:
+        W[dst, bit] = 0.0  # stick: the bit's row leaves the system
+    else:
+        w_b = W[src, bit]
+        A = prof.T_cb + prof.dT_cb * tau
+        B = prof.T_sb + prof.dT_sb * tau
+        T_fb = s * law_torque(law, p, s * w_b, A, B)
+        W[dst, bit] = (G[SPRING, n - 1] - (c_b + G[LOCAL, n - 1]) * w_b - T_fb) * G[INV_J, n - 1]
+    W[dst, i0], W[dst, i0 + 1] = top_rates(top, p, x0, x1, ref, G[SPRING, 0])
+
+
+@kernel_function
+def rk4(src, h, dst, W, n, s, stuck, G, c_b, law, top, p, prof):
+    """One classical RK4 step of the chain from ``W[src]`` at ``tau = 0`` of ``prof`` by ``h``
+    seconds into ``W[dst]`` (the stages in :data:`K1` ... :data:`MID`)."""
+    n_y = W.shape[1]
+    half = 0.5 * h
+    rates(0.0, W, src, K1, n, s, stuck, G, c_b, law, top, p, prof)
+    for i in range(n_y):
+        W[MID, i] = W[src, i] + half * W[K1, i]
+    rates(half, W, MID, K2, n, s, stuck, G, c_b, law, top, p, prof)
+    for i in range(n_y):
+        W[MID, i] = W[src, i] + half * W[K2, i]
+    rates(half, W, MID, K3, n, s, stuck, G, c_b, law, top, p, prof)
+    for i in range(n_y):
+        W[MID, i] = W[src, i] + h * W[K3, i]
+    rates(h, W, MID, K4, n, s, stuck, G, c_b, law, top, p, prof)
+    sixth = h / 6.0
+    for i in range(n_y):
+        W[dst, i] = W[src, i] + sixth * (W[K1, i] + 2.0 * W[K2, i] + 2.0 * W[K3, i] + W[K4, i])
+
+
+@kernel_function
+def bit_string_torque(W, row, n, top, p, ref, G):
+    """The torque the string applies to the bit at the state ``W[row]`` [N m], ``S_N = c_N
+    (w_(N-1) - w_N) + k_N phi_N`` (``T_eb`` of a stuck bit)."""
+    i0 = 2 * n
+    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, W[row, i0], W[row, i0 + 1], ref)
+    return G[DAMPING, n - 1] * (w_above - W[row, 2 * n - 1]) + G[STIFFNESS, n - 1] * W[row, n - 1]
+
+
+@kernel_function
+def event_value(kind, W, row, h, n, s, top, p, G, prof):
+    """The event's residual at the state ``W[row]``, ``h`` seconds into the interval of
+    ``prof``: ``s w_N`` (:data:`ZERO_SPEED`) or ``|T_eb| - T_sb`` (:data:`BREAKAWAY`)."""
+    if kind == ZERO_SPEED:
+        return s * W[row, 2 * n - 1]
+    ref = drive_at(prof.Omega, prof.dOmega, h)
+    return abs(bit_string_torque(W, row, n, top, p, ref, G)) - (prof.T_sb + prof.dT_sb * h)
+
+
+@kernel_function
+def locate(kind, h, g0, g1, W, n, s, stuck, G, c_b, law, top, p, prof):
+    """The fraction ``theta`` of the step ``h`` (from ``W[Y]`` at ``tau = 0`` of ``prof``) where
+    the event's residual (:func:`event_value`), ``g0`` at the start and ``g1`` of the other sign
+    after the step, reaches zero on the step's own RK4 solution: RK4 over ``theta h``,
+    regula falsi with the Illinois modification (superlinear, bracketed). ``W[TRIAL]`` is left
+    holding that solution at the returned fraction."""
+    lo, hi = 0.0, 1.0
+    g_lo, g_hi = g0, g1
+    tolerance = EVENT_TOLERANCE * max(abs(g0), abs(g1), 1.0)
+    side = 0
+    theta = 1.0
+    for _ in range(100):
+        theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not lo < theta < hi:
+            theta = 0.5 * (lo + hi)
+        rk4(Y, theta * h, TRIAL, W, n, s, stuck, G, c_b, law, top, p, prof)
+        g = event_value(kind, W, TRIAL, theta * h, n, s, top, p, G, prof)
+        if abs(g) <= tolerance or hi - lo <= 1e-15:
+            break
+        if (g > 0.0) == (g_hi > 0.0):
+            hi, g_hi = theta, g
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+        else:
+            lo, g_lo = theta, g
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+    return theta
+
+
+@kernel_function
+def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec, b0, b1, shape,
+                   t1, t2, t_s, A1, A2, B1, B2, slope_A, slope_B, Omega_c):  # fmt: skip
+    """One sample from ``t`` to ``t_target``, through every mode change; returns the drive's
+    piece at ``t_target``."""
+    if rec[FAILED, 0] != 0.0:
+        return i_drive
+    n = run.n
+    bit = 2 * n - 1
+    h_small = run.dt / run.refine
+    s = rec[DIRECTION, 0]
+    stuck = rec[STUCK, 0] != 0.0
+    events = 0
+    while t < t_target:
+        # The interval up to the next breakpoint, drive knot or the end of the nominal step.
+        i_drive = next_piece(drive, i_drive, t)
+        Omega, dOmega, t_knot = drive_piece(drive, Omega_c, i_drive, t)
+        t_b = t_target
+        if t < b0 < t_b:
+            t_b = b0
+        if t < b1 < t_b:
+            t_b = b1
+        if t < t_knot < t_b:
+            t_b = t_knot
+        span = t_b - t
+        A, dA = piece(t, t_b, A1, A2, slope_A, shape, t1, t2, t_s)
+        B, dB = piece(t, t_b, B1, B2, slope_B, shape, t1, t2, t_s)
+        prof = Profile(T_cb=A, dT_cb=dA, T_sb=B, dT_sb=dB, Omega=Omega,
+                       dOmega=slope_field(drive, dOmega))  # fmt: skip
+        refined = not stuck and abs(W[Y, bit]) < run.refine_speed
+        h = h_small if refined else run.dt
+        if h >= span * (1.0 - 1e-9):
+            h = span
+        if stuck:
+            T_eb = bit_string_torque(W, Y, n, top, p, Omega, G)
+            g0 = abs(T_eb) - B
+            if g0 > 0.0:
+                # Stick -> slip at the interval's start (T_sb fell at a breakpoint).
+                s = 1.0 if T_eb >= 0.0 else -1.0
+                stuck = False
+                _broke_away(rec, t, t2)
+                events += 1
+                continue
+            rk4(Y, h, TRIAL, W, n, s, True, G, c_b, law, top, p, prof)
+            g1 = event_value(BREAKAWAY, W, TRIAL, h, n, s, top, p, G, prof)
+            if g1 <= 0.0:
+                # Stick -> stick: T_sb holds |T_eb| over the step.
+                if not _accept(W):
+                    rec[FAILED, 0] = 1.0
+                    return i_drive
+                t = t_b if h == span else t + h
+                continue
+            # Stick -> slip inside the step: |T_eb| reaches T_sb; the bit slips along T_eb.
+            theta = locate(BREAKAWAY, h, g0, g1, W, n, s, True, G, c_b, law, top, p, prof)
+            ref = drive_at(Omega, prof.dOmega, theta * h)
+            s = 1.0 if bit_string_torque(W, TRIAL, n, top, p, ref, G) >= 0.0 else -1.0
+            _accept(W)
+            W[Y, bit] = 0.0
+            t = t + theta * h
+            stuck = False
+            _broke_away(rec, t, t2)
+            events += 1
+        else:
+            rk4(Y, h, TRIAL, W, n, s, False, G, c_b, law, top, p, prof)
+            w1 = W[TRIAL, bit]
+            if not run.sticks or s * w1 > 0.0:
+                # Slip -> slip: w_N keeps its sign over the step (a smooth law: always).
+                if not _accept(W):
+                    rec[FAILED, 0] = 1.0
+                    return i_drive
+                t = t_b if h == span else t + h
+                continue
+            # Slip -> zero speed inside the step: locate the instant, w_N = 0 there.
+            theta = 1.0
+            if w1 != 0.0:
+                theta = locate(ZERO_SPEED, h, s * W[Y, bit], s * w1, W, n, s, False, G, c_b, law,
+                               top, p, prof)  # fmt: skip
+            if not _accept(W):
+                rec[FAILED, 0] = 1.0
+                return i_drive
+            W[Y, bit] = 0.0
+            t = t_b if (h == span and theta >= 1.0) else t + theta * h
+            ref = drive_at(Omega, prof.dOmega, theta * h)
+            T_eb = bit_string_torque(W, Y, n, top, p, ref, G)
+            if abs(T_eb) <= B + dB * theta * h:
+                # Slip -> stick: static friction holds the string's torque.
+                stuck = True
+                rec[T_STICK, 0] = t
+                rec[N_STICK, 0] += 1.0
+                if t < t1:
+                    rec[STICK_BEFORE, 0] = 1.0
+                if t >= t2:
+                    if rec[N_STICK_AFTER, 0] == 0.0:
+                        rec[FIRST_STICK_AFTER, 0] = t
+                    rec[N_STICK_AFTER, 0] += 1.0
+            else:
+                # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
+                s = 1.0 if T_eb >= 0.0 else -1.0
+            events += 1
+        if events > MAX_EVENTS_PER_STEP:
+            rec[FAILED, 0] = 1.0
+            return i_drive
+    rec[DIRECTION, 0] = s
+    rec[STUCK, 0] = 1.0 if stuck else 0.0
+    return i_drive
+
+
+@kernel_function
+def _broke_away(rec, t, t2):
+    """Record a break-away at ``t``: the stick phase's time, its part from ``t2`` on."""
+    t_stick = rec[T_STICK, 0]
+    rec[STUCK_TIME, 0] += t - t_stick
+    rec[STUCK_TIME_AFTER, 0] += max(t - max(t_stick, t2), 0.0)
+    if math.isnan(rec[T_BREAKAWAY, 0]):
+        rec[T_BREAKAWAY, 0] = t
+
+
+@kernel_function
+def _accept(W):
+    """The trial step becomes the state; ``False`` if it left the finite range."""
+    finite = True
+    for i in range(W.shape[1]):
+        W[Y, i] = W[TRIAL, i]
+        finite &= math.isfinite(W[TRIAL, i])
+    return finite
+
+
+@kernel_function
+def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
+           Tm_out, S_out, speeds):  # fmt: skip
+    """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
+    extremes and trapezoidal sums (MODEL.md section 6)."""
+    n = run.n
+    bit = 2 * n - 1
+    i0 = 2 * n
+    stuck = rec[STUCK, 0] != 0.0
+    s = rec[DIRECTION, 0]
+    x0, x1 = W[Y, i0], W[Y, i0 + 1]
+    w0 = top_speed(top, p, x0, x1, ref)
+    w_above = w0
+    for i in range(n):
+        G[SPRING, i] = G[DAMPING, i] * (w_above - W[Y, n + i]) + G[STIFFNESS, i] * W[Y, i]
+        w_above = W[Y, n + i]
+    w_k = 0.0 if stuck else W[Y, bit]
+    if stuck:
+        T_k = stick_torque(G[SPRING, n - 1], B)
+    else:
+        T_k = s * law_torque(law, p, s * W[Y, bit], A, B)
+    T_m = top_motor_torque(top, p, x0, x1, ref, G[SPRING, 0])
+    w_out[col] = w_k
+    T_out[col] = T_k
+    Tm_out[col] = T_m
+    S_out[col] = G[SPRING, n - 1]
+    if run.all_speeds:
+        first = 0
+        if run.top_inertia:
+            speeds[0, col] = w0
+            first = 1
+        for i in range(n):
+            speeds[first + i, col] = W[Y, n + i]
+    rec[PEAK_SPEED, 0] = max(rec[PEAK_SPEED, 0], w_k)
+    rec[SUM_W2, 0] += weight * (w_k * w_k)
+    rec[SUM_T2, 0] += weight * (T_k * T_k)
+    rec[MAX_ABS_SPEED, 0] = max(rec[MAX_ABS_SPEED, 0], abs(w_k))
+    rec[MAX_TORQUE, 0] = max(rec[MAX_TORQUE, 0], abs(T_k))
+    if t1 - SEVERITY_WINDOW_BEFORE <= t_k < t1:
+        rec[MAX_SPEED_BEFORE, 0] = max(rec[MAX_SPEED_BEFORE, 0], w_k)
+        rec[MIN_SPEED_BEFORE, 0] = min(rec[MIN_SPEED_BEFORE, 0], w_k)
+    if t_k >= t2:
+        rec[MAX_TORQUE_AFTER, 0] = max(rec[MAX_TORQUE_AFTER, 0], abs(T_k))
+    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:
+        rec[MAX_SPEED_AFTER, 0] = max(rec[MAX_SPEED_AFTER, 0], w_k)
+        rec[MIN_SPEED_AFTER, 0] = min(rec[MIN_SPEED_AFTER, 0], w_k)
+        rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
+        rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)
+        rec[SUM_TOP_AFTER, 0] += w0
+        rec[N_TOP_AFTER, 0] += 1.0
+
+
+@kernel_function
+def finish_chain(run, rec, t2, Omega_c, out):
+    """The paper model's summaries (:func:`drillmc.kernel.driver.finish_lane`), the severity
+    scaled by the reference speed (a torque-driven top's: its mean speed over the last window),
+    and the motor torque's swing over ``[t_end - 10 s, t_end]``."""
+    if run.driven:
+        reference = run.drive_mean
+    elif run.referenced:
+        reference = Omega_c
+    else:
+        reference = rec[SUM_TOP_AFTER, 0] / max(rec[N_TOP_AFTER, 0], 1.0)
+    if finish_lane(rec, 0, run.t_end, run.output_dt, run.limit, t2, 2.0 * abs(reference), out):
+        swing = rec[MAX_MOTOR_AFTER, 0] - rec[MIN_MOTOR_AFTER, 0]
+        out[S_MOTOR_TORQUE_SWING] = swing if swing >= 0.0 else 0.0
+    else:
+        out[S_MOTOR_TORQUE_SWING] = math.nan
+
+
+def start_chain(n_samples: int, n: int, n_y: int, sticks: bool, y0: np.ndarray | None = None
+                ) -> np.ndarray:  # fmt: skip
+    """The chain kernel's state of ``n_samples`` samples at ``t = 0``: ``(n_samples, n_y +
+    N_RECORD)``, by default at rest, untwisted and (for a law that sticks) stuck.
+
+    Parameters
+    ----------
+    y0
+        The state vector at ``t = 0`` (one row, or one per sample); a bit at zero speed starts
+        stuck under a law that sticks.
+    """
+    state = np.zeros((n_samples, n_y + N_RECORD))
+    if y0 is not None:
+        state[:, :n_y] = np.broadcast_to(np.asarray(y0, dtype=np.float64), (n_samples, n_y))
+    w_b = state[:, 2 * n - 1]
+    slipping = (w_b != 0.0) | (not sticks)
+    rec = state[:, n_y:]
+    rec[:, DIRECTION] = np.where(w_b < 0.0, -1.0, 1.0)
+    rec[:, STUCK] = np.where(slipping, 0.0, 1.0)
+    rec[:, T_BREAKAWAY] = np.where(slipping, 0.0, np.nan)
+    rec[:, [PEAK_SPEED, MAX_SPEED_BEFORE, MAX_SPEED_AFTER, MAX_MOTOR_AFTER]] = -np.inf
+    rec[:, [MIN_SPEED_BEFORE, MIN_SPEED_AFTER, MIN_MOTOR_AFTER]] = np.inf
+    return state

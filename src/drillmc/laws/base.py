@@ -1,0 +1,69 @@
+"""What a bit-rock law is to drillmc (MODEL.md section 8): its parameters, its slip torque, and
+whether it has a static torque that holds the bit stuck.
+
+A law is one module of :mod:`drillmc.laws` that builds one :class:`Law`. Its slip torque is a
+plain Python function of floats (``math`` only), which the chain kernel compiles into itself
+when, and only when, a run uses the law (:mod:`drillmc.kernel.bit`); nothing here imports numba.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..spec import ParameterSpec
+
+
+@dataclass(frozen=True)
+class Law:
+    """A bit-rock law.
+
+    Attributes
+    ----------
+    name
+        ``[bit] law = "<name>"``.
+    title
+        One line: what the law is.
+    equation
+        The slip torque as a formula, for the documentation.
+    parameters
+        The law's own parameters (the rock transition's torques are not among them).
+    layer
+        The quantities the rock transition moves from the upper layer's value to the lower
+        layer's (MODEL.md section 3): ``("T_cb", "T_sb")`` (parameters ``T_cb1`` ... ``T_sb2``),
+        or ``("WOB",)`` for a law scaled by the weight on bit (``WOB1``, ``WOB2``).
+    sticks
+        The law has a static torque ``T_sb`` that holds the bit stuck (Karnopp's switch); a
+        smooth law without one (``False``) has no stick phase and no events.
+    columns
+        A :class:`typing.NamedTuple` of ``int`` fields, one per parameter in ``parameters``'
+        order: the columns of the parameter matrix the kernel reads them from. Its class name
+        is the law's own (``KarnoppExpColumns``): numba tells the laws apart by it.
+    slip_torque
+        ``slip_torque(law, p, x, A, B) -> float``: the torque on bit [N m] along the slip
+        direction ``s`` at ``x = s * w`` [rad/s], ``law`` a ``columns`` tuple, ``p`` the
+        sample's parameter row, ``A``, ``B`` the layer quantities now (``T_cb``, ``T_sb``; a
+        one-quantity law gets its quantity twice). It must be smooth through ``x = 0`` (RK4's
+        stages overshoot zero before the zero-speed instant is located), and for a law that does
+        not stick, odd in ``x``.
+    steepest_fall
+        ``steepest_fall(values, A, B) -> float``: the largest ``-d(slip_torque)/dx`` over
+        ``x >= 0`` [N m s/rad] at the parameter values ``values`` (by name) and layer values
+        ``A``, ``B``: the negative damping the bit sees, for the step-size check.
+    """
+
+    name: str
+    title: str
+    equation: str
+    parameters: tuple[ParameterSpec, ...]
+    layer: tuple[str, ...]
+    sticks: bool
+    columns: type
+    slip_torque: Callable[..., float]
+    steepest_fall: Callable[[Mapping[str, float], float, float], float]
+
+    def column_tuple(self, index: Mapping[str, int]) -> Any:
+        """The ``columns`` tuple of a parameter matrix whose column of each name is
+        ``index[name]``."""
+        return self.columns(*(index[p.name] for p in self.parameters))

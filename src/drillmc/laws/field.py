@@ -1,0 +1,62 @@
+"""``field``: the regularised bit-rock law of Ritto's group (MODEL.md section 8; ``fun_Tbit.m``
+of ``LoboDM/Lateral-Torsional-drill-strin-dunamics``), smooth, without a static torque:
+
+    T_b = WOB * a_0 * (tanh(a_1 w) + a_2 w / (1 + a_3 w^2))
+
+odd in ``w``, so the bit never sticks: the torque passes through zero with the speed and the
+run has no events. ``a = (0.024, 1.91, 8.5, 5.47)`` is that code's field bit; ``a_0`` scales with
+the bit (the rig's ~550 N needs about 0.003: fit it). The rock transition moves the weight on
+bit, ``WOB1`` to ``WOB2`` [N]; a measured WOB record replaces both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import NamedTuple
+
+from ..spec import non_negative, positive
+from .base import Law
+
+
+class FieldColumns(NamedTuple):
+    a_0: int
+    a_1: int
+    a_2: int
+    a_3: int
+
+
+def slip_torque(law: FieldColumns, p, x: float, WOB: float, _: float) -> float:
+    """``WOB a_0 (tanh(a_1 x) + a_2 x / (1 + a_3 x^2))`` [N m], odd in ``x``."""
+    return WOB * p[law.a_0] * (math.tanh(p[law.a_1] * x)
+                               + p[law.a_2] * x / (1.0 + p[law.a_3] * (x * x)))  # fmt: skip
+
+
+def steepest_fall(values: Mapping[str, float], WOB: float, _: float) -> float:
+    """The largest ``-dT_b/dw`` over ``w >= 0``, on a fine grid of speeds (the law's slope
+    has no closed-form extremum)."""
+    a0, a1, a2, a3 = (values[f"a_{i}"] for i in range(4))
+    fall = 0.0
+    for i in range(1, 4001):
+        w = i * 0.005 / max(math.sqrt(a3), 1e-3)  # up to 20 / sqrt(a_3): past the hump
+        slope = a1 / math.cosh(a1 * w) ** 2 + a2 * (1.0 - a3 * w * w) / (1.0 + a3 * w * w) ** 2
+        fall = max(fall, -WOB * a0 * slope)
+    return fall
+
+
+LAW = Law(
+    name="field",
+    title="regularised field law (Ritto's group), smooth, no stick phase",
+    equation="T_b = WOB a_0 (tanh(a_1 w) + a_2 w / (1 + a_3 w^2))",
+    parameters=(
+        non_negative("a_0", "m", "torque per weight on bit", 0.024),
+        positive("a_1", "s/rad", "speed scale of the tanh term", 1.91),
+        non_negative("a_2", "s/rad", "weight of the velocity-weakening term", 8.5),
+        positive("a_3", "s2/rad2", "speed scale of the velocity-weakening term", 5.47),
+    ),
+    layer=("WOB",),
+    sticks=False,
+    columns=FieldColumns,
+    slip_torque=slip_torque,
+    steepest_fall=steepest_fall,
+)

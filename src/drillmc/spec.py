@@ -1,0 +1,72 @@
+"""What a model declares about each of its parameters: name, units, meaning, default and sign.
+
+Numba-free and import-free (the standard library only), like :mod:`drillmc.schema`: a bit-rock
+law (:mod:`drillmc.laws`), a top boundary (:mod:`drillmc.tops`) and the string
+(:mod:`drillmc.models`) each list their parameters as :class:`ParameterSpec` s, and the
+configuration, the sampler, the store and the documentation read them from there, never from a
+list of names of their own.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One model parameter as its model declares it.
+
+    Attributes
+    ----------
+    name
+        The parameter's name in ``[parameters]``, the parameter matrix and ``/parameters``
+        (the papers' names where they have one: ``J_b``, ``k_p``, ``gamma_b``).
+    units
+        UDUNITS units (``"N m s/rad"``).
+    long_name
+        What it is, in a few words.
+    default
+        Its value when a configuration does not give one: a number, or a distribution table.
+    low
+        The smallest value it may take (``-inf``: any).
+    strict
+        ``value > low`` rather than ``value >= low``.
+    key
+        Where a configuration sets it in its model's section, when that is not its name
+        (``[top] speed`` is the parameter ``Omega``).
+    """
+
+    name: str
+    units: str
+    long_name: str
+    default: Any
+    low: float = -math.inf
+    strict: bool = False
+    key: str | None = None
+
+    @property
+    def setting(self) -> str:
+        """The key of its section that sets it."""
+        return self.key or self.name
+
+    def check(self, lowest: float) -> str | None:
+        """What is wrong with a parameter whose values reach down to ``lowest`` (``None``: all
+        is well)."""
+        if lowest > self.low or (not self.strict and lowest == self.low):
+            return None
+        need = f"> {self.low:g}" if self.strict else f">= {self.low:g}"
+        return f"can take the value {lowest}; {self.name} [{self.units}] must be {need}"
+
+
+def positive(name: str, units: str, long_name: str, default: Any, key: str | None = None
+             ) -> ParameterSpec:  # fmt: skip
+    """A parameter that must be > 0 (an inertia, a stiffness)."""
+    return ParameterSpec(name, units, long_name, default, 0.0, strict=True, key=key)
+
+
+def non_negative(name: str, units: str, long_name: str, default: Any, key: str | None = None
+                 ) -> ParameterSpec:  # fmt: skip
+    """A parameter that must be >= 0 (a damping, a friction torque)."""
+    return ParameterSpec(name, units, long_name, default, 0.0, key=key)

@@ -1,0 +1,15 @@
+"""Top boundaries, one module each (MODEL.md section 7), and their registry: a prescribed
+speed, or a top drive with inertia driven by a constant torque or a PI speed controller.
+
+To add one, write a module like :mod:`drillmc.tops.torque` and name it in :data:`TOPS`.
+"""
+
+from __future__ import annotations
+
+from . import pi, speed, torque
+from .base import Top
+
+#: Every top by its ``[top] kind``.
+TOPS: dict[str, Top] = {top.kind: top for top in (speed.TOP, torque.TOP, pi.TOP)}
+
+__all__ = ["TOPS", "Top"]

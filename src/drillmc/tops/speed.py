@@ -1,0 +1,48 @@
+"""``speed``: the top turns at a prescribed speed (the paper's top drive, MODEL.md sections 1 and
+7): ``w_0 = Omega``, constant, or a measured record (``[drive] top_speed``). It adds no state; the
+torque it supplies is what the string takes, ``S_1``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ..spec import ParameterSpec
+from .base import Top
+
+
+class SpeedColumns(NamedTuple):
+    Omega: int
+
+
+def speed(top: SpeedColumns, p, x0: float, x1: float, ref: float) -> float:
+    return ref
+
+
+def rates(top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
+          ) -> tuple[float, float]:  # fmt: skip
+    return 0.0, 0.0
+
+
+def motor_torque(top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float) -> float:
+    return S_1
+
+
+def reference(top: SpeedColumns, p) -> float:
+    return p[top.Omega]
+
+
+TOP = Top(
+    kind="speed",
+    title="prescribed top speed (constant, or a measured record)",
+    equation="w_0 = Omega(t)",
+    parameters=(ParameterSpec("Omega", "rad/s", "top-drive speed", 20.0, key="speed"),),
+    states=(),
+    inertia=False,
+    referenced=True,
+    columns=SpeedColumns,
+    speed=speed,
+    rates=rates,
+    motor_torque=motor_torque,
+    reference=reference,
+)
