@@ -212,7 +212,11 @@ def simulate_chain(
     torque), ``speeds`` (N + 1, n: the top's speed first), ``twists`` (N, n), ``motor_torque``
     (a prescribed top: the torque it applies, ``S_1``), ``integral`` (zeros unless PI), and the
     event instants ``stick_starts`` (the stick the run may start in is not one) and
-    ``breakaways``. Outputs are right-continuous at events.
+    ``breakaways``; ``events``, every event in order: ``time``, ``kind`` ("stick",
+    "breakaway", "reversal": a slip phase that ends with the bit turning back at once; for a
+    limited PI the mode it enters, "clip", "free" or "hold"), and the state just after it
+    (``speeds``, ``twists``, ``integral``, ``T_eb``, ``motor_torque``). Outputs are
+    right-continuous at events.
     """
     J = np.asarray(J, dtype=float).ravel()
     N = J.size
@@ -282,7 +286,7 @@ def simulate_chain(
     if is_pi:
         y[1] = float(init.get("integral", 0.0))
     y[i_phi:i_w] = twists0
-    y[i_w:] = speeds0[int(driven):]
+    y[i_w:] = speeds0[int(driven) :]
 
     knots = prof.breaks + speed.knots()
     breaks = sorted({float(b) for b in knots if 0.0 < b < t_end})
@@ -437,6 +441,19 @@ def simulate_chain(
         if is_pi:
             out["integral"][i] = y[1]
 
+    def log(x: float, what: str, y: np.ndarray) -> None:
+        """An event: its instant, what began there and the state just after it."""
+        top_w = top_speed(x, y)
+        S = springs(x, y)[1]
+        event_log.append({
+            "time": x, "kind": what,
+            "speeds": np.concatenate([[top_w], y[i_w:]]), "twists": y[i_phi:i_w].copy(),
+            "integral": y[1] if is_pi else 0.0, "T_eb": S[-1] - cb_bit * y[i_bit],
+            "motor_torque": motor(x, y, S[0]),
+        })  # fmt: skip
+
+    event_log: list[dict] = []
+
     # -- the initial modes ----------------------------------------------------------------------
     set_segment(0.0, breaks[0] if breaks else t_end)
     seg.stuck = sticky and y[i_bit] == 0.0
@@ -461,6 +478,7 @@ def simulate_chain(
             if abs(Teb) > rock_at(t)[1]:  # e.g. T_sb falls below |T_eb| at a step
                 seg.stuck, seg.s = False, _sign(Teb)
                 breakaways.append(t)
+                log(t, "breakaway", y)
         fns, tags = events()
         sol = solve_ivp(
             rhs, (t, te), y, method=method, rtol=rtol, atol=atol,
@@ -484,28 +502,36 @@ def simulate_chain(
         if idle > 100:
             raise RuntimeError(f"chain reference: no progress at t = {t}")
         t, y = t_new, y_new
+        if tag is None:
+            continue
+        what = tag
         if tag == "slip_end":
             y[i_bit] = 0.0
             Teb = T_eb(t, y)
             if abs(Teb) <= rock_at(t)[1]:
                 seg.stuck = True
                 sticks.append(t)
+                what = "stick"
             else:
                 seg.s = _sign(Teb)
+                what = "reversal"
         elif tag == "break":
             Teb = T_eb(t, y)
             seg.stuck, seg.s = False, _sign(Teb)
             breakaways.append(t)
+            what = "breakaway"
         elif tag in ("clip+", "clip-", "unclip"):
             sigma = seg.sigma if tag == "unclip" else (1.0 if tag == "clip+" else -1.0)
             before = seg.pi
             pi_decide(t, y, sigma)
             if seg.pi == before:  # arrived and both motions leave: cross
                 seg.pi, seg.sigma = ("clip", sigma) if before == "free" else ("free", sigma)
+            what = seg.pi
         elif tag == "hold_to_clip":
-            seg.pi = "clip"
+            seg.pi = what = "clip"
         elif tag == "hold_to_free":
-            seg.pi = "free"
+            seg.pi = what = "free"
+        log(t, what, y)
 
     # The last output time, t_end itself, right-continuous.
     set_segment(t_end, t_end + 1.0)
@@ -515,4 +541,5 @@ def simulate_chain(
         **out,
         "stick_starts": sticks,
         "breakaways": breakaways,
+        "events": event_log,
     }
