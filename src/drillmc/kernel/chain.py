@@ -574,3 +574,53 @@ def start_chain(n_samples: int, n: int, n_y: int, sticks: bool, y0: np.ndarray |
     rec[:, [PEAK_SPEED, MAX_SPEED_BEFORE, MAX_SPEED_AFTER, MAX_MOTOR_AFTER]] = -np.inf
     rec[:, [MIN_SPEED_BEFORE, MIN_SPEED_AFTER, MIN_MOTOR_AFTER]] = np.inf
     return state
+
+
+def chain_run(
+    model, *, dt: float, output_dt: float, t_end: float, shape: str = "step",
+    step_at: str = "midpoint", refine: int = 16, refine_speed: float = 4.0,
+    drive_mean: float | None = None, all_speeds: bool = False, dtype: str = "float64",
+) -> ChainRun:  # fmt: skip
+    """The :class:`ChainRun` of ``model`` (a :class:`drillmc.models.chain.Chain`) under these
+    numerics (``drive_mean``: a measured reference speed's mean over the run [rad/s],
+    :meth:`drillmc.config.Drive.mean`; ``None``: the constant ``Omega``)."""
+    from .profile import SHAPE_CODES, STEP_AT_CODES  # noqa: PLC0415
+
+    steps = round(output_dt / dt)
+    n_times = round(t_end / output_dt) + 1
+    return ChainRun(
+        n=model.n, n_y=model.n_state, shape=SHAPE_CODES[shape], step_at=STEP_AT_CODES[step_at],
+        dt=float(dt), steps_per_output=int(steps), output_dt=float(output_dt),
+        n_times=int(n_times), t_end=(n_times - 1) * float(output_dt), refine=int(refine),
+        refine_speed=float(refine_speed), limit=float(np.finfo(dtype).max),
+        sticks=model.law.sticks, referenced=model.top.referenced,
+        driven=drive_mean is not None, drive_mean=drive_mean or 0.0, top_inertia=model.top.inertia, all_speeds=bool(all_speeds),
+    )  # fmt: skip
+
+
+def integrate_chain(model, P: np.ndarray, run: ChainRun, drive: np.ndarray | None = None,
+                    dtype: str = "float64") -> dict[str, np.ndarray]:  # fmt: skip
+    """Every sample of ``P`` (the model's parameter rows) over the whole output grid.
+
+    Returns
+    -------
+    dict
+        ``bit_speed``, ``torque_on_bit``, ``motor_torque``, ``string_torque`` ``(n, n_times)``,
+        ``speed`` ``(n, n_inertias, n_times)`` if ``run.all_speeds``, and ``summary`` ``(n,
+        N_CHAIN_SUMMARIES)``.
+    """
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    n, n_times = P.shape[0], run.n_times
+    cols, rock, law, top = model.kernel_columns()
+    out = {name: np.empty((n, n_times), dtype)
+           for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")}
+    speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
+    summary = np.empty((n, N_CHAIN_SUMMARIES))
+    state = start_chain(n, model.n, model.n_state, model.law.sticks)
+    simulate_chain(P, run, cols, rock, law, top, drive, state, 0, n_times, out["bit_speed"],
+                   out["torque_on_bit"], out["motor_torque"], out["string_torque"], speeds,
+                   summary)  # fmt: skip
+    if run.all_speeds:
+        out["speed"] = speeds
+    out["summary"] = summary
+    return out

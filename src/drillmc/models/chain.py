@@ -1,0 +1,176 @@
+"""The torsional string as a model: N inertias joined by springs and dampers, a top boundary and a
+bit-rock law (MODEL.md sections 7 and 8); N = 1 under a prescribed speed with the paper's law is
+the paper's model (sections 1-3).
+
+A :class:`Chain` owns its physics: which parameters it has (names, units, signs, defaults: the
+string's, the bit's and the rock transition's, its law's and its top's), what it stores
+(:meth:`Chain.outputs`, :meth:`Chain.summaries`), its checks (the step's limits) and which
+kernel integrates it: the paper's model runs the 1-DOF kernel (:mod:`drillmc.kernel.driver`,
+its fast path and closed-form stick phases), every other chain the chain kernel
+(:mod:`drillmc.kernel.chain`). Everything above the kernel asks the model, never a list of names.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ..laws import LAWS, Law
+from ..schema import PARAMETERS, SUMMARIES, TRAJECTORIES, Field
+from ..spec import ParameterSpec, non_negative, positive
+from ..tops import TOPS, Top
+
+#: The paper's parameters (MODEL.md section 4), by name, as the schema lists them.
+_PAPER = {f.name: f for f in PARAMETERS}
+
+
+def _paper(name: str, low: float = -math.inf, strict: bool = False) -> ParameterSpec:
+    f = _PAPER[name]
+    return ParameterSpec(f.name, f.units, f.long_name, None, low, strict)
+
+
+#: The bit's and the rock transition's parameters that every chain has, beyond its law's.
+BIT = (_paper("c_b", 0.0),)
+#: The Karnopp band of a law that sticks (not used numerically: the zero-speed instant is located).
+BAND = (_paper("D_v", 0.0),)
+#: The rock transition's times.
+TIMES = (_paper("t1"), _paper("t2"))
+#: The layer quantities' parameters, by quantity: the upper layer's and the lower layer's.
+LAYERS = {
+    "T_cb": (_paper("T_cb1", 0.0), _paper("T_cb2", 0.0)),
+    "T_sb": (_paper("T_sb1", 0.0), _paper("T_sb2", 0.0)),
+    "WOB": (non_negative("WOB1", "N", "weight on bit, upper layer", 150.0),
+            non_negative("WOB2", "N", "weight on bit, lower layer", 250.0)),  # fmt: skip
+}
+
+#: The chain's trajectories beyond the paper model's (bit speed, torque on bit).
+MOTOR_TORQUE = Field("motor_torque", "N m", "torque driving the top (a prescribed speed's: "
+                     "the string's torque at the top)")  # fmt: skip
+STRING_TORQUE = Field("string_torque", "N m", "torque in the string just above the bit")
+SPEED = Field("speed", "rad/s", "speed of every inertia, the top first")
+#: The chain's summaries beyond the paper model's.
+MOTOR_TORQUE_SWING = Field("motor_torque_swing", "N m",
+                           "max - min of the motor torque over [t_end - 10 s, t_end]")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A torsional string.
+
+    Attributes
+    ----------
+    n
+        Inertias below the top, the bit last (``N``).
+    law
+        The bit-rock law (:data:`drillmc.laws.LAWS`).
+    top
+        The top boundary (:data:`drillmc.tops.TOPS`).
+    """
+
+    n: int = 1
+    law: Law = LAWS["karnopp_exp"]
+    top: Top = TOPS["speed"]
+
+    @property
+    def paper(self) -> bool:
+        """The paper's model: one inertia under a prescribed speed, the paper's law."""
+        return self.n == 1 and self.top.kind == "speed" and self.law.name == "karnopp_exp"
+
+    @cached_property
+    def string_names(self) -> dict[str, tuple[str, ...]]:
+        """The string's parameters by kind, top to bottom: ``J``, ``k``, ``c`` per inertia and
+        spring (the paper's ``J_b``, ``k``, ``c`` when ``N = 1``) and ``d``, the local damping of
+        the inertias above the bit (the bit's is ``c_b``)."""
+        if self.n == 1:
+            return {"J": ("J_b",), "k": ("k",), "c": ("c",), "d": ()}
+        return {
+            "J": tuple(f"J_{i}" for i in range(1, self.n + 1)),
+            "k": tuple(f"k_{i}" for i in range(1, self.n + 1)),
+            "c": tuple(f"c_{i}" for i in range(1, self.n + 1)),
+            "d": tuple(f"d_{i}" for i in range(1, self.n)),
+        }
+
+    @cached_property
+    def parameters(self) -> tuple[ParameterSpec, ...]:
+        """Every parameter, in the parameter matrix's column order (the paper's model: the
+        schema's 13, in its order)."""
+        if self.paper:
+            return tuple(_paper(f.name) for f in PARAMETERS)
+        names = self.string_names
+        string = (
+            *(positive(nm, "kg m2", f"inertia {i + 1} from the top", None)
+              for i, nm in enumerate(names["J"])),
+            *(positive(nm, "N m/rad", f"torsional stiffness above inertia {i + 1}", None)
+              for i, nm in enumerate(names["k"])),
+            *(non_negative(nm, "N m s/rad", f"torsional damping above inertia {i + 1}", None)
+              for i, nm in enumerate(names["c"])),
+            *(non_negative(nm, "N m s/rad", f"local damping of inertia {i + 1}", 0.0)
+              for i, nm in enumerate(names["d"])),
+        )  # fmt: skip
+        if self.n == 1:
+            string = tuple(_paper(nm) for nm in ("J_b", "c", "k"))
+        layers = tuple(spec for q in self.law.layer for spec in LAYERS[q])
+        return (*string, *BIT, *(BAND if self.law.sticks else ()), *self.law.parameters,
+                *layers, *TIMES, *self.top.parameters)  # fmt: skip
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @cached_property
+    def index(self) -> dict[str, int]:
+        """The parameter matrix's column of each parameter."""
+        return {name: j for j, name in enumerate(self.names)}
+
+    @property
+    def n_inertias(self) -> int:
+        """Inertias that move: the string's, and the top's when it is one."""
+        return self.n + (1 if self.top.inertia else 0)
+
+    @property
+    def n_state(self) -> int:
+        """Rows of the chain kernel's state vector."""
+        return 2 * self.n + len(self.top.states)
+
+    def outputs(self, all_speeds: bool = False) -> tuple[Field, ...]:
+        """What a run stores per sample and output time (``speed`` also per inertia)."""
+        if self.paper:
+            return TRAJECTORIES
+        return (*TRAJECTORIES, MOTOR_TORQUE, STRING_TORQUE, *((SPEED,) if all_speeds else ()))
+
+    @property
+    def summaries(self) -> tuple[Field, ...]:
+        """The per-sample summaries (MODEL.md section 6; a chain's also the motor torque's
+        swing)."""
+        if self.paper:
+            return SUMMARIES
+        return (*SUMMARIES, MOTOR_TORQUE_SWING)
+
+    # ----------------------------------------------------------------------------------------
+    # The chain kernel's arguments
+
+    def kernel_columns(self) -> tuple[np.ndarray, object, object, object]:
+        """``cols``, ``rock``, ``law`` and ``top`` of :func:`drillmc.kernel.chain.simulate_chain`."""
+        from ..kernel.chain import Rock  # noqa: PLC0415  (numba only where samples are run)
+
+        ix = self.index
+        names = self.string_names
+        d = [ix[nm] for nm in names["d"]] + [-1] * (self.n - len(names["d"]))
+        cols = np.array([[ix[nm] for nm in names["J"]], [ix[nm] for nm in names["k"]],
+                         [ix[nm] for nm in names["c"]], d], dtype=np.int64)  # fmt: skip
+        a1, a2 = (ix[spec.name] for spec in LAYERS[self.law.layer[0]])
+        b1, b2 = (ix[spec.name] for spec in LAYERS[self.law.layer[-1]])
+        rock = Rock(c_b=ix["c_b"], A1=a1, A2=a2, B1=b1, B2=b2, t1=ix["t1"], t2=ix["t2"])
+        return cols, rock, self.law.column_tuple(ix), self.top.column_tuple(ix)
+
+    def growth_rate(self, values: Mapping[str, float], A: float, B: float) -> float:
+        """The near-zero-speed growth rate of the bit's speed [1/s] at the parameter values
+        ``values`` and layer values ``A``, ``B``: the law's negative damping less the bit's
+        damping (the spring's ``c_N``, the mud's ``c_b``), over ``J_N`` (MODEL.md section 5)."""
+        names = self.string_names
+        net = (self.law.steepest_fall(values, A, B) - values[names["c"][-1]] - values["c_b"])
+        return max(net, 0.0) / values[names["J"][-1]]
