@@ -594,7 +594,8 @@ def chain_run(
         n_times=int(n_times), t_end=(n_times - 1) * float(output_dt), refine=int(refine),
         refine_speed=float(refine_speed), limit=float(np.finfo(dtype).max),
         sticks=model.law.sticks, referenced=model.top.referenced,
-        driven=drive_mean is not None, drive_mean=drive_mean or 0.0, top_inertia=model.top.inertia, all_speeds=bool(all_speeds),
+        driven=drive_mean is not None, drive_mean=drive_mean or 0.0,
+        top_inertia=model.top.inertia, all_speeds=bool(all_speeds),
     )  # fmt: skip
 
 

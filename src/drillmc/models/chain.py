@@ -154,7 +154,8 @@ class Chain:
     # The chain kernel's arguments
 
     def kernel_columns(self) -> tuple[np.ndarray, object, object, object]:
-        """``cols``, ``rock``, ``law`` and ``top`` of :func:`drillmc.kernel.chain.simulate_chain`."""
+        """``cols``, ``rock``, ``law`` and ``top`` of
+        :func:`drillmc.kernel.chain.simulate_chain`."""
         from ..kernel.chain import Rock  # noqa: PLC0415  (numba only where samples are run)
 
         ix = self.index

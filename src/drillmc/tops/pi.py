@@ -29,21 +29,22 @@ class PIColumns(NamedTuple):
     T_max: int
 
 
-def speed(top: PIColumns, p, w_0: float, I: float, ref: float) -> float:
+def speed(top: PIColumns, p, w_0: float, integral: float, ref: float) -> float:
     return w_0
 
 
-def rates(top: PIColumns, p, w_0: float, I: float, ref: float, S_1: float
+def rates(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
           ) -> tuple[float, float]:  # fmt: skip
-    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * I  # before the limit [N m]
+    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral  # before the limit [N m]
     limit = p[top.T_max]
     T_m = min(max(demand, -limit), limit)
     return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], (0.0 if abs(demand) > limit
                                                           else ref - w_0)  # fmt: skip
 
 
-def motor_torque(top: PIColumns, p, w_0: float, I: float, ref: float, S_1: float) -> float:
-    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * I
+def motor_torque(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
+                 ) -> float:  # fmt: skip
+    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
     limit = p[top.T_max]
     return min(max(demand, -limit), limit)
 
