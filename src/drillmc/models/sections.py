@@ -1,0 +1,206 @@
+"""The model's sections of a configuration: ``[string]``, ``[top]`` and ``[bit]``, read into a
+:class:`~drillmc.models.chain.Chain` and the values they give its parameters.
+
+- ``[string]``: per-inertia lists top to bottom, the bit last (``J``, ``k``, ``c``, and ``d``,
+  the local damping of the inertias above the bit), or ``sections`` of tube (drill pipe, BHA)
+  cut into segments (:mod:`drillmc.models.geometry`), or only ``n`` (every value given in
+  ``[parameters]``). Absent: the paper's one inertia (``parameters.J_b``, ``k``, ``c``).
+- ``[top]``: ``kind`` (:data:`drillmc.tops.TOPS`) and the top's settings (``speed``, ``J``,
+  ``c_r``, ``torque``, ``k_p``, ``k_i``, ``limit``). Absent: the prescribed speed
+  ``parameters.Omega``.
+- ``[bit]``: ``law`` (:data:`drillmc.laws.LAWS`) and the law's parameters. Absent: the paper's
+  ``karnopp_exp``.
+
+Each list entry or setting is a number (fixed) or a distribution table (random), exactly as in
+``[parameters]``, and becomes the parameter of its name (``J_2``, ``k_p``, ``gamma_b``); an
+entry of ``[parameters]`` of the same name overrides it, so ``--set parameters.k_2=...`` and a
+sweep's ``--grid parameters.k_p=...`` reach any of them. Ordinary Python (no numba).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..laws import LAWS
+from ..tops import TOPS
+from .chain import Chain
+from .geometry import Lumped, Section, lump
+
+#: Most inertias a string may have (a field string lumped into tens of segments needs far fewer).
+MAX_INERTIAS = 1000
+#: The keys of a geometry section, and what each is in :class:`~drillmc.models.geometry.Section`.
+SECTION_KEYS = {"name": "name", "length": "L", "outer_diameter": "D", "inner_diameter": "d",
+                "G": "G", "rho": "rho", "n": "n", "damping": "c",
+                "local_damping": "local_damping"}  # fmt: skip
+STRING_KEYS = ("n", "J", "k", "c", "d", "sections", "bit_inertia")
+
+
+@dataclass(frozen=True)
+class ModelSections:
+    """What the model's sections give: the model, its parameters' values by name (raw:
+    numbers or distribution tables, validated with ``[parameters]``'), and the lumped string
+    of a geometry (``None`` for lists)."""
+
+    model: Chain
+    values: dict[str, Any]
+    lumped: Lumped | None = None
+
+
+def read_sections(raw: dict[str, Any]) -> ModelSections:
+    """The model of a raw configuration's ``[string]``, ``[top]`` and ``[bit]`` tables.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key: an unknown key or kind, lists of the wrong length, a bad section.
+    """
+    top_table = _table(raw, "top")
+    bit_table = _table(raw, "bit")
+    kind = top_table.get("kind", "speed")
+    if kind not in TOPS:
+        raise ConfigError("top.kind", f"{_short(kind)} is not a top; allowed: {_names(TOPS)}")
+    top = TOPS[kind]
+    law_name = bit_table.get("law", "karnopp_exp")
+    if law_name not in LAWS:
+        raise ConfigError("bit.law", f"{_short(law_name)} is not a law; allowed: {_names(LAWS)}")
+    law = LAWS[law_name]
+    values: dict[str, Any] = {}
+    _settings("top", top_table, ("kind",), top.parameters, values)
+    _settings("bit", bit_table, ("law",), law.parameters, values)
+    n, string_values, lumped = _string(_table(raw, "string"))
+    model = Chain(n=n, law=law, top=top)
+    names = model.string_names
+    for kind_, entries in string_values.items():
+        values.update(zip(names[kind_], entries, strict=True))
+    return ModelSections(model=model, values=values, lumped=lumped)
+
+
+def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | None]:
+    """``N`` and the string's entries by kind (``J``, ``k``, ``c``, ``d``)."""
+    for key in table:
+        if key not in STRING_KEYS:
+            raise ConfigError(f"string.{_short(key)}", f"unknown key; allowed: "
+                              f"{', '.join(STRING_KEYS)}")  # fmt: skip
+    if not table:
+        return 1, {}, None
+    listed = [key for key in ("J", "k", "c", "d") if key in table]
+    if "sections" in table:
+        if listed:
+            raise ConfigError(f"string.{listed[0]}", "give the string as lists or as sections, "
+                              "not both")  # fmt: skip
+        lumped = _geometry(table)
+        n = len(lumped.J)
+        if "n" in table and table["n"] != n:
+            raise ConfigError("string.n", f"the sections make {n} inertias, not {table['n']}")
+        entries = {"J": list(lumped.J), "k": list(lumped.k), "c": list(lumped.c),
+                   "d": list(lumped.d[:-1])}  # fmt: skip
+        return n, entries, lumped
+    if "bit_inertia" in table:
+        raise ConfigError("string.bit_inertia", "is for a string given as sections")
+    if not listed:
+        n = _count(table.get("n"))
+        return n, {}, None
+    n = _count(len(_list(table, listed[0])) if listed[0] != "d" else len(table["d"]) + 1)
+    if "n" in table and _count(table["n"]) != n:
+        raise ConfigError("string.n", f"{table['n']} inertias, but string.{listed[0]} lists {n}")
+    entries = {}
+    for key in listed:
+        items = _list(table, key)
+        want = n - 1 if key == "d" else n
+        if len(items) != want:
+            raise ConfigError(f"string.{key}", f"lists {len(items)} values; a string of {n} "
+                              f"inertias needs {want}" + (" (the inertias above the bit: the "
+                              "bit's local damping is parameters.c_b)" if key == "d" else ""))
+        entries[key] = items
+    return n, entries, None
+
+
+def _geometry(table: dict[str, Any]) -> Lumped:
+    items = table["sections"]
+    if not isinstance(items, list) or not items:
+        raise ConfigError("string.sections", "expected a list of tables, e.g. [[string."
+                          "sections]] name = \"pipe\" length = 1000.0 ...")  # fmt: skip
+    sections = []
+    for i, item in enumerate(items):
+        key = f"string.sections[{i}]"
+        if not isinstance(item, dict):
+            raise ConfigError(key, "expected a table")
+        for name in item:
+            if name not in SECTION_KEYS:
+                raise ConfigError(f"{key}.{_short(name)}", "unknown key; allowed: "
+                                  f"{', '.join(SECTION_KEYS)}")  # fmt: skip
+        missing = [name for name in ("length", "outer_diameter", "G", "rho", "n")
+                   if name not in item]  # fmt: skip
+        if missing:
+            raise ConfigError(f"{key}.{missing[0]}", "missing; a section needs length, "
+                              "outer_diameter, G, rho and n (inner_diameter, damping and "
+                              "local_damping default to 0)")  # fmt: skip
+        fields = {SECTION_KEYS[name]: value for name, value in item.items()}
+        fields.setdefault("name", f"section{i + 1}")
+        fields.setdefault("d", 0.0)
+        sections.append(Section(**fields))
+    bit = table.get("bit_inertia", 0.0)
+    lumped = lump(sections, top_free=False, bit_inertia=bit, key="string.sections")
+    if len(lumped.J) > MAX_INERTIAS:
+        raise ConfigError("string.sections", f"{len(lumped.J)} segments in all; at most "
+                          f"{MAX_INERTIAS} inertias are allowed")  # fmt: skip
+    return lumped
+
+
+def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], specs,
+              values: dict[str, Any]) -> None:  # fmt: skip
+    """The settings of ``[top]`` or ``[bit]``: each a parameter's value by its setting key."""
+    by_key = {spec.setting: spec for spec in specs}
+    for key, value in table.items():
+        if key in structural:
+            continue
+        if key not in by_key:
+            allowed = ", ".join((*structural, *by_key))
+            raise ConfigError(f"{section}.{_short(key)}", f"unknown key for this {section}; "
+                              f"allowed: {allowed}")  # fmt: skip
+        values[by_key[key].name] = value
+
+
+def _table(raw: dict[str, Any], name: str) -> dict[str, Any]:
+    table = raw.get(name, {})
+    if not isinstance(table, dict):
+        raise ConfigError(name, "expected a table")
+    return table
+
+
+def _list(table: dict[str, Any], key: str) -> list[Any]:
+    items = table[key]
+    if not isinstance(items, list) or not items and key != "d":
+        raise ConfigError(f"string.{key}", "expected a list of values, top to bottom (the bit "
+                          "last)")  # fmt: skip
+    return items
+
+
+def _count(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not (
+            1 <= value <= MAX_INERTIAS):  # fmt: skip
+        raise ConfigError("string.n", f"{_short(value)} is not a number of inertias from 1 to "
+                          f"{MAX_INERTIAS}")  # fmt: skip
+    return int(value)
+
+
+def _names(registry: dict) -> str:
+    return ", ".join(repr(name) for name in registry)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def default_values(model: Chain) -> dict[str, Any]:
+    """The declared defaults of the model's parameters (``None``: none; the paper's come from
+    its configuration's defaults)."""
+    return {spec.name: spec.default for spec in model.parameters
+            if spec.default is not None and not (isinstance(spec.default, float)
+                                                 and math.isnan(spec.default))}  # fmt: skip
