@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config, config_from_dict
+from .config import Config, check_seed, config_from_dict
 from .errors import ConfigError
 from .files import sha256
 from .kernel import advance, start
@@ -430,6 +430,22 @@ class Fit:
     evaluations: int
 
 
+def random_state(seed: int) -> np.random.RandomState:
+    """The legacy generator the search and the sampler's moves draw from, for any seed from 0 to
+    2**64 - 1 (:func:`drillmc.config.check_seed`): Mersenne Twister seeded with the seed itself
+    when it fits 32 bits (the stream drillmc 0.6.0 gave those seeds, so their fits are
+    reproduced), else with its two 32-bit words, low first (a key of two words: a stream of its
+    own).
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--seed``: not a whole number from 0 to 2**64 - 1.
+    """
+    seed = check_seed("--seed", seed)
+    return np.random.RandomState(seed if seed < 2**32 else [seed & 0xFFFFFFFF, seed >> 32])
+
+
 def fit(
     prob: Problem,
     *,
@@ -459,8 +475,8 @@ def fit(
 
     result = differential_evolution(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
-        popsize=population, maxiter=generations, seed=seed, tol=TOLERANCE, atol=0.0,
-        mutation=(0.5, 1.0), recombination=RECOMBINATION, init="sobol", polish=False,
+        popsize=population, maxiter=generations, seed=random_state(seed), tol=TOLERANCE,
+        atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init="sobol", polish=False,
     )  # fmt: skip
     x, polished = polish(prob, result.x, population_cost)
     return _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
@@ -610,6 +626,7 @@ def sample_posterior(
     The first third of the ``steps`` are burn-in; every ``thin``-th step after it is kept.
     ``progress`` shows emcee's own progress bar (tqdm)."""
     burn_in = steps // 3
+    moves = random_state(seed)
     import emcee  # noqa: PLC0415
 
     sigma = noise(prob, best)
@@ -629,7 +646,7 @@ def sample_posterior(
                                 hi)  # fmt: skip
     sampler = emcee.EnsembleSampler(walkers, ndim, lambda X: log_probability(prob, X, sigma),
                                     vectorize=True)  # fmt: skip
-    sampler.random_state = np.random.RandomState(seed % 2**32).get_state()  # reproducible moves
+    sampler.random_state = moves.get_state()  # reproducible moves
     sampler.run_mcmc(start_x, steps, progress=progress)
     chain = sampler.get_chain(discard=burn_in, thin=thin, flat=True)
     logp = sampler.get_log_prob(discard=burn_in, thin=thin, flat=True)
@@ -643,7 +660,7 @@ def predictive(prob: Problem, post: Posterior, *, seed: int = 0) -> np.ndarray:
     """The posterior predictive envelope of the low-passed bit speed over the window:
     :data:`PREDICTIVE_LEVELS` quantiles over :data:`PREDICTIVE_DRAWS` posterior draws, each
     with the likelihood's noise added, ``(2, window samples)`` [rad/s]."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed("--seed", seed))
     pick = rng.choice(len(post.samples), size=min(PREDICTIVE_DRAWS, len(post.samples)),
                       replace=False)  # fmt: skip
     X = np.column_stack([_to_search(n, post.samples[pick, j]) for j, n in enumerate(prob.names)])

@@ -196,7 +196,8 @@ def _parser() -> argparse.ArgumentParser:
         help="posterior steps per walker (default 1200; the first third are burn-in)",
     )  # fmt: skip
     calibrate.add_argument("--seed", type=int, default=0, metavar="S",
-                           help="seed of the search and the sampler (default 0)")  # fmt: skip
+                           help="seed of the search and the sampler, 0 to 2^64 - 1 (default "
+                           "0)")  # fmt: skip
     calibrate.add_argument(
         "--columns", metavar="MAP",
         help="the record's variable names: time=NAME,top_speed=NAME,bit_speed=NAME,"
@@ -224,7 +225,8 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument(
         "--samples", type=int, metavar="N", help="samples per shape (default: 10000)"
     )
-    reproduce.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    reproduce.add_argument("--seed", type=int, metavar="S",
+                           help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
     reproduce.add_argument(
@@ -245,7 +247,8 @@ def _ensemble_options(
     parser.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     parser.add_argument("--samples", type=int, metavar="N", help=samples)
-    parser.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    parser.add_argument("--seed", type=int, metavar="S",
+                        help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     parser.add_argument(
         "--set",
         dest="overrides",

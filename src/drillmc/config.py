@@ -97,6 +97,9 @@ MAX_REFINE = 1024
 MAX_CHUNK = 2**24
 MAX_STEPS_PER_OUTPUT = 10**6
 MAX_TIMES = 2**31
+#: Largest seed of every seeded command (run, sweep, sensitivity, calibrate, reproduce and
+#: ``simulation.seed``): seeds are 0 to 2**64 - 1, stored exactly (an HDF5 64-bit integer).
+MAX_SEED = 2**64 - 1
 #: Largest chunk of a trajectory [bytes], ``min(chunk_samples, n_samples) * min(chunk_times,
 #: n_times) * itemsize``: a run holds five chunks' worth of buffers (two windows of two
 #: trajectories, and the padding buffer), and HDF5 refuses chunks of 4 GiB or more.
@@ -945,9 +948,7 @@ def _validate(
     dt = _positive("simulation.dt", sim["dt"])
     output_dt = _positive("simulation.output_dt", sim["output_dt"])
     n_samples = _positive_int("simulation.n_samples", sim["n_samples"], MAX_SAMPLES)
-    seed = _integer("simulation.seed", sim["seed"])
-    if not 0 <= seed < 2**128:
-        raise ConfigError("simulation.seed", f"{_short(seed)} is not in [0, 2**128)")
+    seed = check_seed("simulation.seed", sim["seed"])
     refine = _positive_int("simulation.refine", sim["refine"], MAX_REFINE)
     refine_speed = _number("simulation.refine_speed", sim["refine_speed"])
     if refine_speed < 0:
@@ -1386,6 +1387,22 @@ def _integer(key: str, value: Any) -> int:
     if not isinstance(value, int) or isinstance(value, bool):
         raise ConfigError(key, f"expected a whole number, got {_describe(value)}")
     return value
+
+
+def check_seed(key: str, value: Any) -> int:
+    """A seed, checked: a whole number from 0 to :data:`MAX_SEED` (2**64 - 1), the one range of
+    every seeded command (``key`` names the setting or option in the error).
+
+    Raises
+    ------
+    ConfigError
+        Not a whole number, or outside the range.
+    """
+    seed = _integer(key, value)
+    if not 0 <= seed <= MAX_SEED:
+        raise ConfigError(key, f"{_short(seed)} is not allowed; a seed is a whole number from 0 "
+                          f"to 2**64 - 1 = {MAX_SEED}")  # fmt: skip
+    return seed
 
 
 def _positive_int(key: str, value: Any, largest: int) -> int:
