@@ -687,6 +687,48 @@ def quality(prob: Problem, best: Fit) -> dict[str, float]:
 # --------------------------------------------------------------------------------------------
 # The fit file
 
+#: A fit file's bytes beyond its datasets (attributes, HDF5's own) [bytes]: a generous bound.
+FIT_OVERHEAD = 1 << 20
+
+
+def check_output(path: str | Path, *, force: bool) -> None:
+    """Refuse, before any work, a ``FIT.h5`` that could not be written, by the checks ``drillmc
+    run`` makes of its output (:func:`drillmc.store.lifecycle.check_writable`): an existing
+    path without ``force``, anything but a regular file or a symbolic link even with it (a
+    directory, a FIFO), a directory that is missing or not writable (a read-only mount); and
+    the same of its ``.partial``.
+
+    Raises
+    ------
+    StoreError
+        One line: which path and why.
+    """
+    from .store.lifecycle import check_writable  # noqa: PLC0415
+
+    path = Path(path)
+    check_writable(path, force=force)
+    check_writable(path.with_name(path.name + ".partial"), force=True)
+
+
+def check_space(path: str | Path, prob: Problem, *, posterior_steps: int | None = None) -> None:
+    """Refuse, before any fitting, a fit whose file would not fit the free space
+    (:func:`drillmc.store.lifecycle.check_space`): ten float64 signals over the window, the
+    posterior's draws (``posterior_steps``: with ``--posterior``) and :data:`FIT_OVERHEAD`.
+
+    Raises
+    ------
+    StoreError
+        The disk has less free space than that.
+    """
+    from .store.lifecycle import check_space as check_free  # noqa: PLC0415
+
+    needed = 10 * 8 * int(prob.in_window.sum()) + FIT_OVERHEAD
+    if posterior_steps is not None:
+        walkers = max(WALKERS, 2 * len(prob.names) + 2)
+        draws = walkers * len(range(posterior_steps // 3, posterior_steps, THIN))
+        needed += draws * (len(prob.names) + 2) * 8
+    check_free(Path(path), needed)
+
 
 def write_fit(
     path: str | Path,

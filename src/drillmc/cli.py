@@ -468,7 +468,8 @@ def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from . import calibration  # noqa: PLC0415
-    from .errors import ConfigError, StoreError  # noqa: PLC0415
+    from .config import check_seed  # noqa: PLC0415
+    from .errors import ConfigError  # noqa: PLC0415
     from .measurement import read_measurement  # noqa: PLC0415
 
     names = tuple(n.strip() for n in args.fit.split(",") if n.strip())
@@ -499,9 +500,9 @@ def _calibrate(args: argparse.Namespace) -> int:
         import numba  # noqa: PLC0415
 
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    seed = check_seed("--seed", args.seed)
     output = args.output
-    if output.exists() and not args.force:
-        raise StoreError(f"{str(output)!r} exists; give --force to replace it")
+    calibration.check_output(output, force=args.force)  # as run's, before any work
     if args.posterior:
         try:
             import emcee  # noqa: F401, PLC0415
@@ -512,16 +513,17 @@ def _calibrate(args: argparse.Namespace) -> int:
     prob = calibration.problem(record, tuple(args.window), names, bounds=bounds,
                                drive_file=args.data, columns=columns,
                                speed_unit=args.speed_unit)  # fmt: skip
+    steps = args.steps or calibration.STEPS
+    calibration.check_space(output, prob, posterior_steps=steps if args.posterior else None)
     started = time.perf_counter()
-    best, baseline = _fit_with_progress(prob, args.seed, quiet=args.quiet)
+    best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet)
     posterior = envelope = None
     if args.posterior:
         posterior = calibration.sample_posterior(
-            prob, best, seed=args.seed, steps=args.steps or calibration.STEPS,
-            progress=not args.quiet)  # fmt: skip
-        envelope = calibration.predictive(prob, posterior, seed=args.seed)
+            prob, best, seed=seed, steps=steps, progress=not args.quiet)  # fmt: skip
+        envelope = calibration.predictive(prob, posterior, seed=seed)
     calibration.write_fit(output, prob, best, baseline, args.data, posterior=posterior,
-                          envelope=envelope, seed=args.seed, replace=args.force)  # fmt: skip
+                          envelope=envelope, seed=seed, replace=args.force)  # fmt: skip
     if not args.quiet:
         values = ", ".join(f"{n} = {v:.4g}" for n, v in best.values.items())
         print(f"wrote {output} in {time.perf_counter() - started:.0f} s: {values}; cost "
