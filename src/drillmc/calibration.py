@@ -74,6 +74,10 @@ W_SPEED = 0.75
 W_CYCLE = 0.25
 #: Bins of low-passed bit speed over which the hysteresis cycle is compared.
 CYCLE_BINS = 16
+#: Starts of stuck spells the measured bit speed must show in the window (10 Hz low-passed,
+#: below STUCK_BELOW): two, one whole stick-slip cycle, whose period, stuck time and peak a
+#: fit is judged by (a shorter window fits noise: `--window 37 37.001` is 2 samples).
+WINDOW_STICKS = 2
 #: Differential evolution: candidates per parameter, generations at most (the rig's fit stops
 #: by about 160), the spread of the population's costs, relative to their mean, at which it
 #: stops earlier, and its crossover probability (0.9: the parameters are strongly correlated;
@@ -168,7 +172,8 @@ def problem(
     ------
     ConfigError
         A name is not fittable or repeated, a bound is empty or outside the physics, the window
-        does not fit the record, or the record never breaks away before the window's end.
+        does not fit the record or holds no whole stick-slip cycle of it
+        (:data:`WINDOW_STICKS`), or the record never breaks away before the window's end.
     """
     names = tuple(names)
     for name in names:
@@ -192,11 +197,23 @@ def problem(
     config = _run_config(base, data, drive_file or record.source, columns, speed_unit)
     speed = low_pass(data.bit_speed, data.dt)[in_window]
     torque = low_pass(data.torque_on_bit, data.dt)[in_window]
+    _check_cycle(speed, data.dt, t0, t1)
     edges = np.linspace(speed.min(), speed.max(), CYCLE_BINS + 1)
     return Problem(data=data, window=(float(t0), float(t1)), config=config, names=names,
                    bounds=tuple(limits[n] for n in names), in_window=in_window, speed=speed,
                    torque=torque, cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
                    edges=edges)  # fmt: skip
+
+
+def _check_cycle(speed: np.ndarray, dt: float, t0: float, t1: float) -> None:
+    """Refuse a window whose measured (low-passed) bit speed holds no whole stick-slip cycle:
+    fewer than :data:`WINDOW_STICKS` starts of a stuck spell."""
+    starts = statistics(speed, dt, filtered=True).n_stick
+    if starts < WINDOW_STICKS:
+        raise ConfigError("--window", f"[{t0:g}, {t1:g}] s holds {starts} start(s) of a stuck "
+                          f"spell of the measured bit (10 Hz low-passed, below {STUCK_BELOW} "
+                          f"rad/s); a fit needs a whole stick-slip cycle, {WINDOW_STICKS} "
+                          "starts: widen the window")  # fmt: skip
 
 
 def _start_time(record: Measurement, t0: float, t1: float) -> float:

@@ -177,7 +177,9 @@ def _parser() -> argparse.ArgumentParser:
     calibrate.add_argument("data", type=Path, help="the record: CSV or .mat")
     calibrate.add_argument("-o", "--output", type=Path, required=True, help="FIT.h5 to write")
     calibrate.add_argument("--window", type=float, nargs=2, required=True, metavar=("T0", "T1"),
-                           help="the record's time span to fit [s], e.g. 37 41")  # fmt: skip
+                           help="the record's time span to fit [s], e.g. 37 41; it must hold "
+                           "a whole stick-slip cycle of the record: two starts of a stuck "
+                           "spell of its 10 Hz low-passed bit speed")  # fmt: skip
     calibrate.add_argument(
         "--fit", metavar="NAMES", default=",".join(CALIBRATION_FIT),
         help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}); the "
