@@ -306,7 +306,7 @@ def _run_options(args: argparse.Namespace) -> dict:
 def _sweep(args: argparse.Namespace) -> int:
     from . import design, sweep  # noqa: PLC0415
 
-    grid = design.grid([design.parse_grid(item) for item in args.grids])
+    grid = design.parse_grids(args.grids)
     config = _load(args, deterministic=args.deterministic)
     start = time.perf_counter()
     written = sweep.run(config, grid, args.output, **_run_options(args))

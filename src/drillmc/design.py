@@ -156,12 +156,50 @@ def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
     Raises
     ------
     ConfigError
-        Keyed ``--grid``: the item is malformed, a number is not one, or values repeat.
+        Keyed ``--grid``: the item is malformed, a number is not one, ``N`` is not a whole
+        number from 1 to :data:`MAX_CELLS` in ASCII digits, or values repeat.
     """
+    return _axis(item).build()
+
+
+def parse_grids(items: list[str] | tuple[str, ...]) -> Grid:
+    """The grid of ``--grid KEY=SPEC`` items, in their order: every item parsed and its count
+    of values checked, and their product against :data:`MAX_CELLS`, before any value is built.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`parse_grid` and :func:`grid`.
+    """
+    axes = [_axis(item) for item in items]
+    _check_cells([axis.count for axis in axes])
+    return grid([axis.build() for axis in axes])
+
+
+@dataclass(frozen=True)
+class _Axis:
+    """A parsed ``--grid`` item whose values are not built yet: its key and how many."""
+
+    key: str
+    count: int
+    spec: str
+    spaced: tuple[float, float, bool] | None  # (START, STOP, log), or None: a comma list
+
+    def build(self) -> tuple[str, tuple[float, ...]]:
+        if self.spaced is None:
+            values = tuple(_number(self.key, v, whole=True) for v in self.spec.split(","))
+        else:
+            values = _spaced(*self.spaced[:2], self.count, self.spaced[2])
+        _check_distinct(self.key, values)
+        return self.key, values
+
+
+def _axis(item: str) -> _Axis:
     key, sep, spec = item.partition("=")
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
-        raise ConfigError("--grid", f"{item!r} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)")
+        raise ConfigError("--grid", f"{_shown(item)} is not KEY=SPEC (e.g. "
+                          "parameters.Omega=5:25:11)")  # fmt: skip
     _check_key(key)
     parts = spec.split(":")
     log = parts[0].strip() == "log"
@@ -172,15 +210,20 @@ def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
         count = _count(key, parts[2])
         if log and not (start > 0 and stop > 0):
             raise ConfigError("--grid", f"{key}: log:START:STOP:N needs START and STOP > 0")
-        values = _spaced(start, stop, count, log)
-    elif log or len(parts) != 1:
-        raise ConfigError(
-            "--grid", f"{key}: {spec!r} is not START:STOP:N, log:START:STOP:N or a comma list"
-        )
-    else:
-        values = tuple(_number(key, v, whole=True) for v in spec.split(","))
-    _check_distinct(key, values)
-    return key, values
+        return _Axis(key, count, spec, (start, stop, log))
+    if log or len(parts) != 1:
+        raise ConfigError("--grid", f"{key}: {_shown(spec)} is not START:STOP:N, "
+                          "log:START:STOP:N or a comma list")  # fmt: skip
+    count = spec.count(",") + 1
+    if count > MAX_CELLS:
+        raise ConfigError("--grid", f"{key}: {count:,} values are more than the {MAX_CELLS:,} "
+                          "cells a grid may have")  # fmt: skip
+    return _Axis(key, count, spec, None)
+
+
+def _shown(text: str) -> str:
+    """A user's text for a message: its ``repr``, cut short if long."""
+    return repr(text if len(text) <= 60 else text[:57] + "...")
 
 
 def _check_key(key: str) -> None:
@@ -214,10 +257,18 @@ def _number(key: str, text: str, *, whole: bool = False) -> float:
 
 
 def _count(key: str, text: str) -> int:
+    """``N`` of ``START:STOP:N``: ASCII decimal digits, 1 to :data:`MAX_CELLS` (checked on the
+    text, before any value is made: ``1:2:10000000000`` would build 80 GB of them)."""
     text = text.strip()
-    if not text.isdigit() or int(text) < 1:
-        raise ConfigError("--grid", f"{key}: N = {text!r} is not a whole number >= 1")
-    return int(text)
+    if not (text.isascii() and text.isdigit()) or not text.strip("0"):
+        raise ConfigError("--grid", f"{key}: N = {_shown(text)} is not a whole number >= 1 "
+                          "(decimal digits 0-9)")  # fmt: skip
+    digits = text.lstrip("0")
+    if len(digits) > len(str(MAX_CELLS)) or int(digits) > MAX_CELLS:
+        shown = f"{int(digits):,}" if len(digits) <= 30 else f"a number of {len(digits)} digits"
+        raise ConfigError("--grid", f"{key}: N = {shown} is more than the {MAX_CELLS:,} cells a "
+                          "grid may have")  # fmt: skip
+    return int(digits)
 
 
 def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
@@ -238,10 +289,17 @@ def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
         if names.index(names[i]) != i:
             raise ConfigError("--grid", f"{key} and {keys[names.index(names[i])]} both name the "
                               f"axis {names[i]!r}")  # fmt: skip
-    study = Grid(keys, tuple(v for _, v in items))
-    if study.n_cells > MAX_CELLS:
-        raise ConfigError("--grid", f"{study.n_cells:,} cells; at most {MAX_CELLS:,} are allowed")
-    return study
+    _check_cells([len(v) for _, v in items])
+    return Grid(keys, tuple(v for _, v in items))
+
+
+def _check_cells(counts: list[int]) -> None:
+    """Refuse a grid of more than :data:`MAX_CELLS` cells, the product of its axes' counts."""
+    cells = math.prod(counts)
+    if cells > MAX_CELLS:
+        shape = " x ".join(f"{n:,}" for n in counts)
+        raise ConfigError("--grid", f"{shape} = {cells:,} cells; at most {MAX_CELLS:,} are "
+                          "allowed")  # fmt: skip
 
 
 def from_table(table: Any) -> Study:

@@ -109,9 +109,9 @@ def reproduce(
     text = markdown(rows, [f.name for f in figures])
     if not paper_only:
         base = paper_config("step", seed=seed)
-        grid = design.grid([design.parse_grid(item) for item in MAP_GRID])
         options = {"force": force, "progress": progress}
-        sweep.run(base.replace(n_samples=MAP_SAMPLES), grid, out / "map.h5", **options)
+        sweep.run(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID),
+                  out / "map.h5", **options)  # fmt: skip
         sensitivity.run(base.replace(n_samples=SOBOL_SAMPLES), out / "sobol.h5", **options)
         studies = [out / f"{name}.h5" for name in STUDIES]
         extra = plots.plot_files(studies, out, fmt=fmt)
