@@ -94,9 +94,10 @@ def reproduce(
     """Run, post-process and draw both paper transitions into ``out_dir``, then (unless
     ``paper_only``) the stability map and the Sobol indices; write the report."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = []
     configs = {shape: paper_config(shape, n_samples, seed) for shape in SHAPES}
+    runs = dict(configs) if paper_only else configs | _study_configs(seed)
+    _make_directory(out, runs, force=force)  # every check before any work
+    rows = []
     for shape, config in configs.items():
         path = out / f"{shape}.h5"
         start = time.perf_counter()
@@ -125,6 +126,58 @@ def reproduce(
         partial.unlink(missing_ok=True)
         raise StoreError(f"cannot write {str(report)!r}: {exc.strerror or exc}") from None
     return rows
+
+
+def _study_configs(seed: int | None) -> dict[str, Config]:
+    """The studies' run configurations by file stem, as :func:`drillmc.sweep.run` and
+    :func:`drillmc.sensitivity.run` make them (for the disk space they need)."""
+    from .config import with_study  # noqa: PLC0415
+
+    base = paper_config("step", seed=seed)
+    sobol = base.replace(n_samples=SOBOL_SAMPLES)
+    return {"map": with_study(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID)),
+            "sobol": with_study(sobol, sensitivity.design(sobol))}  # fmt: skip
+
+
+def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
+    """Check, before any work, that ``out`` can be made (or is) a directory to write into, that
+    nothing in it is in the way (:func:`drillmc.store.check_writable`: a run's file that
+    exists, without ``force``; anything but a regular file where a file goes) and that the runs'
+    files fit the free space (:func:`drillmc.store.check_space`); then make it.
+
+    Raises
+    ------
+    StoreError
+        One line: ``out`` or one of its parents is a file (not a directory), the nearest
+        existing one is not writable (a read-only mount), or the checks above fail.
+    """
+    from .files import file_kind  # noqa: PLC0415
+    from .store import check_space, check_writable, estimated_bytes  # noqa: PLC0415
+
+    probe = out
+    while not os.path.lexists(probe) and probe.parent != probe:
+        probe = probe.parent
+    if not probe.is_dir():
+        kind = "a regular file" if probe.is_file() else file_kind(os.lstat(probe).st_mode)
+        raise StoreError(f"cannot write into {str(out)!r}: {str(probe)!r} is {kind}, not a "
+                         "directory; give another --output")  # fmt: skip
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise StoreError(f"cannot write into {str(out)!r}: directory {str(probe)!r} is not "
+                         "writable")  # fmt: skip
+    if probe == out:
+        for name in runs:
+            check_writable(out / f"{name}.h5", force=force)
+        analyses = [post.analysis_path(out / f"{s}.h5") for s in SHAPES]
+        if "map" in runs:
+            analyses += [sweep.analysis_path(out / "map.h5"),
+                         sensitivity.analysis_path(out / "sobol.h5")]  # fmt: skip
+        for path in [*analyses, out / "report.md"]:
+            check_writable(path, force=True)  # replaced whole; refused if not a regular file
+    check_space(probe / "report.md", sum(estimated_bytes(c) for c in runs.values()))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(f"cannot make the directory {str(out)!r}: {exc.strerror}") from None
 
 
 def table(rows: list[ShapeReport]) -> str:
