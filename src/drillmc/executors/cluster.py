@@ -34,6 +34,11 @@ CONNECT_TIMEOUT = 10
 BLOCKS_PER_WORKER = 2
 #: Attempts of a block whose task fails (a lost worker is rescheduled by Dask itself).
 RETRIES = 2
+#: The address schemes a client connects over (Dask's; ``tls`` and ``wss`` with Dask's TLS
+#: settings). ``inproc`` (this process only) and ``ucx`` (gone from Dask) reach no scheduler.
+SCHEMES = ("tcp", "tls", "ws", "wss")
+#: Most worker processes of ``local:N``.
+MAX_LOCAL_WORKERS = 1024
 
 
 def run_block(
@@ -62,7 +67,8 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
     Raises
     ------
     ConfigError
-        Dask is not installed, ``local:N`` is malformed, or the scheduler cannot be reached.
+        Dask is not installed, ``local:N`` or the address is malformed
+        (:func:`scheduler_address`), or the scheduler cannot be reached.
     """
     try:
         from distributed import Client, LocalCluster  # noqa: PLC0415
@@ -70,8 +76,10 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         raise ConfigError("--scheduler", "needs Dask: pip install 'drillmc[dask]'") from None
     if scheduler == "local" or scheduler.startswith("local:"):
         count = scheduler.partition(":")[2] or str(os.cpu_count() or 1)
-        if not count.isdigit() or int(count) < 1:
-            raise ConfigError("--scheduler", f"{scheduler!r}: use local or local:N, N >= 1")
+        if not (count.isascii() and count.isdigit() and len(count) <= 6
+                and 1 <= int(count) <= MAX_LOCAL_WORKERS):  # fmt: skip
+            raise ConfigError("--scheduler", f"{_shown(scheduler)}: use local or local:N, N "
+                              f"from 1 to {MAX_LOCAL_WORKERS}")  # fmt: skip
         workers = int(count)
         threads = max(1, (os.cpu_count() or 1) // workers)
         with (
@@ -82,8 +90,9 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         ):
             yield client, threads
         return
+    address = scheduler_address(scheduler)
     try:
-        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        client = Client(address, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ConfigError(
             "--scheduler",
@@ -92,6 +101,66 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         ) from None
     with client:
         yield client, None
+
+
+def scheduler_address(scheduler: str) -> str:
+    """A scheduler's address, checked before any connection is tried: ``SCHEME://HOST:PORT``
+    with a scheme of :data:`SCHEMES` (Dask's default, ``tcp``, if none is given), a host (an
+    IPv6 one in brackets, ``[::1]:8786``) and a port from 1 to 65535; ``tls`` and ``wss`` only
+    with Dask's TLS settings (``distributed.comm.tls.*`` in the Dask configuration).
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--scheduler``: one line saying what is wrong with the address.
+    """
+    import dask  # noqa: PLC0415
+
+    scheme, sep, location = scheduler.partition("://")
+    if not sep:
+        scheme, location = dask.config.get("distributed.comm.default-scheme", "tcp"), scheduler
+    if scheme not in SCHEMES:
+        raise ConfigError("--scheduler", f"{_shown(scheduler)}: unknown scheme {_shown(scheme)}; "
+                          f"give SCHEME://HOST:PORT, SCHEME one of {', '.join(SCHEMES)}, or "
+                          "local[:N]")  # fmt: skip
+    if location.startswith("["):
+        host, bracket, port = location[1:].partition("]")
+        port = port[1:] if bracket and port.startswith(":") else None
+    else:
+        host, colon, port = location.partition(":")
+        port = port if colon and ":" not in port else None
+    if not host or port is None or any(c.isspace() or c in "/?#@[]" for c in host):
+        raise ConfigError("--scheduler", f"{_shown(scheduler)} is not {scheme}://HOST:PORT (an "
+                          "IPv6 host in brackets: [::1]:8786)")  # fmt: skip
+    if not (port.isascii() and port.isdigit() and len(port) <= 5 and 1 <= int(port) <= 65535):
+        raise ConfigError("--scheduler", f"{_shown(scheduler)}: the port {_shown(port)} is not "
+                          "a whole number from 1 to 65535")  # fmt: skip
+    if scheme in ("tls", "wss"):
+        _check_tls(scheduler)
+    return f"{scheme}://{location}"
+
+
+def _check_tls(scheduler: str) -> None:
+    """Refuse a TLS address when Dask's configuration gives no TLS context to connect with."""
+    import ssl  # noqa: PLC0415
+
+    from distributed.security import Security  # noqa: PLC0415
+
+    try:
+        context = Security().get_connection_args("client")["ssl_context"]
+    except (OSError, ssl.SSLError, ValueError) as exc:
+        raise ConfigError("--scheduler", f"{_shown(scheduler)}: Dask's TLS settings cannot be "
+                          f"used ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})"
+                          ) from None  # fmt: skip
+    if context is None:
+        raise ConfigError("--scheduler", f"{_shown(scheduler)} needs Dask's TLS settings "
+                          "(distributed.comm.tls.ca-file, .client.cert and .client.key in the "
+                          "Dask configuration), and none are set")  # fmt: skip
+
+
+def _shown(text: str) -> str:
+    """A user's text for a message: its ``repr``, cut short if long."""
+    return repr(text if len(text) <= 80 else text[:77] + "...")
 
 
 class DaskExecutor:
