@@ -102,8 +102,8 @@ def _parser() -> argparse.ArgumentParser:
         "sobol_indices), with 95 %% bootstrap intervals: the N (d + 2) runs are one "
         "summary-only ensemble into S.h5, the indices go into S.sensitivity.h5 beside it.",
     )
-    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2; "
-                      "default 256)")  # fmt: skip
+    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2, at "
+                      "least 2; default 256)")  # fmt: skip
     sensitivity.set_defaults(func=_sensitivity)
 
     info = commands.add_parser(

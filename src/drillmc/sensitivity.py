@@ -33,6 +33,9 @@ KIND = "sensitivity"
 SUMMARIES = tuple(name for name in SUMMARY_NAMES if name != "nonfinite")
 #: ``n`` when none is given: 256 (d + 2) runs, 2048 for the paper's six random parameters.
 DEFAULT_SAMPLES = 256
+#: The least ``n``: the bootstrap resamples each matrix's ``n`` rows, and one row has no
+#: spread to resample (``study.base_samples`` is held to it too).
+MIN_SAMPLES = 2
 #: The summaries :func:`table` shows.
 TABLE_SUMMARIES = ("stick_slip_after", "severity_after", "peak_speed", "int_w2",
                    "stick_slip_period")  # fmt: skip
@@ -132,13 +135,18 @@ def design(config: Config) -> Saltelli:
     Raises
     ------
     ConfigError
-        ``n`` is not a power of 2, or no parameter is random.
+        ``n`` is below :data:`MIN_SAMPLES` (2) or not a power of 2, or no parameter is
+        random.
     """
     from .errors import ConfigError  # noqa: PLC0415
 
     n = config.n_samples
-    if n < 2 or n & (n - 1):
-        below = 1 << max(1, n.bit_length() - 1)
+    if n < MIN_SAMPLES:
+        raise ConfigError("--samples", f"{n} is too few: n is at least {MIN_SAMPLES} (the "
+                          "bootstrap intervals resample the rows of each matrix), a power of 2 "
+                          f"(2, 4, 8, ...; default {DEFAULT_SAMPLES})")  # fmt: skip
+    if n & (n - 1):
+        below = 1 << (n.bit_length() - 1)
         raise ConfigError("--samples", f"{n} is not a power of 2 (Sobol points balance only "
                           f"then), e.g. {below} or {2 * below}")  # fmt: skip
     names = config.random_names
