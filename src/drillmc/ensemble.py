@@ -16,12 +16,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .config import Config
-from .errors import ConfigError
+from .errors import ConfigError, DrillmcError, StoreError
 from .executors import drive
 from .executors.local import LocalExecutor
 from .resources import check_memory
 from .sampling import parameter_matrix
-from .store import Result, open_run
+from .store import Result, open_result, open_run
+from .store.layout import check_same_run
 
 
 def run(
@@ -99,8 +100,32 @@ def run_and_analyse(
     Path
         The analysis file.
     """
+    if not options.get("force") and not options.get("resume"):
+        _refuse_complete_study(config, Path(path))
     with run(config, path, **options) as result:
         return write(result)
+
+
+def _refuse_complete_study(config: Config, path: Path) -> None:
+    """A study's file already complete, of this very study, is refused pointing to
+    ``--resume`` (which writes its analysis again from it) rather than to ``--force`` (which
+    recomputes every sample); anything else at ``path`` is left to :func:`run`'s checks."""
+    from .sidecar import sidecar_path  # noqa: PLC0415
+
+    if not path.is_file():
+        return
+    try:
+        with open_result(path) as result:
+            if not result.complete:
+                return
+            check_same_run(result._file, config, path)  # noqa: SLF001
+    except DrillmcError:
+        return  # another run, or not one: run's own refusal says so
+    kind = config.study.kind
+    what = {"sensitivity": "sensitivity study"}.get(kind, kind)
+    raise StoreError(f"{str(path)!r} is this {what}, complete; --resume writes its analysis "
+                     f"{str(sidecar_path(path, kind))!r} again from it, without recomputing "
+                     "(--force recomputes every sample)")  # fmt: skip
 
 
 def _run(config, path, force, resume, progress, connection) -> Result:
