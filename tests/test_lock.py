@@ -287,7 +287,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path, monkeypatch, checked):
     out = tmp_path / "out.h5"
     os.mkfifo(lock_path(out))
     if not checked:  # it appears between the check of the path and its open
-        monkeypatch.setattr("drillmc.lock._is_regular_or_absent", lambda path: True)
+        monkeypatch.setattr("drillmc.lock.check_lock_name", lambda path: None)
     outcome = []
 
     def attempt() -> None:

@@ -1,8 +1,14 @@
 """Files on disk as drillmc meets them: what kind a path is, HDF5 opened for reading, HDF5's
-errors in a line, and making a rename durable."""
+errors in a line, and making a rename durable.
+
+A name is looked at with ``lstat`` (:func:`mode_at`): a symbolic link is a link, never what it
+leads to, and a name the file system cannot hold (too long) is said in one line before any
+work is done.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 from pathlib import Path
@@ -13,6 +19,40 @@ from .errors import StoreError
 
 #: What h5py raises for a damaged file or a missing object (beside its own messages).
 H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError, AttributeError)
+
+
+def mode_at(path: Path) -> int | None:
+    """``st_mode`` of the name ``path`` itself (a symbolic link is not followed), ``None`` if
+    nothing is there.
+
+    Raises
+    ------
+    StoreError
+        The name cannot be looked at: too long for the file system, a directory on its way
+        that is not one or cannot be searched (one line).
+    """
+    try:
+        return os.lstat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:
+            longest = max((len(os.fsencode(part)) for part in Path(path).parts), default=0)
+            raise StoreError(
+                f"cannot write {str(path)!r}: the name is too long for the file system "
+                f"({longest} bytes; drillmc adds suffixes such as .partial and .lock to "
+                "output names); give a shorter name"
+            ) from None
+        raise StoreError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+
+
+def is_regular(path: str | Path) -> bool:
+    """Whether ``path`` (a link followed) is a regular file: what may be opened without the
+    risk of blocking on a FIFO or reading a device. Never raises."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
 
 
 def open_for_reading(path: Path) -> h5py.File:
@@ -27,8 +67,12 @@ def open_for_reading(path: Path) -> h5py.File:
     """
     if not os.path.lexists(path):
         raise StoreError(f"{str(path)!r} does not exist")
-    if not path.is_file():
-        raise StoreError(f"{str(path)!r} is not a regular file")
+    if not is_regular(path):  # a FIFO is never opened: it would block
+        try:
+            what = file_kind(os.stat(path).st_mode)
+        except OSError:
+            what = "a symbolic link that leads to no file"
+        raise StoreError(f"{str(path)!r} is {what}, not a regular file")
     try:
         return h5py.File(path, "r", locking=False)
     except OSError as exc:

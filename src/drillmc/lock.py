@@ -18,6 +18,12 @@ then stale, and the next run takes it over (truncates it and writes its own PID)
 and dropped at once; :meth:`Lock.acquire` retries briefly before refusing, so that such a test
 is not mistaken for a writer.
 
+The lock file is never reached through a link: it is opened with ``O_NOFOLLOW`` and refused
+unless it is a regular file with no other name (a symbolic link, dangling or not, a hard link
+to another file, a FIFO, a directory or a device are refused in one line, never written), so a
+lock can only ever change its own file. A command refused after it created the lock file (a
+full disk refusing the PID) removes it again: no refused command leaves a lock file behind.
+
 On NFS, Linux (since 2.6.12) emulates ``flock`` with whole-file ``fcntl`` byte-range locks,
 which the NFS server arbitrates: a lock held by a process on another host is respected when the
 server supports locking (NLM for NFSv3, or NFSv4), but not on a ``nolock`` or
@@ -39,6 +45,7 @@ from pathlib import Path
 from types import TracebackType
 
 from .errors import StoreError
+from .files import file_kind, mode_at
 
 #: Fresh opens of the lock file tried when a releasing writer unlinks it under us.
 ATTEMPTS = 20
@@ -72,7 +79,8 @@ def holder(path: Path) -> dict | None:
     owner = None
     for _ in range(3):
         try:
-            fd = os.open(target, os.O_RDONLY | os.O_NONBLOCK)  # O_NONBLOCK: a FIFO cannot block
+            # O_NONBLOCK: a FIFO cannot block; O_NOFOLLOW: a link is not a lock
+            fd = os.open(target, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
         except OSError:
             return None
         try:
@@ -117,13 +125,14 @@ class Lock:
         """
         lock = cls(path)
         for _ in range(ATTEMPTS):
-            fd = lock._open()
-            kept = False
+            fd, created = lock._open()
+            kept = locked = busy = False
             try:
                 locked = _flock(fd, fcntl.LOCK_EX, waits=BUSY_WAITS, name=lock.path)
+                busy = not locked
                 if not _is_current(fd, lock.path):
                     continue  # unlinked by its releasing writer before our flock: start again
-                if not locked:
+                if busy:
                     raise StoreError(_busy(lock.output, lock.path, _owner_once_written(fd)))
                 _write_owner(fd, lock.path)
                 info = os.fstat(fd)
@@ -133,6 +142,11 @@ class Lock:
                 return lock
             finally:
                 if not kept:
+                    # refused after taking it, or after creating it when flock itself failed
+                    # (a full disk refusing the PID, a signal): the file goes too; one that a
+                    # live writer holds (busy) is its
+                    if (locked or (created and not busy)) and _is_current(fd, lock.path):
+                        _unlink_quietly(lock.path)
                     os.close(fd)
         raise StoreError(f"cannot take the lock {str(lock.path)!r}; another run keeps taking it")
 
@@ -167,24 +181,67 @@ class Lock:
     ) -> None:
         self.release()
 
-    def _open(self) -> int:
-        """The lock file opened for writing (a flock needs it on NFS), created if absent."""
-        if not _is_regular_or_absent(self.path):
-            raise StoreError(_not_regular(self.path))  # not even opened: a device might react
+    def _open(self) -> tuple[int, bool]:
+        """The lock file opened for writing (a flock needs it on NFS), created if absent, never
+        through a link; and whether this call created it."""
+        check_lock_name(self.output)  # not even opened: a device might react
+        created = True
         try:
-            # O_NONBLOCK: opening a FIFO must not wait for its other end
-            fd = os.open(self.path, os.O_CREAT | os.O_RDWR | os.O_NONBLOCK, 0o644)
+            # O_EXCL first, to know whether the file is ours to remove on a refusal; O_NOFOLLOW:
+            # never through a link; O_NONBLOCK: opening a FIFO must not wait for its other end
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_RDWR | os.O_NOFOLLOW
+                             | os.O_NONBLOCK, 0o644)  # fmt: skip
+            except FileExistsError:
+                created = False
+                fd = os.open(self.path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK,
+                             0o644)  # fmt: skip
         except OSError as exc:
-            if not _is_regular_or_absent(self.path):
-                raise StoreError(_not_regular(self.path)) from None
-            raise StoreError(f"cannot create the lock {str(self.path)!r}: {exc}") from None
+            check_lock_name(self.output)  # replaced under us by a link, FIFO, ...: say so
+            raise StoreError(f"cannot create the lock {str(self.path)!r}: "
+                             f"{exc.strerror or exc}") from None  # fmt: skip
         try:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                raise StoreError(_not_regular(self.path))
+            info = os.fstat(fd)
+            if not stat.S_ISREG(info.st_mode):
+                raise StoreError(_not_regular(self.path, file_kind(info.st_mode)))
+            if info.st_nlink > 1:
+                raise StoreError(_not_regular(self.path, "a hard link to another file"))
         except BaseException:
             os.close(fd)
             raise
-        return fd
+        return fd, created
+
+
+def check_lock_name(path: Path) -> None:
+    """Refuse, before any work, an output ``path`` whose lock file could not be drillmc's: its
+    name too long, or something there that is not a regular file of its own (a symbolic link,
+    dangling or not, a hard link to another file, a FIFO, a directory, a device). Looks only
+    (``lstat``); creates nothing.
+
+    Raises
+    ------
+    StoreError
+        One line naming the lock and what is there.
+    """
+    target = lock_path(Path(path))
+    mode = mode_at(target)
+    if mode is None:
+        return
+    if not stat.S_ISREG(mode):
+        raise StoreError(_not_regular(target, file_kind(mode)))
+    try:
+        links = os.lstat(target).st_nlink
+    except OSError:
+        return  # gone since: the open says what is there
+    if links > 1:
+        raise StoreError(_not_regular(target, "a hard link to another file"))
+
+
+def _unlink_quietly(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:
+        pass  # left behind, it is stale once closed: the next run takes it over
 
 
 def _owner_once_written(fd: int, wait: float = 0.005, tries: int = 20) -> dict:
@@ -217,9 +274,10 @@ def _flock(fd: int, operation: int, waits: tuple[float, ...], name: Path | None 
 
 
 def _inode_of(path: Path) -> tuple[int, int] | None:
-    """``(st_dev, st_ino)`` of ``path``, or None if it does not exist (or cannot be read)."""
+    """``(st_dev, st_ino)`` of the name ``path`` itself (a link not followed), or None if it
+    does not exist (or cannot be read)."""
     try:
-        info = os.stat(path)
+        info = os.lstat(path)
     except OSError:
         return None
     return info.st_dev, info.st_ino
@@ -229,13 +287,6 @@ def _is_current(fd: int, path: Path) -> bool:
     """Whether ``path`` still leads to the file open as ``fd`` (not unlinked or replaced)."""
     info = os.fstat(fd)
     return _inode_of(path) == (info.st_dev, info.st_ino)
-
-
-def _is_regular_or_absent(path: Path) -> bool:
-    try:
-        return stat.S_ISREG(os.stat(path).st_mode)
-    except OSError:
-        return True
 
 
 def _read_owner(fd: int) -> dict:
@@ -259,7 +310,7 @@ def _write_owner(fd: int, name: Path) -> None:
         while written < len(data):
             written += os.pwrite(fd, data[written:], written)
     except OSError as exc:
-        raise StoreError(f"cannot write the lock {str(name)!r}: {exc}") from None
+        raise StoreError(f"cannot write the lock {str(name)!r}: {exc.strerror or exc}") from None
 
 
 def writer_name(owner: dict) -> str:
@@ -277,10 +328,10 @@ def _busy(output: Path, name: Path, owner: dict) -> str:
     )
 
 
-def _not_regular(name: Path) -> str:
+def _not_regular(name: Path, what: str) -> str:
     return (
-        f"the lock {str(name)!r} is not a regular file (a directory, FIFO or device?); "
-        "remove it, or write the output elsewhere"
+        f"the lock {str(name)!r} is {what}, not a regular file of its own; drillmc never "
+        "writes a lock through it: remove it, or write the output elsewhere"
     )
 
 
