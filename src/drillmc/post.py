@@ -22,7 +22,14 @@ import numpy as np
 
 from .errors import ConfigError, StoreError
 from .schema import POST, TRAJECTORY_NAMES
-from .sidecar import Variable, check_source, read_sidecar, sidecar_path, write_sidecar
+from .sidecar import (
+    Variable,
+    check_output,
+    check_source,
+    read_sidecar,
+    sidecar_path,
+    write_sidecar,
+)
 from .store import Result, open_result
 
 #: Envelope levels [%]: the paper's 99 % envelope and the median.
@@ -327,10 +334,12 @@ def load(result: Result) -> Analysis:
 def post_file(path: str | Path, levels: tuple[float, ...] = DEFAULT_LEVELS) -> Analysis:
     """Post-process a complete result file into ``OUT.post.h5`` beside it (``drillmc post``).
 
-    The result is only read; an earlier analysis file is replaced whole once the new one is
-    complete.
+    The result is only read; an earlier analysis file of it is replaced whole once the new one
+    is complete, and anything else at its name is refused before any work
+    (:func:`drillmc.sidecar.check_output`).
     """
     with open_result(path) as result:
+        check_output(analysis_path(path), KIND, path)
         analysis = analyse(result, levels)
         write(analysis_path(path), analysis, result)
     return analysis

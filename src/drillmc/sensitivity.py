@@ -25,7 +25,7 @@ from .config import Config, with_study
 from .design import Saltelli
 from .errors import StoreError
 from .schema import SENSITIVITY, SUMMARY_NAMES
-from .sidecar import Sidecar, Variable, read_analysis, sidecar_path, write_analysis
+from .sidecar import Sidecar, Variable, check_output, read_analysis, sidecar_path, write_analysis
 from .store import Result
 
 KIND = "sensitivity"
@@ -123,6 +123,7 @@ def run(config: Config, path: str | Path, **options: object) -> Path:
     """
     from . import ensemble  # noqa: PLC0415  (the kernel only when a study is run)
 
+    check_output(analysis_path(path), KIND, path)  # every name it writes, before any work
     return ensemble.run_and_analyse(with_study(config, design(config)), path, write, **options)
 
 

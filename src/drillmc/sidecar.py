@@ -9,6 +9,12 @@ A complete result file (``OUT.h5``) is never opened for writing again. Every ana
   with plain ``write`` calls, ``fsync``-ed, renamed over the name and the directory
   ``fsync``-ed: a reader sees the earlier analysis whole, or the new one whole, never a mix;
 - a lock (:mod:`drillmc.lock`) keeps two writers of the same analysis apart;
+- **the name rule**: at its name (``OUT.<kind>.h5``, derived from the result's, not given by
+  the user) an analysis replaces only an earlier analysis of the same kind and the same source;
+  anything else there (a complete result, an analysis of another kind or source, any other
+  file, a symbolic link, a FIFO) is refused in one line, and every name it writes (the file, its
+  ``.partial`` and ``.lock``) is checked by :func:`check_output` before any work is done. The
+  ``.partial`` and the lock are drillmc's own: never written through a link;
 - the file names its **source**: its file name (beside it), and a digest of its identity (the
   stored configuration, the drillmc version that wrote it and the CRC32 of every block), so an
   analysis whose result was rerun, replaced or damaged is refused, not silently shown;
@@ -38,8 +44,17 @@ import numpy as np
 
 from ._version import __version__
 from .errors import StoreError
-from .files import H5_ERRORS, file_kind, fsync_directory, open_for_reading, reason, sha256
-from .lock import Lock
+from .files import (
+    H5_ERRORS,
+    file_kind,
+    fsync_directory,
+    is_regular,
+    mode_at,
+    open_for_reading,
+    reason,
+    sha256,
+)
+from .lock import Lock, check_lock_name
 
 PARTIAL = ".partial"
 #: Bytes per ``write`` call when a file image goes to disk.
@@ -96,11 +111,18 @@ def write_sidecar(
     variables: Mapping[str, Variable],
     attrs: Mapping[str, Any],
     *,
-    replace: bool = True,
+    replace: bool | None = None,
 ) -> Path:
-    """Write the analysis file ``path`` of ``source`` whole, crash-safely (see the module);
-    with ``replace`` false, refuse (under the lock, so that of two racing writers one refuses)
-    if ``path`` exists.
+    """Write the analysis file ``path`` of ``source`` whole, crash-safely (see the module).
+
+    ``replace`` says what may be at ``path`` already (checked before the file is built and
+    again under the lock, so that of two racing writers the rule holds for both):
+
+    - ``None`` (``path`` is derived from the source's name, ``OUT.<kind>.h5``): only an
+      earlier analysis of the same ``kind`` and ``source`` (:func:`check_output`);
+    - ``True`` (a name the user gave, with ``--force``): any regular file, or a symbolic link
+      (replaced itself, never its target);
+    - ``False`` (a name the user gave): nothing.
 
     Returns
     -------
@@ -110,30 +132,94 @@ def write_sidecar(
     Raises
     ------
     StoreError
-        The path is not a regular file, another process writes it, or the disk refuses it
-        (the earlier analysis, if any, is left as it was).
+        The name holds what may not be replaced, another process writes it, or the disk
+        refuses it (the earlier analysis, if any, is left as it was).
     """
     path = Path(path)
-    _check_target(path)
+    check_output(path, kind, source, replace=replace)
     image = _image(kind, source, source_digest, variables, attrs)
     partial = path.with_name(path.name + PARTIAL)
     if len(image) + SPACE_MARGIN > shutil.disk_usage(path.parent).free:
         raise StoreError(_write_failure(path, len(image), OSError(errno.ENOSPC, "")))
     with Lock.acquire(path):
-        if not replace and os.path.lexists(path):
-            raise StoreError(f"{str(path)!r} exists; give --force to replace it")
-        _check_target(partial)
+        check_output(path, kind, source, replace=replace)  # again: it cannot change now
         try:
             _write_image(partial, image)
             os.replace(partial, path)
             fsync_directory(path.parent)
         except OSError as exc:
-            partial.unlink(missing_ok=True)
+            _remove_partial(partial)
             raise StoreError(_write_failure(path, len(image), exc)) from None
         except BaseException:
-            partial.unlink(missing_ok=True)
+            _remove_partial(partial)
             raise
     return path
+
+
+def check_output(
+    path: str | Path, kind: str, source: str | Path, *, replace: bool | None = None
+) -> None:
+    """Every check the writing of the ``kind`` analysis of ``source`` into ``path`` can fail
+    before the analysis is computed (nothing is created): what is at ``path`` (``replace`` as
+    :func:`write_sidecar`'s: by default only an earlier analysis of the same kind and source),
+    the names of its ``.partial`` and lock (the file system can hold them, nothing but a
+    regular file or a link there), and a directory to write into.
+
+    Raises
+    ------
+    StoreError
+        One line naming the file and what is wrong.
+    """
+    from .store import check_writable  # noqa: PLC0415  (the store reads no analysis)
+
+    path = Path(path)
+    mode = mode_at(path)
+    if mode is not None and replace is None:
+        if not stat.S_ISREG(mode):
+            raise StoreError(_not_replaced(path, kind, source, file_kind(mode)))
+        found = _what_is(path)
+        if found != (kind, Path(source).name):
+            raise StoreError(_not_replaced(path, kind, source, _in_words(found)))
+    elif mode is not None and not replace:
+        raise StoreError(f"{str(path)!r} exists; give --force to replace it")
+    check_writable(path, force=True)  # what kind of file, the directory, the name's length
+    check_writable(path.with_name(path.name + PARTIAL), force=True)  # its own, never followed
+    check_lock_name(path)
+
+
+def _what_is(path: Path) -> tuple[str, str] | str:
+    """What the regular file ``path`` is: ``(kind, source)`` of an analysis, else in words."""
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            if "drillmc_kind" in f.attrs:
+                return str(_plain(f.attrs["drillmc_kind"])), str(_plain(f.attrs.get("source")))
+            if "config" in f.attrs and "drillmc_version" in f.attrs:
+                complete = int(f.attrs.get("complete", 0)) == 1
+                return "a complete drillmc result" if complete else "a drillmc result"
+    except H5_ERRORS:
+        return "a file that is not HDF5 (or is damaged)"
+    return "an HDF5 file that is not drillmc's"
+
+
+def _in_words(found: tuple[str, str] | str) -> str:
+    if isinstance(found, str):
+        return found
+    return f"the {found[0]!r} analysis of {found[1]!r}"
+
+
+def _not_replaced(path: Path, kind: str, source: str | Path, what: str) -> str:
+    return (
+        f"cannot write the {kind} analysis of {Path(source).name!r} into {str(path)!r}: it "
+        f"holds {what}, and an analysis replaces only an earlier analysis of the same kind "
+        "and source; move it away (or give the output another name)"
+    )
+
+
+def _remove_partial(partial: Path) -> None:
+    try:
+        partial.unlink(missing_ok=True)
+    except OSError:
+        pass  # the next writer removes it before writing its own
 
 
 def _image(
@@ -173,7 +259,10 @@ def _image(
 
 
 def _write_image(partial: Path, image: bytes) -> None:
-    fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    """Write ``image`` into a new file ``partial`` (under the lock: a leftover there, a killed
+    writer's or a link, is removed, never written through) and ``fsync`` it."""
+    partial.unlink(missing_ok=True)
+    fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
     try:
         view = memoryview(image)
         while view:
@@ -203,21 +292,6 @@ def _size(n: int) -> str:
     return f"{n} bytes"
 
 
-def _check_target(path: Path) -> None:
-    """Refuse to replace anything but a regular file (or a symbolic link, replaced itself)."""
-    try:
-        mode = os.lstat(path).st_mode
-    except FileNotFoundError:
-        return
-    except OSError as exc:
-        raise StoreError(f"cannot write {str(path)!r}: {exc.strerror}") from None
-    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
-        raise StoreError(
-            f"cannot write {str(path)!r}: it is {file_kind(mode)}, not a regular file; "
-            "give another name"
-        )
-
-
 @dataclass
 class Sidecar:
     """An analysis file read into memory: its datasets and root attributes."""
@@ -237,7 +311,10 @@ class Sidecar:
 
 
 def is_analysis_file(path: str | Path) -> bool:
-    """Whether ``path`` is a drillmc analysis file (false for anything else, unreadable too)."""
+    """Whether ``path`` is a drillmc analysis file (false for anything else, unreadable too;
+    a FIFO or a device is not opened, so this never blocks)."""
+    if not is_regular(path):
+        return False
     try:
         with h5py.File(path, "r", locking=False) as f:
             return "drillmc_kind" in f.attrs

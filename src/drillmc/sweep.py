@@ -29,7 +29,7 @@ from .design import Grid
 from .errors import StoreError
 from .post import wilson_interval
 from .schema import GRID, SWEEP
-from .sidecar import Sidecar, Variable, read_analysis, sidecar_path, write_analysis
+from .sidecar import Sidecar, Variable, check_output, read_analysis, sidecar_path, write_analysis
 from .store import Result
 
 KIND = "sweep"
@@ -59,6 +59,7 @@ def run(config: Config, grid: Grid, path: str | Path, **options: object) -> Path
     """
     from . import ensemble  # noqa: PLC0415  (the kernel only when a study is run)
 
+    check_output(analysis_path(path), KIND, path)  # every name it writes, before any work
     return ensemble.run_and_analyse(with_study(config, grid), path, write, **options)
 
 
