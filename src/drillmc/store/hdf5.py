@@ -73,7 +73,11 @@ class HDF5Store(Store):
         partial = partial_path(path)
         staging = path.with_name(path.name + CREATING)
         try:
-            with h5py.File(staging, "w") as file:
+            # drillmc's own scratch name: a leftover (a killed run's, or a link) is removed,
+            # never written through, and the file is made anew ("x": O_EXCL, which no link
+            # passes)
+            staging.unlink(missing_ok=True)
+            with h5py.File(staging, "x") as file:
                 layout.create(file, config, parameters)
             os.replace(staging, partial)
             file = _open_for_writing(partial)

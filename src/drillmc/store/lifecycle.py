@@ -15,8 +15,8 @@ import numpy as np
 
 from ..config import Config
 from ..errors import StoreError
-from ..files import file_kind
-from ..lock import Lock, holder, writer_name
+from ..files import file_kind, mode_at
+from ..lock import Lock, check_lock_name, holder, writer_name
 from .base import Store, samples_in
 from .hdf5 import HDF5Store
 from .layout import CREATING, PARTIAL, check_same_run, estimated_bytes, partial_path
@@ -59,7 +59,7 @@ def open_run(
     path = Path(path)
     if resume and os.path.lexists(path):
         return Opened(complete=_already_complete(path, config))
-    check_writable(path, force=force)
+    check_names(path, force=force)
     lock = Lock.acquire(path)
     try:
         if resume and os.path.lexists(path):  # finished by another run since we looked
@@ -67,11 +67,10 @@ def open_run(
             return Opened(complete=_already_complete(path, config))
         partial = partial_path(path)
         if resume and os.path.lexists(partial):
-            check_writable(partial, force=True)
+            _check_resumable(partial)
             P = sample(config)
             return Opened(HDF5Store.resume(path, config, P, lock), P)
         preflight(path, config, force=force, locked=True)
-        check_writable(path.with_name(path.name + CREATING), force=True)
         if force:
             partial.unlink(missing_ok=True)
         P = sample(config)
@@ -98,9 +97,8 @@ def preflight(path: Path, config: Config, *, force: bool, locked: bool = False) 
     :func:`open_run` calls it under the output's lock (``locked``: the holder is us), where
     the answer cannot change under us.
     """
-    check_writable(path, force=force)
+    check_names(path, force=force)
     partial = partial_path(path)
-    check_writable(partial, force=True)  # its own partial: replaced by --force, if regular
     writer = None if locked else holder(path)
     if writer is not None:
         raise StoreError(_being_written(path, writer))
@@ -131,15 +129,34 @@ def check_space(path: Path, needed: int) -> None:
         )
 
 
+def check_names(path: Path, *, force: bool) -> None:
+    """Every name a run into ``path`` writes, looked at before any work (nothing is created):
+    the output itself (:func:`check_writable`), its ``.partial`` and ``.creating`` (drillmc's
+    own: replaced, never written through a link) and its lock
+    (:func:`drillmc.lock.check_lock_name`), each refused in one line if the file system cannot
+    hold its name or it is not a regular file."""
+    check_writable(path, force=force)
+    check_writable(partial_path(path), force=True)  # its own partial: replaced by --force
+    check_writable(path.with_name(path.name + CREATING), force=True)
+    check_lock_name(path)
+
+
+def _check_resumable(partial: Path) -> None:
+    """``--resume`` continues only a regular partial file of its own, never one through a link
+    (it would write into the link's target)."""
+    mode = mode_at(partial)
+    if mode is not None and not stat.S_ISREG(mode):
+        raise StoreError(
+            f"cannot resume {str(partial)!r}: it is {file_kind(mode)}, not a regular file "
+            "(drillmc never writes a run through one); remove it, or start over with --force"
+        )
+
+
 def check_writable(path: Path, *, force: bool) -> None:
     """Refuse an existing output without ``force`` (a dangling symbolic link included), anything
-    but a regular file or a link even with it, and a directory we cannot write into."""
-    try:
-        mode: int | None = os.lstat(path).st_mode
-    except FileNotFoundError:
-        mode = None
-    except OSError as exc:
-        raise StoreError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+    but a regular file or a link even with it, a name the file system cannot hold, and a
+    directory we cannot write into."""
+    mode = mode_at(path)
     if mode is not None:
         if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
             raise StoreError(
@@ -173,18 +190,29 @@ class OutputState:
     compression: str | None
     config_text: str
     writer: dict | None
+    #: A study's analysis file (``MAP.sweep.h5``) that its ``--resume`` writes, what is there
+    #: now (``"missing"``, ``"present"``, or why it would be refused); None: not a study.
+    analysis: tuple[Path, str] | None = None
 
     @property
     def resume_action(self) -> str:
-        """What ``drillmc run ... --resume`` would do with it."""
+        """What ``drillmc run ... --resume`` (a study's command for a study) would do with it."""
+        then = ""
+        if self.analysis is not None:
+            name, found = self.analysis
+            if found not in ("missing", "present"):
+                return f"refuse: {found}"
+            then = (f"write its missing analysis {name.name}" if found == "missing"
+                    else f"write its analysis {name.name} again")  # fmt: skip
         if self.complete:
-            return "nothing: the run is complete"
+            return f"{then} (the run is complete)" if then else "nothing: the run is complete"
         if self.writer is not None:
             return f"refuse: {writer_name(self.writer)} is writing it"
         left = self.n_samples - self.samples_done
         return (
             f"compute the remaining {left} samples ({self.blocks_left} blocks of "
             f"{self.block_size}), keeping the {self.samples_done} already written and verified"
+            + (f", then {then}" if then else "")
         )
 
 
@@ -220,4 +248,22 @@ def output_state(path: str | Path) -> OutputState:
             compression=ds.compression if ds is not None else None,
             config_text=result.config_text,
             writer=None if result.complete else holder(output),
+            analysis=_study_analysis(output, config),
         )
+
+
+def _study_analysis(output: Path, config: Config) -> tuple[Path, str] | None:
+    """The analysis file a study's ``--resume`` writes beside ``output``, and what is there
+    (looked at without opening anything but a regular file)."""
+    from ..sidecar import check_output, sidecar_path  # noqa: PLC0415  (a study's only)
+
+    if config.study is None:
+        return None
+    target = sidecar_path(output, config.study.kind)
+    if not os.path.lexists(target):
+        return target, "missing"
+    try:
+        check_output(target, config.study.kind, output)
+    except StoreError as exc:
+        return target, str(exc)
+    return target, "present"
