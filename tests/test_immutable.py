@@ -482,7 +482,8 @@ def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
     run = tmp_path / "r.h5"
     _run_small(run)
     plots.plot_files([run], out)
-    assert all(src == dst + ".partial" for src, dst in calls if dst.endswith(".png"))
+    assert all(src.startswith(dst + ".") and src.endswith(".partial")
+               for src, dst in calls if dst.endswith(".png"))  # fmt: skip
     assert sum(dst.endswith(".png") for _, dst in calls) == len(plots.FIGURES)
     assert not list(out.glob("*.partial"))
 

@@ -9,6 +9,7 @@ axes (``drillmc plot A.h5 B.h5 --compare``).
 from __future__ import annotations
 
 import os
+import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -175,11 +176,15 @@ FIGURES = {
 
 
 def save(fig: Figure, target: Path, fmt: str) -> None:
-    """Save a figure under ``target`` whole: drawn into ``target.partial``, then renamed, so a
-    kill or a full disk leaves the earlier figure (or none), never half of one."""
-    partial = target.with_name(target.name + ".partial")
+    """Save a figure under ``target`` whole: drawn into a new file of its own beside it
+    (``NAME.png.<unique>.partial``, created exclusively, never through a link), then renamed
+    over ``target``, so a kill or a full disk leaves the earlier figure (or none), never half
+    of one, and two plotters drawing into one directory at once each rename only a figure
+    they drew whole (the last rename stays)."""
+    partial, fd = _new_partial(target)
     try:
-        fig.savefig(partial, dpi=200, format=fmt)
+        with os.fdopen(fd, "wb") as handle:
+            fig.savefig(handle, dpi=200, format=fmt)
         os.replace(partial, target)
     except OSError as exc:
         partial.unlink(missing_ok=True)
@@ -188,6 +193,23 @@ def save(fig: Figure, target: Path, fmt: str) -> None:
     except BaseException:
         partial.unlink(missing_ok=True)
         raise
+
+
+def _new_partial(target: Path) -> tuple[Path, int]:
+    """A file created for ``target``'s drawing under a name no other process uses (``O_EXCL``:
+    never an existing file or a link), with the permissions a plain file gets (the umask's)."""
+    for _ in range(100):
+        partial = target.with_name(f"{target.name}.{os.getpid()}.{secrets.token_hex(4)}"
+                                   ".partial")  # fmt: skip
+        try:
+            fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise StoreError(f"cannot write the figure {str(target)!r}: "
+                             f"{exc.strerror or exc}") from None  # fmt: skip
+        return partial, fd
+    raise StoreError(f"cannot write the figure {str(target)!r}: no free name for its drawing")
 
 
 def stick_slip_map(sidecar, config) -> Figure:
