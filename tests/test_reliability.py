@@ -9,12 +9,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from waiting import DEADLINE, blocks_done, stopped, wait_for, wait_for_blocks
 
 import drillmc
 from drillmc import ensemble
@@ -60,43 +60,39 @@ def uninterrupted(tmp_path_factory) -> Path:
     return out
 
 
-def _blocks_done(out: Path) -> int:
-    """Blocks the partial file of ``out`` records as written (0 if there is none yet)."""
-    try:
-        with h5py.File(partial_path(out), "r", locking=False) as f:
-            return int(f["progress/block_done"][:].sum())
-    except (OSError, KeyError):
-        return 0
-
-
-def _wait_for_blocks(out: Path, n: int, timeout: float = 60.0) -> None:
-    """Until the partial file records at least ``n`` written blocks."""
-    deadline = time.monotonic() + timeout
-    while _blocks_done(out) < n:
-        if time.monotonic() > deadline:
-            raise AssertionError("the run wrote no block in time")
-        time.sleep(0.05)
-
-
 KILL_RUN = ["--samples", "4000", "--set", "output.chunk_samples=64", "--quiet"]
+KILL_BLOCKS = 63  # 4000 samples of the paper's 100 s in blocks of 64
 
 
-def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
-    # 4000 samples of the paper's 100 s in 63 blocks: about 1 s of work after 0.7 s of start-up
+def test_sigkill_at_ten_moments_of_the_run_then_resume(tmp_path):
+    """SIGKILL at ten moments spread over the run's progress, each run resuming the one killed
+    before it: once its layout is written, then after chosen numbers of done blocks (read from
+    the partial file, so the moments do not depend on the machine's speed). No recorded block
+    is ever lost, and the resumed file is the uninterrupted one."""
     reference = tmp_path / "reference.h5"
     subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(reference), *KILL_RUN], check=True)
     out = tmp_path / "killed.h5"
     rng = random.Random(20171203)
-    progress = []
-    for _ in range(10):
+    # each run writes one block at least; the last kill leaves 15 blocks to do, far more than
+    # the run can write between two looks at the file
+    targets = sorted(rng.sample(range(2, KILL_BLOCKS - 14), 9))
+    progress: list[int] = []
+    for i in range(10):
         proc = subprocess.Popen([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN,
                                  "--resume"])  # fmt: skip
-        time.sleep(rng.uniform(0.1, 1.2))  # start-up, layout, any block
-        assert proc.poll() is None, "the run finished before its kill"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        progress.append(_blocks_done(out))
-    assert progress[-1] > 0 and progress[-1] < 63  # killed mid-run, with work saved
+        try:
+            if i == 0:  # just after the layout is written
+                wait_for(partial_path(out).exists, "the partial file appeared", proc=proc)
+            else:
+                wait_for_blocks(out, max(targets[i - 1], progress[-1] + 1), proc)
+            assert proc.poll() is None, "the run finished before its kill"
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+        progress.append(blocks_done(out))
+    assert progress == sorted(progress), progress  # a kill never loses a recorded block
+    assert all(done >= t for done, t in zip(progress[1:], targets, strict=True)), progress
+    assert 0 < progress[-1] < KILL_BLOCKS  # killed mid-run, with work saved
     subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN, "--resume"],
                    check=True)  # fmt: skip
     assert out.exists() and not partial_path(out).exists()
@@ -108,9 +104,9 @@ def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
 def test_sigint_and_sigterm_leave_a_resumable_file(sig, code, uninterrupted, tmp_path):
     out = tmp_path / "signalled.h5"
     proc = subprocess.Popen(_cli(out), stderr=subprocess.PIPE, text=True)
-    _wait_for_blocks(out, 3)
+    wait_for_blocks(out, 3, proc)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=DEADLINE)
     assert proc.returncode == code, err
     assert "--resume" in err and "samples are saved" in err and "Traceback" not in err
     assert not out.exists() and partial_path(out).exists()
@@ -241,11 +237,12 @@ def test_force_on_a_file_being_written_is_refused(tmp_path, capsys):
     out = tmp_path / "busy.h5"
     proc = subprocess.Popen(_cli(out))
     try:
-        _wait_for_blocks(out, 1)
-        assert main(["run", str(PAPER), "-o", str(out), "--samples", "2", "--force"]) == 2
-        assert "being written by drillmc process" in capsys.readouterr().err
-        assert main(["info", str(out)]) == 0
-        assert "refuse" in capsys.readouterr().out
+        wait_for_blocks(out, 1, proc)
+        with stopped(proc):  # a live writer, mid-run, however long the checks take
+            assert main(["run", str(PAPER), "-o", str(out), "--samples", "2", "--force"]) == 2
+            assert "being written by drillmc process" in capsys.readouterr().err
+            assert main(["info", str(out)]) == 0
+            assert "refuse" in capsys.readouterr().out
     finally:
         proc.kill()
         proc.wait()
@@ -284,12 +281,13 @@ def test_readers_never_see_an_incomplete_file_under_the_output_name(tmp_path, ca
     out = tmp_path / "reading.h5"
     proc = subprocess.Popen(_cli(out))
     try:
-        _wait_for_blocks(out, 2)
-        assert not out.exists()  # the output's name appears only once it is complete
-        assert main(["post", str(partial_path(out))]) == 2
-        assert "incomplete" in capsys.readouterr().err
+        wait_for_blocks(out, 2, proc)
+        with stopped(proc):  # mid-run, however long the checks take
+            assert not out.exists()  # the output's name appears only once it is complete
+            assert main(["post", str(partial_path(out))]) == 2
+            assert "incomplete" in capsys.readouterr().err
     finally:
-        proc.wait(timeout=120)
+        proc.wait(timeout=DEADLINE)
     with drillmc.open_result(out) as r:
         assert r.complete and np.isfinite(r.bit_speed[:]).all()
 
@@ -297,5 +295,5 @@ def test_readers_never_see_an_incomplete_file_under_the_output_name(tmp_path, ca
 def test_two_concurrent_runs_both_complete(tmp_path):
     outs = [tmp_path / "a.h5", tmp_path / "b.h5"]
     procs = [subprocess.Popen(_cli(o)) for o in outs]
-    assert [p.wait(timeout=300) for p in procs] == [0, 0]
+    assert [p.wait(timeout=DEADLINE) for p in procs] == [0, 0]
     _assert_same_file(*outs)
