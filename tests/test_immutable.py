@@ -17,6 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from waiting import DEADLINE, blocks_done, wait_for, wait_for_blocks
 
 import drillmc
 from drillmc import post
@@ -281,7 +282,7 @@ def test_two_runs_on_one_output_exactly_one_proceeds(tmp_path):
         time.sleep(trial / 1000)
         second = subprocess.Popen([*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE,
                                   text=True)  # fmt: skip
-        outcomes = [(p.wait(timeout=120), p.stderr.read()) for p in (first, second)]
+        outcomes = [(p.wait(timeout=DEADLINE), p.stderr.read()) for p in (first, second)]
         codes = sorted(code for code, _ in outcomes)
         assert codes == [0, 2], (trial, outcomes)
         err = next(e for c, e in outcomes if c == 2)
@@ -355,7 +356,7 @@ def test_a_parameter_table_that_is_a_fifo_is_refused_without_hanging(tmp_path):
     os.mkfifo(fifo)
     done = subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(tmp_path / "t.h5"),
                            "--parameters", str(fifo)], capture_output=True, text=True,
-                          timeout=60)  # fmt: skip
+                          timeout=DEADLINE)  # fmt: skip
     assert done.returncode == 2
     assert "not a regular file" in _one_line(done.stderr)
 
@@ -435,14 +436,11 @@ def test_sigint_twice_50_ms_apart_is_one_line(tmp_path):
     proc = subprocess.Popen([*DRILLMC, "run", str(PAPER), "-o", str(out), "--samples", "4000",
                              "--set", "output.chunk_samples=64", "--quiet"],
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
-    deadline = time.monotonic() + 60
-    while not partial_path(out).exists() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)
+    wait_for_blocks(out, 1, proc)  # mid-run, its signal handlers in place
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.05)
+    time.sleep(0.05)  # the second Ctrl-C of an impatient user (its outcome is the same at any gap)
     proc.send_signal(signal.SIGINT)
-    code = proc.wait(timeout=60)
+    code = proc.wait(timeout=DEADLINE)
     err = proc.stderr.read()
     assert code == 130, err
     assert "interrupted by SIGINT" in _one_line(err)
@@ -487,24 +485,60 @@ def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
     assert not list(out.glob("*.partial"))
 
 
+#: Moments of a `reproduce`, in the order they come, as the file that shows each: a partial
+#: file with a block written (mid-run), or a file renamed into place (what follows it is under
+#: way: an analysis, the figures).
+REPRODUCE_MOMENTS = (
+    ("step.h5.partial", "the step run mid-way"),
+    ("step.h5", "the step run's analysis"),
+    ("linear.post.h5", "the figures"),
+    ("map.h5.partial", "the map's sweep mid-way"),
+    ("map.h5", "the map's analysis"),
+    ("sobol.h5", "the Sobol indices, the last figures and the report"),
+)
+
+
+def _reached(out: Path, moment: int, since: int) -> bool:
+    """Whether a `reproduce` started at ``since`` (ns) has reached moment ``moment`` of
+    :data:`REPRODUCE_MOMENTS` or one after it: each moment's file written since it started
+    (files left by an earlier, killed reproduction are older)."""
+
+    def written(name: str) -> bool:
+        try:
+            fresh = os.stat(out / name).st_mtime_ns >= since
+        except FileNotFoundError:
+            return False
+        if name.endswith(".partial"):
+            return fresh and blocks_done(out / name.removesuffix(".partial")) >= 1
+        return fresh
+
+    return any(written(name) for name, _ in REPRODUCE_MOMENTS[moment:])
+
+
 def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
-    """`reproduce --force` over an earlier reproduction, killed at several moments: each run
-    file is always a complete, verified result (the earlier or the new one), each analysis
-    file whole or absent, and the next `reproduce` succeeds."""
+    """`reproduce --force` over an earlier reproduction, killed at moments spread over its
+    work (each chosen by the files it has written, not by time): each run file is always a
+    complete, verified result (the earlier or the new one), each analysis file whole or
+    absent, and the next `reproduce` succeeds."""
     out = tmp_path / "paper"
     args = [*DRILLMC, "reproduce", "-o", str(out), "--samples", "300", "--quiet"]
     subprocess.run(args, check=True, capture_output=True)
-    for delay in (0.8, 1.6, 2.4, 3.2, 4.5, 6.0):
+    for moment, (name, during) in enumerate(REPRODUCE_MOMENTS):
+        since = time.time_ns()
         proc = subprocess.Popen([*args, "--force"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)  # fmt: skip
-        time.sleep(delay)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        for name, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
-                           ("sobol", "sensitivity")):  # fmt: skip
-            result = out / f"{name}.h5"
-            assert main(["verify", str(result), "--quiet"]) == 0, (delay, name)
-            side = sidecar_path(result, kind)
+        try:
+            wait_for(lambda m=moment, t=since: _reached(out, m, t), f"{name} was written",
+                     proc=proc)  # fmt: skip
+            assert proc.poll() is None, f"reproduce finished before its kill during {during}"
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+        for result, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
+                             ("sobol", "sensitivity")):  # fmt: skip
+            path = out / f"{result}.h5"
+            assert main(["verify", str(path), "--quiet"]) == 0, (during, result)
+            side = sidecar_path(path, kind)
             if side.exists():
                 read_sidecar(side, kind)  # whole (it may be of the result before)
     subprocess.run([*args, "--force"], check=True, capture_output=True)
