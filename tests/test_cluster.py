@@ -13,6 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from waiting import DEADLINE, wait_for_blocks
 
 import drillmc
 from drillmc import ensemble
@@ -21,6 +22,7 @@ from drillmc.executors import cluster, drive
 from drillmc.store import HDF5Store, MemoryStore, partial_path
 
 distributed = pytest.importorskip("distributed")
+dask = pytest.importorskip("dask")
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 ARGS = ["--samples", "640", "--set", "simulation.t_end=40.0", "--set", "output.chunk_samples=64",
@@ -82,33 +84,30 @@ def test_a_worker_killed_mid_run(tmp_path, monkeypatch):
 
         runner = threading.Thread(target=work)
         runner.start()
-        assert started.wait(timeout=120)
+        assert started.wait(timeout=DEADLINE), f"3 blocks were not written in {DEADLINE:.0f} s"
         os.kill(next(iter(pids.values())), signal.SIGKILL)  # one worker dies mid-run
         killed_at = written["blocks"]
-        runner.join(timeout=300)
+        runner.join(timeout=DEADLINE)
+        assert not runner.is_alive(), f"the run did not finish within {DEADLINE:.0f} s"
     assert not errors, errors
     assert killed_at < 100 - 10  # it died with most of the run still to do
     assert written["blocks"] == 100
     _same(reference, out)
 
 
-def _some_blocks(out: Path) -> bool:
-    try:
-        with h5py.File(partial_path(out), "r", locking=False) as f:
-            return f["progress/block_done"][:].sum() >= 2
-    except (OSError, KeyError):
-        return False
-
-
 def test_unreachable_scheduler(tmp_path, capsys, monkeypatch):
+    # drillmc's connect timeout, not Dask's (here 10 minutes): the refusal comes within the
+    # test's deadline however slow the machine, and never without the timeout
     monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 2)
     out = tmp_path / "nowhere.h5"
     start = time.monotonic()
-    code = main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler", "tcp://127.0.0.1:1"])
+    with dask.config.set({"distributed.comm.timeouts.connect": "600s"}):
+        code = main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler",
+                     "tcp://127.0.0.1:1"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "cannot reach the Dask scheduler" in err and "--scheduler" in err
-    assert len(err.strip().splitlines()) == 1
-    assert time.monotonic() - start < 30
+    assert "within 2 s" in err and len(err.strip().splitlines()) == 1
+    assert time.monotonic() - start < DEADLINE / 2
     assert not out.exists() and not partial_path(out).exists()
 
 
@@ -123,10 +122,12 @@ def test_resume_on_a_cluster(plain, tmp_path):
     out = tmp_path / "resumed.h5"
     proc = subprocess.Popen([sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
                              *ARGS])  # fmt: skip
-    while proc.poll() is None and not _some_blocks(out):
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    try:
+        wait_for_blocks(out, 2, proc)  # of 10
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert not out.exists() and partial_path(out).exists()  # interrupted: there is work left
     assert main(["run", str(PAPER), "-o", str(out), *ARGS, "--resume",
                  "--scheduler", "local:2"]) == 0  # fmt: skip
     _same(plain, out)

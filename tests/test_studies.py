@@ -5,12 +5,12 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from waiting import DEADLINE, wait_for_blocks
 
 import drillmc
 from drillmc import design, sensitivity, sweep
@@ -19,7 +19,6 @@ from drillmc.config import with_study
 from drillmc.errors import ConfigError, StoreError
 from drillmc.post import wilson_interval
 from drillmc.sampling import saltelli_stack, saltelli_uniforms
-from drillmc.store import partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 SHORT = ["--set", "simulation.t_end=40.0", "--quiet"]
@@ -201,20 +200,10 @@ def test_an_interrupted_sweep_resumes_to_the_same_map(swept, tmp_path):
             "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", *SHORT,
             "--set", "output.chunk_samples=8"]  # fmt: skip
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            with h5py.File(partial_path(out), "r", locking=False) as f:
-                if f["progress/block_done"][:].sum() >= 2:
-                    break
-        except (OSError, KeyError):
-            pass
-        time.sleep(0.02)
+    wait_for_blocks(out, 2, proc)  # of 45: mid-sweep
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    if proc.returncode == 0:
-        pytest.skip("the sweep finished before its interrupt")
-    assert proc.returncode == 130 and "--resume" in err and "drillmc sweep" in err
+    _, err = proc.communicate(timeout=DEADLINE)
+    assert proc.returncode == 130 and "--resume" in err and "drillmc sweep" in err, err
     assert not out.exists() and not sweep.analysis_path(out).exists()
     subprocess.run([*args, "--resume"], check=True)
     with drillmc.open_result(out) as a, drillmc.open_result(swept) as b:
