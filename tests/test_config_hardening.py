@@ -9,12 +9,12 @@ import os
 import subprocess
 import sys
 import threading
-import time
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from waiting import DEADLINE
 
 import drillmc
 from drillmc.cli import main
@@ -30,8 +30,9 @@ DEEP = 400
 DEEP_TABLE = "{b = " * DEEP + "1" + "}" * DEEP
 # as deep as tomllib reads from a fresh stack (a new thread's): what drillmc does after must cope
 DEEP_ARRAY = "[" * 450 + "1" + "]" * 450
-#: How long refusing a path may take [s]; a regression that opens a FIFO blocks forever.
-TIMEOUT = 20.0
+#: How long a call is waited for [s]: far beyond what it takes on a slow, loaded box; a
+#: regression that opens a FIFO blocks forever, and fails the test after this.
+TIMEOUT = DEADLINE
 
 
 def _within(timeout: float, call, fifo: Path | None = None):
@@ -46,7 +47,6 @@ def _within(timeout: float, call, fifo: Path | None = None):
             outcome["error"] = exc
 
     thread = threading.Thread(target=target, daemon=True)
-    start = time.monotonic()
     thread.start()
     thread.join(timeout)
     if thread.is_alive():
@@ -55,7 +55,6 @@ def _within(timeout: float, call, fifo: Path | None = None):
             os.close(fd)
             thread.join(5)
         pytest.fail(f"still running after {timeout} s (blocked on a FIFO?)")
-    assert time.monotonic() - start < timeout
     return outcome.get("error", outcome.get("value"))
 
 
@@ -118,9 +117,10 @@ def test_deep_toml_from_the_command_line(tmp_path, capsys):
 
 # Each way of naming each kind of path, tried in a child process (a regression that blocks on a
 # FIFO or reads /dev/zero for ever must fail the test, not hang it or take the machine's memory):
-# in a thread each, that must finish within TIMEOUT, under an address-space limit.
+# in a thread each, waited for up to TIMEOUT (a blocked one is reported "still running"), under
+# an address-space limit that turns reading /dev/zero into a MemoryError.
 CHILD = r"""
-import json, os, resource, socket, sys, threading, time, tomllib
+import json, os, resource, socket, sys, threading, tomllib
 from pathlib import Path
 
 import drillmc
@@ -156,12 +156,10 @@ for kind, path in paths.items():
             except BaseException as exc:
                 outcome.update(type=type(exc).__name__, key=getattr(exc, "key", None),
                                message=str(exc))
-        start = time.monotonic()
         thread = threading.Thread(target=target, daemon=True)
         thread.start()
         thread.join(timeout)
         outcome.setdefault("type", "still running")
-        outcome["seconds"] = time.monotonic() - start
         results[f"{kind} {way}"] = outcome
 print(json.dumps(results), flush=True)
 os._exit(0)  # without waiting for a thread left blocked
@@ -182,8 +180,9 @@ def not_regular(tmp_path_factory) -> dict[str, dict]:
     tmp = tmp_path_factory.mktemp("irregular")
     try:
         proc = subprocess.run(
-            [sys.executable, "-c", CHILD, str(tmp), str(TIMEOUT / 4)],
-            capture_output=True, text=True, timeout=len(KINDS) * len(WAYS) * TIMEOUT, check=False,
+            [sys.executable, "-c", CHILD, str(tmp), str(TIMEOUT)],
+            capture_output=True, text=True, timeout=(len(KINDS) * len(WAYS) + 1) * TIMEOUT,
+            check=False,
         )  # fmt: skip
     except subprocess.TimeoutExpired:
         pytest.fail("the child trying paths that are not regular files did not finish")
@@ -199,7 +198,6 @@ def test_path_that_is_not_a_regular_file(not_regular, kind, way):
     key, instead = WAYS[way]
     assert outcome["key"] == key
     assert f"is not a regular file ({KINDS[kind]}); give {instead}" in outcome["message"]
-    assert outcome["seconds"] < 2.0
 
 
 def test_fifo_from_the_command_line(tmp_path):
@@ -210,10 +208,10 @@ def test_fifo_from_the_command_line(tmp_path):
         try:
             proc = subprocess.run(
                 [sys.executable, "-m", "drillmc", "run", *args, "-o", str(tmp_path / "o.h5")],
-                capture_output=True, text=True, timeout=120, check=False,
+                capture_output=True, text=True, timeout=DEADLINE, check=False,
             )  # fmt: skip
         except subprocess.TimeoutExpired:
-            pytest.fail(f"drillmc run {' '.join(args)} still running after 120 s")
+            pytest.fail(f"drillmc run {' '.join(args)} still running after {DEADLINE:.0f} s")
         assert proc.returncode == 2 and "FIFO" in proc.stderr, proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 

@@ -18,43 +18,47 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from waiting import DEADLINE
 
 from drillmc.errors import StoreError
 from drillmc.lock import Lock, holder, lock_path
 
+# Each child holds on until its standard input ends (the test closes it, or exits), never for a
+# time that a slow test could outlast.
+
 #: A child holding the lock of argv[1] through drillmc.lock.
 HOLD_WITH_DRILLMC = """
-import sys, time
+import sys
 from pathlib import Path
 from drillmc.lock import Lock
 lock = Lock.acquire(Path(sys.argv[1]))
 print("ready", flush=True)
-time.sleep(60)
+sys.stdin.read()
 """
 
 #: A child flock-holding the lock file argv[1] without ever writing to it: a writer caught
 #: between its flock and the write of its PID.
 HOLD_EMPTY = """
-import fcntl, os, sys, time
+import fcntl, os, sys
 fd = os.open(sys.argv[1], os.O_CREAT | os.O_RDWR, 0o644)
 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 print("ready", flush=True)
-time.sleep(60)
+sys.stdin.read()
 """
 
-#: A child that takes the lock of argv[1], forks a grandchild that sleeps (and prints its PID),
-#: then sleeps itself.
+#: A child that takes the lock of argv[1], forks a grandchild that waits too (and prints its
+#: PID), then waits itself.
 HOLD_AND_FORK = """
-import os, sys, time
+import os, sys
 from pathlib import Path
 from drillmc.lock import Lock
 lock = Lock.acquire(Path(sys.argv[1]))
 pid = os.fork()
 if pid == 0:
-    time.sleep(60)
+    sys.stdin.read()
     os._exit(0)
 print(pid, flush=True)
-time.sleep(60)
+sys.stdin.read()
 """
 
 
@@ -62,10 +66,11 @@ time.sleep(60)
 def _child(script: str, *args: str) -> Iterator[subprocess.Popen]:
     """A Python child running ``script``, once it has printed its first line.
 
-    The line is kept in ``proc.first_line``; the child is killed on exit.
+    The line is kept in ``proc.first_line``; the child is killed on exit (and a grandchild
+    waiting on the same standard input sees it end).
     """
     command = [sys.executable, "-c", script, *args]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         proc.first_line = proc.stdout.readline().strip()
         assert proc.first_line, "the child exited before it was ready"
@@ -73,6 +78,7 @@ def _child(script: str, *args: str) -> Iterator[subprocess.Popen]:
     finally:
         proc.kill()
         proc.wait()
+        proc.stdin.close()
         proc.stdout.close()
 
 
@@ -217,12 +223,15 @@ def test_a_lock_file_unlinked_between_open_and_flock_is_not_trusted(tmp_path, mo
     assert not lock_path(out).exists()
 
 
-def _hammer(out: Path, counter: Path, rounds: int, deadline: float, results) -> None:
-    """Take the lock ``rounds`` times, each time adding 1 to ``counter`` slowly."""
+def _hammer(out: Path, counter: Path, rounds: int, go, deadline: float, results) -> None:
+    """Once ``go`` is set, take the lock ``rounds`` times, each time adding 1 to ``counter``
+    slowly."""
     rng = random.Random(os.getpid())
     inside = counter.with_name("inside")
     done = refused = overlaps = 0
     try:
+        if not go.wait(timeout=deadline - time.monotonic()):
+            raise TimeoutError("the start was never given")
         while done < rounds and time.monotonic() < deadline:
             try:
                 lock = Lock.acquire(out)
@@ -252,23 +261,23 @@ def test_forty_processes_never_hold_the_lock_together(tmp_path):
     counter.write_text("0")
     n_procs, rounds = 40, 10
     context = multiprocessing.get_context("fork")  # no import per process: fast on 2 cores
-    results = context.Queue()
-    deadline = time.monotonic() + 8.0
+    results, go = context.Queue(), context.Event()
+    deadline = time.monotonic() + DEADLINE  # a bound on a livelock, far beyond the ~1 s it takes
     procs = [
-        context.Process(target=_hammer, args=(out, counter, rounds, deadline, results))
+        context.Process(target=_hammer, args=(out, counter, rounds, go, deadline, results))
         for _ in range(n_procs)
     ]
     for proc in procs:
         proc.start()
-    reports = [results.get(timeout=30) for _ in procs]
+    go.set()  # all at once, however long the forks took: they compete
+    reports = [results.get(timeout=DEADLINE) for _ in procs]
     for proc in procs:
-        proc.join(timeout=10)
+        proc.join(timeout=DEADLINE)
         assert proc.exitcode == 0
     assert [r[3] for r in reports if r[3] is not None] == []
-    done = sum(r[0] for r in reports)
+    assert [r[0] for r in reports] == [rounds] * n_procs  # each took it its number of times
     assert sum(r[2] for r in reports) == 0  # nobody found another holder inside
-    assert int(counter.read_text()) == done
-    assert done >= n_procs  # each took it at least once
+    assert int(counter.read_text()) == rounds * n_procs
     assert sum(r[1] for r in reports) > 0  # they did compete
     assert holder(out) is None and not lock_path(out).exists()
 
@@ -299,7 +308,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path, monkeypatch, checked):
 
     thread = threading.Thread(target=attempt, daemon=True)
     thread.start()
-    thread.join(timeout=5)
+    thread.join(timeout=DEADLINE)
     assert not thread.is_alive(), "acquire or holder blocked on the FIFO"
     assert len(outcome) == 2 and "not a regular file" in outcome[0] and outcome[1] is None
     assert "\n" not in outcome[0]
