@@ -46,18 +46,18 @@ print("ready", flush=True)
 sys.stdin.read()
 """
 
-#: A child that takes the lock of argv[1], forks a grandchild that waits too (and prints its
-#: PID), then waits itself.
+#: A child that takes the lock of argv[1] and forks a grandchild; both wait. The grandchild
+#: prints its PID once it runs (after the fork's handlers ran in it: a grandchild not yet
+#: scheduled after the fork still shares the flock, and a test must not look before that).
 HOLD_AND_FORK = """
 import os, sys
 from pathlib import Path
 from drillmc.lock import Lock
 lock = Lock.acquire(Path(sys.argv[1]))
-pid = os.fork()
-if pid == 0:
+if os.fork() == 0:
+    print(os.getpid(), flush=True)
     sys.stdin.read()
     os._exit(0)
-print(pid, flush=True)
 sys.stdin.read()
 """
 

@@ -64,10 +64,10 @@ KILL_RUN = ["--samples", "4000", "--set", "output.chunk_samples=64", "--quiet"]
 KILL_BLOCKS = 63  # 4000 samples of the paper's 100 s in blocks of 64
 
 
-def test_sigkill_at_ten_moments_of_the_run_then_resume(tmp_path):
-    """SIGKILL at ten moments spread over the run's progress, each run resuming the one killed
-    before it: once its layout is written, then after chosen numbers of done blocks (read from
-    the partial file, so the moments do not depend on the machine's speed). No recorded block
+def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
+    """SIGKILL at ten random moments spread over the run's progress, each run resuming the one
+    killed before it: once its layout is written, then after random numbers of done blocks (read
+    from the partial file, so the moments do not depend on the machine's speed). No recorded block
     is ever lost, and the resumed file is the uninterrupted one."""
     reference = tmp_path / "reference.h5"
     subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(reference), *KILL_RUN], check=True)
