@@ -139,7 +139,7 @@ def test_a_result_never_reads_its_drive_again(tmp_path, drive_file, capsys):
 @pytest.mark.parametrize(
     ("overrides", "key", "message"),
     [
-        (["drive.top_speed=/nonexistent/drive.csv"], "drive.top_speed", "cannot read"),
+        (["drive.top_speed=/nonexistent/drive.csv"], "drive.top_speed", "does not exist"),
         (["drive.top_speed=RIG", "simulation.t_end=10.0"], "drive.top_speed", "covers 36.5"),
         (["drive.top_speed=RIG", "drive.start=37.0", "drive.speed_unit=rps"],
          "drive.speed_unit", "rps"),

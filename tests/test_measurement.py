@@ -83,7 +83,7 @@ def test_the_full_mat_record_reads_as_the_fixture(rig):
     [
         ("time,top_speed,bit_speed\n0,1,2\n1,1,2\n2,1,2\n", {}, "no variable 'torque_on_bit'"),
         ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n2,1,2,3\n3,1,2,3\n", {}, "uniform"),
-        ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,x,3\n2,1,2,3\n", {}, "non-finite"),
+        ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,x,3\n2,1,2,3\n", {}, "line 3"),
         ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n", {}, "at least 3"),
         ("time,a,b,c\n0,1,2,3\n1,1,2,3\n2,1,2,3\n", {"columns": {"speed": "a"}}, "not a signal"),
         ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,2,3\n2,1,2,3\n",

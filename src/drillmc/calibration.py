@@ -162,7 +162,8 @@ def problem(
         Search bounds by parameter, replacing :data:`BOUNDS`'.
     drive_file, columns, speed_unit
         The record's file as ``[drive] top_speed`` names it in the fitted configuration, and
-        how it is read (``None``: the record's own ``source``).
+        how it is read (``None``: the record's own resolved path, and its SHA-256 as
+        ``drive.sha256``).
 
     Raises
     ------
@@ -189,7 +190,9 @@ def problem(
     half = 0.5 * record.dt
     data = record.select((record.time >= start_time - half) & (record.time <= t1 + half))
     in_window = data.time >= t0 - 0.5 * data.dt
-    config = _run_config(base, data, drive_file or record.source, columns, speed_unit)
+    digest = record.digest if drive_file is None else ""
+    drive_file = drive_file if drive_file is not None else record.path or record.source
+    config = _run_config(base, data, drive_file, columns, speed_unit, digest)
     speed = low_pass(data.bit_speed, data.dt)[in_window]
     torque = low_pass(data.torque_on_bit, data.dt)[in_window]
     edges = np.linspace(speed.min(), speed.max(), CYCLE_BINS + 1)
@@ -231,6 +234,7 @@ def _run_config(
     drive_file: str | Path,
     columns: dict[str, str] | None,
     speed_unit: str,
+    digest: str = "",
 ) -> Config:
     """One sample, fixed parameters, one rock layer, driven by the record from its start."""
     if base is None:
@@ -246,7 +250,7 @@ def _run_config(
         "transition": {"shape": "linear"},
         "simulation": {"t_end": span, "dt": data.dt, "output_dt": data.dt, "n_samples": 1},
         "output": {"dtype": "float64", "chunk_times": 4096},
-        "drive": {"top_speed": str(drive_file), "start": float(data.time[0]),
+        "drive": {"top_speed": str(drive_file), "sha256": digest, "start": float(data.time[0]),
                   "columns": dict(columns or {}), "speed_unit": speed_unit},  # fmt: skip
     }
     # the drive's knots are the record's own, shifted onto the run's clock
@@ -746,7 +750,7 @@ def write_fit(
         "generations": best.generations,
         "evaluations": best.evaluations,
         "seed": seed,
-        "source_path": str(Path(data_path).resolve()),
+        "source_path": prob.data.path or str(Path(data_path).resolve()),
         **quality(prob, best),
     }
     if posterior is not None:
@@ -774,5 +778,7 @@ def write_fit(
                 ("fit/time",), row, "rad/s",
                 f"posterior predictive {PREDICTIVE_LEVELS[level == 'high']} quantile of the "
                 "low-passed bit speed")  # fmt: skip
-    return write_sidecar(path, "fit", data_path, sha256(data_path), variables, attrs,
+    # the digest of the bytes the fit was made from (read once), not of the file as it is now
+    digest = prob.data.digest or sha256(data_path)
+    return write_sidecar(path, "fit", data_path, digest, variables, attrs,
                          replace=replace)  # fmt: skip

@@ -507,8 +507,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             raise ConfigError("--posterior", needs) from None
     record = read_measurement(args.data, columns=columns, speed_unit=args.speed_unit)
     prob = calibration.problem(record, tuple(args.window), names, bounds=bounds,
-                               drive_file=args.data, columns=columns,
-                               speed_unit=args.speed_unit)  # fmt: skip
+                               columns=columns, speed_unit=args.speed_unit)  # fmt: skip
     started = time.perf_counter()
     best, baseline = _fit_with_progress(prob, args.seed, quiet=args.quiet)
     posterior = envelope = None

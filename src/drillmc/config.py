@@ -8,27 +8,34 @@ user's file lists only what it changes. Every error names the setting by its dot
 Whatever a user gives is refused in one line rather than a traceback or a hang: a path that is not
 a regular file (a FIFO, a device, a directory) is never read, a value nested deeper than any
 setting is refused before anything walks it, and values echoed in a message are abbreviated.
+
+Every path a configuration can name (:data:`PATH_KEYS`: ``parameters.<name>.file`` and
+``drive.top_speed``) follows one rule (:mod:`drillmc.datafile`): given on the command line
+(``--parameters``, ``--set``) it is relative to the working directory, written in a file to that
+file's directory. It is made absolute once, where it enters; the file is read once, and the
+configuration keeps its resolved absolute path and the SHA-256 of the bytes read (``sha256``,
+checked against the file when a configuration gives it). A configuration built from files is
+read back from its stored form, as a result's reader would, before it is returned
+(:func:`config_from_dict`), so that no run can write a result its own reader refuses.
 """
 
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import math
-import os
+import re
 import reprlib
-import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import IO, Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from . import design
+from . import datafile, design
 from .design import Grid, Saltelli, Study
 from .errors import ConfigError
 from .measurement import SPEED_UNITS, read_signals
@@ -83,6 +90,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     # A measured top-drive speed (MODEL.md section 1, "a measured drive"); "" is none.
     "drive": {
         "top_speed": "",
+        "sha256": "",
         "start": 0.0,
         "columns": {},
         "speed_unit": "rad/s",
@@ -106,6 +114,8 @@ MAX_CHUNK_BYTES = 256 * 2**20
 MAX_NESTING = 8
 #: Largest configuration file [bytes]; the paper's is 3 kB.
 MAX_CONFIG_BYTES = 2**24
+#: The settings that name a file (``parameters.<name>.file`` of each tabulated parameter).
+PATH_KEYS = ("parameters.<name>.file", "drive.top_speed")
 
 SHAPES = ("step", "linear")
 SAMPLERS = ("random", "sobol")
@@ -278,14 +288,19 @@ class Tabulated:
 
     ``values`` are read from the table once, when the configuration is first loaded; a result
     file stores them (``/parameters/<name>``) and is read back with them
-    (:func:`config_from_dict`'s ``table_values``), so ``file`` is only the table's provenance.
+    (:func:`config_from_dict`'s ``table_values``), so ``file`` (the table's resolved absolute
+    path) and ``digest`` (the SHA-256 of its bytes as read, ``sha256`` in TOML) are only the
+    table's provenance.
     """
 
     distribution: ClassVar[str] = "table"
     fields: ClassVar[tuple[str, ...]] = ("distribution", "file")
+    #: Keys a table may give beside :attr:`fields`.
+    optional: ClassVar[tuple[str, ...]] = ("sha256",)
 
     values: np.ndarray
     file: str
+    digest: str = ""
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -315,12 +330,15 @@ class Tabulated:
         return self.values.copy()
 
     def to_toml_value(self) -> Any:
-        return {"distribution": self.distribution, "file": self.file}
+        return {"distribution": self.distribution, "file": self.file} | (
+            {"sha256": self.digest} if self.digest else {}
+        )
 
     def __eq__(self, other: object) -> bool:
         return (
             isinstance(other, Tabulated)
             and self.file == other.file
+            and self.digest == other.digest
             and np.array_equal(self.values, other.values)
         )
 
@@ -334,7 +352,7 @@ class Drive:
     loaded: the knots that cover the run, on the run's clock (the record's time less
     ``start``); a result file stores them (``/drive/time``, ``/drive/top_speed``) and is read
     back with them (:func:`config_from_dict`'s ``drive_values``), so ``file`` is only the
-    record's provenance.
+    record's provenance, with ``digest``.
     """
 
     time: np.ndarray
@@ -342,13 +360,16 @@ class Drive:
     top_speed: np.ndarray
     """The top speed at the knots [rad/s]."""
     file: str
-    """The record it was read from (CSV with ``time`` and ``top_speed``, or ``.mat``)."""
+    """The record it was read from (CSV with ``time`` and ``top_speed``, or ``.mat``), its
+    resolved absolute path."""
     start: float
     """The record's time at the run's ``t = 0`` [s]."""
     columns: tuple[tuple[str, str], ...] = ()
     """The record's names of ``time`` and ``top_speed``, where they differ."""
     speed_unit: str = "rad/s"
     """The record's unit of speed (``rad/s`` or ``rpm``)."""
+    digest: str = ""
+    """The SHA-256 of the record's bytes as read (``drive.sha256``; "": not known)."""
 
     def mean(self, t_end: float) -> float:
         """The mean top speed over ``[0, t_end]`` [rad/s] (the trapezoidal rule on the knots,
@@ -358,8 +379,8 @@ class Drive:
         return float(np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(grid)) / t_end)
 
     def to_toml_value(self) -> dict[str, Any]:
-        return {"top_speed": self.file, "start": self.start, "columns": dict(self.columns),
-                "speed_unit": self.speed_unit}  # fmt: skip
+        return {"top_speed": self.file, "sha256": self.digest, "start": self.start,
+                "columns": dict(self.columns), "speed_unit": self.speed_unit}  # fmt: skip
 
     def __eq__(self, other: object) -> bool:
         return (
@@ -598,14 +619,17 @@ def load_config(
     Parameters
     ----------
     path
-        A TOML file; ``None`` gives the paper's configuration (step transition).
+        A TOML file; ``None`` gives the paper's configuration (step transition). A relative
+        path it names (:data:`PATH_KEYS`) is relative to its directory.
     overrides
-        ``"KEY=VALUE"`` strings, the dotted key path and a TOML value (bare words are strings).
+        ``"KEY=VALUE"`` strings, the dotted key path and a TOML value (bare words are strings);
+        a relative path one names is relative to the working directory.
     samples, seed
         Replace ``simulation.n_samples`` and ``simulation.seed``.
     parameter_table
-        A CSV file with a header of parameter names and one row per sample; its columns replace
-        the configured parameters and the run has one sample per row.
+        A CSV file (relative: to the working directory) with a header of parameter names and
+        one row per sample; its columns replace the configured parameters and the run has one
+        sample per row.
     deterministic
         One sample with every random parameter at its mean (a uniform at its midpoint).
 
@@ -624,7 +648,7 @@ def load_config(
         seed=seed,
         parameter_table=parameter_table,
         deterministic=deterministic,
-        base_dir=Path(path).parent if path is not None else Path.cwd(),
+        base_dir=Path(datafile.absolute(str(path))).parent if path is not None else None,
     )
 
 
@@ -645,8 +669,9 @@ def config_from_dict(
     Parameters
     ----------
     base_dir
-        Where a relative ``file`` of a tabulated parameter is found; the working directory by
-        default.
+        What a relative path in ``raw`` (:data:`PATH_KEYS`) is relative to; the working
+        directory by default. Paths in ``overrides`` and ``parameter_table`` are relative to
+        the working directory.
     table_values
         The values of the tabulated parameters by name, e.g. a result file's
         ``/parameters/<name>`` (one float64 per sample): a ``{distribution = "table", file =
@@ -663,15 +688,18 @@ def config_from_dict(
     ------
     ConfigError
         As :func:`load_config`; also when ``table_values`` lacks a tabulated parameter, or holds
-        values that are not one finite number per sample.
+        values that are not one finite number per sample; or when a configuration read from
+        files would not read back from its stored form as itself (:func:`_check_stored_form`).
     """
     if not isinstance(raw, dict):
         raise ConfigError("config", "expected a table of sections")
     _check_nesting(raw)  # before copy.deepcopy recurses over it
     raw = copy.deepcopy(raw)
+    _absolute_paths(raw, base_dir)  # the file's paths: relative to the file's directory
     for item in overrides:
         key, value = parse_override(item)
         set_key(raw, key, value)
+        _absolute_paths(raw, None)  # what is still relative came from the command line
     # A parameter table sets the sample count; only an explicit `samples` may contradict it.
     explicit_samples = samples is not None
     sim = _section(raw, "simulation")
@@ -679,21 +707,70 @@ def config_from_dict(
         sim["n_samples"] = samples
     if seed is not None:
         sim["seed"] = seed
-    if parameter_table is not None:
-        names = read_parameter_table(Path(parameter_table)).keys()
+    tables: dict[str, _TableFile] = {}
+    if parameter_table is not None:  # read once, here, relative to the working directory
+        table = _read_table(parameter_table, "--parameters")
+        tables[table.path] = table
         params = _section(raw, "parameters")
-        for name in names:
-            params[name] = {"distribution": "table", "file": str(Path(parameter_table))}
+        for name in table.columns:
+            params[name] = {"distribution": "table", "file": table.path, "sha256": table.digest}
     config = _validate(
         raw,
         explicit_samples=explicit_samples,
-        base_dir=base_dir or Path.cwd(),
+        tables=tables,
         table_values=table_values,
         drive_values=drive_values,
     )
     if deterministic:
         config = _deterministic(config)
+    read_tables = table_values is None and any(
+        p.sample_values is not None for p in config.parameters.values()
+    )
+    if read_tables or (drive_values is None and config.drive is not None):
+        _check_stored_form(config)
     return config
+
+
+def _absolute_paths(raw: dict[str, Any], base: Path | None) -> None:
+    """Make every relative path ``raw`` names (:data:`PATH_KEYS`) absolute against ``base``
+    (the working directory if ``None``), in place, without looking at the file system."""
+    drive = raw.get("drive")
+    if isinstance(drive, dict) and isinstance(drive.get("top_speed"), str) and drive["top_speed"]:
+        drive["top_speed"] = datafile.absolute(drive["top_speed"], base)
+    parameters = raw.get("parameters")
+    for value in parameters.values() if isinstance(parameters, dict) else ():
+        if isinstance(value, dict) and isinstance(value.get("file"), str) and value["file"]:
+            value["file"] = datafile.absolute(value["file"], base)
+
+
+def _check_stored_form(config: Config) -> None:
+    """Refuse a configuration whose stored form a result's reader would refuse, or read back
+    as another configuration: its TOML as UTF-8 text (the ``config`` attribute), read back with
+    its tabulated values and its drive's knots as the reader takes them
+    (:func:`drillmc.store.layout.check_layout`), must give ``config`` again. A configuration
+    read from files is checked so before anything is written.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``config``.
+    """
+    listed = {n: p.sample_values for n, p in config.parameters.items()}
+    try:
+        text = config.to_toml()
+        text.encode("utf-8")
+        back = config_from_dict(
+            tomllib.loads(text),
+            table_values={n: v for n, v in listed.items() if v is not None},
+            drive_values=config.drive_values,
+        )
+    except (UnicodeError, tomllib.TOMLDecodeError, ConfigError) as exc:
+        raise ConfigError(
+            "config", f"its stored form would not read back ({exc}); nothing is run"
+        ) from None
+    if back != config:
+        raise ConfigError("config", "its stored form would read back as another configuration; "
+                          "nothing is run")  # fmt: skip
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -757,18 +834,11 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    handle = _open_regular(path, "config", "a TOML file")
-    try:
-        with handle:
-            text = handle.read(MAX_CONFIG_BYTES + 1)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError("config", f"cannot read {str(path)!r}: {exc}") from None
-    if len(text) > MAX_CONFIG_BYTES:
-        raise ConfigError(
-            "config",
-            f"{str(path)!r} is larger than {MAX_CONFIG_BYTES // 2**20} MiB; a configuration is "
-            "a few kB (give the parameter table as a CSV file)",
-        )
+    file = datafile.read(path, "config", "a TOML file", largest=MAX_CONFIG_BYTES,
+                         why="; a configuration is a few kB (give the parameter table as a CSV "
+                         "file)")  # fmt: skip
+    # universal newlines, as a text file is read
+    text = datafile.text(file, "config").replace("\r\n", "\n").replace("\r", "\n")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -781,126 +851,57 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError("config", f"{str(path)!r} cannot be read: {exc}") from None
 
 
-#: What a path that is not a regular file is, by its mode.
-_FILE_KINDS = (
-    (stat.S_ISDIR, "a directory"),
-    (stat.S_ISCHR, "a character device"),
-    (stat.S_ISBLK, "a block device"),
-    (stat.S_ISFIFO, "a FIFO"),
-    (stat.S_ISSOCK, "a socket"),
-)
+@dataclass(frozen=True)
+class _TableFile:
+    """A parameter table as read once: its resolved path, its SHA-256 and its columns."""
+
+    path: str
+    digest: str
+    columns: dict[str, np.ndarray]
 
 
-def _open_regular(path: Path, key: str, what: str, *, newline: str | None = None) -> IO[str]:
-    """Open ``path`` to read as UTF-8 text, refusing anything but a regular file unread.
-
-    The path is examined (``os.stat``) before it is opened, so a FIFO, whose opening would wait
-    for a writer, is never opened; the file opened is examined again (``os.fstat``, opened
-    non-blocking and without becoming a controlling terminal), so a path swapped in between is
-    refused too.
-
-    Parameters
-    ----------
-    path
-        The file (a symbolic link is followed).
-    key
-        The setting or option that named it, for the error.
-    what
-        What it should be, e.g. ``"a CSV file"``.
-    newline
-        As for :func:`open`.
-
-    Raises
-    ------
-    ConfigError
-        The path does not exist, cannot be opened, or is not a regular file.
-    """
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        raise ConfigError(key, f"file {str(path)!r} does not exist") from None
-    except OSError as exc:
-        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
-    except ValueError:  # an embedded NUL
-        raise ConfigError(
-            key, f"{_short(str(path))} is not a usable path (a NUL character)"
-        ) from None
-    _refuse_irregular(mode, path, key, what)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
-    try:
-        fd = os.open(path, flags)
-    except OSError as exc:
-        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
-    try:
-        _refuse_irregular(os.fstat(fd).st_mode, path, key, what)
-        if flags & getattr(os, "O_NONBLOCK", 0):
-            os.set_blocking(fd, True)
-        return open(fd, encoding="utf-8", newline=newline)  # noqa: SIM115  (the caller closes)
-    except BaseException:
-        os.close(fd)
-        raise
+def _read_table(path: str | Path, key: str) -> _TableFile:
+    """Read a parameter table once (:mod:`drillmc.datafile`; relative: to the working
+    directory), its columns checked to be parameters and finite, read-only views of one
+    array."""
+    file = datafile.read(path, key, "a CSV file")
+    table = datafile.read_csv(file, key, "parameter names")
+    for name in table.names:
+        if name not in PARAMETER_NAMES:
+            raise ConfigError(
+                key, f"column {_short(name)} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
+            )
+    for j, name in enumerate(table.names):
+        datafile.check_values(table.values[:, j], key, where=table.where,
+                              label=f"column {name!r}")  # fmt: skip
+    table.values.setflags(write=False)  # the configuration's values
+    columns = {name: table.values[:, j] for j, name in enumerate(table.names)}
+    return _TableFile(file.path, file.digest, columns)
 
 
-def _refuse_irregular(mode: int, path: Path, key: str, what: str) -> None:
-    if stat.S_ISREG(mode):
-        return
-    kind = next((name for test, name in _FILE_KINDS if test(mode)), "not a file")
-    raise ConfigError(key, f"{str(path)!r} is not a regular file ({kind}); give {what}")
-
-
-def read_parameter_table(path: Path, *, key: str = "--parameters") -> dict[str, np.ndarray]:
+def read_parameter_table(path: str | Path, *, key: str = "--parameters") -> dict[str, np.ndarray]:
     """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
 
     Parameters
     ----------
     path
-        A regular file (a FIFO, a device or a directory is refused unread).
+        A regular file (a FIFO, a device or a directory is refused unread); relative: to the
+        working directory.
     key
         The option or setting that named the table, for the errors.
 
     Returns
     -------
     dict
-        Each column as a float64 array, by parameter name.
+        Each column as a float64 array (read-only), by parameter name.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``key``, in one line naming the first bad line (:func:`drillmc.datafile.read_csv`),
+        a column that is not a parameter, or a value that is not a finite number.
     """
-    handle = _open_regular(path, key, "a CSV file", newline="")
-    try:
-        with handle:
-            rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ConfigError(key, f"cannot read {str(path)!r}: {exc}") from None
-    if not rows:
-        raise ConfigError(key, f"{str(path)!r} is empty; expected a header of parameter names")
-    header = [cell.strip() for cell in rows[0]]
-    for name in header:
-        if name not in PARAMETER_NAMES:
-            raise ConfigError(
-                key, f"column {_short(name)} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
-            )
-    if len(set(header)) != len(header):
-        raise ConfigError(key, "a column name appears twice in the header")
-    if len(rows) < 2:
-        raise ConfigError(key, f"{str(path)!r} has a header but no rows")
-    data = np.empty((len(rows) - 1, len(header)))
-    for i, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise ConfigError(
-                key, f"row {i + 1} has {len(row)} values; the header names {len(header)}"
-            )
-        for j, cell in enumerate(row):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise ConfigError(
-                    key, f"row {i + 1}, column {header[j]!r}: {_short(cell)} is not a number"
-                ) from None
-            if not math.isfinite(value):
-                raise ConfigError(
-                    key,
-                    f"row {i + 1}, column {header[j]!r}: {_short(cell)} is not a finite number",
-                )
-            data[i, j] = value
-    return {name: data[:, j].copy() for j, name in enumerate(header)}
+    return _read_table(path, key).columns
 
 
 # --------------------------------------------------------------------------------------------
@@ -911,10 +912,12 @@ def _validate(
     raw: dict[str, Any],
     *,
     explicit_samples: bool,
-    base_dir: Path | None = None,
+    tables: dict[str, _TableFile] | None = None,
     table_values: Mapping[str, np.ndarray] | None = None,
     drive_values: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Config:
+    """``raw`` (its paths absolute) validated; ``tables``: the parameter tables read already,
+    by resolved path (and those read here are added)."""
     study = design.from_table(raw["study"]) if "study" in raw else None
     raw = {s: table for s, table in raw.items() if s != "study"}
     for section in raw:
@@ -931,11 +934,11 @@ def _validate(
                 )
     merged = {s: {**copy.deepcopy(DEFAULTS[s]), **raw.get(s, {})} for s in DEFAULTS}
 
-    tables: dict[str, dict[str, np.ndarray]] = {}
+    tables = {} if tables is None else tables
+    used: set[str] = set()
     parameters = {
-        name: _parameter(
-            f"parameters.{name}", merged["parameters"][name], tables, base_dir, table_values
-        )
+        name: _parameter(f"parameters.{name}", merged["parameters"][name], tables, used,
+                         table_values)  # fmt: skip
         for name in PARAMETER_NAMES
     }
     tr, sim, out = merged["transition"], merged["simulation"], merged["output"]
@@ -983,9 +986,9 @@ def _validate(
             f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
         )
 
-    if tables:
-        (table,) = tables.values()
-        n_rows = len(next(iter(table.values())))
+    if used:
+        (table,) = (tables[path] for path in used)
+        n_rows = len(next(iter(table.columns.values())))
         if explicit_samples and n_samples != n_rows:
             raise ConfigError(
                 "simulation.n_samples",
@@ -998,7 +1001,7 @@ def _validate(
     _check_physics(parameters)
     _check_step_size(parameters, dt, refine, refine_speed)
     dr = merged["drive"]
-    drive = _drive(dr, t_end, dt, base_dir, drive_values)
+    drive = _drive(dr, t_end, dt, drive_values)
     initial_bit_speed = _number("drive.initial_bit_speed", dr["initial_bit_speed"])
     initial_twist = _number("drive.initial_twist", dr["initial_twist"])
     config = Config(
@@ -1033,18 +1036,21 @@ def _drive(
     table: dict[str, Any],
     t_end: float,
     dt: float,
-    base_dir: Path | None,
     values: tuple[np.ndarray, np.ndarray] | None,
 ) -> Drive | None:
     """The ``[drive]`` table's measured drive (``None`` if ``top_speed`` is ``""``), its knots
-    from ``values`` if given, else read from the file, and kept where they cover the run.
+    from ``values`` if given, else read from the file (its path absolute), and kept where they
+    cover the run.
 
     A knot within ``1e-9 dt`` of a step boundary ``i*dt`` is put on it (a record at 1 kHz less
     ``start`` misses the grid by rounding, 1e-15 s): a step then holds no knot and takes the
-    kernel's fast path."""
+    kernel's fast path. Knots read from a file pass the check that knots given back
+    (``values``, a result's ``/drive``) must pass, :func:`_check_knots`, before they are kept:
+    two that would fall on one step boundary are refused, naming them."""
     file = table["top_speed"]
     if not isinstance(file, str):
         raise ConfigError("drive.top_speed", "expected the path of a CSV or .mat record")
+    digest = _digest("drive.sha256", table["sha256"])
     start = _number("drive.start", table["start"])
     unit = _choice("drive.speed_unit", table["speed_unit"], tuple(SPEED_UNITS))
     columns = table["columns"]
@@ -1054,14 +1060,16 @@ def _drive(
         raise ConfigError("drive.columns", "expected a table of names, e.g. {time = \"t\", "
                           "top_speed = \"Top_Speed\"}")  # fmt: skip
     if not file:
+        if digest:
+            raise ConfigError("drive.sha256", "is given, but drive.top_speed names no record")
         return None
     if values is None:
-        path = Path(file)
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        data = read_signals(path, ("time", "top_speed"), columns=columns, speed_unit=unit,
-                            key="drive.top_speed")  # fmt: skip
-        time, speed = data["time"] - start, data["top_speed"]
+        record = read_signals(file, ("time", "top_speed"), columns=columns, speed_unit=unit,
+                              key="drive.top_speed", least=2)  # fmt: skip
+        if digest and digest != record.digest:
+            raise _changed("drive.sha256", file, record.digest, digest)
+        time, speed = record.data["time"], record.data["top_speed"]
+        time -= start  # in place: the record's own array, on the run's clock
         if not (time[0] <= 0.0 and time[-1] >= t_end):
             raise ConfigError(
                 "drive.top_speed",
@@ -1071,18 +1079,64 @@ def _drive(
             )
         first = int(np.searchsorted(time, 0.0, side="right")) - 1
         last = int(np.searchsorted(time, t_end, side="left"))
-        time, speed = _on_grid(time[first : last + 1], dt), speed[first : last + 1]
-        file = str(path.resolve())
+        kept = time[first : last + 1]
+        time, speed = _on_grid(kept, dt), speed[first : last + 1].copy()
+        merged = np.flatnonzero(np.diff(time) <= 0)
+        if merged.size:
+            i = int(merged[0])
+            a, b = float(kept[i] + start), float(kept[i + 1] + start)
+            raise ConfigError(
+                "drive.top_speed",
+                f"the sample at {record.where(first + i)} and the next, at {a!r} and {b!r} s, "
+                "would fall on one step boundary, as each knot within 1e-9 * simulation.dt = "
+                f"{1e-9 * dt:g} s of one is put on it; remove one of them",
+            )
+        file, digest = record.path, record.digest
     else:
-        time, speed = (np.array(v, dtype=np.float64) for v in values)
-        time = _on_grid(time, dt) if time.ndim == 1 else time
-        if not (time.ndim == speed.ndim == 1 and time.shape == speed.shape and time.size >= 2
-                and np.isfinite(time).all() and np.isfinite(speed).all()
-                and (np.diff(time) > 0).all() and time[0] <= 0.0 and time[-1] >= t_end):
-            raise ConfigError("drive.top_speed", "the stored drive is not increasing knots "
-                              "that cover the run")  # fmt: skip
+        time, speed = (_owned(v) for v in values)
+        if time.ndim == 1:
+            snapped = _on_grid(time, dt)
+            time = time if np.array_equal(snapped, time) else snapped
+    _check_knots(time, speed, t_end)
+    for array in (time, speed):
+        array.setflags(write=False)  # shared, not copied, by the configurations made from it
     return Drive(time=time, top_speed=speed, file=file, start=start,
-                 columns=tuple(sorted(columns.items())), speed_unit=unit)  # fmt: skip
+                 columns=tuple(sorted(columns.items())), speed_unit=unit,
+                 digest=digest)  # fmt: skip
+
+
+def _owned(values: Any) -> np.ndarray:
+    """Knots given back as a float64 array: one already frozen (a configuration's) shared, any
+    other copied (the configuration owns its values)."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64 and not (
+        values.flags.writeable
+    ):
+        return values
+    return np.array(values, dtype=np.float64)
+
+
+def _check_knots(time: np.ndarray, speed: np.ndarray, t_end: float) -> None:
+    """Refuse knots that are not increasing or do not cover ``[0, t_end]``: the check of a
+    drive given back (a result's ``/drive``), which a drive read from a file passes too."""
+    if not (time.ndim == speed.ndim == 1 and time.shape == speed.shape and time.size >= 2
+            and np.isfinite(time).all() and np.isfinite(speed).all()
+            and (np.diff(time) > 0).all() and time[0] <= 0.0 and time[-1] >= t_end):
+        raise ConfigError("drive.top_speed", "the stored drive is not increasing knots "
+                          "that cover the run")  # fmt: skip
+
+
+def _digest(key: str, value: Any) -> str:
+    """A ``sha256`` setting: ``""`` or 64 hexadecimal digits (returned in lower case)."""
+    if not isinstance(value, str) or (value and not re.fullmatch(r"[0-9a-fA-F]{64}", value)):
+        raise ConfigError(key, f"{_short(value)} is not a SHA-256 (64 hexadecimal digits), nor "
+                          '"" (none)')  # fmt: skip
+    return value.lower()
+
+
+def _changed(key: str, file: str, found: str, expected: str) -> ConfigError:
+    return ConfigError(key, f"{_short(file)} has the SHA-256 {found[:16]}..., not the "
+                       f"{expected[:16]}... the configuration names: the file changed since "
+                       f"(give {key} = \"\" to take it as it is now)")  # fmt: skip
 
 
 def _on_grid(time: np.ndarray, dt: float) -> np.ndarray:
@@ -1149,13 +1203,14 @@ def _check_chunk(
 def _parameter(
     key: str,
     value: Any,
-    tables: dict[str, dict[str, np.ndarray]],
-    base_dir: Path | None,
+    tables: dict[str, _TableFile],
+    used: set[str],
     table_values: Mapping[str, np.ndarray] | None = None,
 ) -> Parameter:
     if not isinstance(value, dict):
         return Fixed(_number(key, value))
     allowed = {name: kind.fields for name, kind in _DISTRIBUTIONS.items()}
+    optional = {name: getattr(kind, "optional", ()) for name, kind in _DISTRIBUTIONS.items()}
     kind = value.get("distribution")
     if kind is None:
         raise ConfigError(
@@ -1164,9 +1219,10 @@ def _parameter(
         )
     kind = _choice(f"{key}.distribution", kind, tuple(allowed))
     for field in value:
-        if field not in allowed[kind]:
+        if field not in allowed[kind] + optional[kind]:
             raise ConfigError(
-                f"{key}.{field}", f"unknown key for a {kind}; allowed: {_list(allowed[kind])}"
+                f"{key}.{field}",
+                f"unknown key for a {kind}; allowed: {_list(allowed[kind] + optional[kind])}",
             )
     for field in allowed[kind]:
         if field not in value:
@@ -1175,37 +1231,34 @@ def _parameter(
         file = value["file"]
         if not isinstance(file, str) or not file:
             raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
+        digest = _digest(f"{key}.sha256", value.get("sha256", ""))
         name = key.split(".")[-1]
-        if table_values is not None:
-            where = file
-            if not os.path.isabs(file):  # as given, without looking at the file system
-                where = os.path.abspath(os.path.join(base_dir or os.getcwd(), file))
+        if table_values is not None:  # given back: the file is never opened
             column = _stored_column(key, file, table_values.get(name))
-            table = tables.setdefault(where, {})
-            if table and len(next(iter(table.values()))) != len(column):
-                other = next(iter(table))
+            table = tables.setdefault(file, _TableFile(file, digest, {}))
+            if table.columns and len(next(iter(table.columns.values()))) != len(column):
+                other = next(iter(table.columns))
                 raise ConfigError(
                     key,
                     f"{len(column):,} values were given, but parameters.{other} of the same "
-                    f"table has {len(next(iter(table.values()))):,}",
+                    f"table has {len(next(iter(table.columns.values()))):,}",
                 )
-            table[name] = column
+            table.columns[name] = column
+            where = file
         else:
-            path = Path(file)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            try:
-                where = str(path.resolve())
-            except (OSError, RuntimeError, ValueError) as exc:  # a loop of links, a NUL
-                raise ConfigError(f"{key}.file", f"{_short(file)} is not usable: {exc}") from None
+            where = str(datafile.resolve(file, f"{key}.file"))
             if where not in tables:
-                tables[where] = read_parameter_table(path, key=f"{key}.file")
+                tables[where] = _read_table(where, f"{key}.file")
             table = tables[where]
-            if name not in table:
+            if digest and digest != table.digest:
+                raise _changed(f"{key}.sha256", file, table.digest, digest)
+            if name not in table.columns:
                 raise ConfigError(f"{key}.file", f"{_short(file)} has no column {name!r}")
-        if len(tables) > 1:
+            column, digest = table.columns[name], table.digest
+        used.add(where)
+        if len(used) > 1:
             raise ConfigError(f"{key}.file", "all tabulated parameters must come from one table")
-        return Tabulated(values=table[name], file=where)
+        return Tabulated(values=column, file=where, digest=digest)
     support = value["support"]
     if (
         not isinstance(support, list)

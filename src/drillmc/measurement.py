@@ -13,18 +13,27 @@ The statistics (:func:`statistics`) follow the calibration literature on that ri
 2020): the bit speed low-passed at 10 Hz (4th-order Butterworth, forward and backward, so
 without phase lag), "stuck" below 0.3 rad/s; the stick-slip period is the mean time between the
 starts of consecutive stuck spells; the peak speed the low-passed signal's maximum.
+
+A record is read once (:mod:`drillmc.datafile`): a regular file only, its memory counted first
+(:func:`drillmc.resources.check_data`), its SHA-256 taken of the bytes read. A CSV's first bad
+line is named (a UTF-8 byte-order mark is stripped); of a ``.mat`` file the variables are listed
+first and only those asked for are loaded. Every value must be finite and of magnitude at most
+:data:`LARGEST`; what is wrong with the file is keyed by the argument or setting that named it,
+a name that ``columns`` gave and the file lacks by ``columns``.
 """
 
 from __future__ import annotations
 
+import io
 import math
-import stat
 import warnings
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from . import datafile, resources
 from .errors import ConfigError
 
 #: The four signals of a record, in SI units.
@@ -41,6 +50,10 @@ SPEED_UNITS = {"rad/s": 1.0, "rpm": 2.0 * math.pi / 60.0}
 CUTOFF = 10.0
 ORDER = 4
 STUCK_BELOW = 0.3  # rad/s
+#: The largest magnitude a record's value may have, in SI units (a time of 30,000 years, a
+#: speed of 10^12 rad/s): anything above is no measurement, and would overflow the arithmetic
+#: that reads and compares records.
+LARGEST = 1e12
 
 
 @dataclass(frozen=True)
@@ -53,6 +66,11 @@ class Measurement:
     bit_speed: np.ndarray
     torque_on_bit: np.ndarray
     source: str
+    """The record's file name."""
+    path: str = ""
+    """The record's absolute path, links resolved ("": not read from a file)."""
+    digest: str = ""
+    """The SHA-256 of the record's bytes as read ("": not read from a file)."""
 
     @property
     def dt(self) -> float:
@@ -78,16 +96,19 @@ class Measurement:
 
     def select(self, keep: np.ndarray) -> Measurement:
         """The samples where ``keep`` (boolean, one per sample) is true."""
-        return Measurement(*(getattr(self, s)[keep] for s in SIGNALS), source=self.source)
+        return Measurement(*(getattr(self, s)[keep] for s in SIGNALS), source=self.source,
+                           path=self.path, digest=self.digest)  # fmt: skip
 
 
 def read_measurement(
     path: str | Path, *, columns: dict[str, str] | None = None, speed_unit: str = "rad/s"
 ) -> Measurement:
-    """Read a measured record (CSV or ``.mat``; see the module).
+    """Read a measured record (CSV or ``.mat``; see the module), once.
 
     Parameters
     ----------
+    path
+        The record (relative: to the working directory).
     columns
         The file's name of each of :data:`SIGNALS` (``None``: the names themselves).
     speed_unit
@@ -96,15 +117,36 @@ def read_measurement(
     Raises
     ------
     ConfigError
-        The file cannot be read, a signal is missing, not numeric or of another length, time is
-        not increasing and uniform, or the unit is unknown.
+        Keyed ``DATA`` (``--columns`` for a name ``columns`` gave, ``--speed-unit`` for the
+        unit), in one line: the file cannot be read, a signal is missing, a value is not a
+        number or too large, the signals are of different lengths, time is not increasing and
+        uniform; a CSV's first bad line is named.
     """
-    data = read_signals(path, SIGNALS, columns=columns, speed_unit=speed_unit)
-    step = np.diff(data["time"])
+    signals = read_signals(path, SIGNALS, columns=columns, speed_unit=speed_unit)
+    time = signals.data["time"]
+    step = np.diff(time)
     if np.ptp(step) > 1e-6 * step.mean():
-        raise ConfigError("--columns", f"time in {str(path)!r} is not increasing at a uniform "
-                          "rate")  # fmt: skip
-    return Measurement(*(data[s] for s in SIGNALS), source=Path(path).name)
+        off = np.abs(step - np.median(step))
+        row = int(np.argmax(off > 0.5e-6 * step.mean())) + 1
+        raise ConfigError("DATA", f"time in {signals.where(row)} is not increasing at a uniform "
+                          f"rate: it steps by {step[row - 1]:.6g} s there, by "
+                          f"{np.median(step):.6g} s mostly")  # fmt: skip
+    return Measurement(*(signals.data[s] for s in SIGNALS), source=Path(path).name,
+                       path=signals.path, digest=signals.digest)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Signals:
+    """Some of a record's :data:`SIGNALS` as :func:`read_signals` read them."""
+
+    data: dict[str, np.ndarray]
+    """Each signal in SI units, float64, ``time`` [s] strictly increasing."""
+    path: str
+    """The record's absolute path, links resolved."""
+    digest: str
+    """The SHA-256 of the record's bytes as read."""
+    where: Callable[[int], str]
+    """Where a sample (0-based) is in the file, for a message (a CSV's line)."""
 
 
 def read_signals(
@@ -114,83 +156,122 @@ def read_signals(
     columns: dict[str, str] | None = None,
     speed_unit: str = "rad/s",
     key: str = "DATA",
-) -> dict[str, np.ndarray]:
-    """Some of a record's :data:`SIGNALS` (``time`` among them) in SI units, each a float64
-    array, ``time`` [s] strictly increasing.
+    least: int = 3,
+) -> Signals:
+    """Some of a record's :data:`SIGNALS` (``time`` among them), read once
+    (:func:`drillmc.datafile.read`: its memory counted first, its SHA-256 of the bytes read).
 
     ``columns`` and ``speed_unit`` as for :func:`read_measurement`; ``key`` names the setting
-    or argument that gave ``path`` in the errors (:class:`ConfigError`).
+    or argument that gave ``path`` in the errors (:class:`ConfigError`): what is wrong with the
+    file is keyed ``key``, a name that ``columns`` gave and the file lacks ``--columns`` (or
+    the setting's ``columns``); ``least``: the fewest samples allowed.
     """
-    path = Path(path)
     unit_key = "--speed-unit" if key == "DATA" else f"{key.rpartition('.')[0]}.speed_unit"
     columns_key = "--columns" if key == "DATA" else f"{key.rpartition('.')[0]}.columns"
     if speed_unit not in SPEED_UNITS:
         raise ConfigError(unit_key, f"{speed_unit!r}; choose one of {', '.join(SPEED_UNITS)}")
-    names = {s: s for s in signals} | dict(columns or {})
-    unknown = set(names) - set(SIGNALS)
+    given = dict(columns or {})
+    unknown = set(given) - set(SIGNALS)
     if unknown:
         raise ConfigError(columns_key, f"{', '.join(sorted(unknown))} is not a signal; the "
                           f"signals are {', '.join(SIGNALS)}")  # fmt: skip
-    raw = _read_mat(path, key) if path.suffix.lower() == ".mat" else _read_csv(path, key)
+    names = {s: given.get(s, s) for s in signals}
+    twice = [name for name in set(names.values()) if list(names.values()).count(name) > 1]
+    if twice:
+        raise ConfigError(columns_key, f"{twice[0]!r} is named for more than one signal")
+    file = datafile.read(path, key, "a CSV or .mat record")
+    if Path(path).suffix.lower() == ".mat":
+        raw = _read_mat(file, key, names, given, columns_key)
+
+        def where(row: int) -> str:
+            return f"{file.shown} sample {row + 1}"
+    else:
+        table = datafile.read_csv(file, key, f"column names ({', '.join(SIGNALS)})")
+        for signal, name in names.items():
+            if name not in table.names:
+                raise _missing(file, signal, name, table.names, key if signal not in given
+                               else columns_key)  # fmt: skip
+        raw = {name: table.column(name) for name in names.values()}
+        where = table.where
     data = {}
     for signal in signals:
         name = names[signal]
-        if name not in raw:
-            raise ConfigError(columns_key, f"{str(path)!r} has no variable {name!r} for "
-                              f"{signal}; it has {', '.join(sorted(raw)[:12])}")  # fmt: skip
         try:
-            values = np.asarray(raw[name], dtype=float).ravel()
+            values = np.asarray(raw[name], dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(columns_key, f"{name!r} in {str(path)!r} is not numeric") from None
-        if not np.isfinite(values).all():
-            raise ConfigError(columns_key, f"{name!r} in {str(path)!r} holds non-finite values")
-        if signal in ("top_speed", "bit_speed"):
-            values = values * SPEED_UNITS[speed_unit]
+            raise ConfigError(key, f"{name!r} in {file.shown} is not numeric") from None
+        label = f"{signal}" + (f" ({name!r})" if name != signal else "")
+        datafile.check_values(values, key, where=where, label=label, largest=LARGEST)
+        if signal in ("top_speed", "bit_speed") and SPEED_UNITS[speed_unit] != 1.0:
+            values *= SPEED_UNITS[speed_unit]  # in place: each column is read for one signal
         data[signal] = values
-    lengths = {len(v) for v in data.values()}
-    if len(lengths) != 1 or lengths.pop() < 3:
-        raise ConfigError(columns_key, f"the signals of {str(path)!r} are not of one length "
-                          "of at least 3 samples")  # fmt: skip
-    if not (np.diff(data["time"]) > 0).all():
-        raise ConfigError(columns_key, f"time in {str(path)!r} is not increasing")
-    return data
+    lengths = {signal: len(v) for signal, v in data.items()}
+    if len(set(lengths.values())) != 1:
+        shown = ", ".join(f"{signal} {n:,}" for signal, n in lengths.items())
+        raise ConfigError(key, f"the signals of {file.shown} are not of one length ({shown} "
+                          "samples)")  # fmt: skip
+    if lengths["time"] < least:
+        raise ConfigError(key, f"{file.shown} has {lengths['time']} samples; at least {least} "
+                          "are needed")  # fmt: skip
+    step = np.diff(data["time"])
+    if not (step > 0).all():
+        row = int(np.argmax(~(step > 0))) + 1
+        now, before = float(data["time"][row]), float(data["time"][row - 1])
+        raise ConfigError(key, f"time in {where(row)} is {now!r} s, not after the {before!r} s "
+                          "before it: time must increase")  # fmt: skip
+    return Signals(data, file.path, file.digest, where)
 
 
-def _read_mat(path: Path, key: str) -> dict[str, np.ndarray]:
-    from scipy.io import loadmat  # noqa: PLC0415
+def _missing(
+    file: datafile.DataFile, signal: str, name: str, has: Iterable[str], key: str
+) -> ConfigError:
+    listed = sorted(has)
+    shown = ", ".join(listed[:12]) + (", ..." if len(listed) > 12 else "")
+    return ConfigError(key, f"{file.shown} has no variable {name!r} for {signal}; it has "
+                       f"{shown}")  # fmt: skip
 
-    _check_regular(path, key)
-    try:
-        return {k: v for k, v in loadmat(path).items() if not k.startswith("__")}
-    except (OSError, ValueError, TypeError, NotImplementedError) as exc:
-        raise ConfigError(key, f"{str(path)!r} is not a readable MATLAB file ({exc})") from None
 
+def _read_mat(
+    file: datafile.DataFile,
+    key: str,
+    names: dict[str, str],
+    given: dict[str, str],
+    columns_key: str,
+) -> dict[str, np.ndarray]:
+    """The variables ``names`` of a MATLAB file's bytes, their memory counted first (from the
+    file's own list of variables) and nothing else read."""
+    from scipy.io import loadmat, whosmat  # noqa: PLC0415
 
-def _read_csv(path: Path, key: str) -> dict[str, np.ndarray]:
-    _check_regular(path, key)
-    if path.stat().st_size == 0:
-        raise ConfigError(key, f"{str(path)!r} is empty")
+    def refused(exc: BaseException) -> ConfigError:
+        words = " ".join(str(exc).split()) or type(exc).__name__
+        return ConfigError(key, f"{file.shown} is not a readable MATLAB file ({words[:200]})")
+
+    if not file.data:
+        raise ConfigError(key, f"{file.shown} is empty")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # e.g. "Empty input file": the checks below say it
-            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float,
-                                  encoding="utf-8")  # fmt: skip
-    except (OSError, ValueError, UnicodeDecodeError, IndexError) as exc:
-        raise ConfigError(key, f"{str(path)!r} is not a readable CSV table ({exc})") from None
-    if table.dtype.names is None:
-        raise ConfigError(key, f"{str(path)!r} has no header of column names")
-    table = np.atleast_1d(table)  # one row reads as a 0-d table
-    return {name: table[name] for name in table.dtype.names}
-
-
-def _check_regular(path: Path, key: str) -> None:
-    """Refuse a path that is not a regular file before opening it (a FIFO would block)."""
+            warnings.simplefilter("error")  # a file scipy warns about is not read on
+            listed = {name: shape for name, shape, _ in whosmat(io.BytesIO(file.data))}
+    except Exception as exc:  # noqa: BLE001  (scipy's parser of a user's bytes: any failure)
+        raise refused(exc) from None
+    for signal, name in names.items():
+        if name not in listed:
+            raise _missing(file, signal, name, listed, key if signal not in given else
+                           columns_key)  # fmt: skip
+    wanted = sorted(set(names.values()))
+    values = sum(math.prod(listed[name]) for name in wanted)
+    # a variable is decompressed, then converted to float64: count it twice over
+    resources.check_data(f"reading {file.shown}", len(file.data), 2 * values, key=key)
     try:
-        mode = path.stat().st_mode
-    except OSError as exc:
-        raise ConfigError(key, f"cannot read {str(path)!r}: {exc.strerror}") from None
-    if not stat.S_ISREG(mode):
-        raise ConfigError(key, f"{str(path)!r} is not a regular file")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            loaded = loadmat(io.BytesIO(file.data), variable_names=wanted)
+    except Exception as exc:  # noqa: BLE001  (as above)
+        raise refused(exc) from None
+    missing = [name for name in wanted if name not in loaded]
+    if missing:
+        raise refused(KeyError(f"variable {missing[0]!r} cannot be read"))
+    return {name: loaded[name] for name in wanted}
 
 
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:

@@ -11,6 +11,10 @@ job's), whichever are set.
 
 The figures count the large arrays and are meant not to undercount them; they are not exact to
 the byte (Python objects, HDF5's own buffers and numba's compiled code are in the margin).
+
+A user's data file (a measured record, a parameter table) is counted the same way before it is
+read (:func:`check_data`): its bytes, which :mod:`drillmc.datafile` reads whole, and, once they
+are in memory, the values they can hold (one row a line at most), before any is parsed.
 """
 
 from __future__ import annotations
@@ -21,12 +25,15 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import PARAMETER_NAMES, Config
 from .errors import ConfigError
-from .schema import SUMMARY_NAMES
+from .schema import PARAMETER_NAMES, SUMMARY_NAMES
+
+if TYPE_CHECKING:  # not imported: drillmc.config reads its data files through this module
+    from .config import Config
 
 try:
     import resource
@@ -48,7 +55,15 @@ MARGIN_FACTOR = 1.25
 MARGIN_BYTES = 200 * 10**6
 
 #: The settings :func:`memory_needed` keys its figures by.
-KEYS = ("simulation.t_end", "simulation.n_samples", "output.chunk_samples", "output.chunk_times")
+KEYS = ("simulation.t_end", "simulation.n_samples", "output.chunk_samples", "output.chunk_times",
+        "drive.top_speed")  # fmt: skip
+#: The copies of a measured drive's knots (time and speed, float64) a run holds at most: the
+#: configuration's, the kernel's table of them, and on ``--resume`` the file's /drive read back
+#: (twice: checked, and as the stored configuration's), and its comparison with the new one's.
+DRIVE_COPIES = 5
+#: Reading a data file: bytes per value parsed (the float64 value, and as much again for the
+#: array's growth while it is parsed, or for a copy in another dtype or order).
+VALUE_BYTES = 16
 
 
 @dataclass(frozen=True)
@@ -88,6 +103,9 @@ def memory_needed(config: Config, *, in_memory: bool) -> dict[str, int]:
             chunk (and HDF5's filter buffers under gzip), under whichever of the two settings
             exceeds its default more; under ``output.chunk_samples`` also a block's parameters,
             kernel state and summaries.
+        ``"drive.top_speed"``
+            A measured drive's knots, time and speed in float64, in :data:`DRIVE_COPIES`
+            copies (0 without one).
         ``"simulation.n_samples"``
             The parameter matrix (13 float64 a sample); what the result holds: its parameters
             (13 a sample, read twice from a file: once to read its configuration back) and
@@ -146,6 +164,42 @@ def check_memory(config: Config, *, in_memory: bool) -> None:
         key,
         f"the run needs about {_size(need)} of memory ({parts}), {_size(wanted)} with a safety "
         f"margin, and this process can have {_size(have)} ({where}); {mine[0].hint}",
+    )
+
+
+def check_data(what: str, nbytes: int, values: int = 0, *, key: str) -> None:
+    """Refuse to read a data file that would not fit the memory this process may have.
+
+    The file's ``nbytes`` (read whole) and ``values`` float64 values parsed from it
+    (:data:`VALUE_BYTES` each) must fit with the margin of :func:`check_memory`; a file is
+    checked before it is read (``values`` 0) and again, its bytes in memory, before its values
+    are parsed.
+
+    Parameters
+    ----------
+    what
+        What is read, for the message: ``"reading 'drive.csv'"``.
+    key
+        The setting or option that named the file.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``key``: how much the file and its values need, and how much this process can
+        have under which limit.
+    """
+    need = nbytes + VALUE_BYTES * values
+    wanted = math.ceil(need * MARGIN_FACTOR) + MARGIN_BYTES
+    limits = _limits()
+    if not limits or wanted <= min(limits)[0]:
+        return
+    have, where = min(limits)
+    parts = f"its {_size(nbytes)}" + (f" and up to {values:,} values parsed from them"
+                                      if values else "")  # fmt: skip
+    raise ConfigError(
+        key,
+        f"{what} needs about {_size(need)} of memory ({parts}), {_size(wanted)} with a safety "
+        f"margin, and this process can have {_size(have)} ({where}); give a smaller file",
     )
 
 
@@ -228,6 +282,18 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
             f"{samples}, or raise output.chunk_samples",
         ),
     ]
+    if config.drive is not None:
+        knots = len(config.drive.time)
+        items.append(
+            _Item(
+                "drive.top_speed",
+                DRIVE_COPIES * 16 * knots,
+                f"the measured drive's {knots:,} knots, time and speed in float64, in up to "
+                f"{DRIVE_COPIES} copies",
+                "give a record sampled more coarsely, or lower simulation.t_end (only the "
+                "record's knots that cover the run are kept)",
+            )
+        )
     if in_memory and config.trajectories:
         hint = f"{samples}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
         if dtype != "float32":
