@@ -278,7 +278,7 @@ def test_a_record_too_large_for_memory_is_refused_before_it_is_parsed(tmp_path, 
     size = drive.stat().st_size
     # room for the file's bytes, not for the values parsed from them
     monkeypatch.setattr(resources, "_limits",
-                        lambda: [(resources.MARGIN_BYTES + 2 * size, "the physical memory")])
+                        lambda: [(resources.DATA_MARGIN_BYTES + 2 * size, "the physical memory")])
     parsed = []
     monkeypatch.setattr(np, "loadtxt", lambda *a, **k: parsed.append(1))  # must not be reached
     overrides = [f"drive.top_speed={drive}", "simulation.t_end=10.0"]  # it covers 20 s
@@ -293,7 +293,8 @@ def test_a_record_too_large_for_memory_is_refused_before_it_is_parsed(tmp_path, 
 
     read = []
     monkeypatch.setattr(datafile, "open", lambda *a, **k: read.append(1), raising=False)
-    monkeypatch.setattr(resources, "_limits", lambda: [(resources.MARGIN_BYTES, "the cgroup")])
+    limit = resources.DATA_MARGIN_BYTES
+    monkeypatch.setattr(resources, "_limits", lambda: [(limit, "the cgroup")])
     with pytest.raises(ConfigError) as info:
         drillmc.load_config(None, overrides=overrides)
     assert info.value.key == "drive.top_speed" and "values" not in info.value.message

@@ -182,7 +182,8 @@ def read(
         size = os.fstat(fd).st_size
         if largest is not None and size > largest:
             raise ConfigError(key, f"{_shown(path)} is larger than {largest // 2**20} MiB{why}")
-        resources.check_data(f"reading {_shown(path)}", size, key=key)
+        if largest is None:  # else the cap bounds it
+            resources.check_data(f"reading {_shown(path)}", size, key=key)
         with open(fd, "rb", closefd=False) as handle:
             data = handle.read() if largest is None else handle.read(largest + 1)
     except OSError as exc:

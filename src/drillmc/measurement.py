@@ -197,9 +197,12 @@ def read_signals(
     for signal in signals:
         name = names[signal]
         try:
+            if np.asarray(raw[name]).dtype.kind not in "biuf":  # e.g. a cell, a struct, complex
+                raise TypeError
             values = np.asarray(raw[name], dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(key, f"{name!r} in {file.shown} is not numeric") from None
+            raise ConfigError(key, f"{name!r} in {file.shown} is not an array of real "
+                              "numbers") from None  # fmt: skip
         label = f"{signal}" + (f" ({name!r})" if name != signal else "")
         datafile.check_values(values, key, where=where, label=label, largest=LARGEST)
         if signal in ("top_speed", "bit_speed") and SPEED_UNITS[speed_unit] != 1.0:

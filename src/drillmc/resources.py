@@ -61,6 +61,9 @@ KEYS = ("simulation.t_end", "simulation.n_samples", "output.chunk_samples", "out
 #: configuration's, the kernel's table of them, and on ``--resume`` the file's /drive read back
 #: (twice: checked, and as the stored configuration's), and its comparison with the new one's.
 DRIVE_COPIES = 5
+#: Reading a data file must fit with :data:`MARGIN_FACTOR` and this many bytes to spare (less
+#: than a run's: what follows the reading, a run, is checked with its own margin).
+DATA_MARGIN_BYTES = 20 * 10**6
 #: Reading a data file: bytes per value parsed (the float64 value, and as much again for the
 #: array's growth while it is parsed, or for a copy in another dtype or order).
 VALUE_BYTES = 16
@@ -171,9 +174,9 @@ def check_data(what: str, nbytes: int, values: int = 0, *, key: str) -> None:
     """Refuse to read a data file that would not fit the memory this process may have.
 
     The file's ``nbytes`` (read whole) and ``values`` float64 values parsed from it
-    (:data:`VALUE_BYTES` each) must fit with the margin of :func:`check_memory`; a file is
-    checked before it is read (``values`` 0) and again, its bytes in memory, before its values
-    are parsed.
+    (:data:`VALUE_BYTES` each) must fit, times :data:`MARGIN_FACTOR` and
+    :data:`DATA_MARGIN_BYTES` to spare; a file is checked before it is read (``values`` 0) and
+    again, its bytes in memory, before its values are parsed.
 
     Parameters
     ----------
@@ -189,7 +192,7 @@ def check_data(what: str, nbytes: int, values: int = 0, *, key: str) -> None:
         have under which limit.
     """
     need = nbytes + VALUE_BYTES * values
-    wanted = math.ceil(need * MARGIN_FACTOR) + MARGIN_BYTES
+    wanted = math.ceil(need * MARGIN_FACTOR) + DATA_MARGIN_BYTES
     limits = _limits()
     if not limits or wanted <= min(limits)[0]:
         return
