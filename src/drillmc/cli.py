@@ -513,8 +513,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             raise ConfigError("--posterior", needs) from None
     record = read_measurement(args.data, columns=columns, speed_unit=args.speed_unit)
     prob = calibration.problem(record, tuple(args.window), names, bounds=bounds,
-                               drive_file=args.data, columns=columns,
-                               speed_unit=args.speed_unit)  # fmt: skip
+                               columns=columns, speed_unit=args.speed_unit)  # fmt: skip
     steps = args.steps or calibration.STEPS
     calibration.check_space(output, prob, posterior_steps=steps if args.posterior else None)
     started = time.perf_counter()
