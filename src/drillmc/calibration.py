@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config, config_from_dict
+from .config import Config, check_seed, config_from_dict
 from .errors import ConfigError
 from .files import sha256
 from .kernel import advance, start
@@ -74,6 +74,10 @@ W_SPEED = 0.75
 W_CYCLE = 0.25
 #: Bins of low-passed bit speed over which the hysteresis cycle is compared.
 CYCLE_BINS = 16
+#: Starts of stuck spells the measured bit speed must show in the window (10 Hz low-passed,
+#: below STUCK_BELOW): two, one whole stick-slip cycle, whose period, stuck time and peak a
+#: fit is judged by (a shorter window fits noise: `--window 37 37.001` is 2 samples).
+WINDOW_STICKS = 2
 #: Differential evolution: candidates per parameter, generations at most (the rig's fit stops
 #: by about 160), the spread of the population's costs, relative to their mean, at which it
 #: stops earlier, and its crossover probability (0.9: the parameters are strongly correlated;
@@ -162,13 +166,15 @@ def problem(
         Search bounds by parameter, replacing :data:`BOUNDS`'.
     drive_file, columns, speed_unit
         The record's file as ``[drive] top_speed`` names it in the fitted configuration, and
-        how it is read (``None``: the record's own ``source``).
+        how it is read (``None``: the record's own resolved path, and its SHA-256 as
+        ``drive.sha256``).
 
     Raises
     ------
     ConfigError
         A name is not fittable or repeated, a bound is empty or outside the physics, the window
-        does not fit the record, or the record never breaks away before the window's end.
+        does not fit the record or holds no whole stick-slip cycle of it
+        (:data:`WINDOW_STICKS`), or the record never breaks away before the window's end.
     """
     names = tuple(names)
     for name in names:
@@ -189,14 +195,28 @@ def problem(
     half = 0.5 * record.dt
     data = record.select((record.time >= start_time - half) & (record.time <= t1 + half))
     in_window = data.time >= t0 - 0.5 * data.dt
-    config = _run_config(base, data, drive_file or record.source, columns, speed_unit)
+    digest = record.digest if drive_file is None else ""
+    drive_file = drive_file if drive_file is not None else record.path or record.source
+    config = _run_config(base, data, drive_file, columns, speed_unit, digest)
     speed = low_pass(data.bit_speed, data.dt)[in_window]
     torque = low_pass(data.torque_on_bit, data.dt)[in_window]
+    _check_cycle(speed, data.dt, t0, t1)
     edges = np.linspace(speed.min(), speed.max(), CYCLE_BINS + 1)
     return Problem(data=data, window=(float(t0), float(t1)), config=config, names=names,
                    bounds=tuple(limits[n] for n in names), in_window=in_window, speed=speed,
                    torque=torque, cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
                    edges=edges)  # fmt: skip
+
+
+def _check_cycle(speed: np.ndarray, dt: float, t0: float, t1: float) -> None:
+    """Refuse a window whose measured (low-passed) bit speed holds no whole stick-slip cycle:
+    fewer than :data:`WINDOW_STICKS` starts of a stuck spell."""
+    starts = statistics(speed, dt, filtered=True).n_stick
+    if starts < WINDOW_STICKS:
+        raise ConfigError("--window", f"[{t0:g}, {t1:g}] s holds {starts} start(s) of a stuck "
+                          f"spell of the measured bit (10 Hz low-passed, below {STUCK_BELOW} "
+                          f"rad/s); a fit needs a whole stick-slip cycle, {WINDOW_STICKS} "
+                          "starts: widen the window")  # fmt: skip
 
 
 def _start_time(record: Measurement, t0: float, t1: float) -> float:
@@ -231,6 +251,7 @@ def _run_config(
     drive_file: str | Path,
     columns: dict[str, str] | None,
     speed_unit: str,
+    digest: str = "",
 ) -> Config:
     """One sample, fixed parameters, one rock layer, driven by the record from its start."""
     if base is None:
@@ -246,7 +267,7 @@ def _run_config(
         "transition": {"shape": "linear"},
         "simulation": {"t_end": span, "dt": data.dt, "output_dt": data.dt, "n_samples": 1},
         "output": {"dtype": "float64", "chunk_times": 4096},
-        "drive": {"top_speed": str(drive_file), "start": float(data.time[0]),
+        "drive": {"top_speed": str(drive_file), "sha256": digest, "start": float(data.time[0]),
                   "columns": dict(columns or {}), "speed_unit": speed_unit},  # fmt: skip
     }
     # the drive's knots are the record's own, shifted onto the run's clock
@@ -430,6 +451,22 @@ class Fit:
     evaluations: int
 
 
+def random_state(seed: int) -> np.random.RandomState:
+    """The legacy generator the search and the sampler's moves draw from, for any seed from 0 to
+    2**64 - 1 (:func:`drillmc.config.check_seed`): Mersenne Twister seeded with the seed itself
+    when it fits 32 bits (the stream drillmc 0.6.0 gave those seeds, so their fits are
+    reproduced), else with its two 32-bit words, low first (a key of two words: a stream of its
+    own).
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--seed``: not a whole number from 0 to 2**64 - 1.
+    """
+    seed = check_seed("--seed", seed)
+    return np.random.RandomState(seed if seed < 2**32 else [seed & 0xFFFFFFFF, seed >> 32])
+
+
 def fit(
     prob: Problem,
     *,
@@ -459,8 +496,8 @@ def fit(
 
     result = differential_evolution(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
-        popsize=population, maxiter=generations, seed=seed, tol=TOLERANCE, atol=0.0,
-        mutation=(0.5, 1.0), recombination=RECOMBINATION, init="sobol", polish=False,
+        popsize=population, maxiter=generations, seed=random_state(seed), tol=TOLERANCE,
+        atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init="sobol", polish=False,
     )  # fmt: skip
     x, polished = polish(prob, result.x, population_cost)
     return _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
@@ -610,6 +647,7 @@ def sample_posterior(
     The first third of the ``steps`` are burn-in; every ``thin``-th step after it is kept.
     ``progress`` shows emcee's own progress bar (tqdm)."""
     burn_in = steps // 3
+    moves = random_state(seed)
     import emcee  # noqa: PLC0415
 
     sigma = noise(prob, best)
@@ -629,7 +667,7 @@ def sample_posterior(
                                 hi)  # fmt: skip
     sampler = emcee.EnsembleSampler(walkers, ndim, lambda X: log_probability(prob, X, sigma),
                                     vectorize=True)  # fmt: skip
-    sampler.random_state = np.random.RandomState(seed % 2**32).get_state()  # reproducible moves
+    sampler.random_state = moves.get_state()  # reproducible moves
     sampler.run_mcmc(start_x, steps, progress=progress)
     chain = sampler.get_chain(discard=burn_in, thin=thin, flat=True)
     logp = sampler.get_log_prob(discard=burn_in, thin=thin, flat=True)
@@ -643,7 +681,7 @@ def predictive(prob: Problem, post: Posterior, *, seed: int = 0) -> np.ndarray:
     """The posterior predictive envelope of the low-passed bit speed over the window:
     :data:`PREDICTIVE_LEVELS` quantiles over :data:`PREDICTIVE_DRAWS` posterior draws, each
     with the likelihood's noise added, ``(2, window samples)`` [rad/s]."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed("--seed", seed))
     pick = rng.choice(len(post.samples), size=min(PREDICTIVE_DRAWS, len(post.samples)),
                       replace=False)  # fmt: skip
     X = np.column_stack([_to_search(n, post.samples[pick, j]) for j, n in enumerate(prob.names)])
@@ -669,6 +707,48 @@ def quality(prob: Problem, best: Fit) -> dict[str, float]:
 
 # --------------------------------------------------------------------------------------------
 # The fit file
+
+#: A fit file's bytes beyond its datasets (attributes, HDF5's own) [bytes]: a generous bound.
+FIT_OVERHEAD = 1 << 20
+
+
+def check_output(path: str | Path, *, force: bool) -> None:
+    """Refuse, before any work, a ``FIT.h5`` that could not be written, by the checks ``drillmc
+    run`` makes of its output (:func:`drillmc.store.lifecycle.check_writable`): an existing
+    path without ``force``, anything but a regular file or a symbolic link even with it (a
+    directory, a FIFO), a directory that is missing or not writable (a read-only mount); and
+    the same of its ``.partial``.
+
+    Raises
+    ------
+    StoreError
+        One line: which path and why.
+    """
+    from .store.lifecycle import check_writable  # noqa: PLC0415
+
+    path = Path(path)
+    check_writable(path, force=force)
+    check_writable(path.with_name(path.name + ".partial"), force=True)
+
+
+def check_space(path: str | Path, prob: Problem, *, posterior_steps: int | None = None) -> None:
+    """Refuse, before any fitting, a fit whose file would not fit the free space
+    (:func:`drillmc.store.lifecycle.check_space`): ten float64 signals over the window, the
+    posterior's draws (``posterior_steps``: with ``--posterior``) and :data:`FIT_OVERHEAD`.
+
+    Raises
+    ------
+    StoreError
+        The disk has less free space than that.
+    """
+    from .store.lifecycle import check_space as check_free  # noqa: PLC0415
+
+    needed = 10 * 8 * int(prob.in_window.sum()) + FIT_OVERHEAD
+    if posterior_steps is not None:
+        walkers = max(WALKERS, 2 * len(prob.names) + 2)
+        draws = walkers * len(range(posterior_steps // 3, posterior_steps, THIN))
+        needed += draws * (len(prob.names) + 2) * 8
+    check_free(Path(path), needed)
 
 
 def write_fit(
@@ -746,7 +826,7 @@ def write_fit(
         "generations": best.generations,
         "evaluations": best.evaluations,
         "seed": seed,
-        "source_path": str(Path(data_path).resolve()),
+        "source_path": prob.data.path or str(Path(data_path).resolve()),
         **quality(prob, best),
     }
     if posterior is not None:
@@ -774,5 +854,7 @@ def write_fit(
                 ("fit/time",), row, "rad/s",
                 f"posterior predictive {PREDICTIVE_LEVELS[level == 'high']} quantile of the "
                 "low-passed bit speed")  # fmt: skip
-    return write_sidecar(path, "fit", data_path, sha256(data_path), variables, attrs,
+    # the digest of the bytes the fit was made from (read once), not of the file as it is now
+    digest = prob.data.digest or sha256(data_path)
+    return write_sidecar(path, "fit", data_path, digest, variables, attrs,
                          replace=replace)  # fmt: skip

@@ -102,8 +102,8 @@ def _parser() -> argparse.ArgumentParser:
         "sobol_indices), with 95 %% bootstrap intervals: the N (d + 2) runs are one "
         "summary-only ensemble into S.h5, the indices go into S.sensitivity.h5 beside it.",
     )
-    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2; "
-                      "default 256)")  # fmt: skip
+    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2, at "
+                      "least 2; default 256)")  # fmt: skip
     sensitivity.set_defaults(func=_sensitivity)
 
     info = commands.add_parser(
@@ -177,7 +177,9 @@ def _parser() -> argparse.ArgumentParser:
     calibrate.add_argument("data", type=Path, help="the record: CSV or .mat")
     calibrate.add_argument("-o", "--output", type=Path, required=True, help="FIT.h5 to write")
     calibrate.add_argument("--window", type=float, nargs=2, required=True, metavar=("T0", "T1"),
-                           help="the record's time span to fit [s], e.g. 37 41")  # fmt: skip
+                           help="the record's time span to fit [s], e.g. 37 41; it must hold "
+                           "a whole stick-slip cycle of the record: two starts of a stuck "
+                           "spell of its 10 Hz low-passed bit speed")  # fmt: skip
     calibrate.add_argument(
         "--fit", metavar="NAMES", default=",".join(CALIBRATION_FIT),
         help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}); the "
@@ -196,7 +198,8 @@ def _parser() -> argparse.ArgumentParser:
         help="posterior steps per walker (default 1200; the first third are burn-in)",
     )  # fmt: skip
     calibrate.add_argument("--seed", type=int, default=0, metavar="S",
-                           help="seed of the search and the sampler (default 0)")  # fmt: skip
+                           help="seed of the search and the sampler, 0 to 2^64 - 1 (default "
+                           "0)")  # fmt: skip
     calibrate.add_argument(
         "--columns", metavar="MAP",
         help="the record's variable names: time=NAME,top_speed=NAME,bit_speed=NAME,"
@@ -224,7 +227,8 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument(
         "--samples", type=int, metavar="N", help="samples per shape (default: 10000)"
     )
-    reproduce.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    reproduce.add_argument("--seed", type=int, metavar="S",
+                           help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
     reproduce.add_argument(
@@ -245,7 +249,8 @@ def _ensemble_options(
     parser.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     parser.add_argument("--samples", type=int, metavar="N", help=samples)
-    parser.add_argument("--seed", type=int, metavar="S", help="seed of the parameter matrix")
+    parser.add_argument("--seed", type=int, metavar="S",
+                        help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -301,7 +306,7 @@ def _run_options(args: argparse.Namespace) -> dict:
 def _sweep(args: argparse.Namespace) -> int:
     from . import design, sweep  # noqa: PLC0415
 
-    grid = design.grid([design.parse_grid(item) for item in args.grids])
+    grid = design.parse_grids(args.grids)
     config = _load(args, deterministic=args.deterministic)
     start = time.perf_counter()
     written = sweep.run(config, grid, args.output, **_run_options(args))
@@ -465,7 +470,8 @@ def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from . import calibration  # noqa: PLC0415
-    from .errors import ConfigError, StoreError  # noqa: PLC0415
+    from .config import check_seed  # noqa: PLC0415
+    from .errors import ConfigError  # noqa: PLC0415
     from .measurement import read_measurement  # noqa: PLC0415
 
     names = tuple(n.strip() for n in args.fit.split(",") if n.strip())
@@ -496,9 +502,9 @@ def _calibrate(args: argparse.Namespace) -> int:
         import numba  # noqa: PLC0415
 
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    seed = check_seed("--seed", args.seed)
     output = args.output
-    if output.exists() and not args.force:
-        raise StoreError(f"{str(output)!r} exists; give --force to replace it")
+    calibration.check_output(output, force=args.force)  # as run's, before any work
     if args.posterior:
         try:
             import emcee  # noqa: F401, PLC0415
@@ -507,18 +513,18 @@ def _calibrate(args: argparse.Namespace) -> int:
             raise ConfigError("--posterior", needs) from None
     record = read_measurement(args.data, columns=columns, speed_unit=args.speed_unit)
     prob = calibration.problem(record, tuple(args.window), names, bounds=bounds,
-                               drive_file=args.data, columns=columns,
-                               speed_unit=args.speed_unit)  # fmt: skip
+                               columns=columns, speed_unit=args.speed_unit)  # fmt: skip
+    steps = args.steps or calibration.STEPS
+    calibration.check_space(output, prob, posterior_steps=steps if args.posterior else None)
     started = time.perf_counter()
-    best, baseline = _fit_with_progress(prob, args.seed, quiet=args.quiet)
+    best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet)
     posterior = envelope = None
     if args.posterior:
         posterior = calibration.sample_posterior(
-            prob, best, seed=args.seed, steps=args.steps or calibration.STEPS,
-            progress=not args.quiet)  # fmt: skip
-        envelope = calibration.predictive(prob, posterior, seed=args.seed)
+            prob, best, seed=seed, steps=steps, progress=not args.quiet)  # fmt: skip
+        envelope = calibration.predictive(prob, posterior, seed=seed)
     calibration.write_fit(output, prob, best, baseline, args.data, posterior=posterior,
-                          envelope=envelope, seed=args.seed, replace=args.force)  # fmt: skip
+                          envelope=envelope, seed=seed, replace=args.force)  # fmt: skip
     if not args.quiet:
         values = ", ".join(f"{n} = {v:.4g}" for n, v in best.values.items())
         print(f"wrote {output} in {time.perf_counter() - started:.0f} s: {values}; cost "
