@@ -52,7 +52,7 @@ def write_rate(n_blocks: int = 40) -> float:
         store = open_run(config, Path(tmp) / "w.h5", lambda _: P).store
         start = time.perf_counter()
         for i in range(n_blocks):
-            store.write_block(i, w, w, S)
+            store.write_block(i, {"bit_speed": w, "torque_on_bit": w}, S)
         seconds = time.perf_counter() - start
         store.close()
     return 128 * n_blocks / seconds

@@ -203,7 +203,7 @@ def test_writing_blocks_changes_raw_data_only(tmp_path):
     before = np.frombuffer(store.partial.read_bytes(), np.uint8)
     for i in range(3):
         rows = slice(8 * i, min(20, 8 * i + 8))
-        store.write_block(i, w[rows], T[rows], S[rows])
+        store.write_block(i, {"bit_speed": w[rows], "torque_on_bit": T[rows]}, S[rows])
     after = np.frombuffer(store.partial.read_bytes(), np.uint8)
     metadata = np.ones(after.size, bool)
     for offset, size in _raw_data(store.file):

@@ -17,7 +17,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from ._version import __version__
-from .errors import DrillmcError
+from .errors import ConfigError, DrillmcError
 
 #: ``drillmc calibrate``'s default --fit (drillmc.calibration.DEFAULT_FIT, not imported here so
 #: that ``--help`` stays fast; a test keeps the two equal).
@@ -212,6 +212,24 @@ def _parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--threads", type=int, metavar="N",
                            help="kernel threads (default: all)")  # fmt: skip
     calibrate.set_defaults(func=_calibrate)
+
+    modes = commands.add_parser(
+        "modes",
+        help="the string's undamped natural frequencies [Hz] and mode shapes",
+        description="The undamped natural frequencies [Hz] and mode shapes of the string a "
+        "configuration describes, at the mean of every parameter: a driven top ([top] kind "
+        "torque or pi) is a free inertia (its controller is not a spring), a prescribed speed a "
+        "clamp. A free top has a rigid mode at 0 Hz.",
+    )
+    modes.add_argument("config", type=Path, nargs="?", metavar="CONFIG",
+                       help="TOML configuration (default: the paper's)")  # fmt: skip
+    modes.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="override a setting (repeatable)")  # fmt: skip
+    modes.add_argument("--modes", type=int, default=None, metavar="N",
+                       help="show the lowest N modes (default: all)")  # fmt: skip
+    modes.add_argument("--plot", type=Path, default=None, metavar="FIGURE.png",
+                       help="draw the mode shapes into this figure (png, pdf or svg)")  # fmt: skip
+    modes.set_defaults(func=_modes)
 
     reproduce = commands.add_parser(
         "reproduce",
@@ -589,6 +607,29 @@ def _info(args: argparse.Namespace) -> int:
     for line in _config_summary(state.config_text):
         print(f"  {line}")
     print(f"--resume would: {state.resume_action}")
+    return 0
+
+
+def _modes(args: argparse.Namespace) -> int:
+    from .config import load_config  # noqa: PLC0415
+    from .models.chain import chain_inertias  # noqa: PLC0415
+    from .models.modes import format_table, natural_modes  # noqa: PLC0415
+
+    if args.modes is not None and args.modes < 1:
+        raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
+    config = load_config(args.config, overrides=args.overrides)
+    values = {name: float(p.centre()) for name, p in config.parameters.items()}
+    J, k, names = chain_inertias(config.model, values)
+    found = natural_modes(J, k, top_free=config.model.top.inertia)
+    top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"
+    print(f"{config.model.n} inertias below the top, the top {top}; at the parameters' means")
+    print(format_table(found, names, n_modes=args.modes), end="")
+    if args.plot is not None:
+        from .plots import mode_shapes, save  # noqa: PLC0415
+
+        fmt = args.plot.suffix.lstrip(".") or "png"
+        save(mode_shapes(found, names, n_modes=args.modes), args.plot, fmt)
+        print(f"figure: {args.plot}")
     return 0
 
 

@@ -35,10 +35,12 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from . import datafile, design
+from . import datafile, design, settings
 from .design import Grid, Saltelli, Study
 from .errors import ConfigError
 from .measurement import SPEED_UNITS, read_signals
+from .models.chain import PAPER, Chain
+from .models.sections import read_sections
 
 # The parameters' names (in the matrix's column order), UDUNITS units and long names live in
 # drillmc.schema; they are re-exported here, where most of the package has imported them from.
@@ -68,46 +70,24 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "t1": _truncnorm(30.0, 1.5, 24.0, 36.0),
         "t2": _truncnorm(70.0, 3.5, 56.0, 84.0),
     },
-    "transition": {"shape": "step", "step_at": "midpoint"},
-    "simulation": {
-        "t_end": 100.0,
-        "dt": 0.01,
-        "output_dt": 0.01,
-        "n_samples": 10000,
-        "seed": 20171203,
-        "refine": 16,
-        "refine_speed": 4.0,
-        "sampler": "random",
-    },
-    "output": {
-        "dtype": "float32",
-        "compression": "none",
-        "chunk_samples": 128,
-        "chunk_times": 1024,
-        "fsync": False,
-        "trajectories": True,
-    },
-    # A measured top-drive speed (MODEL.md section 1, "a measured drive"); "" is none.
-    "drive": {
-        "top_speed": "",
-        "sha256": "",
-        "start": 0.0,
-        "columns": {},
-        "speed_unit": "rad/s",
-        "initial_bit_speed": 0.0,
-        "initial_twist": 0.0,
-    },
 }
+# Every other section's defaults, as drillmc.settings declares them (sha256: the record's digest,
+# written by drillmc when it reads the record).
+DEFAULTS |= settings.defaults()
+#: The model's sections (drillmc.models.sections): the string, the top and the bit.
+MODEL_SECTIONS = ("string", "top", "bit")
+#: Parameters that may be fixed at ``inf`` (a torque limit: none).
+UNBOUNDED = ("T_max",)
 
 # Bounds that keep every count a machine integer (and a run from being unending by mistake).
-MAX_SAMPLES = 2**40
-MAX_REFINE = 1024
-MAX_CHUNK = 2**24
+MAX_SAMPLES = settings.MAX_SAMPLES
+MAX_REFINE = settings.MAX_REFINE
+MAX_CHUNK = settings.MAX_CHUNK
 MAX_STEPS_PER_OUTPUT = 10**6
 MAX_TIMES = 2**31
 #: Largest seed of every seeded command (run, sweep, sensitivity, calibrate, reproduce and
 #: ``simulation.seed``): seeds are 0 to 2**64 - 1, stored exactly (an HDF5 64-bit integer).
-MAX_SEED = 2**64 - 1
+MAX_SEED = settings.MAX_SEED
 #: Largest chunk of a trajectory [bytes], ``min(chunk_samples, n_samples) * min(chunk_times,
 #: n_times) * itemsize``: a run holds five chunks' worth of buffers (two windows of two
 #: trajectories, and the padding buffer), and HDF5 refuses chunks of 4 GiB or more.
@@ -120,11 +100,12 @@ MAX_CONFIG_BYTES = 2**24
 #: The settings that name a file (``parameters.<name>.file`` of each tabulated parameter).
 PATH_KEYS = ("parameters.<name>.file", "drive.top_speed")
 
-SHAPES = ("step", "linear")
-SAMPLERS = ("random", "sobol")
-STEP_AT = ("midpoint", "t1", "t2")
-DTYPES = ("float32", "float64")
-COMPRESSIONS = ("none", "gzip")
+SHAPES = settings.SECTIONS["transition"]["shape"].choices
+SAMPLERS = settings.SECTIONS["simulation"]["sampler"].choices
+STEP_AT = settings.SECTIONS["transition"]["step_at"].choices
+DTYPES = settings.SECTIONS["output"]["dtype"].choices
+COMPRESSIONS = settings.SECTIONS["output"]["compression"].choices
+SPEEDS = settings.SECTIONS["output"]["speeds"].choices
 
 # Parameters that must be > 0, and those that must be >= 0 (physical signs).
 _POSITIVE = ("J_b", "k")
@@ -449,6 +430,12 @@ class Config:
     initial_bit_speed, initial_twist
         The state at ``t = 0`` [rad/s], [rad], for a run that starts inside a record: by
         default at rest and untwisted (the start-up stick).
+    model
+        The model (:class:`drillmc.models.chain.Chain`): the string, its top and its bit-rock
+        law, from ``[string]``, ``[top]`` and ``[bit]``; by default the paper's. It names the
+        parameters, in the parameter matrix's column order.
+    speeds
+        ``output.speeds``: ``"bit"``, or ``"all"`` (a chain stores every inertia's speed).
     """
 
     parameters: dict[str, Parameter]
@@ -472,6 +459,8 @@ class Config:
     drive: Drive | None = None
     initial_bit_speed: float = 0.0
     initial_twist: float = 0.0
+    model: Chain = PAPER
+    speeds: str = "bit"
 
     @property
     def n_times(self) -> int:
@@ -509,9 +498,18 @@ class Config:
                 "chunk_times": self.chunk_times,
                 "fsync": self.fsync,
                 "trajectories": self.trajectories,
-            },
+            } | ({"speeds": self.speeds} if self.speeds != DEFAULTS["output"]["speeds"] else {}),
         } | ({"drive": drive} if (drive := self._drive_table()) else {}) \
+          | self._model_tables() \
           | ({"study": self.study.to_table()} if self.study is not None else {})
+
+    def _model_tables(self) -> dict[str, Any]:
+        """The model's sections, its structure only (its values are all in ``[parameters]``);
+        none for the paper's model."""
+        if self.model.paper:
+            return {}
+        return {"string": {"n": self.model.n}, "top": {"kind": self.model.top.kind},
+                "bit": {"law": self.model.law.name}}  # fmt: skip
 
     def _drive_table(self) -> dict[str, Any]:
         """The ``[drive]`` table, its default values left out (none at all: no table)."""
@@ -601,7 +599,7 @@ def with_study(config: Config, study: Study) -> Config:
 
 _SECTION_OF = {
     key: section for section, table in DEFAULTS.items() if section != "parameters" for key in table
-}
+} | {"speeds": "output"}
 
 
 # --------------------------------------------------------------------------------------------
@@ -712,7 +710,7 @@ def config_from_dict(
         sim["seed"] = seed
     tables: dict[str, _TableFile] = {}
     if parameter_table is not None:  # read once, here, relative to the working directory
-        table = _read_table(parameter_table, "--parameters")
+        table = _read_table(parameter_table, "--parameters", read_sections(raw).model.names)
         tables[table.path] = table
         params = _section(raw, "parameters")
         for name in table.columns:
@@ -799,9 +797,10 @@ def parse_override(item: str) -> tuple[str, Any]:
 def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set a dotted key in a raw configuration, reaching into parameter tables."""
     parts = key.split(".")
-    if parts[0] not in DEFAULTS:
+    if parts[0] not in DEFAULTS and parts[0] not in MODEL_SECTIONS:
         raise ConfigError(
-            _short_key(key), f"unknown section {_short(parts[0])}; allowed: {_list(DEFAULTS)}"
+            _short_key(key), f"unknown section {_short(parts[0])}; allowed: "
+            f"{_list((*DEFAULTS, *MODEL_SECTIONS))}"
         )
     if len(parts) == 1:
         raise ConfigError(
@@ -810,12 +809,13 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     section = _section(raw, parts[0])
     if parts[0] == "parameters" and len(parts) > 2:
         name = parts[1]
-        if name not in PARAMETER_NAMES:
+        defaults = parameter_defaults(raw)
+        if name not in defaults:
             raise ConfigError(
                 _short_key(".".join(parts[:2])),
-                f"unknown parameter; allowed: {_list(PARAMETER_NAMES)}",
+                f"unknown parameter; allowed: {_list(defaults)}",
             )
-        current = section.get(name, copy.deepcopy(DEFAULTS["parameters"][name]))
+        current = section.get(name, copy.deepcopy(defaults[name]))
         if not isinstance(current, dict):
             raise ConfigError(
                 _short_key(key),
@@ -863,16 +863,17 @@ class _TableFile:
     columns: dict[str, np.ndarray]
 
 
-def _read_table(path: str | Path, key: str) -> _TableFile:
+def _read_table(path: str | Path, key: str, names: tuple[str, ...] = PARAMETER_NAMES
+                ) -> _TableFile:  # fmt: skip
     """Read a parameter table once (:mod:`drillmc.datafile`; relative: to the working
-    directory), its columns checked to be parameters and finite, read-only views of one
-    array."""
+    directory), its columns checked to be parameters (of ``names``, the model's) and finite,
+    read-only views of one array."""
     file = datafile.read(path, key, "a CSV file")
     table = datafile.read_csv(file, key, "parameter names")
     for name in table.names:
-        if name not in PARAMETER_NAMES:
+        if name not in names:
             raise ConfigError(
-                key, f"column {_short(name)} is not a parameter; allowed: {_list(PARAMETER_NAMES)}"
+                key, f"column {_short(name)} is not a parameter; allowed: {_list(names)}"
             )
     for j, name in enumerate(table.names):
         datafile.check_values(table.values[:, j], key, where=table.where,
@@ -882,7 +883,8 @@ def _read_table(path: str | Path, key: str) -> _TableFile:
     return _TableFile(file.path, file.digest, columns)
 
 
-def read_parameter_table(path: str | Path, *, key: str = "--parameters") -> dict[str, np.ndarray]:
+def read_parameter_table(path: str | Path, *, key: str = "--parameters",
+                         names: tuple[str, ...] = PARAMETER_NAMES) -> dict[str, np.ndarray]:
     """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
 
     Parameters
@@ -904,7 +906,7 @@ def read_parameter_table(path: str | Path, *, key: str = "--parameters") -> dict
         Keyed ``key``, in one line naming the first bad line (:func:`drillmc.datafile.read_csv`),
         a column that is not a parameter, or a value that is not a finite number.
     """
-    return _read_table(path, key).columns
+    return _read_table(path, key, names).columns
 
 
 # --------------------------------------------------------------------------------------------
@@ -923,26 +925,38 @@ def _validate(
     by resolved path (and those read here are added)."""
     study = design.from_table(raw["study"]) if "study" in raw else None
     raw = {s: table for s, table in raw.items() if s != "study"}
+    sections = read_sections(raw)
+    model = sections.model
+    defaults = parameter_defaults(sections)
     for section in raw:
+        if section in MODEL_SECTIONS:
+            continue  # read_sections has checked them
         if section not in DEFAULTS:
-            raise ConfigError(_short_key(section), f"unknown section; allowed: {_list(DEFAULTS)}")
+            raise ConfigError(_short_key(section), "unknown section; allowed: "
+                              f"{_list((*DEFAULTS, *MODEL_SECTIONS))}")  # fmt: skip
         if not isinstance(raw[section], dict):
             raise ConfigError(section, "expected a table")
         for key in raw[section]:
-            if key not in DEFAULTS[section]:
-                allowed = PARAMETER_NAMES if section == "parameters" else DEFAULTS[section]
+            if key not in (defaults if section == "parameters" else DEFAULTS[section]):
+                allowed = model.names if section == "parameters" else DEFAULTS[section]
                 what = "parameter" if section == "parameters" else "key"
                 raise ConfigError(
                     f"{section}.{_short_key(key)}", f"unknown {what}; allowed: {_list(allowed)}"
                 )
     merged = {s: {**copy.deepcopy(DEFAULTS[s]), **raw.get(s, {})} for s in DEFAULTS}
+    merged["parameters"] = {**copy.deepcopy(defaults), **raw.get("parameters", {})}
+    for name, value in merged["parameters"].items():
+        if value is None:
+            source = next(k for k, names in model.string_names.items() if name in names)
+            raise ConfigError(f"parameters.{name}", f"missing; give it in string.{source} (a "
+                              f"list, top to bottom) or as parameters.{name}")  # fmt: skip
 
     tables = {} if tables is None else tables
     used: set[str] = set()
     parameters = {
         name: _parameter(f"parameters.{name}", merged["parameters"][name], tables, used,
-                         table_values)  # fmt: skip
-        for name in PARAMETER_NAMES
+                         table_values, model.names)  # fmt: skip
+        for name in model.names
     }
     tr, sim, out = merged["transition"], merged["simulation"], merged["output"]
     shape = _choice("transition.shape", tr["shape"], SHAPES)
@@ -963,6 +977,7 @@ def _validate(
     chunk_times = _positive_int("output.chunk_times", out["chunk_times"], MAX_CHUNK)
     fsync = _boolean("output.fsync", out["fsync"])
     trajectories = _boolean("output.trajectories", out["trajectories"])
+    speeds = _choice("output.speeds", out["speeds"], SPEEDS)
 
     if output_dt / dt > MAX_STEPS_PER_OUTPUT:
         raise ConfigError(
@@ -999,8 +1014,8 @@ def _validate(
         n_samples = n_rows
     _check_chunk(chunk_samples, chunk_times, n_samples, round(t_end / output_dt) + 1, dtype)
 
-    _check_physics(parameters)
-    _check_step_size(parameters, dt, refine, refine_speed)
+    _check_physics(parameters, model, shape)
+    _check_step_size(parameters, dt, refine, refine_speed, model)
     dr = merged["drive"]
     drive = _drive(dr, t_end, dt, drive_values)
     initial_bit_speed = _number("drive.initial_bit_speed", dr["initial_bit_speed"])
@@ -1026,11 +1041,28 @@ def _validate(
         drive=drive,
         initial_bit_speed=initial_bit_speed,
         initial_twist=initial_twist,
+        model=model,
+        speeds=speeds,
     )
     if study is not None:
         config = replace(config, study=study)
         _check_study(config)
     return config
+
+
+def parameter_defaults(sections: Any) -> dict[str, Any]:
+    """Every parameter of the model of ``sections`` (:func:`drillmc.models.sections.
+    read_sections`, or a raw configuration) with its value before ``[parameters]``: the model's
+    sections' value, else the law's or the top's declared default, else the paper's
+    (MODEL.md section 4); ``None`` where there is none (a chain's per-inertia values)."""
+    if isinstance(sections, dict):
+        sections = read_sections(sections)
+    out = {}
+    for spec in sections.model.parameters:
+        default = spec.default if spec.default is not None else DEFAULTS["parameters"].get(
+            spec.name)  # fmt: skip
+        out[spec.name] = sections.values.get(spec.name, default)
+    return out
 
 
 def _drive(
@@ -1207,8 +1239,11 @@ def _parameter(
     tables: dict[str, _TableFile],
     used: set[str],
     table_values: Mapping[str, np.ndarray] | None = None,
+    names: tuple[str, ...] = PARAMETER_NAMES,
 ) -> Parameter:
     if not isinstance(value, dict):
+        if value == math.inf and key.split(".")[-1] in UNBOUNDED:
+            return Fixed(math.inf)  # a limit that does not limit
         return Fixed(_number(key, value))
     allowed = {name: kind.fields for name, kind in _DISTRIBUTIONS.items()}
     optional = {name: getattr(kind, "optional", ()) for name, kind in _DISTRIBUTIONS.items()}
@@ -1249,7 +1284,7 @@ def _parameter(
         else:
             where = str(datafile.resolve(file, f"{key}.file"))
             if where not in tables:
-                tables[where] = _read_table(where, f"{key}.file")
+                tables[where] = _read_table(where, f"{key}.file", names)
             table = tables[where]
             if digest and digest != table.digest:
                 raise _changed(f"{key}.sha256", file, table.digest, digest)
@@ -1315,23 +1350,32 @@ def _stored_column(key: str, file: str, values: Any) -> np.ndarray:
     return column
 
 
-def _check_physics(parameters: dict[str, Parameter]) -> None:
-    for name in _POSITIVE + _NON_NEGATIVE:
-        lo = parameters[name].bounds[0]
-        strict = name in _POSITIVE
-        if lo < 0 or (strict and lo == 0):
-            need = "> 0" if strict else ">= 0"
-            raise ConfigError(
-                f"parameters.{name}",
-                f"can take the value {lo}; {name} [{PARAMETER_UNITS[name]}] must be {need}",
-            )
-    for low, high, what in (
-        ("T_cb1", "T_sb1", "T_cb1 > T_sb1"),
-        ("T_cb2", "T_sb2", "T_cb2 > T_sb2"),
-        ("t1", "t2", "t1 >= t2"),
-    ):
+def _check_physics(parameters: dict[str, Parameter], model: Chain = PAPER,
+                   shape: str = "step") -> None:  # fmt: skip
+    """Refuse values a parameter's sign forbids, and layers or times in the wrong order in some
+    sample: ``T_cb <= T_sb`` in each layer (a law that sticks), ``t1 < t2`` (``t1 = t2`` is a
+    step at that instant)."""
+    if model.paper:
+        for name in _POSITIVE + _NON_NEGATIVE:
+            lo = parameters[name].bounds[0]
+            strict = name in _POSITIVE
+            if lo < 0 or (strict and lo == 0):
+                need = "> 0" if strict else ">= 0"
+                raise ConfigError(
+                    f"parameters.{name}",
+                    f"can take the value {lo}; {name} [{PARAMETER_UNITS[name]}] must be {need}",
+                )
+    else:
+        for spec in model.parameters:
+            problem = spec.check(parameters[spec.name].bounds[0])
+            if problem is not None:
+                raise ConfigError(f"parameters.{spec.name}", problem)
+    pairs = [("t1", "t2", "t1 >= t2" if shape == "linear" else "t1 > t2")]
+    if model.law.layer == ("T_cb", "T_sb"):
+        pairs = [("T_cb1", "T_sb1", "T_cb1 > T_sb1"), ("T_cb2", "T_sb2", "T_cb2 > T_sb2"), *pairs]
+    for low, high, what in pairs:
         a, b = parameters[low], parameters[high]
-        strict = low == "t1"
+        strict = low == "t1" and shape == "linear"
         values_a, values_b = a.sample_values, b.sample_values
         if values_a is not None and values_b is not None:  # paired sample by sample
             bad = np.flatnonzero(values_a >= values_b if strict else values_a > values_b)
@@ -1377,9 +1421,13 @@ def growth_rate_bound(parameters: Mapping[str, ParameterKind]) -> float:
 
 
 def _check_step_size(
-    parameters: dict[str, Parameter], dt: float, refine: int, refine_speed: float
-) -> None:
-    rate = growth_rate_bound(parameters)
+    parameters: dict[str, Parameter], dt: float, refine: int, refine_speed: float,
+    model: Chain = PAPER,
+) -> None:  # fmt: skip
+    if model.paper:
+        rate = growth_rate_bound(parameters)
+    else:
+        rate = model.growth_rate_bound({n: p.bounds for n, p in parameters.items()})
     h = dt / refine if refine_speed > 0 else dt
     if rate * h > 1.0:
         largest = (refine if refine_speed > 0 else 1) / rate
@@ -1390,6 +1438,15 @@ def _check_step_size(
             f"(dt/{refine if refine_speed > 0 else 1}) must keep rate * step <= 1; "
             f"the largest allowed dt is {largest:.4g} s",
         )
+    if not model.paper:
+        stable = model.stable_step({n: p.bounds for n, p in parameters.items()})
+        if dt > stable:
+            raise ConfigError(
+                "simulation.dt",
+                f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
+                f"mode over the configured values needs dt <= {stable:.4g} s (cut the string "
+                "in fewer segments, or lower simulation.dt)",
+            )
 
 
 def _deterministic(config: Config) -> Config:

@@ -63,7 +63,8 @@ class Run:
                 summary=result.summary,
                 t1=result.parameters["t1"],
                 t2=result.parameters["t2"],
-                Omega=float(np.median(result.parameters["Omega"])),
+                Omega=float(np.median(result.parameters["Omega"])) if "Omega" in
+                result.parameters else float(np.nanmedian(result.summary["peak_speed"])) / 2,
                 trajectories={
                     name: np.asarray(getattr(result, name)[valid.tolist()])
                     for name in post.TRAJECTORIES
@@ -173,6 +174,24 @@ FIGURES = {
     "stuck_probability": stuck_probability,
     "distributions": distributions,
 }
+
+
+def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
+    """The string's mode shapes (``drillmc modes --plot``): each mode's amplitude at every
+    inertia, top to bottom, labelled with its frequency [Hz]."""
+    fig, (ax,) = _figure()
+    count = len(modes.frequencies) if n_modes is None else min(n_modes, len(modes.frequencies))
+    depth = np.arange(len(names))
+    for m in range(count):
+        ax.plot(modes.shapes[m], depth, marker="o",
+                label=f"mode {modes.numbers[m]}: {modes.frequencies[m]:.4g} Hz")  # fmt: skip
+    ax.axvline(0.0, color="0.6", lw=0.8)
+    ax.set_yticks(depth, list(names))
+    ax.invert_yaxis()
+    ax.set_xlabel("amplitude (largest 1)")
+    ax.set_title("undamped mode shapes, top to bottom")
+    fig.legend(loc="outside right upper", fontsize="small")
+    return fig
 
 
 def save(fig: Figure, target: Path, fmt: str) -> None:

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import ConfigError
-from .schema import PARAMETER_NAMES, SUMMARY_NAMES
+from .schema import SUMMARY_NAMES
 
 if TYPE_CHECKING:  # not imported: drillmc.config reads its data files through this module
     from .config import Config
@@ -220,7 +220,12 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
     n_blocks = -(-n // config.chunk_samples)
     groups = -(-rows // LANES)
     threads = _threads()
-    n_par = len(PARAMETER_NAMES)
+    n_par = len(config.model.names)
+    N_SUMMARY = len(config.model.summaries)  # noqa: N806  (the module's default, per model)
+    # trajectories the kernel computes, each (sample, time) array counted once (a chain's
+    # speeds: one per inertia); the paper's model has two
+    n_out = sum(config.model.n_inertias if f.dims else 1
+                for f in config.model.outputs(config.speeds == "all"))  # fmt: skip
     dtype = config.dtype
 
     longer = "lower simulation.t_end or raise simulation.output_dt"
@@ -228,8 +233,9 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
     samples = "lower simulation.n_samples"
     # the buffers under the chunk setting raised furthest above its default
     chunk_key = "output.chunk_samples" if rows / 128 >= width / 1024 else "output.chunk_times"
-    buffers = 4 * chunk
-    buffer_what = f"two windows of both trajectories, {rows:,} x {width:,} {dtype} each"
+    buffers = 2 * n_out * chunk
+    which = "both trajectories" if n_out == 2 else f"the {n_out} trajectories"
+    buffer_what = f"two windows of {which}, {rows:,} x {width:,} {dtype} each"
     if not in_memory:
         # the padding chunk (store.Chunks), and under gzip HDF5's chunk and its compressed copy
         buffers += chunk * (3 if config.compression == "gzip" else 1)
@@ -243,7 +249,7 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
         ),
         _Item(
             "simulation.t_end",
-            2 * rows * n_times * itemsize + rows * N_SUMMARY * 8,
+            n_out * rows * n_times * itemsize + rows * N_SUMMARY * 8,
             f"a whole block's trajectories, {_count(rows, 'sample')} x {n_times:,} times of "
             f"{dtype}, computed in one piece to blank a failed sample",
             f"{longer}, or lower output.chunk_samples (the samples of a block)",
@@ -304,8 +310,8 @@ def _items(config: Config, *, in_memory: bool) -> list[_Item]:
         items.append(
             _Item(
                 "simulation.n_samples",
-                2 * n * n_times * itemsize,
-                f"the trajectories held in memory, 2 x {n:,} samples x {n_times:,} times of "
+                n_out * n * n_times * itemsize,
+                f"the trajectories held in memory, {n_out} x {n:,} samples x {n_times:,} times of "
                 f"{dtype}",
                 hint,
             )

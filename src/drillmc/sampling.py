@@ -19,9 +19,16 @@ methods of :class:`~drillmc.config.ParameterKind` can stand in a configuration's
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 from .config import PARAMETER_NAMES, Config
+
+#: The first word of a stream key keyed by name (a parameter beyond the paper's 13): no spawn
+#: key of a paper parameter's column (0-12), nor of the Sobol scramblings (13, 14), has two
+#: words, so no two streams meet.
+NAMED = 0x5EED
 
 
 def parameter_matrix(config: Config) -> np.ndarray:
@@ -33,8 +40,9 @@ def parameter_matrix(config: Config) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``(config.n_samples, 13)`` float64, columns in :data:`~drillmc.config.PARAMETER_NAMES`
-        order, in the parameters' own units.
+        ``(config.n_samples, n_parameters)`` float64, columns in the model's order
+        (``config.model.names``; the paper's: :data:`~drillmc.config.PARAMETER_NAMES`), in the
+        parameters' own units.
     """
     if config.study is None:
         return samples(config)
@@ -66,8 +74,8 @@ def saltelli_rows(config: Config) -> np.ndarray:
     random parameter's column through its inverse CDF, the fixed ones at their values."""
     study = config.study
     U = saltelli_stack(*saltelli_uniforms(study.base_samples, study.d, config.seed))
-    matrix = np.empty((len(U), len(PARAMETER_NAMES)))
-    for column, name in enumerate(PARAMETER_NAMES):
+    matrix = np.empty((len(U), len(config.model.names)))
+    for column, name in enumerate(config.model.names):
         u = U[:, study.names.index(name)] if name in study.names else np.zeros(len(U))
         matrix[:, column] = config.parameters[name].ppf(u)
     return matrix
@@ -86,8 +94,8 @@ def uniforms(config: Config) -> list[np.ndarray]:
     points with ``simulation.sampler = "sobol"``."""
     n = config.n_samples
     sobol = _sobol(config) if config.sampler == "sobol" else {}
-    return [sobol[name] if name in sobol else _stream(config.seed, column).random(n)
-            for column, name in enumerate(PARAMETER_NAMES)]  # fmt: skip
+    return [sobol[name] if name in sobol else stream(config.seed, name).random(n)
+            for name in config.model.names]  # fmt: skip
 
 
 def samples(config: Config, u: list[np.ndarray] | None = None) -> np.ndarray:
@@ -104,8 +112,8 @@ def samples(config: Config, u: list[np.ndarray] | None = None) -> np.ndarray:
         order, in the parameters' own units.
     """
     u = uniforms(config) if u is None else u
-    matrix = np.empty((config.n_samples, len(PARAMETER_NAMES)))
-    for column, name in enumerate(PARAMETER_NAMES):
+    matrix = np.empty((config.n_samples, len(config.model.names)))
+    for column, name in enumerate(config.model.names):
         matrix[:, column] = config.parameters[name].ppf(u[column])
     return matrix
 
@@ -114,7 +122,7 @@ def _sobol(config: Config) -> dict[str, np.ndarray]:
     """The scrambled Sobol uniforms of the random (not tabulated) parameters, by name."""
     import warnings  # noqa: PLC0415
 
-    names = [n for n in PARAMETER_NAMES if config.parameters[n].is_random
+    names = [n for n in config.model.names if config.parameters[n].is_random
              and config.parameters[n].sample_values is None]  # fmt: skip
     if not names:
         return {}
@@ -133,6 +141,17 @@ def _sobol_engine(d: int, rng: np.random.Generator):
         return qmc.Sobol(d=d, scramble=True, rng=rng)
     except TypeError:  # scipy before 1.15 names it seed
         return qmc.Sobol(d=d, scramble=True, seed=rng)
+
+
+def stream(seed: int, name: str) -> np.random.Generator:
+    """The random stream of the parameter ``name``: the paper's 13 keep the stream of their
+    column (``SeedSequence(seed, spawn_key=(column,))``, so a seed's paper samples are those of
+    0.6.0 in every model), every other parameter one keyed by its name (``spawn_key=(NAMED,
+    crc32(name))``), so adding a parameter to a model leaves every other column as it was."""
+    if name in PARAMETER_NAMES:
+        return _stream(seed, PARAMETER_NAMES.index(name))
+    key = (NAMED, zlib.crc32(name.encode()))
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=key)))
 
 
 def _stream(seed: int, column: int) -> np.random.Generator:

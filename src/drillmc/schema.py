@@ -14,12 +14,14 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Field:
-    """One named quantity: its UDUNITS units, long name and stored dtype."""
+    """One named quantity: its UDUNITS units, long name and stored dtype; a trajectory's
+    dimensions between ``sample`` and ``time`` (``("inertia",)`` for one per inertia)."""
 
     name: str
     units: str
     long_name: str
     dtype: str = "float64"
+    dims: tuple[str, ...] = ()
 
 
 #: The model's parameters, in the order of the parameter matrix's columns (MODEL.md section 4).

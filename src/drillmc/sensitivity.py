@@ -161,10 +161,11 @@ def analyse(result: Result) -> dict[str, Variable]:
     study = result.config.study
     if not isinstance(study, Saltelli):
         raise StoreError(f"{str(result.path)!r} is not a sensitivity study")
-    values = np.column_stack([np.asarray(result.summary[name], float) for name in SUMMARIES])
+    names = tuple(f.name for f in result.config.model.summaries if f.name != "nonfinite")
+    values = np.column_stack([np.asarray(result.summary[name], float) for name in names])
     values[np.asarray(result.summary["nonfinite"]) != 0] = np.nan
     found = indices(values, study.base_samples, study.d, seed=result.config.seed)
-    data = {"summary": np.array(SUMMARIES), "parameter": np.array(study.names),
+    data = {"summary": np.array(names), "parameter": np.array(study.names),
             **{k: getattr(found, k) for k in Indices.__dataclass_fields__}}  # fmt: skip
     return {v.name: Variable(v.dims, data[v.name], v.units, v.long_name) for v in SENSITIVITY}
 

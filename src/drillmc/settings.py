@@ -36,7 +36,7 @@ class Setting:
         What it must be: ``"positive"`` (a number > 0), ``"number"``, ``"non_negative"``,
         ``"count"`` (an integer from 1 to ``largest``), ``"seed"``, ``"bool"``, ``"choice"``
         (one of ``choices``), ``"path"`` (a file, relative to the configuration's directory),
-        ``"table"`` (of names).
+        ``"text"``, ``"table"`` (of names).
     units
         UDUNITS units (``""``: none).
     meaning
@@ -100,6 +100,9 @@ SETTINGS: tuple[Setting, ...] = (
             choices=("bit", "all")),
     Setting("drive", "top_speed", "", "path", "",
             "a measured top speed (CSV or .mat record) replacing parameters.Omega; \"\": none"),
+    Setting("drive", "sha256", "", "text", "",
+            "the SHA-256 of the record's bytes, written by drillmc when it reads the record; "
+            "a record that no longer matches a given one is refused"),
     Setting("drive", "start", 0.0, "number", "s", "the record's time at the run's t = 0"),
     Setting("drive", "columns", {}, "table", "",
             "the record's names of time and top_speed, where they differ"),

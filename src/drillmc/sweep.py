@@ -95,7 +95,8 @@ def analyse(result: Result) -> dict[str, Variable]:
             q = np.nanquantile(np.where(valid, cells(name), np.nan), QUANTILES, axis=-1)
             data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
     variables = {
-        dim: Variable((dim,), np.asarray(values), _key_units(key), f"grid axis {key}")
+        dim: Variable((dim,), np.asarray(values), _key_units(key, result.config.model),
+                      f"grid axis {key}")
         for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
     }
     for var in SWEEP:
@@ -104,13 +105,12 @@ def analyse(result: Result) -> dict[str, Variable]:
     return variables
 
 
-def _key_units(key: str) -> str:
-    from .schema import PARAMETER_UNITS  # noqa: PLC0415
-
+def _key_units(key: str, model) -> str:
+    units = {spec.name: spec.units for spec in model.parameters}
     parts = key.split(".")
-    if parts[0] == "parameters" and parts[1] in PARAMETER_UNITS and parts[-1] in (
+    if parts[0] == "parameters" and parts[1] in units and parts[-1] in (
             parts[1], "mean", "std"):  # fmt: skip
-        return PARAMETER_UNITS[parts[1]]
+        return units[parts[1]]
     return {"simulation.dt": "s", "simulation.t_end": "s", "simulation.output_dt": "s",
             "simulation.refine_speed": "rad/s"}.get(key, "1")  # fmt: skip
 

@@ -19,9 +19,9 @@ from tqdm import tqdm
 
 from .errors import DrillmcError, StoreError
 from .files import H5_ERRORS, reason
-from .schema import PARAMETER_NAMES, SUMMARY_NAMES, TRAJECTORY_NAMES
 from .sidecar import check_sidecar_source, is_analysis_file, read_sidecar
 from .store import Chunks, Result, block_slice, open_result, summary_crc32
+from .store.layout import trajectory_names
 
 
 @dataclass
@@ -84,9 +84,9 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     n, block = result.n_samples, config.chunk_samples
     done = f["progress/block_done"][:]
     recorded = f["progress/block_crc32"][:]
-    trajectories = [f[name] for name in TRAJECTORY_NAMES] if result.has_trajectories else []
-    summaries = [f["summary"][name] for name in SUMMARY_NAMES]
-    chunks = Chunks(trajectories[0].chunks, trajectories[0].dtype, direct=True) if (
+    trajectories = [f[name] for name in trajectory_names(config)]
+    summaries = [f["summary"][field.name] for field in config.model.summaries]
+    chunks = Chunks([ds.chunks for ds in trajectories], trajectories[0].dtype, direct=True) if (
         trajectories) else None  # fmt: skip
     where = result.path.name if result.path else "result"
     report.checked.append(f"structure agrees with its configuration ({n} samples x "
@@ -120,7 +120,7 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     except DrillmcError as exc:
         report.problems.append(f"{where}: its parameters cannot be sampled again ({exc})")
         return
-    differ = [name for j, name in enumerate(PARAMETER_NAMES)
+    differ = [name for j, name in enumerate(config.model.names)
               if not np.array_equal(result.parameters[name], expected[:, j])]  # fmt: skip
     if differ:
         report.problems.append(f"{where}: /parameters/{', '.join(differ)} differ from those "

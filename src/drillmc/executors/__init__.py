@@ -21,7 +21,6 @@ from tqdm import tqdm
 
 from ..config import Config
 from ..design import Grid
-from ..schema import SUMMARY_NAMES
 from ..store import Store, n_blocks, samples_in
 
 
@@ -35,8 +34,9 @@ class Piece:
 
     block: int
     k0: int
-    bit_speed: np.ndarray
-    torque_on_bit: np.ndarray
+    outputs: dict[str, np.ndarray]
+    """``{name: (rows, [inertia,] width)}``: the window's trajectories (:mod:`drillmc.kernel.
+    blocks`), every one the kernel computes (the store keeps those it stores)."""
     summary: np.ndarray | None = None
     submitted: Callable[[Future[None]], None] | None = None
 
@@ -68,14 +68,13 @@ def drive(
         Writer() as writer,
     ):
         for piece in executor.pieces(config, P, todo, size):
-            whole = piece.k0 == 0 and (piece.bit_speed.shape[1] == config.n_times
-                                       or not config.trajectories)  # fmt: skip
+            width = next(iter(piece.outputs.values())).shape[-1] if piece.outputs else 0
+            whole = piece.k0 == 0 and (width == config.n_times or not config.trajectories)
             if piece.summary is not None and whole:
-                future = writer.submit(store.write_block, piece.block, piece.bit_speed,
-                                       piece.torque_on_bit, piece.summary)  # fmt: skip
+                future = writer.submit(store.write_block, piece.block, piece.outputs,
+                                       piece.summary)  # fmt: skip
             else:
-                future = writer.submit(store.write_window, piece.block, piece.k0,
-                                       piece.bit_speed, piece.torque_on_bit)  # fmt: skip
+                future = writer.submit(store.write_window, piece.block, piece.k0, piece.outputs)
                 if piece.summary is not None:
                     future = writer.submit(store.write_summary, piece.block, piece.summary)
             if piece.submitted is not None:
@@ -90,22 +89,22 @@ def by_cell(config: Config) -> bool:
     return isinstance(config.study, Grid) and bool(config.study.numerics_keys)
 
 
-def cell_block(config: Config, P: np.ndarray, first: int) -> tuple[np.ndarray, ...]:
+def cell_block(config: Config, P: np.ndarray, first: int
+               ) -> tuple[dict[str, np.ndarray], np.ndarray]:  # fmt: skip
     """The block of rows ``P`` (rows ``first ..`` of the matrix of a sweep :func:`by_cell`),
-    each cell's rows under the cell's own configuration: no trajectories (a zero-width window,
-    as the sweep stores none) and the summaries."""
-    from ..kernel import summarize  # noqa: PLC0415  (numba only where blocks are computed)
+    each cell's rows under the cell's own configuration: no trajectories (the sweep stores
+    none) and the summaries."""
+    from ..kernel.blocks import summarize, summary_width  # noqa: PLC0415  (numba only here)
 
     per_cell = config.samples_per_cell
-    summary = np.empty((len(P), len(SUMMARY_NAMES)))
+    summary = np.empty((len(P), summary_width(config)))
     row = 0
     while row < len(P):
         c = (first + row) // per_cell
         stop = min(len(P), (c + 1) * per_cell - first)
         summary[row:stop] = summarize(config.cells[c], P[row:stop])
         row = stop
-    empty = np.empty((len(P), 0), config.dtype)
-    return empty, empty, summary
+    return {}, summary
 
 
 class Writer:

@@ -24,7 +24,6 @@ import numpy as np
 
 from ..config import Config
 from ..errors import ConfigError, DrillmcError
-from ..kernel import integrate
 from ..store import block_slice
 from . import Piece, by_cell, cell_block
 
@@ -43,9 +42,11 @@ MAX_LOCAL_WORKERS = 1024
 
 def run_block(
     config: Config, rows: np.ndarray, threads: int | None, first: int = 0
-) -> tuple[np.ndarray, ...]:
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The task: one block of samples (matrix rows ``first ..``) through the kernel, on a
-    worker."""
+    worker: its outputs by name and its summaries."""
+    from ..kernel.blocks import integrate  # noqa: PLC0415  (numba only where blocks are run)
+
     if threads is not None:
         import numba  # noqa: PLC0415
 
@@ -199,7 +200,7 @@ class DaskExecutor:
                 i = pending.pop(future)
                 rows = block_slice(i, n, block_size)
                 try:
-                    bit_speed, torque_on_bit, summary = future.result()
+                    outputs, summary = future.result()
                 except Exception as exc:  # noqa: BLE001  (any worker error, reported here)
                     raise DrillmcError(
                         f"block {i} (samples {rows.start}-{rows.stop - 1}) failed on the "
@@ -208,7 +209,7 @@ class DaskExecutor:
                 future.release()
                 while len(writes) >= window:
                     writes.popleft().result()
-                yield Piece(i, 0, bit_speed, torque_on_bit, summary, writes.append)
+                yield Piece(i, 0, outputs, summary, writes.append)
                 nxt = next(queue, None)
                 if nxt is not None:
                     stream.add(submit(nxt))

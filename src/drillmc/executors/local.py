@@ -16,8 +16,8 @@ from concurrent.futures import Future
 import numpy as np
 
 from ..config import Config
-from ..kernel import advance, initial_state, integrate
-from ..schema import SUMMARY_INDEX, SUMMARY_NAMES
+from ..kernel.blocks import advance, allocate, integrate, start, summary_width
+from ..schema import SUMMARY_INDEX
 from ..store import block_slice
 from . import Piece, by_cell, cell_block
 
@@ -36,9 +36,9 @@ class LocalExecutor:
             return
         rows_max = min(block_size, n)
         width = min(config.chunk_times, n_times)
-        buffers = [_buffers(config, rows_max, width) for _ in range(2)]
+        buffers = [allocate(config, rows_max, width) for _ in range(2)]
         writing: list[Future[None] | None] = [None, None]  # the last write of each buffer set
-        summary = np.zeros((rows_max, len(SUMMARY_NAMES)))
+        summary = np.zeros((rows_max, summary_width(config)))
         nonfinite = SUMMARY_INDEX["nonfinite"]
 
         def keep(b: int):
@@ -52,23 +52,18 @@ class LocalExecutor:
             rows = block_slice(i, n, block_size)
             block_P = np.ascontiguousarray(P[rows])
             nb = rows.stop - rows.start
-            state = initial_state(config, nb)
+            state = start(config, nb)
             for k0 in range(0, n_times, width):
                 k1 = min(k0 + width, n_times)
                 b = k % 2
                 k += 1
                 if writing[b] is not None:
                     writing[b].result()
-                w, T = buffers[b]
-                advance(config, block_P, state, (k0, k1), w, T, summary)
+                outputs = buffers[b]
+                advance(config, block_P, state, (k0, k1), outputs, summary)
                 last = k1 == n_times and not summary[:nb, nonfinite].any()
-                yield Piece(i, k0, w[:nb, : k1 - k0], T[:nb, : k1 - k0],
-                            summary[:nb].copy() if last else None, keep(b))  # fmt: skip
+                window = {name: a[:nb, ..., : k1 - k0] for name, a in outputs.items()}
+                yield Piece(i, k0, window, summary[:nb].copy() if last else None, keep(b))
             if summary[:nb, nonfinite].any():
                 # a sample went non-finite: blank it in every window, the whole block at once
                 yield Piece(i, 0, *integrate(config, block_P))
-
-
-def _buffers(config: Config, rows: int, width: int) -> tuple[np.ndarray, np.ndarray]:
-    """One window's trajectories, touched once so that their pages are in place."""
-    return np.zeros((rows, width), config.dtype), np.zeros((rows, width), config.dtype)

@@ -625,3 +625,42 @@ def integrate_chain(model, P: np.ndarray, run: ChainRun, drive: np.ndarray | Non
         out["speed"] = speeds
     out["summary"] = summary
     return out
+
+
+def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, int],
+                  outputs, summary: np.ndarray) -> None:  # fmt: skip
+    """:func:`drillmc.kernel.blocks.advance` for a chain model: ``config``'s numerics, its
+    measured drive (the prescribed or set speed), the model's columns."""
+    from .driver import drive_table  # noqa: PLC0415
+
+    model = config.model
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    n = P.shape[0]
+    k0, k1 = window
+    if P.ndim != 2 or P.shape[1] != len(model.names):
+        raise ValueError(f"P must be (n, {len(model.names)}) parameter rows, got {P.shape}")
+    if state.shape != (n, model.n_state + N_RECORD):
+        raise ValueError(f"state {state.shape} is not the state of {n} samples")
+    run = chain_run(
+        model, dt=config.dt, output_dt=config.output_dt, t_end=config.t_end, shape=config.shape,
+        step_at=config.step_at, refine=config.refine, refine_speed=config.refine_speed,
+        drive_mean=config.drive.mean(config.t_end) if config.drive is not None else None,
+        all_speeds=config.speeds == "all", dtype=outputs["bit_speed"].dtype,
+    )  # fmt: skip
+    cols, rock, law, top = model.kernel_columns()
+    speeds = outputs.get("speed")
+    if speeds is None:
+        speeds = np.empty((n, 0, 0), outputs["bit_speed"].dtype)
+    simulate_chain(P, run, cols, rock, law, top, drive_table(config), state, k0, k1,
+                   outputs["bit_speed"], outputs["torque_on_bit"], outputs["motor_torque"],
+                   outputs["string_torque"], speeds, summary)  # fmt: skip
+    if k1 == run.n_times:
+        _blank_failed(summary, outputs, k1 - k0)
+
+
+def _blank_failed(summary: np.ndarray, outputs, width: int) -> None:
+    """A sample flagged non-finite is NaN in the last window's outputs (a run redoes its block
+    in one window to blank it throughout), as the paper model's driver does."""
+    failed = np.flatnonzero(summary[:, 0] == 1.0)
+    for array in outputs.values():
+        array[failed, ..., :width] = np.nan

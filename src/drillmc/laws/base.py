@@ -63,6 +63,9 @@ class Law:
     slip_torque: Callable[..., float]
     steepest_fall: Callable[[Mapping[str, float], float, float], float]
 
+    def __repr__(self) -> str:
+        return f"Law({self.name!r})"
+
     def column_tuple(self, index: Mapping[str, int]) -> Any:
         """The ``columns`` tuple of a parameter matrix whose column of each name is
         ``index[name]``."""

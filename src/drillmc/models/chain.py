@@ -51,7 +51,7 @@ LAYERS = {
 MOTOR_TORQUE = Field("motor_torque", "N m", "torque driving the top (a prescribed speed's: "
                      "the string's torque at the top)")  # fmt: skip
 STRING_TORQUE = Field("string_torque", "N m", "torque in the string just above the bit")
-SPEED = Field("speed", "rad/s", "speed of every inertia, the top first")
+SPEED = Field("speed", "rad/s", "speed of every inertia, the top first", dims=("inertia",))
 #: The chain's summaries beyond the paper model's.
 MOTOR_TORQUE_SWING = Field("motor_torque_swing", "N m",
                            "max - min of the motor torque over [t_end - 10 s, t_end]")  # fmt: skip
@@ -175,3 +175,128 @@ class Chain:
         names = self.string_names
         net = (self.law.steepest_fall(values, A, B) - values[names["c"][-1]] - values["c_b"])
         return max(net, 0.0) / values[names["J"][-1]]
+
+    # ----------------------------------------------------------------------------------------
+    # The step's limits (MODEL.md sections 5 and 7)
+
+    def growth_rate_bound(self, bounds: Mapping[str, tuple[float, float]]) -> float:
+        """The largest near-zero-speed growth rate of the bit's speed over the configured
+        values ``bounds`` (each parameter's range) [1/s]: :meth:`growth_rate` at the worst
+        corner (the law's parameters at either end, the smallest inertia and damping, the
+        widest gap between the layer quantities)."""
+        names = self.string_names
+        values = {name: lo for name, (lo, _) in bounds.items()}
+        values[names["c"][-1]] = bounds[names["c"][-1]][0]
+        layer = [LAYERS[q] for q in self.law.layer]
+        A = min(bounds[spec.name][0] for spec in layer[0])
+        B = max(bounds[spec.name][1] for spec in layer[-1])
+        if len(self.law.layer) == 1:
+            A = B  # one quantity (the weight on bit): its largest
+        worst = 0.0
+        law_names = [p.name for p in self.law.parameters]
+        for corner in range(2 ** len(law_names)):
+            for i, name in enumerate(law_names):
+                values[name] = bounds[name][(corner >> i) & 1]
+            worst = max(worst, self.growth_rate(values, A, B))
+        return worst
+
+    def linear_rates(self, values: Mapping[str, float]) -> np.ndarray:
+        """The matrix of the chain's linear part, ``dy/dt = A y + ...`` over the kernel's state
+        (twists, speeds, the top's rows), at the parameter values ``values``: springs,
+        dampers, local damping, a driven top's damping and controller, and for a law without a
+        static torque its slope at zero speed (a damping); the friction's negative damping is
+        :meth:`growth_rate`'s."""
+        n, names = self.n, self.string_names
+        J = np.array([values[nm] for nm in names["J"]])
+        k = np.array([values[nm] for nm in names["k"]])
+        c = np.array([values[nm] for nm in names["c"]])
+        d = np.array([values[nm] for nm in names["d"]] + [values["c_b"]])
+        if not self.law.sticks:  # the law's slope at w = 0: d/dw of WOB a_0 (tanh + ...)
+            wob = max(values[spec.name] for spec in LAYERS["WOB"])
+            d[-1] += wob * values["a_0"] * (values["a_1"] + values["a_2"])
+        size = self.n_state
+        A = np.zeros((size, size))
+        top = 2 * n if self.top.inertia else None
+        for i in range(n):  # d(phi_i)/dt = w_(i-1) - w_i
+            A[i, n + i] = -1.0
+            if i > 0:
+                A[i, n + i - 1] = 1.0
+            elif top is not None:
+                A[i, top] = 1.0
+        for i in range(n):  # J_i dw_i/dt = S_i - S_(i+1) - d_i w_i
+            row = n + i
+            A[row, i] += k[i] / J[i]
+            A[row, row] -= (c[i] + d[i]) / J[i]
+            if i > 0:
+                A[row, row - 1] += c[i] / J[i]
+            elif top is not None:
+                A[row, top] += c[i] / J[i]
+            if i < n - 1:
+                A[row, i + 1] -= k[i + 1] / J[i]
+                A[row, row] -= c[i + 1] / J[i]
+                A[row, row + 1] += c[i + 1] / J[i]
+        if top is not None:  # J_0 dw_0/dt = T_m - c_r w_0 - S_1
+            J_0 = values["J_0"]
+            A[top, 0] -= k[0] / J_0
+            A[top, top] -= (values["c_r"] + c[0]) / J_0
+            A[top, n] += c[0] / J_0
+            if self.top.kind == "pi":  # T_m = k_p (Omega - w_0) + k_i I, dI/dt = Omega - w_0
+                A[top, top] -= values["k_p"] / J_0
+                A[top, top + 1] += values["k_i"] / J_0
+                A[top + 1, top] = -1.0
+        return A
+
+    def stable_step(self, bounds: Mapping[str, tuple[float, float]]) -> float:
+        """The largest step [s] at which classical RK4 is stable for the chain's linear part
+        (:meth:`linear_rates`) at its stiffest configured corner: every inertia at its smallest,
+        every stiffness, damping and gain at its largest."""
+        values = {}
+        for spec in self.parameters:
+            lo, hi = bounds[spec.name]
+            inertia = spec.units == "kg m2"
+            values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
+        lam = np.linalg.eigvals(self.linear_rates(values))
+        return min((_rk4_limit(z) for z in lam if abs(z) > 0.0), default=math.inf)
+
+
+#: The paper's model (MODEL.md sections 1-4).
+PAPER = Chain()
+
+
+def _rk4_limit(lam: complex) -> float:
+    """The largest ``h`` with ``|R(lam h)| <= 1`` for RK4's stability polynomial ``R(z) = 1 + z +
+    z^2/2 + z^3/6 + z^4/24`` (bisection from ``h = 0``; ``inf`` if none is reached, a growing
+    mode, which RK4 follows rather than damps)."""
+    def grows(h: float) -> bool:
+        z = lam * h
+        return abs(1 + z + z * z / 2 + z**3 / 6 + z**4 / 24) > 1.0 + 1e-12
+
+    if lam.real > 1e-9 * abs(lam):
+        return math.inf  # a growing mode: RK4 follows it, no step makes it stable or not
+    hi = 3.0 / abs(lam)
+    while not grows(hi):
+        hi *= 2.0
+        if hi > 1e6 / abs(lam):
+            return math.inf
+    lo = 0.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if grows(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def chain_inertias(model: Chain, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray,
+                                                                          tuple[str, ...]]:
+    """The inertias [kg m2] and springs [N m/rad] that :func:`drillmc.models.modes.
+    natural_modes` takes, top first, and the inertias' names: a driven top is the first, free
+    inertia (its controller is not a spring); a prescribed top is the clamp ``k_1`` holds."""
+    names = model.string_names
+    J = [values[nm] for nm in names["J"]]
+    k = [values[nm] for nm in names["k"]]
+    labels = [*(f"J_{i}" for i in range(1, model.n)), "bit"] if model.n > 1 else ["bit"]
+    if model.top.inertia:
+        return np.array([values["J_0"], *J]), np.array(k), ("top", *labels)
+    return np.array(J), np.array(k), tuple(labels)

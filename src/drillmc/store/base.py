@@ -11,6 +11,7 @@ the tests, an :class:`~drillmc.store.hdf5.HDF5Store` for files.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -42,11 +43,12 @@ def output_times(config: Config) -> np.ndarray:
 _INTEGER = {f.name for f in SUMMARIES if f.dtype.startswith("int")}
 
 
-def summary_columns(summary: np.ndarray) -> list[np.ndarray]:
-    """The kernel's summary matrix as stored: one array per column, in its dtype (a flag or
-    count of a non-finite sample, NaN in the kernel's float matrix, is stored as 0)."""
+def summary_columns(summary: np.ndarray, fields: tuple = SUMMARIES) -> list[np.ndarray]:
+    """The kernel's summary matrix as stored: one array per column (``fields``, the model's
+    summaries), in its dtype (a flag or count of a non-finite sample, NaN in the kernel's float
+    matrix, is stored as 0)."""
     columns = []
-    for j, field in enumerate(SUMMARIES):
+    for j, field in enumerate(fields):
         column = summary[:, j]
         if field.name in _INTEGER:
             column = np.where(np.isnan(column), 0.0, column)
@@ -63,22 +65,20 @@ class Store(ABC):
     block_size: int
 
     @abstractmethod
-    def write_window(
-        self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
-    ) -> None:
-        """Block ``i``'s trajectories at output times ``k0..`` (``(rows, width)`` each); a
-        block's windows come in order from ``k0 = 0``, each starting on a chunk boundary."""
+    def write_window(self, i: int, k0: int, outputs: Mapping[str, np.ndarray]) -> None:
+        """Block ``i``'s trajectories at output times ``k0..`` (``{name: (rows, [inertia,]
+        width)}``, every stored one); a block's windows come in order from ``k0 = 0``, each
+        starting on a chunk boundary."""
 
     @abstractmethod
     def write_summary(self, i: int, summary: np.ndarray) -> None:
         """Block ``i``'s summaries (the kernel's ``(rows, n_summaries)`` matrix); records the
         block as written."""
 
-    def write_block(
-        self, i: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray, summary: np.ndarray
-    ) -> None:
+    def write_block(self, i: int, outputs: Mapping[str, np.ndarray], summary: np.ndarray
+                    ) -> None:  # fmt: skip
         """Block ``i`` whole: one window over every output time, then its summaries."""
-        self.write_window(i, 0, bit_speed, torque_on_bit)
+        self.write_window(i, 0, outputs)
         self.write_summary(i, summary)
 
     @abstractmethod

@@ -16,12 +16,14 @@ class Chunks:
     write: its bytes go to its place in the file as they are, in half the time of a hyperslab
     write (which gathers the chunk through HDF5's own buffers), and a chunk allocated at
     creation is overwritten in place, so no metadata changes. The CRC32 covers the chunks as
-    laid out in the file, column of chunks by column, bit speed before torque on bit; the rows
-    and columns of an edge chunk beyond the dataset are NaN (never read).
+    laid out in the file, column of chunks by column, the model's trajectories in their order
+    (bit speed before torque on bit); the rows and columns of an edge chunk beyond the dataset
+    are NaN (never read).
     """
 
-    def __init__(self, chunks: tuple[int, int], dtype: np.dtype, *, direct: bool) -> None:
-        self.buffer = np.full(chunks, np.nan, dtype)
+    def __init__(self, chunks: list[tuple[int, ...]], dtype: np.dtype, *, direct: bool) -> None:
+        """``chunks``: each dataset's chunk shape, ``(rows, [inertia,] times)``, time last."""
+        self.buffers = [np.full(shape, np.nan, dtype) for shape in chunks]
         self.direct = direct
 
     def write(
@@ -32,15 +34,17 @@ class Chunks:
         arrays: tuple[np.ndarray, ...],
         crc: int,
     ) -> int:
-        """Write ``arrays`` (``(rows, width)``, one a dataset) at row ``row`` (a block's first)
-        and column ``k0`` (a chunk's first); returns ``crc`` carried over their chunks."""
+        """Write ``arrays`` (``(rows, [inertia,] width)``, one a dataset) at row ``row`` (a
+        block's first) and output time ``k0`` (a chunk's first); returns ``crc`` carried over
+        their chunks."""
         for t0, j, part, chunk in self._chunks(arrays):
             crc = zlib.crc32(chunk, crc)
+            middle = (0,) * (part.ndim - 2)
             if self.direct:
-                datasets[j].id.write_direct_chunk((row, k0 + t0), chunk)
+                datasets[j].id.write_direct_chunk((row, *middle, k0 + t0), chunk)
             else:
-                rows, cols = part.shape
-                datasets[j][row : row + rows, k0 + t0 : k0 + t0 + cols] = part
+                rows, cols = part.shape[0], part.shape[-1]
+                datasets[j][row : row + rows, ..., k0 + t0 : k0 + t0 + cols] = part
         return crc
 
     def crc32(self, arrays: list[np.ndarray]) -> int:
@@ -56,17 +60,18 @@ class Chunks:
         """``(t0, j, part, chunk)`` in file order: column of chunks ``t0`` by column, array
         ``j`` within it; ``part`` is the array's own piece, ``chunk`` the chunk as stored (the
         piece itself if it is one whole chunk, else the reused buffer, padded with NaN)."""
-        buf = self.buffer
-        for t0 in range(0, arrays[0].shape[1], buf.shape[1]):
+        step = self.buffers[0].shape[-1]
+        for t0 in range(0, arrays[0].shape[-1], step):
             for j, data in enumerate(arrays):
-                part = data[:, t0 : t0 + buf.shape[1]]
+                buf = self.buffers[j]
+                part = data[:, ..., t0 : t0 + step]
                 if part.shape == buf.shape and part.dtype == buf.dtype and part.flags.c_contiguous:
                     yield t0, j, part, part
                     continue
-                rows, cols = part.shape
-                buf[:rows, :cols] = part
+                rows, cols = part.shape[0], part.shape[-1]
+                buf[:rows, ..., :cols] = part
                 buf[rows:] = np.nan
-                buf[:, cols:] = np.nan
+                buf[..., cols:] = np.nan
                 yield t0, j, part, buf
 
 

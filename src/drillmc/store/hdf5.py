@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -14,7 +14,6 @@ from ..config import Config
 from ..errors import StoreError
 from ..files import H5_ERRORS, fsync_directory, reason
 from ..lock import Lock
-from ..schema import PARAMETER_NAMES, SUMMARY_NAMES, TRAJECTORY_NAMES
 from . import layout
 from .base import Store, block_slice, n_blocks, samples_in, summary_columns
 from .chunks import Chunks, summary_crc32
@@ -45,14 +44,15 @@ class HDF5Store(Store):
         self.fsync = config.fsync  # off: a power loss may lose blocks (--resume recomputes them)
         # handles looked up once: h5py resolves a path on every f["..."]
         # a summary-only run (output.trajectories = false) has none: its windows write nothing
-        names = TRAJECTORY_NAMES if config.trajectories else ()
-        self._trajectories = [file[name] for name in names]
-        self._summary = [file["summary"][name] for name in SUMMARY_NAMES]
+        self._names = layout.trajectory_names(config)
+        self._trajectories = [file[name] for name in self._names]
+        self._summary = [file["summary"][f.name] for f in config.model.summaries]
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
         first = self._trajectories[0] if self._trajectories else None
-        self._chunks = None if first is None else Chunks(first.chunks, first.dtype,
-                                                         direct=first.compression is None)
+        self._chunks = None if first is None else Chunks(
+            [ds.chunks for ds in self._trajectories], first.dtype,
+            direct=first.compression is None)  # fmt: skip
         self._block = (-1, 0, 0)  # the block being written: (i, CRC32 so far, next output time)
 
     @classmethod
@@ -116,7 +116,7 @@ class HDF5Store(Store):
         try:
             check_same_run(file, config, partial)
             check_layout(file, partial, resumable=True)
-            for j, name in enumerate(PARAMETER_NAMES):
+            for j, name in enumerate(config.model.names):
                 if not np.array_equal(file["parameters"][name][:], parameters[:, j]):
                     raise StoreError(
                         f"{str(partial)!r} holds a different run: its parameters.{name} "
@@ -147,10 +147,9 @@ class HDF5Store(Store):
                 self._done[i] = 0
         self.file.flush()
 
-    def write_window(
-        self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
-    ) -> None:
-        """Write block ``i``'s trajectories at output times ``k0..`` (``(rows, width)`` each).
+    def write_window(self, i: int, k0: int, outputs: Mapping[str, np.ndarray]) -> None:
+        """Write block ``i``'s trajectories at output times ``k0..`` (``{name: (rows,
+        [inertia,] width)}``, at least the stored ones).
 
         A block's windows come in order from ``k0 = 0``, each starting on a chunk boundary;
         the block counts as written only once :meth:`write_summary` records it.
@@ -161,11 +160,12 @@ class HDF5Store(Store):
             crc = 0
         elif block != i or k0 != k_next:
             raise RuntimeError(f"block {i}: window at {k0} does not follow the one before")
+        width = next(iter(outputs.values())).shape[-1] if outputs else 0
         if self._chunks is not None:
+            arrays = tuple(outputs[name] for name in self._names)
             with self._failures(rows):
-                crc = self._chunks.write(self._trajectories, rows.start, k0,
-                                         (bit_speed, torque_on_bit), crc)  # fmt: skip
-        self._block = (i, crc, k0 + bit_speed.shape[1])
+                crc = self._chunks.write(self._trajectories, rows.start, k0, arrays, crc)
+        self._block = (i, crc, k0 + width)
 
     def write_summary(self, i: int, summary: np.ndarray) -> None:
         """Write block ``i``'s summaries and record the block, with its CRC32, as written."""
@@ -175,7 +175,7 @@ class HDF5Store(Store):
             raise RuntimeError(f"block {i}: its trajectories are not all written")
         if self._chunks is None:
             crc = 0  # a summary-only run: its CRC32 covers the summaries alone
-        columns = summary_columns(summary)
+        columns = summary_columns(summary, self.config.model.summaries)
         with self._failures(rows):
             for ds, data in zip(self._summary, columns, strict=True):
                 ds[rows] = data

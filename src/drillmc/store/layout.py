@@ -7,6 +7,9 @@ Names are part of the interface (:mod:`drillmc.schema`); every dataset has ``uni
     /sample                (sample)         int64    1       dimension scale
     /bit_speed             (sample, time)   float32|float64  rad/s   chunked
     /torque_on_bit         (sample, time)   float32|float64  N m     chunked
+    /motor_torque, /string_torque (sample, time)   a chain model's (drillmc.models.chain)
+    /speed                 (sample, inertia, time) a chain's every inertia (output.speeds)
+    /inertia               (inertia)        int64    1       dimension scale (0: a driven top)
     /parameters/<name>     (sample)         float64  one per model parameter, fixed ones too
     /summary/<name>        (sample)         int8 flags, int32 counts, float64 otherwise
     /progress/block_done   (block)          int8     1 once a block of samples is written
@@ -36,15 +39,7 @@ from .._version import __version__
 from ..config import Config, config_from_dict
 from ..errors import DrillmcError, StoreError
 from ..files import H5_ERRORS, reason
-from ..schema import (
-    PARAMETER_LONG_NAMES,
-    PARAMETER_NAMES,
-    PARAMETER_UNITS,
-    SUMMARIES,
-    SUMMARY_NAMES,
-    TRAJECTORIES,
-    TRAJECTORY_NAMES,
-)
+from ..schema import Field
 from .base import _INTEGER, n_blocks, output_times
 
 PARTIAL = ".partial"
@@ -58,17 +53,35 @@ def partial_path(path: Path) -> Path:
     return path.with_name(path.name + PARTIAL)
 
 
+def trajectory_fields(config: Config) -> tuple[Field, ...]:
+    """The trajectories a run stores (its model's: the paper's two, a chain's more), or none
+    for a summary-only run."""
+    return config.model.outputs(config.speeds == "all") if config.trajectories else ()
+
+
 def trajectory_names(config: Config) -> tuple[str, ...]:
-    """The trajectories a run stores: both, or none for a summary-only run."""
-    return TRAJECTORY_NAMES if config.trajectories else ()
+    return tuple(field.name for field in trajectory_fields(config))
+
+
+def trajectory_shape(config: Config, field: Field) -> tuple[int, ...]:
+    """A stored trajectory's shape: ``(sample, time)``, or ``(sample, inertia, time)``."""
+    middle = (config.model.n_inertias,) if field.dims else ()
+    return (config.n_samples, *middle, config.n_times)
+
+
+def trajectory_chunks(config: Config, field: Field) -> tuple[int, ...]:
+    """Its chunks: a block of samples by ``chunk_times`` output times (every inertia)."""
+    middle = (config.model.n_inertias,) if field.dims else ()
+    return (min(config.chunk_samples, config.n_samples), *middle,
+            min(config.chunk_times, config.n_times))  # fmt: skip
 
 
 def estimated_bytes(config: Config) -> int:
     """Disk space a run's file needs, uncompressed [bytes]."""
     n = config.n_samples
     itemsize = np.dtype(config.dtype).itemsize
-    stored = len(TRAJECTORY_NAMES) * config.n_times * itemsize if config.trajectories else 0
-    per_sample = stored + 8 * (len(PARAMETER_NAMES) + len(SUMMARY_NAMES))
+    values = sum(int(np.prod(trajectory_shape(config, f)[1:])) for f in trajectory_fields(config))
+    per_sample = values * itemsize + 8 * (len(config.model.names) + len(config.model.summaries))
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
@@ -99,7 +112,11 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     _describe(sample, "1", "sample index")
     sample.make_scale("sample")
 
-    chunks = (min(block, n), min(config.chunk_times, n_times))
+    fields = trajectory_fields(config)
+    if any(field.dims for field in fields):
+        inertia = f.create_dataset("inertia", data=np.arange(config.model.n_inertias))
+        _describe(inertia, "1", "inertia, top to bottom (the bit last; 0: a driven top)")
+        inertia.make_scale("inertia")
     if config.compression == "gzip":
         # compressed chunks are placed as they are written (their size is not known before)
         storage = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
@@ -109,24 +126,26 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
         dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
         dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
         storage = {"dcpl": dcpl, "fill_time": "never"}
-    for field in TRAJECTORIES if config.trajectories else ():
+    for field in fields:
         name, units, long_name = field.name, field.units, field.long_name
         ds = f.create_dataset(
-            name, shape=(n, n_times), dtype=config.dtype, chunks=chunks, fillvalue=np.nan,
-            **storage,
+            name, shape=trajectory_shape(config, field), dtype=config.dtype,
+            chunks=trajectory_chunks(config, field), fillvalue=np.nan, **storage,
         )  # fmt: skip
         _describe(ds, units, long_name)
         ds.dims[0].attach_scale(sample)
-        ds.dims[1].attach_scale(time)
+        if field.dims:
+            ds.dims[1].attach_scale(inertia)
+        ds.dims[len(ds.shape) - 1].attach_scale(time)
 
     group = f.create_group("parameters")
-    for j, name in enumerate(PARAMETER_NAMES):
-        ds = group.create_dataset(name, data=parameters[:, j])
-        _describe(ds, PARAMETER_UNITS[name], PARAMETER_LONG_NAMES[name])
+    for j, spec in enumerate(config.model.parameters):
+        ds = group.create_dataset(spec.name, data=parameters[:, j])
+        _describe(ds, spec.units, spec.long_name)
         ds.dims[0].attach_scale(sample)
 
     group = f.create_group("summary")
-    for field in SUMMARIES:
+    for field in config.model.summaries:
         name, dtype, units, long_name = field.name, field.dtype, field.units, field.long_name
         fill = 0 if name in _INTEGER else np.nan
         ds = group.create_dataset(name, data=np.full(n, fill, dtype), fillvalue=fill)
@@ -196,15 +215,16 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
         for group in ("parameters", "summary", "progress"):
             if not isinstance(f.get(group), h5py.Group):
                 raise StoreError(f"{where} is damaged: the group /{group} is missing")
-        for name in PARAMETER_NAMES:
-            if not isinstance(f["parameters"].get(name), h5py.Dataset):
-                raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
         text = text_attr(attrs["config"])
         try:
             raw = tomllib.loads(text)
         except (tomllib.TOMLDecodeError, RecursionError):
             raise StoreError(f"{where} is damaged: its configuration is not TOML") from None
-        tables = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
+        names = _parameter_names(raw, where)
+        for name in names:
+            if not isinstance(f["parameters"].get(name), h5py.Dataset):
+                raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
+        tables = {n: f["parameters"][n][:] for n in names}
         try:
             config = config_from_dict(raw, table_values=tables, drive_values=_drive(f, raw, where))
         except DrillmcError as exc:
@@ -225,14 +245,14 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
         complete_attr = attrs["complete"]
         if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
             raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
-        chunks = (min(block, n), min(config.chunk_times, n_times))
+        fields = trajectory_fields(config)
         stored = trajectory_names(config)
         expected_datasets = {
             "time": ((n_times,), "f"),
             "sample": ((n,), "i"),
-            **{name: ((n, n_times), "f") for name in stored},
-            **{f"parameters/{name}": ((n,), "f") for name in PARAMETER_NAMES},
-            **{f"summary/{f.name}": ((n,), f.dtype[0]) for f in SUMMARIES},
+            **{fd.name: (trajectory_shape(config, fd), "f") for fd in fields},
+            **{f"parameters/{name}": ((n,), "f") for name in config.model.names},
+            **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.model.summaries},
             "progress/block_done": ((n_blocks(n, block),), "i"),
             "progress/block_crc32": ((n_blocks(n, block),), "u"),
         }
@@ -250,11 +270,14 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
                 raise StoreError(
                     f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
                 )
-        for name in set(TRAJECTORY_NAMES) - set(stored):
+        every = [fd.name for fd in config.model.outputs(all_speeds=True)]
+        for name in set(every) - set(stored):
             if name in f:
-                raise StoreError(f"{where} is damaged: a summary-only run with a /{name}")
-        for name in stored:
-            ds = f[name]
+                raise StoreError(f"{where} is damaged: a run that does not store /{name} has "
+                                 "one")  # fmt: skip
+        for fd in fields:
+            ds = f[fd.name]
+            name, chunks = fd.name, trajectory_chunks(config, fd)
             if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
                 raise StoreError(
                     f"{where} is damaged: /{name} is {ds.dtype} in chunks {ds.chunks}; its "
@@ -276,6 +299,18 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
                           block_crc32=crc)  # fmt: skip
 
 
+
+
+def _parameter_names(raw: dict[str, Any], where: str) -> tuple[str, ...]:
+    """The parameters a stored configuration's model has (what ``/parameters`` must hold)."""
+    from ..models.sections import read_sections  # noqa: PLC0415
+
+    try:
+        return read_sections({k: v for k, v in raw.items() if k in ("string", "top", "bit")}
+                             ).model.names  # fmt: skip
+    except DrillmcError as exc:
+        raise StoreError(f"{where}: its stored model cannot be read by drillmc {__version__}: "
+                         f"{exc}") from None  # fmt: skip
 
 
 def _drive(f: h5py.File, raw: dict[str, Any], where: str) -> tuple[np.ndarray, np.ndarray] | None:

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from ..config import Config
-from ..schema import PARAMETER_NAMES, SUMMARY_NAMES
 from .base import Store, block_slice, n_blocks, output_times, summary_columns
-from .layout import trajectory_names
+from .layout import trajectory_fields, trajectory_shape
 from .result import Result
 
 
@@ -17,24 +18,21 @@ class MemoryStore(Store):
     def __init__(self, config: Config, parameters: np.ndarray) -> None:
         self.config = config
         self.block_size = config.chunk_samples
-        n, n_times = config.n_samples, config.n_times
+        n = config.n_samples
         self.parameters = parameters
         self.arrays = {
-            name: np.full((n, n_times), np.nan, config.dtype) for name in trajectory_names(config)
+            field.name: np.full(trajectory_shape(config, field), np.nan, config.dtype)
+            for field in trajectory_fields(config)
         }
-        self.summary = np.full((n, len(SUMMARY_NAMES)), np.nan)
+        self.summary = np.full((n, len(config.model.summaries)), np.nan)
         self.done = np.zeros(n_blocks(n, self.block_size), bool)
         self.complete = False
 
-    def write_window(
-        self, i: int, k0: int, bit_speed: np.ndarray, torque_on_bit: np.ndarray
-    ) -> None:
-        if not self.arrays:
-            return  # a summary-only run
+    def write_window(self, i: int, k0: int, outputs: Mapping[str, np.ndarray]) -> None:
         rows = block_slice(i, self.config.n_samples, self.block_size)
-        cols = slice(k0, k0 + bit_speed.shape[1])
-        self.arrays["bit_speed"][rows, cols] = bit_speed
-        self.arrays["torque_on_bit"][rows, cols] = torque_on_bit
+        for name, array in self.arrays.items():  # none for a summary-only run
+            data = outputs[name]
+            array[rows, ..., k0 : k0 + data.shape[-1]] = data
 
     def write_summary(self, i: int, summary: np.ndarray) -> None:
         self.summary[block_slice(i, self.config.n_samples, self.block_size)] = summary
@@ -59,8 +57,10 @@ class MemoryStore(Store):
             time=output_times(c),
             bit_speed=self.arrays.get("bit_speed"),
             torque_on_bit=self.arrays.get("torque_on_bit"),
-            parameters={n: self.parameters[:, j].copy() for j, n in enumerate(PARAMETER_NAMES)},
-            summary=dict(zip(SUMMARY_NAMES, summary_columns(self.summary), strict=True)),
+            trajectories=dict(self.arrays),
+            parameters={n: self.parameters[:, j].copy() for j, n in enumerate(c.model.names)},
+            summary=dict(zip((f.name for f in c.model.summaries),
+                             summary_columns(self.summary, c.model.summaries), strict=True)),
             complete=self.complete,
         )
 

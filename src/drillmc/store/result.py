@@ -14,8 +14,7 @@ from .._version import __version__
 from ..config import Config
 from ..errors import StoreError
 from ..files import H5_ERRORS, open_for_reading, reason
-from ..schema import PARAMETER_NAMES, SUMMARY_NAMES
-from .layout import PARTIAL, check_layout, drive_bytes, text_attr
+from .layout import PARTIAL, check_layout, drive_bytes, text_attr, trajectory_names
 
 
 @dataclass
@@ -24,7 +23,9 @@ class Result:
 
     ``bit_speed`` and ``torque_on_bit`` are ``(sample, time)`` arrays [rad/s], [N m] (h5py
     datasets for a file: index them to read), ``None`` for a summary-only run
-    (``output.trajectories = false``); everything else is read into memory.
+    (``output.trajectories = false``); ``trajectories`` holds every stored trajectory by name
+    (a chain's motor torque, string torque and speeds too); everything else is read into
+    memory.
     """
 
     config: Config | None
@@ -36,6 +37,7 @@ class Result:
     summary: dict[str, np.ndarray]
     complete: bool
     path: Path | None = None
+    trajectories: dict[str, Any] = field(default_factory=dict)
     block_crc32: np.ndarray | None = None
     version: str = __version__
     _file: h5py.File | None = field(default=None, repr=False)
@@ -97,16 +99,18 @@ def open_result(path: str | Path) -> Result:
         config, facts = check_layout(f, path)
         try:
             time = f["time"][:]
-            parameters = {n: f["parameters"][n][:] for n in PARAMETER_NAMES}
-            summary = {n: f["summary"][n][:] for n in SUMMARY_NAMES}
+            parameters = {n: f["parameters"][n][:] for n in config.model.names}
+            summary = {s.name: f["summary"][s.name][:] for s in config.model.summaries}
+            trajectories = {name: f[name] for name in trajectory_names(config)}
         except H5_ERRORS as exc:
             raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
         return Result(
             config=config,
             config_text=str(f.attrs["config"]),
             time=time,
-            bit_speed=f["bit_speed"] if config.trajectories else None,
-            torque_on_bit=f["torque_on_bit"] if config.trajectories else None,
+            bit_speed=trajectories.get("bit_speed"),
+            torque_on_bit=trajectories.get("torque_on_bit"),
+            trajectories=trajectories,
             parameters=parameters,
             summary=summary,
             complete=facts.complete and not path.name.endswith(PARTIAL),

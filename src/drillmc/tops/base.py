@@ -70,6 +70,9 @@ class Top:
     motor_torque: Callable[..., float]
     reference: Callable[..., float]
 
+    def __repr__(self) -> str:
+        return f"Top({self.kind!r})"
+
     def column_tuple(self, index: dict[str, int]) -> Any:
         """The ``columns`` tuple of a parameter matrix whose column of each name is
         ``index[name]``."""
