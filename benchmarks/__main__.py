@@ -19,7 +19,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from benchmarks import suite
+from benchmarks import chain, suite
 
 SHAPES = ("step", "linear")
 #: The naive port's step [s]: what such a port is written with (its error does not fall with dt
@@ -288,6 +288,18 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+def chain_table(rates: dict[str, float]) -> str:
+    """The 4-DOF benchmark's rows: the chain kernel, its speed of light, end to end."""
+    lines = ["| 4-DOF benchmark (configs/navarro_lopez_4dof.toml), 2 threads | samples/s |",
+             "|---|---|"]
+    for key, label in (("kernel", "chain kernel (in memory)"),
+                       ("light", "its speed of light (plain RK4 of the same chain)"),
+                       ("end_to_end", "drillmc end to end, warm (cache)")):  # fmt: skip
+        lines.append(f"| {label} | {rates[key]:,.0f} |")
+    lines.append(f"| kernel / speed of light | {rates['kernel'] / rates['light']:.2f} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
@@ -307,7 +319,10 @@ def main() -> None:
     log("scaling:")
     result["scaling"] = scaling(size, log)
     result["goals"] = goals(key, result["memory"], size)
+    log("chain (4-DOF benchmark):")
+    result["chain"] = chain.speed(32 if args.quick else 512)
     text = markdown(result)
+    text += "\n\n" + chain_table(result["chain"])
     print(text)
     target = args.json or (suite.ROOT / "benchmarks" / "results" /
                            f"{result['machine']['date'][:19].replace(':', '')}.json")  # fmt: skip

@@ -172,3 +172,24 @@ def test_stick_is_exact_and_breakaway_is_where_the_string_torque_reaches_the_sta
     T_sb = np.interp(t, [0, 20, 30, 40], [6.0, 6.0, 8.0, 8.0])
     assert np.allclose(T[stuck], S[stuck])
     assert np.all(np.abs(S[stuck]) <= T_sb[stuck] * (1 + 1e-9))
+
+
+def test_the_error_falls_as_dt_to_the_fourth_through_the_events():
+    """A 2-inertia string that re-sticks, at dt and dt/2 without refinement: every event lies
+    inside a step, and the error against the reference falls by about 2^4 (>= 8 asserted)."""
+    model = Chain(n=2, law=LAWS["karnopp_exp"], top=TOPS["speed"])
+    v = TWO | {"gamma_b": 0.9}
+    ref = reference_chain(
+        v["J"], v["k"], v["c"], d=v["d"] + [0.0], c_b=v["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock={key: v[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
+        | {"shape": "linear"}, top={"kind": "speed", "Omega": v["Omega"]}, t_end=40.0,
+        output_dt=0.02, rtol=1e-12, atol=1e-12,
+    )  # fmt: skip
+    assert len(ref["stick_starts"]) >= 3
+    errors = []
+    for dt in (0.004, 0.002):
+        _, dw, _ = _compare(model, v, ref, t_end=40.0, output_dt=0.02, dt=dt, refine=1,
+                            shape="linear")  # fmt: skip
+        errors.append(dw)
+    assert errors[0] / errors[1] >= 8.0, errors

@@ -168,3 +168,17 @@ def test_a_measured_drive_and_an_initial_state_travel_to_the_workers(tmp_path):
     _same(local, remote)
     with h5py.File(local) as f:
         assert f["bit_speed"][0, 1] > 0.0  # broke away at once: k * 100 rad > T_sb1 (at most 7.2)
+
+
+def test_a_chain_model_on_a_cluster_gives_the_plain_file(tmp_path):
+    """A chain (its outputs by name, an inertia dimension) travels to the workers and back."""
+    nl4 = Path(__file__).resolve().parents[1] / "configs" / "navarro_lopez_4dof.toml"
+    args = ["--samples", "6", "--quiet", "--set", "output.chunk_samples=2", "--set",
+            "simulation.t_end=20.0", "--set", "parameters.T_sb1={distribution='uniform', "
+            "support=[11500.0, 12700.0]}"]  # fmt: skip
+    local, remote = tmp_path / "local.h5", tmp_path / "remote.h5"
+    assert main(["run", str(nl4), "-o", str(local), *args]) == 0
+    assert main(["run", str(nl4), "-o", str(remote), *args, "--scheduler", "local:2"]) == 0
+    _same(local, remote)
+    with h5py.File(remote) as f:
+        assert f["speed"].shape == (6, 4, 2001)

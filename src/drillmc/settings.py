@@ -138,15 +138,20 @@ def reference() -> str:
         shown = f"`{s.default!r}`" if not isinstance(s.default, str) else f'`"{s.default}"`'
         allowed = f" (one of {', '.join(repr(c) for c in s.choices)})" if s.choices else ""
         lines.append(f"| `{s.dotted}` | {shown} | {s.units} | {s.meaning}{allowed} |")
-    lines += ["", "Parameters (`[parameters]`; each a number, or a distribution table):", "",
-              "| parameter | units | meaning |", "|---|---|---|"]
+    from .config import DEFAULTS
+
+    lines += ["", "Parameters (`[parameters]`; each a number, or a distribution table; an entry "
+              "here overrides a model section's value of the same name):", "",
+              "| parameter | default | units | meaning |", "|---|---|---|---|"]
     seen = set()
     for f in (*PARAMETERS, *(p for p in (*BIT, *BAND, *TIMES))):
         if f.name not in seen:
             seen.add(f.name)
-            lines.append(f"| `{f.name}` | {f.units} | {f.long_name} |")
+            lines.append(f"| `{f.name}` | {_shown(DEFAULTS['parameters'][f.name])} | {f.units} "
+                         f"| {f.long_name} |")  # fmt: skip
     for spec in LAYERS["WOB"]:
-        lines.append(f"| `{spec.name}` | {spec.units} | {spec.long_name} (the field law) |")
+        lines.append(f"| `{spec.name}` | `{spec.default!r}` | {spec.units} | {spec.long_name} "
+                     "(the field law) |")  # fmt: skip
     lines += ["", "`[string]`: `n`, or per-inertia lists top to bottom, the bit last: `J` "
               "[kg m2] (`J_1` ... `J_N`), `k` [N m/rad] and `c` [N m s/rad] above each "
               "inertia, `d` [N m s/rad] the local damping of the inertias above the bit; or "
@@ -167,3 +172,12 @@ def reference() -> str:
             lines.append(f"| `{law.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
                          f"{p.long_name} |")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _shown(value: Any) -> str:
+    """A default as the reference shows it: a number, or a truncated normal in brief."""
+    if isinstance(value, dict) and value.get("distribution") == "truncnorm":
+        lo, hi = value["support"]
+        return f"truncnorm {value['mean']:g} ± {value['std']:g} on [{lo:g}, {hi:g}]"
+    return f"`{value!r}`"
+

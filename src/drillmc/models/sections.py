@@ -84,7 +84,7 @@ def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | 
     """``N`` and the string's entries by kind (``J``, ``k``, ``c``, ``d``)."""
     for key in table:
         if key not in STRING_KEYS:
-            raise ConfigError(f"string.{_short(key)}", f"unknown key; allowed: "
+            raise ConfigError(f"string.{_key(key)}", f"unknown key; allowed: "
                               f"{', '.join(STRING_KEYS)}")  # fmt: skip
     if not table:
         return 1, {}, None
@@ -132,7 +132,7 @@ def _geometry(table: dict[str, Any]) -> Lumped:
             raise ConfigError(key, "expected a table")
         for name in item:
             if name not in SECTION_KEYS:
-                raise ConfigError(f"{key}.{_short(name)}", "unknown key; allowed: "
+                raise ConfigError(f"{key}.{_key(name)}", "unknown key; allowed: "
                                   f"{', '.join(SECTION_KEYS)}")  # fmt: skip
         missing = [name for name in ("length", "outer_diameter", "G", "rho", "n")
                    if name not in item]  # fmt: skip
@@ -161,7 +161,7 @@ def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], 
             continue
         if key not in by_key:
             allowed = ", ".join((*structural, *by_key))
-            raise ConfigError(f"{section}.{_short(key)}", f"unknown key for this {section}; "
+            raise ConfigError(f"{section}.{_key(key)}", f"unknown key for this {section}; "
                               f"allowed: {allowed}")  # fmt: skip
         values[by_key[key].name] = value
 
@@ -191,6 +191,12 @@ def _count(value: Any) -> int:
 
 def _names(registry: dict) -> str:
     return ", ".join(repr(name) for name in registry)
+
+
+def _key(key: Any) -> str:
+    """A key as an error's key names it: as written, abbreviated."""
+    text = str(key)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _short(value: Any) -> str:

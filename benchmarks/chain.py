@@ -1,0 +1,136 @@
+"""Chain models (issue 20): accuracy against the chain reference and speed,
+``python -m benchmarks.chain``.
+
+- Accuracy: the chain kernel against ``kernels/chain.py`` (event-driven, DOP853 at 1e-10) on
+  MODEL.md section 7's 4-DOF benchmark (``configs/navarro_lopez_4dof.toml``: its stiff PI, the
+  soft one, a constant motor torque) and a 2-inertia string under the Stribeck law, at the
+  configurations' steps: the max error of bit speed [rad/s] and torque on bit [N m] where the
+  two agree on stick and slip.
+- Speed, 4-DOF benchmark, 2 threads: the kernel (samples/s, in process, every output kept),
+  its own speed of light (``benchmarks/chain_speed_of_light.py``: plain RK4 of the same chain,
+  no events, no output) and their ratio; and end to end (``drillmc run`` of the configuration
+  with the samples' static torques random, trajectories written).
+
+``--quick``: 32 samples for the speed (CI, so that it cannot rot); the default 512.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import drillmc
+from benchmarks.chain_speed_of_light import speed_of_light
+from drillmc.kernel import blocks
+from drillmc.sampling import parameter_matrix
+from kernels.chain import simulate_chain as reference_chain
+
+ROOT = Path(__file__).resolve().parents[1]
+NL4 = ROOT / "configs" / "navarro_lopez_4dof.toml"
+ROCK = ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")
+RANDOM = ["parameters.T_sb1={distribution='uniform', support=[11500.0, 12700.0]}"]
+
+
+def _reference(config, top: dict, law: dict) -> dict:
+    """The reference run of ``config``'s first sample (its fixed values)."""
+    model, p = config.model, {n: k.centre() for n, k in config.parameters.items()}
+    names = model.string_names
+    return reference_chain(
+        [p[n] for n in names["J"]], [p[n] for n in names["k"]], [p[n] for n in names["c"]],
+        d=[p[n] for n in names["d"]] + [0.0], c_b=p["c_b"], law=law,
+        rock={k: p[k] for k in ROCK} | {"shape": config.shape, "step_at": config.step_at},
+        top=top, t_end=config.t_end, output_dt=config.output_dt,
+    )  # fmt: skip
+
+
+def accuracy() -> list[tuple[str, float, float]]:
+    karnopp = {"name": "karnopp_exp", "gamma_b": 0.9}
+    pi = {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0}
+    cases = [
+        ("4-DOF, stiff PI (k_p 20000, k_i 5000)", [], pi | {"k_p": 20000.0, "k_i": 5000.0},
+         karnopp),
+        ("4-DOF, soft PI (k_p 500, k_i 100)", ["top.k_p=500", "top.k_i=100"],
+         pi | {"k_p": 500.0, "k_i": 100.0}, karnopp),
+        ("4-DOF, constant torque 11.5 kN m", ["top.kind='torque'", "top.torque=11500.0",
+                                              "top.J=930.0", "top.c_r=425.0"],
+         {"kind": "torque", "J": 930.0, "c_r": 425.0, "torque": 11500.0}, karnopp),
+    ]  # fmt: skip
+    rows = []
+    for label, overrides, top, law in cases:
+        config = drillmc.load_config(NL4, overrides=[*overrides, "output.dtype='float64'"])
+        rows.append((label, *_errors(config, _reference(config, top, law))))
+    two = ["string.J=[0.02, 0.0318]", "string.k=[0.2, 0.073]", "string.c=[1e-3, 1e-4]",
+           "string.d=[0.002]", "bit.law='stribeck'", "bit.w_s=1.5", "bit.delta=2.0",
+           "simulation.dt=0.005", "simulation.t_end=40.0", "parameters.t1=20.0",
+           "parameters.t2=30.0", "transition.shape='linear'", "output.dtype='float64'",
+           "parameters.T_cb1=3.0", "parameters.T_cb2=5.0", "parameters.T_sb1=6.0",
+           "parameters.T_sb2=8.0", "top.speed=10.0"]  # fmt: skip
+    config = drillmc.load_config(None, overrides=two, samples=1)
+    ref = _reference(config, {"kind": "speed", "Omega": 10.0},
+                     {"name": "stribeck", "w_s": 1.5, "delta": 2.0})  # fmt: skip
+    rows.append(("2 inertias, Stribeck (delta 2), re-sticking", *_errors(config, ref)))
+    return rows
+
+
+def _errors(config, ref) -> tuple[float, float]:
+    outputs, _ = blocks.integrate(config, parameter_matrix(config.replace(n_samples=1)))
+    w, T = outputs["bit_speed"][0], outputs["torque_on_bit"][0]
+    agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
+    return (float(np.abs(w - ref["bit_speed"])[agree].max()),
+            float(np.abs(T - ref["torque_on_bit"])[agree].max()))  # fmt: skip
+
+
+def speed(n: int) -> dict[str, float]:
+    config = drillmc.load_config(NL4, samples=n, overrides=RANDOM)
+    P = parameter_matrix(config)
+    model = config.model
+    cols, rock, law, top = model.kernel_columns()
+    n_steps = round(config.t_end / config.dt)
+    blocks.integrate(config, P[:2])  # compiled
+    speed_of_light(P[:2], model.n, model.n_state, cols, rock, law, top, config.dt, 10)
+    best_kernel = best_light = np.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        blocks.integrate(config, P)
+        best_kernel = min(best_kernel, time.perf_counter() - start)
+        start = time.perf_counter()
+        speed_of_light(P, model.n, model.n_state, cols, rock, law, top, config.dt, n_steps)
+        best_light = min(best_light, time.perf_counter() - start)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "nl4.h5"
+        args = [sys.executable, "-m", "drillmc", "run", str(NL4), "-o", str(out), "--samples",
+                str(n), "--quiet", "--set", RANDOM[0]]  # fmt: skip
+        subprocess.run(args + ["--force"], check=True)  # warm: compiled and cached
+        start = time.perf_counter()
+        subprocess.run(args + ["--force"], check=True)
+        end_to_end = time.perf_counter() - start
+    return {"kernel": n / best_kernel, "light": n / best_light, "end_to_end": n / end_to_end}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.chain", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
+    args = parser.parse_args()
+    print("| model | max error bit speed [rad/s] | torque on bit [N m] |")
+    print("|---|---|---|")
+    for label, dw, dT in accuracy():
+        print(f"| {label} | {dw:.2g} | {dT:.2g} |")
+    n = 32 if args.quick else 512
+    s = speed(n)
+    print()
+    print(f"| 4-DOF benchmark, {n} samples, 100 s | samples/s |")
+    print("|---|---|")
+    print(f"| kernel (in process) | {s['kernel']:,.0f} |")
+    print(f"| speed of light (plain RK4, no events, no output) | {s['light']:,.0f} |")
+    print(f"| kernel / speed of light | {s['kernel'] / s['light']:.2f} |")
+    print(f"| end to end (drillmc run, trajectories written) | {s['end_to_end']:,.0f} |")
+
+
+if __name__ == "__main__":
+    main()
