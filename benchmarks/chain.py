@@ -21,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -57,13 +58,18 @@ def accuracy() -> list[tuple[str, float, float]]:
          karnopp),
         ("4-DOF, soft PI (k_p 500, k_i 100)", ["top.k_p=500", "top.k_i=100"],
          pi | {"k_p": 500.0, "k_i": 100.0}, karnopp),
-        ("4-DOF, constant torque 11.5 kN m", ["top.kind='torque'", "top.torque=11500.0",
-                                              "top.J=930.0", "top.c_r=425.0"],
+        ("4-DOF, constant torque 11.5 kN m", None,
          {"kind": "torque", "J": 930.0, "c_r": 425.0, "torque": 11500.0}, karnopp),
     ]  # fmt: skip
     rows = []
     for label, overrides, top, law in cases:
-        config = drillmc.load_config(NL4, overrides=[*overrides, "output.dtype='float64'"])
+        if overrides is None:  # another kind of top: the benchmark's [top] table replaced
+            raw = tomllib.loads(NL4.read_text())
+            raw["top"] = dict(top)
+            raw["output"]["dtype"] = "float64"
+            config = drillmc.config_from_dict(raw)
+        else:
+            config = drillmc.load_config(NL4, overrides=[*overrides, "output.dtype='float64'"])
         rows.append((label, *_errors(config, _reference(config, top, law))))
     two = ["string.J=[0.02, 0.0318]", "string.k=[0.2, 0.073]", "string.c=[1e-3, 1e-4]",
            "string.d=[0.002]", "bit.law='stribeck'", "bit.w_s=1.5", "bit.delta=2.0",
