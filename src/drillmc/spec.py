@@ -10,6 +10,7 @@ list of names of their own.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,3 +71,17 @@ def non_negative(name: str, units: str, long_name: str, default: Any, key: str |
                  ) -> ParameterSpec:  # fmt: skip
     """A parameter that must be >= 0 (a damping, a friction torque)."""
     return ParameterSpec(name, units, long_name, default, 0.0, key=key)
+
+
+class Declared:
+    """What a law (:class:`drillmc.laws.base.Law`) and a top (:class:`drillmc.tops.base.Top`)
+    share: ``parameters`` (:class:`ParameterSpec` s) and ``columns``, the named tuple of their
+    columns in the parameter matrix that the kernel reads them from."""
+
+    parameters: tuple[ParameterSpec, ...]
+    columns: type
+
+    def column_tuple(self, index: Mapping[str, int]) -> Any:
+        """The ``columns`` tuple of a parameter matrix whose column of each name is
+        ``index[name]``."""
+        return self.columns(*(index[p.name] for p in self.parameters))

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
 
-from ..spec import ParameterSpec
+from ..spec import Declared, ParameterSpec
 
 
 @dataclass(frozen=True)
-class Law:
+class Law(Declared):
     """A bit-rock law.
 
     Attributes
@@ -66,7 +65,3 @@ class Law:
     def __repr__(self) -> str:
         return f"Law({self.name!r})"
 
-    def column_tuple(self, index: Mapping[str, int]) -> Any:
-        """The ``columns`` tuple of a parameter matrix whose column of each name is
-        ``index[name]``."""
-        return self.columns(*(index[p.name] for p in self.parameters))

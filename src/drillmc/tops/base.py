@@ -17,13 +17,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-from ..spec import ParameterSpec
+from ..spec import Declared, ParameterSpec
 
 
 @dataclass(frozen=True)
-class Top:
+class Top(Declared):
     """A top boundary.
 
     Attributes
@@ -66,14 +65,10 @@ class Top:
     referenced: bool
     columns: type
     speed: Callable[..., float]
-    rates: Callable[..., None]
+    rates: Callable[..., tuple[float, float]]
     motor_torque: Callable[..., float]
     reference: Callable[..., float]
 
     def __repr__(self) -> str:
         return f"Top({self.kind!r})"
 
-    def column_tuple(self, index: dict[str, int]) -> Any:
-        """The ``columns`` tuple of a parameter matrix whose column of each name is
-        ``index[name]``."""
-        return self.columns(*(index[p.name] for p in self.parameters))
