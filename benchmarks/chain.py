@@ -29,6 +29,7 @@ import numpy as np
 import drillmc
 from benchmarks.chain_speed_of_light import speed_of_light
 from drillmc.kernel import blocks
+from drillmc.kernel.chain import model_columns
 from drillmc.sampling import parameter_matrix
 from kernels.chain import simulate_chain as reference_chain
 
@@ -96,7 +97,7 @@ def speed(n: int) -> dict[str, float]:
     config = drillmc.load_config(NL4, samples=n, overrides=RANDOM)
     P = parameter_matrix(config)
     model = config.model
-    cols, rock, law, top = model.kernel_columns()
+    cols, rock, law, top = model_columns(model)
     n_steps = round(config.t_end / config.dt)
     blocks.integrate(config, P[:2])  # compiled
     speed_of_light(P[:2], model.n, model.n_state, cols, rock, law, top, config.dt, 10)

@@ -17,7 +17,7 @@ import pytest
 import drillmc
 from drillmc import sampling
 from drillmc.config import PARAMETER_NAMES
-from drillmc.settings import reference
+from drillmc.reference import reference
 
 ROOT = Path(__file__).resolve().parents[1]
 NL4 = ROOT / "configs" / "navarro_lopez_4dof.toml"
@@ -211,7 +211,7 @@ def test_the_readme_configuration_reference_is_the_generated_one():
     assert start in text and end in text
     body = text.split(start, 1)[1].split(end, 1)[0].strip()
     assert body == reference().strip(), (
-        "regenerate it: python -c 'from drillmc.settings import reference; print(reference())'")
+        "regenerate it: python -c 'from drillmc.reference import reference; print(reference())'")
 
 
 def test_plot_draws_a_chain_result_and_its_analysis(tmp_path):

@@ -2,11 +2,10 @@
 checked), units and meaning.
 
 Numba-free and nearly import-free, at the bottom of the package with :mod:`drillmc.schema`:
-:mod:`drillmc.config` validates each setting by its declaration, the README's and the site's
-configuration reference are generated from here (:func:`reference`, a test keeps the README's
-current), and the model's sections (``[string]``, ``[top]``, ``[bit]``) and parameters are
-declared by the model's own modules (:mod:`drillmc.models`, :mod:`drillmc.tops`,
-:mod:`drillmc.laws`), which :func:`reference` lists beside these.
+:mod:`drillmc.config` validates each setting by its declaration, and the configuration reference
+(:mod:`drillmc.reference`, the README's, a test keeps it current) is generated from here and
+from the model's own declarations (:mod:`drillmc.models`, :mod:`drillmc.tops`,
+:mod:`drillmc.laws`), which declare the model's sections and parameters.
 """
 
 from __future__ import annotations
@@ -122,62 +121,3 @@ def defaults() -> dict[str, dict[str, Any]]:
     """Every declared setting's default, by section (fresh copies of tables)."""
     return {section: {key: (dict(s.default) if isinstance(s.default, dict) else s.default)
                       for key, s in table.items()} for section, table in SECTIONS.items()}
-
-
-def reference() -> str:
-    """The configuration reference as Markdown: every section's keys (default, units,
-    meaning), the model's sections and every law's and top's parameters."""
-    from .laws import LAWS  # noqa: PLC0415
-    from .models.chain import BAND, BIT, LAYERS, TIMES
-    from .models.sections import SECTION_KEYS
-    from .schema import PARAMETERS
-    from .tops import TOPS
-
-    lines = ["| key | default | units | meaning |", "|---|---|---|---|"]
-    for s in SETTINGS:
-        shown = f"`{s.default!r}`" if not isinstance(s.default, str) else f'`"{s.default}"`'
-        allowed = f" (one of {', '.join(repr(c) for c in s.choices)})" if s.choices else ""
-        lines.append(f"| `{s.dotted}` | {shown} | {s.units} | {s.meaning}{allowed} |")
-    from .config import DEFAULTS
-
-    lines += ["", "Parameters (`[parameters]`; each a number, or a distribution table; an entry "
-              "here overrides a model section's value of the same name):", "",
-              "| parameter | default | units | meaning |", "|---|---|---|---|"]
-    seen = set()
-    for f in (*PARAMETERS, *(p for p in (*BIT, *BAND, *TIMES))):
-        if f.name not in seen:
-            seen.add(f.name)
-            lines.append(f"| `{f.name}` | {_shown(DEFAULTS['parameters'][f.name])} | {f.units} "
-                         f"| {f.long_name} |")  # fmt: skip
-    for spec in LAYERS["WOB"]:
-        lines.append(f"| `{spec.name}` | `{spec.default!r}` | {spec.units} | {spec.long_name} "
-                     "(the field law) |")  # fmt: skip
-    lines += ["", "`[string]`: `n`, or per-inertia lists top to bottom, the bit last: `J` "
-              "[kg m2] (`J_1` ... `J_N`), `k` [N m/rad] and `c` [N m s/rad] above each "
-              "inertia, `d` [N m s/rad] the local damping of the inertias above the bit; or "
-              "`[[string.sections]]` of tube with "
-              + ", ".join(f"`{key}`" for key in SECTION_KEYS) + " and `bit_inertia` [kg m2].",
-              "", "| `[top] kind` | setting | parameter | units | default | meaning |",
-              "|---|---|---|---|---|---|"]  # fmt: skip
-    for top in TOPS.values():
-        for p in top.parameters or ():
-            lines.append(f"| `{top.kind}` | `{p.setting}` | `{p.name}` | {p.units} | "
-                         f"`{p.default!r}` | {p.long_name} |")  # fmt: skip
-    lines += ["", "| `[bit] law` | parameter | units | default | meaning |",
-              "|---|---|---|---|---|"]
-    for law in LAWS.values():
-        if not law.parameters:
-            lines.append(f"| `{law.name}` | | | | {law.title} |")
-        for p in law.parameters:
-            lines.append(f"| `{law.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
-                         f"{p.long_name} |")  # fmt: skip
-    return "\n".join(lines) + "\n"
-
-
-def _shown(value: Any) -> str:
-    """A default as the reference shows it: a number, or a truncated normal in brief."""
-    if isinstance(value, dict) and value.get("distribution") == "truncnorm":
-        lo, hi = value["support"]
-        return f"truncnorm {value['mean']:g} ± {value['std']:g} on [{lo:g}, {hi:g}]"
-    return f"`{value!r}`"
-

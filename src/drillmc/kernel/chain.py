@@ -148,6 +148,22 @@ Y, K1, K2, K3, K4, MID, TRIAL = range(7)
 N_WORK_ROWS = 7
 
 
+def model_columns(model) -> tuple[np.ndarray, Rock, object, object]:
+    """``cols``, ``rock``, ``law`` and ``top`` of :func:`simulate_chain` for ``model`` (a
+    :class:`drillmc.models.chain.Chain`): where each of its parameters is in its matrix."""
+    from ..models.chain import LAYERS  # noqa: PLC0415
+
+    ix = model.index
+    names = model.string_names
+    d = [ix[nm] for nm in names["d"]] + [-1] * (model.n - len(names["d"]))
+    cols = np.array([[ix[nm] for nm in names["J"]], [ix[nm] for nm in names["k"]],
+                     [ix[nm] for nm in names["c"]], d], dtype=np.int64)  # fmt: skip
+    a1, a2 = (ix[spec.name] for spec in LAYERS[model.law.layer[0]])
+    b1, b2 = (ix[spec.name] for spec in LAYERS[model.law.layer[-1]])
+    rock = Rock(c_b=ix["c_b"], A1=a1, A2=a2, B1=b1, B2=b2, t1=ix["t1"], t2=ix["t2"])
+    return cols, rock, model.law.column_tuple(ix), model.top.column_tuple(ix)
+
+
 @kernel_entry
 def simulate_chain(
     P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out, S_out, speeds,
@@ -612,7 +628,7 @@ def integrate_chain(model, P: np.ndarray, run: ChainRun, drive: np.ndarray | Non
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
     n, n_times = P.shape[0], run.n_times
-    cols, rock, law, top = model.kernel_columns()
+    cols, rock, law, top = model_columns(model)
     out = {name: np.empty((n, n_times), dtype)
            for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")}
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
@@ -647,7 +663,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         drive_mean=config.drive.mean(config.t_end) if config.drive is not None else None,
         all_speeds=config.speeds == "all", dtype=outputs["bit_speed"].dtype,
     )  # fmt: skip
-    cols, rock, law, top = model.kernel_columns()
+    cols, rock, law, top = model_columns(model)
     speeds = outputs.get("speed")
     if speeds is None:
         speeds = np.empty((n, 0, 0), outputs["bit_speed"].dtype)

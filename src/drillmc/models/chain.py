@@ -150,24 +150,6 @@ class Chain:
             return SUMMARIES
         return (*SUMMARIES, MOTOR_TORQUE_SWING)
 
-    # ----------------------------------------------------------------------------------------
-    # The chain kernel's arguments
-
-    def kernel_columns(self) -> tuple[np.ndarray, object, object, object]:
-        """``cols``, ``rock``, ``law`` and ``top`` of
-        :func:`drillmc.kernel.chain.simulate_chain`."""
-        from ..kernel.chain import Rock  # noqa: PLC0415  (numba only where samples are run)
-
-        ix = self.index
-        names = self.string_names
-        d = [ix[nm] for nm in names["d"]] + [-1] * (self.n - len(names["d"]))
-        cols = np.array([[ix[nm] for nm in names["J"]], [ix[nm] for nm in names["k"]],
-                         [ix[nm] for nm in names["c"]], d], dtype=np.int64)  # fmt: skip
-        a1, a2 = (ix[spec.name] for spec in LAYERS[self.law.layer[0]])
-        b1, b2 = (ix[spec.name] for spec in LAYERS[self.law.layer[-1]])
-        rock = Rock(c_b=ix["c_b"], A1=a1, A2=a2, B1=b1, B2=b2, t1=ix["t1"], t2=ix["t2"])
-        return cols, rock, self.law.column_tuple(ix), self.top.column_tuple(ix)
-
     def growth_rate(self, values: Mapping[str, float], A: float, B: float) -> float:
         """The near-zero-speed growth rate of the bit's speed [1/s] at the parameter values
         ``values`` and layer values ``A``, ``B``: the law's negative damping less the bit's
