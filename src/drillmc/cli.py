@@ -650,7 +650,13 @@ def _config_summary(text: str) -> list[str]:
     except tomllib.TOMLDecodeError:
         return ["(unreadable)"]
     tr, sim = raw.get("transition", {}), raw.get("simulation", {})
+    string, top, bit = (raw.get(s, {}) for s in ("string", "top", "bit"))
+    model = "the paper's (one inertia, a prescribed speed, karnopp_exp)"
+    if string or top or bit:
+        model = (f"{string.get('n', 1)} inertia(s), top {top.get('kind', 'speed')}, law "
+                 f"{bit.get('law', 'karnopp_exp')}")  # fmt: skip
     lines = [
+        f"model: {model}",
         f"transition: {tr.get('shape')} (step at {tr.get('step_at')})",
         f"time: t_end {sim.get('t_end')} s, dt {sim.get('dt')} s, output every "
         f"{sim.get('output_dt')} s; seed {sim.get('seed')}",
