@@ -32,6 +32,20 @@ before the window's start), a known state: ``w = 0`` and the string's torque at 
 friction torque, ``c*Omega + k*phi = T_sb`` (each candidate its own twist). The run covers the
 burn-in before the window and the window; the cost and the files see only the window.
 
+Any model of the layer (``--model MODEL.toml``: its ``[string]``, ``[top]``, ``[bit]`` and
+parameters the starting point and the fixed values) is calibrated the same way, through the
+model (:attr:`drillmc.config.Config.model`): its parameter columns, one rock layer (the law's
+layer quantities collapsed, ``X2 = X1``), and a chain's run started at the record's last
+break-away in a quasi-static state (every inertia above the bit at the record's top speed, the
+bit stuck, each spring carrying ``T_sb1``: ``phi_i = T_sb/k_i``, ``phi_N = (T_sb - c_N Omega)/
+k_N``; :func:`chain_state`), its measured torque the kernel's ``string_torque``
+(``S_N = c_N (w_(N-1) - w_N) + k_N phi_N``), its steps checked by the model's own limits
+(:meth:`~drillmc.models.chain.Chain.stable_step`, :meth:`~drillmc.models.chain.Chain.
+growth_rate_bound`). A chain's default ``--fit`` (:func:`default_fit`): the string's ``J``,
+``k``, ``c`` of the last two inertias, ``c_b``, the law's parameters, ``T_sb1`` and ``T_cb1``.
+The record has no motor side, so a driven top (``[top] kind = "pi"`` or ``"torque"``) is
+refused.
+
 A population of candidates is one ensemble through the kernel (each candidate a row of the
 parameter matrix): :func:`fit` runs ``scipy.optimize.differential_evolution(vectorized=True)``,
 :func:`sample_posterior` ``emcee`` with ``vectorize=True``.
@@ -49,7 +63,7 @@ import numpy as np
 from .config import Config, check_seed, config_from_dict
 from .errors import ConfigError
 from .files import sha256
-from .kernel import advance, start
+from .kernel import advance, blocks, start
 from .measurement import STUCK_BELOW, Measurement, low_pass, statistics
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
 
@@ -69,6 +83,14 @@ BOUNDS = {
     "T_cb1": (0.0, 10.0),
 }
 LOG_SCALE = ("J_b", "k", "c", "c_b", "gamma_b")
+#: A chain's string parameters (``J_i``, ``k_i``, ``c_i``, ``d_i``): their default bounds by
+#: kind, the paper's inertia's, stiffness's and damping's (all searched in log space).
+STRING_BOUNDS = {"J": BOUNDS["J_b"], "k": BOUNDS["k"], "c": BOUNDS["c"], "d": BOUNDS["c_b"]}
+#: The largest ``h |lambda|`` of classical RK4 on the negative real axis: a chain's
+#: :meth:`~drillmc.models.chain.Chain.stable_step` is this over its fastest rate, so
+#: ``dt <= STIFF_LIMIT / RK4_REAL_LIMIT * stable_step`` is the paper's ``dt * fastest <=
+#: STIFF_LIMIT``.
+RK4_REAL_LIMIT = 2.785
 #: The cost's weights: the low-passed bit speed in time, and the hysteresis cycle.
 W_SPEED = 0.75
 W_CYCLE = 0.25
@@ -142,7 +164,7 @@ class Problem:
 def problem(
     record: Measurement,
     window: tuple[float, float],
-    names: Sequence[str] = DEFAULT_FIT,
+    names: Sequence[str] | None = None,
     *,
     base: Config | None = None,
     bounds: dict[str, tuple[float, float]] | None = None,
@@ -159,9 +181,12 @@ def problem(
     window
         ``(T0, T1)`` [s].
     names
-        The parameters to fit (:data:`FITTABLE`); the others keep ``base``'s values.
+        The parameters to fit (:func:`fittable`); the others keep ``base``'s values; ``None``:
+        :func:`default_fit`.
     base
-        The values of the parameters not fitted (fixed numbers; the paper's by default).
+        The model and the values of the parameters not fitted (their centres; the paper's by
+        default): ``--model MODEL.toml``. A driven top is refused (the record has no motor
+        side).
     bounds
         Search bounds by parameter, replacing :data:`BOUNDS`'.
     drive_file, columns, speed_unit
@@ -176,18 +201,28 @@ def problem(
         does not fit the record or holds no whole stick-slip cycle of it
         (:data:`WINDOW_STICKS`), or the record never breaks away before the window's end.
     """
+    model = base.model if base is not None else None
+    if model is not None and not model.paper and model.top.inertia:
+        raise ConfigError("--model", f"a {model.top.kind!r} top is driven by its motor; the "
+                          "record has no motor torque; use [top] kind = \"speed\"")  # fmt: skip
+    allowed = fittable(model) if model is not None else FITTABLE
+    if names is None:
+        names = default_fit(model) if model is not None else DEFAULT_FIT
     names = tuple(names)
     for name in names:
-        if name not in FITTABLE:
+        if name not in allowed:
             raise ConfigError("--fit", f"{name!r} cannot be fitted; choose among "
-                              f"{', '.join(FITTABLE)}")  # fmt: skip
+                              f"{', '.join(allowed)}")  # fmt: skip
     if len(set(names)) != len(names) or not names:
         raise ConfigError("--fit", "name each parameter once, at least one")
-    limits = dict(BOUNDS) | dict(bounds or {})
+    chain = model is not None and not model.paper
+    limits = (default_bounds(model, base) if chain else dict(BOUNDS)) | dict(bounds or {})
     for name, (lo, hi) in limits.items():
-        least = "0 < lo" if name in LOG_SCALE else "0 <= lo"
-        if not ((0.0 < lo if name in LOG_SCALE else 0.0 <= lo) and lo < hi
-                and math.isfinite(hi)):  # fmt: skip
+        if chain and name not in names:
+            continue  # a chain's other parameters keep their values
+        log = _log_scale(name)
+        least = "0 < lo" if log else "0 <= lo"
+        if not ((0.0 < lo if log else 0.0 <= lo) and lo < hi and math.isfinite(hi)):
             raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
     t0, t1 = window
     record.window(t0, t1)  # checks the window against the record
@@ -260,8 +295,8 @@ def _run_config(
         base = load_config(None)
     values = {n: float(p.centre()) for n, p in base.parameters.items()}
     span = round((data.time[-1] - data.time[0]) / data.dt) * data.dt
-    values |= {"T_cb2": values["T_cb1"], "T_sb2": values["T_sb1"], "t1": span + 1.0,
-               "t2": span + 2.0}  # fmt: skip
+    values |= {lower: values[upper] for upper, lower in _second_layer(base.model).items()}
+    values |= {"t1": span + 1.0, "t2": span + 2.0}
     raw = {
         "parameters": values,
         "transition": {"shape": "linear"},
@@ -270,33 +305,115 @@ def _run_config(
         "drive": {"top_speed": str(drive_file), "sha256": digest, "start": float(data.time[0]),
                   "columns": dict(columns or {}), "speed_unit": speed_unit},  # fmt: skip
     }
+    if not base.model.paper:  # the model's sections, and its numerics
+        whole = base.to_dict()
+        raw |= {key: whole[key] for key in ("string", "top", "bit") if key in whole}
+        raw["simulation"] |= {"refine": base.refine, "refine_speed": base.refine_speed}
     # the drive's knots are the record's own, shifted onto the run's clock
     knots = (data.time - data.time[0], data.top_speed)
     return config_from_dict(raw, drive_values=knots)
 
 
+def _log_scale(name: str) -> bool:
+    """A scale parameter, searched in log space: the paper's (:data:`LOG_SCALE`) and a chain's
+    string parameters (``J_i``, ``k_i``, ``c_i``, ``d_i``)."""
+    kind, _, number = name.partition("_")
+    return name in LOG_SCALE or (kind in STRING_BOUNDS and number.isdigit())
+
+
 def _to_search(name: str, value: np.ndarray) -> np.ndarray:
-    return np.log(value) if name in LOG_SCALE else value
+    return np.log(value) if _log_scale(name) else value
 
 
 def _from_search(name: str, x: np.ndarray) -> np.ndarray:
-    return np.exp(x) if name in LOG_SCALE else x
+    return np.exp(x) if _log_scale(name) else x
+
+
+def _second_layer(model) -> dict[str, str]:
+    """The law's lower-layer parameters by their upper-layer one (``T_cb2`` by ``T_cb1``...):
+    one rock layer collapses each onto the other."""
+    from .models.chain import LAYERS  # noqa: PLC0415
+
+    return {LAYERS[q][0].name: LAYERS[q][1].name for q in model.law.layer}
+
+
+def fittable(model) -> tuple[str, ...]:
+    """The parameters a calibration of ``model`` may fit: the paper's :data:`FITTABLE`; a
+    chain's every parameter but the lower layer's (one rock layer), the transition's times,
+    the Karnopp band and a prescribed top's speed (the record's)."""
+    if model.paper:
+        return FITTABLE
+    skip = {*_second_layer(model).values(), "t1", "t2", "D_v",
+            *(p.name for p in model.top.parameters)}  # fmt: skip
+    return tuple(n for n in model.names if n not in skip)
+
+
+def default_fit(model) -> tuple[str, ...]:
+    """What ``--fit`` fits by default: the paper's :data:`DEFAULT_FIT`; for a chain the
+    string's ``J``, ``k`` and ``c`` of its last two inertias, ``c_b``, the law's parameters and
+    its upper layer's quantities (``T_sb1`` and ``T_cb1``; the field law's ``WOB1``)."""
+    if model.paper:
+        return DEFAULT_FIT
+    string = model.string_names
+    last = tuple(nm for kind in ("J", "k", "c") for nm in string[kind][-2:])
+    upper = tuple(_second_layer(model))
+    upper = tuple(n for n in ("T_sb1", "T_cb1") if n in upper) or upper
+    return (*last, "c_b", *(p.name for p in model.law.parameters), *upper)
+
+
+def default_bounds(model, base: Config | None = None) -> dict[str, tuple[float, float]]:
+    """The default search bounds of ``model``'s fittable parameters: :data:`BOUNDS` by name, a
+    string parameter's kind's (:data:`STRING_BOUNDS`), else a decade either side of ``base``'s
+    value (from the spec's lower limit up to 10 for a value of zero)."""
+    out = {}
+    for spec in model.parameters:
+        kind, _, number = spec.name.partition("_")
+        if spec.name in BOUNDS:
+            out[spec.name] = BOUNDS[spec.name]
+        elif kind in STRING_BOUNDS and number.isdigit():
+            out[spec.name] = STRING_BOUNDS[kind]
+        else:
+            value = abs(float(base.parameters[spec.name].centre())) if base is not None \
+                and spec.name in base.parameters else 0.0  # fmt: skip
+            low = spec.low if math.isfinite(spec.low) else -10.0
+            out[spec.name] = (value / 10.0, value * 10.0) if value > 0.0 else (low, 10.0)
+    return out
 
 
 def parameter_rows(prob: Problem, X: np.ndarray) -> np.ndarray:
     """The parameter matrix of candidates ``X`` (``(n, len(names))``, search coordinates):
     the base configuration's values with the fitted ones replaced, one rock layer."""
     X = np.atleast_2d(X)
-    P = np.empty((X.shape[0], len(PARAMETER_NAMES)))
+    model = prob.config.model
+    index = model.index
+    P = np.empty((X.shape[0], len(model.names)))
     for name, p in prob.config.parameters.items():
-        P[:, PARAMETER_INDEX[name]] = p.centre()
+        P[:, index[name]] = p.centre()
     for j, name in enumerate(prob.names):
-        P[:, PARAMETER_INDEX[name]] = _from_search(name, X[:, j])
-    if prob.coulomb_only:
-        P[:, PARAMETER_INDEX["T_sb1"]] = P[:, PARAMETER_INDEX["T_cb1"]]
-    P[:, PARAMETER_INDEX["T_cb2"]] = P[:, PARAMETER_INDEX["T_cb1"]]
-    P[:, PARAMETER_INDEX["T_sb2"]] = P[:, PARAMETER_INDEX["T_sb1"]]
+        P[:, index[name]] = _from_search(name, X[:, j])
+    if prob.coulomb_only and "T_sb1" in index:
+        P[:, index["T_sb1"]] = P[:, index["T_cb1"]]
+    for upper, lower in _second_layer(model).items():
+        P[:, index[lower]] = P[:, index[upper]]
     return np.ascontiguousarray(P)
+
+
+def chain_state(prob: Problem, P: np.ndarray) -> np.ndarray:
+    """A chain's state at the run's start, a break-away, one row a candidate (the kernel's
+    rows: twists, speeds): quasi-static, every inertia above the bit at the record's top speed
+    ``Omega``, the bit at rest and stuck, each spring carrying the static friction torque
+    ``T_sb1``: ``phi_i = T_sb/k_i`` above the bit, ``phi_N = (T_sb - c_N Omega)/k_N`` (a law
+    without a static torque: the springs carry none, ``T_sb = 0``)."""
+    model = prob.config.model
+    index, names, n = model.index, model.string_names, model.n
+    omega = prob.data.top_speed[0]
+    T_sb = P[:, index["T_sb1"]] if "T_sb1" in index else np.zeros(len(P))
+    y = np.zeros((len(P), model.n_state))
+    for i, nm in enumerate(names["k"]):
+        y[:, i] = T_sb / P[:, index[nm]]
+    y[:, n - 1] -= P[:, index[names["c"][-1]]] * omega / P[:, index[names["k"][-1]]]
+    y[:, n : 2 * n - 1] = omega
+    return y
 
 
 def initial_twist(prob: Problem, P: np.ndarray) -> np.ndarray:
@@ -323,6 +440,8 @@ def signals(prob: Problem, X: np.ndarray) -> Signals:
     P = parameter_rows(prob, X)
     config = prob.config.replace(n_samples=len(P))
     n = len(P)
+    if not config.model.paper:
+        return _chain_signals(prob, config, P)
     w = np.empty((n, config.n_times))
     T = np.empty_like(w)
     phi0 = initial_twist(prob, P)
@@ -330,6 +449,21 @@ def signals(prob: Problem, X: np.ndarray) -> Signals:
     advance(config, P, state, (0, config.n_times), w, T, np.empty((n, len(SUMMARY_NAMES))))
     w, T = w[:, : len(prob.data.time)], T[:, : len(prob.data.time)]
     return Signals(w, T, string_torque(prob, P, phi0, w))
+
+
+def _chain_signals(prob: Problem, config: Config, P: np.ndarray) -> Signals:
+    """A chain's :class:`Signals` through the kernel's interface, each candidate started in
+    its :func:`chain_state`; the measured torque's counterpart is the kernel's
+    ``string_torque``."""
+    n, m = len(P), config.model
+    state = blocks.start(config, n)
+    state[:, : m.n_state] = chain_state(prob, P)  # the bit at rest: stuck, as start has it
+    outputs = blocks.allocate(config, n, config.n_times, fill=None, dtype="float64")
+    summary = np.empty((n, blocks.summary_width(config)))
+    blocks.advance(config, P, state, (0, config.n_times), outputs, summary)
+    keep = len(prob.data.time)
+    return Signals(outputs["bit_speed"][:, :keep], outputs["torque_on_bit"][:, :keep],
+                   outputs["string_torque"][:, :keep])  # fmt: skip
 
 
 def simulate(prob: Problem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -418,8 +552,9 @@ def cost(prob: Problem, X: np.ndarray) -> np.ndarray:
     a candidate with ``T_sb1 < T_cb1`` or one that left the finite range."""
     X = np.atleast_2d(X)
     P = parameter_rows(prob, X)
-    feasible = (P[:, PARAMETER_INDEX["T_sb1"]] >= P[:, PARAMETER_INDEX["T_cb1"]]) \
-        & accurate(prob, P)  # only these are integrated
+    index = prob.config.model.index
+    ordered = P[:, index["T_sb1"]] >= P[:, index["T_cb1"]] if "T_sb1" in index else True
+    feasible = ordered & accurate(prob, P)  # only these are integrated
     total = np.full(len(X), np.inf)
     if feasible.any():
         total[feasible] = cost_terms(prob, *simulate(prob, X[feasible])).total
@@ -427,7 +562,10 @@ def cost(prob: Problem, X: np.ndarray) -> np.ndarray:
 
 
 def accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
-    """Which parameter rows the run's steps integrate accurately (:data:`STIFF_LIMIT`)."""
+    """Which parameter rows the run's steps integrate accurately (:data:`STIFF_LIMIT`); a
+    chain's by its model's limits at each row (:func:`_chain_accurate`)."""
+    if not prob.config.model.paper:
+        return _chain_accurate(prob, P)
     J_b, c, c_b, k, gamma_b, T_sb, T_cb = (
         P[:, PARAMETER_INDEX[n]] for n in ("J_b", "c", "c_b", "k", "gamma_b", "T_sb1", "T_cb1")
     )
@@ -435,6 +573,26 @@ def accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
     fastest = np.maximum((c + c_b) / J_b, np.sqrt(k / J_b))
     growth = np.maximum(gamma_b * (T_sb - T_cb) - c - c_b, 0.0) / J_b
     return (dt * fastest <= STIFF_LIMIT) & (dt / refine * growth <= STIFF_LIMIT)
+
+
+def _chain_accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
+    """A chain's rows the steps integrate accurately: ``dt`` within :data:`STIFF_LIMIT` /
+    :data:`RK4_REAL_LIMIT` of the model's RK4 stability step, and ``dt/refine`` times its
+    near-zero growth rate within :data:`STIFF_LIMIT` (MODEL.md sections 5 and 7)."""
+    model, config = prob.config.model, prob.config
+    out = np.zeros(len(P), bool)
+    for r, row in enumerate(P):
+        if not np.all(np.isfinite(row)):
+            continue
+        values = {name: (float(v), float(v)) for name, v in zip(model.names, row, strict=True)}
+        try:
+            step = model.stable_step(values)
+            growth = model.growth_rate_bound(values)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+            continue
+        out[r] = (config.dt <= STIFF_LIMIT / RK4_REAL_LIMIT * step) \
+            and (config.dt / config.refine * growth <= STIFF_LIMIT)  # fmt: skip
+    return out
 
 
 @dataclass(frozen=True)
@@ -471,7 +629,7 @@ def fit(
     prob: Problem,
     *,
     seed: int = 0,
-    generations: int = GENERATIONS,
+    generations: int | None = None,
     population: int = POPULATION,
     progress: Callable[[int], None] | None = None,
 ) -> Fit:
@@ -480,8 +638,10 @@ def fit(
     L-BFGS-B from its best candidate, each gradient (central differences) one ensemble too
     (:func:`polish`).
 
-    ``progress`` is called with the number of candidates each generation evaluated.
+    ``progress`` is called with the number of candidates each generation evaluated;
+    ``generations`` at most (``None``: :data:`GENERATIONS`).
     """
+    generations = GENERATIONS if generations is None else generations
     from scipy.optimize import differential_evolution  # noqa: PLC0415
 
     evaluations = 0
@@ -553,10 +713,14 @@ def _fit_at(prob: Problem, x: np.ndarray, generations: int, evaluations: int) ->
 def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | None = None) -> Fit:
     """The best constant-friction model (Coulomb only: ``T_sb1 = T_cb1``, so no decay), by the
     same cost and search: the yardstick a decaying friction law has to beat."""
+    model = prob.config.model
+    if "T_sb1" not in model.index:  # a law without a static torque: the same model, refitted
+        return fit(prob, seed=seed, generations=GENERATIONS // 2, progress=progress)
     names = tuple(n for n in prob.names if n not in ("T_sb1", "gamma_b"))
     names += () if "T_cb1" in names else ("T_cb1",)
     limits = dict(zip(prob.names, prob.bounds, strict=True))
-    flat = replace(prob, names=names, bounds=tuple(limits.get(n, BOUNDS[n]) for n in names),
+    defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
+    flat = replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
                    coulomb_only=True)  # fmt: skip
     return fit(flat, seed=seed, generations=GENERATIONS // 2, progress=progress)
 
@@ -565,6 +729,13 @@ def fitted_config(prob: Problem, result: Fit) -> Config:
     """The configuration of the fitted model: every parameter a plain number, the initial
     twist the fit's, driven by the record (``drillmc run`` accepts its TOML)."""
     P = parameter_rows(prob, result.x[None])[0]
+    model = prob.config.model
+    if not model.paper:  # the chain's whole state at the break-away
+        raw = prob.config.to_dict()
+        raw["parameters"] = {n: float(P[j]) for j, n in enumerate(model.names)}
+        state = chain_state(prob, P[None])[0]
+        raw.setdefault("drive", {})["initial_state"] = [float(v) for v in state]
+        return config_from_dict(raw, drive_values=prob.config.drive_values)
     values = {n: float(P[PARAMETER_INDEX[n]]) for n in PARAMETER_NAMES}
     parameters = {n: values[n] for n in PARAMETER_NAMES}
     raw = prob.config.to_dict()
@@ -782,8 +953,13 @@ def write_fit(
     the run's start, the figures of merit (:func:`quality`), the noise model, ``source`` (the
     record's file name), ``source_path`` and ``source_digest`` (its SHA-256).
     """
-    from .schema import PARAMETER_LONG_NAMES, PARAMETER_UNITS  # noqa: PLC0415
     from .sidecar import Variable, write_sidecar  # noqa: PLC0415
+
+    specs = {p.name: p for p in prob.config.model.parameters}
+    PARAMETER_UNITS = {n: p.units for n, p in specs.items()}  # noqa: N806
+    PARAMETER_LONG_NAMES = {n: p.long_name for n, p in specs.items()}  # noqa: N806
+    measured = "c*(Omega - w) + k*phi" if prob.config.model.paper else \
+        "c_N*(w_(N-1) - w_N) + k_N*phi_N"  # fmt: skip
 
     out = signals(prob, best.x[None])
     keep = prob.in_window
@@ -801,7 +977,7 @@ def write_fit(
                                   "fitted bit speed"),
         "fit/torque_on_bit": Variable(("fit/time",), out.string_torque[0, keep], "N m",
                                       "fitted torque in the shaft just above the bit, "
-                                      "c*(Omega - w) + k*phi (what the rig measures)"),
+                                      f"{measured} (what the rig measures)"),
         "fit/friction_torque": Variable(("fit/time",), out.friction_torque[0, keep], "N m",
                                         "fitted friction torque at the bit T_fb"),
     }  # fmt: skip
@@ -820,7 +996,7 @@ def write_fit(
         "coulomb_values": ",".join(f"{n}={v:.6g}" for n, v in baseline.values.items()),
         "cost_weights": f"speed {W_SPEED}, cycle {W_CYCLE}",
         "filter": "4th-order Butterworth low-pass at 10 Hz, forward and backward",
-        "measured_torque": "the shaft's just above the bit, c*(Omega - w) + k*phi",
+        "measured_torque": f"the shaft's just above the bit, {measured}",
         "window": np.array(prob.window),
         "start": float(prob.data.time[0]),
         "generations": best.generations,

@@ -181,9 +181,16 @@ def _parser() -> argparse.ArgumentParser:
                            "a whole stick-slip cycle of the record: two starts of a stuck "
                            "spell of its 10 Hz low-passed bit speed")  # fmt: skip
     calibrate.add_argument(
-        "--fit", metavar="NAMES", default=",".join(CALIBRATION_FIT),
-        help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}); the "
-        "others keep the paper's values",
+        "--fit", metavar="NAMES",
+        help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}; with "
+        "--model a chain's J, k, c of its last two inertias, c_b, its law's parameters, T_sb1 "
+        "and T_cb1); the others keep the paper's (the model's) values",
+    )  # fmt: skip
+    calibrate.add_argument(
+        "--model", type=Path, metavar="MODEL.toml",
+        help="the model to fit (any of the layer: its [string], [top], [bit] and parameters "
+        "the starting point and the fixed values); a driven top is refused, the record has no "
+        "motor torque (default: the paper's)",
     )  # fmt: skip
     calibrate.add_argument(
         "--bounds", action="append", default=[], metavar="NAME=LO:HI",
@@ -492,7 +499,15 @@ def _calibrate(args: argparse.Namespace) -> int:
     from .errors import ConfigError  # noqa: PLC0415
     from .measurement import read_measurement  # noqa: PLC0415
 
-    names = tuple(n.strip() for n in args.fit.split(",") if n.strip())
+    base = None
+    if args.model is not None:
+        from .config import load_config  # noqa: PLC0415
+
+        base = load_config(args.model)
+    if args.fit is None:
+        names = calibration.default_fit(base.model) if base is not None else CALIBRATION_FIT
+    else:
+        names = tuple(n.strip() for n in args.fit.split(",") if n.strip())
     bounds = {}
     for item in args.bounds:
         name, _, span = item.partition("=")
@@ -530,7 +545,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             needs = "needs emcee: pip install 'drillmc[calibrate]'"
             raise ConfigError("--posterior", needs) from None
     record = read_measurement(args.data, columns=columns, speed_unit=args.speed_unit)
-    prob = calibration.problem(record, tuple(args.window), names, bounds=bounds,
+    prob = calibration.problem(record, tuple(args.window), names, base=base, bounds=bounds,
                                columns=columns, speed_unit=args.speed_unit)  # fmt: skip
     steps = args.steps or calibration.STEPS
     calibration.check_space(output, prob, posterior_steps=steps if args.posterior else None)

@@ -430,6 +430,9 @@ class Config:
     initial_bit_speed, initial_twist
         The state at ``t = 0`` [rad/s], [rad], for a run that starts inside a record: by
         default at rest and untwisted (the start-up stick).
+    initial_state
+        ``drive.initial_state``: a chain's whole state vector at ``t = 0`` (twists, speeds, the
+        top's rows), replacing the two above; ``()``: none.
     model
         The model (:class:`drillmc.models.chain.Chain`): the string, its top and its bit-rock
         law, from ``[string]``, ``[top]`` and ``[bit]``; by default the paper's. It names the
@@ -460,6 +463,7 @@ class Config:
     initial_bit_speed: float = 0.0
     initial_twist: float = 0.0
     model: Chain = PAPER
+    initial_state: tuple[float, ...] = ()
     speeds: str = "bit"
 
     @property
@@ -515,7 +519,8 @@ class Config:
         """The ``[drive]`` table, its default values left out (none at all: no table)."""
         table = self.drive.to_toml_value() if self.drive is not None else {}
         table |= {"initial_bit_speed": self.initial_bit_speed,
-                  "initial_twist": self.initial_twist}  # fmt: skip
+                  "initial_twist": self.initial_twist,
+                  "initial_state": list(self.initial_state)}  # fmt: skip
         return {key: value for key, value in table.items() if value != DEFAULTS["drive"][key]}
 
     def to_toml(self) -> str:
@@ -1020,6 +1025,7 @@ def _validate(
     drive = _drive(dr, t_end, dt, drive_values)
     initial_bit_speed = _number("drive.initial_bit_speed", dr["initial_bit_speed"])
     initial_twist = _number("drive.initial_twist", dr["initial_twist"])
+    initial_state = _initial_state(dr["initial_state"], model)
     config = Config(
         parameters=parameters,
         shape=shape,
@@ -1042,6 +1048,7 @@ def _validate(
         initial_bit_speed=initial_bit_speed,
         initial_twist=initial_twist,
         model=model,
+        initial_state=initial_state,
         speeds=speeds,
     )
     if study is not None:
@@ -1470,6 +1477,22 @@ def _section(raw: dict[str, Any], name: str) -> dict[str, Any]:
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _initial_state(value: Any, model: Chain) -> tuple[float, ...]:
+    """``drive.initial_state``: ``()``, or a chain's state vector, one number a row."""
+    key = "drive.initial_state"
+    if not isinstance(value, list | tuple):
+        raise ConfigError(key, f"expected a list of numbers, got {_describe(value)}")
+    if not value:
+        return ()
+    if model.paper:
+        raise ConfigError(key, "is a chain's state; the paper's model starts from "
+                          "drive.initial_bit_speed and drive.initial_twist")  # fmt: skip
+    if len(value) != model.n_state:
+        raise ConfigError(key, f"has {len(value)} numbers; the model's state has "
+                          f"{model.n_state} (twists, speeds, the top's rows)")  # fmt: skip
+    return tuple(_number(key, v) for v in value)
 
 
 def _number(key: str, value: Any) -> float:

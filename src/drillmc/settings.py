@@ -35,7 +35,7 @@ class Setting:
         What it must be: ``"positive"`` (a number > 0), ``"number"``, ``"non_negative"``,
         ``"count"`` (an integer from 1 to ``largest``), ``"seed"``, ``"bool"``, ``"choice"``
         (one of ``choices``), ``"path"`` (a file, relative to the configuration's directory),
-        ``"text"``, ``"table"`` (of names).
+        ``"text"``, ``"table"`` (of names), ``"numbers"`` (a list of numbers).
     units
         UDUNITS units (``""``: none).
     meaning
@@ -109,6 +109,10 @@ SETTINGS: tuple[Setting, ...] = (
             choices=("rad/s", "rpm")),
     Setting("drive", "initial_bit_speed", 0.0, "number", "rad/s", "the bit's speed at t = 0"),
     Setting("drive", "initial_twist", 0.0, "number", "rad", "the string's twist at t = 0"),
+    Setting("drive", "initial_state", [], "numbers", "",
+            "a chain's whole state at t = 0 (twists [rad], speeds [rad/s], the top's rows, as "
+            "the chain kernel orders them), replacing initial_bit_speed and initial_twist; [] "
+            "none (a chain calibration writes it)"),
 )  # fmt: skip
 
 #: The settings by section, in order.
@@ -119,5 +123,6 @@ for _s in SETTINGS:
 
 def defaults() -> dict[str, dict[str, Any]]:
     """Every declared setting's default, by section (fresh copies of tables)."""
-    return {section: {key: (dict(s.default) if isinstance(s.default, dict) else s.default)
+    return {section: {key: (type(s.default)(s.default) if isinstance(s.default, dict | list)
+                            else s.default)
                       for key, s in table.items()} for section, table in SECTIONS.items()}

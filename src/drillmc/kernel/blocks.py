@@ -48,6 +48,8 @@ def start(config: Config, n: int) -> np.ndarray:
     from .chain import start_chain  # noqa: PLC0415
 
     m = config.model
+    if config.initial_state:  # a chain's whole state (a calibration's break-away)
+        return start_chain(n, m.n, m.n_state, m.law.sticks, np.array(config.initial_state))
     y0 = np.zeros(m.n_state)
     y0[m.n:2 * m.n] = config.initial_bit_speed  # every inertia turning with the bit
     y0[m.n - 1] = config.initial_twist
