@@ -133,3 +133,11 @@ def test_the_rig_2dof_configuration_runs(tmp_path):
     with h5py.File(out) as run:
         w = run["bit_speed"][0]
         assert np.isfinite(w).all() and (w == 0.0).any() and w.max() > 5.0  # stick-slip
+
+
+def test_info_verify_and_plot_read_a_chain_fit(chain_fit, tmp_path, capsys):
+    assert main(["info", str(chain_fit)]) == 0
+    assert "best/k_2" in capsys.readouterr().out
+    assert main(["verify", str(chain_fit), "--quiet"]) == 0
+    assert main(["plot", str(chain_fit), "-o", str(tmp_path), "--quiet"]) == 0
+    assert len(list(tmp_path.iterdir())) == 2
