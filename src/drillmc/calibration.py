@@ -364,7 +364,7 @@ def default_fit(model) -> tuple[str, ...]:
 def default_bounds(model, base: Config | None = None) -> dict[str, tuple[float, float]]:
     """The default search bounds of ``model``'s fittable parameters: :data:`BOUNDS` by name, a
     string parameter's kind's (:data:`STRING_BOUNDS`), else a decade either side of ``base``'s
-    value (from the spec's lower limit up to 10 for a value of zero)."""
+    value, not below the spec's lower limit (0 to 10 for a value of zero)."""
     out = {}
     for spec in model.parameters:
         kind, _, number = spec.name.partition("_")
@@ -375,8 +375,9 @@ def default_bounds(model, base: Config | None = None) -> dict[str, tuple[float, 
         else:
             value = abs(float(base.parameters[spec.name].centre())) if base is not None \
                 and spec.name in base.parameters else 0.0  # fmt: skip
-            low = spec.low if math.isfinite(spec.low) else -10.0
-            out[spec.name] = (value / 10.0, value * 10.0) if value > 0.0 else (low, 10.0)
+            low = max(spec.low, 0.0) if math.isfinite(spec.low) else 0.0
+            out[spec.name] = (max(value / 10.0, low), value * 10.0) if value > 0.0 \
+                else (low, 10.0)  # fmt: skip
     return out
 
 
