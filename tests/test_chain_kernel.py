@@ -193,3 +193,32 @@ def test_the_error_falls_as_dt_to_the_fourth_through_the_events():
                             shape="linear")  # fmt: skip
         errors.append(dw)
     assert errors[0] / errors[1] >= 8.0, errors
+
+
+def test_a_pi_set_speed_from_a_record_matches_the_reference(tmp_path):
+    """[top] kind = "pi" follows [drive] top_speed as its set speed, the knots ending steps."""
+    import drillmc  # noqa: PLC0415
+    from drillmc.kernel import blocks  # noqa: PLC0415
+
+    t = np.arange(0.0, 60.01, 0.5)
+    speed = 5.0 + 1.5 * np.sin(2 * np.pi * t / 20.0)
+    record = tmp_path / "set.csv"
+    np.savetxt(record, np.c_[t, speed], delimiter=",", header="time,top_speed", comments="")
+    nl4 = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / \
+        "navarro_lopez_4dof.toml"  # fmt: skip
+    config = drillmc.load_config(nl4, overrides=[f"drive.top_speed={record}",
+                                                 "simulation.t_end=60.0",
+                                                 "output.dtype='float64'"])  # fmt: skip
+    outputs, _ = blocks.integrate(config, drillmc.parameter_matrix(config))
+    ref = reference_chain(
+        NL4["J"], NL4["k"], NL4["c"], c_b=NL4["c_b"], law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock={key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
+        | {"shape": "step", "step_at": "t1"},
+        top={"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": (t, speed), "k_p": 20000.0,
+             "k_i": 5000.0}, t_end=60.0, output_dt=0.01,
+    )  # fmt: skip
+    w = outputs["bit_speed"][0]
+    agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
+    assert agree.mean() > 0.995
+    assert np.abs(w - ref["bit_speed"])[agree].max() <= BOUND
+    assert (w == 0.0).any()  # it sticks: the events are exercised under the varying set speed
