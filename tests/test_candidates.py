@@ -6,6 +6,7 @@ generations, a short polish), and what a calibration of any model of the layer m
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
@@ -122,6 +123,49 @@ def test_each_law_declares_what_a_calibration_fits(law, own):
     assert set(fit) <= set(cal.fittable(model))
     if law == "field":  # WOB1 and a_0 are one scale; a measured WOB is the record's
         assert "WOB1" in cal.fittable(model) and "WOB1" not in cal.fittable(model, wob=True)
+
+
+@pytest.mark.parametrize(
+    ("name", "flat"),
+    [
+        ("rig_2dof", ("T_cb1",)),
+        ("rig_2dof_stribeck", ("T_cb1",)),
+        ("rig_2dof_coulomb", ("T_cb1",)),
+        ("rig_field_2dof", ("a_0", "a_1")),
+    ],
+)
+def test_each_law_s_constant_friction_yardstick_fits_only_what_acts_in_it(name, flat):
+    base = load_config(CONFIGS / f"{name}.toml")
+    model = base.model
+    prob = cal.problem(read_measurement(RIG), (37.0, 38.0), base=base)
+    string = ("J_1", "J_2", "k_1", "k_2", "c_1", "c_2", "c_b")
+    assert cal.coulomb_names(prob) == (*string, *flat)
+    # the member's slip torque does not move with the speed: its constants hold in every row
+    bounds = cal.default_bounds(model, base)
+    names = cal.coulomb_names(prob)
+    flat_prob = replace(prob, names=names, bounds=tuple(bounds[n] for n in names),
+                        coulomb_only=True)  # fmt: skip
+    P = cal.parameter_rows(flat_prob, np.array(flat_prob.search_bounds).mean(axis=1)[None])[0]
+    index = model.index
+    for name, value in model.law.constant:
+        assert P[index[name]] == value
+    layer = ("WOB1", "WOB1") if model.law.layer == ("WOB",) else ("T_cb1", "T_sb1")
+    A, B = (P[index[n]] for n in layer)
+    torques = [model.law.slip_torque(model.law.column_tuple(index), P, w, A, B)
+               for w in (5.0, 10.0, 20.0)]  # fmt: skip
+    assert max(torques) - min(torques) <= 1e-9 * max(abs(t) for t in torques)
+
+
+def test_the_field_law_s_yardstick_is_fitted_in_its_own_space(tiny, tmp_path):
+    """``cost_coulomb`` of a field fit is the regularised Coulomb torque's (``a_2 = 0``), fitted
+    over the string and ``a_0``, ``a_1``: the model itself was refitted before."""
+    base = load_config(CONFIGS / "rig_field_1dof.toml")
+    prob = cal.problem(read_measurement(RIG), (37.0, 38.0), base=base)
+    baseline = cal.coulomb(prob, seed=0)
+    assert tuple(baseline.values) == ("J_b", "k", "c", "c_b", "a_0", "a_1")
+    flat = replace(prob, names=tuple(baseline.values), coulomb_only=True,
+                   bounds=prob.bounds[:6])
+    assert baseline.cost == pytest.approx(float(cal.cost(flat, baseline.x[None])[0]), rel=1e-12)
 
 
 @pytest.mark.parametrize("kind", ["torque", "pi"])

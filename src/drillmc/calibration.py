@@ -162,7 +162,9 @@ class Problem:
     edges: np.ndarray
     """The speed bins' edges [rad/s]."""
     coulomb_only: bool = False
-    """The static friction torque follows the Coulomb one (``T_sb1 = T_cb1``): no decay."""
+    """The law's constant-friction member: the static friction torque follows the Coulomb one
+    (``T_sb1 = T_cb1``) and the law's :attr:`~drillmc.laws.base.Law.constant` values hold (the
+    field law's ``a_2 = 0``): no decay."""
 
     @property
     def search_bounds(self) -> list[tuple[float, float]]:
@@ -440,6 +442,9 @@ def parameter_rows(prob: Problem, X: np.ndarray) -> np.ndarray:
         P[:, index[name]] = _from_search(name, X[:, j])
     if prob.coulomb_only and "T_sb1" in index:
         P[:, index["T_sb1"]] = P[:, index["T_cb1"]]
+    if prob.coulomb_only:
+        for name, value in model.law.constant:
+            P[:, index[name]] = value
     for upper, lower in _second_layer(model).items():
         P[:, index[lower]] = P[:, index[upper]]
     return np.ascontiguousarray(P)
@@ -609,18 +614,34 @@ def _chain_accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
     near-zero growth rate within :data:`STIFF_LIMIT` (MODEL.md sections 5 and 7)."""
     model, config = prob.config.model, prob.config
     out = np.zeros(len(P), bool)
+    rows, points = [], []
     for r, row in enumerate(P):
         if not np.all(np.isfinite(row)):
             continue
         values = {name: (float(v), float(v)) for name, v in zip(model.names, row, strict=True)}
         try:
-            step = model.stable_step(values)
             growth = model.growth_rate_bound(values)
-        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+        except (ArithmeticError, ValueError):
             continue
-        out[r] = (config.dt <= STIFF_LIMIT / RK4_REAL_LIMIT * step) \
-            and (config.dt / config.refine * growth <= STIFF_LIMIT)  # fmt: skip
+        if config.dt / config.refine * growth <= STIFF_LIMIT:
+            rows.append(r)
+            points.append(values)
+    if points:  # the stiffness of every candidate left, at once
+        with np.errstate(all="ignore"):
+            try:
+                steps = model.stable_steps(points)
+            except np.linalg.LinAlgError:  # one bad matrix: each on its own
+                steps = np.array([_stable_step_or_zero(model, v) for v in points])
+        out[rows] = config.dt <= STIFF_LIMIT / RK4_REAL_LIMIT * steps
     return out
+
+
+def _stable_step_or_zero(model, values) -> float:
+    """:meth:`~drillmc.models.chain.Chain.stable_step`, 0 where its eigenvalues fail."""
+    try:
+        return model.stable_step(values)
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return 0.0
 
 
 @dataclass(frozen=True)
@@ -635,6 +656,8 @@ class Fit:
     terms: Terms
     generations: int
     evaluations: int
+    population: int = 0
+    """Candidates a generation of the search (0: none searched)."""
 
 
 def random_state(seed: int) -> np.random.RandomState:
@@ -672,12 +695,13 @@ def fit(
     generations = GENERATIONS if generations is None else generations
     from scipy.optimize import differential_evolution  # noqa: PLC0415
 
-    evaluations = 0
+    evaluations, members = 0, []
 
     def population_cost(xt: np.ndarray) -> np.ndarray:  # (d, S) -> (S,)
         nonlocal evaluations
         values = cost(prob, xt.T)
         evaluations += xt.shape[1]
+        members.append(xt.shape[1])
         if progress is not None:
             progress(xt.shape[1])
         return np.where(np.isfinite(values), values, 1e30)
@@ -685,10 +709,20 @@ def fit(
     result = differential_evolution(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
         popsize=population, maxiter=generations, seed=random_state(seed), tol=TOLERANCE,
-        atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init="sobol", polish=False,
+        atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init=start_design(prob),
+        polish=False,
     )  # fmt: skip
     x, polished = polish(prob, result.x, population_cost)
-    return _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
+    best = _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
+    return replace(best, population=members[0])
+
+
+def start_design(prob: Problem) -> str:
+    """The search's first population: scrambled Halton points, ``population`` candidates a
+    parameter exactly (the same budget rule for every model of a comparison); the paper's
+    model keeps 0.6.0's Sobol' points, whose count scipy rounds up to a power of two (128 for
+    its 7 parameters, 18 a parameter), so that its fits are reproduced bit for bit."""
+    return "sobol" if prob.config.model.paper else "halton"
 
 
 #: The polish's central-difference step in search coordinates (a relative 1e-5 for the scale
@@ -739,22 +773,35 @@ def _fit_at(prob: Problem, x: np.ndarray, generations: int, evaluations: int) ->
 
 
 def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | None = None,
-            generations: int = GENERATIONS // 2, population: int = POPULATION) -> Fit:
-    """The best constant-friction model (Coulomb only: ``T_sb1 = T_cb1``, so no decay), by the
-    same cost and search: the yardstick a decaying friction law has to beat (``generations``,
-    ``population``: :func:`fit`'s; the docs' figures take fewer)."""
+            generations: int | None = None, population: int = POPULATION) -> Fit:
+    """The best constant-friction model, the law's own (Coulomb only: ``T_sb1 = T_cb1``, so no
+    decay; a law without a static torque at its :attr:`~drillmc.laws.base.Law.constant`
+    values), by the same cost and search over :func:`coulomb_names`: the yardstick a decaying
+    friction law has to beat (``generations``, ``population``: :func:`fit`'s; ``None``: half
+    of :data:`GENERATIONS`; the docs' figures take fewer)."""
+    generations = GENERATIONS // 2 if generations is None else generations
     model = prob.config.model
-    if "T_sb1" not in model.index:  # a law without a static torque: the same model, refitted
-        return fit(prob, seed=seed, generations=generations, population=population,
-                   progress=progress)
-    names = tuple(n for n in prob.names if n not in ("T_sb1", "gamma_b"))
-    names += () if "T_cb1" in names else ("T_cb1",)
+    names = coulomb_names(prob)
     limits = dict(zip(prob.names, prob.bounds, strict=True))
     defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
     flat = replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
                    coulomb_only=True)  # fmt: skip
+    if not names:  # nothing of the fit is left to vary (``--fit a_2``): the member as it is
+        if progress is not None:
+            progress(1)
+        return _fit_at(flat, np.empty(0), 0, 1)
     return fit(flat, seed=seed, generations=generations, population=population,
                progress=progress)
+
+
+def coulomb_names(prob: Problem) -> tuple[str, ...]:
+    """The parameters :func:`coulomb` fits: the fit's, less the static torque (``T_sb1``
+    follows ``T_cb1``, which is fitted), the law's :attr:`~drillmc.laws.base.Law.constant` ones
+    and those :attr:`~drillmc.laws.base.Law.idle` there."""
+    law, index = prob.config.model.law, prob.config.model.index
+    dropped = ("T_sb1", *law.idle, *(name for name, _ in law.constant))
+    names = tuple(n for n in prob.names if n not in dropped)
+    return names + (("T_cb1",) if "T_sb1" in index and "T_cb1" not in names else ())
 
 
 def fitted_config(prob: Problem, result: Fit) -> Config:
@@ -1068,6 +1115,8 @@ def write_fit(
         "start": float(prob.data.time[0]),
         "generations": best.generations,
         "evaluations": best.evaluations,
+        "population": best.population,
+        "start_design": start_design(prob),
         "seed": seed,
         "source_path": prob.data.path or str(Path(data_path).resolve()),
         "residuals_n": residual_count(prob),

@@ -622,7 +622,7 @@ def _fit_with_progress(prob, seed: int, *, quiet: bool):
 
     from . import calibration  # noqa: PLC0415
 
-    d, flat = len(prob.names), len([n for n in prob.names if n not in ("T_sb1", "gamma_b")])
+    d, flat = len(prob.names), len(calibration.coulomb_names(prob))
     most = (calibration.GENERATIONS + 1) * calibration.POPULATION * d \
         + (calibration.GENERATIONS // 2 + 1) * calibration.POPULATION * max(flat, 1)
     with tqdm(total=most, unit="run", desc="calibrate", disable=quiet) as bar:

@@ -331,8 +331,10 @@ def markdown(rows: list[Row], figures: list[Path]) -> str:
     lines += ["", "Sources:", ""]
     for r in rows:  # with each search's budget spent, for the reader to judge it alike
         a = r.entry.attrs
+        per = (f" of {int(a['population'])} ({a['population'] / r.entry.k:.3g} a parameter, "
+               f"{a['start_design']} start)" if "population" in a else "")
         lines.append(f"- `{r.entry.path.resolve()}` (SHA-256 {r.entry.digest}): "
-                     f"{int(a['generations'])} generations, {int(a['evaluations']):,} "
+                     f"{int(a['generations'])} generations{per}, {int(a['evaluations']):,} "
                      f"candidates, seed {a['seed']}")  # fmt: skip
     lines += ["", "Figures: " + ", ".join(f"`{f.name}`" for f in figures), ""]
     return "\n".join(lines)
@@ -369,6 +371,10 @@ def variables(rows: list[Row]) -> dict:
                                 "1", "generations of the fit's search"),
         "evaluations": Variable(m, np.array([int(r.entry.attrs["evaluations"]) for r in rows]),
                                 "1", "candidates the fit's search evaluated"),
+        "population": Variable(m, np.array([int(r.entry.attrs.get("population", 0))
+                                            for r in rows]),
+                               "1", "candidates a generation of the fit's search (0: not "
+                               "stored, a fit before 0.9.0)"),
         "rank": Variable(m, np.array([r.rank for r in rows]), "1",
                          "rank by the cost on the validation window (1: lowest)"),
     }  # fmt: skip

@@ -50,6 +50,15 @@ class Law(Declared):
         ``steepest_fall(values, A, B) -> float``: the largest ``-d(slip_torque)/dx`` over
         ``x >= 0`` [N m s/rad] at the parameter values ``values`` (by name) and layer values
         ``A``, ``B``: the negative damping the bit sees, for the step-size check.
+    constant
+        The law's constant-friction member, the yardstick a calibrated law must beat
+        (:func:`drillmc.calibration.coulomb`): ``(name, value)`` of the law's own parameters
+        that take the speed out of its slip torque (the field law's ``a_2 = 0``: ``WOB a_0
+        tanh(a_1 w)``, a regularised Coulomb torque). A law with a static torque is made
+        constant by ``T_sb = T_cb`` instead, and needs none.
+    idle
+        The law's parameters that have no effect in that member (``gamma_b`` once ``T_sb =
+        T_cb``): the yardstick does not fit them.
     """
 
     name: str
@@ -61,6 +70,8 @@ class Law(Declared):
     columns: type
     slip_torque: Callable[..., float]
     steepest_fall: Callable[[Mapping[str, float], float, float], float]
+    constant: tuple[tuple[str, float], ...] = ()
+    idle: tuple[str, ...] = ()
 
     def __repr__(self) -> str:
         return f"Law({self.name!r})"

@@ -60,4 +60,6 @@ LAW = Law(
     columns=FieldColumns,
     slip_torque=slip_torque,
     steepest_fall=steepest_fall,
+    constant=(("a_2", 0.0),),
+    idle=("a_2", "a_3"),
 )

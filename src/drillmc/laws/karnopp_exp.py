@@ -42,4 +42,5 @@ LAW = Law(
     columns=KarnoppExpColumns,
     slip_torque=slip_torque,
     steepest_fall=steepest_fall,
+    idle=("gamma_b",),
 )

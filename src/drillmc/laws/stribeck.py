@@ -51,4 +51,5 @@ LAW = Law(
     columns=StribeckColumns,
     slip_torque=slip_torque,
     steepest_fall=steepest_fall,
+    idle=("w_s", "delta"),
 )

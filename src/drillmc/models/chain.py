@@ -13,7 +13,7 @@ its fast path and closed-form stick phases), every other chain the chain kernel
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -176,8 +176,11 @@ class Chain:
             A = B  # one quantity (the weight on bit): its largest
         worst = 0.0
         law_names = [p.name for p in self.law.parameters]
-        for corner in range(2 ** len(law_names)):
-            for i, name in enumerate(law_names):
+        varied = [name for name in law_names if bounds[name][0] != bounds[name][1]]
+        for name in law_names:
+            values[name] = bounds[name][0]
+        for corner in range(2 ** len(varied)):  # a point (a calibration's candidate): one
+            for i, name in enumerate(varied):
                 values[name] = bounds[name][(corner >> i) & 1]
             worst = max(worst, self.growth_rate(values, A, B))
         return worst
@@ -232,42 +235,53 @@ class Chain:
         """The largest step [s] at which classical RK4 is stable for the chain's linear part
         (:meth:`linear_rates`) at its stiffest configured corner: every inertia at its smallest,
         every stiffness, damping and gain at its largest."""
-        values = {}
-        for spec in self.parameters:
-            lo, hi = bounds[spec.name]
-            inertia = spec.units == "kg m2"
-            values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
-        lam = np.linalg.eigvals(self.linear_rates(values))
-        return min((_rk4_limit(z) for z in lam if abs(z) > 0.0), default=math.inf)
+        return float(self.stable_steps([bounds])[0])
+
+    def stable_steps(self, bounds: Sequence[Mapping[str, tuple[float, float]]]) -> np.ndarray:
+        """:meth:`stable_step` of each of ``bounds`` [s], their eigenvalues at once (a
+        calibration asks it of every candidate of a generation)."""
+        corners = []
+        for ranges in bounds:
+            values = {}
+            for spec in self.parameters:
+                lo, hi = ranges[spec.name]
+                inertia = spec.units == "kg m2"
+                values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
+            corners.append(self.linear_rates(values))
+        return rk4_limits(np.linalg.eigvals(np.array(corners))).min(axis=1)
 
 
 #: The paper's model (MODEL.md sections 1-4).
 PAPER = Chain()
 
 
-def _rk4_limit(lam: complex) -> float:
+def rk4_limits(lam: np.ndarray) -> np.ndarray:
     """The largest ``h`` with ``|R(lam h)| <= 1`` for RK4's stability polynomial ``R(z) = 1 + z +
-    z^2/2 + z^3/6 + z^4/24`` (bisection from ``h = 0``; ``inf`` if none is reached, a growing
-    mode, which RK4 follows rather than damps)."""
-    def grows(h: float) -> bool:
-        z = lam * h
-        return abs(1 + z + z * z / 2 + z**3 / 6 + z**4 / 24) > 1.0 + 1e-12
+    z^2/2 + z^3/6 + z^4/24``, for each eigenvalue of ``lam`` (bisection from ``h = 0``; ``inf``
+    for a growing mode, which RK4 follows rather than damps, for a zero eigenvalue, and where
+    none is reached)."""
+    lam = np.asarray(lam, dtype=complex)
+    size = np.abs(lam)
+    finite = (size > 0.0) & ~(lam.real > 1e-9 * size)  # a growing mode: no step makes it stable
+    size = np.where(finite, size, 1.0)
 
-    if lam.real > 1e-9 * abs(lam):
-        return math.inf  # a growing mode: RK4 follows it, no step makes it stable or not
-    hi = 3.0 / abs(lam)
-    while not grows(hi):
-        hi *= 2.0
-        if hi > 1e6 / abs(lam):
-            return math.inf
-    lo = 0.0
+    def grows(h: np.ndarray) -> np.ndarray:
+        z = lam * h
+        return np.abs(1 + z + z * z / 2 + z**3 / 6 + z**4 / 24) > 1.0 + 1e-12
+
+    hi = 3.0 / size
+    for _ in range(40):  # double until past the boundary (6e5 / |lam| at most)
+        out = ~grows(hi) & finite & (hi <= 1e6 / size)
+        if not out.any():
+            break
+        hi = np.where(out, 2.0 * hi, hi)
+    finite &= grows(hi)
+    lo = np.zeros_like(hi)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if grows(mid):
-            hi = mid
-        else:
-            lo = mid
-    return lo
+        up = grows(mid)
+        hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
+    return np.where(finite, lo, math.inf)
 
 
 def chain_inertias(model: Chain, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray,
