@@ -45,6 +45,9 @@ def test_a_chain_calibration_writes_its_parameters_with_the_model_s_units(chain_
             assert fit[f"best/{name}"].attrs["units"] == specs[name].units
             assert specs[name].long_name in fit[f"best/{name}"].attrs["long_name"]
         assert fit.attrs["fitted"] == ",".join(FIT)
+        # the same budget rule for every chain: exactly 15 Halton candidates a parameter
+        assert fit.attrs["start_design"] == "halton"
+        assert fit.attrs["population"] == cal.POPULATION * len(FIT)
         assert np.isfinite(fit.attrs["cost"]) and np.isfinite(fit["fit/bit_speed"][:]).all()
         config = drillmc.config_from_dict(tomllib.loads(fit.attrs["config"]))
         assert config.model.n == 2 and config.model.top.kind == "speed"

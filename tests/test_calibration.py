@@ -98,6 +98,8 @@ def test_the_rig_s_fit_meets_the_quality_goals(rig_fit):
         assert fitted.peak_speed == pytest.approx(measured.peak_speed, rel=0.15)
         assert fit.attrs["cost"] < fit.attrs["cost_coulomb"]  # beats Coulomb-only friction
         assert fit.attrs["fitted_stuck_fraction"] == pytest.approx(fitted.stuck_fraction)
+        # the paper model's search is 0.6.0's: Sobol' points, 15 a parameter rounded up to 2**m
+        assert fit.attrs["start_design"] == "sobol" and fit.attrs["population"] == 128
 
 
 def test_the_fit_file_holds_the_issue_s_layout(rig_fit):

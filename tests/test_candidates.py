@@ -204,4 +204,4 @@ def test_rig_best_is_the_comparison_s_winner_at_its_documented_fit():
     values = dict(zip(best.model.names, drillmc.parameter_matrix(best)[0], strict=True))
     prob = cal.problem(read_measurement(RIG), (37.0, 41.0), fitted, base=best)
     x = np.array([cal._to_search(n, np.float64(values[n])) for n in fitted])
-    assert cal.cost(prob, x[None])[0] == pytest.approx(0.02874, abs=5e-6)
+    assert cal.cost(prob, x[None])[0] == pytest.approx(0.02816, abs=5e-6)

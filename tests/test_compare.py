@@ -99,6 +99,12 @@ def test_cmp_names_its_sources_by_path_and_sha256(fits, compared):
     for path in chosen:
         assert f"`{path.resolve()}` (SHA-256 {sha256(path)}): " in text
     assert "Ranked by the cost on the validation window" in text
+    # each search's budget: the paper's 2 parameters from 0.6.0's Sobol' points (32), the
+    # chain's 3 from exactly 15 Halton points each
+    assert "of 32 (16 a parameter, sobol start)" in text
+    assert "of 45 (15 a parameter, halton start)" in text
+    with h5py.File(compared.with_suffix(".h5")) as f:
+        assert f["population"][:].tolist() == [32, 45]
     for name in ("cycles", "signals", "ranking"):
         assert compared.with_name(f"cmp.{name}.png").stat().st_size > 0
     assert main(["verify", str(compared.with_suffix(".h5")), "--quiet"]) == 0

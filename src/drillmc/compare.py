@@ -110,7 +110,8 @@ class Entry:
         if not (string or top or bit):
             return "1 inertia (the paper's), top speed, karnopp_exp"
         n = len(string.get("J", [])) or string.get("n", 1)
-        return f"{n} inertias, top {top.get('kind', 'speed')}, {bit.get('law', 'karnopp_exp')}"
+        inertias = "1 inertia" if n == 1 else f"{n} inertias"
+        return f"{inertias}, top {top.get('kind', 'speed')}, {bit.get('law', 'karnopp_exp')}"
 
     def merit(self, window: str) -> tuple[merit.Merit, merit.Merit]:
         """The figures of merit ``(record, model)`` on ``window`` (``"fit"``, ``"validate"``),
