@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -12,6 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the independent implementations in kernels/
 
 import drillmc  # noqa: E402
+from drillmc.cli import main  # noqa: E402
 from drillmc.config import PARAMETER_NAMES  # noqa: E402
 from kernels import reference  # noqa: E402
 
@@ -66,3 +68,22 @@ def max_errors(
 @pytest.fixture(scope="session")
 def paper_step() -> drillmc.Config:
     return drillmc.load_config(CONFIGS / "paper_step.toml")
+
+
+def rerun_fit(fit_file: Path, where: Path, pairs: dict[str, str] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], Path]:  # fmt: skip
+    """``drillmc run`` of a fit file's fitted configuration (its ``config`` attribute), written
+    into ``where``: the fit's window datasets ``/fit/<name>`` and the rerun's datasets on the
+    same times, by the fit's names (``pairs``: fit name -> run name; the bit speed's by
+    default), and the rerun's file."""
+    pairs = pairs or {"bit_speed": "bit_speed"}
+    with h5py.File(fit_file) as fit:
+        (where / "fitted.toml").write_text(fit.attrs["config"])
+        window_time, start = fit["fit/time"][:], float(fit.attrs["start"])
+        fitted = {name: fit[f"fit/{name}"][:] for name in pairs}
+    out = where / "rerun.h5"
+    assert main(["run", str(where / "fitted.toml"), "-o", str(out), "--quiet"]) == 0
+    with h5py.File(out) as run:
+        keep = run["time"][:] + start >= window_time[0] - 1e-9
+        rerun = {name: run[other][0, keep] for name, other in pairs.items()}
+    return fitted, rerun, out

@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import rerun_fit
 
 import drillmc
 from drillmc import calibration as cal
@@ -60,18 +61,10 @@ def test_a_chain_calibration_writes_its_parameters_with_the_model_s_units(chain_
 
 
 def test_drillmc_run_reproduces_the_chain_fit(chain_fit, tmp_path):
-    with h5py.File(chain_fit) as fit:
-        (tmp_path / "fitted.toml").write_text(fit.attrs["config"])
-        window_time, fitted = fit["fit/time"][:], fit["fit/bit_speed"][:]
-        torque = fit["fit/torque_on_bit"][:]
-        start = float(fit.attrs["start"])
-    out = tmp_path / "rerun.h5"
-    assert main(["run", str(tmp_path / "fitted.toml"), "-o", str(out), "--quiet"]) == 0
-    with h5py.File(out) as run:
-        time = run["time"][:] + start
-        keep = time >= window_time[0] - 1e-9
-        assert np.array_equal(run["bit_speed"][0, keep], fitted)  # bit for bit
-        assert np.array_equal(run["string_torque"][0, keep], torque)
+    fitted, rerun, _ = rerun_fit(chain_fit, tmp_path, {"bit_speed": "bit_speed",
+                                                       "torque_on_bit": "string_torque"})
+    for name in fitted:  # bit for bit
+        assert np.array_equal(rerun[name], fitted[name]), name
 
 
 def test_the_chain_start_is_a_quasi_static_break_away():

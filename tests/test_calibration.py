@@ -12,6 +12,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import rerun_fit
 
 import drillmc
 from drillmc import calibration as cal
@@ -127,16 +128,8 @@ def test_the_fit_file_holds_the_issue_s_layout(rig_fit):
 
 
 def test_drillmc_run_accepts_the_fitted_configuration(rig_fit, tmp_path):
-    with h5py.File(rig_fit) as fit:
-        (tmp_path / "fitted.toml").write_text(fit.attrs["config"])
-        window_time, fitted = fit["fit/time"][:], fit["fit/bit_speed"][:]
-        start = float(fit.attrs["start"])
-    out = tmp_path / "rerun.h5"
-    assert main(["run", str(tmp_path / "fitted.toml"), "-o", str(out), "--quiet"]) == 0
-    with h5py.File(out) as run:
-        time = run["time"][:] + start
-        keep = time >= window_time[0] - 1e-9
-        assert np.array_equal(run["bit_speed"][0, keep], fitted)  # bit for bit
+    fitted, rerun, _ = rerun_fit(rig_fit, tmp_path)
+    assert np.array_equal(rerun["bit_speed"], fitted["bit_speed"])  # bit for bit
 
 
 def test_info_verify_and_plot_read_the_fit(rig_fit, tmp_path, capsys):

@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import rerun_fit
 
 import drillmc
 from drillmc.cli import main
@@ -174,18 +175,14 @@ def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_
     assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
                  str(ROOT / "configs" / "rig_field_1dof.toml"), "--fit", "a_0,a_2",
                  "--quiet"]) == 0  # fmt: skip
+    fitted, rerun, rerun_file = rerun_fit(out, tmp_path)
+    assert np.array_equal(rerun["bit_speed"], fitted["bit_speed"])  # bit for bit
     with h5py.File(out) as fit:
-        (tmp_path / "fitted.toml").write_text(fit.attrs["config"])
-        fitted, start = fit["fit/bit_speed"][:], float(fit.attrs["start"])
-        window_time = fit["fit/time"][:]
+        start = float(fit.attrs["start"])
     config = drillmc.load_config(tmp_path / "fitted.toml")
     rig = read_measurement(RIG)
     on_run = (rig.time >= start - 5e-4) & (rig.time <= 38.0 + 5e-4)
     assert np.array_equal(config.drive.wob, rig.wob[on_run])  # the record's, sample for sample
     assert config.parameters["WOB1"].centre() == rig.wob[on_run].max()  # the step checks'
-    assert main(["run", str(tmp_path / "fitted.toml"), "-o", str(tmp_path / "rerun.h5"),
-                 "--quiet"]) == 0  # fmt: skip
-    with h5py.File(tmp_path / "rerun.h5") as run:
-        keep = run["time"][:] + start >= window_time[0] - 1e-9
-        assert np.array_equal(run["bit_speed"][0, keep], fitted)  # bit for bit
+    with h5py.File(rerun_file) as run:
         assert np.array_equal(run["drive/wob"][:], config.drive.wob)
