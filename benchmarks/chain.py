@@ -12,7 +12,8 @@
   no events, no output) and their ratio; and end to end (``drillmc run`` of the configuration
   with the samples' static torques random, trajectories written).
 
-``--quick``: 32 samples for the speed (CI, so that it cannot rot); the default 512.
+``--quick``: the first accuracy case alone and 32 samples for the speed (CI, so that it
+cannot rot); the default every case and 512.
 """
 
 from __future__ import annotations
@@ -52,7 +53,9 @@ def _reference(config, top: dict, law: dict) -> dict:
     )  # fmt: skip
 
 
-def accuracy() -> list[tuple[str, float, float]]:
+def accuracy(quick: bool = False) -> list[tuple[str, float, float]]:
+    """The max errors of every case against the reference; ``quick``: the first case alone
+    (the tests check every case: tests/test_chain_kernel.py, tests/test_pi_limit.py)."""
     karnopp = {"name": "karnopp_exp", "gamma_b": 0.9}
     pi = {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0}
     cases = [
@@ -67,7 +70,7 @@ def accuracy() -> list[tuple[str, float, float]]:
          {"kind": "torque", "J": 930.0, "c_r": 425.0, "torque": 11500.0}, karnopp),
     ]  # fmt: skip
     rows = []
-    for label, overrides, top, law in cases:
+    for label, overrides, top, law in cases[:1] if quick else cases:
         if overrides is None:  # another kind of top: the benchmark's [top] table replaced
             raw = tomllib.loads(NL4.read_text())
             raw["top"] = dict(top)
@@ -76,6 +79,8 @@ def accuracy() -> list[tuple[str, float, float]]:
         else:
             config = drillmc.load_config(NL4, overrides=[*overrides, "output.dtype='float64'"])
         rows.append((label, *_errors(config, _reference(config, top, law))))
+    if quick:
+        return rows
     two = ["string.J=[0.02, 0.0318]", "string.k=[0.2, 0.073]", "string.c=[1e-3, 1e-4]",
            "string.d=[0.002]", "bit.law='stribeck'", "bit.w_s=1.5", "bit.delta=2.0",
            "simulation.dt=0.005", "simulation.t_end=40.0", "parameters.t1=20.0",
@@ -130,7 +135,7 @@ def main() -> None:
     args = parser.parse_args()
     print("| model | max error bit speed [rad/s] | torque on bit [N m] |")
     print("|---|---|---|")
-    for label, dw, dT in accuracy():
+    for label, dw, dT in accuracy(args.quick):
         print(f"| {label} | {dw:.2g} | {dT:.2g} |")
     n = 32 if args.quick else 512
     s = speed(n)

@@ -9,7 +9,7 @@
   path; output every 1 ms) and dt = 10 ms (knots inside steps: the exact path; output every
   10 ms).
 
-``--quick``: 3 samples a case, 64 samples for the speed.
+``--quick``: 1 sample a case, 64 samples for the speed.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.drive", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="the smallest sizes (CI)")
     args = parser.parse_args()
-    n_accuracy, n_speed = (3, 64) if args.quick else (12, 512)
+    n_accuracy, n_speed = (1, 64) if args.quick else (12, 512)
     print("| case | samples | max error bit speed [rad/s] | torque [N m] | stick phases equal |")
     print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
