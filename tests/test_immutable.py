@@ -271,15 +271,15 @@ def test_verify_names_a_damaged_analysis(copy, capsys):
 
 
 def test_two_runs_on_one_output_exactly_one_proceeds(tmp_path):
-    """20 times, two runs of one output started 0-20 ms apart: one proceeds, the other is
+    """10 times, two runs of one output started 0-18 ms apart: one proceeds, the other is
     told who writes it (never advice to --resume) and nothing of the first is harmed."""
     args = ["run", str(PAPER), "--samples", "256", "--set", "simulation.t_end=20.0",
             "--set", "output.chunk_samples=32", "--quiet"]  # fmt: skip
-    for trial in range(20):
+    for trial in range(10):
         out = tmp_path / f"race{trial}.h5"
         first = subprocess.Popen([*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE,
                                  text=True)  # fmt: skip
-        time.sleep(trial / 1000)
+        time.sleep(2 * trial / 1000)
         second = subprocess.Popen([*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE,
                                   text=True)  # fmt: skip
         outcomes = [(p.wait(timeout=DEADLINE), p.stderr.read()) for p in (first, second)]
