@@ -40,7 +40,7 @@ from .design import Grid, Saltelli, Study
 from .errors import ConfigError
 from .measurement import SPEED_UNITS, read_signals
 from .models.chain import PAPER, Chain
-from .models.sections import read_sections
+from .models.sections import lumped_values, read_sections, relumped, setting_parameters
 
 # The parameters' names (in the matrix's column order), UDUNITS units and long names live in
 # drillmc.schema; they are re-exported here, where most of the package has imported them from.
@@ -452,6 +452,9 @@ class Config:
         parameters, in the parameter matrix's column order.
     speeds
         ``output.speeds``: ``"bit"``, or ``"all"`` (a chain stores every inertia's speed).
+    geometry
+        A string given as geometry sections: its ``[string]`` table as written (``sections``,
+        ``bit_inertia``), kept so that a sweep can vary a section's value; ``None``: lists.
     """
 
     parameters: dict[str, Parameter]
@@ -478,6 +481,7 @@ class Config:
     model: Chain = PAPER
     initial_state: tuple[float, ...] = ()
     speeds: str = "bit"
+    geometry: dict[str, Any] | None = None
 
     @property
     def n_times(self) -> int:
@@ -525,7 +529,8 @@ class Config:
         none for the paper's model."""
         if self.model.paper:
             return {}
-        return {"string": {"n": self.model.n}, "top": {"kind": self.model.top.kind},
+        string = {"n": self.model.n} | copy.deepcopy(self.geometry or {})
+        return {"string": string, "top": {"kind": self.model.top.kind},
                 "bit": {"law": self.model.law.name}}  # fmt: skip
 
     def _drive_table(self) -> dict[str, Any]:
@@ -586,7 +591,7 @@ class Config:
         for c in range(self.study.n_cells):
             raw = copy.deepcopy(base)
             for key, value in zip(self.study.keys, self.study.cell(c), strict=True):
-                set_key(raw, key, value)
+                _set_axis(raw, key, value, self.model)
             try:
                 cells.append(_validate(raw, explicit_samples=True,
                                        drive_values=self.drive_values))  # fmt: skip
@@ -595,6 +600,28 @@ class Config:
                     exc.key, f"{exc.message} (in the grid cell {self.study.describe(c)})"
                 ) from None
         return tuple(cells)
+
+
+def _set_axis(raw: dict[str, Any], key: str, value: float, model: Chain) -> None:
+    """Set the grid axis ``key`` to ``value`` in the raw form (:meth:`Config.to_dict`) of a
+    configuration of ``model``, whose model sections' values are all in ``[parameters]``: a
+    model section's setting (``top.k_p``, ``string.k[1]``) sets the parameter it gives its
+    value (:func:`~drillmc.models.sections.setting_parameters`); a geometry section's value
+    sets the section and every string parameter that the lumping gave its value (those the
+    configuration's ``[parameters]`` overrides keep theirs)."""
+    names = setting_parameters(key, model)
+    if names is None:
+        set_key(raw, key, value)
+    elif len(names) == 1 and not key.startswith(("string.sections", "string.bit_inertia")):
+        raw["parameters"][names[0]] = value
+    else:
+        table = raw.get("string", {})
+        before = lumped_values(table, model)
+        table, after = relumped(table, key, value, model)
+        raw["string"] = table
+        for name, lumped in before.items():
+            if raw["parameters"].get(name) == lumped:
+                raw["parameters"][name] = after[name]
 
 
 def with_study(config: Config, study: Study) -> Config:
@@ -1072,11 +1099,21 @@ def _validate(
         model=model,
         initial_state=initial_state,
         speeds=speeds,
+        geometry=_geometry_table(raw),
     )
     if study is not None:
         config = replace(config, study=study)
         _check_study(config)
     return config
+
+
+def _geometry_table(raw: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``[string]`` table of a string given as geometry sections, as written (``None``:
+    lists, or the paper's model)."""
+    table = raw.get("string", {})
+    if not isinstance(table, dict) or "sections" not in table:
+        return None
+    return {key: copy.deepcopy(table[key]) for key in ("sections", "bit_inertia") if key in table}
 
 
 def parameter_defaults(sections: Any) -> dict[str, Any]:
@@ -1248,6 +1285,7 @@ def _check_study(config: Config) -> None:
         if not drawn:
             raise ConfigError("study", "a sensitivity study needs at least one random parameter")
         return
+    _check_axes(study, config.model)
     if study.numerics_keys and config.trajectories:
         raise ConfigError(
             "output.trajectories",
@@ -1255,6 +1293,23 @@ def _check_study(config: Config) -> None:
             "is summary-only: set output.trajectories = false",
         )
     config.cells  # noqa: B018  (every cell validated, the errors naming the cell)
+
+
+def _check_axes(grid: Grid, model: Chain) -> None:
+    """Refuse, before any cell is built, a grid axis that is no number of ``model``'s
+    configuration (a kind, a law, a count of inertias) and two axes that set one parameter
+    (``top.k_p`` and ``parameters.k_p``)."""
+    owner: dict[str, str] = {}
+    for key in grid.keys:
+        names = setting_parameters(key, model)
+        if names is None:
+            parts = key.split(".")
+            names = (parts[1],) if parts[0] == "parameters" and len(parts) > 1 else ()
+        for name in names if len(names) == 1 else ():
+            if name in owner:
+                raise ConfigError("--grid", f"{owner[name]} and {key} both set the parameter "
+                                  f"{name}: give one of them")  # fmt: skip
+            owner[name] = key
 
 
 def _check_chunk(

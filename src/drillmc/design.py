@@ -35,6 +35,7 @@ configuration, :mod:`drillmc.sampling` builds its rows, :mod:`drillmc.sweep` and
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,9 @@ UNSWEEPABLE = {
     "transition.shape": "is not a number",
     "transition.step_at": "is not a number",
 }
+#: The sections whose settings are parameters' values: a grid axis in one of them is a column
+#: of the parameter matrix, and the whole grid one call of the kernel.
+PARAMETER_SECTIONS = ("parameters", "string", "top", "bit")
 #: Most cells a grid may have: each is a configuration, validated (about 0.1 ms) whenever the
 #: map's file is opened, and sampled once (about 0.2 ms): 10^5 cells cost about 30 s of that.
 MAX_CELLS = 10**5
@@ -86,9 +90,10 @@ class Grid:
 
     @property
     def numerics_keys(self) -> tuple[str, ...]:
-        """The keys outside ``parameters``: they change how a cell is integrated, not its
-        parameter rows."""
-        return tuple(k for k in self.keys if not k.startswith("parameters."))
+        """The keys outside the sections that give parameters their values (``parameters``
+        and the model's ``string``, ``top`` and ``bit``): they change how a cell is integrated,
+        not its parameter rows."""
+        return tuple(k for k in self.keys if k.split(".")[0] not in PARAMETER_SECTIONS)
 
     def cell(self, c: int) -> tuple[float, ...]:
         """The values of the keys in cell ``c`` (C order: the last key varies fastest)."""
@@ -145,8 +150,14 @@ Study = Grid | Saltelli
 
 
 def dim_name(key: str) -> str:
-    """``parameters.T_sb1.mean`` -> ``T_sb1_mean``; ``simulation.dt`` -> ``dt``."""
-    return key.split(".", 1)[-1].replace(".", "_")
+    """``parameters.T_sb1.mean`` -> ``T_sb1_mean``; ``simulation.dt`` -> ``dt``; ``top.k_p``
+    -> ``k_p``; a list entry ``string.k[1]`` -> ``k_2`` (the parameter of a string of several
+    inertias); ``string.sections[0].length`` -> ``sections_0_length``."""
+    name = key.split(".", 1)[-1]
+    item = re.fullmatch(r"(J|k|c|d)\[(\d+)\]", name)
+    if key.startswith("string.") and item is not None:
+        return f"{item[1]}_{int(item[2]) + 1}"
+    return re.sub(r"\[(\d+)\]", r"_\1", name).replace(".", "_")
 
 
 def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:

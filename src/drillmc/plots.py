@@ -233,16 +233,20 @@ def _new_partial(target: Path) -> tuple[Path, int]:
 
 def stick_slip_map(sidecar, config) -> Figure:
     """A sweep's P(stick-slip) before t1 and after t2: curves with their 95 % intervals (one
-    grid key) or heat maps (the first two keys; any further key at its first value), with the
-    linear-stability boundary of steady sliding (:func:`drillmc.sweep.stability_margin` = 0,
-    the other parameters at their means) where a key sets one of its parameters."""
+    grid key) or heat maps (the first two keys; any further key at its first value), the axes
+    named by the settings' long names and units, with the paper model's linear-stability
+    boundary of steady sliding (:func:`drillmc.sweep.stability_margin` = 0, the other
+    parameters at their means) where a key sets one of its parameters. Legends sit below
+    the axes, off the data."""
     from . import sweep  # noqa: PLC0415
 
     grid, data = config.study, sidecar.data
     dims = grid.dims[:2]
     first = tuple(slice(None) if d in dims else 0 for d in grid.dims)
     centres = sweep.centres(config)
-    names = [sweep.stability_parameter(k) for k in grid.keys[:2]]
+    names = [sweep.stability_parameter(k) if centres is not None else None
+             for k in grid.keys[:2]]  # fmt: skip
+    labels = [_axis_label(key, config.model) for key in grid.keys[:2]]
     fig, axes = _figure(2)
     for ax, window, layer in zip(axes, ("before", "after"), (1, 2), strict=True):
         fraction = data[f"stick_slip_{window}_fraction"][first]
@@ -255,11 +259,11 @@ def stick_slip_map(sidecar, config) -> Figure:
             if names[0] is not None:
                 fine = np.linspace(x.min(), x.max(), 2001)
                 margin = sweep.stability_margin({**centres, names[0]: fine}, layer)
-                for crossing in fine[1:][np.diff(np.sign(margin)) != 0]:
-                    ax.axvline(crossing, color="C3", ls="--",
-                               label=f"linear stability boundary, layer {layer}")  # fmt: skip
-            ax.set(xlabel=grid.keys[0], ylabel=title, ylim=(-0.02, 1.02))
-            ax.legend(loc="best")
+                for i, crossing in enumerate(fine[1:][np.diff(np.sign(margin)) != 0]):
+                    ax.axvline(crossing, color="C3", ls="--", label=None if i else
+                               f"linear stability boundary, layer {layer}")  # fmt: skip
+            ax.set(xlabel=labels[0], ylabel=title, ylim=(-0.02, 1.02))
+            _legend_below(ax)
             continue
         x, y = data[dims[0]], data[dims[1]]
         mesh = ax.pcolormesh(x, y, fraction.T, shading="nearest", vmin=0, vmax=1,
@@ -272,13 +276,26 @@ def stick_slip_map(sidecar, config) -> Figure:
             if margin.min() < 0 < margin.max():
                 ax.contour(X, Y, margin, levels=[0.0], colors="C3", linestyles="--")
                 ax.plot([], [], "C3--", label=f"linear stability boundary, layer {layer}")
-                ax.legend(loc="upper right")
+                _legend_below(ax)
         fig.colorbar(mesh, ax=ax, label=title)
-        ax.set(xlabel=grid.keys[0], ylabel=grid.keys[1], title=title)
+        ax.set(xlabel=labels[0], ylabel=labels[1], title=title)
     rest = [f"{k} = {v[0]}" for k, v in zip(grid.keys[2:], grid.values[2:], strict=True)]
     fig.suptitle(f"Stability map, {config.samples_per_cell} samples a cell"
                  + (f" ({', '.join(rest)})" if rest else ""))  # fmt: skip
     return fig
+
+
+def _axis_label(key: str, model) -> str:
+    """``long name [units]`` of a grid key (:func:`drillmc.sweep.axis_label`)."""
+    from .sweep import axis_label  # noqa: PLC0415
+
+    long_name, units = axis_label(key, model)
+    return f"{long_name} [{units}]" if units not in ("", "1") else long_name
+
+
+def _legend_below(ax) -> None:
+    """The axes' legend under the axes, outside the data."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), fontsize="small", frameon=False)
 
 
 def sobol_indices(sidecar) -> Figure:

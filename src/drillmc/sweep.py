@@ -95,8 +95,8 @@ def analyse(result: Result) -> dict[str, Variable]:
             q = np.nanquantile(np.where(valid, cells(name), np.nan), QUANTILES, axis=-1)
             data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
     variables = {
-        dim: Variable((dim,), np.asarray(values), _key_units(key, result.config.model),
-                      f"grid axis {key}")
+        dim: Variable((dim,), np.asarray(values), axis_label(key, result.config.model)[1],
+                      f"grid axis {key}: {axis_label(key, result.config.model)[0]}")
         for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
     }
     for var in SWEEP:
@@ -105,14 +105,33 @@ def analyse(result: Result) -> dict[str, Variable]:
     return variables
 
 
-def _key_units(key: str, model) -> str:
-    units = {spec.name: spec.units for spec in model.parameters}
+def axis_label(key: str, model) -> tuple[str, str]:
+    """A grid axis's long name and UDUNITS units, from the declarations: a parameter's
+    (``parameters.T_sb1.mean`` -> ``("static torque, layer 1 (mean)", "N m")``, and the model
+    sections' settings through the parameter they set: ``top.k_p``, ``string.k[1]``), a
+    geometry section's, or a setting's (``simulation.dt``)."""
+    from .models.sections import SECTION_FIELDS, setting_parameters  # noqa: PLC0415
+    from .settings import SECTIONS  # noqa: PLC0415
+
+    specs = {spec.name: spec for spec in model.parameters}
     parts = key.split(".")
-    if parts[0] == "parameters" and parts[1] in units and parts[-1] in (
-            parts[1], "mean", "std"):  # fmt: skip
-        return units[parts[1]]
-    return {"simulation.dt": "s", "simulation.t_end": "s", "simulation.output_dt": "s",
-            "simulation.refine_speed": "rad/s"}.get(key, "1")  # fmt: skip
+    names = setting_parameters(key, model)
+    if names is not None and len(names) == 1 and names[0] in specs:
+        spec = specs[names[0]]
+        return spec.long_name, spec.units
+    if names is not None:  # a geometry section's value
+        units, long_name = SECTION_FIELDS.get(parts[-1], ("1", key))
+        section = key.split("]")[0].split("[")[-1] if "[" in key else ""
+        return (f"{long_name} {int(section) + 1}" if section else long_name), units
+    if parts[0] == "parameters" and len(parts) > 1 and parts[1] in specs:
+        spec, rest = specs[parts[1]], parts[2:]
+        if rest and rest[-1] not in ("mean", "std"):  # a distribution's shape: no units
+            return f"{spec.long_name} ({'.'.join(rest)})", "1"
+        return spec.long_name + (f" ({rest[-1]})" if rest else ""), spec.units
+    setting = SECTIONS.get(parts[0], {}).get(parts[-1])
+    if setting is not None:
+        return setting.meaning.split(",")[0], setting.units or "1"
+    return key, "1"
 
 
 def write(result: Result) -> Path:
@@ -150,14 +169,22 @@ def critical_speed(p: Mapping[str, float], layer: int) -> float:
 
 
 def stability_parameter(key: str) -> str | None:
-    """The stability parameter a grid key sets (``parameters.T_sb1.mean`` -> ``T_sb1``)."""
+    """The stability parameter a grid key of the paper's model sets (``parameters.T_sb1.mean``
+    -> ``T_sb1``, ``top.speed`` -> ``Omega``, ``bit.gamma_b`` -> ``gamma_b``)."""
     parts = key.split(".")
+    if key == "top.speed":
+        return "Omega"
+    if parts[0] == "bit" and parts[1:] == ["gamma_b"]:
+        return "gamma_b"
     if parts[0] != "parameters" or parts[1] not in STABILITY_PARAMETERS:
         return None
     return parts[1] if len(parts) == 2 or parts[2:] == ["mean"] else None
 
 
-def centres(config: Config) -> dict[str, float]:
-    """Each stability parameter's centre (a random one's mean) in the first cell of a sweep."""
+def centres(config: Config) -> dict[str, float] | None:
+    """Each stability parameter's centre (a random one's mean) in the first cell of a sweep;
+    ``None`` for a model other than the paper's, which :func:`stability_margin` is not."""
+    if not config.model.paper:
+        return None
     cell = config.cells[0]
     return {name: float(cell.parameters[name].centre()) for name in STABILITY_PARAMETERS}

@@ -20,6 +20,7 @@ sweep's ``--grid parameters.k_p=...`` reach any of them. Ordinary Python (no num
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,7 +38,27 @@ MAX_INERTIAS = 1000
 SECTION_KEYS = {"name": "name", "length": "L", "outer_diameter": "D", "inner_diameter": "d",
                 "G": "G", "rho": "rho", "n": "n", "damping": "c",
                 "local_damping": "local_damping"}  # fmt: skip
+#: A geometry section's numbers (and ``string.bit_inertia``): units and what each is.
+SECTION_FIELDS = {"length": ("m", "section length"),
+                  "outer_diameter": ("m", "section outer diameter"),
+                  "inner_diameter": ("m", "section inner diameter"),
+                  "G": ("Pa", "section shear modulus"), "rho": ("kg/m3", "section density"),
+                  "damping": ("N m s/rad", "section damping across each segment"),
+                  "local_damping": ("N m s/rad", "section local damping of each segment"),
+                  "bit_inertia": ("kg m2", "inertia added at the bit")}  # fmt: skip
 STRING_KEYS = ("n", "J", "k", "c", "d", "sections", "bit_inertia")
+#: A list entry of ``[string]`` as a setting: ``string.k[1]``, the second spring from the top.
+LIST_ITEM = re.compile(r"string\.(J|k|c|d)\[(\d+)\]")
+#: A value of a geometry section as a setting: ``string.sections[0].length``.
+SECTION_ITEM = re.compile(r"string\.sections\[(\d+)\]\.(\w+)")
+#: The settings of the model's sections that are not numbers, or that change the model's
+#: structure (its parameter matrix's columns), and so are no grid axis.
+STRUCTURAL = {
+    "top.kind": "is the kind of top, not a number",
+    "bit.law": "is the bit-rock law, not a number",
+    "string.n": "is the number of inertias: it changes the parameter matrix's columns, so each "
+                "value is a sweep of its own",
+}
 
 
 @dataclass(frozen=True)
@@ -210,3 +231,98 @@ def default_values(model: Chain) -> dict[str, Any]:
     return {spec.name: spec.default for spec in model.parameters
             if spec.default is not None and not (isinstance(spec.default, float)
                                                  and math.isnan(spec.default))}  # fmt: skip
+
+
+def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
+    """The parameters that the model section's setting ``key`` gives their values, for a grid
+    axis: ``top.k_p`` -> ``("k_p",)``, ``top.speed`` -> ``("Omega",)``, ``bit.gamma_b`` ->
+    ``("gamma_b",)``, ``string.k[1]`` -> ``("k_2",)`` (list entries counted from 0, top
+    first); a geometry section's value (``string.sections[0].length``, ``string.bit_inertia``)
+    gives every inertia's ``J``, ``k``, ``c`` and ``d`` (:func:`relumped`). ``None``: ``key``
+    is not in ``[string]``, ``[top]`` or ``[bit]``.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--grid``: the setting is not a number, changes the model's structure, or is
+        not one of the model's.
+    """
+    section = key.split(".", 1)[0]
+    if section not in ("string", "top", "bit"):
+        return None
+    if key in STRUCTURAL:
+        raise ConfigError("--grid", f"{key} cannot be swept: it {STRUCTURAL[key]}")
+    if section in ("top", "bit"):
+        owner = model.top if section == "top" else model.law
+        setting = key.split(".", 1)[1]
+        by_key = {spec.setting: spec.name for spec in owner.parameters}
+        if setting not in by_key:
+            what = f"the {owner.kind!r} top" if section == "top" else f"the {owner.name!r} law"
+            raise ConfigError("--grid", f"{key} is not a setting of {what}; its settings: "
+                              f"{', '.join(by_key) or 'none'}")  # fmt: skip
+        return (by_key[setting],)
+    item = LIST_ITEM.fullmatch(key)
+    if item is not None:
+        names = model.string_names[item[1]]
+        index = int(item[2])
+        if index >= len(names):
+            raise ConfigError("--grid", f"{key}: string.{item[1]} has {len(names)} entries "
+                              f"(indices 0 to {len(names) - 1}, top first)")  # fmt: skip
+        return (names[index],)
+    if key == "string.bit_inertia" or SECTION_ITEM.fullmatch(key):
+        names = model.string_names
+        return (*names["J"], *names["k"], *names["c"], *names["d"])
+    raise ConfigError("--grid", f"{key} is not a numeric setting of [string]; sweep a list "
+                      "entry (string.k[1], counted from 0, top first), a geometry section's "
+                      "value (string.sections[0].length) or string.bit_inertia")  # fmt: skip
+
+
+def relumped(table: dict[str, Any], key: str, value: float, model: Chain
+             ) -> tuple[dict[str, Any], dict[str, float]]:  # fmt: skip
+    """The geometry ``[string]`` table ``table`` with its setting ``key``
+    (``string.sections[0].length``, ``string.bit_inertia``) set to ``value``, and the values it
+    gives the string's parameters (:func:`lumped_values`).
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--grid``: the string is not given as sections, the section does not exist, or
+        the key is not one of a section's numbers (``n`` and ``name`` are not).
+    """
+    if "sections" not in table:
+        raise ConfigError("--grid", f"{key}: the string is not given as geometry sections")
+    table = {**table, "sections": [dict(s) for s in table["sections"]]}
+    item = SECTION_ITEM.fullmatch(key)
+    if item is None:
+        table["bit_inertia"] = value
+    else:
+        index, name = int(item[1]), item[2]
+        count = len(table["sections"])
+        if index >= count:
+            raise ConfigError("--grid", f"{key}: the string has {count} sections (indices 0 to "
+                              f"{count - 1})")  # fmt: skip
+        if name not in SECTION_KEYS or name in ("name", "n"):
+            numeric = [k for k in SECTION_KEYS if k not in ("name", "n")]
+            why = ("changes the number of inertias, so the parameter matrix's columns"
+                   if name == "n" else "is not a number" if name == "name" else "is no key")
+            raise ConfigError("--grid", f"{key} cannot be swept: it {why}; a section's "
+                              f"numbers: {', '.join(numeric)}")  # fmt: skip
+        table["sections"][index][name] = value
+    return table, lumped_values(table, model, key)
+
+
+def lumped_values(table: dict[str, Any], model: Chain, key: str = "string") -> dict[str, float]:
+    """The values that the geometry ``[string]`` table ``table`` gives ``model``'s string
+    parameters (``J_1 ..``, ``k_1 ..``, ``c_1 ..``, ``d_1 ..``).
+
+    Raises
+    ------
+    ConfigError
+        The sections are not valid, or make another number of inertias than ``model``'s.
+    """
+    n, entries, _ = _string(table)
+    if n != model.n:
+        raise ConfigError("--grid", f"{key}: the sections make {n} inertias, not {model.n}")
+    names = model.string_names
+    return {nm: float(v) for kind, values in entries.items()
+            for nm, v in zip(names[kind], values, strict=True)}  # fmt: skip
