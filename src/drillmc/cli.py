@@ -93,7 +93,8 @@ def _parser() -> argparse.ArgumentParser:
         required=True,
         metavar="KEY=SPEC",
         help="an axis of the grid: a numeric dotted setting (parameters.Omega, "
-        "parameters.T_sb1.mean, simulation.dt, ...) and its values, START:STOP:N (N values, "
+        "parameters.T_sb1.mean, top.k_p, bit.gamma_b, string.k[1], string.sections[0].length, "
+        "simulation.dt, ...) and its values, START:STOP:N (N values, "
         "both ends included), log:START:STOP:N or a comma list (repeatable: one axis each)",
     )
     _ensemble_options(sweep, samples="samples per cell",
