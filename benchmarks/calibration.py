@@ -1,13 +1,11 @@
 """The rig's calibration, timed: ``python -m benchmarks.calibration [--quick]``.
 
 Times ``drillmc calibrate`` as the docs document it (how-to/calibration.md), on the rig record
-of Real et al. (2018)
-in ``../shared/data/175_completo_1.mat`` where it is present (else the window excerpt in
-``tests/data/``), over 37-41 s: the fit alone (goal: 2 minutes on the 2-core box) and the fit
-with its posterior (goal: 10 minutes). Prints a markdown table: seconds, peak memory,
-candidates evaluated (an infeasible one is counted, not integrated) and candidates a second, the
-cost against the Coulomb-only model's, and the figures of merit against the record's (stuck
-fraction, stick-slip period, peak bit speed).
+of Real et al. (2018), ``tests/data/175_completo_1.mat``, over 37-41 s: the fit alone (goal: 2
+minutes on the 2-core box) and the fit with its posterior (goal: 10 minutes). Prints a markdown
+table: seconds, peak memory, candidates evaluated (an infeasible one is counted, not
+integrated) and candidates a second, the cost against the Coulomb-only model's, and the
+figures of merit against the record's (stuck fraction, stick-slip period, peak bit speed).
 
 ``--quick`` (CI): the excerpt, one parameter, a one-second window and a short chain, so that
 the benchmark cannot rot.
@@ -25,7 +23,7 @@ import h5py
 from benchmarks import suite
 
 ROOT = Path(__file__).resolve().parents[1]
-RECORD = ROOT.parent / "shared" / "data" / "175_completo_1.mat"
+RECORD = ROOT / "tests" / "data" / "175_completo_1.mat"
 EXCERPT = ROOT / "tests" / "data" / "rig_175_window.csv"
 MAT_OPTIONS = ["--speed-unit", "rpm", "--columns",
                "time=Time_Sample_175_complete,top_speed=Top_Speed_Sample_175_complete,"
@@ -48,7 +46,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.calibration", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="the smallest problem (CI)")
     args = parser.parse_args()
-    if args.quick or not RECORD.is_file():
+    if args.quick:
         data, options = EXCERPT, []
     else:
         data, options = RECORD, MAT_OPTIONS

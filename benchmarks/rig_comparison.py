@@ -1,7 +1,7 @@
 """Which model is the rig? ``python -m benchmarks.rig_comparison [--out DIR] [MODEL ...]``.
 
 Calibrates every candidate model of ``configs/rig_*.toml`` (or the ones named) on the rig record
-of Real et al. (2018), ``../shared/data/175_completo_1.mat``, over the fit window 37-41 s with
+of Real et al. (2018), ``tests/data/175_completo_1.mat``, over the fit window 37-41 s with
 the default search (the same budget rule for every model: 15 candidates a parameter, at most 200
 generations, then the polish; no posterior), validates each best fit without refitting on
 41-45 s, a window none of them saw, and ranks them with ``drillmc compare``, exactly as the
@@ -9,9 +9,6 @@ docs' *Which model is the rig?* page documents. Each fit is one ``drillmc calibr
 process, timed (goals on the 2-core box: one 2-inertia fit within 3 minutes, five models within
 15). Prints a markdown table of the seconds and peak memory of each, and the path of the
 comparison (``DIR/rig.md``, ``DIR/rig.h5``, ``DIR/rig.*.png``).
-
-Without the record beside the checkout, the excerpt ``tests/data/rig_175_window.csv`` is used
-with the fit window 37-39 s and the validation window 39-41 s (a smaller study, not the docs').
 """
 
 from __future__ import annotations
@@ -21,7 +18,7 @@ import sys
 from pathlib import Path
 
 from benchmarks import suite
-from benchmarks.calibration import EXCERPT, MAT_OPTIONS, RECORD
+from benchmarks.calibration import MAT_OPTIONS, RECORD
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The candidates, in the docs' order (configs/rig_<name>.toml).
@@ -41,12 +38,8 @@ def main() -> None:
     unknown = sorted(set(args.models) - set(MODELS))
     if unknown:
         parser.error(f"unknown model {', '.join(unknown)}; allowed: {', '.join(MODELS)}")
-    if RECORD.is_file():
-        data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
-        windows = ["--window", "37", "41", "--validate", "41", "45"]
-    else:
-        data, options = EXCERPT, []
-        windows = ["--window", "37", "39", "--validate", "39", "41"]
+    data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
+    windows = ["--window", "37", "41", "--validate", "41", "45"]
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"record: {data}", file=sys.stderr)
     rows, fits = [], []

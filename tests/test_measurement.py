@@ -19,7 +19,9 @@ from drillmc.measurement import (
 )
 
 FIXTURE = Path(__file__).parent / "data" / "rig_175_window.csv"
-RIG = Path(__file__).resolve().parents[2] / "shared" / "data" / "175_completo_1.mat"
+RIG = Path(__file__).parent / "data" / "175_completo_1.mat"
+#: The record as published (tests/data/README.md).
+RIG_SHA256 = "e53a83624931cede768af54f1d6b0388b6069a37298aa35f60158ef4317284a1"
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +72,12 @@ def test_low_pass_keeps_slow_signals_and_removes_fast_ones():
     assert np.abs(out[inner] - slow[inner]).max() < 0.01
 
 
-@pytest.mark.skipif(not RIG.exists(), reason="the rig's full record is not beside the project")
+def test_the_full_record_in_the_repository_is_the_published_one():
+    import hashlib
+
+    assert hashlib.sha256(RIG.read_bytes()).hexdigest() == RIG_SHA256
+
+
 def test_the_full_mat_record_reads_as_the_fixture(rig):
     full = read_measurement(RIG, columns=RIG_COLUMNS, speed_unit="rpm").window(36.5, 41.5)
     assert np.allclose(full.bit_speed, rig.bit_speed, rtol=1e-9, atol=1e-9)

@@ -21,7 +21,7 @@ from kernels.chain import simulate_chain as reference_chain
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
-MAT = Path(__file__).resolve().parents[2] / "shared" / "data" / "175_completo_1.mat"
+MAT = ROOT / "tests" / "data" / "175_completo_1.mat"
 #: The accuracy goal of the chain kernel at its step (MODEL.md section 5) [rad/s].
 BOUND = 5e-4
 #: A 2-inertia rig-scale string under the field law (configs/rig_field_2dof.toml's scale).
@@ -55,14 +55,14 @@ def test_the_rig_record_s_wob_is_read_in_newtons_from_the_mat_file_and_the_excer
     excerpt = read_measurement(RIG)
     assert excerpt.wob is not None and len(excerpt.wob) == len(excerpt.time) == 5001
     assert 400.0 < excerpt.wob.min() < excerpt.wob.max() < 700.0  # N (the rig's ~550 N)
-    if MAT.exists():
-        whole = read_measurement(MAT, columns=RIG_COLUMNS, speed_unit="rpm")
-        window = whole.window(36.5, 41.5)
-        def ten_digits(values):  # the excerpt's precision
-            return np.array([float(f"{v:.10g}") for v in values])
+    whole = read_measurement(MAT, columns=RIG_COLUMNS, speed_unit="rpm")
+    window = whole.window(36.5, 41.5)
 
-        assert np.array_equal(ten_digits(window.wob), excerpt.wob)
-        assert np.array_equal(ten_digits(window.time), excerpt.time)
+    def ten_digits(values):  # the excerpt's precision
+        return np.array([float(f"{v:.10g}") for v in values])
+
+    assert np.array_equal(ten_digits(window.wob), excerpt.wob)
+    assert np.array_equal(ten_digits(window.time), excerpt.time)
 
 
 def test_the_excerpt_s_other_columns_are_unchanged():
