@@ -4,15 +4,19 @@
 kernel) instead of raising inside a parallel loop, and saves the checks. No ``fastmath``, not
 even contraction: LLVM would fuse ``a*b + c`` differently in the vectorised fast path and the
 scalar exact path, and they must agree bit for bit (fused multiply-adds are written out where
-they pay, in :func:`drillmc.kernel.fastexp.exp`). ``cache=True``: compiled code is kept on disk,
-so a warm start does not compile.
+they pay, in :func:`drillmc.kernel.fastexp.exp`). The entry's compiled code is kept on disk
+(:mod:`drillmc.kernel._cache`: numba's cache, keyed on every module compiled into the kernel, not
+only the entry's), so a warm start does not compile.
 """
 
 from numba import njit
 from numba.extending import register_jitable
 
+from ._cache import enable
+
 OPTIONS = {"cache": True, "error_model": "numpy"}
-"""Shared by every kernel function (and by the speed-of-light kernel in ``benchmarks/``)."""
+"""The speed-of-light kernels' in ``benchmarks/`` (numba's plain cache: they are one file each);
+the kernel's entries are cached by :func:`kernel_entry`."""
 
 kernel_function = register_jitable(error_model="numpy")
 """Decorator for every kernel function but the entry: compiled into its caller (a numba
@@ -22,5 +26,8 @@ inliner, which inlines the small ones into the lane loops and vectorises those. 
 took), and a dispatcher per function emitted machine code for each (0.8 s more); the kernel's
 rate and results are the same either way, bit for bit."""
 
-kernel_entry = njit(parallel=True, nogil=True, **OPTIONS)
-"""Decorator for the block driver: threads over samples, the GIL released."""
+
+def kernel_entry(fn):
+    """Decorator for a block driver: threads over samples, the GIL released, cached on disk
+    under every module compiled into it (:class:`drillmc.kernel._cache.SourceTreeCache`)."""
+    return enable(njit(parallel=True, nogil=True, error_model=OPTIONS["error_model"])(fn))
