@@ -12,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from drillmc.kernel._jit import OPTIONS
+from drillmc.kernel._jit import OPTIONS, cached
 from drillmc.kernel.chain import N_WORK_ROWS, TRIAL, Y, rk4, string_rows
 from drillmc.kernel.physics import top_reference
 from drillmc.kernel.profile import Profile
 
 
+@cached
 @njit(parallel=True, **OPTIONS)
 def speed_of_light(P, n, n_y, cols, rock, law, top, dt, n_steps):
     """Advance every row of ``P`` (the model's columns) ``n_steps`` RK4 steps in slip, from

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from drillmc.kernel._jit import OPTIONS
+from drillmc.kernel._jit import OPTIONS, cached
 from drillmc.kernel.layout import C_B, GAMMA_B, J_B, OMEGA, T_CB1, T_SB1, C, K
 from drillmc.kernel.profile import Profile
 from drillmc.kernel.rk4 import Constants, combine, slip_acceleration, stage2, stage3, stage4
@@ -39,6 +39,7 @@ def _upper(T_cb: np.ndarray, T_sb: np.ndarray, Omega: np.ndarray, j: int) -> Pro
     return Profile(T_cb=T_cb[j], dT_cb=0.0, T_sb=T_sb[j], dT_sb=0.0, Omega=Omega[j], dOmega=None)
 
 
+@cached
 @njit(parallel=True, **OPTIONS)
 def speed_of_light(P: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
     """Advance every row of ``P`` (drillmc's column order) ``n_steps`` RK4 steps in slip."""

@@ -15,8 +15,13 @@ from numba.extending import register_jitable
 from ._cache import enable
 
 OPTIONS = {"cache": True, "error_model": "numpy"}
-"""The speed-of-light kernels' in ``benchmarks/`` (numba's plain cache: they are one file each);
-the kernel's entries are cached by :func:`kernel_entry`."""
+"""Shared by every kernel function (and by the speed-of-light kernels in ``benchmarks/``, whose
+entries are :func:`cached` as the kernel's are: they compile the kernel's functions in)."""
+
+cached = enable
+"""Re-cache a numba dispatcher on disk under every module compiled into it
+(:class:`drillmc.kernel._cache.SourceTreeCache`): the decorator above ``@njit`` of an entry
+that compiles kernel functions in."""
 
 kernel_function = register_jitable(error_model="numpy")
 """Decorator for every kernel function but the entry: compiled into its caller (a numba
@@ -30,4 +35,4 @@ rate and results are the same either way, bit for bit."""
 def kernel_entry(fn):
     """Decorator for a block driver: threads over samples, the GIL released, cached on disk
     under every module compiled into it (:class:`drillmc.kernel._cache.SourceTreeCache`)."""
-    return enable(njit(parallel=True, nogil=True, error_model=OPTIONS["error_model"])(fn))
+    return cached(njit(parallel=True, nogil=True, error_model=OPTIONS["error_model"])(fn))
