@@ -8,8 +8,8 @@ here once; importing this module checks that the kernel covers every parameter a
 of the schema (:class:`ImportError` otherwise). Module-level integers are compile-time constants
 to numba, so a named row costs nothing.
 
-Numba's cache keys compiled code on the source file of each function only: after a change to
-:mod:`drillmc.schema` or to this module, delete the package's ``__pycache__`` directories.
+The kernel's cache is keyed on these values too (:mod:`drillmc.kernel._cache`): a change here or
+in :mod:`drillmc.schema` recompiles the kernel.
 """
 
 from __future__ import annotations
