@@ -193,6 +193,8 @@ def test_the_cli_posterior_and_its_figures(synthetic_csv, tmp_path):
     [
         (["--window", "30", "41"], "not inside the record"),
         (["--window", "39", "38"], "is empty"),
+        (["--window", "nan", "39"], "--window: T0 = nan is not a number"),
+        (["--window", "37", "inf"], "--window: T1 = inf is not a finite time"),
         (["--fit", "J_b,Omega"], "'Omega' cannot be fitted"),
         (["--fit", "J_b,J_b"], "once"),
         (["--bounds", "k=1"], "NAME=LO:HI"),

@@ -105,6 +105,17 @@ def test_a_window_outside_the_record_is_refused(rig):
         rig.window(39.0, 38.0)
 
 
+@pytest.mark.parametrize(("t0", "t1", "words"), [
+    (math.nan, 39.0, "T0 = nan is not a number"),
+    (37.0, math.nan, "T1 = nan is not a number"),
+    (37.0, math.inf, "T1 = inf is not a finite time"),
+    (-math.inf, 39.0, "T0 = -inf is not a finite time"),
+])  # fmt: skip
+def test_a_window_time_that_is_no_number_is_named(rig, t0, t1, words):
+    with pytest.raises(ConfigError, match=words):  # not "empty", not "not inside"
+        rig.window(t0, t1)
+
+
 def test_a_file_that_is_not_matlab_is_refused(tmp_path):
     path = tmp_path / "x.mat"
     path.write_bytes(b"not a mat file at all" * 10)

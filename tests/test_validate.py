@@ -141,6 +141,8 @@ def test_verify_recomputes_the_validation_cost(fits, tmp_path, capsys):
         (("38.5", "40.5"), "overlaps the fit window (--window) [37, 39] s"),
         (("36", "38"), "--validate: [36.0, 38.0] s is not inside the record"),
         (("40", "39"), "--validate: [40.0, 39.0] is empty"),
+        (("39.5", "nan"), "--validate: T1 = nan is not a number"),
+        (("inf", "41"), "--validate: T0 = inf is not a finite time"),
     ],
 )  # fmt: skip
 def test_a_bad_validation_window_is_refused_before_any_fitting(window, words, tmp_path, capsys,

@@ -91,11 +91,17 @@ class Measurement:
         Raises
         ------
         ConfigError
-            Keyed ``--window``: the window is empty or not inside the record.
+            Keyed ``--window``: a time is not a number or infinite, the window is empty or not
+            inside the record.
         """
+        lo, hi = float(self.time[0]), float(self.time[-1])
+        for name, t in (("T0", t0), ("T1", t1)):  # a NaN compares false: it is no "empty" window
+            if not math.isfinite(t):
+                what = "not a number" if math.isnan(t) else "not a finite time"
+                raise ConfigError("--window", f"{name} = {t} is {what}; give T0 < T1 in seconds "
+                                  f"inside the record's [{lo:g}, {hi:g}] s")  # fmt: skip
         if not t0 < t1:
             raise ConfigError("--window", f"[{t0}, {t1}] is empty; need T0 < T1")
-        lo, hi = float(self.time[0]), float(self.time[-1])
         if t0 < lo or t1 > hi:
             raise ConfigError("--window", f"[{t0}, {t1}] s is not inside the record's "
                               f"[{lo:g}, {hi:g}] s")  # fmt: skip
