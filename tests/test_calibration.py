@@ -275,3 +275,51 @@ def test_two_racing_calibrations_without_force_leave_one_fit(synthetic_csv, tmp_
     assert [rc for rc, _ in results] == [0, 2]  # the existence is checked again under the lock
     assert "exists; give --force" in results[1][1]
     assert main(["verify", str(out), "--quiet"]) == 0
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 27: records the cost cannot use are refused in one line, before any fitting
+
+
+def _record_csv(path: Path, *, every: int = 1, rows: slice = slice(None), **channels) -> Path:
+    """The rig's excerpt (every ``every``-th of its ``rows``) with ``channels`` replaced by
+    constants."""
+    rig = np.genfromtxt(RIG, delimiter=",", names=True)[rows][::every]
+    names = rig.dtype.names
+    columns = [np.full(len(rig), channels[n], float) if n in channels else rig[n] for n in names]
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names),
+               comments="", fmt="%.10g")  # fmt: skip
+    return path
+
+
+def _refused(argv: list[str], monkeypatch, capsys) -> str:
+    """``drillmc calibrate ARGV --quiet``'s one line, asserting it exits 2 before any fit."""
+
+    def unreached(*args, **kwargs):
+        raise AssertionError("fitted a record the cost cannot use")
+
+    monkeypatch.setattr(cal, "fit", unreached)
+    assert main(["calibrate", *argv, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("drillmc: error: "), err
+    return err
+
+
+@pytest.mark.parametrize("every", [100, 50])  # 10 Hz, 20 Hz: the cut-off at or above Nyquist
+def test_a_record_sampled_too_slowly_for_the_filter_is_refused(every, tmp_path, monkeypatch,
+                                                               capsys):  # fmt: skip
+    data = _record_csv(tmp_path / "slow.csv", every=every)
+    rate = 1000 / every
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "41"],
+                   monkeypatch, capsys)  # fmt: skip
+    assert f"DATA: slow.csv is sampled at {rate:g} Hz" in err
+    assert "low-passes the bit speed and the torque at 10 Hz" in err
+    assert "needs a sampling rate above 20 Hz" in err
+    assert not (tmp_path / "f.h5").exists()
+
+
+def test_a_record_too_short_for_the_filter_is_refused(tmp_path, monkeypatch, capsys):
+    data = _record_csv(tmp_path / "short.csv", rows=slice(500, 512))
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "37.011"],
+                   monkeypatch, capsys)  # fmt: skip
+    assert "DATA: short.csv has 12 samples; the cost's 10 Hz filter needs at least 16" in err

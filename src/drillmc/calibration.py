@@ -70,7 +70,7 @@ from .config import Config, check_seed, config_from_dict
 from .errors import ConfigError
 from .files import sha256
 from .kernel import advance, blocks, start
-from .measurement import STUCK_BELOW, Measurement, low_pass, statistics
+from .measurement import STUCK_BELOW, Measurement, check_filter, low_pass, statistics
 from .merit import hysteresis
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
 
@@ -216,7 +216,9 @@ def problem(
     ConfigError
         A name is not fittable or repeated, a bound is empty or outside the physics, the window
         does not fit the record or holds no whole stick-slip cycle of it
-        (:data:`WINDOW_STICKS`), or the record never breaks away before the window's end.
+        (:data:`WINDOW_STICKS`), the record is sampled too slowly for the cost's filter
+        (:func:`drillmc.measurement.check_filter`), or the record never breaks away before the
+        window's end.
     """
     if base is not None and not base.model.paper and base.model.top.inertia:
         base = prescribed_top(base)  # the record has no motor side: its top speed drives
@@ -246,6 +248,7 @@ def problem(
         record.window(t0, t1)  # checks the window against the record
     except ConfigError as exc:
         raise ConfigError(key, exc.message) from None
+    check_filter(record)  # a rate the cost's 10 Hz filter needs
     start_time = _start_time(record, t0, t1, key)
     half = 0.5 * record.dt
     data = record.select((record.time >= start_time - half) & (record.time <= t1 + half))

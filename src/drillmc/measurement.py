@@ -301,6 +301,32 @@ def _read_mat(
     return {name: loaded[name] for name in wanted}
 
 
+#: The fewest samples :func:`low_pass` filters: more than ``sosfiltfilt``'s default padding,
+#: three times the taps of its second-order sections (15 for the 4th order).
+FILTER_SAMPLES = 3 * (2 * ((ORDER + 1) // 2) + 1) + 1
+
+
+def check_filter(record: Measurement, key: str = "DATA") -> None:
+    """Refuse a record the cost's :func:`low_pass` at :data:`CUTOFF` cannot filter: sampled at
+    or below twice the cut-off (the cut-off at or above the Nyquist frequency), or shorter
+    than :data:`FILTER_SAMPLES`.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``key``, in one line: the record's rate, the cut-off and the rate it needs.
+    """
+    rate = 1.0 / record.dt
+    if not rate > 2.0 * CUTOFF:
+        raise ConfigError(key, f"{record.source} is sampled at {rate:.4g} Hz (every "
+                          f"{record.dt:.4g} s); the cost low-passes the bit speed and the torque "
+                          f"at {CUTOFF:g} Hz, which needs a sampling rate above {2 * CUTOFF:g} Hz "
+                          "(twice the cut-off): give a record sampled faster")  # fmt: skip
+    if len(record.time) < FILTER_SAMPLES:
+        raise ConfigError(key, f"{record.source} has {len(record.time)} samples; the cost's "
+                          f"{CUTOFF:g} Hz filter needs at least {FILTER_SAMPLES}")  # fmt: skip
+
+
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:
     """``x`` sampled every ``dt`` seconds, low-passed at ``cutoff`` Hz: a Butterworth filter of
     ``order``, run forward and backward (no phase lag)."""
