@@ -281,14 +281,17 @@ def test_two_racing_calibrations_without_force_leave_one_fit(synthetic_csv, tmp_
 # Issue 27: records the cost cannot use are refused in one line, before any fitting
 
 
-def _record_csv(path: Path, *, every: int = 1, rows: slice = slice(None), **channels) -> Path:
-    """The rig's excerpt (every ``every``-th of its ``rows``) with ``channels`` replaced by
-    constants."""
+def _record_csv(path: Path, *, every: int = 1, rows: slice = slice(None), since: float = -1.0,
+                names: dict[str, str] | None = None, **channels: float) -> Path:  # fmt: skip
+    """The rig's excerpt (every ``every``-th of its ``rows``) with ``channels`` constants from
+    time ``since`` on, its columns renamed by ``names``."""
     rig = np.genfromtxt(RIG, delimiter=",", names=True)[rows][::every]
-    names = rig.dtype.names
-    columns = [np.full(len(rig), channels[n], float) if n in channels else rig[n] for n in names]
-    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names),
-               comments="", fmt="%.10g")  # fmt: skip
+    later = rig["time"] >= since
+    columns = [np.where(later, channels[n], rig[n]) if n in channels else rig[n]
+               for n in rig.dtype.names]  # fmt: skip
+    header = ",".join((names or {}).get(n, n) for n in rig.dtype.names)
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="",
+               fmt="%.10g")  # fmt: skip
     return path
 
 
@@ -323,3 +326,35 @@ def test_a_record_too_short_for_the_filter_is_refused(tmp_path, monkeypatch, cap
     err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "37.011"],
                    monkeypatch, capsys)  # fmt: skip
     assert "DATA: short.csv has 12 samples; the cost's 10 Hz filter needs at least 16" in err
+
+
+@pytest.mark.parametrize(
+    ("channels", "extra", "words"),
+    [
+        ({"torque_on_bit": 0.0}, [], "--window: the record's torque_on_bit is 0 N m throughout "
+         "[37, 41] s: a constant channel carries no information"),  # the cost was NaN
+        ({"torque_on_bit": 2.5}, [], "torque_on_bit is 2.5 N m throughout [37, 41] s"),
+        ({"bit_speed": 3.0}, [], "--window: the record's bit_speed is 3 rad/s throughout "
+         "[37, 41] s: a constant channel"),
+        ({"top_speed": 0.0}, [], "--window: the record's top_speed is 0 throughout the run "
+         "[36.946, 41] s"),
+        ({"torque_on_bit": 2.5, "since": 39.2}, ["--validate", "39.5", "41.5"],
+         "--validate: the record's torque_on_bit is 2.5 N m throughout [39.5, 41.5] s"),
+        ({"torque_on_bit": 2.5, "names": {"torque_on_bit": "T"}},
+         ["--columns", "torque_on_bit=T"], "the record's torque_on_bit ('T') is 2.5 N m"),
+    ],
+)  # fmt: skip
+def test_a_channel_that_carries_no_information_is_refused(channels, extra, words, tmp_path,
+                                                          monkeypatch, capsys):  # fmt: skip
+    data = _record_csv(tmp_path / "flat.csv", **channels)
+    window = ["37", "39"] if extra and extra[0] == "--validate" else ["37", "41"]
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", *window, *extra],
+                   monkeypatch, capsys)  # fmt: skip
+    assert words in err, err
+    assert not (tmp_path / "f.h5").exists()
+
+
+def test_a_constant_top_speed_still_drives_a_calibration(tmp_path):
+    data = _record_csv(tmp_path / "steady.csv", top_speed=5.0)  # the paper's kind of drive
+    prob = cal.problem(read_measurement(data), WINDOW)
+    assert np.all(prob.data.top_speed == 5.0) and len(prob.speed) == 4001

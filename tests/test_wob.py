@@ -186,3 +186,41 @@ def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_
     assert config.parameters["WOB1"].centre() == rig.wob[on_run].max()  # the step checks'
     with h5py.File(rerun_file) as run:
         assert np.array_equal(run["drive/wob"][:], config.drive.wob)
+
+
+@pytest.mark.parametrize("where", ["record", "model"])
+def test_a_field_fit_whose_wob_is_zero_throughout_is_refused_before_fitting(where, tmp_path,
+                                                                            monkeypatch,
+                                                                            capsys):  # fmt: skip
+    from drillmc import calibration as cal  # noqa: PLC0415
+
+    def unreached(*args, **kwargs):
+        raise AssertionError("fitted a law whose torque is 0 whatever its parameters")
+
+    monkeypatch.setattr(cal, "fit", unreached)
+    rig = np.genfromtxt(RIG, delimiter=",", names=True)
+    model = ROOT / "configs" / "rig_field_1dof.toml"
+    if where == "record":  # the record's wob channel is 0 N throughout
+        names = rig.dtype.names
+        columns = [np.zeros(len(rig)) if n == "wob" else rig[n] for n in names]
+    else:  # no wob channel, and the model's WOB1 is 0 N and not fitted
+        names = ("time", "top_speed", "bit_speed", "torque_on_bit")
+        columns = [rig[n] for n in names]
+        model = tmp_path / "zero.toml"
+        text = (ROOT / "configs" / "rig_field_1dof.toml").read_text()
+        model.write_text(text.replace("WOB1 = 565.0", "WOB1 = 0.0").replace("WOB2 = 565.0",
+                                                                            "WOB2 = 0.0"))
+    data = tmp_path / "record.csv"
+    np.savetxt(data, np.column_stack(columns), delimiter=",", header=",".join(names),
+               comments="", fmt="%.10g")  # fmt: skip
+    out = tmp_path / "f.fit.h5"
+    assert main(["calibrate", str(data), "-o", str(out), "--window", "37", "41", "--model",
+                 str(model), "--quiet"]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    law = "the field law's torque is WOB a_0 (...), 0 whatever its parameters"
+    if where == "record":
+        assert "--window: the record's wob is 0 N throughout the run [36.946, 41] s" in err
+    else:
+        assert "--model: parameters.WOB1 is 0 N and the record has no wob channel" in err
+    assert law in err and not out.exists()

@@ -245,13 +245,15 @@ def problem(
             raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
     t0, t1 = window
     try:
-        record.window(t0, t1)  # checks the window against the record
+        inside = record.window(t0, t1)  # checks the window against the record
     except ConfigError as exc:
         raise ConfigError(key, exc.message) from None
     check_filter(record)  # a rate the cost's 10 Hz filter needs
+    _check_informative(inside, (t0, t1), columns, key)
     start_time = _start_time(record, t0, t1, key)
     half = 0.5 * record.dt
     data = record.select((record.time >= start_time - half) & (record.time <= t1 + half))
+    _check_drive(data, t1, base, names, columns, key)
     in_window = data.time >= t0 - 0.5 * data.dt
     digest = record.digest if drive_file is None else ""
     drive_file = drive_file if drive_file is not None else record.path or record.source
@@ -264,6 +266,68 @@ def problem(
                    bounds=tuple(limits[n] for n in names), in_window=in_window, speed=speed,
                    torque=torque, cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
                    edges=edges)  # fmt: skip
+
+
+def _channel(signal: str, columns: dict[str, str] | None) -> str:
+    """A record's channel as a message names it: the signal, and the file's name for it where
+    ``--columns`` gave one."""
+    name = (columns or {}).get(signal)
+    return f"{signal} ({name!r})" if name and name != signal else signal
+
+
+def _check_informative(
+    inside: Measurement,
+    window: tuple[float, float],
+    columns: dict[str, str] | None = None,
+    key: str = "--window",
+) -> None:
+    """Refuse a window over which a channel the cost compares, the bit speed or the torque,
+    is constant: it carries no information, and the cost divides each term by the measured
+    channel's spread over the window (zero: the cost is NaN or huge whatever the candidate)."""
+    t0, t1 = window
+    for signal, unit, term in (("bit_speed", "rad/s", "speed"), ("torque_on_bit", "N m",
+                                                                   "cycle")):  # fmt: skip
+        values = getattr(inside, signal)
+        if np.ptp(values) == 0.0:
+            raise ConfigError(key, f"the record's {_channel(signal, columns)} is "
+                              f"{values[0]:.6g} {unit} throughout [{t0:g}, {t1:g}] s: a "
+                              "constant channel carries no information, and the cost divides "
+                              f"its {term} term by the channel's spread (zero here); fit a "
+                              "window where it varies")  # fmt: skip
+
+
+def _check_drive(
+    data: Measurement,
+    t1: float,
+    base: Config | None,
+    names: Sequence[str],
+    columns: dict[str, str] | None = None,
+    key: str = "--window",
+) -> None:
+    """Refuse a run whose drive cannot tell the fitted parameters apart: a top speed that is 0
+    throughout the run (nothing drives the string), or a ``field`` law whose weight on bit is 0
+    throughout the run (the record's ``wob``, or a ``WOB1`` of 0 not fitted where the record
+    has none), whose torque ``WOB a_0 (...)`` is then 0 whatever the law's parameters. A
+    constant, non-zero top speed is the paper's own drive and is not refused."""
+    span = f"the run [{data.time[0]:g}, {t1:g}] s (from the break-away before the window)"
+    if not np.any(data.top_speed):
+        raise ConfigError(key, f"the record's {_channel('top_speed', columns)} is 0 throughout "
+                          f"{span}: nothing drives the string, so the model's bit only lets go "
+                          "of its starting twist whatever its parameters; fit a window where "
+                          "the top drive turns")  # fmt: skip
+    if base is None or base.model.law.layer != ("WOB",):
+        return
+    law = f"the {base.model.law.name} law's torque is WOB a_0 (...), 0 whatever its parameters"
+    if data.wob is not None:
+        if not np.any(data.wob):
+            raise ConfigError(key, f"the record's {_channel('wob', columns)} is 0 N throughout "
+                              f"{span}: {law}, so the cost is the frictionless bit's; fit a "
+                              "record (or a window) whose weight on bit is measured")  # fmt: skip
+    elif "WOB1" not in names and base.parameters["WOB1"].centre() == 0.0:
+        raise ConfigError("--model", f"parameters.WOB1 is 0 N and the record has no wob "
+                          f"channel: {law}, so the cost is the frictionless bit's; give WOB1 "
+                          "a value, fit it (--fit), or name the record's wob (--columns "
+                          "wob=NAME)")  # fmt: skip
 
 
 def _check_cycle(
