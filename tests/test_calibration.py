@@ -358,3 +358,61 @@ def test_a_constant_top_speed_still_drives_a_calibration(tmp_path):
     data = _record_csv(tmp_path / "steady.csv", top_speed=5.0)  # the paper's kind of drive
     prob = cal.problem(read_measurement(data), WINDOW)
     assert np.all(prob.data.top_speed == 5.0) and len(prob.speed) == 4001
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 27 point 31: the progress bar's count never passes its total, and ends at it
+
+
+class _Bar:
+    """A stand-in for tqdm: the count and the total at every update, refresh and the close."""
+
+    bars: list[_Bar] = []
+
+    def __init__(self, *, total: int, disable: bool = False, **kwargs) -> None:
+        self.total, self.n, self.disable, self.seen = total, 0, disable, [("open", 0, total)]
+        _Bar.bars.append(self)
+
+    def __enter__(self) -> _Bar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.seen.append(("close", self.n, self.total))
+
+    def update(self, k: int = 1) -> None:
+        self.n += k
+        self.seen.append(("update", self.n, self.total))
+
+    def refresh(self) -> None:
+        self.seen.append(("refresh", self.n, self.total))
+
+
+def test_the_progress_count_never_passes_its_total_and_ends_at_it(tmp_path, monkeypatch):
+    monkeypatch.setattr(cal, "GENERATIONS", 2)
+    monkeypatch.setattr(cal, "POLISH_ITERATIONS", 2)
+    monkeypatch.setattr("tqdm.tqdm", _Bar)
+    _Bar.bars.clear()
+    out = tmp_path / "f.fit.h5"
+    assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "39"]) == 0
+    (bar,) = _Bar.bars
+    assert not bar.disable and [kind for kind, *_ in bar.seen].count("update") > 6
+    assert all(n <= total for _, n, total in bar.seen), bar.seen  # 0.9.0: 640 of 465 and on
+    assert bar.seen[-1] == ("close", bar.n, bar.n) and bar.n > 0
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0))
+    assert bar.seen[0][2] == cal.budget(prob) + cal.coulomb_budget(prob)
+    assert bar.seen[1][1] == 128 == cal.generation_size(prob)  # Sobol' rounds 7 * 15 up
+
+
+def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
+    size = cal.generation_size(prob)
+    free: list[int] = []
+    cal.fit(prob, generations=1, progress=free.append)
+    assert size == 32 and free[:2] == [size, size]  # Sobol': 2 * 15 rounded up
+    assert len(free) - 2 > 2  # this polish takes more than two ensembles of its own accord
+    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    counts: list[int] = []
+    best = cal.fit(prob, generations=1, progress=counts.append)
+    assert counts == [size, size, 5, 5]  # the polish's ensembles of 2 d + 1, two at most
+    assert sum(counts) == best.evaluations == cal.budget(prob, generations=1)
+    assert np.isfinite(best.cost)

@@ -756,8 +756,9 @@ def fit(
     L-BFGS-B from its best candidate, each gradient (central differences) one ensemble too
     (:func:`polish`).
 
-    ``progress`` is called with the number of candidates each generation evaluated;
-    ``generations`` at most (``None``: :data:`GENERATIONS`).
+    ``progress`` is called with the number of candidates of each ensemble, the search's
+    generations and the polish's gradients: :func:`budget` in all at most; ``generations`` at
+    most (``None``: :data:`GENERATIONS`).
     """
     generations = GENERATIONS if generations is None else generations
     from scipy.optimize import differential_evolution  # noqa: PLC0415
@@ -784,6 +785,26 @@ def fit(
     return replace(best, population=members[0])
 
 
+def generation_size(prob: Problem, population: int = POPULATION) -> int:
+    """The candidates of each of :func:`fit`'s generations, as scipy builds its population:
+    ``population`` a parameter (at least 5), rounded up to a power of two for Sobol' points
+    (:func:`start_design`: the paper model's 7 parameters make 128, not 105)."""
+    size = max(5, population * max(1, len(prob.names)))
+    return 1 << (size - 1).bit_length() if start_design(prob) == "sobol" else size
+
+
+def budget(prob: Problem, *, generations: int | None = None,
+           population: int = POPULATION) -> int:  # fmt: skip
+    """The most candidates :func:`fit` evaluates (and reports to its ``progress``): the first
+    population and one a generation (:func:`generation_size`), and the polish's
+    :data:`POLISH_EVALUATIONS` ensembles of ``2 d + 1``; fewer where the search stops early
+    (:data:`TOLERANCE`) or the polish converges."""
+    generations = GENERATIONS if generations is None else generations
+    polish_size = 2 * len(prob.names) + 1
+    return generation_size(prob, population) * (generations + 1) \
+        + POLISH_EVALUATIONS * polish_size  # fmt: skip
+
+
 def start_design(prob: Problem) -> str:
     """The search's first population: scrambled Halton points, ``population`` candidates a
     parameter exactly (the same budget rule for every model of a comparison); the paper's
@@ -793,16 +814,25 @@ def start_design(prob: Problem) -> str:
 
 
 #: The polish's central-difference step in search coordinates (a relative 1e-5 for the scale
-#: parameters), and its iterations at most.
+#: parameters), its iterations at most, and its evaluations (each an ensemble of ``2 d + 1``
+#: candidates) at most, a hard bound, so that a fit's candidates are bounded (:func:`budget`):
+#: L-BFGS-B's line search may take several a step (the rig's fits take 21 to 70).
 POLISH_STEP = 1e-5
 POLISH_ITERATIONS = 200
+POLISH_EVALUATIONS = 400
+
+
+class _Spent(Exception):
+    """The polish has made its :data:`POLISH_EVALUATIONS`."""
 
 
 def polish(
     prob: Problem, x0: np.ndarray, population_cost: Callable[[np.ndarray], np.ndarray]
 ) -> tuple[np.ndarray, float]:
     """Local refinement of ``x0`` by L-BFGS-B within the search bounds: the cost and its
-    central-difference gradient come from one ensemble of ``2 d + 1`` candidates.
+    central-difference gradient come from one ensemble of ``2 d + 1`` candidates, of which it
+    evaluates :data:`POLISH_EVALUATIONS` at most (then the best point it evaluated is its
+    result).
 
     Returns
     -------
@@ -813,21 +843,31 @@ def polish(
     lo, hi = np.array(prob.search_bounds).T
     d = len(x0)
     steps = POLISH_STEP * np.maximum(1.0, np.abs(x0))
+    made, best = 0, (np.asarray(x0, float), math.inf)
 
     def value_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
+        nonlocal made, best
+        if made >= POLISH_EVALUATIONS:
+            raise _Spent
+        made += 1
         points = np.tile(x, (2 * d + 1, 1))
         points[1 : d + 1] += np.diag(steps)
         points[d + 1 :] -= np.diag(steps)
         points = np.clip(points, lo, hi)
         values = population_cost(points.T)
+        if values[0] < best[1]:
+            best = (points[0].copy(), float(values[0]))
         span = points[1 : d + 1].diagonal() - points[d + 1 :].diagonal()
         gradient = (values[1 : d + 1] - values[d + 1 :]) / np.where(span > 0, span, 1.0)
         return float(values[0]), np.where(np.isfinite(gradient) & (values[0] < 1e30),
                                           gradient, 0.0)  # fmt: skip
 
-    result = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B",
-                      bounds=list(zip(lo, hi, strict=True)),
-                      options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+    try:
+        result = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B",
+                          bounds=list(zip(lo, hi, strict=True)),
+                          options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+    except _Spent:
+        return best
     return result.x, float(result.fun)
 
 
@@ -847,18 +887,33 @@ def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | N
     friction law has to beat (``generations``, ``population``: :func:`fit`'s; ``None``: half
     of :data:`GENERATIONS`; the docs' figures take fewer)."""
     generations = GENERATIONS // 2 if generations is None else generations
-    model = prob.config.model
-    names = coulomb_names(prob)
-    limits = dict(zip(prob.names, prob.bounds, strict=True))
-    defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
-    flat = replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
-                   coulomb_only=True)  # fmt: skip
-    if not names:  # nothing of the fit is left to vary (``--fit a_2``): the member as it is
+    flat = _coulomb_problem(prob)
+    if not flat.names:  # nothing of the fit is left to vary (``--fit a_2``): the member as it is
         if progress is not None:
             progress(1)
         return _fit_at(flat, np.empty(0), 0, 1)
     return fit(flat, seed=seed, generations=generations, population=population,
                progress=progress)
+
+
+def coulomb_budget(prob: Problem, *, generations: int | None = None,
+                   population: int = POPULATION) -> int:  # fmt: skip
+    """The most candidates :func:`coulomb` evaluates (:func:`budget` of its search; ``None``:
+    half of :data:`GENERATIONS`), 1 where it has nothing to vary."""
+    generations = GENERATIONS // 2 if generations is None else generations
+    flat = _coulomb_problem(prob)
+    return budget(flat, generations=generations, population=population) if flat.names else 1
+
+
+def _coulomb_problem(prob: Problem) -> Problem:
+    """:func:`coulomb`'s problem: the law's constant-friction member over
+    :func:`coulomb_names`, within the fit's bounds (the defaults for a name it does not fit)."""
+    model = prob.config.model
+    names = coulomb_names(prob)
+    limits = dict(zip(prob.names, prob.bounds, strict=True))
+    defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
+    return replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
+                   coulomb_only=True)  # fmt: skip
 
 
 def coulomb_names(prob: Problem) -> tuple[str, ...]:

@@ -617,16 +617,20 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _fit_with_progress(prob, seed: int, *, quiet: bool):
-    """The fit and the constant-friction baseline, under one progress bar of candidates."""
+    """The fit and the constant-friction baseline, under one progress bar of candidates: its
+    total the most both may run (:func:`drillmc.calibration.budget`), so the count never passes
+    it; what a search stopped early or a polish converged left unused is taken off the total
+    as each ends, so the count ends at the total."""
     from tqdm import tqdm  # noqa: PLC0415
 
     from . import calibration  # noqa: PLC0415
 
-    d, flat = len(prob.names), len(calibration.coulomb_names(prob))
-    most = (calibration.GENERATIONS + 1) * calibration.POPULATION * d \
-        + (calibration.GENERATIONS // 2 + 1) * calibration.POPULATION * max(flat, 1)
-    with tqdm(total=most, unit="run", desc="calibrate", disable=quiet) as bar:
+    most = calibration.budget(prob)
+    flat_most = calibration.coulomb_budget(prob)
+    with tqdm(total=most + flat_most, unit="run", desc="calibrate", disable=quiet) as bar:
         best = calibration.fit(prob, seed=seed, progress=bar.update)
+        bar.total = bar.n + flat_most
+        bar.refresh()
         baseline = calibration.coulomb(prob, seed=seed, progress=bar.update)
         bar.total = bar.n
         bar.refresh()
