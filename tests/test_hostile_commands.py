@@ -343,7 +343,8 @@ def test_dask_tls_settings_that_cannot_be_used_are_one_line(tmp_path):
 # --- 17. a calibration window must hold a whole stick-slip cycle ---------------------------
 
 
-@pytest.mark.parametrize("window", [("37", "37.001"), ("37", "37.5"), ("36.6", "37.0")])
+@pytest.mark.parametrize("window", [("37", "37.001"), ("37", "37.5"), ("36.6", "37.0"),
+                                    ("37.0001", "37.0002"), ("37.0001", "37.0012")])
 def test_a_window_without_a_whole_stick_slip_cycle_is_refused_before_fitting(window, tmp_path,
                                                                              capsys,
                                                                              monkeypatch):

@@ -283,8 +283,11 @@ def _check_informative(
 ) -> None:
     """Refuse a window over which a channel the cost compares, the bit speed or the torque,
     is constant: it carries no information, and the cost divides each term by the measured
-    channel's spread over the window (zero: the cost is NaN or huge whatever the candidate)."""
+    channel's spread over the window (zero: the cost is NaN or huge whatever the candidate).
+    A window of fewer than two samples is left to the whole-cycle rule (:func:`_check_cycle`)."""
     t0, t1 = window
+    if len(inside.time) < 2:
+        return
     for signal, unit, term in (("bit_speed", "rad/s", "speed"), ("torque_on_bit", "N m",
                                                                    "cycle")):  # fmt: skip
         values = getattr(inside, signal)
