@@ -193,6 +193,8 @@ def test_the_cli_posterior_and_its_figures(synthetic_csv, tmp_path):
     [
         (["--window", "30", "41"], "not inside the record"),
         (["--window", "39", "38"], "is empty"),
+        (["--window", "nan", "39"], "--window: T0 = nan is not a number"),
+        (["--window", "37", "inf"], "--window: T1 = inf is not a finite time"),
         (["--fit", "J_b,Omega"], "'Omega' cannot be fitted"),
         (["--fit", "J_b,J_b"], "once"),
         (["--bounds", "k=1"], "NAME=LO:HI"),
@@ -273,3 +275,144 @@ def test_two_racing_calibrations_without_force_leave_one_fit(synthetic_csv, tmp_
     assert [rc for rc, _ in results] == [0, 2]  # the existence is checked again under the lock
     assert "exists; give --force" in results[1][1]
     assert main(["verify", str(out), "--quiet"]) == 0
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 27: records the cost cannot use are refused in one line, before any fitting
+
+
+def _record_csv(path: Path, *, every: int = 1, rows: slice = slice(None), since: float = -1.0,
+                names: dict[str, str] | None = None, **channels: float) -> Path:  # fmt: skip
+    """The rig's excerpt (every ``every``-th of its ``rows``) with ``channels`` constants from
+    time ``since`` on, its columns renamed by ``names``."""
+    rig = np.genfromtxt(RIG, delimiter=",", names=True)[rows][::every]
+    later = rig["time"] >= since
+    columns = [np.where(later, channels[n], rig[n]) if n in channels else rig[n]
+               for n in rig.dtype.names]  # fmt: skip
+    header = ",".join((names or {}).get(n, n) for n in rig.dtype.names)
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="",
+               fmt="%.10g")  # fmt: skip
+    return path
+
+
+def _refused(argv: list[str], monkeypatch, capsys) -> str:
+    """``drillmc calibrate ARGV --quiet``'s one line, asserting it exits 2 before any fit."""
+
+    def unreached(*args, **kwargs):
+        raise AssertionError("fitted a record the cost cannot use")
+
+    monkeypatch.setattr(cal, "fit", unreached)
+    assert main(["calibrate", *argv, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("drillmc: error: "), err
+    return err
+
+
+@pytest.mark.parametrize("every", [100, 50])  # 10 Hz, 20 Hz: the cut-off at or above Nyquist
+def test_a_record_sampled_too_slowly_for_the_filter_is_refused(every, tmp_path, monkeypatch,
+                                                               capsys):  # fmt: skip
+    data = _record_csv(tmp_path / "slow.csv", every=every)
+    rate = 1000 / every
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "41"],
+                   monkeypatch, capsys)  # fmt: skip
+    assert f"DATA: slow.csv is sampled at {rate:g} Hz" in err
+    assert "low-passes the bit speed and the torque at 10 Hz" in err
+    assert "needs a sampling rate above 20 Hz" in err
+    assert not (tmp_path / "f.h5").exists()
+
+
+def test_a_record_too_short_for_the_filter_is_refused(tmp_path, monkeypatch, capsys):
+    data = _record_csv(tmp_path / "short.csv", rows=slice(500, 512))
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "37.011"],
+                   monkeypatch, capsys)  # fmt: skip
+    assert "DATA: short.csv has 12 samples; the cost's 10 Hz filter needs at least 16" in err
+
+
+@pytest.mark.parametrize(
+    ("channels", "extra", "words"),
+    [
+        ({"torque_on_bit": 0.0}, [], "--window: the record's torque_on_bit is 0 N m throughout "
+         "[37, 41] s: a constant channel carries no information"),  # the cost was NaN
+        ({"torque_on_bit": 2.5}, [], "torque_on_bit is 2.5 N m throughout [37, 41] s"),
+        ({"bit_speed": 3.0}, [], "--window: the record's bit_speed is 3 rad/s throughout "
+         "[37, 41] s: a constant channel"),
+        ({"top_speed": 0.0}, [], "--window: the record's top_speed is 0 throughout the run "
+         "[36.946, 41] s"),
+        ({"torque_on_bit": 2.5, "since": 39.2}, ["--validate", "39.5", "41.5"],
+         "--validate: the record's torque_on_bit is 2.5 N m throughout [39.5, 41.5] s"),
+        ({"torque_on_bit": 2.5, "names": {"torque_on_bit": "T"}},
+         ["--columns", "torque_on_bit=T"], "the record's torque_on_bit ('T') is 2.5 N m"),
+    ],
+)  # fmt: skip
+def test_a_channel_that_carries_no_information_is_refused(channels, extra, words, tmp_path,
+                                                          monkeypatch, capsys):  # fmt: skip
+    data = _record_csv(tmp_path / "flat.csv", **channels)
+    window = ["37", "39"] if extra and extra[0] == "--validate" else ["37", "41"]
+    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", *window, *extra],
+                   monkeypatch, capsys)  # fmt: skip
+    assert words in err, err
+    assert not (tmp_path / "f.h5").exists()
+
+
+def test_a_constant_top_speed_still_drives_a_calibration(tmp_path):
+    data = _record_csv(tmp_path / "steady.csv", top_speed=5.0)  # the paper's kind of drive
+    prob = cal.problem(read_measurement(data), WINDOW)
+    assert np.all(prob.data.top_speed == 5.0) and len(prob.speed) == 4001
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 27 point 31: the progress bar's count never passes its total, and ends at it
+
+
+class _Bar:
+    """A stand-in for tqdm: the count and the total at every update, refresh and the close."""
+
+    bars: list[_Bar] = []
+
+    def __init__(self, *, total: int, disable: bool = False, **kwargs) -> None:
+        self.total, self.n, self.disable, self.seen = total, 0, disable, [("open", 0, total)]
+        _Bar.bars.append(self)
+
+    def __enter__(self) -> _Bar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.seen.append(("close", self.n, self.total))
+
+    def update(self, k: int = 1) -> None:
+        self.n += k
+        self.seen.append(("update", self.n, self.total))
+
+    def refresh(self) -> None:
+        self.seen.append(("refresh", self.n, self.total))
+
+
+def test_the_progress_count_never_passes_its_total_and_ends_at_it(tmp_path, monkeypatch):
+    monkeypatch.setattr(cal, "GENERATIONS", 2)
+    monkeypatch.setattr(cal, "POLISH_ITERATIONS", 2)
+    monkeypatch.setattr("tqdm.tqdm", _Bar)
+    _Bar.bars.clear()
+    out = tmp_path / "f.fit.h5"
+    assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "39"]) == 0
+    (bar,) = _Bar.bars
+    assert not bar.disable and [kind for kind, *_ in bar.seen].count("update") > 6
+    assert all(n <= total for _, n, total in bar.seen), bar.seen  # 0.9.0: 640 of 465 and on
+    assert bar.seen[-1] == ("close", bar.n, bar.n) and bar.n > 0
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0))
+    assert bar.seen[0][2] == cal.budget(prob) + cal.coulomb_budget(prob)
+    assert bar.seen[1][1] == 128 == cal.generation_size(prob)  # Sobol' rounds 7 * 15 up
+
+
+def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
+    size = cal.generation_size(prob)
+    free: list[int] = []
+    cal.fit(prob, generations=1, progress=free.append)
+    assert size == 32 and free[:2] == [size, size]  # Sobol': 2 * 15 rounded up
+    assert len(free) - 2 > 2  # this polish takes more than two ensembles of its own accord
+    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    counts: list[int] = []
+    best = cal.fit(prob, generations=1, progress=counts.append)
+    assert counts == [size, size, 5, 5]  # the polish's ensembles of 2 d + 1, two at most
+    assert sum(counts) == best.evaluations == cal.budget(prob, generations=1)
+    assert np.isfinite(best.cost)

@@ -70,7 +70,7 @@ from .config import Config, check_seed, config_from_dict
 from .errors import ConfigError
 from .files import sha256
 from .kernel import advance, blocks, start
-from .measurement import STUCK_BELOW, Measurement, low_pass, statistics
+from .measurement import STUCK_BELOW, Measurement, check_filter, low_pass, statistics
 from .merit import hysteresis
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
 
@@ -216,7 +216,9 @@ def problem(
     ConfigError
         A name is not fittable or repeated, a bound is empty or outside the physics, the window
         does not fit the record or holds no whole stick-slip cycle of it
-        (:data:`WINDOW_STICKS`), or the record never breaks away before the window's end.
+        (:data:`WINDOW_STICKS`), the record is sampled too slowly for the cost's filter
+        (:func:`drillmc.measurement.check_filter`), or the record never breaks away before the
+        window's end.
     """
     if base is not None and not base.model.paper and base.model.top.inertia:
         base = prescribed_top(base)  # the record has no motor side: its top speed drives
@@ -243,12 +245,15 @@ def problem(
             raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
     t0, t1 = window
     try:
-        record.window(t0, t1)  # checks the window against the record
+        inside = record.window(t0, t1)  # checks the window against the record
     except ConfigError as exc:
         raise ConfigError(key, exc.message) from None
+    check_filter(record)  # a rate the cost's 10 Hz filter needs
+    _check_informative(inside, (t0, t1), columns, key)
     start_time = _start_time(record, t0, t1, key)
     half = 0.5 * record.dt
     data = record.select((record.time >= start_time - half) & (record.time <= t1 + half))
+    _check_drive(data, t1, base, names, columns, key)
     in_window = data.time >= t0 - 0.5 * data.dt
     digest = record.digest if drive_file is None else ""
     drive_file = drive_file if drive_file is not None else record.path or record.source
@@ -261,6 +266,71 @@ def problem(
                    bounds=tuple(limits[n] for n in names), in_window=in_window, speed=speed,
                    torque=torque, cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
                    edges=edges)  # fmt: skip
+
+
+def _channel(signal: str, columns: dict[str, str] | None) -> str:
+    """A record's channel as a message names it: the signal, and the file's name for it where
+    ``--columns`` gave one."""
+    name = (columns or {}).get(signal)
+    return f"{signal} ({name!r})" if name and name != signal else signal
+
+
+def _check_informative(
+    inside: Measurement,
+    window: tuple[float, float],
+    columns: dict[str, str] | None = None,
+    key: str = "--window",
+) -> None:
+    """Refuse a window over which a channel the cost compares, the bit speed or the torque,
+    is constant: it carries no information, and the cost divides each term by the measured
+    channel's spread over the window (zero: the cost is NaN or huge whatever the candidate).
+    A window of fewer than two samples is left to the whole-cycle rule (:func:`_check_cycle`)."""
+    t0, t1 = window
+    if len(inside.time) < 2:
+        return
+    for signal, unit, term in (("bit_speed", "rad/s", "speed"), ("torque_on_bit", "N m",
+                                                                   "cycle")):  # fmt: skip
+        values = getattr(inside, signal)
+        if np.ptp(values) == 0.0:
+            raise ConfigError(key, f"the record's {_channel(signal, columns)} is "
+                              f"{values[0]:.6g} {unit} throughout [{t0:g}, {t1:g}] s: a "
+                              "constant channel carries no information, and the cost divides "
+                              f"its {term} term by the channel's spread (zero here); fit a "
+                              "window where it varies")  # fmt: skip
+
+
+def _check_drive(
+    data: Measurement,
+    t1: float,
+    base: Config | None,
+    names: Sequence[str],
+    columns: dict[str, str] | None = None,
+    key: str = "--window",
+) -> None:
+    """Refuse a run whose drive cannot tell the fitted parameters apart: a top speed that is 0
+    throughout the run (nothing drives the string), or a ``field`` law whose weight on bit is 0
+    throughout the run (the record's ``wob``, or a ``WOB1`` of 0 not fitted where the record
+    has none), whose torque ``WOB a_0 (...)`` is then 0 whatever the law's parameters. A
+    constant, non-zero top speed is the paper's own drive and is not refused."""
+    span = f"the run [{data.time[0]:g}, {t1:g}] s (from the break-away before the window)"
+    if not np.any(data.top_speed):
+        raise ConfigError(key, f"the record's {_channel('top_speed', columns)} is 0 throughout "
+                          f"{span}: nothing drives the string, so the model's bit only lets go "
+                          "of its starting twist whatever its parameters; fit a window where "
+                          "the top drive turns")  # fmt: skip
+    if base is None or base.model.law.layer != ("WOB",):
+        return
+    law = f"the {base.model.law.name} law's torque is WOB a_0 (...), 0 whatever its parameters"
+    if data.wob is not None:
+        if not np.any(data.wob):
+            raise ConfigError(key, f"the record's {_channel('wob', columns)} is 0 N throughout "
+                              f"{span}: {law}, so the cost is the frictionless bit's; fit a "
+                              "record (or a window) whose weight on bit is measured")  # fmt: skip
+    elif "WOB1" not in names and base.parameters["WOB1"].centre() == 0.0:
+        raise ConfigError("--model", f"parameters.WOB1 is 0 N and the record has no wob "
+                          f"channel: {law}, so the cost is the frictionless bit's; give WOB1 "
+                          "a value, fit it (--fit), or name the record's wob (--columns "
+                          "wob=NAME)")  # fmt: skip
 
 
 def _check_cycle(
@@ -689,8 +759,9 @@ def fit(
     L-BFGS-B from its best candidate, each gradient (central differences) one ensemble too
     (:func:`polish`).
 
-    ``progress`` is called with the number of candidates each generation evaluated;
-    ``generations`` at most (``None``: :data:`GENERATIONS`).
+    ``progress`` is called with the number of candidates of each ensemble, the search's
+    generations and the polish's gradients: :func:`budget` in all at most; ``generations`` at
+    most (``None``: :data:`GENERATIONS`).
     """
     generations = GENERATIONS if generations is None else generations
     from scipy.optimize import differential_evolution  # noqa: PLC0415
@@ -717,6 +788,26 @@ def fit(
     return replace(best, population=members[0])
 
 
+def generation_size(prob: Problem, population: int = POPULATION) -> int:
+    """The candidates of each of :func:`fit`'s generations, as scipy builds its population:
+    ``population`` a parameter (at least 5), rounded up to a power of two for Sobol' points
+    (:func:`start_design`: the paper model's 7 parameters make 128, not 105)."""
+    size = max(5, population * max(1, len(prob.names)))
+    return 1 << (size - 1).bit_length() if start_design(prob) == "sobol" else size
+
+
+def budget(prob: Problem, *, generations: int | None = None,
+           population: int = POPULATION) -> int:  # fmt: skip
+    """The most candidates :func:`fit` evaluates (and reports to its ``progress``): the first
+    population and one a generation (:func:`generation_size`), and the polish's
+    :data:`POLISH_EVALUATIONS` ensembles of ``2 d + 1``; fewer where the search stops early
+    (:data:`TOLERANCE`) or the polish converges."""
+    generations = GENERATIONS if generations is None else generations
+    polish_size = 2 * len(prob.names) + 1
+    return generation_size(prob, population) * (generations + 1) \
+        + POLISH_EVALUATIONS * polish_size  # fmt: skip
+
+
 def start_design(prob: Problem) -> str:
     """The search's first population: scrambled Halton points, ``population`` candidates a
     parameter exactly (the same budget rule for every model of a comparison); the paper's
@@ -726,16 +817,25 @@ def start_design(prob: Problem) -> str:
 
 
 #: The polish's central-difference step in search coordinates (a relative 1e-5 for the scale
-#: parameters), and its iterations at most.
+#: parameters), its iterations at most, and its evaluations (each an ensemble of ``2 d + 1``
+#: candidates) at most, a hard bound, so that a fit's candidates are bounded (:func:`budget`):
+#: L-BFGS-B's line search may take several a step (the rig's fits take 21 to 70).
 POLISH_STEP = 1e-5
 POLISH_ITERATIONS = 200
+POLISH_EVALUATIONS = 400
+
+
+class _Spent(Exception):
+    """The polish has made its :data:`POLISH_EVALUATIONS`."""
 
 
 def polish(
     prob: Problem, x0: np.ndarray, population_cost: Callable[[np.ndarray], np.ndarray]
 ) -> tuple[np.ndarray, float]:
     """Local refinement of ``x0`` by L-BFGS-B within the search bounds: the cost and its
-    central-difference gradient come from one ensemble of ``2 d + 1`` candidates.
+    central-difference gradient come from one ensemble of ``2 d + 1`` candidates, of which it
+    evaluates :data:`POLISH_EVALUATIONS` at most (then the best point it evaluated is its
+    result).
 
     Returns
     -------
@@ -746,21 +846,31 @@ def polish(
     lo, hi = np.array(prob.search_bounds).T
     d = len(x0)
     steps = POLISH_STEP * np.maximum(1.0, np.abs(x0))
+    made, best = 0, (np.asarray(x0, float), math.inf)
 
     def value_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
+        nonlocal made, best
+        if made >= POLISH_EVALUATIONS:
+            raise _Spent
+        made += 1
         points = np.tile(x, (2 * d + 1, 1))
         points[1 : d + 1] += np.diag(steps)
         points[d + 1 :] -= np.diag(steps)
         points = np.clip(points, lo, hi)
         values = population_cost(points.T)
+        if values[0] < best[1]:
+            best = (points[0].copy(), float(values[0]))
         span = points[1 : d + 1].diagonal() - points[d + 1 :].diagonal()
         gradient = (values[1 : d + 1] - values[d + 1 :]) / np.where(span > 0, span, 1.0)
         return float(values[0]), np.where(np.isfinite(gradient) & (values[0] < 1e30),
                                           gradient, 0.0)  # fmt: skip
 
-    result = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B",
-                      bounds=list(zip(lo, hi, strict=True)),
-                      options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+    try:
+        result = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B",
+                          bounds=list(zip(lo, hi, strict=True)),
+                          options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+    except _Spent:
+        return best
     return result.x, float(result.fun)
 
 
@@ -780,18 +890,33 @@ def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | N
     friction law has to beat (``generations``, ``population``: :func:`fit`'s; ``None``: half
     of :data:`GENERATIONS`; the docs' figures take fewer)."""
     generations = GENERATIONS // 2 if generations is None else generations
-    model = prob.config.model
-    names = coulomb_names(prob)
-    limits = dict(zip(prob.names, prob.bounds, strict=True))
-    defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
-    flat = replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
-                   coulomb_only=True)  # fmt: skip
-    if not names:  # nothing of the fit is left to vary (``--fit a_2``): the member as it is
+    flat = _coulomb_problem(prob)
+    if not flat.names:  # nothing of the fit is left to vary (``--fit a_2``): the member as it is
         if progress is not None:
             progress(1)
         return _fit_at(flat, np.empty(0), 0, 1)
     return fit(flat, seed=seed, generations=generations, population=population,
                progress=progress)
+
+
+def coulomb_budget(prob: Problem, *, generations: int | None = None,
+                   population: int = POPULATION) -> int:  # fmt: skip
+    """The most candidates :func:`coulomb` evaluates (:func:`budget` of its search; ``None``:
+    half of :data:`GENERATIONS`), 1 where it has nothing to vary."""
+    generations = GENERATIONS // 2 if generations is None else generations
+    flat = _coulomb_problem(prob)
+    return budget(flat, generations=generations, population=population) if flat.names else 1
+
+
+def _coulomb_problem(prob: Problem) -> Problem:
+    """:func:`coulomb`'s problem: the law's constant-friction member over
+    :func:`coulomb_names`, within the fit's bounds (the defaults for a name it does not fit)."""
+    model = prob.config.model
+    names = coulomb_names(prob)
+    limits = dict(zip(prob.names, prob.bounds, strict=True))
+    defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
+    return replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
+                   coulomb_only=True)  # fmt: skip
 
 
 def coulomb_names(prob: Problem) -> tuple[str, ...]:

@@ -91,11 +91,17 @@ class Measurement:
         Raises
         ------
         ConfigError
-            Keyed ``--window``: the window is empty or not inside the record.
+            Keyed ``--window``: a time is not a number or infinite, the window is empty or not
+            inside the record.
         """
+        lo, hi = float(self.time[0]), float(self.time[-1])
+        for name, t in (("T0", t0), ("T1", t1)):  # a NaN compares false: it is no "empty" window
+            if not math.isfinite(t):
+                what = "not a number" if math.isnan(t) else "not a finite time"
+                raise ConfigError("--window", f"{name} = {t} is {what}; give T0 < T1 in seconds "
+                                  f"inside the record's [{lo:g}, {hi:g}] s")  # fmt: skip
         if not t0 < t1:
             raise ConfigError("--window", f"[{t0}, {t1}] is empty; need T0 < T1")
-        lo, hi = float(self.time[0]), float(self.time[-1])
         if t0 < lo or t1 > hi:
             raise ConfigError("--window", f"[{t0}, {t1}] s is not inside the record's "
                               f"[{lo:g}, {hi:g}] s")  # fmt: skip
@@ -293,6 +299,32 @@ def _read_mat(
     if missing:
         raise refused(KeyError(f"variable {missing[0]!r} cannot be read"))
     return {name: loaded[name] for name in wanted}
+
+
+#: The fewest samples :func:`low_pass` filters: more than ``sosfiltfilt``'s default padding,
+#: three times the taps of its second-order sections (15 for the 4th order).
+FILTER_SAMPLES = 3 * (2 * ((ORDER + 1) // 2) + 1) + 1
+
+
+def check_filter(record: Measurement, key: str = "DATA") -> None:
+    """Refuse a record the cost's :func:`low_pass` at :data:`CUTOFF` cannot filter: sampled at
+    or below twice the cut-off (the cut-off at or above the Nyquist frequency), or shorter
+    than :data:`FILTER_SAMPLES`.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``key``, in one line: the record's rate, the cut-off and the rate it needs.
+    """
+    rate = 1.0 / record.dt
+    if not rate > 2.0 * CUTOFF:
+        raise ConfigError(key, f"{record.source} is sampled at {rate:.4g} Hz (every "
+                          f"{record.dt:.4g} s); the cost low-passes the bit speed and the torque "
+                          f"at {CUTOFF:g} Hz, which needs a sampling rate above {2 * CUTOFF:g} Hz "
+                          "(twice the cut-off): give a record sampled faster")  # fmt: skip
+    if len(record.time) < FILTER_SAMPLES:
+        raise ConfigError(key, f"{record.source} has {len(record.time)} samples; the cost's "
+                          f"{CUTOFF:g} Hz filter needs at least {FILTER_SAMPLES}")  # fmt: skip
 
 
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:
