@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from drillmc.cli import main
 from drillmc.errors import ConfigError
 from drillmc.models.geometry import Lumped, Section, lump
 from drillmc.models.modes import format_table, natural_modes, stiffness_matrix
@@ -301,3 +303,32 @@ def test_lump_rejects(sections, options, key):
     with pytest.raises(ConfigError) as caught:
         lump(sections, **options)
     assert caught.value.key == key
+
+
+# -- drillmc modes --plot ---------------------------------------------------------------------
+
+NL4 = Path(__file__).resolve().parents[1] / "configs" / "navarro_lopez_4dof.toml"
+
+
+@pytest.mark.parametrize("name, why", [
+    ("r.h5", "has suffix '.h5'"), ("", "is not a file name"), ("modes", "has no suffix"),
+    ("figs/", "is not a file name"), (".", "is not a file name"), ("here", "is a directory"),
+])  # fmt: skip
+def test_modes_plot_refuses_what_is_not_a_figure_name_in_one_line(tmp_path, monkeypatch,
+                                                                  capsys, name, why):
+    """Issue 27 point 18: ``--plot r.h5`` and ``--plot ""`` were matplotlib's ValueErrors;
+    ``--plot modes`` wrote a PNG named ``modes`` and ``--plot figs/`` a file named ``figs``."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "here").mkdir()
+    assert main(["modes", "--plot", name, str(NL4)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("drillmc: error: --plot: "), err
+    assert why in err and "modes.png" in err and ".png, .pdf, .svg" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["here"]  # nothing written
+
+
+def test_modes_plot_takes_the_format_from_the_suffix(tmp_path, capsys):
+    target = tmp_path / "shapes.SVG"
+    assert main(["modes", "--plot", str(target), str(NL4)]) == 0
+    assert f"figure: {target}" in capsys.readouterr().out
+    assert target.read_bytes().lstrip().startswith(b"<?xml")

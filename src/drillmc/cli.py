@@ -270,8 +270,9 @@ def _parser() -> argparse.ArgumentParser:
                        metavar="KEY=VALUE", help="override a setting (repeatable)")  # fmt: skip
     modes.add_argument("--modes", type=int, default=None, metavar="N",
                        help="show the lowest N modes (default: all)")  # fmt: skip
-    modes.add_argument("--plot", type=Path, default=None, metavar="FIGURE.png",
-                       help="draw the mode shapes into this figure (png, pdf or svg)")  # fmt: skip
+    modes.add_argument("--plot", default=None, metavar="FIGURE.png",
+                       help="draw the mode shapes into this figure file, e.g. modes.png (its "
+                       "suffix the format: .png, .pdf or .svg)")  # fmt: skip
     modes.set_defaults(func=_modes)
 
     reproduce = commands.add_parser(
@@ -698,6 +699,7 @@ def _modes(args: argparse.Namespace) -> int:
 
     if args.modes is not None and args.modes < 1:
         raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
+    figure, fmt = _figure_name(args.plot) if args.plot is not None else (None, None)
     config = load_config(args.config, overrides=args.overrides)
     values = {name: float(p.centre()) for name, p in config.parameters.items()}
     J, k, names = chain_inertias(config.model, values)
@@ -705,13 +707,31 @@ def _modes(args: argparse.Namespace) -> int:
     top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"
     print(f"{config.model.n} inertias below the top, the top {top}; at the parameters' means")
     print(format_table(found, names, n_modes=args.modes), end="")
-    if args.plot is not None:
+    if figure is not None:
         from .plots import mode_shapes, save  # noqa: PLC0415
 
-        fmt = args.plot.suffix.lstrip(".") or "png"
-        save(mode_shapes(found, names, n_modes=args.modes), args.plot, fmt)
-        print(f"figure: {args.plot}")
+        save(mode_shapes(found, names, n_modes=args.modes), figure, fmt)
+        print(f"figure: {figure}")
     return 0
+
+
+def _figure_name(text: str) -> tuple[Path, str]:
+    """``modes --plot``'s figure file and its format (its suffix), refused in one line before
+    any work unless it names a file (not a directory) ending in .png, .pdf or .svg."""
+    from .plots import FORMATS  # noqa: PLC0415
+
+    allowed = ", ".join(f".{f}" for f in FORMATS)
+    expects = f"give a figure file such as modes.png (its suffix the format: {allowed})"
+    path = Path(text)
+    if not text or text.endswith(("/", os.sep)) or path.name in ("", ".", ".."):
+        raise ConfigError("--plot", f"{text!r} is not a file name; {expects}")
+    if path.is_dir():
+        raise ConfigError("--plot", f"{text!r} is a directory; {expects}")
+    fmt = path.suffix.lstrip(".").lower()
+    if fmt not in FORMATS:
+        said = f"suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ConfigError("--plot", f"{text!r} has {said}; {expects}")
+    return path, fmt
 
 
 def _verify(args: argparse.Namespace) -> int:
