@@ -110,3 +110,18 @@ def test_progress_bar_only_when_asked(tmp_path, capsys):
     assert "sample" in capsys.readouterr().err
     drillmc.run(config, tmp_path / "b.h5").close()  # stderr is not a terminal here
     assert capsys.readouterr().err == ""
+
+
+def test_resume_of_a_complete_file_says_nothing_was_run(tmp_path, capsys):
+    """Issue 27 point 30: ``--resume`` of a complete file printed "wrote step.h5 ... in 0.0 s
+    (44413 samples/s)" as if it had run it."""
+    out = tmp_path / "step.h5"
+    args = ["run", str(PAPER), "-o", str(out), "--samples", "3", "--set", "simulation.t_end=2.0"]
+    assert main(args) == 0
+    assert capsys.readouterr().err.startswith(f"wrote {out}: 3 samples")
+    before = out.read_bytes()
+    assert main([*args, "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "already complete: nothing was run" in err, err
+    assert "wrote" not in err and "samples/s" not in err
+    assert out.read_bytes() == before

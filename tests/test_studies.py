@@ -338,6 +338,27 @@ def test_verify_rebuilds_a_study_s_rows_from_its_seed(indexed, swept, capsys):
     assert main(["verify", str(swept), "--quiet"]) == 0
 
 
+def test_resume_of_a_complete_study_says_no_sample_was_run(swept, indexed, tmp_path, capsys):
+    """Issue 27 point 30: a study's ``--resume`` of its complete file writes only its analysis
+    again; the closing line said "wrote MAP.h5 ... (N samples/s)" as if it had run it."""
+    import shutil
+
+    out, s = tmp_path / "map.h5", tmp_path / "s.h5"
+    shutil.copy(swept, out)
+    shutil.copy(indexed, s)
+    assert main(["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
+                 "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", "--set",
+                 "simulation.t_end=40.0", "--resume"]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "was already complete: no sample was run" in err and "samples/s" not in err, err
+    assert f"wrote its analysis {sweep.analysis_path(out)} again" in err
+    assert main(["sensitivity", str(PAPER), "-o", str(s), "--samples", "64", "--set",
+                 "simulation.t_end=35.0", "--resume"]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "was already complete: no sample was run" in err, err
+    assert f"wrote its indices {sensitivity.analysis_path(s)} again" in err
+
+
 def test_resume_refuses_another_grid_and_force_is_needed_to_replace(swept, tmp_path, capsys):
     import shutil
 

@@ -359,6 +359,20 @@ def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):
                        seed=args.seed, **extra)  # fmt: skip
 
 
+def _complete_before(args: argparse.Namespace) -> bool:
+    """Whether ``--resume`` finds the output already complete (then the run computes nothing:
+    :func:`drillmc.run` returns the file as it is, after checking it is the same run)."""
+    if not args.resume or not args.output.is_file():
+        return False
+    from .store import open_result  # noqa: PLC0415
+
+    try:
+        with open_result(args.output) as result:
+            return result.complete
+    except DrillmcError:
+        return False  # not a result: the run's own refusal says so
+
+
 def _run_options(args: argparse.Namespace) -> dict:
     return {"force": args.force, "resume": args.resume,
             "progress": False if args.quiet else None, "threads": args.threads,
@@ -371,13 +385,20 @@ def _sweep(args: argparse.Namespace) -> int:
     grid = design.parse_grids(args.grids)
     config = _load(args, deterministic=args.deterministic)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     written = sweep.run(config, grid, args.output, **_run_options(args))
     if not args.quiet:
         elapsed = time.perf_counter() - start
         rows = grid.rows(config.n_samples)
         shape = " x ".join(map(str, grid.shape))
-        print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and {written} "
-              f"in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)", file=sys.stderr)  # fmt: skip
+        if was_complete:
+            print(f"{args.output} ({shape} cells x {config.n_samples} samples) was already "
+                  f"complete: no sample was run; wrote its analysis {written} again from it in "
+                  f"{elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+        else:
+            print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and "
+                  f"{written} in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)",
+                  file=sys.stderr)  # fmt: skip
     return 0
 
 
@@ -386,11 +407,16 @@ def _sensitivity(args: argparse.Namespace) -> int:
 
     config = _load(args, samples=sensitivity.DEFAULT_SAMPLES)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     written = sensitivity.run(config, args.output, **_run_options(args))
     if not args.quiet:
         elapsed = time.perf_counter() - start
         print(sensitivity.table(sensitivity.load(args.output)))
-        print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
+        if was_complete:
+            print(f"{args.output} was already complete: no sample was run; wrote its indices "
+                  f"{written} again from it in {elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+        else:
+            print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -399,10 +425,15 @@ def _run(args: argparse.Namespace) -> int:
 
     config = _load(args, parameter_table=args.parameters, deterministic=args.deterministic)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     result = ensemble.run(config, args.output, **_run_options(args))
     result.close()
     elapsed = time.perf_counter() - start
-    if not args.quiet:
+    if not args.quiet and was_complete:
+        print(f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
+              "complete: nothing was run and the file is as it was (--force runs it again)",
+              file=sys.stderr)  # fmt: skip
+    elif not args.quiet:
         n = config.n_samples
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
