@@ -328,6 +328,26 @@ def test_sensitivity_needs_a_power_of_two(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
+def test_the_table_says_an_index_outside_0_1_is_sampling_error(indexed):
+    """Issue 27 point 35: ``drillmc sensitivity`` printed a total index of 1.063 with no word
+    that it is the estimator's sampling error at that n (report.md says so)."""
+    found = sensitivity.load(indexed)
+    st = found.data["ST"]
+    rows = [str(x) for x in found.data["summary"]]
+    shown = [rows.index(n) for n in sensitivity.TABLE_SUMMARIES if n in rows]
+    outside = [(i, j) for i in shown for j in range(st.shape[1])
+               if np.isfinite(st[i, j]) and not 0 <= st[i, j] <= 1]  # fmt: skip
+    assert outside  # at n = 64 peak_speed's ST of T_sb1 is 1.01
+    note = sensitivity.table(found).splitlines()[-1]
+    assert note.startswith("note: an index outside [0, 1] is the estimator's sampling error at "
+                           "n = 64"), note  # fmt: skip
+    names = [str(x) for x in found.data["parameter"]]
+    for i, j in outside:
+        assert f"{rows[i]}/{names[j]} {st[i, j]:.3f}" in note
+    found.data["ST"] = np.clip(st, 0.0, 1.0)
+    assert "note" not in sensitivity.table(found)
+
+
 def test_the_indices_figure(indexed, tmp_path):
     assert main(["plot", str(indexed), "-o", str(tmp_path), "--quiet"]) == 0
     assert (tmp_path / "s_sobol_indices.png").stat().st_size > 10_000

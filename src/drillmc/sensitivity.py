@@ -188,12 +188,14 @@ def load(path: str | Path) -> Sidecar:
     return read_analysis(path, KIND, "sensitivity")[0]
 
 def table(sidecar: Sidecar, summaries: tuple[str, ...] = TABLE_SUMMARIES) -> str:
-    """Total indices ``ST`` (and their intervals) of a few summaries, as a plain-text table."""
+    """Total indices ``ST`` (and their intervals) of a few summaries, as a plain-text table,
+    with a note naming any index outside [0, 1] as sampling error (a variance share is not)."""
     names = [str(x) for x in sidecar.data["parameter"]]
     rows = [str(x) for x in sidecar.data["summary"]]
     width = max(len(n) for n in summaries) + 2
     lines = ["total Sobol index ST [95 % interval]".ljust(width),
              " " * width + "".join(f"{n:>20}" for n in names)]  # fmt: skip
+    outside = []
     for name in summaries:
         if name not in rows:
             continue
@@ -205,4 +207,13 @@ def table(sidecar: Sidecar, summaries: tuple[str, ...] = TABLE_SUMMARIES) -> str
                                   sidecar.data["ST_high"][i], strict=True)
         ]  # fmt: skip
         lines.append(name.ljust(width) + "".join(f"{c:>20}" for c in cells))
+        st = np.asarray(sidecar.data["ST"][i], float)
+        outside += [f"{name}/{names[j]} {st[j]:.3f}" for j in range(len(names))
+                    if np.isfinite(st[j]) and not 0.0 <= st[j] <= 1.0]  # fmt: skip
+    n = sidecar.attrs.get("base_samples")
+    at = f"n = {int(n)}" if n else "this n"
+    if outside:
+        lines.append(f"note: an index outside [0, 1] is the estimator's sampling error at {at}, "
+                     f"not a share of the variance (here {', '.join(outside)}); --samples "
+                     "narrows the intervals as 1/sqrt(n)")  # fmt: skip
     return "\n".join(lines)
