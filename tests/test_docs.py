@@ -123,8 +123,10 @@ def test_the_built_site_has_every_key_and_every_command(tmp_path):
         pytest.skip("mkdocs is not installed (pip install '.[docs]'); the generated pages are "
                     "checked above")
     site = tmp_path / "site"
-    env = os.environ | {"DRILLMC_DOCS_FIGURES": "off", "NO_MKDOCS_2_WARNING": "1",
-                        "DISABLE_MKDOCS_2_WARNING": "true"}  # fmt: skip
+    # no switch of the notices either (issue 27 point 37: a plain build prints none of them)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NO_MKDOCS_2_WARNING", "DISABLE_MKDOCS_2_WARNING")}  # fmt: skip
+    env["DRILLMC_DOCS_FIGURES"] = "off"
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"),
                                                        env.get("PYTHONPATH")]))  # fmt: skip
     proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
@@ -132,6 +134,8 @@ def test_the_built_site_has_every_key_and_every_command(tmp_path):
                           text=True)  # fmt: skip  (not --quiet: strict mode then ignores warnings)
     assert proc.returncode == 0, proc.stderr
     assert "WARNING" not in proc.stderr, proc.stderr
+    for notice in ("end of life", "MkDocs 2", "ProperDocs", "NO_MKDOCS_2_WARNING"):
+        assert notice not in proc.stderr, proc.stderr  # Material's and a plugin's notices
     html = (site / "reference" / "configuration" / "index.html").read_text()
     assert missing_keys(html, "<code>{}</code>") == []
     nav = (site / "index.html").read_text()
