@@ -69,6 +69,71 @@ def test_xarray_gives_labelled_arrays(small_file):
         assert ds["stick_slip_after"].dtype == np.int8
 
 
+NL4 = PAPER.with_name("navarro_lopez_4dof.toml")
+
+
+@pytest.mark.parametrize("config_file, overrides", [
+    (PAPER, []),
+    (PAPER, ["output.dtype='float64'", "output.compression='gzip'",
+             "simulation.seed=18446744073709551615"]),
+    (PAPER, ["output.trajectories=false"]),
+    (NL4, ["output.speeds='all'"]),
+    (PAPER, ["drive.top_speed=DRIVE"]),
+], ids=["paper", "float64-gzip-big-seed", "summary-only", "chain-speeds", "drive"])  # fmt: skip
+def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_file,
+                                                               overrides):
+    """Issue 27 point 36: a Result in memory had no route to xarray. Its Dataset is the one
+    xarray opens from the file the same run writes: same variables, dims, coordinates,
+    values and attributes, root and groups."""
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    drive = tmp_path / "drive.csv"
+    t = np.arange(0.0, 3.01, 0.5)
+    np.savetxt(drive, np.c_[t, 10.0 + t], delimiter=",", header="time,top_speed", comments="")
+    overrides = [o.replace("DRIVE", str(drive)) for o in overrides]
+    config = drillmc.load_config(config_file, samples=5, overrides=["simulation.t_end=3.0",
+                                                                    *overrides])  # fmt: skip
+    memory = drillmc.run(config)
+    out = tmp_path / "r.h5"
+    drillmc.run(config, out).close()
+    for group in (None, "parameters", "summary"):
+        ours = memory.to_xarray(group)
+        with xr.open_dataset(out, engine="h5netcdf", group=group) as theirs:
+            xr.testing.assert_identical(ours, theirs.load())
+            assert {k: type(v) for k, v in ours.attrs.items()} == \
+                {k: type(v) for k, v in theirs.attrs.items()}  # fmt: skip
+            for name in ours.variables:
+                assert ours[name].dtype == theirs[name].dtype, name
+    ds = memory.to_xarray()
+    assert ds.attrs["complete"] == 1 and ds.attrs["config"] == config.to_toml()
+    if config.trajectories:
+        assert ds["bit_speed"].values is memory.bit_speed  # wrapped, not copied
+    with drillmc.open_result(out) as result, result.to_xarray() as lazy:
+        xr.testing.assert_identical(lazy.load(), ds)
+
+
+def test_to_xarray_without_xarray_says_what_to_install(monkeypatch):
+    import builtins
+
+    from drillmc.errors import ConfigError
+
+    result = drillmc.run(drillmc.load_config(PAPER, samples=2,
+                                             overrides=["simulation.t_end=1.0"]))  # fmt: skip
+    real = builtins.__import__
+
+    def no_xarray(name, *args, **kwargs):
+        if name == "xarray" or name.startswith("xarray."):
+            raise ImportError(name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_xarray)
+    with pytest.raises(ConfigError, match="needs xarray: pip install xarray h5netcdf"):
+        result.to_xarray()
+    monkeypatch.undo()
+    with pytest.raises(ConfigError, match="'progress' is not None"):
+        result.to_xarray("progress")
+
+
 def test_stored_config_is_the_effective_one_and_reruns(small_file, tmp_path):
     with h5py.File(small_file, "r") as f:
         text = f.attrs["config"]

@@ -95,29 +95,53 @@ def drive_bytes(time: np.ndarray, top_speed: np.ndarray, *wob: np.ndarray) -> by
                     for a in (time, top_speed, *wob))  # fmt: skip
 
 
-def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
-    n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
-    f.attrs["title"] = "drillmc ensemble: drill-string stick-slip through a rock transition"
-    f.attrs["config"] = config.to_toml()
-    f.attrs["drillmc_version"] = __version__
-    f.attrs["seed"] = config.seed
-    f.attrs["n_samples"] = n
-    f.attrs["n_times"] = n_times
-    f.attrs["block_size"] = block
-    f.attrs["complete"] = 0
+#: The dimension scales' units and long names (``/time``, ``/sample``, a chain's ``/inertia``).
+SCALES = {
+    "time": ("s", "time"),
+    "sample": ("1", "sample index"),
+    "inertia": ("1", "inertia, top to bottom (the bit last; 0: a driven top)"),
+}
 
-    time = f.create_dataset("time", data=output_times(config))
-    _describe(time, "s", "time")
-    time.make_scale("time")
-    sample = f.create_dataset("sample", data=np.arange(n, dtype=np.int64))
-    _describe(sample, "1", "sample index")
-    sample.make_scale("sample")
+
+def root_attrs(config: Config, *, complete: bool = False) -> dict[str, Any]:
+    """A result file's root attributes (``drive_crc32`` with a measured drive)."""
+    attrs: dict[str, Any] = {
+        "title": "drillmc ensemble: drill-string stick-slip through a rock transition",
+        "config": config.to_toml(),
+        "drillmc_version": __version__,
+        "seed": config.seed,
+        "n_samples": config.n_samples,
+        "n_times": config.n_times,
+        "block_size": config.chunk_samples,
+        "complete": int(complete),
+    }
+    if config.drive is not None:
+        attrs["drive_crc32"] = np.uint32(zlib.crc32(drive_bytes(*config.drive.knots)))
+    return attrs
+
+
+def scale_values(config: Config) -> dict[str, np.ndarray]:
+    """The dimension scales' values: ``inertia`` only where a trajectory has one per inertia."""
+    values = {"time": output_times(config), "sample": np.arange(config.n_samples, dtype=np.int64)}
+    if any(field.dims for field in trajectory_fields(config)):
+        values["inertia"] = np.arange(config.model.n_inertias)
+    return values
+
+
+def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
+    n, block = config.n_samples, config.chunk_samples
+    for name, value in root_attrs(config).items():
+        if name != "drive_crc32":  # written with /drive below
+            f.attrs[name] = value
+
+    scales = {}
+    for name, values in scale_values(config).items():
+        scales[name] = f.create_dataset(name, data=values)
+        _describe(scales[name], *SCALES[name])
+        scales[name].make_scale(name)
+    sample, time, inertia = scales["sample"], scales["time"], scales.get("inertia")
 
     fields = trajectory_fields(config)
-    if any(field.dims for field in fields):
-        inertia = f.create_dataset("inertia", data=np.arange(config.model.n_inertias))
-        _describe(inertia, "1", "inertia, top to bottom (the bit last; 0: a driven top)")
-        inertia.make_scale("inertia")
     if config.compression == "gzip":
         # compressed chunks are placed as they are written (their size is not known before)
         storage = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
@@ -154,7 +178,7 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
         ds.dims[0].attach_scale(sample)
 
     if config.drive is not None:
-        f.attrs["drive_crc32"] = np.uint32(zlib.crc32(drive_bytes(*config.drive.knots)))
+        f.attrs["drive_crc32"] = root_attrs(config)["drive_crc32"]
         group = f.create_group("drive")
         wob = config.drive.wob
         for name, values, units, long_name in (

@@ -66,6 +66,60 @@ class Result:
         """Whether the bit speed and torque on bit are stored (not a summary-only run)."""
         return self.bit_speed is not None
 
+    def to_xarray(self, group: str | None = None):
+        """This result as an :class:`xarray.Dataset`: what ``xarray.open_dataset(path,
+        engine="h5netcdf", group=group)`` gives of the file it is, or would be, written to.
+
+        ``group=None`` is the root: the trajectories ``(sample, [inertia,] time)`` with their
+        coordinates and the file's root attributes (``config``, ``seed``, ``complete``, ...);
+        ``"parameters"`` and ``"summary"`` are one variable per parameter and per summary over
+        ``sample`` (as in the file, without a coordinate there). Every variable has its
+        ``units`` and ``long_name``. A result in memory is wrapped without copying its arrays;
+        one read from a file is read from it lazily (while the result is open). Needs xarray
+        and h5netcdf (``pip install xarray h5netcdf``), imported only here.
+
+        Raises
+        ------
+        ConfigError
+            xarray is not installed, or ``group`` is not one of those above.
+        """
+        from ..errors import ConfigError  # noqa: PLC0415
+
+        if group not in (None, "parameters", "summary"):
+            raise ConfigError("group", f"{group!r} is not None, 'parameters' or 'summary'")
+        try:
+            import h5netcdf  # noqa: F401, PLC0415  (optional dependencies)
+            import xarray as xr  # noqa: PLC0415
+        except ImportError:
+            raise ConfigError("to_xarray", "needs xarray: pip install xarray h5netcdf") from None
+        if self._file is not None:  # the open file itself (HDF5 refuses a second opening
+            # with other locking flags in this process); closing the Dataset leaves it open
+            import h5netcdf  # noqa: PLC0415
+
+            store = xr.backends.H5NetCDFStore(h5netcdf.File(self._file, "r"), group=group)
+            return xr.open_dataset(store)
+        if self.path is not None:
+            return xr.open_dataset(self.path, engine="h5netcdf", group=group)
+        if self.config is None:
+            raise ConfigError("to_xarray", "this result has no configuration to describe it")
+        from .layout import SCALES, root_attrs, scale_values, trajectory_fields  # noqa: PLC0415
+
+        config = self.config
+        model = config.model
+        if group is not None:
+            fields = model.parameters if group == "parameters" else model.summaries
+            values = self.parameters if group == "parameters" else self.summary
+            return xr.Dataset({f.name: xr.Variable(("sample",), np.asarray(values[f.name]),
+                                                   _described(f.units, f.long_name))
+                               for f in fields})  # fmt: skip
+        coords = {name: xr.Variable((name,), values, _described(*SCALES[name]))
+                  for name, values in scale_values(config).items()}  # fmt: skip
+        data = {f.name: xr.Variable(("sample", *f.dims, "time"), self.trajectories[f.name],
+                                    _described(f.units, f.long_name))
+                for f in trajectory_fields(config)}  # fmt: skip
+        attrs = {k: _as_stored(v) for k, v in root_attrs(config, complete=self.complete).items()}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
     def close(self) -> None:
         if self._file is not None:
             self._file.close()
@@ -76,6 +130,17 @@ class Result:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _described(units: str, long_name: str) -> dict[str, str]:
+    return {"units": units, "long_name": long_name}
+
+
+def _as_stored(value: Any) -> Any:
+    """An attribute as h5py stores a Python int (int64, uint64 beyond it) and reads it back."""
+    if isinstance(value, bool | int):
+        return np.int64(value) if value < 2**63 else np.uint64(value)
+    return value
 
 
 def open_result(path: str | Path) -> Result:
