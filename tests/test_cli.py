@@ -125,3 +125,25 @@ def test_resume_of_a_complete_file_says_nothing_was_run(tmp_path, capsys):
     assert err.count("\n") == 1 and "already complete: nothing was run" in err, err
     assert "wrote" not in err and "samples/s" not in err
     assert out.read_bytes() == before
+
+
+def test_reproduce_compresses_the_paper_runs_losslessly(tmp_path):
+    """Issue 27 point 33: ``reproduce -o paper`` left 1.6 GB of uncompressed trajectories. By
+    default the two runs are gzip-compressed; every value, analysis and figure is the same as
+    with ``--compression none``."""
+    gz, raw = tmp_path / "gz", tmp_path / "raw"
+    common = ["--samples", "64", "--paper-only", "--quiet"]
+    assert main(["reproduce", "-o", str(gz), *common]) == 0
+    assert main(["reproduce", "-o", str(raw), *common, "--compression", "none"]) == 0
+    for shape in ("step", "linear"):
+        with h5py.File(gz / f"{shape}.h5") as a, h5py.File(raw / f"{shape}.h5") as b:
+            for name in ("bit_speed", "torque_on_bit"):
+                assert (a[name].compression, b[name].compression) == ("gzip", None)
+                assert np.array_equal(a[name][:], b[name][:], equal_nan=True)
+        with h5py.File(gz / f"{shape}.post.h5") as a, h5py.File(raw / f"{shape}.post.h5") as b:
+            assert a.attrs["content_crc32"] == b.attrs["content_crc32"]
+        assert (gz / f"{shape}.h5").stat().st_size < (raw / f"{shape}.h5").stat().st_size / 3
+    figures = sorted(p.name for p in raw.glob("*.png"))
+    assert len(figures) == 15 and figures == sorted(p.name for p in gz.glob("*.png"))
+    for name in figures:
+        assert (gz / name).read_bytes() == (raw / name).read_bytes(), name

@@ -292,6 +292,12 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--seed", type=int, metavar="S",
                            help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
+    reproduce.add_argument(
+        "--compression", choices=("gzip", "none"), default="gzip",
+        help="output.compression of DIR/step.h5 and DIR/linear.h5, which hold every sample's "
+        "trajectories: gzip (default, lossless: the same results; about 120 MB a file at "
+        "10,000 samples) or none (830 MB a file, written faster)",
+    )  # fmt: skip
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
     reproduce.add_argument(
         "--paper-only",
@@ -498,6 +504,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         progress=False if args.quiet else None,
         fmt=args.format,
         paper_only=args.paper_only,
+        compression=args.compression,
     )
     if not args.quiet:
         print(report.table(rows))

@@ -33,6 +33,8 @@ MAP_SAMPLES = 64
 SOBOL_SAMPLES = 256
 #: Summaries the report ranks the parameters of.
 RANKED = ("stick_slip_after", "severity_after", "peak_speed", "int_w2")
+#: The paper runs' ``output.compression``: gzip (lossless) keeps them a seventh of 1.6 GB.
+DEFAULT_COMPRESSION = "gzip"
 #: The start-up stick ends by about 4.1 s: the envelope's minimum is taken after this [s].
 AFTER_STARTUP = 5.0
 
@@ -90,11 +92,19 @@ def reproduce(
     progress: bool | None = None,
     fmt: str = "png",
     paper_only: bool = False,
+    compression: str = DEFAULT_COMPRESSION,
 ) -> list[ShapeReport]:
     """Run, post-process and draw both paper transitions into ``out_dir``, then (unless
-    ``paper_only``) the stability map and the Sobol indices; write the report."""
+    ``paper_only``) the stability map and the Sobol indices; write the report.
+
+    The two runs store every sample's trajectories (the envelopes are quantiles over every
+    sample at every output time), with ``compression`` (``output.compression``): gzip by
+    default, lossless, so every value, envelope, statistic and figure is the same as without
+    it (``"none"``), in about a seventh of the space (10,000 samples a shape: 830 MB a file
+    without it)."""
     out = Path(out_dir)
-    configs = {shape: paper_config(shape, n_samples, seed) for shape in SHAPES}
+    configs = {shape: paper_config(shape, n_samples, seed).replace(compression=compression)
+               for shape in SHAPES}  # fmt: skip
     runs = dict(configs) if paper_only else configs | _study_configs(seed)
     _make_directory(out, runs, force=force)  # every check before any work
     rows = []
