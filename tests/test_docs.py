@@ -143,3 +143,58 @@ def test_the_built_site_has_every_key_and_every_command(tmp_path):
         page = (site / "commands" / command.name / "index.html").read_text()
         assert missing_options(page, command, "<code>{}</code>") == [], command.name
         assert re.search(rf'href="commands/{command.name}/"', nav), command.name
+
+
+def readme_tour() -> list[str]:
+    """The README's short tour: the commands of its first ``bash`` block, in order (a line
+    ending in a backslash joined to the next)."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## A short tour", 1)[1].split("```bash\n", 1)[1].split("```", 1)[0]
+    return [line for line in block.replace("\\\n", " ").splitlines() if line.strip()]
+
+
+def tour_files(args) -> tuple[list[Path], list[Path]]:
+    """What a tour line reads and what it writes (``args`` parsed by drillmc's own parser)."""
+    from drillmc import post, sensitivity, sweep  # noqa: PLC0415
+
+    command = args.func.__name__.lstrip("_")
+    names = {"run": ("config", "parameters"), "sweep": ("config",), "sensitivity": ("config",),
+             "info": ("file",), "verify": ("file",), "post": ("file",), "plot": ("files",),
+             "calibrate": ("data", "model"), "compare": ("fits",), "modes": ("config",)}
+    reads = []
+    for name in names.get(command, ()):
+        value = getattr(args, name, None)
+        reads += value if isinstance(value, list) else [value]
+    out = getattr(args, "output", None)
+    writes = [out] if command in ("run", "plot", "calibrate", "reproduce") else []
+    if command == "sweep":
+        writes = [out, sweep.analysis_path(out)]
+    elif command == "sensitivity":
+        writes = [out, sensitivity.analysis_path(out)]
+    elif command == "post":
+        writes = [post.analysis_path(args.file)]
+    elif command == "compare":
+        writes = [out.with_name(out.name + ".md"), out.with_name(out.name + ".h5")]
+    elif command == "modes" and args.plot:
+        writes = [Path(args.plot)]
+    return [p for p in reads if p is not None], writes
+
+
+def test_every_file_a_readme_tour_line_reads_is_in_the_repository_or_made_before_it():
+    """Issue 27 point 32: the tour's ``drillmc compare rig1.fit.h5 rig2.fit.h5`` read two fits
+    no line before it made. Every line parses with drillmc's parser, run from the checkout in
+    order (each line was also run so, from a fresh copy, when the tour was last changed)."""
+    import shlex  # noqa: PLC0415
+
+    from drillmc.cli import build_parser  # noqa: PLC0415
+
+    made: set[Path] = set()
+    lines = readme_tour()
+    assert len(lines) >= 10 and all(line.startswith("drillmc ") for line in lines), lines
+    for line in lines:
+        args = build_parser().parse_args(shlex.split(line, comments=True)[1:])
+        reads, writes = tour_files(args)
+        for path in reads:
+            assert path in made or (ROOT / path).is_file(), f"{line!r} reads {path}, which " \
+                "no line before it writes"  # fmt: skip
+        made.update(writes)
