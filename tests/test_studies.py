@@ -328,6 +328,26 @@ def test_sensitivity_needs_a_power_of_two(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
+def test_the_table_says_an_index_outside_0_1_is_sampling_error(indexed):
+    """Issue 27 point 35: ``drillmc sensitivity`` printed a total index of 1.063 with no word
+    that it is the estimator's sampling error at that n (report.md says so)."""
+    found = sensitivity.load(indexed)
+    st = found.data["ST"]
+    rows = [str(x) for x in found.data["summary"]]
+    shown = [rows.index(n) for n in sensitivity.TABLE_SUMMARIES if n in rows]
+    outside = [(i, j) for i in shown for j in range(st.shape[1])
+               if np.isfinite(st[i, j]) and not 0 <= st[i, j] <= 1]  # fmt: skip
+    assert outside  # at n = 64 peak_speed's ST of T_sb1 is 1.01
+    note = sensitivity.table(found).splitlines()[-1]
+    assert note.startswith("note: an index outside [0, 1] is the estimator's sampling error at "
+                           "n = 64"), note  # fmt: skip
+    names = [str(x) for x in found.data["parameter"]]
+    for i, j in outside:
+        assert f"{rows[i]}/{names[j]} {st[i, j]:.3f}" in note
+    found.data["ST"] = np.clip(st, 0.0, 1.0)
+    assert "note" not in sensitivity.table(found)
+
+
 def test_the_indices_figure(indexed, tmp_path):
     assert main(["plot", str(indexed), "-o", str(tmp_path), "--quiet"]) == 0
     assert (tmp_path / "s_sobol_indices.png").stat().st_size > 10_000
@@ -336,6 +356,27 @@ def test_the_indices_figure(indexed, tmp_path):
 def test_verify_rebuilds_a_study_s_rows_from_its_seed(indexed, swept, capsys):
     assert main(["verify", str(indexed), "--quiet"]) == 0
     assert main(["verify", str(swept), "--quiet"]) == 0
+
+
+def test_resume_of_a_complete_study_says_no_sample_was_run(swept, indexed, tmp_path, capsys):
+    """Issue 27 point 30: a study's ``--resume`` of its complete file writes only its analysis
+    again; the closing line said "wrote MAP.h5 ... (N samples/s)" as if it had run it."""
+    import shutil
+
+    out, s = tmp_path / "map.h5", tmp_path / "s.h5"
+    shutil.copy(swept, out)
+    shutil.copy(indexed, s)
+    assert main(["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
+                 "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", "--set",
+                 "simulation.t_end=40.0", "--resume"]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "was already complete: no sample was run" in err and "samples/s" not in err, err
+    assert f"wrote its analysis {sweep.analysis_path(out)} again" in err
+    assert main(["sensitivity", str(PAPER), "-o", str(s), "--samples", "64", "--set",
+                 "simulation.t_end=35.0", "--resume"]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "was already complete: no sample was run" in err, err
+    assert f"wrote its indices {sensitivity.analysis_path(s)} again" in err
 
 
 def test_resume_refuses_another_grid_and_force_is_needed_to_replace(swept, tmp_path, capsys):

@@ -271,8 +271,9 @@ def _parser() -> argparse.ArgumentParser:
                        metavar="KEY=VALUE", help="override a setting (repeatable)")  # fmt: skip
     modes.add_argument("--modes", type=int, default=None, metavar="N",
                        help="show the lowest N modes (default: all)")  # fmt: skip
-    modes.add_argument("--plot", type=Path, default=None, metavar="FIGURE.png",
-                       help="draw the mode shapes into this figure (png, pdf or svg)")  # fmt: skip
+    modes.add_argument("--plot", default=None, metavar="FIGURE.png",
+                       help="draw the mode shapes into this figure file, e.g. modes.png (its "
+                       "suffix the format: .png, .pdf or .svg)")  # fmt: skip
     modes.set_defaults(func=_modes)
 
     reproduce = commands.add_parser(
@@ -292,6 +293,12 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--seed", type=int, metavar="S",
                            help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
     reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
+    reproduce.add_argument(
+        "--compression", choices=("gzip", "none"), default="gzip",
+        help="output.compression of DIR/step.h5 and DIR/linear.h5, which hold every sample's "
+        "trajectories: gzip (default, lossless: the same results; about 120 MB a file at "
+        "10,000 samples) or none (830 MB a file, written faster)",
+    )  # fmt: skip
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
     reproduce.add_argument(
         "--paper-only",
@@ -359,6 +366,20 @@ def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):
                        seed=args.seed, **extra)  # fmt: skip
 
 
+def _complete_before(args: argparse.Namespace) -> bool:
+    """Whether ``--resume`` finds the output already complete (then the run computes nothing:
+    :func:`drillmc.run` returns the file as it is, after checking it is the same run)."""
+    if not args.resume or not args.output.is_file():
+        return False
+    from .store import open_result  # noqa: PLC0415
+
+    try:
+        with open_result(args.output) as result:
+            return result.complete
+    except DrillmcError:
+        return False  # not a result: the run's own refusal says so
+
+
 def _run_options(args: argparse.Namespace) -> dict:
     return {"force": args.force, "resume": args.resume,
             "progress": False if args.quiet else None, "threads": args.threads,
@@ -371,13 +392,20 @@ def _sweep(args: argparse.Namespace) -> int:
     grid = design.parse_grids(args.grids)
     config = _load(args, deterministic=args.deterministic)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     written = sweep.run(config, grid, args.output, **_run_options(args))
     if not args.quiet:
         elapsed = time.perf_counter() - start
         rows = grid.rows(config.n_samples)
         shape = " x ".join(map(str, grid.shape))
-        print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and {written} "
-              f"in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)", file=sys.stderr)  # fmt: skip
+        if was_complete:
+            print(f"{args.output} ({shape} cells x {config.n_samples} samples) was already "
+                  f"complete: no sample was run; wrote its analysis {written} again from it in "
+                  f"{elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+        else:
+            print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and "
+                  f"{written} in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)",
+                  file=sys.stderr)  # fmt: skip
     return 0
 
 
@@ -386,11 +414,16 @@ def _sensitivity(args: argparse.Namespace) -> int:
 
     config = _load(args, samples=sensitivity.DEFAULT_SAMPLES)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     written = sensitivity.run(config, args.output, **_run_options(args))
     if not args.quiet:
         elapsed = time.perf_counter() - start
         print(sensitivity.table(sensitivity.load(args.output)))
-        print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
+        if was_complete:
+            print(f"{args.output} was already complete: no sample was run; wrote its indices "
+                  f"{written} again from it in {elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+        else:
+            print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -399,10 +432,15 @@ def _run(args: argparse.Namespace) -> int:
 
     config = _load(args, parameter_table=args.parameters, deterministic=args.deterministic)
     start = time.perf_counter()
+    was_complete = _complete_before(args)
     result = ensemble.run(config, args.output, **_run_options(args))
     result.close()
     elapsed = time.perf_counter() - start
-    if not args.quiet:
+    if not args.quiet and was_complete:
+        print(f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
+              "complete: nothing was run and the file is as it was (--force runs it again)",
+              file=sys.stderr)  # fmt: skip
+    elif not args.quiet:
         n = config.n_samples
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
@@ -467,6 +505,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         progress=False if args.quiet else None,
         fmt=args.format,
         paper_only=args.paper_only,
+        compression=args.compression,
     )
     if not args.quiet:
         print(report.table(rows))
@@ -703,6 +742,7 @@ def _modes(args: argparse.Namespace) -> int:
 
     if args.modes is not None and args.modes < 1:
         raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
+    figure, fmt = _figure_name(args.plot) if args.plot is not None else (None, None)
     config = load_config(args.config, overrides=args.overrides)
     values = {name: float(p.centre()) for name, p in config.parameters.items()}
     J, k, names = chain_inertias(config.model, values)
@@ -710,13 +750,31 @@ def _modes(args: argparse.Namespace) -> int:
     top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"
     print(f"{config.model.n} inertias below the top, the top {top}; at the parameters' means")
     print(format_table(found, names, n_modes=args.modes), end="")
-    if args.plot is not None:
+    if figure is not None:
         from .plots import mode_shapes, save  # noqa: PLC0415
 
-        fmt = args.plot.suffix.lstrip(".") or "png"
-        save(mode_shapes(found, names, n_modes=args.modes), args.plot, fmt)
-        print(f"figure: {args.plot}")
+        save(mode_shapes(found, names, n_modes=args.modes), figure, fmt)
+        print(f"figure: {figure}")
     return 0
+
+
+def _figure_name(text: str) -> tuple[Path, str]:
+    """``modes --plot``'s figure file and its format (its suffix), refused in one line before
+    any work unless it names a file (not a directory) ending in .png, .pdf or .svg."""
+    from .plots import FORMATS  # noqa: PLC0415
+
+    allowed = ", ".join(f".{f}" for f in FORMATS)
+    expects = f"give a figure file such as modes.png (its suffix the format: {allowed})"
+    path = Path(text)
+    if not text or text.endswith(("/", os.sep)) or path.name in ("", ".", ".."):
+        raise ConfigError("--plot", f"{text!r} is not a file name; {expects}")
+    if path.is_dir():
+        raise ConfigError("--plot", f"{text!r} is a directory; {expects}")
+    fmt = path.suffix.lstrip(".").lower()
+    if fmt not in FORMATS:
+        said = f"suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ConfigError("--plot", f"{text!r} has {said}; {expects}")
+    return path, fmt
 
 
 def _verify(args: argparse.Namespace) -> int:
