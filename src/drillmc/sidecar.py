@@ -23,7 +23,11 @@ A complete result file (``OUT.h5``) is never opened for writing again. Every ana
   no group to name; the root attribute ``content_crc32`` covers every dataset's bytes.
 
 Root attributes: ``drillmc_kind`` (e.g. ``"post"``), ``drillmc_version``, ``source``,
-``source_digest``, ``content_crc32``, and those the analysis adds.
+``source_digest``, ``content_crc32``, those the analysis adds, and, written last, ``checksums``
+(:mod:`drillmc.checksums`): the CRC32 of every other root attribute, every dataset and every
+dataset's units and long name, by name, so that a flipped bit in any of them (a fit's ``cost``)
+is refused naming it. A file written before ``checksums`` has its datasets' ``content_crc32``
+only.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from . import checksums
 from ._version import __version__
 from .errors import StoreError
 from .files import (
@@ -271,6 +276,7 @@ def _image(
                 if dim not in f:
                     raise ValueError(f"{v}: dimension {dim!r} has no scale")  # a bug
                 ds.dims[axis].attach_scale(f[dim])
+        checksums.seal(f, checksums.items(f))  # last: every attribute and dataset by name
     return buffer.getvalue()
 
 
@@ -316,6 +322,12 @@ class Sidecar:
     kind: str
     data: dict[str, np.ndarray]
     attrs: dict[str, Any]
+
+    @property
+    def sealed(self) -> bool:
+        """Whether each of its items has its CRC32 (``checksums``): false for a file written
+        before them, whose attributes nothing covers."""
+        return checksums.KEY in self.attrs
 
     @property
     def source(self) -> Path:
@@ -367,10 +379,16 @@ def read_sidecar(path: str | Path, kind: str | None = None) -> Sidecar:
 
             f.visititems(read)  # the datasets of groups too, by their paths (``fit/time``)
             attrs = {k: _plain(v) for k, v in f.attrs.items()}
+            bad = checksums.check(f)  # None: written before its items had CRC32s
         except StoreError:
             raise
         except H5_ERRORS as exc:
             raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
+    if bad:
+        raise StoreError(f"{str(path)!r} is damaged: {', '.join(bad)} "
+                         f"{'does' if len(bad) == 1 else 'do'} not match "
+                         f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root attribute "
+                         f"{checksums.KEY!r})")  # fmt: skip
     if int(attrs.get("content_crc32", -1)) != content_crc32(data):
         raise StoreError(f"{str(path)!r} is damaged: its datasets do not match its CRC32")
     return Sidecar(path, found, data, attrs)

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from . import checksums
 from .errors import DrillmcError, StoreError
 from .files import H5_ERRORS, reason
 from .sidecar import check_sidecar_source, is_analysis_file, read_sidecar
-from .store import Chunks, Result, block_slice, open_result, summary_crc32
+from .store import Chunks, Result, block_slice, open_result, output_times, summary_crc32
 from .store.layout import trajectory_names
 
 
@@ -62,7 +63,10 @@ def verify(path: str | Path, *, progress: bool | None = None) -> Report:
     report = Report(path)
     if is_analysis_file(path):
         sidecar = read_sidecar(path)
-        report.checked.append(f"{sidecar.kind} analysis, its CRC32 matches")
+        report.checked.append(
+            f"{sidecar.kind} analysis, each of its attributes and datasets matches its CRC32"
+            if sidecar.sealed else f"{sidecar.kind} analysis, its datasets match their CRC32 "
+            "(written before its attributes had CRC32s: they are not covered)")  # fmt: skip
         try:
             report.checked.append(check_sidecar_source(sidecar))
             if sidecar.kind == "fit":
@@ -97,6 +101,19 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     where = result.path.name if result.path else "result"
     report.checked.append(f"structure agrees with its configuration ({n} samples x "
                           f"{len(result.time)} times)")  # fmt: skip
+    if checksums.KEY in f.attrs:  # open_result refused it if any item did not match
+        report.checked.append("its axes, parameters, drive and attributes match their CRC32")
+    else:
+        report.checked.append("its axes, parameters and attributes have no CRC32 (written "
+                              "before them): its axes are checked against its configuration")
+    axes = {"time": output_times(config), "sample": np.arange(n)}
+    if "inertia" in f:
+        axes["inertia"] = np.arange(config.model.n_inertias)
+    wrong = [f"/{name}" for name, values in axes.items()
+             if not np.array_equal(f[name][:], values)]  # fmt: skip
+    if wrong:
+        report.problems.append(f"{where}: {', '.join(wrong)} differ from what its "
+                               "configuration gives")  # fmt: skip
     show = sys.stderr.isatty() if progress is None else progress
     bad = []
     for i in tqdm(range(len(done)), desc="verify", unit="block", disable=not show):

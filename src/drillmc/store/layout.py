@@ -36,6 +36,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from .. import checksums
 from .._version import __version__
 from ..config import Config, config_from_dict
 from ..errors import DrillmcError, StoreError
@@ -169,6 +170,17 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     _describe(ds, "1", f"1 once samples [i*{block}, (i+1)*{block}) are written")
     ds = group.create_dataset("block_crc32", data=np.zeros(n_blocks(n, block), "uint32"))
     _describe(ds, "1", "CRC32 of the block's trajectories and summaries as stored")
+    # last: the CRC32 of every item no block covers (drillmc.checksums)
+    checksums.seal(f, sealed_items(f, config))
+
+
+def sealed_items(f: h5py.File, config: Config) -> list[str]:
+    """What a result's ``checksums`` covers: every root attribute but ``complete`` (set once
+    the run ends), every dataset that no block's CRC32 covers (``/time``, ``/sample``,
+    ``/inertia``, ``/parameters/*``, ``/drive/*``; ``/progress`` checks itself) and every
+    dataset's units and long name."""
+    return checksums.items(f, skip_data=(*trajectory_names(config), "summary/", "progress/"),
+                           skip_attrs=("complete",))  # fmt: skip
 
 
 def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
@@ -211,6 +223,12 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
         attrs = f.attrs
         if "config" not in attrs or "summary" not in f:
             raise StoreError(f"{where} is not a drillmc result file")
+        bad = checksums.check(f)  # None: a file written before its items had CRC32s
+        if bad:
+            raise StoreError(f"{where} is damaged: {', '.join(bad)} "
+                             f"{'does' if len(bad) == 1 else 'do'} not match "
+                             f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
+                             f"attribute {checksums.KEY!r})")  # fmt: skip
         for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
             if name not in attrs:
                 raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
