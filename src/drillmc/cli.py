@@ -358,6 +358,22 @@ def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):
                        seed=args.seed, **extra)  # fmt: skip
 
 
+def _not_over_inputs(args: argparse.Namespace, config, *analyses: str) -> None:
+    """Refuse an ensemble's output (its file, its ``.partial``, its study's analysis file)
+    that is one of its inputs: the configuration, a parameter table, a measured drive."""
+    from .files import check_not_input  # noqa: PLC0415
+    from .sidecar import sidecar_path  # noqa: PLC0415
+    from .store import partial_path  # noqa: PLC0415
+
+    out = args.output
+    inputs = [args.config, getattr(args, "parameters", None),
+              *(p.file for p in config.parameters.values() if isinstance(getattr(p, "file",
+                                                                                 None), str)),
+              config.drive.file if config.drive is not None else None]  # fmt: skip
+    derived = [partial_path(out), *(sidecar_path(out, k) for k in analyses)] if out.name else []
+    check_not_input([out, *derived], inputs)  # no name (-o ""): refused by the run's checks
+
+
 def _run_options(args: argparse.Namespace) -> dict:
     return {"force": args.force, "resume": args.resume,
             "progress": False if args.quiet else None, "threads": args.threads,
@@ -369,6 +385,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     grid = design.parse_grids(args.grids)
     config = _load(args, deterministic=args.deterministic)
+    _not_over_inputs(args, config, sweep.KIND)
     start = time.perf_counter()
     written = sweep.run(config, grid, args.output, **_run_options(args))
     if not args.quiet:
@@ -384,6 +401,7 @@ def _sensitivity(args: argparse.Namespace) -> int:
     from . import sensitivity  # noqa: PLC0415
 
     config = _load(args, samples=sensitivity.DEFAULT_SAMPLES)
+    _not_over_inputs(args, config, sensitivity.KIND)
     start = time.perf_counter()
     written = sensitivity.run(config, args.output, **_run_options(args))
     if not args.quiet:
@@ -397,6 +415,7 @@ def _run(args: argparse.Namespace) -> int:
     from . import ensemble  # noqa: PLC0415  (keeps `drillmc --help` fast)
 
     config = _load(args, parameter_table=args.parameters, deterministic=args.deterministic)
+    _not_over_inputs(args, config)
     start = time.perf_counter()
     result = ensemble.run(config, args.output, **_run_options(args))
     result.close()
@@ -413,7 +432,10 @@ def _run(args: argparse.Namespace) -> int:
 
 def _post(args: argparse.Namespace) -> int:
     from . import post  # noqa: PLC0415
+    from .files import check_not_input  # noqa: PLC0415
 
+    if args.file.name:  # no name: refused by post_file as not a regular file
+        check_not_input([post.analysis_path(args.file)], [args.file])
     levels = tuple(args.levels) if args.levels else post.DEFAULT_LEVELS
     analysis = post.post_file(args.file, levels)
     if not args.quiet:
@@ -573,6 +595,11 @@ def _calibrate(args: argparse.Namespace) -> int:
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     seed = check_seed("--seed", args.seed)
     output = args.output
+    from .files import check_not_input  # noqa: PLC0415
+
+    # never over its record or its model, --force or not
+    check_not_input([output, *([output.with_name(output.name + ".partial")] if output.name
+                               else [])], [args.data, args.model])  # fmt: skip
     calibration.check_output(output, force=args.force)  # as run's, before any work
     if args.posterior:
         try:
@@ -698,6 +725,10 @@ def _modes(args: argparse.Namespace) -> int:
 
     if args.modes is not None and args.modes < 1:
         raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
+    if args.plot is not None:
+        from .files import check_not_input  # noqa: PLC0415
+
+        check_not_input([args.plot], [args.config])
     config = load_config(args.config, overrides=args.overrides)
     values = {name: float(p.centre()) for name, p in config.parameters.items()}
     J, k, names = chain_inertias(config.model, values)

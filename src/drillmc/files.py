@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import os
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 
 import h5py
@@ -127,3 +128,44 @@ def fsync_directory(directory: Path) -> None:
         pass  # some file systems cannot fsync a directory; the rename is still atomic
     finally:
         os.close(fd)
+
+
+def check_not_input(outputs: Iterable[str | Path], inputs: Iterable[str | Path | None]) -> None:
+    """Refuse, before any work and whatever ``--force`` says, an output that is one of the
+    command's own inputs: the same name once resolved (symbolic links followed), or the same
+    file (``st_dev``, ``st_ino``: a hard link, or a link to it). Every command that reads files
+    and writes one calls it with all of both (``None`` inputs are skipped).
+
+    Raises
+    ------
+    StoreError
+        One line naming the output and the input it is.
+    """
+    known = [(Path(p), _identity(p), _resolved(p)) for p in inputs if p is not None]
+    for out in map(Path, outputs):
+        ident, resolved = _identity(out), _resolved(out)
+        for path, theirs, where in known:
+            if (ident is not None and ident == theirs) or (resolved is not None
+                                                           and resolved == where):  # fmt: skip
+                same = "" if resolved == where else " (the same file by another name)"
+                raise StoreError(
+                    f"cannot write {str(out)!r}: it is the command's input {str(path)!r}"
+                    f"{same}, and no output replaces an input, --force or not; give the output "
+                    "another name"
+                )
+
+
+def _identity(path: str | Path) -> tuple[int, int] | None:
+    """``(st_dev, st_ino)`` of the file ``path`` leads to (``None``: nothing there)."""
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return info.st_dev, info.st_ino
+
+
+def _resolved(path: str | Path) -> Path | None:
+    try:
+        return Path(path).resolve()
+    except (OSError, RuntimeError, ValueError):
+        return None

@@ -194,16 +194,17 @@ def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
     return fig
 
 
-def save(fig: Figure, target: Path, fmt: str) -> None:
+def save(fig: Figure, target: Path, fmt: str, metadata: dict[str, str] | None = None) -> None:
     """Save a figure under ``target`` whole: drawn into a new file of its own beside it
     (``NAME.png.<unique>.partial``, created exclusively, never through a link), then renamed
     over ``target``, so a kill or a full disk leaves the earlier figure (or none), never half
     of one, and two plotters drawing into one directory at once each rename only a figure
-    they drew whole (the last rename stays)."""
+    they drew whole (the last rename stays). ``metadata``: the file's own (matplotlib's
+    ``savefig(metadata=...)``, e.g. PNG ``Description``)."""
     partial, fd = _new_partial(target)
     try:
         with os.fdopen(fd, "wb") as handle:
-            fig.savefig(handle, dpi=200, format=fmt)
+            fig.savefig(handle, dpi=200, format=fmt, metadata=metadata)
         os.replace(partial, target)
     except OSError as exc:
         partial.unlink(missing_ok=True)
@@ -511,6 +512,28 @@ def comparison_ranking(rows) -> Figure:
     return fig
 
 
+#: Every figure a study's or a fit's file may give (:func:`_study_figures`), by its kind.
+STUDY_FIGURES = {"fit": ("signals", "cycles", "validate_signals", "validate_cycles",
+                         "posterior", "predictive"),
+                 "sweep": ("stick_slip_map",), "sensitivity": ("sobol_indices",)}  # fmt: skip
+
+
+def _not_over_inputs(out: Path, studies: dict[Path, str | None], fmt: str, labels: list[str],
+                     compare: bool) -> None:  # fmt: skip
+    """Refuse, before any figure, a figure name that is one of the files read (a run, a
+    study's or a fit's file, the analysis beside it)."""
+    from .files import check_not_input  # noqa: PLC0415
+    from .sidecar import sidecar_path  # noqa: PLC0415
+
+    prefixes = ["compare"] if compare and labels else labels
+    targets = [out / f"{prefix}_{name}.{fmt}" for prefix in prefixes for name in FIGURES]
+    targets += [out / f"{p.stem}_{name}.{fmt}" for p, kind in studies.items() if kind
+                for name in STUDY_FIGURES.get(kind, ())]  # fmt: skip
+    inputs = [*studies, *(sidecar_path(p, k) for p in studies
+                          for k in ("post", "sweep", "sensitivity"))]  # fmt: skip
+    check_not_input(targets, inputs)
+
+
 def _study_kind(path: Path) -> str | None:
     """``"sweep"`` or ``"sensitivity"`` for a study's run file, ``"fit"`` for a fit file,
     ``None`` for a plain run."""
@@ -559,6 +582,8 @@ def plot_files(
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")
     labels = labels or [None] * len(paths)
     studies = {Path(p): _study_kind(Path(p)) for p in paths}
+    _not_over_inputs(out, studies, fmt, [label or Path(p).stem for p, label in zip(
+        paths, labels, strict=True) if studies[Path(p)] is None], compare)  # fmt: skip
     runs = [Run.from_file(p, label) for p, label in zip(paths, labels, strict=True)
             if studies[Path(p)] is None]  # fmt: skip
     try:
