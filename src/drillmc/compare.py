@@ -20,16 +20,30 @@ the best fit's cost ``J_best``; at the fit, normalisation kept,
 (:func:`criteria`). Then the figures of merit (:mod:`drillmc.merit`) of the record and of each
 model, on the fit window and on the validation window, by one rule from the stored signals.
 
-Written: ``CMP.h5`` (an analysis file, :func:`drillmc.sidecar.write_sidecar`: built whole,
-renamed into place; it replaces only an earlier comparison of the same fits, the name rule of
-every analysis file), the figures ``CMP.cycles.png``, ``CMP.signals.png``, ``CMP.ranking.png``
-and, last, ``CMP.md`` (whole, renamed into place: a comparison killed before its end leaves
-none). Each names its sources, the fit files, by path and SHA-256.
+Every fit is verified (:func:`drillmc.verify.verify`: its datasets' and attributes' CRC32s,
+its record, its validation recomputed) before anything of it is used; a fit written before its
+attributes had CRC32s is refused (its ``cost`` could not be trusted).
+
+Written, under the lock of ``CMP.h5`` taken before anything is written (:mod:`drillmc.lock`):
+the figures ``CMP.cycles.png``, ``CMP.signals.png``, ``CMP.ranking.png``, then ``CMP.h5`` (an
+analysis file, :func:`drillmc.sidecar.write_sidecar`) and, last, ``CMP.md``, each whole and
+renamed into place (a comparison killed before its end leaves no ``CMP.md``). Each names its
+sources, the fit files, by path and SHA-256.
+
+**The same comparison** is the same set of fits by content, their SHA-256 digests in any order
+(:func:`identity`), wherever the files are. The name rule holds for every file it writes: at
+any of its names only compare's own file of the same comparison is replaced (``CMP.h5`` naming
+the same digests, ``CMP.md`` whose first line is :data:`MARKER` of the same identity, a figure
+whose metadata carry :data:`FIGURE_MARKER` of it); anything else there (the user's own
+``CMP.cycles.png``, another comparison, a link) is refused in one line before any work, as an
+analysis file's name rule refuses (compare has no ``--force``).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,14 +52,22 @@ import numpy as np
 
 from . import merit
 from .errors import ConfigError, StoreError
-from .files import is_regular, mode_at, sha256
+from .files import file_kind, is_regular, mode_at, sha256
 from .sidecar import Sidecar
 from .validation import is_validated, stored
 
 KIND = "compare"
-#: The first line of a ``CMP.md``, naming the fits it compares: an existing ``CMP.md`` is
-#: replaced only if it begins so, with the same fits.
-MARKER = "<!-- drillmc compare of: {sources} -->"
+#: The first line of a ``CMP.md``, naming the comparison (:func:`identity`) and its fits: an
+#: existing ``CMP.md`` is replaced only if it begins so, with the same identity.
+MARKER = "<!-- drillmc compare of: {sources}; identity {identity} -->"
+#: What a comparison's figure carries in its metadata (PNG ``Description``, PDF ``Subject``,
+#: SVG ``Description``): an existing figure is replaced only if it carries it, of the same
+#: comparison.
+FIGURE_MARKER = "drillmc compare {identity}"
+#: The metadata key of :data:`FIGURE_MARKER`, by format.
+FIGURE_KEYS = {"png": "Description", "pdf": "Subject", "svg": "Description"}
+#: A file at a figure's name larger than this is not looked into (not a figure of ours).
+FIGURE_BYTES = 64 << 20
 #: The comparison's figures: ``CMP.<name>.<format>``.
 FIGURES = ("cycles", "signals", "ranking")
 #: The windows the figures of merit are given on: fit file groups, and their names.
@@ -133,8 +155,18 @@ def criteria(cost: float, n: int, k: int) -> tuple[float, float, float]:
 
 def outputs(stem: str | Path) -> dict[str, Path]:
     """The files a comparison ``-o CMP`` writes, by role (a ``.md`` or ``.h5`` ending of
-    ``CMP`` is dropped), for ``fmt`` PNG figures."""
+    ``CMP`` is dropped), for ``fmt`` PNG figures.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``-o``: ``CMP`` names no file (empty, ``.``, ``..``, a directory's ``/``).
+    """
+    text = str(stem)
     stem = Path(stem)
+    if not text or text.endswith(os.sep) or stem.name in ("", ".", ".."):
+        raise ConfigError("-o", f"{text!r} is not a name for the comparison's files (-o CMP "
+                          "writes CMP.md, CMP.h5 and CMP.<figure>.png)")  # fmt: skip
     if stem.suffix in (".md", ".h5"):
         stem = stem.with_suffix("")
     return {"md": stem.with_name(stem.name + ".md"), "h5": stem.with_name(stem.name + ".h5")}
@@ -146,32 +178,41 @@ def figure_path(stem: str | Path, name: str, fmt: str) -> Path:
 
 
 def read(paths: Sequence[str | Path]) -> list[Entry]:
-    """The fit files ``paths``, each read whole and checked (its CRC32, its record's bytes if
-    the record is there), and checked against each other.
+    """The fit files ``paths``, each read whole and verified (:func:`drillmc.verify.verify`:
+    every dataset's and attribute's CRC32, its record's bytes if the record is there, its
+    validation recomputed), and checked against each other.
 
     Raises
     ------
     StoreError
-        A file is not a fit file, or is damaged or stale.
+        A file is not a fit file, is damaged or stale, or was written before its attributes
+        had CRC32s.
     ConfigError
         Keyed ``FIT``: a fit without a validation, the same file twice, or fits of different
         records, fit windows or validation windows.
     """
-    from .sidecar import check_sidecar_source, read_sidecar  # noqa: PLC0415
+    from .sidecar import is_analysis_file, read_sidecar  # noqa: PLC0415
+    from .verify import verify_or_raise  # noqa: PLC0415
 
     entries = []
     for path in map(Path, paths):
         if not is_regular(path):
             raise StoreError(f"{str(path)!r} is not a FIT.h5 (no regular file there)")
+        hint = "; drillmc compare takes FIT.h5 files of `drillmc calibrate --validate`"
+        if not is_analysis_file(path):
+            raise StoreError(f"{str(path)!r} is not a drillmc analysis file{hint}")
         try:
             sidecar = read_sidecar(path, "fit")
         except StoreError as exc:
-            raise StoreError(f"{exc}; drillmc compare takes FIT.h5 files of `drillmc calibrate "
-                             "--validate`") from None  # fmt: skip
-        check_sidecar_source(sidecar)
+            raise StoreError(f"{exc}{'' if 'damaged' in str(exc) else hint}") from None
+        if not sidecar.sealed:
+            raise StoreError(f"{str(path)!r} was written before a fit's attributes had CRC32s "
+                             "(its cost is not covered); calibrate it again to compare "
+                             "it")  # fmt: skip
         if not is_validated(sidecar):
             raise ConfigError("FIT", f"{str(path)!r} has no validation; calibrate it again with "
                               "--validate T0 T1 (a window none of the fits saw)")  # fmt: skip
+        verify_or_raise(path, progress=False)  # before anything of it is used
         entries.append(Entry(path, sha256(path), sidecar))
     _check_alike(entries)
     return entries
@@ -206,53 +247,109 @@ def _check_alike(entries: list[Entry]) -> None:
                                       f"different /{key}; compare fits of the same data")
 
 
+def identity(entries: list[Entry]) -> str:
+    """The comparison's identity: the SHA-256 of its fits' digests, sorted (the same fits in
+    any order, from anywhere, are the same comparison)."""
+    return sha256_text(",".join(sorted(e.digest for e in entries)))
+
+
 def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> None:
-    """Every check the writing can fail before any work: ``CMP.h5`` by the name rule of an
-    analysis file (only an earlier comparison of the same fits is replaced), ``CMP.md`` the
-    same (only one that begins with :data:`MARKER` of the same fits), the figures' names.
+    """Every check the writing can fail before any work, by the name rule (see the module):
+    at each name it writes (``CMP.h5``, ``CMP.md``, the figures) nothing, or compare's own file
+    of the same comparison (a regular file, not a link); every name's ``.partial`` and the
+    lock's can be drillmc's own; none is one of the fits.
 
     Raises
     ------
     StoreError
         One line naming the file and what is wrong.
     """
+    from .files import check_not_input  # noqa: PLC0415
     from .lock import check_lock_name  # noqa: PLC0415
-    from .sidecar import check_output  # noqa: PLC0415
     from .store import check_writable  # noqa: PLC0415
 
     files = outputs(stem)
-    check_output(files["h5"], KIND, source_name(entries))
-    md = files["md"]
-    check_writable(md.with_name(md.name + ".partial"), force=True)
-    check_writable(md, force=True)
-    check_lock_name(md)
-    sources = source_name(entries)
-    if mode_at(md) is not None and _md_sources(md) != sources:
-        raise StoreError(f"cannot write the comparison {str(md)!r}: it is not a comparison of "
-                         f"{sources!r} (its first line is not "
-                         f"{MARKER.format(sources=sources)!r}); move it away (or give -o "
-                         "another name)")  # fmt: skip
-    for name in FIGURES:
-        check_writable(figure_path(stem, name, fmt), force=True)
+    figures = [figure_path(stem, name, fmt) for name in FIGURES]
+    mine = identity(entries)
+    digests = sorted(e.digest for e in entries)
+    check_not_input([files["h5"], files["md"], *figures], [e.path for e in entries])
+    for path, role, ours in ((files["h5"], "comparison file", lambda p: _h5_digests(p) ==
+                              digests),
+                             (files["md"], "table", lambda p: _md_identity(p) == mine),
+                             *((f, "figure", lambda p: _figure_marked(p, mine))
+                               for f in figures)):  # fmt: skip
+        check_writable(path, force=True)  # a name the file system holds, a directory
+        check_writable(path.with_name(path.name + ".partial"), force=True)
+        mode = mode_at(path)
+        if mode is not None and not (stat.S_ISREG(mode) and ours(path)):
+            what = file_kind(mode) if not stat.S_ISREG(mode) else "a file that is not"
+            raise StoreError(
+                f"cannot write the {role} {str(path)!r}: it is {what} drillmc compare's own "
+                f"{role} of this comparison (of {source_name(entries)!r}, by the fits' "
+                "SHA-256), and compare replaces only its own files of the same fits (as an "
+                "analysis replaces only an earlier analysis of the same kind and source); move "
+                "it away (or give -o another name)"
+                if stat.S_ISREG(mode) else
+                f"cannot write the {role} {str(path)!r}: it is {what}, not a regular file; "
+                "compare replaces only its own files of the same fits; move it away (or give "
+                "-o another name)")  # fmt: skip
+    check_lock_name(files["h5"])
 
 
 def source_name(entries: list[Entry]) -> str:
-    """The comparison's ``source``: its fit files' names, in order, comma-separated."""
+    """The comparison's ``source``, for reading only: its fit files' names, in order,
+    comma-separated (the files themselves are the attributes ``sources``, ``source_paths``,
+    ``source_digests``: arrays)."""
     return ",".join(e.path.name for e in entries)
 
 
-def _md_sources(md: Path) -> str | None:
-    if not is_regular(md):
+def _text_list(value: object) -> list[str]:
+    """A list attribute as stored: an array of strings, or (a file of drillmc 0.9.0) one text
+    joined by commas."""
+    if isinstance(value, (str, bytes)):
+        text = value.decode() if isinstance(value, bytes) else value
+        return text.split(",") if text else []
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in np.asarray(value).ravel()]
+
+
+def _h5_digests(path: Path) -> list[str] | None:
+    """The fits' digests, sorted, of the comparison file ``path`` (``None``: not one)."""
+    import h5py  # noqa: PLC0415
+
+    from .files import H5_ERRORS  # noqa: PLC0415
+
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            if f.attrs.get("drillmc_kind") not in (KIND, KIND.encode()):
+                return None
+            return sorted(_text_list(f.attrs["source_digests"]))
+    except H5_ERRORS:
         return None
+
+
+def _md_identity(md: Path) -> str | None:
+    """The identity a ``CMP.md``'s first line names (``None``: not a comparison's table)."""
     try:
         with open(md, encoding="utf-8") as f:
-            first = f.readline().strip()
+            first = f.readline(4096).strip()
     except (OSError, UnicodeDecodeError):
         return None
-    head, _, tail = MARKER.partition("{sources}")
-    if first.startswith(head) and first.endswith(tail):
-        return first[len(head) : len(first) - len(tail)]
-    return None
+    head = MARKER.partition("{sources}")[0]
+    middle, _, tail = MARKER.partition("{sources}")[2].partition("{identity}")
+    if not (first.startswith(head) and first.endswith(tail) and middle in first):
+        return None
+    return first[: len(first) - len(tail)].rpartition(middle)[2]
+
+
+def _figure_marked(path: Path, mine: str) -> bool:
+    """Whether the figure at ``path`` carries :data:`FIGURE_MARKER` of comparison ``mine``."""
+    try:
+        if os.stat(path).st_size > FIGURE_BYTES:
+            return False
+        with open(path, "rb") as f:
+            return FIGURE_MARKER.format(identity=mine).encode() in f.read()
+    except OSError:
+        return False
 
 
 @dataclass(frozen=True)
@@ -294,7 +391,8 @@ def markdown(rows: list[Row], figures: list[Path]) -> str:
     (f0, f1), (v0, v1) = ((float(t) for t in first[k]) for k in ("window", "validate_window"))
     ranked = sorted(rows, key=lambda r: r.rank)
     best_bic = min((r.bic for r in rows if math.isfinite(r.bic)), default=math.nan)
-    lines = [MARKER.format(sources=source_name([r.entry for r in rows])), "",
+    entries = [r.entry for r in rows]
+    lines = [MARKER.format(identity=identity(entries), sources=source_name(entries)), "",
              "# Which model is the record? drillmc compare", "",
              f"Record {first.get('source')} (SHA-256 {first['source_digest']}); fit window "
              f"{f0:g}-{f1:g} s, validation window {v0:g}-{v1:g} s (no model was fitted on "
@@ -402,6 +500,7 @@ def compare(
         One line: a file is not a validated fit, the fits differ in their data or windows, an
         output cannot be written; nothing is written then.
     """
+    import h5py  # noqa: PLC0415
     import matplotlib  # noqa: PLC0415  (rc settings only)
     from tqdm import tqdm  # noqa: PLC0415
 
@@ -416,46 +515,51 @@ def compare(
     files = outputs(stem)
     entries = read(paths)  # every refusal before any work
     check_outputs(stem, entries, fmt)
-    with tqdm(total=len(FIGURES) + 3, desc="compare", unit="step",
-              disable=not progress) as bar:  # fmt: skip
-        rows = table(entries)
-        bar.update(1)
-        written: dict[str, Path] = {}
-        with matplotlib.rc_context(plots.RC):
-            for name, draw in (("cycles", plots.comparison_cycles),
-                               ("signals", plots.comparison_signals),
-                               ("ranking", plots.comparison_ranking)):  # fmt: skip
-                target = figure_path(stem, name, fmt)
-                plots.save(draw(rows), target, fmt)
-                written[name] = target
-                bar.update(1)
-        first = entries[0].attrs
-        attrs = {
-            "title": "drillmc comparison of calibrated models",
-            "sources": source_name(entries),
-            "source_paths": ",".join(str(e.path.resolve()) for e in entries),
-            "source_digests": ",".join(e.digest for e in entries),
-            "record": str(first.get("source_path", "")),
-            "record_digest": str(first["source_digest"]),
-            "window": np.asarray(first["window"], float),
-            "validate_window": np.asarray(first["validate_window"], float),
-            "residuals_n": entries[0].n,
-            "criterion": "AIC = -2 log L + 2 k and BIC = -2 log L + k log n, with -2 log L = "
-            "n (log(2 pi J_best) + 1): n independent Gaussian residuals of variance J_best, "
-            "the best fit's cost (calibration.log_probability's likelihood, normalised)",
-            "ranking": "by the cost on the validation window, lowest first",
-        }
-        # the comparison's own identity: the fits' digests, in order
-        digest = sha256_text(attrs["source_digests"])
-        written["h5"] = write_sidecar(files["h5"], KIND, source_name(entries), digest,
-                                      variables(rows), attrs)  # fmt: skip
-        bar.update(1)
-        text = markdown(rows, [written[n] for n in FIGURES])
-        with Lock.acquire(files["md"]):
-            check_outputs(stem, entries, fmt)  # again: it cannot change now
+    mine = identity(entries)
+    with Lock.acquire(files["h5"]):  # before anything is written, as a run's
+        check_outputs(stem, entries, fmt)  # again: it cannot change now
+        with tqdm(total=len(FIGURES) + 3, desc="compare", unit="step",
+                  disable=not progress) as bar:  # fmt: skip
+            rows = table(entries)
+            bar.update(1)
+            written: dict[str, Path] = {}
+            marker = {FIGURE_KEYS[fmt]: FIGURE_MARKER.format(identity=mine)}
+            with matplotlib.rc_context(plots.RC):
+                for name, draw in (("cycles", plots.comparison_cycles),
+                                   ("signals", plots.comparison_signals),
+                                   ("ranking", plots.comparison_ranking)):  # fmt: skip
+                    target = figure_path(stem, name, fmt)
+                    plots.save(draw(rows), target, fmt, metadata=marker)
+                    written[name] = target
+                    bar.update(1)
+            first = entries[0].attrs
+            strings = h5py.string_dtype()
+            attrs = {
+                "title": "drillmc comparison of calibrated models",
+                "sources": np.array([e.path.name for e in entries], dtype=strings),
+                "source_paths": np.array([str(e.path.resolve()) for e in entries],
+                                         dtype=strings),
+                "source_digests": np.array([e.digest for e in entries], dtype=strings),
+                "record": str(first.get("source_path", "")),
+                "record_digest": str(first["source_digest"]),
+                "window": np.asarray(first["window"], float),
+                "validate_window": np.asarray(first["validate_window"], float),
+                "residuals_n": entries[0].n,
+                "criterion": "AIC = -2 log L + 2 k and BIC = -2 log L + k log n, with -2 log L "
+                "= n (log(2 pi J_best) + 1): n independent Gaussian residuals of variance "
+                "J_best, the best fit's cost (calibration.log_probability's likelihood, "
+                "normalised)",
+                "ranking": "by the cost on the validation window, lowest first",
+            }  # fmt: skip
+            # the comparison's own identity (source_digest): its fits' digests, in any order
+            written["h5"] = write_sidecar(files["h5"], KIND, source_name(entries), mine,
+                                          variables(rows), attrs, replace=True,
+                                          locked=True)  # fmt: skip
+            bar.update(1)
+            text = markdown(rows, [written[n] for n in FIGURES])
             replace_whole(files["md"], text.encode())
-        written["md"] = files["md"]
-        bar.update(1)
+            written["md"] = files["md"]
+            bar.update(1)
     return written
 
 
@@ -474,8 +578,8 @@ def check_sources(sidecar: Sidecar) -> str:
     StoreError
         A fit file changed since.
     """
-    paths = str(sidecar.attrs.get("source_paths", "")).split(",")
-    digests = str(sidecar.attrs.get("source_digests", "")).split(",")
+    paths = _text_list(sidecar.attrs.get("source_paths", ""))
+    digests = _text_list(sidecar.attrs.get("source_digests", ""))
     gone = []
     for path, digest in zip(paths, digests, strict=True):
         if not Path(path).is_file():

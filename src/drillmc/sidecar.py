@@ -32,6 +32,7 @@ only.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import io
 import os
@@ -117,8 +118,12 @@ def write_sidecar(
     attrs: Mapping[str, Any],
     *,
     replace: bool | None = None,
+    locked: bool = False,
 ) -> Path:
     """Write the analysis file ``path`` of ``source`` whole, crash-safely (see the module).
+
+    ``locked``: the caller holds ``path``'s lock already (``drillmc compare``, which takes it
+    before it writes anything); else it is taken here.
 
     ``replace`` says what may be at ``path`` already (checked before the file is built and
     again under the lock, so that of two racing writers the rule holds for both):
@@ -143,7 +148,7 @@ def write_sidecar(
     path = Path(path)
     check_output(path, kind, source, replace=replace)
     image = _image(kind, source, source_digest, variables, attrs)
-    with Lock.acquire(path):
+    with contextlib.nullcontext() if locked else Lock.acquire(path):
         check_output(path, kind, source, replace=replace)  # again: it cannot change now
         replace_whole(path, image)
     return path

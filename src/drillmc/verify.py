@@ -65,8 +65,9 @@ def verify(path: str | Path, *, progress: bool | None = None) -> Report:
         sidecar = read_sidecar(path)
         report.checked.append(
             f"{sidecar.kind} analysis, each of its attributes and datasets matches its CRC32"
-            if sidecar.sealed else f"{sidecar.kind} analysis, its datasets match their CRC32 "
-            "(written before its attributes had CRC32s: they are not covered)")  # fmt: skip
+            if sidecar.sealed else f"{sidecar.kind} analysis, its datasets match their "
+            "CRC32 (written before its attributes had CRC32s: its attributes are not "
+            "covered)")  # fmt: skip
         try:
             report.checked.append(check_sidecar_source(sidecar))
             if sidecar.kind == "fit":
