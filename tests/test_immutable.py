@@ -256,7 +256,8 @@ def test_verify_names_tampered_parameters(copy, capsys):
     with h5py.File(copy, "r+") as f:
         f["parameters/T_cb1"][3] = 3.3
     assert main(["verify", str(copy), "--quiet"]) == 2
-    assert "/parameters/T_cb1 differ" in _one_line(capsys.readouterr().err)
+    line = _one_line(capsys.readouterr().err)  # its own CRC32 (checksums) names it first
+    assert "/parameters/T_cb1 does not match its CRC32" in line, line
 
 
 def test_verify_names_a_damaged_analysis(copy, capsys):
@@ -264,7 +265,7 @@ def test_verify_names_a_damaged_analysis(copy, capsys):
     with h5py.File(post.analysis_path(copy), "r+") as f:
         f["stuck_probability"][5] = 20.0
     assert main(["verify", str(post.analysis_path(copy)), "--quiet"]) == 2
-    assert "do not match its CRC32" in _one_line(capsys.readouterr().err)
+    assert "/stuck_probability does not match its CRC32" in _one_line(capsys.readouterr().err)
 
 
 # --- 4. one writer, really ---------------------------------------------------------------
