@@ -174,4 +174,4 @@ def test_a_tampered_drive_is_refused(tmp_path, drive_file, capsys):
         f["drive/top_speed"][3] += 1.0
     for command in (["info", str(out)], ["verify", str(out), "--quiet"]):
         assert main(command) == 2
-        assert "/drive does not match its CRC32" in capsys.readouterr().err
+        assert "/drive/top_speed does not match its CRC32" in capsys.readouterr().err

@@ -130,6 +130,10 @@ def test_verify_recomputes_the_validation_cost(fits, tmp_path, capsys):
     copy.write_bytes(fits["paper"].read_bytes())
     with h5py.File(copy, "r+") as f:  # an attribute: not under the datasets' CRC32
         f.attrs["validate_cost"] = 0.5 * f.attrs["validate_cost"]
+    assert main(["verify", str(copy), "--quiet"]) == 2  # under its own (checksums)
+    assert "the attribute 'validate_cost' does not match its CRC32" in capsys.readouterr().err
+    with h5py.File(copy, "r+") as f:  # as a fit of 0.9.0, without checksums: recomputed
+        del f.attrs["checksums"]
     assert main(["verify", str(copy), "--quiet"]) == 2
     assert "validation cost recomputed from /validate" in capsys.readouterr().err
 
