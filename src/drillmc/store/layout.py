@@ -20,8 +20,11 @@ Names are part of the interface (:mod:`drillmc.schema`); every dataset has ``uni
 
 Root attributes: ``config`` (the effective configuration as TOML), ``drive_crc32`` (with a
 measured drive: the CRC32 of its knots), ``drillmc_version``,
-``seed``, ``n_samples``, ``n_times``, ``block_size`` and ``complete`` (0 until every sample is
-written, then 1). Trajectories are written a block of ``block_size`` samples at a time, a block
+``seed``, ``n_samples``, ``n_times``, ``block_size``, ``complete`` (0 until every sample is
+written, then 1) and, written last at creation, ``checksums`` (:mod:`drillmc.checksums`: the
+CRC32 of every root attribute but ``complete``, of every dataset no block's CRC32 covers and of
+every dataset's units and long name, checked on every open; a file without it, of drillmc 0.9.0,
+is read as before). Trajectories are written a block of ``block_size`` samples at a time, a block
 being one row of chunks; unwritten values read as NaN (the fill value).
 """
 
