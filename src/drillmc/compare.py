@@ -273,26 +273,25 @@ def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> N
     mine = identity(entries)
     digests = sorted(e.digest for e in entries)
     check_not_input([files["h5"], files["md"], *figures], [e.path for e in entries])
-    for path, role, ours in ((files["h5"], "comparison file", lambda p: _h5_digests(p) ==
-                              digests),
-                             (files["md"], "table", lambda p: _md_identity(p) == mine),
-                             *((f, "figure", lambda p: _figure_marked(p, mine))
-                               for f in figures)):  # fmt: skip
+    checks = [(files["h5"], "comparison file", lambda p: _h5_digests(p) == digests),
+              (files["md"], "table", lambda p: _md_identity(p) == mine)]
+    checks += [(f, "figure", lambda p: _figure_marked(p, mine)) for f in figures]
+    rule = ("compare replaces only its own files of the same fits (as an analysis replaces only "
+            "an earlier analysis of the same kind and source); move it away (or give -o another "
+            "name)")  # fmt: skip
+    for path, role, ours in checks:
         check_writable(path, force=True)  # a name the file system holds, a directory
         check_writable(path.with_name(path.name + ".partial"), force=True)
         mode = mode_at(path)
-        if mode is not None and not (stat.S_ISREG(mode) and ours(path)):
-            what = file_kind(mode) if not stat.S_ISREG(mode) else "a file that is not"
-            raise StoreError(
-                f"cannot write the {role} {str(path)!r}: it is {what} drillmc compare's own "
-                f"{role} of this comparison (of {source_name(entries)!r}, by the fits' "
-                "SHA-256), and compare replaces only its own files of the same fits (as an "
-                "analysis replaces only an earlier analysis of the same kind and source); move "
-                "it away (or give -o another name)"
-                if stat.S_ISREG(mode) else
-                f"cannot write the {role} {str(path)!r}: it is {what}, not a regular file; "
-                "compare replaces only its own files of the same fits; move it away (or give "
-                "-o another name)")  # fmt: skip
+        if mode is None:
+            continue
+        if not stat.S_ISREG(mode):
+            raise StoreError(f"cannot write the {role} {str(path)!r}: it is {file_kind(mode)}, "
+                             f"not a regular file; {rule}")  # fmt: skip
+        if not ours(path):
+            raise StoreError(f"cannot write the {role} {str(path)!r}: it is not drillmc "
+                             f"compare's own {role} of this comparison (of "
+                             f"{source_name(entries)!r}, by the fits' SHA-256), and {rule}")
     check_lock_name(files["h5"])
 
 
