@@ -154,8 +154,11 @@ def test_a_changed_record_makes_the_fit_stale(rig_fit, tmp_path, capsys):
     text = record.read_text().splitlines()
     text[100] = text[100].replace(",", ",1", 1)
     record.write_text("\n".join(text) + "\n")
-    with h5py.File(fit, "r+") as f:  # the copy names the changed record
+    from drillmc import checksums  # noqa: PLC0415
+
+    with h5py.File(fit, "r+") as f:  # the copy names the changed record (its CRC32s redone)
         f.attrs["source_path"] = str(record)
+        checksums.seal(f, checksums.items(f))
     assert main(["verify", str(fit), "--quiet"]) == 2
     assert "fitted to another" in capsys.readouterr().err
 
