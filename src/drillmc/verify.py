@@ -103,7 +103,8 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     report.checked.append(f"structure agrees with its configuration ({n} samples x "
                           f"{len(result.time)} times)")  # fmt: skip
     if checksums.KEY in f.attrs:  # open_result refused it if any item did not match
-        report.checked.append("its axes, parameters, drive and attributes match their CRC32")
+        report.checked.append("every item no block covers (its axes, parameters, attributes) "
+                              "matches its CRC32")  # fmt: skip
     else:
         report.checked.append("its axes, parameters and attributes have no CRC32 (written "
                               "before them): its axes are checked against its configuration")
