@@ -20,8 +20,11 @@ Names are part of the interface (:mod:`drillmc.schema`); every dataset has ``uni
 
 Root attributes: ``config`` (the effective configuration as TOML), ``drive_crc32`` (with a
 measured drive: the CRC32 of its knots), ``drillmc_version``,
-``seed``, ``n_samples``, ``n_times``, ``block_size`` and ``complete`` (0 until every sample is
-written, then 1). Trajectories are written a block of ``block_size`` samples at a time, a block
+``seed``, ``n_samples``, ``n_times``, ``block_size``, ``complete`` (0 until every sample is
+written, then 1) and, written last at creation, ``checksums`` (:mod:`drillmc.checksums`: the
+CRC32 of every root attribute but ``complete``, of every dataset no block's CRC32 covers and of
+every dataset's units and long name, checked on every open; a file without it, of drillmc 0.9.0,
+is read as before). Trajectories are written a block of ``block_size`` samples at a time, a block
 being one row of chunks; unwritten values read as NaN (the fill value).
 """
 
@@ -36,6 +39,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from .. import checksums
 from .._version import __version__
 from ..config import Config, config_from_dict
 from ..errors import DrillmcError, StoreError
@@ -193,6 +197,17 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     _describe(ds, "1", f"1 once samples [i*{block}, (i+1)*{block}) are written")
     ds = group.create_dataset("block_crc32", data=np.zeros(n_blocks(n, block), "uint32"))
     _describe(ds, "1", "CRC32 of the block's trajectories and summaries as stored")
+    # last: the CRC32 of every item no block covers (drillmc.checksums)
+    checksums.seal(f, sealed_items(f, config))
+
+
+def sealed_items(f: h5py.File, config: Config) -> list[str]:
+    """What a result's ``checksums`` covers: every root attribute but ``complete`` (set once
+    the run ends), every dataset that no block's CRC32 covers (``/time``, ``/sample``,
+    ``/inertia``, ``/parameters/*``, ``/drive/*``; ``/progress`` checks itself) and every
+    dataset's units and long name."""
+    return checksums.items(f, skip_data=(*trajectory_names(config), "summary/", "progress/"),
+                           skip_attrs=("complete",))  # fmt: skip
 
 
 def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
@@ -235,6 +250,12 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
         attrs = f.attrs
         if "config" not in attrs or "summary" not in f:
             raise StoreError(f"{where} is not a drillmc result file")
+        bad = checksums.check(f)  # None: a file written before its items had CRC32s
+        if bad:
+            raise StoreError(f"{where} is damaged: {', '.join(bad)} "
+                             f"{'does' if len(bad) == 1 else 'do'} not match "
+                             f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
+                             f"attribute {checksums.KEY!r})")  # fmt: skip
         for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
             if name not in attrs:
                 raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
