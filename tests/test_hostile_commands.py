@@ -401,3 +401,18 @@ def test_a_complete_study_points_to_resume_which_writes_its_analysis(command, ti
     assert main([*argv, "--seed", "5"]) == 2
     line = _one_line(capsys.readouterr().err)
     assert "--force" in line and "--resume" not in line
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "sensitivity"])
+@pytest.mark.parametrize("output", ["", ".", ".."])
+def test_an_output_that_names_no_file_is_one_line_before_any_work(command, output, tiny,
+                                                                  tmp_path, capsys,
+                                                                  monkeypatch):  # fmt: skip
+    """``-o ""`` was a ``ValueError`` traceback for ``sweep`` and ``sensitivity`` (the analysis'
+    name built from an empty one)."""
+    monkeypatch.chdir(tmp_path)
+    grid = ["--grid", "parameters.Omega=2,3"] if command == "sweep" else []
+    before = sorted(tmp_path.rglob("*"))
+    assert main([command, str(tiny), "-o", output, *grid, *QUIET]) == 2
+    assert "file" in _one_line(capsys.readouterr().err)
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written

@@ -84,9 +84,17 @@ class Variable:
 
 
 def sidecar_path(result: str | Path, kind: str) -> Path:
-    """Where the ``kind`` analysis of result ``result`` lives: ``OUT.h5`` -> ``OUT.<kind>.h5``."""
+    """Where the ``kind`` analysis of result ``result`` lives: ``OUT.h5`` -> ``OUT.<kind>.h5``.
+
+    Raises
+    ------
+    StoreError
+        ``result`` names no file (``""``, ``.``, a directory's ``dir/``).
+    """
     result = Path(result)
     stem = result.name
+    if stem in ("", ".", ".."):
+        raise StoreError(f"{str(result)!r} is not a file name: give the result's, e.g. OUT.h5")
     for suffix in (".h5", ".hdf5"):
         if stem.endswith(suffix):
             stem = stem[: -len(suffix)]
