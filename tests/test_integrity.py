@@ -390,6 +390,6 @@ def test_post_plot_compare_and_modes_never_write_over_their_inputs(result, fits,
     shutil.copyfile(fits["paper"], fit)
     refused_over_input(["compare", str(fit), "-o", str(tmp_path / "a.fit"), "--quiet"], fit,
                        capsys)  # fmt: skip
-    config = tmp_path / "paper.toml"
-    shutil.copyfile(PAPER, config)
+    config = tmp_path / "paper.svg"  # a configuration under a figure's name: modes --plot's
+    shutil.copyfile(PAPER, config)  # name check passes it, the input check refuses it
     refused_over_input(["modes", str(config), "--plot", str(config)], config, capsys)
