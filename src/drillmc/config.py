@@ -9,13 +9,13 @@ Whatever a user gives is refused in one line rather than a traceback or a hang: 
 a regular file (a FIFO, a device, a directory) is never read, a value nested deeper than any
 setting is refused before anything walks it, and values echoed in a message are abbreviated.
 
-Every path a configuration can name (:data:`PATH_KEYS`: ``parameters.<name>.file`` and
-``drive.top_speed``) follows one rule (:mod:`drillmc.datafile`): given on the command line
-(``--parameters``, ``--set``) it is relative to the working directory, written in a file to that
-file's directory. It is made absolute once, where it enters; the file is read once, and the
-configuration keeps its resolved absolute path and the SHA-256 of the bytes read (``sha256``,
-checked against the file when a configuration gives it). A configuration built from files is
-read back from its stored form, as a result's reader would, before it is returned
+Every path a configuration can name (:data:`PATH_KEYS`: the ``file`` of a parameter table in
+any section, and ``drive.top_speed``) follows one rule (:mod:`drillmc.datafile`): given on the
+command line (``--parameters``, ``--set``) it is relative to the working directory, written in a
+file to that file's directory. It is made absolute once, where it enters; the file is read
+once, and the configuration keeps its resolved absolute path and the SHA-256 of the bytes
+read (``sha256``, checked against the file when a configuration gives it). A configuration built
+from files is read back from its stored form, as a result's reader would, before it is returned
 (:func:`config_from_dict`), so that no run can write a result its own reader refuses.
 """
 
@@ -97,8 +97,11 @@ MAX_CHUNK_BYTES = 256 * 2**20
 MAX_NESTING = 8
 #: Largest configuration file [bytes]; the paper's is 3 kB.
 MAX_CONFIG_BYTES = 2**24
-#: The settings that name a file (``parameters.<name>.file`` of each tabulated parameter).
-PATH_KEYS = ("parameters.<name>.file", "drive.top_speed")
+#: The settings that name a file: the ``file`` of each tabulated parameter, wherever it is given
+#: (``[parameters]``, a ``[top]`` or ``[bit]`` setting, an entry of a ``[string]`` list), and the
+#: measured drive.
+PATH_KEYS = ("parameters.<name>.file", "top.<key>.file", "bit.<key>.file",
+             "string.<J|k|c|d>[i].file", "drive.top_speed")  # fmt: skip
 
 SHAPES = settings.SECTIONS["transition"]["shape"].choices
 SAMPLERS = settings.SECTIONS["simulation"]["sampler"].choices
@@ -753,12 +756,20 @@ def config_from_dict(
 
 def _absolute_paths(raw: dict[str, Any], base: Path | None) -> None:
     """Make every relative path ``raw`` names (:data:`PATH_KEYS`) absolute against ``base``
-    (the working directory if ``None``), in place, without looking at the file system."""
+    (the working directory if ``None``), in place, without looking at the file system: the
+    measured drive, and the ``file`` of every parameter table wherever a parameter is given
+    (``[parameters]``, ``[top]``, ``[bit]``, and the entries of ``[string]``'s lists)."""
     drive = raw.get("drive")
     if isinstance(drive, dict) and isinstance(drive.get("top_speed"), str) and drive["top_speed"]:
         drive["top_speed"] = datafile.absolute(drive["top_speed"], base)
-    parameters = raw.get("parameters")
-    for value in parameters.values() if isinstance(parameters, dict) else ():
+    values: list[Any] = []
+    for section in ("parameters", "top", "bit"):
+        table = raw.get(section)
+        values.extend(table.values() if isinstance(table, dict) else ())
+    string = raw.get("string")
+    for key in ("J", "k", "c", "d") if isinstance(string, dict) else ():
+        values.extend(string[key] if isinstance(string.get(key), list) else ())
+    for value in values:
         if isinstance(value, dict) and isinstance(value.get("file"), str) and value["file"]:
             value["file"] = datafile.absolute(value["file"], base)
 

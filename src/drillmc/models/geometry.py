@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,33 +98,59 @@ class Section:
         """The torsional wave speed ``sqrt(G / rho)`` [m/s] (steel: about 3,180)."""
         return math.sqrt(self.G / self.rho)
 
-    def check(self, key: str = "string.sections[0]") -> None:
+    def check(self, key: str = "string.sections[0]", names: Mapping[str, str] | None = None
+              ) -> None:  # fmt: skip
         """Validate the section.
 
         Parameters
         ----------
         key
             The section's dotted key in the configuration; an error names ``KEY.FIELD``.
+        names
+            The key a configuration gives each field under (``{"L": "length", "D":
+            "outer_diameter", ...}``), so that an error names the user's key; by default the
+            fields' own names.
 
         Raises
         ------
         ConfigError
             ``name`` is not a non-empty string; ``L``, ``D``, ``G`` or ``rho`` is not a finite
             number > 0; ``d`` not a finite number >= 0; ``d >= D`` (keyed ``D``); ``n`` not an
-            integer >= 1; ``c`` or ``local_damping`` not a finite number >= 0.
+            integer >= 1; ``c`` or ``local_damping`` not a finite number >= 0; or the segment's
+            inertia or stiffness is not a finite number > 0 in floating point (a diameter of
+            1e100 m: keyed ``D``).
         """
+        names = dict(names or {})
+
+        def field_key(field: str) -> str:
+            return f"{key}.{names.get(field, field)}"
+
         if not isinstance(self.name, str) or not self.name:
-            raise ConfigError(f"{key}.name", f"{self.name!r} is not a non-empty string")
+            raise ConfigError(field_key("name"), f"{self.name!r} is not a non-empty string")
         for field, unit in (("L", "m"), ("D", "m"), ("G", "Pa"), ("rho", "kg/m^3")):
-            _number(self, field, key, unit, positive=True)
+            _number(self, field, field_key(field), unit, positive=True)
         for field, unit in (("d", "m"), ("c", "N m s/rad"), ("local_damping", "N m s/rad/m")):
-            _number(self, field, key, unit, positive=False)
+            _number(self, field, field_key(field), unit, positive=False)
+        outer, inner = names.get("D", "D"), names.get("d", "d")
         if self.d >= self.D:
-            raise ConfigError(f"{key}.D", f"the outer diameter D = {self.D!r} m must exceed the "
-                              f"inner diameter d = {self.d!r} m")  # fmt: skip
+            raise ConfigError(field_key("D"), f"the outer diameter {outer} = {self.D!r} m must "
+                              f"exceed the inner diameter {inner} = {self.d!r} m")  # fmt: skip
         n = self.n
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
-            raise ConfigError(f"{key}.n", f"{n!r} is not a whole number of segments >= 1")
+            raise ConfigError(field_key("n"), f"{n!r} is not a whole number of segments >= 1")
+        # What the lumping computes must be a number: D**4 overflows beyond about 1e77 m, and
+        # the products rho I_p L / n, G I_p n / L overflow (or underflow to 0) well before.
+        try:
+            values = (self.polar_moment, self.segment_inertia, self.segment_stiffness)
+        except OverflowError:
+            values = (math.inf,) * 3
+        if not all(math.isfinite(v) and v > 0 for v in values):
+            given = ", ".join(f"{names.get(f, f)} = {getattr(self, f)!r}"
+                              for f in ("L", "D", "d", "G", "rho", "n"))  # fmt: skip
+            raise ConfigError(field_key("D"), f"the section ({given}) gives a segment inertia "
+                              "rho I_p L / n or stiffness G I_p n / L, I_p = pi (D^4 - d^4) / "
+                              "32, that is not a finite number > 0 in floating point (about "
+                              "1e-300 to 1e300); give its values in m, Pa and kg/m^3")  # fmt: skip
 
 
 def _number(section: Section, field: str, key: str, unit: str, *, positive: bool) -> None:
@@ -132,7 +158,7 @@ def _number(section: Section, field: str, key: str, unit: str, *, positive: bool
     bound = "> 0" if positive else ">= 0"
     if (isinstance(value, bool) or not isinstance(value, numbers.Real)
             or not math.isfinite(value) or (value <= 0 if positive else value < 0)):  # fmt: skip
-        raise ConfigError(f"{key}.{field}", f"{value!r} is not a finite number {bound} [{unit}]")
+        raise ConfigError(key, f"{value!r} is not a finite number {bound} [{unit}]")
 
 
 @dataclass(frozen=True)
@@ -179,6 +205,7 @@ def lump(
     bit_inertia: float = 0.0,
     top_inertia: float = 0.0,
     key: str = "string.sections",
+    names: Mapping[str, str] | None = None,
 ) -> Lumped:
     """Lump sections of tube, stacked top (pipe) to bottom (BHA), into a chain of inertias.
 
@@ -202,6 +229,8 @@ def lump(
     key
         The sections' key in the configuration: an error in section ``i`` names
         ``KEY[i].FIELD``.
+    names
+        The key a configuration gives each field under (:meth:`Section.check`).
 
     Returns
     -------
@@ -220,7 +249,7 @@ def lump(
     for i, section in enumerate(sections):
         if not isinstance(section, Section):
             raise ConfigError(f"{key}[{i}]", f"{section!r} is not a Section")
-        section.check(f"{key}[{i}]")
+        section.check(f"{key}[{i}]", names)
     for name, value in (("string.bit_inertia", bit_inertia), ("top.J", top_inertia)):
         if (isinstance(value, bool) or not isinstance(value, numbers.Real)
                 or not math.isfinite(value) or value < 0):  # fmt: skip
@@ -253,6 +282,12 @@ def lump(
             j += 1
     names[-1] = "bit"
     J[-1] += bit_inertia
+    for what, values in (("inertia", J), ("local damping", d)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:  # two huge halves summed at a node, or a huge bit_inertia
+            raise ConfigError(key, f"the lumped {what} of the node {names[bad[0]]!r} is "
+                              f"{values[bad[0]]!r}: beyond floating point; give the sections' "
+                              "values in m, Pa and kg/m^3")  # fmt: skip
     if top_free:
         J[0] += top_inertia
     else:  # the top node is the drive: its half-segment leaves the chain

@@ -20,7 +20,7 @@ sweep's ``--grid parameters.k_p=...`` reach any of them. Ordinary Python (no num
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,9 @@ MAX_INERTIAS = 1000
 SECTION_KEYS = {"name": "name", "length": "L", "outer_diameter": "D", "inner_diameter": "d",
                 "G": "G", "rho": "rho", "n": "n", "damping": "c",
                 "local_damping": "local_damping"}  # fmt: skip
+#: The key of a geometry section that gives each field of :class:`~drillmc.models.geometry.
+#: Section` (what an error names).
+FIELD_KEYS = {field: key for key, field in SECTION_KEYS.items()}
 STRING_KEYS = ("n", "J", "k", "c", "d", "sections", "bit_inertia")
 
 
@@ -49,6 +52,9 @@ class ModelSections:
     model: Chain
     values: dict[str, Any]
     lumped: Lumped | None = None
+    keys: dict[str, str] = field(default_factory=dict)
+    """Where the sections give each parameter of ``values``, by its name: the user's key
+    (``"string.J[1]"``, ``"string.sections[0]"``, ``"top.k_p"``), for the errors."""
 
 
 def read_sections(raw: dict[str, Any]) -> ModelSections:
@@ -62,32 +68,36 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     top_table = _table(raw, "top")
     bit_table = _table(raw, "bit")
     kind = top_table.get("kind", "speed")
-    if kind not in TOPS:
+    if not isinstance(kind, str) or kind not in TOPS:
         raise ConfigError("top.kind", f"{_short(kind)} is not a top; allowed: {_names(TOPS)}")
     top = TOPS[kind]
     law_name = bit_table.get("law", "karnopp_exp")
-    if law_name not in LAWS:
+    if not isinstance(law_name, str) or law_name not in LAWS:
         raise ConfigError("bit.law", f"{_short(law_name)} is not a law; allowed: {_names(LAWS)}")
     law = LAWS[law_name]
     values: dict[str, Any] = {}
-    _settings("top", top_table, ("kind",), top.parameters, values)
-    _settings("bit", bit_table, ("law",), law.parameters, values)
-    n, string_values, lumped = _string(_table(raw, "string"))
+    keys: dict[str, str] = {}
+    _settings("top", top_table, ("kind",), top.parameters, values, keys)
+    _settings("bit", bit_table, ("law",), law.parameters, values, keys)
+    n, string_values, lumped, sources = _string(_table(raw, "string"))
     model = Chain(n=n, law=law, top=top)
     names = model.string_names
     for kind_, entries in string_values.items():
         values.update(zip(names[kind_], entries, strict=True))
-    return ModelSections(model=model, values=values, lumped=lumped)
+        keys.update(zip(names[kind_], sources[kind_], strict=True))
+    return ModelSections(model=model, values=values, lumped=lumped, keys=keys)
 
 
-def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | None]:
-    """``N`` and the string's entries by kind (``J``, ``k``, ``c``, ``d``)."""
+def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | None,
+                                            dict[str, list[str]]]:  # fmt: skip
+    """``N``, the string's entries by kind (``J``, ``k``, ``c``, ``d``), the lumped geometry
+    (``None``: lists) and each entry's key, by kind."""
     for key in table:
         if key not in STRING_KEYS:
             raise ConfigError(f"string.{_key(key)}", f"unknown key; allowed: "
                               f"{', '.join(STRING_KEYS)}")  # fmt: skip
     if not table:
-        return 1, {}, None
+        return 1, {}, None, {}
     listed = [key for key in ("J", "k", "c", "d") if key in table]
     if "sections" in table:
         if listed:
@@ -99,13 +109,19 @@ def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | 
             raise ConfigError("string.n", f"the sections make {n} inertias, not {table['n']}")
         entries = {"J": list(lumped.J), "k": list(lumped.k), "c": list(lumped.c),
                    "d": list(lumped.d[:-1])}  # fmt: skip
-        return n, entries, lumped
+        # segment j (the spring k_(j+1) and the inertia below it) is of section of[j]
+        of = [i for i, item in enumerate(table["sections"]) for _ in range(item["n"])]
+        sources = {"J": [f"string.sections[{i}]" for i in of],
+                   "k": [f"string.sections[{i}]" for i in of],
+                   "c": [f"string.sections[{i}].damping" for i in of],
+                   "d": [f"string.sections[{i}].local_damping" for i in of[:-1]]}  # fmt: skip
+        return n, entries, lumped, sources
     if "bit_inertia" in table:
         raise ConfigError("string.bit_inertia", "is for a string given as sections")
     if not listed:
         n = _count(table.get("n"))
-        return n, {}, None
-    n = _count(len(_list(table, listed[0])) if listed[0] != "d" else len(table["d"]) + 1)
+        return n, {}, None, {}
+    n = _count(len(_list(table, listed[0])) + (1 if listed[0] == "d" else 0))
     if "n" in table and _count(table["n"]) != n:
         raise ConfigError("string.n", f"{table['n']} inertias, but string.{listed[0]} lists {n}")
     entries = {}
@@ -117,7 +133,9 @@ def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | 
                               f"inertias needs {want}" + (" (the inertias above the bit: the "
                               "bit's local damping is parameters.c_b)" if key == "d" else ""))
         entries[key] = items
-    return n, entries, None
+    sources = {key: [f"string.{key}[{i}]" for i in range(len(items))]
+               for key, items in entries.items()}  # fmt: skip
+    return n, entries, None, sources
 
 
 def _geometry(table: dict[str, Any]) -> Lumped:
@@ -144,16 +162,23 @@ def _geometry(table: dict[str, Any]) -> Lumped:
         fields.setdefault("name", f"section{i + 1}")
         fields.setdefault("d", 0.0)
         sections.append(Section(**fields))
+    # Counted before anything is lumped: n = 30000000 would build (and check) that many nodes.
+    total = 0
+    for i, section in enumerate(sections):
+        n = section.n
+        if isinstance(n, int) and not isinstance(n, bool) and n >= 1:
+            total += n
+            if total > MAX_INERTIAS:
+                raise ConfigError(f"string.sections[{i}].n", f"{_short(n)} segments make "
+                                  f"{total:,} or more in all; at most {MAX_INERTIAS} inertias "
+                                  "are allowed")  # fmt: skip
     bit = table.get("bit_inertia", 0.0)
-    lumped = lump(sections, top_free=False, bit_inertia=bit, key="string.sections")
-    if len(lumped.J) > MAX_INERTIAS:
-        raise ConfigError("string.sections", f"{len(lumped.J)} segments in all; at most "
-                          f"{MAX_INERTIAS} inertias are allowed")  # fmt: skip
-    return lumped
+    return lump(sections, top_free=False, bit_inertia=bit, key="string.sections",
+                names=FIELD_KEYS)
 
 
 def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], specs,
-              values: dict[str, Any]) -> None:  # fmt: skip
+              values: dict[str, Any], keys: dict[str, str]) -> None:  # fmt: skip
     """The settings of ``[top]`` or ``[bit]``: each a parameter's value by its setting key."""
     by_key = {spec.setting: spec for spec in specs}
     for key, value in table.items():
@@ -164,6 +189,7 @@ def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], 
             raise ConfigError(f"{section}.{_key(key)}", f"unknown key for this {section}; "
                               f"allowed: {allowed}")  # fmt: skip
         values[by_key[key].name] = value
+        keys[by_key[key].name] = f"{section}.{key}"
 
 
 def _table(raw: dict[str, Any], name: str) -> dict[str, Any]:
