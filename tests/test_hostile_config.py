@@ -1,0 +1,201 @@
+"""Hostile configurations (issue 27): every mistake is one line on stderr naming the setting by
+the user's own key, what is wrong and what is allowed, exit status 2, no traceback; and a path
+written in a configuration is relative to that file's directory, in every section."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import drillmc
+from drillmc.cli import main
+
+#: The 4-DOF benchmark's string and PI top (configs/navarro_lopez_4dof.toml), one second long:
+#: a chain whose configuration loads without compiling anything.
+CHAIN = """\
+[string]
+J = [2782.25, 750.0, 471.9698]
+k = [698.063, 1080.0, 907.48]
+c = [139.6126, 190.0, 181.49]
+
+[top]
+kind = "pi"
+J = 930.0
+c_r = 425.0
+speed = 5.0
+k_p = 20000.0
+k_i = 5000.0
+
+[parameters]
+c_b = 50.0
+T_cb1 = 7572.3797625
+T_cb2 = 8556.625
+T_sb1 = 12115.80762
+T_sb2 = 13690.6
+t1 = 0.5
+t2 = 0.5
+
+[transition]
+step_at = "t1"
+
+[simulation]
+t_end = 1.0
+n_samples = 1
+refine = 1
+"""
+
+#: A field string from its geometry (configs/field_string.toml), for the section's errors.
+PIPE = """\
+[[string.sections]]
+name = "pipe"
+length = 1500.0
+outer_diameter = 0.127
+inner_diameter = 0.1086
+G = 79.3e9
+rho = 7850.0
+n = 20
+damping = 20.0
+"""
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def _refused(argv: list[str], key: str, capsys) -> str:
+    """``drillmc ARGV`` exits 2 with one line on stderr naming ``key``; the message."""
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"drillmc: error: {key}: "), err
+    return err
+
+
+# --------------------------------------------------------------------------------------------
+# Point 2: a path in a configuration file is relative to its directory, in every section
+
+
+def _decoy(tmp_path: Path, monkeypatch, name: str, good: str, decoy: str) -> Path:
+    """A directory ``cfg`` holding the file ``name`` (``good``), and the working directory
+    ``cwd`` holding a decoy of the same name (``decoy``); returns ``cfg``."""
+    cfg, cwd = tmp_path / "cfg", tmp_path / "cwd"
+    cfg.mkdir()
+    cwd.mkdir()
+    (cfg / name).write_text(good)
+    (cwd / name).write_text(decoy)
+    monkeypatch.chdir(cwd)
+    return cfg
+
+
+TABLE = '{distribution = "table", file = "t.csv"}'
+
+
+@pytest.mark.parametrize(("old", "new", "name", "good"), [
+    ("[parameters]\n", f"[parameters]\nD_v = {TABLE}\n", "D_v", [1e-6, 2e-6]),
+    ("k_p = 20000.0", f"k_p = {TABLE}", "k_p", [700.0, 800.0]),
+    ("[parameters]\n", f"[bit]\ngamma_b = {TABLE}\n[parameters]\n", "gamma_b", [0.8, 0.9]),
+    ("J = [2782.25, 750.0, 471.9698]", f"J = [2782.25, {TABLE}, 471.9698]", "J_2",
+     [700.0, 800.0]),
+    ("c = [139.6126, 190.0, 181.49]", f"c = [139.6126, 190.0, 181.49]\nd = [{TABLE}, 1.0]",
+     "d_1", [7.0, 8.0]),
+])  # fmt: skip
+def test_a_parameter_tables_file_is_beside_the_configuration(old, new, name, good, tmp_path,
+                                                             monkeypatch):  # fmt: skip
+    """[parameters], [top], [bit] and [string]'s lists: the file beside the configuration is
+    read, not the working directory's file of the same name."""
+    rows = "".join(f"{v!r}\n" for v in good)
+    cfg = _decoy(tmp_path, monkeypatch, "t.csv", f"{name}\n{rows}", f"{name}\n1.0\n2.0\n3.0\n")
+    assert old in CHAIN
+    config = drillmc.load_config(_write(cfg / "c.toml", CHAIN.replace(old, new, 1)))
+    table = config.parameters[name]
+    assert table.file == str((cfg / "t.csv").resolve())
+    assert list(table.values) == good
+    assert config.n_samples == 2
+
+
+def test_a_measured_drives_record_is_beside_the_configuration(tmp_path, monkeypatch):
+    record = "time,top_speed\n0.0,{v}\n2.0,{v}\n"
+    cfg = _decoy(tmp_path, monkeypatch, "r.csv", record.format(v=4.0), record.format(v=9.0))
+    config = drillmc.load_config(_write(cfg / "c.toml", CHAIN + '[drive]\ntop_speed = "r.csv"\n'))
+    assert config.drive.file == str((cfg / "r.csv").resolve())
+    assert list(config.drive.top_speed) == [4.0, 4.0]
+
+
+def test_a_path_given_with_set_stays_relative_to_the_working_directory(tmp_path, monkeypatch):
+    cfg = _decoy(tmp_path, monkeypatch, "t.csv", "k_p\n700.0\n", "k_p\n1.0\n2.0\n")
+    config = drillmc.load_config(_write(cfg / "c.toml", CHAIN), overrides=[
+        'top.k_p={distribution="table", file="t.csv"}'])  # fmt: skip
+    assert list(config.parameters["k_p"].values) == [1.0, 2.0]
+
+
+# --------------------------------------------------------------------------------------------
+# Points 13-17, 23, 24: the model's sections
+
+
+@pytest.mark.parametrize(("where", "value", "key"), [
+    ("top.kind", '["pi"]', "top.kind"), ("top.kind", "{a = 1}", "top.kind"),
+    ("bit.law", '["stribeck"]', "bit.law"), ("bit.law", "{a = 1}", "bit.law"),
+])  # fmt: skip
+def test_a_kind_or_law_that_is_a_list_or_table(where, value, key, tmp_path, capsys):
+    section, name = where.split(".")
+    path = _write(tmp_path / "c.toml", f"[{section}]\n{name} = {value}\n")
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], key, capsys)
+    assert "allowed" in err
+    _refused(["modes", "--set", f"{where}={value}"], key, capsys)
+
+
+def test_a_string_of_only_a_local_damping_number(tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", "[string]\nd = 5.0\n")
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.d", capsys)
+    assert "list" in err
+
+
+def test_rates_beyond_floating_point_name_the_string(tmp_path, capsys):
+    """k_1 / J_1 = 1e600 is no number: named, not a LinAlgError in the step's check."""
+    path = _write(tmp_path / "c.toml", "[string]\nJ = [1e-300, 1.0]\nk = [1e300, 1.0]\n"
+                  "c = [0.0, 0.0]\n")  # fmt: skip
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.k[0]", capsys)
+    assert "string.J[0]" in err
+
+
+@pytest.mark.parametrize("diameter", ["1e100", "1e76", "1e-90"])
+def test_a_section_beyond_floating_point_names_its_keys(diameter, tmp_path, capsys):
+    """D**4 overflows (1e100), rho I_p L / n overflows (1e76), or underflows to 0 (1e-90): the
+    section's own keys are named, never parameters.J_1 or an OverflowError."""
+    text = PIPE.replace("outer_diameter = 0.127", f"outer_diameter = {diameter}").replace(
+        "inner_diameter = 0.1086", "inner_diameter = 0.0")
+    path = _write(tmp_path / "c.toml", text)
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")],
+                   "string.sections[0].outer_diameter", capsys)  # fmt: skip
+    assert "length" in err and "rho" in err and "J_1" not in err
+
+
+@pytest.mark.parametrize("n", ["30000000", "1000000000", "1000000000000000000"])
+def test_a_section_of_too_many_segments_is_refused_before_lumping(n, tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", PIPE.replace("n = 20", f"n = {n}"))
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.sections[0].n",
+                   capsys)  # fmt: skip
+    assert "1000" in err
+
+
+def test_many_sections_are_counted_together(tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", PIPE.replace("n = 20", "n = 600") * 2)
+    _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.sections[1].n", capsys)
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("length = 1500.0", "length = -1.0", "length"),
+    ("outer_diameter = 0.127", "outer_diameter = 0.1", "outer_diameter"),  # below the inner
+    ("damping = 20.0", "damping = -1.0", "damping"),
+    ("inner_diameter = 0.1086", "inner_diameter = -0.1", "inner_diameter"),
+    ("damping = 20.0", "local_damping = -2.0", "local_damping"),
+    ('name = "pipe"', 'name = ""', "name"),
+])  # fmt: skip
+def test_a_bad_section_names_the_users_key(old, new, key, tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", PIPE.replace(old, new))
+    err = _refused(["modes", str(path)], f"string.sections[0].{key}", capsys)
+    for internal in (".L:", ".D:", ".c:", ".d:", " D = ", " d = "):
+        assert internal not in err
