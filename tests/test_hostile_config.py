@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import drillmc
@@ -199,3 +200,79 @@ def test_a_bad_section_names_the_users_key(old, new, key, tmp_path, capsys):
     err = _refused(["modes", str(path)], f"string.sections[0].{key}", capsys)
     for internal in (".L:", ".D:", ".c:", ".d:", " D = ", " d = "):
         assert internal not in err
+
+
+# --------------------------------------------------------------------------------------------
+# Point 22: the step's check of a long string is fast; point 26: it names what is stiff
+
+
+def test_the_bound_of_the_stability_limit_is_below_the_exact_limit_and_close():
+    """The tridiagonal bound a long string's check uses (Chain.stable_step_bound) never
+    exceeds the exact limit from the eigenvalues, and is within 5 % of it, on every top."""
+    from drillmc.models.chain import rk4_limits  # noqa: PLC0415
+
+    configs = [drillmc.load_config(Path(__file__).parents[1] / "configs" / name)
+               for name in ("field_string.toml", "navarro_lopez_4dof.toml", "rig_2dof.toml")]
+    configs.append(drillmc.load_config(None, overrides=[
+        "string.J=[1.0, 2.0, 3.0]", "string.k=[10.0, 20.0, 30.0]", "string.c=[1.0, 2.0, 0.5]",
+        "string.d=[0.3, 0.2]", "bit.law='field'"]))  # fmt: skip
+    for config in configs:
+        model = config.model
+        values = model.stiffest({n: p.bounds for n, p in config.parameters.items()})
+        exact = rk4_limits(np.linalg.eigvals(model.linear_rates(values))).min()
+        bound = model.stable_step_bound(values)
+        assert 0.95 * exact <= bound <= exact
+
+
+def test_a_1000_inertia_string_is_checked_by_the_bound(tmp_path, capsys):
+    """The documented largest string: its step check refuses a step its stiffest segment
+    cannot take, naming the section to cut coarser (the dense eigenvalues took 22-88 s)."""
+    text = (PIPE.replace("n = 20", "n = 996") + PIPE.replace('"pipe"', '"bha"').replace(
+        "n = 20", "n = 4") + CHAIN[CHAIN.index("[top]"):].replace("[parameters]\n",
+        "[parameters]\nt1 = 0.5\n", 0))  # fmt: skip
+    path = _write(tmp_path / "c.toml", text)
+    config = drillmc.load_config(path, overrides=["simulation.dt=1e-4"])
+    assert config.model.n == 1000 and config.model.n_state > 200
+    step = config.model.stable_step({n: p.bounds for n, p in config.parameters.items()})
+    assert 1e-4 < step < 1e-3
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"), "--set",
+                    "simulation.dt=1e-3"], "simulation.dt", capsys)  # fmt: skip
+    assert "the spring k_" in err and "cut string.sections[0] in fewer segments" in err
+
+
+@pytest.mark.parametrize(("overrides", "named", "hint"), [
+    (["top.k_p=1e6"], "the gain k_p = 1e+06 (top.k_p)", "lower top.k_p"),
+    (["parameters.c_b=1e6"], "the damping c_b = 1e+06 (parameters.c_b)", "lower parameters.c_b"),
+    (["string.k=[698.063, 1080.0, 4e7]"], "the spring k_3 = 4e+07 (string.k[2])",
+     "soften string.k[2]"),
+])  # fmt: skip
+def test_a_step_beyond_the_limit_names_the_stiff_term(overrides, named, hint, tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", CHAIN)
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"),
+                    *(a for o in overrides for a in ("--set", o))], "simulation.dt", capsys)
+    assert named in err and hint in err
+    assert "segments" not in err  # a list string has none to cut
+
+
+# --------------------------------------------------------------------------------------------
+# Point 25: `drillmc modes` reads the model only
+
+
+@pytest.mark.parametrize("overrides", [["simulation.dt=0.5"], ["simulation.dt=1e-9"],
+                                       ["simulation.t_end=0.015"]])  # fmt: skip
+def test_modes_does_not_check_the_integration(overrides, tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", CHAIN)
+    argv = ["modes", str(path), *(a for o in overrides for a in ("--set", o))]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert "mode 0: the free top's rigid rotation" in capsys.readouterr().out
+
+
+def test_modes_of_a_parameter_table_is_at_its_mean(tmp_path, capsys):
+    (tmp_path / "t.csv").write_text("J_1\n2700.0\n2900.0\n")
+    text = CHAIN.replace("[parameters]\n", '[parameters]\nJ_1 = {distribution = "table", '
+                         'file = "t.csv"}\n')  # fmt: skip
+    assert main(["modes", str(_write(tmp_path / "c.toml", text))]) == 0
+    at_mean = capsys.readouterr().out
+    fixed = CHAIN.replace("J = [2782.25,", "J = [2800.0,")
+    assert main(["modes", str(_write(tmp_path / "f.toml", fixed))]) == 0
+    assert capsys.readouterr().out == at_mean

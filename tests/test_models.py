@@ -74,7 +74,8 @@ def test_parameters_override_the_sections_and_reach_every_value():
     (["string.J=[1.0, 2.0]", "string.k=[1.0, 1.0]", "string.c=[0, 0]", "string.d=[1, 2]"],
      "string.d"),
     (["parameters.k_p=3"], "parameters.k_p"),  # not a parameter of the paper's model
-    (["top.kind='pi'", "top.limit=-5"], "parameters.T_max"),
+    (["top.kind='pi'", "top.limit=-5"], "top.limit"),  # the user's key (issue 27)
+    (["top.kind='pi'", "parameters.T_max=-5"], "parameters.T_max"),
     (["parameters.Omega=inf"], "parameters.Omega"),
 ])  # fmt: skip
 def test_a_bad_model_setting_is_one_line_naming_it(overrides, key):

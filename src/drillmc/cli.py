@@ -698,8 +698,11 @@ def _modes(args: argparse.Namespace) -> int:
 
     if args.modes is not None and args.modes < 1:
         raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
-    config = load_config(args.config, overrides=args.overrides)
-    values = {name: float(p.centre()) for name, p in config.parameters.items()}
+    # the model alone: the step and the output grid are not the modes' (numerics=False)
+    config = load_config(args.config, overrides=args.overrides, numerics=False)
+    # a parameter table's centre is its values' mean (--deterministic has none to give)
+    values = {name: float(p.centre() if p.sample_values is None else p.sample_values.mean())
+              for name, p in config.parameters.items()}  # fmt: skip
     J, k, names = chain_inertias(config.model, values)
     found = natural_modes(J, k, top_free=config.model.top.inertia)
     top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"

@@ -635,6 +635,7 @@ def load_config(
     seed: int | None = None,
     parameter_table: str | Path | None = None,
     deterministic: bool = False,
+    numerics: bool = True,
 ) -> Config:
     """Read a configuration, apply overrides and validate it.
 
@@ -654,6 +655,10 @@ def load_config(
         sample per row.
     deterministic
         One sample with every random parameter at its mean (a uniform at its midpoint).
+    numerics
+        ``False``: leave out the checks of the integration (the step's size and stability, the
+        output grid, the chunks), for a command that reads only the model (``drillmc
+        modes``); the configuration is then not one to run.
 
     Raises
     ------
@@ -671,6 +676,7 @@ def load_config(
         parameter_table=parameter_table,
         deterministic=deterministic,
         base_dir=Path(datafile.absolute(str(path))).parent if path is not None else None,
+        numerics=numerics,
     )
 
 
@@ -685,6 +691,7 @@ def config_from_dict(
     base_dir: Path | None = None,
     table_values: Mapping[str, np.ndarray] | None = None,
     drive_values: tuple[np.ndarray, ...] | None = None,
+    numerics: bool = True,
 ) -> Config:
     """Like :func:`load_config`, from the nested dictionary a TOML file would give.
 
@@ -704,7 +711,7 @@ def config_from_dict(
         The measured drive's knots ``(time, top_speed)`` (and ``wob``: :attr:`Drive.knots`) on
         the run's clock, e.g. a result file's ``/drive``: ``[drive] top_speed`` is then never
         opened. ``None``: read it.
-    overrides, samples, seed, parameter_table, deterministic
+    overrides, samples, seed, parameter_table, deterministic, numerics
         As for :func:`load_config`.
 
     Raises
@@ -743,6 +750,7 @@ def config_from_dict(
         tables=tables,
         table_values=table_values,
         drive_values=drive_values,
+        numerics=numerics,
     )
     if deterministic:
         config = _deterministic(config)
@@ -750,7 +758,7 @@ def config_from_dict(
         p.sample_values is not None for p in config.parameters.values()
     )
     if read_tables or (drive_values is None and config.drive is not None):
-        _check_stored_form(config)
+        _check_stored_form(config, numerics)
     return config
 
 
@@ -774,7 +782,7 @@ def _absolute_paths(raw: dict[str, Any], base: Path | None) -> None:
             value["file"] = datafile.absolute(value["file"], base)
 
 
-def _check_stored_form(config: Config) -> None:
+def _check_stored_form(config: Config, numerics: bool = True) -> None:
     """Refuse a configuration whose stored form a result's reader would refuse, or read back
     as another configuration: its TOML as UTF-8 text (the ``config`` attribute), read back with
     its tabulated values and its drive's knots as the reader takes them
@@ -794,6 +802,7 @@ def _check_stored_form(config: Config) -> None:
             tomllib.loads(text),
             table_values={n: v for n, v in listed.items() if v is not None},
             drive_values=config.drive_values,
+            numerics=numerics,
         )
     except (UnicodeError, tomllib.TOMLDecodeError, ConfigError) as exc:
         raise ConfigError(
@@ -950,9 +959,12 @@ def _validate(
     tables: dict[str, _TableFile] | None = None,
     table_values: Mapping[str, np.ndarray] | None = None,
     drive_values: tuple[np.ndarray, ...] | None = None,
+    numerics: bool = True,
 ) -> Config:
     """``raw`` (its paths absolute) validated; ``tables``: the parameter tables read already,
-    by resolved path (and those read here are added)."""
+    by resolved path (and those read here are added); ``numerics=False`` leaves out the checks
+    of the integration (the step's size and stability, the output grid, the chunks), for a
+    command that only reads the model (``drillmc modes``)."""
     study = design.from_table(raw["study"]) if "study" in raw else None
     raw = {s: table for s, table in raw.items() if s != "study"}
     sections = read_sections(raw)
@@ -983,9 +995,11 @@ def _validate(
 
     tables = {} if tables is None else tables
     used: set[str] = set()
+    # where the user gave each parameter: [parameters] overrides the model's sections
+    keys = sections.keys | {name: f"parameters.{name}" for name in raw.get("parameters", {})}
     parameters = {
-        name: _parameter(f"parameters.{name}", merged["parameters"][name], tables, used,
-                         table_values, model.names)  # fmt: skip
+        name: _parameter(keys.get(name, f"parameters.{name}"), merged["parameters"][name],
+                         tables, used, table_values, model.names, name)  # fmt: skip
         for name in model.names
     }
     tr, sim, out = merged["transition"], merged["simulation"], merged["output"]
@@ -1009,24 +1023,24 @@ def _validate(
     trajectories = _boolean("output.trajectories", out["trajectories"])
     speeds = _choice("output.speeds", out["speeds"], SPEEDS)
 
-    if output_dt / dt > MAX_STEPS_PER_OUTPUT:
+    if numerics and output_dt / dt > MAX_STEPS_PER_OUTPUT:
         raise ConfigError(
             "simulation.dt",
             f"{dt} s makes {output_dt / dt:.3g} steps per output interval; at most "
             f"{MAX_STEPS_PER_OUTPUT:,} are allowed (raise simulation.dt or lower output_dt)",
         )
-    if not _is_multiple(output_dt, dt):
+    if numerics and not _is_multiple(output_dt, dt):
         raise ConfigError(
             "simulation.output_dt",
             f"{output_dt} s is not a whole multiple of simulation.dt = {dt} s",
         )
-    if t_end / output_dt >= MAX_TIMES:
+    if numerics and t_end / output_dt >= MAX_TIMES:
         raise ConfigError(
             "simulation.t_end",
             f"{t_end} s makes {t_end / output_dt:.3g} output times; at most {MAX_TIMES:,} "
             "are allowed",
         )
-    if not _is_multiple(t_end, output_dt):
+    if numerics and not _is_multiple(t_end, output_dt):
         raise ConfigError(
             "simulation.t_end",
             f"{t_end} s is not a whole multiple of simulation.output_dt = {output_dt} s",
@@ -1042,10 +1056,12 @@ def _validate(
                 f"{n_rows} rows (one sample per row); drop --samples or make them agree",
             )
         n_samples = n_rows
-    _check_chunk(chunk_samples, chunk_times, n_samples, round(t_end / output_dt) + 1, dtype)
+    if numerics:
+        _check_chunk(chunk_samples, chunk_times, n_samples, round(t_end / output_dt) + 1, dtype)
 
-    _check_physics(parameters, model, shape)
-    _check_step_size(parameters, dt, refine, refine_speed, model)
+    _check_physics(parameters, model, shape, keys)
+    if numerics:
+        _check_step_size(parameters, dt, refine, refine_speed, model, keys)
     dr = merged["drive"]
     drive = _drive(dr, t_end, dt, drive_values)
     if drive is not None and drive.wob is not None:
@@ -1055,7 +1071,7 @@ def _validate(
                               "\"field\")")  # fmt: skip
         largest = Fixed(float(np.max(drive.wob)))  # the step's check at the record's largest
         _check_step_size(parameters | {"WOB1": largest, "WOB2": largest}, dt, refine,
-                         refine_speed, model)  # fmt: skip
+                         refine_speed, model, keys)  # fmt: skip
     initial_bit_speed = _number("drive.initial_bit_speed", dr["initial_bit_speed"])
     initial_twist = _number("drive.initial_twist", dr["initial_twist"])
     initial_state = _initial_state(dr["initial_state"], model)
@@ -1297,13 +1313,17 @@ def _parameter(
     used: set[str],
     table_values: Mapping[str, np.ndarray] | None = None,
     names: tuple[str, ...] = PARAMETER_NAMES,
+    name: str | None = None,
 ) -> Parameter:
+    """The parameter ``name`` (by default the last part of ``key``, the key the user gave it
+    under, which the errors name) as its kind."""
+    name = key.split(".")[-1] if name is None else name
     if not isinstance(value, dict):
-        if value == math.inf and key.split(".")[-1] in UNBOUNDED:
+        if value == math.inf and name in UNBOUNDED:
             return Fixed(math.inf)  # a limit that does not limit
         return Fixed(_number(key, value))
-    allowed = {name: kind.fields for name, kind in _DISTRIBUTIONS.items()}
-    optional = {name: getattr(kind, "optional", ()) for name, kind in _DISTRIBUTIONS.items()}
+    allowed = {label: kind.fields for label, kind in _DISTRIBUTIONS.items()}
+    optional = {label: getattr(kind, "optional", ()) for label, kind in _DISTRIBUTIONS.items()}
     kind = value.get("distribution")
     if kind is None:
         raise ConfigError(
@@ -1325,7 +1345,6 @@ def _parameter(
         if not isinstance(file, str) or not file:
             raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
         digest = _digest(f"{key}.sha256", value.get("sha256", ""))
-        name = key.split(".")[-1]
         if table_values is not None:  # given back: the file is never opened
             column = _stored_column(key, file, table_values.get(name))
             table = tables.setdefault(file, _TableFile(file, digest, {}))
@@ -1408,10 +1427,13 @@ def _stored_column(key: str, file: str, values: Any) -> np.ndarray:
 
 
 def _check_physics(parameters: dict[str, Parameter], model: Chain = PAPER,
-                   shape: str = "step") -> None:  # fmt: skip
+                   shape: str = "step",
+                   keys: Mapping[str, str] | None = None) -> None:  # fmt: skip
     """Refuse values a parameter's sign forbids, and layers or times in the wrong order in some
     sample: ``T_cb <= T_sb`` in each layer (a law that sticks), ``t1 < t2`` (``t1 = t2`` is a
-    step at that instant)."""
+    step at that instant); ``keys``: where the user gave each parameter (default
+    ``parameters.<name>``)."""
+    keys = {} if keys is None else keys
     if model.paper:
         for name in _POSITIVE + _NON_NEGATIVE:
             lo = parameters[name].bounds[0]
@@ -1426,7 +1448,7 @@ def _check_physics(parameters: dict[str, Parameter], model: Chain = PAPER,
         for spec in model.parameters:
             problem = spec.check(parameters[spec.name].bounds[0])
             if problem is not None:
-                raise ConfigError(f"parameters.{spec.name}", problem)
+                raise ConfigError(keys.get(spec.name, f"parameters.{spec.name}"), problem)
     pairs = [("t1", "t2", "t1 >= t2" if shape == "linear" else "t1 > t2")]
     if model.law.layer == ("T_cb", "T_sb"):
         pairs = [("T_cb1", "T_sb1", "T_cb1 > T_sb1"), ("T_cb2", "T_sb2", "T_cb2 > T_sb2"), *pairs]
@@ -1479,8 +1501,13 @@ def growth_rate_bound(parameters: Mapping[str, ParameterKind]) -> float:
 
 def _check_step_size(
     parameters: dict[str, Parameter], dt: float, refine: int, refine_speed: float,
-    model: Chain = PAPER,
+    model: Chain = PAPER, keys: Mapping[str, str] | None = None,
 ) -> None:  # fmt: skip
+    """Refuse a step too large for RK4: near zero bit speed (the friction's negative damping),
+    and for a chain beyond the stability limit of its linear part, naming its stiffest term
+    by the user's keys (``keys``: where each parameter was given, by name; by default
+    ``parameters.<name>``); a term beyond floating point is refused keyed by where it was
+    given."""
     if model.paper:
         rate = growth_rate_bound(parameters)
     else:
@@ -1496,14 +1523,47 @@ def _check_step_size(
             f"the largest allowed dt is {largest:.4g} s",
         )
     if not model.paper:
-        stable = model.stable_step({n: p.bounds for n, p in parameters.items()})
+        keys = {} if keys is None else keys
+        bounds = {n: p.bounds for n, p in parameters.items()}
+        values = model.stiffest(bounds)
+        terms = model.rate_terms(values)
+
+        def named(name: str) -> str:
+            return f"{name} = {values[name]:.4g} ({keys.get(name, f'parameters.{name}')})"
+
+        for rate, names, what in terms:
+            if not math.isfinite(rate):
+                raise ConfigError(keys.get(names[0], f"parameters.{names[0]}"), f"the {what} "
+                                  f"{named(names[0])} over the inertia "
+                                  f"{', '.join(named(n) for n in names[1:])} gives a rate of "
+                                  f"{rate} 1/s, beyond floating point; the string's values must "
+                                  "keep each ratio within about 1e300")  # fmt: skip
+        stable = model.stable_step(bounds)
         if dt > stable:
+            rate, names, what = max(terms)
             raise ConfigError(
                 "simulation.dt",
                 f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
-                f"mode over the configured values needs dt <= {stable:.4g} s (cut the string "
-                "in fewer segments, or lower simulation.dt)",
+                f"mode over the configured values needs dt <= {stable:.4g} s; the stiffest "
+                f"term is the {what} {named(names[0])} over the inertia "
+                f"{', '.join(named(n) for n in names[1:])}, about {rate:.4g} 1/s "
+                f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'))}, or "
+                "lower simulation.dt)",
             )
+
+
+def _stiff_hint(what: str, key: str) -> str:
+    """What would make the stiffest term of a chain (:meth:`~drillmc.models.chain.Chain.
+    rate_terms`) slower, in a step-size error's words."""
+    if what == "spring" and key.startswith("string.sections["):
+        return f"cut {key} in fewer segments (its n)"
+    if what == "spring":
+        return f"soften {key} or raise the inertias it joins"
+    if what == "gain":
+        return f"lower {key}"
+    if what == "law":
+        return "soften the law's slope at zero speed, WOB a_0 (a_1 + a_2)"
+    return f"lower {key} or raise the inertias it acts on"
 
 
 def _deterministic(config: Config) -> Config:

@@ -47,6 +47,11 @@ LAYERS = {
             non_negative("WOB2", "N", "weight on bit, lower layer", 250.0)),  # fmt: skip
 }
 
+#: Most rows of state whose RK4 limit :meth:`Chain.stable_step` finds from the eigenvalues
+#: themselves (dense, O(n^3): 30 ms at 200 rows); a longer chain's is bounded
+#: (:meth:`Chain.stable_step_bound`).
+EXACT_STATES = 200
+
 #: The chain's trajectories beyond the paper model's (bit speed, torque on bit).
 MOTOR_TORQUE = Field("motor_torque", "N m", "torque driving the top (a prescribed speed's: "
                      "the string's torque at the top)")  # fmt: skip
@@ -234,21 +239,143 @@ class Chain:
     def stable_step(self, bounds: Mapping[str, tuple[float, float]]) -> float:
         """The largest step [s] at which classical RK4 is stable for the chain's linear part
         (:meth:`linear_rates`) at its stiffest configured corner: every inertia at its smallest,
-        every stiffness, damping and gain at its largest."""
+        every stiffness, damping and gain at its largest.
+
+        Up to :data:`EXACT_STATES` rows of state the eigenvalues of :meth:`linear_rates` are
+        found (dense, O(n^3)); beyond, :meth:`stable_step_bound` bounds them from two symmetric
+        tridiagonal eigenvalues (a 1000-inertia string: 88 s of dense eigenvalues against
+        milliseconds)."""
+        if self.n_state > EXACT_STATES:
+            return self.stable_step_bound(self.stiffest(bounds))
         return float(self.stable_steps([bounds])[0])
+
+    def stiffest(self, bounds: Mapping[str, tuple[float, float]]) -> dict[str, float]:
+        """The stiffest corner of ``bounds``: every inertia at its smallest, every other
+        parameter at its largest (its smallest if that is infinite: a torque limit)."""
+        values = {}
+        for spec in self.parameters:
+            lo, hi = bounds[spec.name]
+            inertia = spec.units == "kg m2"
+            values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
+        return values
 
     def stable_steps(self, bounds: Sequence[Mapping[str, tuple[float, float]]]) -> np.ndarray:
         """:meth:`stable_step` of each of ``bounds`` [s], their eigenvalues at once (a
         calibration asks it of every candidate of a generation)."""
-        corners = []
-        for ranges in bounds:
-            values = {}
-            for spec in self.parameters:
-                lo, hi = ranges[spec.name]
-                inertia = spec.units == "kg m2"
-                values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
-            corners.append(self.linear_rates(values))
+        if self.n_state > EXACT_STATES:
+            return np.array([self.stable_step_bound(self.stiffest(b)) for b in bounds])
+        corners = [self.linear_rates(self.stiffest(ranges)) for ranges in bounds]
         return rk4_limits(np.linalg.eigvals(np.array(corners))).min(axis=1)
+
+    def pencil(self, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The linear part (:meth:`linear_rates`) as ``M q'' + C q' + K q = 0`` over the
+        inertias' angles (a driven top's first): ``M`` the inertias, and ``C``, ``K``
+        symmetric tridiagonal, each as ``(diagonal, off-diagonal)`` stacked ``(2, N)`` (the
+        last off-diagonal entry 0). A prescribed top is the clamp ``k_1`` (a spring to
+        ground), a PI's integral gain is a spring to ground on the top and its proportional
+        gain a damping; the eigenvalues are :meth:`linear_rates`' (less its zeros)."""
+        n, names = self.n, self.string_names
+        top = 1 if self.top.inertia else 0
+        m = np.array(([values["J_0"]] if top else []) + [values[nm] for nm in names["J"]])
+        size = len(m)
+        K, C = np.zeros((2, size)), np.zeros((2, size))
+        for s in range(n):  # spring s joins the node above (none: the clamp) and the one below
+            lower = s + top
+            for matrix, value in ((K, values[names["k"][s]]), (C, values[names["c"][s]])):
+                matrix[0, lower] += value
+                if lower > 0:
+                    matrix[0, lower - 1] += value
+                    matrix[1, lower - 1] -= value
+        local = [values[nm] for nm in names["d"]] + [values["c_b"] + self._law_slope(values)]
+        C[0, top:] += local
+        if top:
+            C[0, 0] += values["c_r"]
+            if self.top.kind == "pi":
+                C[0, 0] += values["k_p"]
+                K[0, 0] += values["k_i"]
+        return m, C, K
+
+    def _law_slope(self, values: Mapping[str, float]) -> float:
+        """A law without a static torque: its slope at zero speed, a damping on the bit."""
+        if self.law.sticks:
+            return 0.0
+        wob = max(values[spec.name] for spec in LAYERS["WOB"])
+        return wob * values["a_0"] * (values["a_1"] + values["a_2"])
+
+    def stable_step_bound(self, values: Mapping[str, float]) -> float:
+        """A lower bound of the RK4 stability limit [s] of the linear part at ``values``.
+
+        For an eigenvalue ``lam`` with vector ``x`` of :meth:`pencil`, ``lam^2 + c lam + k = 0``
+        with ``c = x*Cx / x*Mx`` in ``[0, c_max]`` and ``k = x*Kx / x*Mx`` in ``[0, k_max]``,
+        ``c_max``, ``k_max`` the largest eigenvalues of ``M^-1/2 C M^-1/2`` and ``M^-1/2 K
+        M^-1/2`` (symmetric tridiagonal: :func:`scipy.linalg.eigvalsh_tridiagonal`). So every
+        eigenvalue lies in ``[-c_max, 0]`` or in the half disc ``|lam| <= sqrt(k_max)``, ``Re lam
+        >= -c_max / 2``; the step is the smallest :func:`rk4_limits` over that region's outer
+        boundary, sampled (a lightly damped string's fastest mode lies on it, so the bound is
+        within a few per cent of the exact limit)."""
+        from scipy.linalg import eigvalsh_tridiagonal  # noqa: PLC0415
+
+        m, C, K = self.pencil(values)
+        scale = 1.0 / np.sqrt(m)
+        largest = []
+        for diag, off in (C, K):
+            d = diag * scale * scale
+            e = off[:-1] * scale[:-1] * scale[1:]
+            if len(d) == 1:
+                largest.append(float(d[0]))
+                continue
+            top = len(d) - 1
+            largest.append(float(eigvalsh_tridiagonal(d, e, select="i",
+                                                      select_range=(top, top))[0]))  # fmt: skip
+        c_max, k_max = max(largest[0], 0.0), max(largest[1], 0.0)
+        rho, gamma = math.sqrt(k_max), 0.5 * c_max
+        points = [complex(-c_max, 0.0)]
+        if rho > 0:
+            widest = math.acos(-min(gamma / rho, 1.0))
+            points += [rho * complex(math.cos(t), math.sin(t))
+                       for t in np.linspace(0.5 * math.pi, widest, 256)]  # fmt: skip
+            if gamma < rho:
+                height = math.sqrt(rho * rho - gamma * gamma)
+                points += [complex(-gamma, y) for y in np.linspace(0.0, height, 128)]
+        return float(rk4_limits(np.array(points)).min()) * (1.0 - 1e-3)  # the sampling's margin
+
+    def rate_terms(self, values: Mapping[str, float]) -> list[tuple[float, tuple[str, ...], str]]:
+        """Each term of the linear part with the rate it alone gives [1/s], for a message that
+        names what is stiff: ``(rate, parameters, what)``, a spring's ``sqrt(k (1/J_a +
+        1/J_b))``, a damping's ``c (1/J_a + 1/J_b)`` (one inertia: ``c / J``), a PI's gains
+        ``k_p / J_0`` and ``sqrt(k_i / J_0)``, the law's slope at zero speed over ``J_N``. Not
+        finite: the term is beyond floating point."""
+        n, names = self.n, self.string_names
+        J = list(names["J"])
+        nodes = (["J_0"] if self.top.inertia else []) + J
+        top = 1 if self.top.inertia else 0
+        terms = []
+        with np.errstate(all="ignore"):
+            for s in range(n):
+                below = (nodes[s + top],)
+                above = (nodes[s + top - 1],) if s + top > 0 else ()
+                inverse = sum(1.0 / np.float64(values[nm]) for nm in (*above, *below))
+                k, c = names["k"][s], names["c"][s]
+                terms.append((float(np.sqrt(values[k] * inverse)), (k, *above, *below),
+                              "spring"))  # fmt: skip
+                terms.append((float(values[c] * inverse), (c, *above, *below), "damping"))
+            for i, d in enumerate(names["d"]):
+                terms.append((float(np.float64(values[d]) / values[J[i]]), (d, J[i]), "damping"))
+            terms.append((float(np.float64(values["c_b"]) / values[J[-1]]), ("c_b", J[-1]),
+                          "damping"))  # fmt: skip
+            slope = self._law_slope(values)
+            if slope:
+                terms.append((float(np.float64(slope) / values[J[-1]]), ("a_0", J[-1]),
+                              "law"))  # fmt: skip
+            if top:
+                terms.append((float(np.float64(values["c_r"]) / values["J_0"]), ("c_r", "J_0"),
+                              "damping"))  # fmt: skip
+                if self.top.kind == "pi":
+                    terms.append((float(np.float64(values["k_p"]) / values["J_0"]),
+                                  ("k_p", "J_0"), "gain"))  # fmt: skip
+                    terms.append((float(np.sqrt(np.float64(values["k_i"]) / values["J_0"])),
+                                  ("k_i", "J_0"), "gain"))  # fmt: skip
+        return terms
 
 
 #: The paper's model (MODEL.md sections 1-4).
