@@ -4,6 +4,7 @@ written in a configuration is relative to that file's directory, in every sectio
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 import drillmc
 from drillmc.cli import main
+from drillmc.errors import ConfigError
 
 #: The 4-DOF benchmark's string and PI top (configs/navarro_lopez_4dof.toml), one second long:
 #: a chain whose configuration loads without compiling anything.
@@ -276,3 +278,42 @@ def test_modes_of_a_parameter_table_is_at_its_mean(tmp_path, capsys):
     fixed = CHAIN.replace("J = [2782.25,", "J = [2800.0,")
     assert main(["modes", str(_write(tmp_path / "f.toml", fixed))]) == 0
     assert capsys.readouterr().out == at_mean
+
+
+# --------------------------------------------------------------------------------------------
+# Point 27: T_max = inf, "no limit", wherever a value is given
+
+
+def test_an_unlimited_torque_in_a_parameter_table(tmp_path):
+    (tmp_path / "t.csv").write_text("T_max\ninf\n12000.0\n")
+    path = _write(tmp_path / "c.toml", CHAIN)
+    for config in (drillmc.load_config(path, parameter_table=tmp_path / "t.csv"),
+                   drillmc.load_config(path, overrides=[
+                       f'top.limit={{distribution="table", file="{tmp_path / "t.csv"}"}}'])):
+        assert list(config.parameters["T_max"].values) == [math.inf, 12000.0]
+        assert drillmc.config_from_dict(config.to_dict(), table_values={
+            "T_max": config.parameters["T_max"].values}) == config  # as a result reads it
+
+
+@pytest.mark.parametrize(("column", "value"), [("T_max", "-inf"), ("k_p", "inf"),
+                                               ("J_1", "inf")])  # fmt: skip
+def test_other_infinities_in_a_table_are_refused_as_it_is_read(column, value, tmp_path, capsys):
+    (tmp_path / "t.csv").write_text(f"{column}\n{value}\n")
+    err = _refused(["run", str(_write(tmp_path / "c.toml", CHAIN)), "-o", str(tmp_path / "o.h5"),
+                    "--parameters", str(tmp_path / "t.csv")], "--parameters", capsys)
+    assert "not a finite number" in err and "config:" not in err
+
+
+def test_an_unlimited_torque_in_a_grid():
+    from drillmc import design  # noqa: PLC0415
+    from drillmc.config import with_study  # noqa: PLC0415
+
+    grid = design.parse_grids(["parameters.T_max=1e4,inf"])
+    assert grid.values == ((1e4, math.inf),)
+    assert design.parse_grids(["top.limit=inf,5e3"]).values == ((math.inf, 5e3),)
+    config = with_study(drillmc.load_config(None, overrides=["top.kind='pi'"]), grid)
+    assert [cell.parameters["T_max"].value for cell in config.cells] == [1e4, math.inf]
+    assert design.from_table(config.study.to_table()) == grid  # the stored design reads back
+    with pytest.raises(ConfigError) as info:
+        design.parse_grids(["parameters.Omega=5,inf"])
+    assert info.value.key == "--grid"

@@ -26,6 +26,7 @@ import json
 import math
 import re
 import reprlib
+import sys
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -915,8 +916,11 @@ def _read_table(path: str | Path, key: str, names: tuple[str, ...] = PARAMETER_N
                 key, f"column {_short(name)} is not a parameter; allowed: {_list(names)}"
             )
     for j, name in enumerate(table.names):
-        datafile.check_values(table.values[:, j], key, where=table.where,
-                              label=f"column {name!r}")  # fmt: skip
+        column = table.values[:, j]
+        if name in UNBOUNDED:  # a torque limit may be inf, "none"
+            column = np.where(column == math.inf, 0.0, column)
+        datafile.check_values(column, key, where=table.where, label=f"column {name!r}",
+                              largest=sys.float_info.max)  # fmt: skip
     table.values.setflags(write=False)  # the configuration's values
     columns = {name: table.values[:, j] for j, name in enumerate(table.names)}
     return _TableFile(file.path, file.digest, columns)
@@ -1346,7 +1350,7 @@ def _parameter(
             raise ConfigError(f"{key}.file", "expected the path of a CSV parameter table")
         digest = _digest(f"{key}.sha256", value.get("sha256", ""))
         if table_values is not None:  # given back: the file is never opened
-            column = _stored_column(key, file, table_values.get(name))
+            column = _stored_column(key, file, table_values.get(name), name in UNBOUNDED)
             table = tables.setdefault(file, _TableFile(file, digest, {}))
             if table.columns and len(next(iter(table.columns.values()))) != len(column):
                 other = next(iter(table.columns))
@@ -1398,9 +1402,10 @@ def _parameter(
     return TruncNormal(mean, std, lo, hi)
 
 
-def _stored_column(key: str, file: str, values: Any) -> np.ndarray:
+def _stored_column(key: str, file: str, values: Any, unbounded: bool = False) -> np.ndarray:
     """A tabulated parameter's values given to :func:`config_from_dict` (``table_values``),
-    checked as a table's column is: one finite number per sample."""
+    checked as a table's column is: one finite number per sample (``unbounded``: or ``inf``,
+    a torque limit's "none")."""
     if values is None:
         raise ConfigError(
             key,
@@ -1418,7 +1423,7 @@ def _stored_column(key: str, file: str, values: Any) -> np.ndarray:
             key, f"the values given have shape {array.shape}; expected one per sample"
         )
     column = array.astype(np.float64)  # a copy: the configuration owns its values
-    bad = np.flatnonzero(~np.isfinite(column))
+    bad = np.flatnonzero(~(np.isfinite(column) | (unbounded & (column == math.inf))))
     if bad.size:
         raise ConfigError(
             key, f"the value of sample {bad[0]} is {column[bad[0]]}, not a finite number"

@@ -48,6 +48,9 @@ UNSWEEPABLE = {
     "transition.shape": "is not a number",
     "transition.step_at": "is not a number",
 }
+#: Settings whose value may be ``inf`` (a torque limit's "no limit", config.UNBOUNDED), in a
+#: comma list or a stored design.
+UNBOUNDED_KEYS = ("parameters.T_max", "top.limit")
 #: Most cells a grid may have: each is a configuration, validated (about 0.1 ms) whenever the
 #: map's file is opened, and sampled once (about 0.2 ms): 10^5 cells cost about 30 s of that.
 MAX_CELLS = 10**5
@@ -187,7 +190,9 @@ class _Axis:
 
     def build(self) -> tuple[str, tuple[float, ...]]:
         if self.spaced is None:
-            values = tuple(_number(self.key, v, whole=True) for v in self.spec.split(","))
+            unbounded = self.key in UNBOUNDED_KEYS
+            values = tuple(_number(self.key, v, whole=True, unbounded=unbounded)
+                           for v in self.spec.split(","))  # fmt: skip
         else:
             values = _spaced(*self.spaced[:2], self.count, self.spaced[2])
         _check_distinct(self.key, values)
@@ -245,13 +250,14 @@ def _spaced(start: float, stop: float, count: int, log: bool) -> tuple[float, ..
     return tuple(float(v) for v in points)
 
 
-def _number(key: str, text: str, *, whole: bool = False) -> float:
+def _number(key: str, text: str, *, whole: bool = False, unbounded: bool = False) -> float:
+    """A number of a ``--grid`` item; ``inf`` only if ``unbounded`` (:data:`UNBOUNDED_KEYS`)."""
     text = text.strip()
     try:
         value = int(text) if whole and text.lstrip("+-").isdigit() else float(text)
     except ValueError:
         raise ConfigError("--grid", f"{key}: {text!r} is not a number") from None
-    if not math.isfinite(value):
+    if not math.isfinite(value) and not (unbounded and value == math.inf):
         raise ConfigError("--grid", f"{key}: {text!r} is not a finite number")
     return value
 
@@ -340,8 +346,8 @@ def from_table(table: Any) -> Study:
         raise ConfigError("study.values", "expected one non-empty list of numbers per key")
     items = []
     for key, vals in zip(keys, values, strict=True):
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                   for v in vals):  # fmt: skip
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and (
+                math.isfinite(v) or (key in UNBOUNDED_KEYS and v == math.inf)) for v in vals):
             raise ConfigError("study.values", f"{key}: expected finite numbers")
         _check_key(key)
         _check_distinct(key, tuple(vals))
