@@ -317,3 +317,26 @@ def test_an_unlimited_torque_in_a_grid():
     with pytest.raises(ConfigError) as info:
         design.parse_grids(["parameters.Omega=5,inf"])
     assert info.value.key == "--grid"
+
+
+# --------------------------------------------------------------------------------------------
+# Point 28: a --resume mismatch reports both values, a default one too
+
+
+def test_a_resume_mismatch_names_the_default_value_given(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    from drillmc._version import __version__  # noqa: PLC0415
+    from drillmc.errors import StoreError  # noqa: PLC0415
+    from drillmc.store.layout import check_same_run  # noqa: PLC0415
+
+    path = _write(tmp_path / "c.toml", CHAIN)
+    stored = drillmc.load_config(path, overrides=["output.speeds='all'"])
+    now = drillmc.load_config(path, overrides=["output.speeds='bit'"])
+    with h5py.File(tmp_path / "o.h5", "w") as f:
+        f.attrs.update(config=stored.to_toml(), drillmc_version=__version__,
+                       n_times=stored.n_times)  # fmt: skip
+        with pytest.raises(StoreError) as info:
+            check_same_run(f, now, tmp_path / "o.h5")
+        assert "output.speeds is 'all' in the file, 'bit' now" in str(info.value)
+        assert "None" not in str(info.value)
+        check_same_run(f, stored, tmp_path / "o.h5")  # the same run: no difference

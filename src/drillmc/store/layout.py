@@ -37,7 +37,7 @@ import h5py
 import numpy as np
 
 from .._version import __version__
-from ..config import Config, config_from_dict
+from ..config import DEFAULTS, Config, config_from_dict
 from ..errors import DrillmcError, StoreError
 from ..files import H5_ERRORS, reason
 from ..schema import Field
@@ -346,9 +346,12 @@ def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
     except tomllib.TOMLDecodeError:
         old = {}
     new = flatten(config.to_dict())
+    # a key a stored configuration leaves out (output.speeds = "bit") has its declared default
+    declared = flatten({s: t for s, t in DEFAULTS.items() if s != "parameters"})
     for key in sorted((set(old) | set(new)) - set(OPERATIONAL)):
-        if old.get(key) != new.get(key):
-            differences.append(f"{key} is {old.get(key)!r} in the file, {new.get(key)!r} now")
+        before, now = old.get(key, declared.get(key)), new.get(key, declared.get(key))
+        if before != now:
+            differences.append(f"{key} is {before!r} in the file, {now!r} now")
     version = str(file.attrs.get("drillmc_version", "?"))
     if version != __version__:
         differences.append(f"written by drillmc {version}, this is {__version__}")
