@@ -5,6 +5,8 @@ written in a configuration is relative to that file's directory, in every sectio
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,7 @@ import pytest
 import drillmc
 from drillmc.cli import main
 from drillmc.errors import ConfigError
+from drillmc.models.chain import PAPER as PAPER_MODEL
 
 #: The 4-DOF benchmark's string and PI top (configs/navarro_lopez_4dof.toml), one second long:
 #: a chain whose configuration loads without compiling anything.
@@ -340,3 +343,62 @@ def test_a_resume_mismatch_names_the_default_value_given(tmp_path):
         assert "output.speeds is 'all' in the file, 'bit' now" in str(info.value)
         assert "None" not in str(info.value)
         check_same_run(f, stored, tmp_path / "o.h5")  # the same run: no difference
+
+
+# --------------------------------------------------------------------------------------------
+# Point 7: an initial state beyond float64, and a run whose every sample failed
+
+
+@pytest.mark.parametrize(("overrides", "key"), [
+    (["drive.initial_state=[1e300, 0, 0, 0, 0, 0, 0, 0]"], "drive.initial_state"),
+    (["drive.initial_state=[0, 0, 0, 0, 0, -1e151, 0, 0]"], "drive.initial_state"),
+])  # fmt: skip
+def test_an_initial_state_beyond_the_kernels_range_is_refused(overrides, key, tmp_path, capsys):
+    path = _write(tmp_path / "c.toml", CHAIN)
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"),
+                    *(a for o in overrides for a in ("--set", o))], key, capsys)
+    assert "at most 1e+150" in err
+    assert not (tmp_path / "o.h5").exists()
+
+
+@pytest.mark.parametrize("key", ["drive.initial_bit_speed", "drive.initial_twist"])
+def test_the_paper_models_initial_state_is_bounded_too(key, capsys):
+    err = _refused(["run", "-o", "unused.h5", "--set", f"{key}=1e200", "--set",
+                    "parameters.t1=20.0", str(Path(__file__).parents[1] / "configs" /
+                                                  "paper_step.toml")], key, capsys)  # fmt: skip
+    assert "1e+200" in err
+
+
+def test_state_limit_shrinks_with_the_models_rates():
+    """A string of rates 1e80 1/s at a step of 1e-40 s: its limit is far below MAX_STATE, and
+    an initial state is refused just above it and taken just below."""
+    from drillmc.config import MAX_STATE, state_limit  # noqa: PLC0415
+
+    stiff = ["string.J=[1e-40, 1e-40]", "string.k=[1e40, 1e40]", "string.c=[0.0, 0.0]",
+             "simulation.dt=1e-40", "simulation.output_dt=1e-40", "simulation.t_end=1e-40",
+             "simulation.refine_speed=0", "parameters.gamma_b=0.0"]  # fmt: skip
+    config = drillmc.load_config(None, overrides=stiff)
+    limit = state_limit(config.parameters, config.model, config.dt)
+    assert 0 < limit < 1e-10 * MAX_STATE
+    for scale, refused in ((2.0, True), (0.5, False)):
+        state = f"drive.initial_state=[{scale * limit!r}, 0.0, 0.0, 0.0]"
+        if refused:
+            with pytest.raises(ConfigError) as info:
+                drillmc.load_config(None, overrides=[*stiff, state])
+            assert info.value.key == "drive.initial_state"
+        else:
+            drillmc.load_config(None, overrides=[*stiff, state])
+    assert state_limit(drillmc.load_config(None).parameters, PAPER_MODEL, 0.01) == MAX_STATE
+
+
+def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path):
+    """The paper's model with k = 1e6 N m/rad: RK4 at 10 ms cannot follow its 900 Hz mode, so
+    every sample is flagged nonfinite: that is said, and the exit status is not 0."""
+    out = tmp_path / "o.h5"
+    proc = subprocess.run([sys.executable, "-m", "drillmc", "run", "-o", str(out), "--samples",
+                           "2", "--set", "parameters.k=1e6", "--set", "simulation.t_end=1.0",
+                           str(Path(__file__).parents[1] / "configs" / "paper_step.toml")],
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "wrote" not in proc.stderr
+    assert "every one of the 2 samples left the finite range" in proc.stderr

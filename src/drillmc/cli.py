@@ -399,13 +399,21 @@ def _run(args: argparse.Namespace) -> int:
     config = _load(args, parameter_table=args.parameters, deterministic=args.deterministic)
     start = time.perf_counter()
     result = ensemble.run(config, args.output, **_run_options(args))
+    failed = int((result.summary["nonfinite"] != 0).sum())
     result.close()
     elapsed = time.perf_counter() - start
+    n = config.n_samples
+    if failed == n:  # a file of NaN is no result: say so, and fail
+        raise DrillmcError(f"every one of the {n} samples left the finite range (each is "
+                           f"flagged summary/nonfinite in {args.output}, which holds no finite "
+                           "trajectory): the configuration's values or initial state are beyond "
+                           "what the model can integrate")  # fmt: skip
     if not args.quiet:
-        n = config.n_samples
+        excluded = f"; {failed} of them left the finite range (summary/nonfinite)" if failed \
+            else ""  # fmt: skip
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
-            f"({n / elapsed:.0f} samples/s)",
+            f"({n / elapsed:.0f} samples/s){excluded}",
             file=sys.stderr,
         )
     return 0

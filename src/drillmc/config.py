@@ -1079,6 +1079,9 @@ def _validate(
     initial_bit_speed = _number("drive.initial_bit_speed", dr["initial_bit_speed"])
     initial_twist = _number("drive.initial_twist", dr["initial_twist"])
     initial_state = _initial_state(dr["initial_state"], model)
+    if initial_state or initial_bit_speed or initial_twist:
+        _check_initial_state(initial_state, initial_bit_speed, initial_twist, parameters,
+                             model, dt)  # fmt: skip
     config = Config(
         parameters=parameters,
         shape=shape,
@@ -1608,6 +1611,42 @@ def _initial_state(value: Any, model: Chain) -> tuple[float, ...]:
         raise ConfigError(key, f"has {len(value)} numbers; the model's state has "
                           f"{model.n_state} (twists, speeds, the top's rows)")  # fmt: skip
     return tuple(_number(key, v) for v in value)
+
+
+#: The largest magnitude of an initial state's entry whatever the model: squares of the state
+#: (the field law's ``a_3 w^2``, the analysis's mean squares) stay finite below it.
+MAX_STATE = 1e150
+
+
+def state_limit(parameters: Mapping[str, ParameterKind], model: Chain, dt: float) -> float:
+    """The largest magnitude of an initial state's entry that the kernel's RK4 can integrate
+    without overflow [rad, rad/s]: with ``a`` the largest absolute row sum of the linear part
+    (:meth:`~drillmc.models.chain.Chain.linear_rates`) at the stiffest configured corner, each
+    stage of a step is at most ``a (1 + a dt)^3 |y|`` and each stage's state ``(1 + a dt)^4
+    |y|`` (plus the bounded torques), so ``|y| <= 1e300 / (max(1, a) (1 + a dt)^4)`` keeps
+    every intermediate below 1e300 of float64's 1.8e308; and at most :data:`MAX_STATE`."""
+    values = model.stiffest({n: p.bounds for n, p in parameters.items()})
+    with np.errstate(all="ignore"):
+        a = float(np.abs(model.linear_rates(values)).sum(axis=1).max())
+        limit = 1e300 / (max(1.0, a) * (1.0 + a * dt) ** 4)
+    return min(MAX_STATE, limit) if math.isfinite(limit) else 0.0
+
+
+def _check_initial_state(state: tuple[float, ...], bit_speed: float, twist: float,
+                         parameters: Mapping[str, ParameterKind], model: Chain,
+                         dt: float) -> None:  # fmt: skip
+    """Refuse an initial state the kernel cannot integrate (:func:`state_limit`): a run of it
+    would write NaN for every sample."""
+    limit = state_limit(parameters, model, dt)
+    given = [("drive.initial_state", i, v) for i, v in enumerate(state)] or [
+        ("drive.initial_bit_speed", None, bit_speed), ("drive.initial_twist", None, twist)]
+    for key, i, value in given:
+        if abs(value) > limit:
+            which = f"entry {i} ({value!r})" if i is not None else repr(value)
+            raise ConfigError(key, f"{which} is beyond what the kernel can integrate: each "
+                              f"entry must be at most {limit:.3g} in magnitude [rad, rad/s], "
+                              "where RK4's stages at this model's rates and the state's squares "
+                              "stay within float64")  # fmt: skip
 
 
 def _number(key: str, value: Any) -> float:
