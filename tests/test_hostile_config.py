@@ -402,3 +402,17 @@ def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and "wrote" not in proc.stderr
     assert "every one of the 2 samples left the finite range" in proc.stderr
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("J = [2782.25, 750.0, 471.9698]", "J = [2782.25, inf, 471.9698]", "string.J[1]"),
+    ("k = [698.063, 1080.0, 907.48]", "k = [698.063, -1080.0, 907.48]", "string.k[1]"),
+    ("k_i = 5000.0", "k_i = -5.0", "top.k_i"),
+    ("J = 930.0", "J = 0.0", "top.J"),
+])  # fmt: skip
+def test_a_bad_value_of_the_models_sections_names_the_users_key(old, new, key, tmp_path,
+                                                                capsys):  # fmt: skip
+    """Not parameters.J_2, parameters.k_i: keys the user never wrote."""
+    path = _write(tmp_path / "c.toml", CHAIN.replace(old, new, 1))
+    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], key, capsys)
+    assert "parameters." not in err.split(": ", 2)[1]
