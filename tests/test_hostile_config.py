@@ -416,3 +416,20 @@ def test_a_bad_value_of_the_models_sections_names_the_users_key(old, new, key, t
     path = _write(tmp_path / "c.toml", CHAIN.replace(old, new, 1))
     err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], key, capsys)
     assert "parameters." not in err.split(": ", 2)[1]
+
+
+def test_the_mode_shapes_of_a_1000_inertia_string_are_drawn_readably():
+    """modes --plot of the largest string took a minute drawing 1000 shapes of 1000 markers:
+    by default the lowest MODE_LEGEND are drawn, as lines, with a few depth labels."""
+    pytest.importorskip("matplotlib")
+    from drillmc import plots  # noqa: PLC0415
+    from drillmc.models.modes import natural_modes  # noqa: PLC0415
+
+    modes = natural_modes(np.ones(1000), np.ones(1000), top_free=False)
+    names = [f"J_{i}" for i in range(1, 1001)]
+    ax = plots.mode_shapes(modes, names).axes[0]
+    lines = [line for line in ax.get_lines() if len(line.get_ydata()) == 1000]
+    assert len(lines) == plots.MODE_LEGEND
+    assert all(line.get_marker() in (None, "None", "") for line in lines)
+    assert len(ax.get_yticks()) <= plots.MODE_TICKS
+    assert len(plots.mode_shapes(modes, names, n_modes=3).axes[0].get_lines()) == 3 + 1

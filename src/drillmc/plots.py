@@ -178,20 +178,37 @@ FIGURES = {
 
 def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
     """The string's mode shapes (``drillmc modes --plot``): each mode's amplitude at every
-    inertia, top to bottom, labelled with its frequency [Hz]."""
+    inertia, top to bottom, labelled with its frequency [Hz]; the lowest ``n_modes`` (by default
+    all, at most :data:`MODE_LEGEND`)."""
     fig, (ax,) = _figure()
-    count = len(modes.frequencies) if n_modes is None else min(n_modes, len(modes.frequencies))
+    # all of them by default, up to MODE_LEGEND: a thousand overlaid shapes cannot be read
+    count = min(len(modes.frequencies), MODE_LEGEND if n_modes is None else n_modes)
     depth = np.arange(len(names))
+    # A long string (up to 1000 inertias) is drawn as lines: a marker per inertia, a label per
+    # tick and a legend entry per mode took most of a minute to draw and could not be read.
+    marker = "o" if len(names) <= MODE_MARKERS else None
     for m in range(count):
-        ax.plot(modes.shapes[m], depth, marker="o",
+        ax.plot(modes.shapes[m], depth, marker=marker,
                 label=f"mode {modes.numbers[m]}: {modes.frequencies[m]:.4g} Hz")  # fmt: skip
     ax.axvline(0.0, color="0.6", lw=0.8)
-    ax.set_yticks(depth, list(names))
+    ticks = np.unique(np.linspace(0, len(names) - 1, min(len(names), MODE_TICKS)).round())
+    ax.set_yticks(ticks, [names[int(i)] for i in ticks])
     ax.invert_yaxis()
     ax.set_xlabel("amplitude (largest 1)")
     ax.set_title("undamped mode shapes, top to bottom")
-    fig.legend(loc="outside right upper", fontsize="small")
+    if count <= MODE_LEGEND:
+        fig.legend(loc="outside right upper", fontsize="small")
+    else:
+        ax.set_title(f"undamped mode shapes, top to bottom (the lowest {count}: "
+                     f"{modes.frequencies[0]:.4g} to {modes.frequencies[count - 1]:.4g} Hz)")
     return fig
+
+
+#: Most inertias drawn with a marker each, inertias labelled on the depth axis, and modes named
+#: in a legend, in :func:`mode_shapes`.
+MODE_MARKERS = 60
+MODE_TICKS = 15
+MODE_LEGEND = 20
 
 
 def save(fig: Figure, target: Path, fmt: str) -> None:
