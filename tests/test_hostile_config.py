@@ -393,14 +393,16 @@ def test_state_limit_shrinks_with_the_models_rates():
 
 def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path):
     """The paper's model with k = 1e6 N m/rad: RK4 at 10 ms cannot follow its 900 Hz mode, so
-    every sample is flagged nonfinite: that is said, and the exit status is not 0."""
+    every sample is flagged nonfinite: that is said, and the exit status is 1 (the file is
+    written: a refused input's 2 leaves none)."""
     out = tmp_path / "o.h5"
     proc = subprocess.run([sys.executable, "-m", "drillmc", "run", "-o", str(out), "--samples",
                            "2", "--set", "parameters.k=1e6", "--set", "simulation.t_end=1.0",
                            str(Path(__file__).parents[1] / "configs" / "paper_step.toml")],
                           capture_output=True, text=True, check=False)  # fmt: skip
-    assert proc.returncode == 2, proc.stderr
+    assert proc.returncode == 1, proc.stderr
     assert proc.stderr.count("\n") == 1 and "wrote" not in proc.stderr
+    assert out.is_file()
     assert "every one of the 2 samples left the finite range" in proc.stderr
 
 

@@ -403,11 +403,13 @@ def _run(args: argparse.Namespace) -> int:
     result.close()
     elapsed = time.perf_counter() - start
     n = config.n_samples
-    if failed == n:  # a file of NaN is no result: say so, and fail
-        raise DrillmcError(f"every one of the {n} samples left the finite range (each is "
-                           f"flagged summary/nonfinite in {args.output}, which holds no finite "
-                           "trajectory): the configuration's values or initial state are beyond "
-                           "what the model can integrate")  # fmt: skip
+    if failed == n:  # a file of NaN is no result: say so, and fail (1: the run was made,
+        # unlike a refused input's 2, which leaves nothing behind)
+        print(f"drillmc: error: every one of the {n} samples left the finite range (each is "
+              f"flagged summary/nonfinite in {args.output}, which holds no finite trajectory): "
+              "the configuration's values or initial state are beyond what the model can "
+              "integrate", file=sys.stderr)  # fmt: skip
+        return 1
     if not args.quiet:
         excluded = f"; {failed} of them left the finite range (summary/nonfinite)" if failed \
             else ""  # fmt: skip
