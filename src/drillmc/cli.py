@@ -453,17 +453,27 @@ def _run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     was_complete = _complete_before(args)
     result = ensemble.run(config, args.output, **_run_options(args))
+    failed = int((result.summary["nonfinite"] != 0).sum())
     result.close()
     elapsed = time.perf_counter() - start
+    n = config.n_samples
+    if failed == n and not was_complete:  # a file of NaN is no result: say so, and fail (1:
+        # the run was made, unlike a refused input's 2, which leaves nothing behind)
+        print(f"drillmc: error: every one of the {n} samples left the finite range (each is "
+              f"flagged summary/nonfinite in {args.output}, which holds no finite trajectory): "
+              "the configuration's values or initial state are beyond what the model can "
+              "integrate", file=sys.stderr)  # fmt: skip
+        return 1
     if not args.quiet and was_complete:
         print(f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
               "complete: nothing was run and the file is as it was (--force runs it again)",
               file=sys.stderr)  # fmt: skip
     elif not args.quiet:
-        n = config.n_samples
+        excluded = f"; {failed} of them left the finite range (summary/nonfinite)" if failed \
+            else ""  # fmt: skip
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
-            f"({n / elapsed:.0f} samples/s)",
+            f"({n / elapsed:.0f} samples/s){excluded}",
             file=sys.stderr,
         )
     return 0
@@ -774,8 +784,11 @@ def _modes(args: argparse.Namespace) -> int:
         from .files import check_not_input  # noqa: PLC0415
 
         check_not_input([figure], [args.config])
-    config = load_config(args.config, overrides=args.overrides)
-    values = {name: float(p.centre()) for name, p in config.parameters.items()}
+    # the model alone: the step and the output grid are not the modes' (numerics=False)
+    config = load_config(args.config, overrides=args.overrides, numerics=False)
+    # a parameter table's centre is its values' mean (--deterministic has none to give)
+    values = {name: float(p.centre() if p.sample_values is None else p.sample_values.mean())
+              for name, p in config.parameters.items()}  # fmt: skip
     J, k, names = chain_inertias(config.model, values)
     found = natural_modes(J, k, top_free=config.model.top.inertia)
     top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"
