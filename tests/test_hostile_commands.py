@@ -416,3 +416,16 @@ def test_an_output_that_names_no_file_is_one_line_before_any_work(command, outpu
     assert main([command, str(tiny), "-o", output, *grid, *QUIET]) == 2
     assert "file" in _one_line(capsys.readouterr().err)
     assert sorted(tmp_path.rglob("*")) == before  # nothing written
+
+
+@pytest.mark.parametrize("value", ["-inf", "-nan", "-Infinity", "-1e3"])
+def test_a_negative_non_finite_or_exponent_window_is_a_value_not_an_option(value, tmp_path,
+                                                                           capsys,
+                                                                           monkeypatch):  # fmt: skip
+    """``--window -inf 39`` was argparse's usage and "expected 2 arguments" (it took ``-inf``
+    for an option): now the window's own check names T0."""
+    monkeypatch.setattr(calibration, "fit", _unreached)
+    argv = ["calibrate", str(RIG), "-o", str(tmp_path / "f.fit.h5"), "--window", value, "39"]
+    assert main(argv) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "--window" in line and ("T0" in line or "not inside" in line), line

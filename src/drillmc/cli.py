@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import re
 import shlex
 import signal
 import sys
@@ -49,8 +50,24 @@ def build_parser() -> argparse.ArgumentParser:
     return _parser()
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, but a value such as ``-inf``, ``-nan`` or ``-1e3`` after an option is
+    its value (a window ``--window -inf 39``, refused by its own check), not an unknown option:
+    argparse takes only ``-1`` and ``-1.5`` as negative numbers. The commands' subparsers are of
+    this class too."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+
+
+#: What a negative number looks like on the command line (no option of drillmc's does).
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$",
+                             re.IGNORECASE)
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="drillmc",
         description="Monte Carlo ensembles of drill-string stick-slip through a rock transition.",
     )
