@@ -419,9 +419,8 @@ def test_an_output_that_names_no_file_is_one_line_before_any_work(command, outpu
 
 
 @pytest.mark.parametrize("value", ["-inf", "-nan", "-Infinity", "-1e3"])
-def test_a_negative_non_finite_or_exponent_window_is_a_value_not_an_option(value, tmp_path,
-                                                                           capsys,
-                                                                           monkeypatch):  # fmt: skip
+def test_a_negative_or_non_finite_window_is_a_value_not_an_option(value, tmp_path, capsys,
+                                                                  monkeypatch):  # fmt: skip
     """``--window -inf 39`` was argparse's usage and "expected 2 arguments" (it took ``-inf``
     for an option): now the window's own check names T0."""
     monkeypatch.setattr(calibration, "fit", _unreached)

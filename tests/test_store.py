@@ -98,8 +98,12 @@ def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_
     drillmc.run(config, out).close()
     for group in (None, "parameters", "summary"):
         ours = memory.to_xarray(group)
-        with xr.open_dataset(out, engine="h5netcdf", group=group) as theirs:
-            xr.testing.assert_identical(ours, theirs.load())
+        with xr.open_dataset(out, engine="h5netcdf", group=group) as opened:
+            theirs = opened.load()
+            # the file's own integrity record (the CRC32s of its stored items) is the file's
+            assert ("checksums" in theirs.attrs) == (group is None)
+            theirs.attrs.pop("checksums", None)
+            xr.testing.assert_identical(ours, theirs)
             assert {k: type(v) for k, v in ours.attrs.items()} == \
                 {k: type(v) for k, v in theirs.attrs.items()}  # fmt: skip
             for name in ours.variables:
@@ -109,7 +113,9 @@ def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_
     if config.trajectories:
         assert ds["bit_speed"].values is memory.bit_speed  # wrapped, not copied
     with drillmc.open_result(out) as result, result.to_xarray() as lazy:
-        xr.testing.assert_identical(lazy.load(), ds)
+        lazy = lazy.load()
+        assert lazy.attrs.pop("checksums")  # the file's own, as above
+        xr.testing.assert_identical(lazy, ds)
 
 
 def test_to_xarray_without_xarray_says_what_to_install(monkeypatch):
@@ -289,7 +295,8 @@ def test_flagged_sample_is_blank_in_every_window(tmp_path):
     out = tmp_path / "flagged.h5"
     assert main(["run", str(PAPER), "-o", str(out), "--samples", "3", "--quiet",
                  "--set", "simulation.t_end=2.0", "--set", "output.chunk_times=50",
-                 "--set", "parameters.Omega=4.7e38"]) == 0  # fmt: skip
+                 "--set", "parameters.Omega=4.7e38"]) == 1  # fmt: skip
+    # 1: the file is written, but every sample left the finite range (said on stderr)
     with h5py.File(out, "r") as f:
         assert f["bit_speed"].chunks == (3, 50)
         assert (f["summary/nonfinite"][:] == 1).all()

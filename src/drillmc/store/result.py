@@ -74,7 +74,9 @@ class Result:
         coordinates and the file's root attributes (``config``, ``seed``, ``complete``, ...);
         ``"parameters"`` and ``"summary"`` are one variable per parameter and per summary over
         ``sample`` (as in the file, without a coordinate there). Every variable has its
-        ``units`` and ``long_name``. A result in memory is wrapped without copying its arrays;
+        ``units`` and ``long_name``. A file's root attribute ``checksums`` (the CRC32s of its
+        stored items: its own integrity record) has no counterpart in memory. A result in
+        memory is wrapped without copying its arrays;
         one read from a file is read from it lazily (while the result is open). Needs xarray
         and h5netcdf (``pip install xarray h5netcdf``), imported only here.
 
