@@ -75,7 +75,7 @@ nav:
       - Use it from Python: how-to/python.md
       - Run on a cluster: how-to/cluster.md
   - Which model is the rig?: rig.md
-  - Specification: specification.md
+  - Specification: spec.md
   # The hook (docs/gen/hooks.py) adds one page per subcommand of drillmc's parser here.
   - Commands:
       - commands/index.md

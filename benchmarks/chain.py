@@ -2,7 +2,7 @@
 ``python -m benchmarks.chain``.
 
 - Accuracy: the chain kernel against ``kernels/chain.py`` (event-driven, DOP853 at 1e-10) on
-  MODEL.md section 7's 4-DOF benchmark (``configs/navarro_lopez_4dof.toml``: its stiff PI, the
+  docs/spec.md section 7's 4-DOF benchmark (``configs/navarro_lopez_4dof.toml``: its stiff PI, the
   soft one, the stiff one under a torque limit of 15 and 13 kN m, which clips and holds, a
   constant motor torque) and a 2-inertia string under the Stribeck law, at the
   configurations' steps: the max error of bit speed [rad/s] and torque on bit [N m] where the

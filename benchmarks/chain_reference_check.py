@@ -1,4 +1,4 @@
-"""MODEL.md section 7's 4-DOF benchmark through the chain reference, ``python -m
+"""docs/spec.md section 7's 4-DOF benchmark through the chain reference, ``python -m
 benchmarks.chain_reference_check``.
 
 The Navarro-Lopez and Cortes (2007) string (rotary table J_0 = 930, c_r = 425; J = 2782.25, 750,
@@ -67,7 +67,7 @@ def fmt(times) -> str:
 
 def main() -> None:
     results = {}
-    print("## MODEL.md section 7 benchmark (4-DOF), chain reference, rtol = atol = 1e-10\n")
+    print("## docs/spec.md section 7 benchmark (4-DOF), chain reference, rtol = atol = 1e-10\n")
     for name, top in TOPS.items():
         r, wall = run(top)
         results[name] = r

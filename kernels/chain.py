@@ -1,4 +1,4 @@
-"""Event-driven reference for strings of N inertias (MODEL.md sections 7 and 8).
+"""Event-driven reference for strings of N inertias (docs/spec.md sections 7 and 8).
 
 Independent of the drillmc package (it imports nothing of it): the yardstick the package's
 fixed-step kernel for chains is checked against. One run at a time, ``scipy.integrate.solve_ivp``
@@ -21,12 +21,12 @@ segment boundary, so each integration sees smooth equations only:
   ``k_p e + k_i I = +-L`` (the Filippov solution; the limit of any smoothed clip). The switches
   are terminal events on ``+-(k_p e + k_i I) - L`` and on the held mode's two rates.
 
-Model (MODEL.md section 7): twists ``phi_i = theta_(i-1) - theta_i``, speeds ``w_i``,
+Model (docs/spec.md section 7): twists ``phi_i = theta_(i-1) - theta_i``, speeds ``w_i``,
 ``S_i = c_i (w_(i-1) - w_i) + k_i phi_i``, ``J_i dw_i/dt = S_i - S_(i+1) - d_i w_i`` for the pipes,
 ``J_N dw_N/dt = T_eb - T_fb`` with ``T_eb = S_N - (c_b + d_N) w_N`` at the bit (a local damping
 ``d_N`` given on the bit adds to the mud's ``c_b``), and for a driven top
 ``J_0 dw_0/dt = T_m - c_r w_0 - S_1``. N = 1 under a constant prescribed speed is the paper's
-model (MODEL.md section 1) and agrees with ``kernels/reference.py``.
+model (docs/spec.md section 1) and agrees with ``kernels/reference.py``.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def _schedule(value, what: str):
 class _Rock:
     """The rock's torques (``T_cb``, ``T_sb``) or the field law's ``WOB`` as functions of time.
 
-    A transition between two layers (MODEL.md section 3: ``shape`` "step" or "linear",
+    A transition between two layers (docs/spec.md section 3: ``shape`` "step" or "linear",
     ``step_at`` "midpoint", "t1" or "t2", right-continuous at the jump) or, for ``WOB`` only,
     a record ``wob=(times, values)``.
     """

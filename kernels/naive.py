@@ -1,4 +1,4 @@
-"""The literal port people write first: MODEL.md section 2 evaluated in every RK4 stage.
+"""The literal port people write first: docs/spec.md section 2 evaluated in every RK4 stage.
 
 Vectorised over samples with NumPy, independent of the drillmc package. The Karnopp law is applied
 as printed (with ``|w|``), stage by stage, on a uniform step. Because one step changes the speed

@@ -5,7 +5,7 @@ tight tolerances) up to the next profile breakpoint or until the bit speed reach
 terminal event); each stick phase is exact (``w = 0``, twist ``phi_s + Omega*(t - t_s)``) and
 ends at the break-away instant, found by root finding on ``|T_eb(t)| - T_sb(t)``.
 
-The model is MODEL.md sections 1-3: state ``phi = Omega*t - theta_b``, ``w = d(theta_b)/dt``;
+The model is docs/spec.md sections 1-3: state ``phi = Omega*t - theta_b``, ``w = d(theta_b)/dt``;
 Karnopp's law with ``|w|``; the profile right-continuous at a step. A measured drive
 (``drive = (times, speeds)``, linear between knots) makes every knot a segment boundary too: the
 slip equations see ``Omega(t)`` at every evaluation, and a stick phase's twist grows by the
@@ -27,7 +27,7 @@ PAPER = {
 
 
 class Profile:
-    """``T_cb(t)`` and ``T_sb(t)`` of one sample (MODEL.md section 3)."""
+    """``T_cb(t)`` and ``T_sb(t)`` of one sample (docs/spec.md section 3)."""
 
     def __init__(self, p: dict, shape: str, step_at: str) -> None:
         self.p = p

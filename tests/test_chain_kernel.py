@@ -1,7 +1,7 @@
 """The chain kernel (drillmc.kernel.chain) against the event-driven chain reference
-(kernels/chain.py), model by model: MODEL.md section 7's 4-DOF benchmark under a stiff and a soft
-PI and a constant torque, strings of two inertias under each law, the paper's model through the
-chain kernel, a measured drive; and the exact mode switches (w_N exactly 0 in stick, |T_eb| =
+(kernels/chain.py), model by model: docs/spec.md section 7's 4-DOF benchmark under a stiff and a
+soft PI and a constant torque, strings of two inertias under each law, the paper's model through
+the chain kernel, a measured drive; and the exact mode switches (w_N exactly 0 in stick, |T_eb| =
 T_sb at break-away)."""
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from drillmc.tops import TOPS
 from kernels import reference
 from kernels.chain import simulate_chain as reference_chain
 
-#: The accuracy goal of every model at the step it is run with (MODEL.md section 5) [rad/s].
+#: The accuracy goal of every model at the step it is run with (docs/spec.md section 5) [rad/s].
 BOUND = 5e-4
 
-NL4 = {  # MODEL.md section 7, Navarro-Lopez and Cortes (2007)
+NL4 = {  # docs/spec.md section 7, Navarro-Lopez and Cortes (2007)
     "J": [2782.25, 750.0, 471.9698], "k": [698.063, 1080.0, 907.48],
     "c": [139.6126, 190.0, 181.49], "c_b": 50.0, "gamma_b": 0.9, "D_v": 1e-6,
     "T_cb1": 7572.3797625, "T_cb2": 8556.625, "T_sb1": 12115.80762, "T_sb2": 13690.6,

@@ -22,7 +22,7 @@ from kernels import chain, reference  # noqa: E402
 
 P = reference.PAPER
 KARNOPP = {"name": "karnopp_exp", "gamma_b": P["gamma_b"]}
-#: MODEL.md section 7's benchmark string (below the rotary table) and its rock.
+#: docs/spec.md section 7's benchmark string (below the rotary table) and its rock.
 BENCH = {"J": (2782.25, 750.0, 471.9698), "k": (698.063, 1080.0, 907.48),
          "c": (139.6126, 190.0, 181.49), "c_b": 50.0}  # fmt: skip
 BENCH_ROCK = {"T_sb1": 12115.80762, "T_sb2": 13690.6, "T_cb1": 7572.3797625,

@@ -198,3 +198,24 @@ def test_every_file_a_readme_tour_line_reads_is_in_the_repository_or_made_before
             assert path in made or (ROOT / path).is_file(), f"{line!r} reads {path}, which " \
                 "no line before it writes"  # fmt: skip
         made.update(writes)
+
+
+def test_the_specification_is_inside_the_repository():
+    """Issue 29 point 6: the code and docs cite the specification page of the site
+    (``docs/spec.md``, sections numbered as cited), and no tracked file points outside the
+    clone, where a reader has nothing."""
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if tracked.returncode != 0:
+        pytest.skip("not a git checkout")
+    outside = ("MODEL" + ".md", "../" + "shared")  # not written whole: this file is tracked too
+    found = []
+    for name in tracked.stdout.splitlines():
+        path = ROOT / name
+        if path.suffix in (".png", ".mat", ".csv") or not path.is_file():
+            continue
+        text = path.read_text(errors="replace")
+        found += [f"{name}: {needle}" for needle in outside if needle in text]
+    assert not found, found
+    spec = (DOCS / "spec.md").read_text()
+    for section in range(1, 11):  # every section the code cites by number is there
+        assert re.search(rf"^## {section}\. ", spec, re.MULTILINE), section

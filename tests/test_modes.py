@@ -1,5 +1,5 @@
 """A chain's natural modes and a string lumped from its geometry (issue 20, points 2 and 6;
-``../shared/MODEL.md`` section 7): the 4-DOF benchmark's frequencies, a uniform pipe's
+``docs/spec.md`` section 7): the 4-DOF benchmark's frequencies, a uniform pipe's
 convergence to the continuum, the lumping's bookkeeping and its validation."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from drillmc.errors import ConfigError
 from drillmc.models.geometry import Lumped, Section, lump
 from drillmc.models.modes import format_table, natural_modes, stiffness_matrix
 
-# Navarro-Lopez and Cortes (2007): rotary table, pipes, BHA, bit (MODEL.md section 7).
+# Navarro-Lopez and Cortes (2007): rotary table, pipes, BHA, bit (docs/spec.md section 7).
 BENCH_J = (930.0, 2782.25, 750.0, 471.9698)
 BENCH_K = (698.063, 1080.0, 907.48)
 # A uniform steel drill pipe (5 in, 19.5 lb/ft), clamped at the top, free at the bottom.
@@ -171,7 +171,7 @@ def test_format_table():
 
 
 def test_wave_speed_of_steel():
-    assert PIPE.wave_speed == pytest.approx(3180.0, abs=5.0)  # MODEL.md: about 3,180 m/s
+    assert PIPE.wave_speed == pytest.approx(3180.0, abs=5.0)  # docs/spec.md: about 3,180 m/s
 
 
 def test_half_segment_ends_are_the_exact_discrete_chain():
@@ -190,7 +190,7 @@ def test_half_segment_ends_converge_to_the_continuum():
     # Measured: 16 segments leave mode 3 at 1.001 %, 17 put the first three within 1 %.
     assert smallest_n("half") == 17
     assert pipe_errors(16).max() > 0.01
-    # MODEL.md section 7: "n = 20 puts the first three modes within 1 %": holds (0.64 %).
+    # docs/spec.md section 7: "n = 20 puts the first three modes within 1 %": holds (0.64 %).
     assert pipe_errors(20).max() < 0.01
     # second order: doubling n quarters the error
     ratio = pipe_errors(20) / pipe_errors(40)
@@ -198,7 +198,7 @@ def test_half_segment_ends_converge_to_the_continuum():
 
 
 def test_equal_lumps_converge_slower():
-    # MODEL.md section 7 says equal lumps "need about 70"; measured: 55 (54 leaves 1.002 %).
+    # docs/spec.md section 7 says equal lumps "need about 70"; measured: 55 (54 leaves 1.002 %).
     assert smallest_n("equal") == 55
     assert pipe_errors(54, ends="equal").max() > 0.01
     # first order: doubling n halves the error

@@ -273,7 +273,7 @@ def test_checks_ask_only_the_protocol():
     base = drillmc.load_config(None)
     config = _with(base, T_sb2=Exponential(scale=1.0, hi=12.0), T_cb2=Fixed(3.0))
     assert "T_sb2" in config.random_names and "T_cb2" not in config.random_names
-    # growth rate over the ranges (MODEL.md section 5): gap max(7.2 - 2.4, 12 - 3) = 9 N m
+    # growth rate over the ranges (docs/spec.md section 5): gap max(7.2 - 2.4, 12 - 3) = 9 N m
     assert growth_rate_bound(config.parameters) == pytest.approx((0.9 * 9.0 - 0.0301) / 0.0318)
     toml = config.to_dict()["parameters"]["T_sb2"]
     assert toml == {"distribution": "exponential", "scale": 1.0}

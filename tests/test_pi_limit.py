@@ -1,7 +1,7 @@
 """A PI controller's torque limit in the chain kernel (issue 20, points 3 and 4): the controller's
 mode (free, clipped at +-L, held at +-L) is a discrete state of the sample, its switches are
 located inside the step as the bit's are, and the held mode is the reference's Filippov solution
-(kernels/chain.py). MODEL.md section 7's 4-DOF benchmark under its stiff PI with a limit."""
+(kernels/chain.py). docs/spec.md section 7's 4-DOF benchmark under its stiff PI with a limit."""
 
 from __future__ import annotations
 

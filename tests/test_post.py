@@ -1,4 +1,4 @@
-"""Post-processing, figures and the reproduction (MODEL.md section 6)."""
+"""Post-processing, figures and the reproduction (docs/spec.md section 6)."""
 
 from __future__ import annotations
 

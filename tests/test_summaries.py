@@ -1,4 +1,4 @@
-"""The summaries a study reports without trajectories (MODEL.md section 6, last bullet): the
+"""The summaries a study reports without trajectories (docs/spec.md section 6, last bullet): the
 stick-slip period after t2, the fraction of [t2, t_end] spent stuck, and the largest torque on
 bit over [t2, t_end] and over the whole run. The first two against the independent reference's
 exact event times (kernels/reference.py), the maxima against the kernel's own output grid."""

@@ -22,7 +22,7 @@ from kernels.chain import simulate_chain as reference_chain
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
 MAT = ROOT / "tests" / "data" / "175_completo_1.mat"
-#: The accuracy goal of the chain kernel at its step (MODEL.md section 5) [rad/s].
+#: The accuracy goal of the chain kernel at its step (docs/spec.md section 5) [rad/s].
 BOUND = 5e-4
 #: A 2-inertia rig-scale string under the field law (configs/rig_field_2dof.toml's scale).
 LAW = (0.0023, 1.0, 1.28, 0.25)

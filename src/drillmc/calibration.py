@@ -1,7 +1,7 @@
 """Calibration against a measured record: the cost, the global fit, the posterior.
 
 A rig's record (:mod:`drillmc.measurement`) gives the top-drive speed, the bit speed and the
-torque on bit. The model is driven by the measured top speed (``[drive] top_speed``, MODEL.md
+torque on bit. The model is driven by the measured top speed (``[drive] top_speed``, docs/spec.md
 section 1) and its free parameters are fitted so that the simulated bit speed and torque on bit
 match the measured ones over a window, by one cost (:func:`cost`):
 
@@ -125,7 +125,7 @@ STEPS = 1200
 THIN = 10
 #: The largest ``h * rate`` a candidate may need of RK4: ``h = dt`` against its fastest rate in
 #: slip, ``max((c + c_b)/J_b, sqrt(k/J_b))``, and ``h = dt/refine`` against the near-zero growth
-#: rate (MODEL.md section 5; a configuration is refused past it, a candidate costs ``inf``).
+#: rate (docs/spec.md section 5; a configuration is refused past it, a candidate costs ``inf``).
 STIFF_LIMIT = 0.5
 #: Residual spacing of the likelihood: the 10 Hz filter's Nyquist interval, 1/(2 * 10 Hz).
 LIKELIHOOD_SPACING = 0.05  # s
@@ -681,7 +681,7 @@ def accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
 def _chain_accurate(prob: Problem, P: np.ndarray) -> np.ndarray:
     """A chain's rows the steps integrate accurately: ``dt`` within :data:`STIFF_LIMIT` /
     :data:`RK4_REAL_LIMIT` of the model's RK4 stability step, and ``dt/refine`` times its
-    near-zero growth rate within :data:`STIFF_LIMIT` (MODEL.md sections 5 and 7)."""
+    near-zero growth rate within :data:`STIFF_LIMIT` (docs/spec.md sections 5 and 7)."""
     model, config = prob.config.model, prob.config
     out = np.zeros(len(P), bool)
     rows, points = [], []

@@ -2,7 +2,7 @@
 
 A configuration is read into plain nested dictionaries, overridden (``--set``, ``--samples``,
 ``--seed``, ``--parameters``, ``--deterministic``), and only then validated into a frozen
-:class:`Config`. Every key has the paper's value as its default (MODEL.md section 4), so a
+:class:`Config`. Every key has the paper's value as its default (docs/spec.md section 4), so a
 user's file lists only what it changes. Every error names the setting by its dotted key path.
 
 Whatever a user gives is refused in one line rather than a traceback or a hang: a path that is not
@@ -54,7 +54,7 @@ def _truncnorm(mean: float, std: float, lo: float, hi: float) -> dict[str, Any]:
     return {"distribution": "truncnorm", "mean": mean, "std": std, "support": [lo, hi]}
 
 
-#: The paper's configuration (MODEL.md section 4), T_cb1's support corrected to [2.4, 3.6].
+#: The paper's configuration (docs/spec.md section 4), T_cb1's support corrected to [2.4, 3.6].
 DEFAULTS: dict[str, dict[str, Any]] = {
     "parameters": {
         "J_b": 0.0318,
@@ -1154,7 +1154,7 @@ def parameter_defaults(sections: Any) -> dict[str, Any]:
     """Every parameter of the model of ``sections`` (:func:`drillmc.models.sections.
     read_sections`, or a raw configuration) with its value before ``[parameters]``: the model's
     sections' value, else the law's or the top's declared default, else the paper's
-    (MODEL.md section 4); ``None`` where there is none (a chain's per-inertia values)."""
+    (docs/spec.md section 4); ``None`` where there is none (a chain's per-inertia values)."""
     if isinstance(sections, dict):
         sections = read_sections(sections)
     out = {}
@@ -1538,7 +1538,7 @@ def _check_physics(parameters: dict[str, Parameter], model: Chain = PAPER,
 def growth_rate_bound(parameters: Mapping[str, ParameterKind]) -> float:
     """The largest near-zero-speed growth rate over the configured values [1/s].
 
-    ``lambda = (gamma_b * (T_sb - T_cb) - c - c_b) / J_b`` (MODEL.md section 5): the negative
+    ``lambda = (gamma_b * (T_sb - T_cb) - c - c_b) / J_b`` (docs/spec.md section 5): the negative
     damping of the decaying slip torque at small ``|w|``, maximised over every parameter's range.
 
     Parameters

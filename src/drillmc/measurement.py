@@ -5,7 +5,7 @@ A record is the top-drive speed, the bit speed and the torque on bit against tim
 from a CSV file (header ``time, top_speed, bit_speed, torque_on_bit``, SI units) or a MATLAB
 ``.mat`` file (:func:`scipy.io.loadmat`) whose variable names are mapped to those four
 (``columns``), with speeds in rad/s or RPM (``speed_unit``), so a rig's file is read as it is:
-for the rig of Real, Lobo, Ritto and Pinto (2018) in ``../shared/data/`` (its README cites it)::
+for the rig of Real, Lobo, Ritto and Pinto (2018) in ``tests/data/`` (its README cites it)::
 
     read_measurement("175_completo_1.mat", columns=RIG_COLUMNS, speed_unit="rpm")
 

@@ -1,4 +1,4 @@
-"""Post-processing: what an analysis reports (MODEL.md section 6), from a complete result.
+"""Post-processing: what an analysis reports (docs/spec.md section 6), from a complete result.
 
 - Percentile envelopes of bit speed and torque on bit at every output time (exact quantiles,
   numpy's ``linear`` method), with mean and standard deviation, computed by blocks of time so

@@ -63,7 +63,7 @@ class ShapeReport:
 def paper_config(shape: str, n_samples: int | None = None, seed: int | None = None) -> Config:
     """The paper's configuration for one transition shape, built from the defaults.
 
-    Built from :data:`~drillmc.config.DEFAULTS` (MODEL.md section 4), not read from
+    Built from :data:`~drillmc.config.DEFAULTS` (docs/spec.md section 4), not read from
     ``configs/paper_<shape>.toml``: an installed package has no ``configs/``, and a run must not
     depend on where it is started. The two files write the same configuration out key by key
     (``tests/test_config_files.py`` holds them equal).

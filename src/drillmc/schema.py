@@ -24,7 +24,7 @@ class Field:
     dims: tuple[str, ...] = ()
 
 
-#: The model's parameters, in the order of the parameter matrix's columns (MODEL.md section 4).
+#: The model's parameters, in the order of the parameter matrix's columns (docs/spec.md section 4).
 PARAMETERS: tuple[Field, ...] = (
     Field("J_b", "kg m2", "bottom-hole assembly inertia"),
     Field("c", "N m s/rad", "drill-pipe torsional damping"),
@@ -41,7 +41,7 @@ PARAMETERS: tuple[Field, ...] = (
     Field("t2", "s", "end of the rock transition"),
 )
 
-#: Per-sample summaries (MODEL.md section 6), in the order of the kernel's summary columns.
+#: Per-sample summaries (docs/spec.md section 6), in the order of the kernel's summary columns.
 SUMMARIES: tuple[Field, ...] = (
     Field("nonfinite", "1", "1 if the state left the finite range (sample excluded)", "int8"),
     Field("stick_slip_before", "1", "1 if a stick phase begins in (t_breakaway, t1)", "int8"),

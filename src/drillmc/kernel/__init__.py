@@ -1,4 +1,4 @@
-"""The numerics: the ensemble kernel and its parts, one concept a module (MODEL.md section 5).
+"""The numerics: the ensemble kernel and its parts, one concept a module (docs/spec.md section 5).
 
 - :mod:`~drillmc.kernel.driver`: the driver, :func:`start`, :func:`initial_state`,
   :func:`advance`, :func:`integrate`, :func:`summarize` and the parallel :func:`simulate_block`;

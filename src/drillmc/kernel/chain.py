@@ -1,4 +1,4 @@
-"""The chain driver: strings of N inertias under any top and any bit-rock law (MODEL.md
+"""The chain driver: strings of N inertias under any top and any bit-rock law (docs/spec.md
 sections 7 and 8), every sample of a block over a window of output times.
 
 :func:`simulate_chain` is the chain models' single ``@njit(parallel=True)`` entry point, as
@@ -313,7 +313,7 @@ def string_rows(p, cols, n):
 @kernel_function
 def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
     """``dy/dt`` of the chain at the state ``W[src]``, ``tau`` seconds into the interval of
-    ``prof``, into ``W[dst]`` (MODEL.md section 7):
+    ``prof``, into ``W[dst]`` (docs/spec.md section 7):
 
         d(phi_i)/dt = w_(i-1) - w_i
         J_i dw_i/dt = S_i - S_(i+1) - d_i w_i,      S_i = c_i (w_(i-1) - w_i) + k_i phi_i
@@ -650,7 +650,7 @@ def _accept(W):
 def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
            Tm_out, S_out, speeds):  # fmt: skip
     """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
-    extremes and trapezoidal sums (MODEL.md section 6)."""
+    extremes and trapezoidal sums (docs/spec.md section 6)."""
     n = run.n
     bit = 2 * n - 1
     i0 = 2 * n

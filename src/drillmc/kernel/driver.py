@@ -1,4 +1,4 @@
-"""The ensemble driver: every sample of a block over a window of output times (MODEL.md
+"""The ensemble driver: every sample of a block over a window of output times (docs/spec.md
 section 5).
 
 :func:`simulate_block` is the single ``@njit(parallel=True)`` entry point; :func:`advance` calls
@@ -27,7 +27,7 @@ the same values), so it changes the speed, never a result (``vector=False`` runs
 through the exact path; the tests compare the two bit for bit).
 
 Outputs are the right-continuous state on the output grid (:func:`record`); the summaries follow
-MODEL.md section 6 (:func:`finish`).
+docs/spec.md section 6 (:func:`finish`).
 """
 
 from __future__ import annotations
@@ -836,7 +836,7 @@ def record(weight, row, t_k, t2_first, run, drive, i_drive, par, st, work, tile_
 
 @kernel_function
 def finish(run, par, st, w_out, T_out, out):
-    """Per-sample summaries (MODEL.md section 6) into the columns of ``out``
+    """Per-sample summaries (docs/spec.md section 6) into the columns of ``out``
     (:func:`finish_lane`); a failed sample is flagged, and blanked in the last window's
     outputs (a run redoes its block in one window to blank it throughout)."""
     for j in range(st.shape[1]):
@@ -849,7 +849,7 @@ def finish(run, par, st, w_out, T_out, out):
 
 @kernel_function
 def finish_lane(st, j, t_end, output_dt, limit, t2, scale, out):
-    """Lane ``j``'s summaries (MODEL.md section 6) from its record ``st[:, j]`` into the row
+    """Lane ``j``'s summaries (docs/spec.md section 6) from its record ``st[:, j]`` into the row
     ``out``, the integrals on the grid of spacing ``output_dt`` [s], the severity over
     ``scale`` (twice the top's speed) [rad/s]; ``False`` for a sample
     that failed (its row NaN but the flag ``nonfinite``), also used by the chain kernel."""

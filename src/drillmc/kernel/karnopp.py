@@ -1,4 +1,4 @@
-"""Karnopp's stick/slip switch (MODEL.md sections 2 and 5), as exact mode changes.
+"""Karnopp's stick/slip switch (docs/spec.md sections 2 and 5), as exact mode changes.
 
 Literal evaluation of the Karnopp law in each RK4 stage never lands in the band
 ``|w| < D_v`` (1e-6 rad/s) at a practical step, so the bit chatters through zero. Instead the

@@ -66,7 +66,7 @@ PARAMETER_ROWS: dict[str, int] = {
     "T_cb1": T_CB1, "T_cb2": T_CB2, "T_sb1": T_SB1, "T_sb2": T_SB2, "t1": T1, "t2": T2,
 }  # fmt: skip
 
-# Columns of the summary matrix (MODEL.md section 6), each named after its summary.
+# Columns of the summary matrix (docs/spec.md section 6), each named after its summary.
 S_NONFINITE = _summary("nonfinite")
 S_STICK_SLIP_BEFORE = _summary("stick_slip_before")
 S_STICK_SLIP_AFTER = _summary("stick_slip_after")

@@ -1,4 +1,4 @@
-"""The laws' and the tops' equations, compiled into the chain kernel (MODEL.md sections 7, 8).
+"""The laws' and the tops' equations, compiled into the chain kernel (docs/spec.md sections 7, 8).
 
 A bit-rock law (:mod:`drillmc.laws`) and a top boundary (:mod:`drillmc.tops`) are plain Python
 modules: their functions of floats import no numba. Here each registered function is made

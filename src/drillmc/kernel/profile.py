@@ -1,6 +1,6 @@
 """The rock transition: how ``T_cb(t)`` and ``T_sb(t)`` pass from layer 1 to layer 2.
 
-MODEL.md section 3. ``linear``: constant before ``t1``, a straight ramp to ``t2``, constant
+docs/spec.md section 3. ``linear``: constant before ``t1``, a straight ramp to ``t2``, constant
 after. ``step``: one jump at ``t_s`` (``(t1 + t2)/2``, ``t1`` or ``t2``). The profile is
 right-continuous: at the jump instant itself it has the lower layer's value.
 

@@ -1,4 +1,4 @@
-"""The slip equations and one classical Runge-Kutta step (MODEL.md sections 1, 2 and 5).
+"""The slip equations and one classical Runge-Kutta step (docs/spec.md sections 1, 2 and 5).
 
 In slip the state is the twist ``phi = Omega*t - theta_b`` [rad] and the bit speed ``w`` [rad/s]:
 

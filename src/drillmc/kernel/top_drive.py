@@ -1,4 +1,4 @@
-"""The top drive: the constant speed ``Omega`` or a measured table ``Omega(t)`` (MODEL.md
+"""The top drive: the constant speed ``Omega`` or a measured table ``Omega(t)`` (docs/spec.md
 section 1, "a measured drive").
 
 A table is piecewise linear between its knots (time [s], top speed [rad/s]), the same for every

@@ -1,4 +1,4 @@
-"""Bit-rock laws, one module each (MODEL.md section 8), and their registry.
+"""Bit-rock laws, one module each (docs/spec.md section 8), and their registry.
 
 A law is a :class:`~drillmc.laws.base.Law`: its parameters, its slip torque as a plain function
 of floats, whether it sticks. To add one, write a module like :mod:`drillmc.laws.coulomb` and

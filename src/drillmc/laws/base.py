@@ -1,4 +1,4 @@
-"""What a bit-rock law is to drillmc (MODEL.md section 8): its parameters, its slip torque, and
+"""What a bit-rock law is to drillmc (docs/spec.md section 8): its parameters, its slip torque, and
 whether it has a static torque that holds the bit stuck.
 
 A law is one module of :mod:`drillmc.laws` that builds one :class:`Law`. Its slip torque is a
@@ -30,8 +30,8 @@ class Law(Declared):
         The law's own parameters (the rock transition's torques are not among them).
     layer
         The quantities the rock transition moves from the upper layer's value to the lower
-        layer's (MODEL.md section 3): ``("T_cb", "T_sb")`` (parameters ``T_cb1`` ... ``T_sb2``),
-        or ``("WOB",)`` for a law scaled by the weight on bit (``WOB1``, ``WOB2``).
+        layer's (docs/spec.md section 3): ``("T_cb", "T_sb")`` (parameters ``T_cb1`` ...
+        ``T_sb2``), or ``("WOB",)`` for a law scaled by the weight on bit (``WOB1``, ``WOB2``).
     sticks
         The law has a static torque ``T_sb`` that holds the bit stuck (Karnopp's switch); a
         smooth law without one (``False``) has no stick phase and no events.

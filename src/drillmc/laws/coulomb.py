@@ -3,7 +3,7 @@
     T_b = T_cb        (stick holds up to T_sb >= T_cb)
 
 The simplest law with stick-slip: a static torque above the Coulomb torque is what sustains it
-(MODEL.md section 8). It has no parameter of its own; it is the example of how a law is added
+(docs/spec.md section 8). It has no parameter of its own; it is the example of how a law is added
 (docs/design.md, *Adding a bit-rock law*).
 """
 

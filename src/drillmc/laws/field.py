@@ -1,4 +1,4 @@
-"""``field``: the regularised bit-rock law of Ritto's group (MODEL.md section 8; ``fun_Tbit.m``
+"""``field``: the regularised bit-rock law of Ritto's group (docs/spec.md section 8; ``fun_Tbit.m``
 of ``LoboDM/Lateral-Torsional-drill-strin-dunamics``), smooth, without a static torque:
 
     T_b = WOB * a_0 * (tanh(a_1 w) + a_2 w / (1 + a_3 w^2))

@@ -1,5 +1,5 @@
-"""``karnopp_exp``: the paper's law (MODEL.md section 2), Karnopp's stick/slip switch with a slip
-torque that decays exponentially from the static torque to the Coulomb torque:
+"""``karnopp_exp``: the paper's law (docs/spec.md section 2), Karnopp's stick/slip switch with a
+slip torque that decays exponentially from the static torque to the Coulomb torque:
 
     T_b = T_cb + (T_sb - T_cb) * exp(-gamma_b * |w|)
 

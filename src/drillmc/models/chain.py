@@ -1,6 +1,6 @@
-"""The torsional string as a model: N inertias joined by springs and dampers, a top boundary and a
-bit-rock law (MODEL.md sections 7 and 8); N = 1 under a prescribed speed with the paper's law is
-the paper's model (sections 1-3).
+"""The torsional string as a model: N inertias joined by springs and dampers, a top boundary and
+a bit-rock law (docs/spec.md sections 7 and 8); N = 1 under a prescribed speed with the paper's
+law is the paper's model (sections 1-3).
 
 A :class:`Chain` owns its physics: which parameters it has (names, units, signs, defaults: the
 string's, the bit's and the rock transition's, its law's and its top's), what it stores
@@ -24,7 +24,7 @@ from ..schema import PARAMETERS, SUMMARIES, TRAJECTORIES, Field
 from ..spec import ParameterSpec, non_negative, positive
 from ..tops import TOPS, Top
 
-#: The paper's parameters (MODEL.md section 4), by name, as the schema lists them.
+#: The paper's parameters (docs/spec.md section 4), by name, as the schema lists them.
 _PAPER = {f.name: f for f in PARAMETERS}
 
 
@@ -149,7 +149,7 @@ class Chain:
 
     @property
     def summaries(self) -> tuple[Field, ...]:
-        """The per-sample summaries (MODEL.md section 6; a chain's also the motor torque's
+        """The per-sample summaries (docs/spec.md section 6; a chain's also the motor torque's
         swing)."""
         if self.paper:
             return SUMMARIES
@@ -158,13 +158,14 @@ class Chain:
     def growth_rate(self, values: Mapping[str, float], A: float, B: float) -> float:
         """The near-zero-speed growth rate of the bit's speed [1/s] at the parameter values
         ``values`` and layer values ``A``, ``B``: the law's negative damping less the bit's
-        damping (the spring's ``c_N``, the mud's ``c_b``), over ``J_N`` (MODEL.md section 5)."""
+        damping (the spring's ``c_N``, the mud's ``c_b``), over ``J_N`` (docs/spec.md section
+        5)."""
         names = self.string_names
         net = (self.law.steepest_fall(values, A, B) - values[names["c"][-1]] - values["c_b"])
         return max(net, 0.0) / values[names["J"][-1]]
 
     # ----------------------------------------------------------------------------------------
-    # The step's limits (MODEL.md sections 5 and 7)
+    # The step's limits (docs/spec.md sections 5 and 7)
 
     def growth_rate_bound(self, bounds: Mapping[str, tuple[float, float]]) -> float:
         """The largest near-zero-speed growth rate of the bit's speed over the configured
@@ -378,7 +379,7 @@ class Chain:
         return terms
 
 
-#: The paper's model (MODEL.md sections 1-4).
+#: The paper's model (docs/spec.md sections 1-4).
 PAPER = Chain()
 
 

@@ -1,5 +1,5 @@
 """A drill string from its geometry: sections of tube cut into segments and lumped into a chain of
-inertias, springs and dampers (``../shared/MODEL.md`` section 7, "From geometry").
+inertias, springs and dampers (``docs/spec.md`` section 7, "From geometry").
 
 A section of length ``L`` [m], outer and inner diameters ``D``, ``d`` [m], shear modulus ``G``
 [Pa] and density ``rho`` [kg/m^3] has the polar moment ``I_p = pi (D^4 - d^4) / 32`` [m^4]. Cut

@@ -1,5 +1,5 @@
 """A chain's undamped natural frequencies and mode shapes (``drillmc modes CONFIG``, issue 20
-point 6; ``../shared/MODEL.md`` section 7).
+point 6; ``docs/spec.md`` section 7).
 
 The chain of inertias ``J`` [kg m^2] and springs ``k`` [N m/rad], damping left out, vibrates
 freely as ``theta(t) = x cos(w t)`` where ``K x = w^2 M x``, ``M = diag(J)`` and ``K`` the

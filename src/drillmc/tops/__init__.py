@@ -1,4 +1,4 @@
-"""Top boundaries, one module each (MODEL.md section 7), and their registry: a prescribed
+"""Top boundaries, one module each (docs/spec.md section 7), and their registry: a prescribed
 speed, or a top drive with inertia driven by a constant torque or a PI speed controller.
 
 To add one, write a module like :mod:`drillmc.tops.torque` and name it in :data:`TOPS`.

@@ -1,4 +1,4 @@
-"""What a top boundary is to drillmc (MODEL.md section 7): a prescribed speed, or an inertia
+"""What a top boundary is to drillmc (docs/spec.md section 7): a prescribed speed, or an inertia
 driven by a motor torque, and the state it adds to the string's.
 
 A top is one module of :mod:`drillmc.tops` that builds one :class:`Top`. Its equations are plain

@@ -1,5 +1,5 @@
 """``pi``: a top drive of inertia ``J_0`` and local damping ``c_r`` whose motor torque is a PI
-speed controller (MODEL.md section 7):
+speed controller (docs/spec.md section 7):
 
     J_0 dw_0/dt = T_m - c_r w_0 - S_1
     T_m = clip(k_p (Omega - w_0) + k_i I, -T_max, T_max),   dI/dt = Omega - w_0

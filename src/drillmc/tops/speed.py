@@ -1,6 +1,6 @@
-"""``speed``: the top turns at a prescribed speed (the paper's top drive, MODEL.md sections 1 and
-7): ``w_0 = Omega``, constant, or a measured record (``[drive] top_speed``). It adds no state; the
-torque it supplies is what the string takes, ``S_1``.
+"""``speed``: the top turns at a prescribed speed (the paper's top drive, docs/spec.md sections 1
+and 7): ``w_0 = Omega``, constant, or a measured record (``[drive] top_speed``). It adds no
+state; the torque it supplies is what the string takes, ``S_1``.
 """
 
 from __future__ import annotations

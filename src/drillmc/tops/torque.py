@@ -1,5 +1,5 @@
 """``torque``: a top drive or rotary table of inertia ``J_0`` and local damping ``c_r``, driven by
-a constant motor torque ``T_m`` (MODEL.md section 7):
+a constant motor torque ``T_m`` (docs/spec.md section 7):
 
     J_0 dw_0/dt = T_m - c_r w_0 - S_1
 
