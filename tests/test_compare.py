@@ -34,14 +34,24 @@ def calibrate(out: Path, window: tuple[str, str], *args: str) -> Path:
     return out
 
 
+#: The fit and validation windows of the fits the comparison tests make.
+FIT, VALIDATE = ("37", "39"), ("--validate", "39", "41")
+
+
+def validated_fits(where: Path) -> dict[str, Path]:
+    """Two validated fits of the excerpt, the paper model's and a 2-inertia chain's."""
+    return {
+        "paper": calibrate(where / "paper.fit.h5", FIT, "--fit", "k,T_sb1", *VALIDATE),
+        "chain": calibrate(where / "chain.fit.h5", FIT, "--model", str(RIG_2DOF), "--fit",
+                           "k_2,J_2,T_sb1", *VALIDATE),
+    }  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def fits(tmp_path_factory):
     where = tmp_path_factory.mktemp("compare")
-    fit, val = ("37", "39"), ("--validate", "39", "41")
-    return {
-        "paper": calibrate(where / "paper.fit.h5", fit, "--fit", "k,T_sb1", *val),
-        "chain": calibrate(where / "chain.fit.h5", fit, "--model", str(RIG_2DOF), "--fit",
-                           "k_2,J_2,T_sb1", *val),
+    fit, val = FIT, VALIDATE
+    return validated_fits(where) | {
         "other_validate": calibrate(where / "v.fit.h5", fit, "--fit", "k", "--validate", "39",
                                     "40.5"),
         "other_window": calibrate(where / "w.fit.h5", ("37", "38.5"), "--fit", "k", *val),

@@ -126,16 +126,11 @@ def test_a_result_written_before_the_checksums_is_verified_as_before(result, tmp
 @pytest.fixture(scope="module")
 def fits(tmp_path_factory) -> dict[str, Path]:
     """Three validated fits of the excerpt on the same windows (two generations each)."""
-    from test_compare import RIG_2DOF, calibrate
+    from test_compare import FIT, VALIDATE, calibrate, validated_fits
 
     where = tmp_path_factory.mktemp("fits")
-    fit, val = ("37", "39"), ("--validate", "39", "41")
-    return {
-        "paper": calibrate(where / "paper.fit.h5", fit, "--fit", "k,T_sb1", *val),
-        "chain": calibrate(where / "chain.fit.h5", fit, "--model", str(RIG_2DOF), "--fit",
-                           "k_2,J_2,T_sb1", *val),
-        "k": calibrate(where / "k.fit.h5", fit, "--fit", "k", *val),
-    }  # fmt: skip
+    return validated_fits(where) | {
+        "k": calibrate(where / "k.fit.h5", FIT, "--fit", "k", *VALIDATE)}
 
 
 def digest(path: Path) -> str:
