@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
@@ -87,3 +90,19 @@ def rerun_fit(fit_file: Path, where: Path, pairs: dict[str, str] | None = None
         keep = run["time"][:] + start >= window_time[0] - 1e-9
         rerun = {name: run[other][0, keep] for name, other in pairs.items()}
     return fitted, rerun, out
+
+
+@contextmanager
+def tmpfs(mount: Path, options: str, why: str = "") -> Iterator[Path]:
+    """A tmpfs mounted at ``mount`` (made) with ``options`` (``"size=1m"``, ``"ro,size=1m"``:
+    a small or a read-only file system, refused to root too) for the ``with`` block, or the
+    test skipped where none can be mounted (``why``: what covers it then)."""
+    mount.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mount)],
+                          capture_output=True, check=False)  # fmt: skip
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs ({options}) here{why}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import hashlib
 import os
-import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from conftest import tmpfs
 
 import drillmc
 from drillmc import calibration, design, ensemble, sensitivity, sweep
@@ -58,27 +58,15 @@ def _unreached(*args: object, **kwargs: object) -> None:
 @pytest.fixture
 def read_only(tmp_path):
     """A read-only mount (refused to root too), or skip where none can be made."""
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(ro)],
-                          capture_output=True, check=False)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a read-only tmpfs here")
-    yield ro
-    subprocess.run(["umount", str(ro)], check=False)
+    with tmpfs(tmp_path / "ro", "ro,size=1m") as ro:
+        yield ro
 
 
 @pytest.fixture
 def tiny_disk(tmp_path):
     """A file system of 256 kB, or skip where none can be mounted."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
-                          capture_output=True, check=False)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here")
-    yield disk
-    subprocess.run(["umount", str(disk)], check=False)
+    with tmpfs(tmp_path / "disk", "size=256k") as disk:
+        yield disk
 
 
 # --- 7. seeds: 0 to 2**64 - 1 for every seeded command, stored and reproduced exactly ------

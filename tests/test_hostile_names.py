@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import tmpfs
 
 from drillmc import plots, sidecar
 from drillmc.cli import main
@@ -532,14 +533,8 @@ def test_a_lock_whose_pid_cannot_be_written_is_removed(made, config, tmp_path, c
 
 @pytest.fixture
 def full_disk(tmp_path):
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)],
-                          capture_output=True)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=False)
+    with tmpfs(tmp_path / "disk", "size=1m") as mount:
+        yield mount
 
 
 def test_no_refused_command_on_a_full_disk_leaves_a_lock(made, config, full_disk, capsys):

@@ -17,6 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import tmpfs
 from waiting import DEADLINE, blocks_done, wait_for, wait_for_blocks
 
 import drillmc
@@ -171,14 +172,8 @@ def test_a_kill_at_every_write_of_post_never_damages_anything(copy, tmp_path):
 
 @pytest.fixture
 def small_disk(tmp_path):
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mount)],
-                          capture_output=True)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=False)
+    with tmpfs(tmp_path / "disk", "size=2m") as mount:
+        yield mount
 
 
 def _fill(directory: Path, leave: int) -> Path:
@@ -209,19 +204,11 @@ def test_post_on_a_full_disk_is_one_line_and_changes_nothing(result, small_disk,
 
 
 def test_plot_into_a_read_only_directory_is_one_line(copy, tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(ro)],
-                          capture_output=True)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a read-only tmpfs here")
-    try:
+    with tmpfs(tmp_path / "ro", "ro,size=1m") as ro:
         assert main(["plot", str(copy), "-o", str(ro / "figs"), "--quiet"]) == 2
         assert "cannot" in _one_line(capsys.readouterr().err)
         assert main(["plot", str(copy), "-o", str(ro), "--quiet"]) == 2
         assert "not writable" in _one_line(capsys.readouterr().err)
-    finally:
-        subprocess.run(["umount", str(ro)], check=False)
 
 
 # --- 3. verify --------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import tmpfs
 from waiting import DEADLINE, blocks_done, stopped, wait_for, wait_for_blocks
 
 import drillmc
@@ -192,14 +193,8 @@ def test_simulated_write_failure_leaves_a_resumable_file(uninterrupted, tmp_path
 
 @pytest.fixture
 def small_disk(tmp_path):
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=6m", "tmpfs", str(mount)],
-                          capture_output=True, check=False)  # fmt: skip
-    if done.returncode != 0:
-        pytest.skip("cannot mount a small tmpfs here (the simulated failure test covers it)")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=False)
+    with tmpfs(tmp_path / "disk", "size=6m", " (the simulated failure test covers it)") as mount:
+        yield mount
 
 
 def test_real_disk_full(small_disk, capsys):
