@@ -165,6 +165,9 @@ def test_rates_beyond_floating_point_name_the_string(tmp_path, capsys):
                   "c = [0.0, 0.0]\n")  # fmt: skip
     err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.k[0]", capsys)
     assert "string.J[0]" in err
+    # modes checks no step, but the model's rates all the same (it was an IndexError)
+    err = _refused(["modes", str(path)], "string.k[0]", capsys)
+    assert "beyond floating point" in err
 
 
 @pytest.mark.parametrize("diameter", ["1e100", "1e76", "1e-90"])

@@ -1093,6 +1093,8 @@ def _validate(
     _check_physics(parameters, model, shape, keys)
     if numerics:
         _check_step_size(parameters, dt, refine, refine_speed, model, keys)
+    elif not model.paper:  # the model alone (drillmc modes): its rates still within floats
+        _check_finite_rates(parameters, model, keys)
     dr = merged["drive"]
     drive = _drive(dr, t_end, dt, drive_values)
     if drive is not None and drive.wob is not None:
@@ -1590,17 +1592,8 @@ def _check_step_size(
         bounds = {n: p.bounds for n, p in parameters.items()}
         values = model.stiffest(bounds)
         terms = model.rate_terms(values)
-
-        def named(name: str) -> str:
-            return f"{name} = {values[name]:.4g} ({keys.get(name, f'parameters.{name}')})"
-
-        for rate, names, what in terms:
-            if not math.isfinite(rate):
-                raise ConfigError(keys.get(names[0], f"parameters.{names[0]}"), f"the {what} "
-                                  f"{named(names[0])} over the inertia "
-                                  f"{', '.join(named(n) for n in names[1:])} gives a rate of "
-                                  f"{rate} 1/s, beyond floating point; the string's values must "
-                                  "keep each ratio within about 1e300")  # fmt: skip
+        named = _named_term(values, keys)
+        _check_finite_rates(parameters, model, keys)
         stable = model.stable_step(bounds)
         if dt > stable:
             rate, names, what = max(terms)
@@ -1613,6 +1606,32 @@ def _check_step_size(
                 f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'))}, or "
                 "lower simulation.dt)",
             )
+
+
+def _named_term(values: Mapping[str, float], keys: Mapping[str, str]):
+    """``name = value (the user's key)`` of a parameter, for a message."""
+
+    def named(name: str) -> str:
+        return f"{name} = {values[name]:.4g} ({keys.get(name, f'parameters.{name}')})"
+
+    return named
+
+
+def _check_finite_rates(parameters: dict[str, Parameter], model: Chain,
+                        keys: Mapping[str, str] | None = None) -> None:  # fmt: skip
+    """Refuse a chain whose linear rates (a stiffness or damping over an inertia) are beyond
+    floating point at the configured values' stiffest corner, keyed by where the term was
+    given: no integration, step check or mode analysis can use them."""
+    keys = {} if keys is None else keys
+    values = model.stiffest({n: p.bounds for n, p in parameters.items()})
+    named = _named_term(values, keys)
+    for rate, names, what in model.rate_terms(values):
+        if not math.isfinite(rate):
+            raise ConfigError(keys.get(names[0], f"parameters.{names[0]}"), f"the {what} "
+                              f"{named(names[0])} over the inertia "
+                              f"{', '.join(named(n) for n in names[1:])} gives a rate of "
+                              f"{rate} 1/s, beyond floating point; the string's values must "
+                              "keep each ratio within about 1e300")  # fmt: skip
 
 
 def _stiff_hint(what: str, key: str) -> str:
