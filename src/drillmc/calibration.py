@@ -73,6 +73,7 @@ from .kernel import advance, blocks, start
 from .measurement import STUCK_BELOW, Measurement, check_filter, low_pass, statistics
 from .merit import hysteresis
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
+from .tops import PRESCRIBED
 
 if TYPE_CHECKING:
     from .validation import Validation
@@ -420,7 +421,7 @@ def prescribed_top(base: Config) -> Config:
     has no motor side, so its top speed drives the string below the top, as the top's own
     inertia would if it followed the record exactly."""
     raw = base.to_dict()
-    raw["top"] = {"kind": "speed"}
+    raw["top"] = {"kind": PRESCRIBED.kind}
     gone = {p.name for p in base.model.top.parameters}
     raw["parameters"] = {n: v for n, v in raw["parameters"].items() if n not in gone}
     raw.pop("drive", None)

@@ -850,16 +850,19 @@ def _verify(args: argparse.Namespace) -> int:
 def _config_summary(text: str) -> list[str]:
     import tomllib  # noqa: PLC0415
 
+    from .laws import PAPER_LAW  # noqa: PLC0415
+    from .tops import PRESCRIBED  # noqa: PLC0415
+
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError:
         return ["(unreadable)"]
     tr, sim = raw.get("transition", {}), raw.get("simulation", {})
     string, top, bit = (raw.get(s, {}) for s in ("string", "top", "bit"))
-    model = "the paper's (one inertia, a prescribed speed, karnopp_exp)"
+    model = f"the paper's (one inertia, a prescribed speed, {PAPER_LAW.name})"
     if string or top or bit:
-        model = (f"{string.get('n', 1)} inertia(s), top {top.get('kind', 'speed')}, law "
-                 f"{bit.get('law', 'karnopp_exp')}")  # fmt: skip
+        model = (f"{string.get('n', 1)} inertia(s), top {top.get('kind', PRESCRIBED.kind)}, "
+                 f"law {bit.get('law', PAPER_LAW.name)}")  # fmt: skip
     lines = [
         f"model: {model}",
         f"transition: {tr.get('shape')} (step at {tr.get('step_at')})",

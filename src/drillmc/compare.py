@@ -127,13 +127,17 @@ class Entry:
         """The model in words, from its fitted configuration."""
         import tomllib  # noqa: PLC0415
 
+        from .laws import PAPER_LAW  # noqa: PLC0415
+        from .tops import PRESCRIBED  # noqa: PLC0415
+
         raw = tomllib.loads(str(self.attrs["config"]))
         string, top, bit = (raw.get(s, {}) for s in ("string", "top", "bit"))
         if not (string or top or bit):
-            return "1 inertia (the paper's), top speed, karnopp_exp"
+            return f"1 inertia (the paper's), top {PRESCRIBED.kind}, {PAPER_LAW.name}"
         n = len(string.get("J", [])) or string.get("n", 1)
         inertias = "1 inertia" if n == 1 else f"{n} inertias"
-        return f"{inertias}, top {top.get('kind', 'speed')}, {bit.get('law', 'karnopp_exp')}"
+        return (f"{inertias}, top {top.get('kind', PRESCRIBED.kind)}, "
+                f"{bit.get('law', PAPER_LAW.name)}")  # fmt: skip
 
     def merit(self, window: str) -> tuple[merit.Merit, merit.Merit]:
         """The figures of merit ``(record, model)`` on ``window`` (``"fit"``, ``"validate"``),

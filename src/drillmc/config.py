@@ -1604,20 +1604,22 @@ def _check_step_size(
         stable = model.stable_step(bounds)
         if dt > stable:
             rate, names, what = max(terms)
+            formula = model.law.zero_slope_term[1] if model.law.zero_slope_term else ""
             raise ConfigError(
                 "simulation.dt",
                 f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
                 f"mode over the configured values needs dt <= {stable:.4g} s; the stiffest "
                 f"term is the {what} {named(names[0])} over the inertia "
                 f"{', '.join(named(n) for n in names[1:])}, about {rate:.4g} 1/s "
-                f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'))}, or "
+                f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'), formula)}, or "
                 "lower simulation.dt)",
             )
 
 
-def _stiff_hint(what: str, key: str) -> str:
+def _stiff_hint(what: str, key: str, formula: str = "") -> str:
     """What would make the stiffest term of a chain (:meth:`~drillmc.models.chain.Chain.
-    rate_terms`) slower, in a step-size error's words."""
+    rate_terms`) slower, in a step-size error's words (``formula``: the law's slope at zero
+    speed, :attr:`~drillmc.laws.base.Law.zero_slope_term`)."""
     if what == "spring" and key.startswith("string.sections["):
         return f"cut {key} in fewer segments (its n)"
     if what == "spring":
@@ -1625,7 +1627,7 @@ def _stiff_hint(what: str, key: str) -> str:
     if what == "gain":
         return f"lower {key}"
     if what == "law":
-        return "soften the law's slope at zero speed, WOB a_0 (a_1 + a_2)"
+        return f"soften the law's slope at zero speed, {formula}"
     return f"lower {key} or raise the inertias it acts on"
 
 

@@ -9,8 +9,9 @@ list of names of their own.
 
 from __future__ import annotations
 
+import collections
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,13 +74,34 @@ def non_negative(name: str, units: str, long_name: str, default: Any, key: str |
     return ParameterSpec(name, units, long_name, default, 0.0, key=key)
 
 
+def columns(name: str, parameters: Sequence[ParameterSpec], module: str) -> type:
+    """The columns tuple class of a law or a top, derived from its ``parameters``: a named
+    tuple (numba types it as one) with one field per parameter, in their order, each the
+    column of the parameter matrix the kernel reads it from. ``name`` is the class's name,
+    distinct for each law and top (numba tells them apart by the class: a top's modes need a
+    class of their own with the same fields), and ``module`` (``__name__``) the module that
+    holds it under that name, where numba's cache finds it again."""
+    return collections.namedtuple(name, [p.name for p in parameters], module=module)
+
+
 class Declared:
     """What a law (:class:`drillmc.laws.base.Law`) and a top (:class:`drillmc.tops.base.Top`)
     share: ``parameters`` (:class:`ParameterSpec` s) and ``columns``, the named tuple of their
-    columns in the parameter matrix that the kernel reads them from."""
+    columns in the parameter matrix that the kernel reads them from (:func:`columns`)."""
 
     parameters: tuple[ParameterSpec, ...]
     columns: type
+
+    def check_columns(self, *classes: type) -> None:
+        """That ``columns`` (and each of ``classes``) has the parameters' names as its fields,
+        in their order: :meth:`column_tuple` pairs them by position."""
+        names = tuple(p.name for p in self.parameters)
+        for cls in (self.columns, *classes):
+            fields = tuple(getattr(cls, "_fields", ()))
+            if fields != names:
+                raise ValueError(f"{self!r}: the columns tuple {cls.__name__} has the fields "
+                                 f"{fields}, not the parameters' names {names} (build it with "
+                                 f"drillmc.spec.columns)")  # fmt: skip
 
     def column_tuple(self, index: Mapping[str, int]) -> Any:
         """The ``columns`` tuple of a parameter matrix whose column of each name is

@@ -15,4 +15,7 @@ from .base import Law
 LAWS: dict[str, Law] = {law.name: law for law in (karnopp_exp.LAW, coulomb.LAW, stribeck.LAW,
                                                   field.LAW)}  # fmt: skip
 
-__all__ = ["LAWS", "Law"]
+#: The paper's law (docs/spec.md section 2): ``[bit] law``'s default.
+PAPER_LAW: Law = karnopp_exp.LAW
+
+__all__ = ["LAWS", "PAPER_LAW", "Law"]

@@ -36,9 +36,10 @@ class Law(Declared):
         The law has a static torque ``T_sb`` that holds the bit stuck (Karnopp's switch); a
         smooth law without one (``False``) has no stick phase and no events.
     columns
-        A :class:`typing.NamedTuple` of ``int`` fields, one per parameter in ``parameters``'
-        order: the columns of the parameter matrix the kernel reads them from. Its class name
-        is the law's own (``KarnoppExpColumns``): numba tells the laws apart by it.
+        The class of the law's columns tuple, derived from ``parameters`` by
+        :func:`drillmc.spec.columns` (one field per parameter, in their order: the columns of
+        the parameter matrix the kernel reads them from). Its class name is the law's own
+        (``KarnoppExpColumns``): numba tells the laws apart by it.
     slip_torque
         ``slip_torque(law, p, x, A, B) -> float``: the torque on bit [N m] along the slip
         direction ``s`` at ``x = s * w`` [rad/s], ``law`` a ``columns`` tuple, ``p`` the
@@ -50,6 +51,15 @@ class Law(Declared):
         ``steepest_fall(values, A, B) -> float``: the largest ``-d(slip_torque)/dx`` over
         ``x >= 0`` [N m s/rad] at the parameter values ``values`` (by name) and layer values
         ``A``, ``B``: the negative damping the bit sees, for the step-size check.
+    zero_slope
+        ``zero_slope(values, A, B) -> float``, a law that does not stick: its slope
+        ``d(slip_torque)/dx`` at ``x = 0`` [N m s/rad] at the parameter values ``values`` (by
+        name) and the layer quantities ``A``, ``B`` (each its larger layer's value): a damping
+        on the bit in the string's linear part (the step-size check, the modes' pencil).
+        ``None``: a law that sticks, whose stick phase holds the bit near zero speed.
+    zero_slope_term
+        ``(parameter, formula)``: the parameter a step-size error names for that slope, and the
+        slope as a formula (``("a_0", "WOB a_0 (a_1 + a_2)")``).
     constant
         The law's constant-friction member, the yardstick a calibrated law must beat
         (:func:`drillmc.calibration.coulomb`): ``(name, value)`` of the law's own parameters
@@ -70,8 +80,25 @@ class Law(Declared):
     columns: type
     slip_torque: Callable[..., float]
     steepest_fall: Callable[[Mapping[str, float], float, float], float]
+    zero_slope: Callable[[Mapping[str, float], float, float], float] | None = None
+    zero_slope_term: tuple[str, str] = ()
     constant: tuple[tuple[str, float], ...] = ()
     idle: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        self.check_columns()
+        if (self.zero_slope is None) != self.sticks:
+            raise ValueError(f"law {self.name!r}: a law that does not stick declares its slope "
+                             f"at zero speed (zero_slope), one that sticks none")  # fmt: skip
+        if self.zero_slope is not None and len(self.zero_slope_term) != 2:
+            raise ValueError(f"law {self.name!r}: zero_slope_term is (parameter, formula)")
+
+    def slope_bound(self, values: Mapping[str, float], A: float, B: float) -> float:
+        """The damping the law adds to the bit in the string's linear part [N m s/rad]:
+        :attr:`zero_slope` at ``values``, ``A``, ``B``, or 0 for a law that sticks."""
+        if self.zero_slope is None:
+            return 0.0
+        return self.zero_slope(values, A, B)
 
     def __repr__(self) -> str:
         return f"Law({self.name!r})"

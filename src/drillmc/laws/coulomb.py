@@ -10,13 +10,12 @@ The simplest law with stick-slip: a static torque above the Coulomb torque is wh
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import NamedTuple
 
+from ..spec import columns
 from .base import Law
 
-
-class CoulombColumns(NamedTuple):
-    pass
+PARAMETERS = ()
+CoulombColumns = columns("CoulombColumns", PARAMETERS, __name__)
 
 
 def slip_torque(law: CoulombColumns, p, x: float, T_cb: float, T_sb: float) -> float:
@@ -32,7 +31,7 @@ LAW = Law(
     name="coulomb",
     title="Karnopp's switch, constant slip torque (Coulomb friction)",
     equation="T_b = T_cb",
-    parameters=(),
+    parameters=PARAMETERS,
     layer=("T_cb", "T_sb"),
     sticks=True,
     columns=CoulombColumns,

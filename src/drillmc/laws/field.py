@@ -13,19 +13,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import NamedTuple
 
 import numpy as np
 
-from ..spec import non_negative, positive
+from ..spec import columns, non_negative, positive
 from .base import Law
 
-
-class FieldColumns(NamedTuple):
-    a_0: int
-    a_1: int
-    a_2: int
-    a_3: int
+PARAMETERS = (
+    non_negative("a_0", "m", "torque per weight on bit", 0.024),
+    positive("a_1", "s/rad", "speed scale of the tanh term", 1.91),
+    non_negative("a_2", "s/rad", "weight of the velocity-weakening term", 8.5),
+    positive("a_3", "s2/rad2", "speed scale of the velocity-weakening term", 5.47),
+)
+FieldColumns = columns("FieldColumns", PARAMETERS, __name__)
 
 
 def slip_torque(law: FieldColumns, p, x: float, WOB: float, _: float) -> float:
@@ -45,21 +45,23 @@ def steepest_fall(values: Mapping[str, float], WOB: float, _: float) -> float:
     return max(0.0, float(np.max(-WOB * a0 * slope)))
 
 
+def zero_slope(values: Mapping[str, float], WOB: float, _: float) -> float:
+    """``WOB a_0 (a_1 + a_2)``, the slope at ``w = 0`` [N m s/rad]."""
+    return WOB * values["a_0"] * (values["a_1"] + values["a_2"])
+
+
 LAW = Law(
     name="field",
     title="regularised field law (Ritto's group), smooth, no stick phase",
     equation="T_b = WOB a_0 (tanh(a_1 w) + a_2 w / (1 + a_3 w^2))",
-    parameters=(
-        non_negative("a_0", "m", "torque per weight on bit", 0.024),
-        positive("a_1", "s/rad", "speed scale of the tanh term", 1.91),
-        non_negative("a_2", "s/rad", "weight of the velocity-weakening term", 8.5),
-        positive("a_3", "s2/rad2", "speed scale of the velocity-weakening term", 5.47),
-    ),
+    parameters=PARAMETERS,
     layer=("WOB",),
     sticks=False,
     columns=FieldColumns,
     slip_torque=slip_torque,
     steepest_fall=steepest_fall,
+    zero_slope=zero_slope,
+    zero_slope_term=("a_0", "WOB a_0 (a_1 + a_2)"),
     constant=(("a_2", 0.0),),
     idle=("a_2", "a_3"),
 )

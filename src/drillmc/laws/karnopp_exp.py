@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import NamedTuple
 
-from ..spec import non_negative
+from ..spec import columns, non_negative
 from .base import Law
 
-
-class KarnoppExpColumns(NamedTuple):
-    gamma_b: int
+PARAMETERS = (
+    non_negative("gamma_b", "s/rad", "decay rate of the slip torque with bit speed", 0.9),
+)
+KarnoppExpColumns = columns("KarnoppExpColumns", PARAMETERS, __name__)
 
 
 def slip_torque(law: KarnoppExpColumns, p, x: float, T_cb: float, T_sb: float) -> float:
@@ -34,9 +34,7 @@ LAW = Law(
     name="karnopp_exp",
     title="Karnopp's switch, slip torque decaying exponentially with speed (the paper's law)",
     equation="T_b = T_cb + (T_sb - T_cb) exp(-gamma_b |w|)",
-    parameters=(
-        non_negative("gamma_b", "s/rad", "decay rate of the slip torque with bit speed", 0.9),
-    ),
+    parameters=PARAMETERS,
     layer=("T_cb", "T_sb"),
     sticks=True,
     columns=KarnoppExpColumns,

@@ -12,15 +12,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import NamedTuple
 
-from ..spec import ParameterSpec, positive
+from ..spec import ParameterSpec, columns, positive
 from .base import Law
 
-
-class StribeckColumns(NamedTuple):
-    w_s: int
-    delta: int
+PARAMETERS = (
+    positive("w_s", "rad/s", "Stribeck speed of the slip torque's fall", 1.0 / 0.9),
+    ParameterSpec("delta", "1", "Stribeck exponent (1: exponential decay)", 1.0, 1.0),
+)
+StribeckColumns = columns("StribeckColumns", PARAMETERS, __name__)
 
 
 def slip_torque(law: StribeckColumns, p, x: float, T_cb: float, T_sb: float) -> float:
@@ -42,10 +42,7 @@ LAW = Law(
     name="stribeck",
     title="Karnopp's switch, slip torque on a Stribeck curve",
     equation="T_b = T_cb + (T_sb - T_cb) exp(-(|w|/w_s)^delta)",
-    parameters=(
-        positive("w_s", "rad/s", "Stribeck speed of the slip torque's fall", 1.0 / 0.9),
-        ParameterSpec("delta", "1", "Stribeck exponent (1: exponential decay)", 1.0, 1.0),
-    ),
+    parameters=PARAMETERS,
     layer=("T_cb", "T_sb"),
     sticks=True,
     columns=StribeckColumns,

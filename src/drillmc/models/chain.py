@@ -19,10 +19,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ..laws import LAWS, Law
+from ..laws import PAPER_LAW, Law
 from ..schema import PARAMETERS, SUMMARIES, TRAJECTORIES, Field
 from ..spec import ParameterSpec, non_negative, positive
-from ..tops import TOPS, Top
+from ..tops import PRESCRIBED, Top
 
 #: The paper's parameters (docs/spec.md section 4), by name, as the schema lists them.
 _PAPER = {f.name: f for f in PARAMETERS}
@@ -77,13 +77,14 @@ class Chain:
     """
 
     n: int = 1
-    law: Law = LAWS["karnopp_exp"]
-    top: Top = TOPS["speed"]
+    law: Law = PAPER_LAW
+    top: Top = PRESCRIBED
 
     @property
     def paper(self) -> bool:
         """The paper's model: one inertia under a prescribed speed, the paper's law."""
-        return self.n == 1 and self.top.kind == "speed" and self.law.name == "karnopp_exp"
+        return (self.n == 1 and self.top.kind == PRESCRIBED.kind
+                and self.law.name == PAPER_LAW.name)  # fmt: skip
 
     @cached_property
     def string_names(self) -> dict[str, tuple[str, ...]]:
@@ -202,9 +203,8 @@ class Chain:
         k = np.array([values[nm] for nm in names["k"]])
         c = np.array([values[nm] for nm in names["c"]])
         d = np.array([values[nm] for nm in names["d"]] + [values["c_b"]])
-        if not self.law.sticks:  # the law's slope at w = 0: d/dw of WOB a_0 (tanh + ...)
-            wob = max(values[spec.name] for spec in LAYERS["WOB"])
-            d[-1] += wob * values["a_0"] * (values["a_1"] + values["a_2"])
+        if self.law.zero_slope is not None:  # the law's slope at w = 0, a damping
+            d[-1] += self._law_slope(values)
         size = self.n_state
         A = np.zeros((size, size))
         top = 2 * n if self.top.inertia else None
@@ -226,14 +226,16 @@ class Chain:
                 A[row, i + 1] -= k[i + 1] / J[i]
                 A[row, row] -= c[i + 1] / J[i]
                 A[row, row + 1] += c[i + 1] / J[i]
-        if top is not None:  # J_0 dw_0/dt = T_m - c_r w_0 - S_1
-            J_0 = values["J_0"]
+        if top is not None:  # J_0 dw_0/dt = T_m - c_r w_0 - S_1 (the top's Linear)
+            linear = self.top.linear
+            J_0 = values[linear.inertia]
             A[top, 0] -= k[0] / J_0
-            A[top, top] -= (values["c_r"] + c[0]) / J_0
+            A[top, top] -= (values[linear.damping] + c[0]) / J_0
             A[top, n] += c[0] / J_0
-            if self.top.kind == "pi":  # T_m = k_p (Omega - w_0) + k_i I, dI/dt = Omega - w_0
-                A[top, top] -= values["k_p"] / J_0
-                A[top, top + 1] += values["k_i"] / J_0
+            if linear.gain is not None:  # T_m = k_p (Omega - w_0) + ...
+                A[top, top] -= values[linear.gain] / J_0
+            if linear.integral is not None:  # T_m = ... + k_i I, dI/dt = Omega - w_0
+                A[top, top + 1] += values[linear.integral] / J_0
                 A[top + 1, top] = -1.0
         return A
 
@@ -277,7 +279,8 @@ class Chain:
         gain a damping; the eigenvalues are :meth:`linear_rates`' (less its zeros)."""
         n, names = self.n, self.string_names
         top = 1 if self.top.inertia else 0
-        m = np.array(([values["J_0"]] if top else []) + [values[nm] for nm in names["J"]])
+        linear = self.top.linear
+        m = np.array(([values[linear.inertia]] if top else []) + [values[nm] for nm in names["J"]])
         size = len(m)
         K, C = np.zeros((2, size)), np.zeros((2, size))
         for s in range(n):  # spring s joins the node above (none: the clamp) and the one below
@@ -290,18 +293,22 @@ class Chain:
         local = [values[nm] for nm in names["d"]] + [values["c_b"] + self._law_slope(values)]
         C[0, top:] += local
         if top:
-            C[0, 0] += values["c_r"]
-            if self.top.kind == "pi":
-                C[0, 0] += values["k_p"]
-                K[0, 0] += values["k_i"]
+            C[0, 0] += values[linear.damping]
+            if linear.gain is not None:
+                C[0, 0] += values[linear.gain]
+            if linear.integral is not None:
+                K[0, 0] += values[linear.integral]
         return m, C, K
 
     def _law_slope(self, values: Mapping[str, float]) -> float:
-        """A law without a static torque: its slope at zero speed, a damping on the bit."""
-        if self.law.sticks:
+        """A law without a static torque: its slope at zero speed (:meth:`Law.slope_bound`), a
+        damping on the bit, at each layer quantity's larger layer value; 0 for one that
+        sticks."""
+        if self.law.zero_slope is None:
             return 0.0
-        wob = max(values[spec.name] for spec in LAYERS["WOB"])
-        return wob * values["a_0"] * (values["a_1"] + values["a_2"])
+        A, B = (max(values[spec.name] for spec in LAYERS[q])
+                for q in (self.law.layer[0], self.law.layer[-1]))  # fmt: skip
+        return self.law.slope_bound(values, A, B)
 
     def stable_step_bound(self, values: Mapping[str, float]) -> float:
         """A lower bound of the RK4 stability limit [s] of the linear part at ``values``.
@@ -348,7 +355,8 @@ class Chain:
         finite: the term is beyond floating point."""
         n, names = self.n, self.string_names
         J = list(names["J"])
-        nodes = (["J_0"] if self.top.inertia else []) + J
+        linear = self.top.linear
+        nodes = ([linear.inertia] if self.top.inertia else []) + J
         top = 1 if self.top.inertia else 0
         terms = []
         with np.errstate(all="ignore"):
@@ -366,16 +374,19 @@ class Chain:
                           "damping"))  # fmt: skip
             slope = self._law_slope(values)
             if slope:
-                terms.append((float(np.float64(slope) / values[J[-1]]), ("a_0", J[-1]),
-                              "law"))  # fmt: skip
+                terms.append((float(np.float64(slope) / values[J[-1]]),
+                              (self.law.zero_slope_term[0], J[-1]), "law"))  # fmt: skip
             if top:
-                terms.append((float(np.float64(values["c_r"]) / values["J_0"]), ("c_r", "J_0"),
-                              "damping"))  # fmt: skip
-                if self.top.kind == "pi":
-                    terms.append((float(np.float64(values["k_p"]) / values["J_0"]),
-                                  ("k_p", "J_0"), "gain"))  # fmt: skip
-                    terms.append((float(np.sqrt(np.float64(values["k_i"]) / values["J_0"])),
-                                  ("k_i", "J_0"), "gain"))  # fmt: skip
+                J_0 = linear.inertia
+                terms.append((float(np.float64(values[linear.damping]) / values[J_0]),
+                              (linear.damping, J_0), "damping"))  # fmt: skip
+                if linear.gain is not None:
+                    terms.append((float(np.float64(values[linear.gain]) / values[J_0]),
+                                  (linear.gain, J_0), "gain"))  # fmt: skip
+                if linear.integral is not None:
+                    terms.append((float(np.sqrt(np.float64(values[linear.integral])
+                                                / values[J_0])),
+                                  (linear.integral, J_0), "gain"))  # fmt: skip
         return terms
 
 
@@ -422,5 +433,6 @@ def chain_inertias(model: Chain, values: Mapping[str, float]) -> tuple[np.ndarra
     k = [values[nm] for nm in names["k"]]
     labels = [*(f"J_{i}" for i in range(1, model.n)), "bit"] if model.n > 1 else ["bit"]
     if model.top.inertia:
-        return np.array([values["J_0"], *J]), np.array(k), ("top", *labels)
+        return (np.array([values[model.top.linear.inertia], *J]), np.array(k),
+                ("top", *labels))  # fmt: skip
     return np.array(J), np.array(k), tuple(labels)

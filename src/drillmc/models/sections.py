@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..laws import LAWS
-from ..tops import TOPS
+from ..laws import LAWS, PAPER_LAW
+from ..tops import PRESCRIBED, TOPS
 from .chain import Chain
 from .geometry import Lumped, Section, lump
 
@@ -88,11 +88,11 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     """
     top_table = _table(raw, "top")
     bit_table = _table(raw, "bit")
-    kind = top_table.get("kind", "speed")
+    kind = top_table.get("kind", PRESCRIBED.kind)
     if not isinstance(kind, str) or kind not in TOPS:
         raise ConfigError("top.kind", f"{_short(kind)} is not a top; allowed: {_names(TOPS)}")
     top = TOPS[kind]
-    law_name = bit_table.get("law", "karnopp_exp")
+    law_name = bit_table.get("law", PAPER_LAW.name)
     if not isinstance(law_name, str) or law_name not in LAWS:
         raise ConfigError("bit.law", f"{_short(law_name)} is not a law; allowed: {_names(LAWS)}")
     law = LAWS[law_name]

@@ -12,4 +12,8 @@ from .base import Top
 #: Every top by its ``[top] kind``.
 TOPS: dict[str, Top] = {top.kind: top for top in (speed.TOP, torque.TOP, pi.TOP)}
 
-__all__ = ["TOPS", "Top"]
+#: The prescribed top speed: ``[top] kind``'s default (the paper's), and the top a calibration
+#: runs a driven top's string under (:func:`drillmc.calibration.prescribed_top`).
+PRESCRIBED: Top = speed.TOP
+
+__all__ = ["PRESCRIBED", "TOPS", "Top"]

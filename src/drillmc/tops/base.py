@@ -47,7 +47,8 @@ class Top(Declared):
         It follows a reference speed (``parameters.Omega`` or a measured record); a top driven
         by a constant torque has none.
     columns
-        A :class:`typing.NamedTuple` of ``int`` fields, one per parameter.
+        The class of the top's columns tuple, derived from ``parameters`` by
+        :func:`drillmc.spec.columns` (one field per parameter, in their order).
     speed
         ``speed(top, p, x0, x1, ref) -> w_0`` [rad/s].
     rates
@@ -59,6 +60,9 @@ class Top(Declared):
         ``reference(top, p) -> Omega`` [rad/s]: the constant reference speed (``0`` if none).
     modes
         The top's discrete modes (:class:`Modes`), ``None`` if it has none.
+    linear
+        A driven top's linear part (:class:`Linear`), what the string's step-size check and
+        modes take of it; ``None`` for a top without an inertia.
     """
 
     kind: str
@@ -74,8 +78,16 @@ class Top(Declared):
     motor_torque: Callable[..., float]
     reference: Callable[..., float]
     modes: Modes | None = None
+    linear: Linear | None = None
 
     def __post_init__(self) -> None:
+        if self.inertia != (self.linear is not None):
+            raise ValueError(f"top {self.kind!r}: a top with an inertia declares its linear "
+                             f"part (linear), one without none")  # fmt: skip
+        if self.linear is not None and self.linear.integral is not None and len(self.states) < 2:
+            raise ValueError(f"top {self.kind!r}: an integral gain needs the integral's state "
+                             f"row (the second of states)")  # fmt: skip
+        self.check_columns(*((self.modes.columns,) if self.modes is not None else ()))
         if self.modes is not None and not self.states:
             raise ValueError(f"top {self.kind!r}: a top with modes needs a state row (the chain "
                              f"kernel carries the mode beside the top's state)")  # fmt: skip
@@ -95,6 +107,34 @@ class Top(Declared):
 
 
 @dataclass(frozen=True)
+class Linear:
+    """A driven top's linear part, by its parameters' names: the inertia ``J_0`` and a local
+    damping ``c_r`` of its speed ``w_0``, and a controller's gains,
+
+        J_0 dw_0/dt = -(c_r + k_p) w_0 + k_i x1 - S_1 + ...,   dx1/dt = -w_0 + ...
+
+    ``k_p`` (``gain``) a further damping of ``w_0`` and ``k_i`` (``integral``) a spring to
+    ground through the top's second state row (a PI controller's integral). The string's
+    linear part (:meth:`drillmc.models.chain.Chain.linear_rates`, its pencil and the terms a
+    step-size error names) is built from these alone.
+
+    Attributes
+    ----------
+    inertia, damping
+        The parameters ``J_0`` [kg m2] and ``c_r`` [N m s/rad].
+    gain
+        A proportional gain [N m s/rad] (``None``: none).
+    integral
+        An integral gain [N m/rad] (``None``: none; else the top has a second state row).
+    """
+
+    inertia: str
+    damping: str
+    gain: str | None = None
+    integral: str | None = None
+
+
+@dataclass(frozen=True)
 class Modes:
     """A top's discrete modes: the state the kernel carries as one number per sample (``0`` the
     top's plain equations; what the others mean is the top's), and the switches between them.
@@ -108,8 +148,8 @@ class Modes:
     Attributes
     ----------
     columns
-        The columns tuple of the top with its modes: a :class:`typing.NamedTuple` of the same
-        fields as :attr:`Top.columns` under another class, for which the kernel compiles the
+        The columns tuple of the top with its modes: :func:`drillmc.spec.columns` of the top's
+        parameters under another class name, for which the kernel compiles the
         mode's state and events (the plain ``columns`` compile none of it).
     engaged
         ``engaged(top, P) -> bool``, plain Python: some row of the parameter matrix ``P``

@@ -30,34 +30,28 @@ Without a limit (``T_max`` infinite in every sample) none of this is compiled.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
-from ..spec import ParameterSpec, non_negative
-from .base import Modes, Top
+from ..spec import ParameterSpec, columns, non_negative
+from .base import Linear, Modes, Top
 from .torque import DAMPING, INERTIA
 
-
-class PIColumns(NamedTuple):
-    J_0: int
-    c_r: int
-    Omega: int
-    k_p: int
-    k_i: int
-    T_max: int
-
-
-class LimitedPIColumns(NamedTuple):
-    """:class:`PIColumns` of a run where some sample's torque limit is finite: the kernel
-    compiles the controller's modes for it."""
-
-    J_0: int
-    c_r: int
-    Omega: int
-    k_p: int
-    k_i: int
-    T_max: int
+PROPORTIONAL = non_negative("k_p", "N m s/rad", "proportional gain", 20000.0)
+INTEGRAL = non_negative("k_i", "N m/rad", "integral gain", 5000.0)
+PARAMETERS = (
+    INERTIA,
+    DAMPING,
+    ParameterSpec("Omega", "rad/s", "set speed of the controller", 5.0, key="speed"),
+    PROPORTIONAL,
+    INTEGRAL,
+    ParameterSpec("T_max", "N m", "motor torque limit (inf: none)", math.inf, 0.0, strict=True,
+                  key="limit"),  # fmt: skip
+)
+PIColumns = columns("PIColumns", PARAMETERS, __name__)
+#: :data:`PIColumns`' fields under another class, for a run where some sample's torque limit is
+#: finite: the kernel compiles the controller's modes for it.
+LimitedPIColumns = columns("LimitedPIColumns", PARAMETERS, __name__)
 
 
 #: The modes' codes: free, clipped at +-L (``+-CLIPPED``), held at +-L (``+-HELD``).
@@ -193,15 +187,7 @@ TOP = Top(
     title="top drive with inertia and local damping under a PI speed controller",
     equation="J_0 dw_0/dt = T_m - c_r w_0 - S_1, "
              "T_m = k_p (Omega - w_0) + k_i int (Omega - w_0) dt",
-    parameters=(
-        INERTIA,
-        DAMPING,
-        ParameterSpec("Omega", "rad/s", "set speed of the controller", 5.0, key="speed"),
-        non_negative("k_p", "N m s/rad", "proportional gain", 20000.0),
-        non_negative("k_i", "N m/rad", "integral gain", 5000.0),
-        ParameterSpec("T_max", "N m", "motor torque limit (inf: none)", math.inf, 0.0,
-                      strict=True, key="limit"),  # fmt: skip
-    ),
+    parameters=PARAMETERS,
     states=("top_speed", "integral"),
     inertia=True,
     referenced=True,
@@ -213,5 +199,6 @@ TOP = Top(
     modes=Modes(columns=LimitedPIColumns, engaged=engaged, start=mode_start, rates=mode_rates,
                 motor_torque=mode_motor_torque, residual=mode_residual, switch=mode_switch,
                 settle=mode_settle, helpers=(_demand, _at_limit, _sign, _decide)),
+    linear=Linear(INERTIA.name, DAMPING.name, gain=PROPORTIONAL.name, integral=INTEGRAL.name),
     # fmt: skip
 )

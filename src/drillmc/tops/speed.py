@@ -5,14 +5,11 @@ state; the torque it supplies is what the string takes, ``S_1``.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
-from ..spec import ParameterSpec
+from ..spec import ParameterSpec, columns
 from .base import Top
 
-
-class SpeedColumns(NamedTuple):
-    Omega: int
+PARAMETERS = (ParameterSpec("Omega", "rad/s", "top-drive speed", 20.0, key="speed"),)
+SpeedColumns = columns("SpeedColumns", PARAMETERS, __name__)
 
 
 def speed(top: SpeedColumns, p, x0: float, x1: float, ref: float) -> float:
@@ -36,7 +33,7 @@ TOP = Top(
     kind="speed",
     title="prescribed top speed (constant, or a measured record)",
     equation="w_0 = Omega(t)",
-    parameters=(ParameterSpec("Omega", "rad/s", "top-drive speed", 20.0, key="speed"),),
+    parameters=PARAMETERS,
     states=(),
     inertia=False,
     referenced=True,

@@ -9,16 +9,13 @@ where ``T_m`` balances the damping and the bit's torque.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from ..spec import columns, non_negative, positive
+from .base import Linear, Top
 
-from ..spec import non_negative, positive
-from .base import Top
-
-
-class TorqueColumns(NamedTuple):
-    J_0: int
-    c_r: int
-    T_m: int
+INERTIA = positive("J_0", "kg m2", "top drive (rotary table) inertia", 930.0, key="J")
+DAMPING = non_negative("c_r", "N m s/rad", "top drive (rotary table) local damping", 425.0)
+PARAMETERS = (INERTIA, DAMPING, non_negative("T_m", "N m", "motor torque", 11500.0, key="torque"))
+TorqueColumns = columns("TorqueColumns", PARAMETERS, __name__)
 
 
 def speed(top: TorqueColumns, p, w_0: float, _: float, ref: float) -> float:
@@ -38,15 +35,11 @@ def reference(top: TorqueColumns, p) -> float:
     return 0.0
 
 
-INERTIA = positive("J_0", "kg m2", "top drive (rotary table) inertia", 930.0, key="J")
-DAMPING = non_negative("c_r", "N m s/rad", "top drive (rotary table) local damping", 425.0)
-
 TOP = Top(
     kind="torque",
     title="top drive with inertia and local damping under a constant motor torque",
     equation="J_0 dw_0/dt = T_m - c_r w_0 - S_1",
-    parameters=(INERTIA, DAMPING,
-                non_negative("T_m", "N m", "motor torque", 11500.0, key="torque")),  # fmt: skip
+    parameters=PARAMETERS,
     states=("top_speed",),
     inertia=True,
     referenced=False,
@@ -55,4 +48,5 @@ TOP = Top(
     rates=rates,
     motor_torque=motor_torque,
     reference=reference,
+    linear=Linear(INERTIA.name, DAMPING.name),
 )
