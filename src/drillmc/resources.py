@@ -25,15 +25,12 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from .errors import ConfigError
 from .schema import SUMMARY_NAMES
-
-if TYPE_CHECKING:  # not imported: drillmc.config reads its data files through this module
-    from .config import Config
 
 try:
     import resource
@@ -67,6 +64,36 @@ DATA_MARGIN_BYTES = 20 * 10**6
 #: Reading a data file: bytes per value parsed (the float64 value, and as much again for the
 #: array's growth while it is parsed, or for a copy in another dtype or order).
 VALUE_BYTES = 16
+
+
+class Config(Protocol):
+    """What this module reads of a validated configuration (a :class:`drillmc.config.Config`).
+
+    A protocol, not the class: :mod:`drillmc.config` reads its data files through
+    :mod:`drillmc.datafile`, which counts them here (:func:`check_data`), so this module stands
+    below the configuration and imports nothing of it.
+    """
+
+    @property
+    def n_samples(self) -> int: ...
+    @property
+    def n_times(self) -> int: ...
+    @property
+    def chunk_samples(self) -> int: ...
+    @property
+    def chunk_times(self) -> int: ...
+    @property
+    def dtype(self) -> str: ...
+    @property
+    def compression(self) -> str: ...
+    @property
+    def speeds(self) -> str: ...
+    @property
+    def trajectories(self) -> bool: ...
+    @property
+    def model(self) -> Any: ...  # a drillmc.models model: names, summaries, outputs, n_inertias
+    @property
+    def drive(self) -> Any: ...  # its measured knots' .time, if any
 
 
 @dataclass(frozen=True)
