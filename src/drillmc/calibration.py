@@ -62,7 +62,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -74,8 +74,22 @@ from .measurement import STUCK_BELOW, Measurement, check_filter, low_pass, stati
 from .merit import hysteresis
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
 
-if TYPE_CHECKING:
-    from .validation import Validation
+
+class Validation(Protocol):
+    """What :func:`write_fit` writes of a validation (a :class:`drillmc.validation.Validation`).
+
+    A protocol, not the class: :mod:`drillmc.validation` is built on this module (its problem,
+    signals and cost), so this module imports nothing of it.
+    """
+
+    def variables(self) -> dict:
+        """``/validate/data/*``, ``/validate/fit/*``."""
+        ...
+
+    def attrs(self) -> dict:
+        """The fit file's ``validate_*`` root attributes."""
+        ...
+
 
 #: Parameters fitted by default (one rock layer: the fitted configuration has no transition).
 DEFAULT_FIT = ("J_b", "k", "c", "c_b", "gamma_b", "T_sb1", "T_cb1")
