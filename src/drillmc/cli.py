@@ -602,12 +602,13 @@ def _signals_interrupt() -> Iterator[None]:
 def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
     name = signal.Signals(exc.signum).name
     if args.func in (_run, _sweep, _sensitivity):
+        from .sidecar import study_analysis  # noqa: PLC0415
         from .store import output_state  # noqa: PLC0415
 
         kept = [a for a in args.argv if a not in ("--force", "--resume")]
         again = "drillmc " + " ".join(shlex.quote(a) for a in kept) + " --resume"
         try:
-            state = output_state(args.output)
+            state = output_state(args.output, analysis=study_analysis)
             saved = f"{state.samples_done} of {state.n_samples} samples are saved in {state.file}"
         except DrillmcError:
             saved = "no sample was saved yet"
@@ -745,7 +746,12 @@ def _compare(args: argparse.Namespace) -> int:
 def _info(args: argparse.Namespace) -> int:
     from . import post  # noqa: PLC0415
     from .lock import writer_name  # noqa: PLC0415
-    from .sidecar import check_sidecar_source, is_analysis_file, read_sidecar  # noqa: PLC0415
+    from .sidecar import (  # noqa: PLC0415
+        check_sidecar_source,
+        is_analysis_file,
+        read_sidecar,
+        study_analysis,
+    )
     from .store import open_result, output_state  # noqa: PLC0415
 
     if is_analysis_file(args.file):
@@ -764,7 +770,7 @@ def _info(args: argparse.Namespace) -> int:
                 print(line)
         print("datasets: " + ", ".join(sorted(sidecar.data)))
         return 0
-    state = output_state(args.file)
+    state = output_state(args.file, analysis=study_analysis)
     if state.complete:
         status = "complete"
     else:

@@ -53,7 +53,8 @@ import numpy as np
 from . import merit
 from .errors import ConfigError, StoreError
 from .files import file_kind, is_regular, mode_at, sha256
-from .sidecar import Sidecar
+from .sidecar import Sidecar, text_list
+from .sidecar import check_sources as check_sources  # where it was: info/verify of a CMP.h5
 from .validation import is_validated, stored
 
 KIND = "compare"
@@ -302,15 +303,6 @@ def source_name(entries: list[Entry]) -> str:
     return ",".join(e.path.name for e in entries)
 
 
-def _text_list(value: object) -> list[str]:
-    """A list attribute as stored: an array of strings, or (a file of drillmc 0.9.0) one text
-    joined by commas."""
-    if isinstance(value, (str, bytes)):
-        text = value.decode() if isinstance(value, bytes) else value
-        return text.split(",") if text else []
-    return [v.decode() if isinstance(v, bytes) else str(v) for v in np.asarray(value).ravel()]
-
-
 def _h5_digests(path: Path) -> list[str] | None:
     """The fits' digests, sorted, of the comparison file ``path`` (``None``: not one)."""
     import h5py  # noqa: PLC0415
@@ -321,7 +313,7 @@ def _h5_digests(path: Path) -> list[str] | None:
         with h5py.File(path, "r", locking=False) as f:
             if f.attrs.get("drillmc_kind") not in (KIND, KIND.encode()):
                 return None
-            return sorted(_text_list(f.attrs["source_digests"]))
+            return sorted(text_list(f.attrs["source_digests"]))
     except H5_ERRORS:
         return None
 
@@ -566,26 +558,3 @@ def sha256_text(text: str) -> str:
     import hashlib  # noqa: PLC0415
 
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def check_sources(sidecar: Sidecar) -> str:
-    """``info``/``verify`` of a ``CMP.h5``: each fit it compares, if still there, has the
-    bytes it compared (one that is gone is only said).
-
-    Raises
-    ------
-    StoreError
-        A fit file changed since.
-    """
-    paths = _text_list(sidecar.attrs.get("source_paths", ""))
-    digests = _text_list(sidecar.attrs.get("source_digests", ""))
-    gone = []
-    for path, digest in zip(paths, digests, strict=True):
-        if not Path(path).is_file():
-            gone.append(Path(path).name)
-        elif sha256(path) != digest:
-            raise StoreError(f"{str(sidecar.path)!r} compared another {path!r} (its bytes "
-                             "changed since); run `drillmc compare` again")  # fmt: skip
-    here = len(paths) - len(gone)
-    said = f"; {', '.join(gone)} not here (not checked)" if gone else ""
-    return f"{here} of its {len(paths)} fit files are the ones it compared{said}"

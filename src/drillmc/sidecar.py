@@ -42,7 +42,7 @@ import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -61,6 +61,9 @@ from .files import (
     sha256,
 )
 from .lock import Lock, check_lock_name
+
+if TYPE_CHECKING:
+    from .config import Config
 
 PARTIAL = ".partial"
 #: Bytes per ``write`` call when a file image goes to disk.
@@ -219,6 +222,22 @@ def check_output(
     check_writable(path, force=True)  # what kind of file, the directory, the name's length
     check_writable(path.with_name(path.name + PARTIAL), force=True)  # its own, never followed
     check_lock_name(path)
+
+
+def study_analysis(output: Path, config: Config) -> tuple[Path, str] | None:
+    """The analysis file a study's ``--resume`` writes beside ``output``, and what is there
+    (looked at without opening anything but a regular file): what ``drillmc info`` passes to
+    :func:`drillmc.store.output_state`."""
+    if config.study is None:
+        return None
+    target = sidecar_path(output, config.study.kind)
+    if not os.path.lexists(target):
+        return target, "missing"
+    try:
+        check_output(target, config.study.kind, output)
+    except StoreError as exc:
+        return target, str(exc)
+    return target, "present"
 
 
 def _what_is(path: Path) -> tuple[str, str] | str:
@@ -425,6 +444,38 @@ def check_source(sidecar: Sidecar, digest: str | None) -> None:
         )
 
 
+def text_list(value: object) -> list[str]:
+    """A list attribute as stored: an array of strings, or (a file of drillmc 0.9.0) one text
+    joined by commas."""
+    if isinstance(value, (str, bytes)):
+        text = value.decode() if isinstance(value, bytes) else value
+        return text.split(",") if text else []
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in np.asarray(value).ravel()]
+
+
+def check_sources(sidecar: Sidecar) -> str:
+    """``info``/``verify`` of a ``CMP.h5`` (:mod:`drillmc.compare`): each fit it compares, if
+    still there, has the bytes it compared (one that is gone is only said).
+
+    Raises
+    ------
+    StoreError
+        A fit file changed since.
+    """
+    paths = text_list(sidecar.attrs.get("source_paths", ""))
+    digests = text_list(sidecar.attrs.get("source_digests", ""))
+    gone = []
+    for path, digest in zip(paths, digests, strict=True):
+        if not Path(path).is_file():
+            gone.append(Path(path).name)
+        elif sha256(path) != digest:
+            raise StoreError(f"{str(sidecar.path)!r} compared another {path!r} (its bytes "
+                             "changed since); run `drillmc compare` again")  # fmt: skip
+    here = len(paths) - len(gone)
+    said = f"; {', '.join(gone)} not here (not checked)" if gone else ""
+    return f"{here} of its {len(paths)} fit files are the ones it compared{said}"
+
+
 def check_sidecar_source(sidecar: Sidecar) -> str:
     """Check an analysis file's source as it is now; returns what was found, in words.
 
@@ -438,8 +489,6 @@ def check_sidecar_source(sidecar: Sidecar) -> str:
         The source is missing (a result) or changed.
     """
     if sidecar.kind == "compare":  # drillmc compare's CMP.h5: its fit files
-        from .compare import check_sources  # noqa: PLC0415
-
         return check_sources(sidecar)
     if sidecar.kind == "fit":
         record = sidecar.source

@@ -216,8 +216,16 @@ class OutputState:
         )
 
 
-def output_state(path: str | Path) -> OutputState:
+def output_state(
+    path: str | Path,
+    *,
+    analysis: Callable[[Path, Config], tuple[Path, str] | None] | None = None,
+) -> OutputState:
     """Describe the output ``path``: the complete file, or else the interrupted ``.partial``.
+
+    ``analysis(output, config)`` says what a study's analysis file beside the output is
+    (:func:`drillmc.sidecar.study_analysis`, given by the caller: the store reads no analysis
+    file); ``None``: not looked at (:attr:`OutputState.analysis` is ``None``).
 
     Raises
     ------
@@ -248,22 +256,5 @@ def output_state(path: str | Path) -> OutputState:
             compression=ds.compression if ds is not None else None,
             config_text=result.config_text,
             writer=None if result.complete else holder(output),
-            analysis=_study_analysis(output, config),
+            analysis=None if analysis is None else analysis(output, config),
         )
-
-
-def _study_analysis(output: Path, config: Config) -> tuple[Path, str] | None:
-    """The analysis file a study's ``--resume`` writes beside ``output``, and what is there
-    (looked at without opening anything but a regular file)."""
-    from ..sidecar import check_output, sidecar_path  # noqa: PLC0415  (a study's only)
-
-    if config.study is None:
-        return None
-    target = sidecar_path(output, config.study.kind)
-    if not os.path.lexists(target):
-        return target, "missing"
-    try:
-        check_output(target, config.study.kind, output)
-    except StoreError as exc:
-        return target, str(exc)
-    return target, "present"
