@@ -1109,7 +1109,7 @@ def quality(prob: Problem, best: Fit) -> dict[str, float]:
 FIT_OVERHEAD = 1 << 20
 
 
-def check_output(path: str | Path, *, force: bool) -> None:
+def check_fit_output(path: str | Path, *, force: bool) -> None:
     """Refuse, before any work, a ``FIT.h5`` that could not be written, by the checks ``drillmc
     run`` makes of its output (:func:`drillmc.store.lifecycle.check_writable`): an existing
     path without ``force``, anything but a regular file or a symbolic link even with it (a
@@ -1128,7 +1128,7 @@ def check_output(path: str | Path, *, force: bool) -> None:
     check_writable(path.with_name(path.name + ".partial"), force=True)
 
 
-def check_space(
+def check_fit_space(
     path: str | Path,
     prob: Problem,
     *,

@@ -668,7 +668,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     # never over its record or its model, --force or not
     check_not_input([output, *([output.with_name(output.name + ".partial")] if output.name
                                else [])], [args.data, args.model])  # fmt: skip
-    calibration.check_output(output, force=args.force)  # as run's, before any work
+    calibration.check_fit_output(output, force=args.force)  # as run's, before any work
     if args.posterior:
         try:
             import emcee  # noqa: F401, PLC0415
@@ -689,7 +689,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         checked = validation.problem(record, tuple(args.validate), prob, base=base,
                                      columns=columns, speed_unit=args.speed_unit)  # fmt: skip
     steps = args.steps or calibration.STEPS
-    calibration.check_space(output, prob, posterior_steps=steps if args.posterior else None,
+    calibration.check_fit_space(output, prob, posterior_steps=steps if args.posterior else None,
                             validation=checked)  # fmt: skip
     started = time.perf_counter()
     best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet)

@@ -72,8 +72,9 @@ TRAJECTORIES: tuple[Field, ...] = (
 
 
 @dataclass(frozen=True)
-class Variable:
-    """A variable of an analysis file: its dimensions by name, units and long name."""
+class Dataset:
+    """A dataset of an analysis file, declared: its dimensions by name, units and long name
+    (:class:`drillmc.sidecar.Variable` holds its data as written)."""
 
     name: str
     dims: tuple[str, ...]
@@ -82,34 +83,34 @@ class Variable:
 
 
 #: The post-processing's variables (``OUT.post.h5``), coordinates first.
-POST: tuple[Variable, ...] = (
-    Variable("time", ("time",), "s", "time"),
-    Variable("level", ("level",), "percent", "envelope level"),
-    Variable("window", ("window",), "1", "stick-slip window: before t1, after t2"),
-    Variable("n", ("n",), "1", "number of samples in the mean"),
-    Variable("dist_level", ("dist_level",), "percent", "level of the per-sample distributions"),
-    Variable("bit_speed_quantiles", ("level", "time"), "rad/s", "bit speed quantile over samples"),
-    Variable("bit_speed_mean", ("time",), "rad/s", "bit speed, mean over samples"),
-    Variable("bit_speed_std", ("time",), "rad/s", "bit speed, standard deviation over samples"),
-    Variable("torque_on_bit_quantiles", ("level", "time"), "N m",
+POST: tuple[Dataset, ...] = (
+    Dataset("time", ("time",), "s", "time"),
+    Dataset("level", ("level",), "percent", "envelope level"),
+    Dataset("window", ("window",), "1", "stick-slip window: before t1, after t2"),
+    Dataset("n", ("n",), "1", "number of samples in the mean"),
+    Dataset("dist_level", ("dist_level",), "percent", "level of the per-sample distributions"),
+    Dataset("bit_speed_quantiles", ("level", "time"), "rad/s", "bit speed quantile over samples"),
+    Dataset("bit_speed_mean", ("time",), "rad/s", "bit speed, mean over samples"),
+    Dataset("bit_speed_std", ("time",), "rad/s", "bit speed, standard deviation over samples"),
+    Dataset("torque_on_bit_quantiles", ("level", "time"), "N m",
              "torque on bit quantile over samples"),  # fmt: skip
-    Variable("torque_on_bit_mean", ("time",), "N m", "torque on bit, mean over samples"),
-    Variable("torque_on_bit_std", ("time",), "N m",
+    Dataset("torque_on_bit_mean", ("time",), "N m", "torque on bit, mean over samples"),
+    Dataset("torque_on_bit_std", ("time",), "N m",
              "torque on bit, standard deviation over samples"),  # fmt: skip
-    Variable("stuck_probability", ("time",), "1", "fraction of samples stuck (bit speed 0)"),
-    Variable("convergence_bit_speed", ("n",), "rad s-1/2",
+    Dataset("stuck_probability", ("time",), "1", "fraction of samples stuck (bit speed 0)"),
+    Dataset("convergence_bit_speed", ("n",), "rad s-1/2",
              "mean-square convergence of the bit speed"),  # fmt: skip
-    Variable("convergence_torque_on_bit", ("n",), "N m s1/2",
+    Dataset("convergence_torque_on_bit", ("n",), "N m s1/2",
              "mean-square convergence of torque on bit"),  # fmt: skip
-    Variable("stick_slip_count", ("window",), "1", "samples in stick-slip"),
-    Variable("stick_slip_fraction", ("window",), "1", "fraction of samples in stick-slip"),
-    Variable("stick_slip_low", ("window",), "1",
+    Dataset("stick_slip_count", ("window",), "1", "samples in stick-slip"),
+    Dataset("stick_slip_fraction", ("window",), "1", "fraction of samples in stick-slip"),
+    Dataset("stick_slip_low", ("window",), "1",
              "95 % Wilson interval of the fraction, lower end"),  # fmt: skip
-    Variable("stick_slip_high", ("window",), "1",
+    Dataset("stick_slip_high", ("window",), "1",
              "95 % Wilson interval of the fraction, upper end"),  # fmt: skip
-    Variable("peak_speed", ("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
-    Variable("severity_before", ("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
-    Variable("severity_after", ("dist_level",), "1",
+    Dataset("peak_speed", ("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
+    Dataset("severity_before", ("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
+    Dataset("severity_after", ("dist_level",), "1",
              "severity over [t_end - 10 s, t_end], quantile"),  # fmt: skip
 )
 
@@ -118,44 +119,44 @@ POST: tuple[Variable, ...] = (
 GRID = "*grid*"
 
 
-def _fraction(window: str, what: str) -> tuple[Variable, ...]:
+def _fraction(window: str, what: str) -> tuple[Dataset, ...]:
     name = f"stick_slip_{window}_fraction"
     return (
-        Variable(name, (GRID,), "1", f"fraction of the cell's samples with a stick phase {what}"),
-        Variable(f"{name}_low", (GRID,), "1", "95 % Wilson interval of the fraction, lower end"),
-        Variable(f"{name}_high", (GRID,), "1", "95 % Wilson interval of the fraction, upper end"),
+        Dataset(name, (GRID,), "1", f"fraction of the cell's samples with a stick phase {what}"),
+        Dataset(f"{name}_low", (GRID,), "1", "95 % Wilson interval of the fraction, lower end"),
+        Dataset(f"{name}_high", (GRID,), "1", "95 % Wilson interval of the fraction, upper end"),
     )
 
 
 #: A sweep's variables (``MAP.sweep.h5``), the ``quantile`` coordinate first; per cell, over
 #: the cell's samples not flagged non-finite.
-SWEEP: tuple[Variable, ...] = (
-    Variable("quantile", ("quantile",), "1", "quantile level of the per-cell distributions"),
-    Variable("n_valid", (GRID,), "1", "samples of the cell not flagged non-finite"),
+SWEEP: tuple[Dataset, ...] = (
+    Dataset("quantile", ("quantile",), "1", "quantile level of the per-cell distributions"),
+    Dataset("n_valid", (GRID,), "1", "samples of the cell not flagged non-finite"),
     *_fraction("before", "beginning in (t_breakaway, t1)"),
     *_fraction("after", "beginning in [t2, t_end]"),
-    Variable("stuck_fraction_mean", (GRID,), "1", "fraction of [0, t_end] spent stuck, mean"),
-    Variable("stuck_fraction_after_mean", (GRID,), "1",
+    Dataset("stuck_fraction_mean", (GRID,), "1", "fraction of [0, t_end] spent stuck, mean"),
+    Dataset("stuck_fraction_after_mean", (GRID,), "1",
              "fraction of [t2, t_end] spent stuck, mean"),  # fmt: skip
-    Variable("severity_before_quantiles", (GRID, "quantile"), "1",
+    Dataset("severity_before_quantiles", (GRID, "quantile"), "1",
              "severity over [t1 - 5 s, t1), quantile over the cell's samples"),  # fmt: skip
-    Variable("severity_after_quantiles", (GRID, "quantile"), "1",
+    Dataset("severity_after_quantiles", (GRID, "quantile"), "1",
              "severity over [t_end - 10 s, t_end], quantile over the cell's samples"),  # fmt: skip
-    Variable("peak_speed_quantiles", (GRID, "quantile"), "rad/s",
+    Dataset("peak_speed_quantiles", (GRID, "quantile"), "rad/s",
              "peak bit speed, quantile over the cell's samples"),  # fmt: skip
 )
 
 #: A sensitivity study's variables (``S.sensitivity.h5``): Sobol indices of every scalar summary
 #: (``summary``) with respect to every random parameter (``parameter``), bootstrap intervals.
-SENSITIVITY: tuple[Variable, ...] = (
-    Variable("summary", ("summary",), "1", "per-sample summary the indices are of"),
-    Variable("parameter", ("parameter",), "1", "random parameter the indices are with respect to"),
-    Variable("S1", ("summary", "parameter"), "1", "first-order Sobol index"),
-    Variable("S1_low", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, lower end"),
-    Variable("S1_high", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, upper end"),
-    Variable("ST", ("summary", "parameter"), "1", "total Sobol index"),
-    Variable("ST_low", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, lower end"),
-    Variable("ST_high", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, upper end"),
+SENSITIVITY: tuple[Dataset, ...] = (
+    Dataset("summary", ("summary",), "1", "per-sample summary the indices are of"),
+    Dataset("parameter", ("parameter",), "1", "random parameter the indices are with respect to"),
+    Dataset("S1", ("summary", "parameter"), "1", "first-order Sobol index"),
+    Dataset("S1_low", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, lower end"),
+    Dataset("S1_high", ("summary", "parameter"), "1", "95 % bootstrap interval of S1, upper end"),
+    Dataset("ST", ("summary", "parameter"), "1", "total Sobol index"),
+    Dataset("ST_low", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, lower end"),
+    Dataset("ST_high", ("summary", "parameter"), "1", "95 % bootstrap interval of ST, upper end"),
 )
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in PARAMETERS)

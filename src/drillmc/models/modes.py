@@ -37,7 +37,7 @@ ZERO = 1e-9
 
 
 @dataclass(frozen=True)
-class Modes:
+class NaturalModes:
     """A chain's undamped natural modes, lowest first.
 
     Attributes
@@ -97,7 +97,7 @@ def natural_modes(
     *,
     top_free: bool,
     key: str = "string",
-) -> Modes:
+) -> NaturalModes:
     """The undamped natural frequencies and mode shapes of a chain of inertias.
 
     Parameters
@@ -116,9 +116,9 @@ def natural_modes(
 
     Returns
     -------
-    Modes
-        ``len(J)`` modes, ascending in frequency (see :class:`Modes` for the shapes' scale and
-        sign).
+    NaturalModes
+        ``len(J)`` modes, ascending in frequency (see :class:`NaturalModes` for the shapes'
+        scale and sign).
 
     Raises
     ------
@@ -157,11 +157,12 @@ def natural_modes(
         pivot = len(shape) - 1 if abs(shape[-1]) > ZERO else nonzero[0]
         if shape[pivot] < 0:
             shape *= -1.0
-    return Modes(frequencies=np.sqrt(w2) / (2.0 * np.pi), shapes=shapes, top_free=bool(top_free))
+    return NaturalModes(frequencies=np.sqrt(w2) / (2.0 * np.pi), shapes=shapes,
+                        top_free=bool(top_free))
 
 
 def format_table(
-    modes: Modes, names: Sequence[str], *, n_modes: int | None = None, digits: int = 4
+    modes: NaturalModes, names: Sequence[str], *, n_modes: int | None = None, digits: int = 4
 ) -> str:
     """A plain-text table of the modes: number, frequency [Hz], period [s], and the shape's
     entry at each inertia, one row per mode.
