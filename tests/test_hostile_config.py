@@ -409,6 +409,22 @@ def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path):
     assert "every one of the 2 samples left the finite range" in proc.stderr
 
 
+@pytest.mark.parametrize("command", ["sweep", "sensitivity"])
+def test_a_study_whose_every_row_left_the_finite_range_fails(command, tmp_path, capsys):
+    """A study is a run too: every row non-finite is said, exit 1, the file kept."""
+    from drillmc.cli import main
+
+    out = tmp_path / "s.h5"
+    extra = ["--grid", "parameters.c_b=0.02,0.03"] if command == "sweep" else ["--samples", "2"]
+    argv = [command, str(Path(__file__).parents[1] / "configs" / "paper_step.toml"), "-o",
+            str(out), *extra, "--set", "parameters.k=1e6", "--set", "simulation.t_end=1.0",
+            "--quiet", *(["--samples", "2"] if command == "sweep" else [])]  # fmt: skip
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "left the finite range" in err
+    assert out.is_file()
+
+
 @pytest.mark.parametrize(("old", "new", "key"), [
     ("J = [2782.25, 750.0, 471.9698]", "J = [2782.25, inf, 471.9698]", "string.J[1]"),
     ("k = [698.063, 1080.0, 907.48]", "k = [698.063, -1080.0, 907.48]", "string.k[1]"),

@@ -383,6 +383,29 @@ def _load(args: argparse.Namespace, *, samples: int | None = None, **extra):
                        seed=args.seed, **extra)  # fmt: skip
 
 
+def _every_sample_failed(n: int, output: Path) -> int:
+    """Say that a run's every sample left the finite range, and fail: a file of NaN is no
+    result (1: the run was made, unlike a refused input's 2, which leaves nothing behind)."""
+    print(f"drillmc: error: every one of the {n} samples left the finite range (each is "
+          f"flagged summary/nonfinite in {output}, which holds no finite trajectory): the "
+          "configuration's values or initial state are beyond what the model can integrate",
+          file=sys.stderr)  # fmt: skip
+    return 1
+
+
+def _study_failed(args: argparse.Namespace, was_complete: bool) -> int | None:
+    """:func:`_every_sample_failed` for a study's run file, if every row of it failed."""
+    if was_complete:
+        return None
+    import numpy as np  # noqa: PLC0415
+
+    from .store import open_result  # noqa: PLC0415
+
+    with open_result(args.output) as result:
+        flagged = np.asarray(result.summary["nonfinite"]) != 0
+    return _every_sample_failed(flagged.size, args.output) if flagged.all() else None
+
+
 def _complete_before(args: argparse.Namespace) -> bool:
     """Whether ``--resume`` finds the output already complete (then the run computes nothing:
     :func:`drillmc.run` returns the file as it is, after checking it is the same run)."""
@@ -428,6 +451,8 @@ def _sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     was_complete = _complete_before(args)
     written = sweep.run(config, grid, args.output, **_run_options(args))
+    if (failed := _study_failed(args, was_complete)) is not None:
+        return failed
     if not args.quiet:
         elapsed = time.perf_counter() - start
         rows = grid.rows(config.n_samples)
@@ -451,6 +476,8 @@ def _sensitivity(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     was_complete = _complete_before(args)
     written = sensitivity.run(config, args.output, **_run_options(args))
+    if (failed := _study_failed(args, was_complete)) is not None:
+        return failed
     if not args.quiet:
         elapsed = time.perf_counter() - start
         print(sensitivity.table(sensitivity.load(args.output)))
@@ -474,13 +501,8 @@ def _run(args: argparse.Namespace) -> int:
     result.close()
     elapsed = time.perf_counter() - start
     n = config.n_samples
-    if failed == n and not was_complete:  # a file of NaN is no result: say so, and fail (1:
-        # the run was made, unlike a refused input's 2, which leaves nothing behind)
-        print(f"drillmc: error: every one of the {n} samples left the finite range (each is "
-              f"flagged summary/nonfinite in {args.output}, which holds no finite trajectory): "
-              "the configuration's values or initial state are beyond what the model can "
-              "integrate", file=sys.stderr)  # fmt: skip
-        return 1
+    if failed == n and not was_complete:
+        return _every_sample_failed(n, args.output)
     if not args.quiet and was_complete:
         print(f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
               "complete: nothing was run and the file is as it was (--force runs it again)",
