@@ -147,3 +147,18 @@ def test_reproduce_compresses_the_paper_runs_losslessly(tmp_path):
     assert len(figures) == 15 and figures == sorted(p.name for p in gz.glob("*.png"))
     for name in figures:
         assert (gz / name).read_bytes() == (raw / name).read_bytes(), name
+
+
+def test_every_command_s_handler_is_a_module_of_its_own():
+    """Issue 29 point 3: ``cli`` parses; each command's handler is ``drillmc.commands.<name>``'s
+    ``handle``."""
+    import argparse
+
+    from drillmc.cli import build_parser
+
+    parser = build_parser()
+    (sub,) = (a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in sub.choices.items():
+        handler = command.get_default("func")
+        assert handler.__name__ == "handle", name
+        assert handler.__module__ == f"drillmc.commands.{name}", name

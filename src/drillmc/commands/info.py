@@ -1,0 +1,108 @@
+"""``drillmc info``: what a file holds."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import DrillmcError
+
+
+def handle(args: argparse.Namespace) -> int:
+    from .. import post  # noqa: PLC0415
+    from ..lock import writer_name  # noqa: PLC0415
+    from ..sidecar import (  # noqa: PLC0415
+        check_sidecar_source,
+        is_analysis_file,
+        read_sidecar,
+        study_analysis,
+    )
+    from ..store import open_result, output_state  # noqa: PLC0415
+
+    if is_analysis_file(args.file):
+        sidecar = read_sidecar(args.file)
+        print(f"file: {sidecar.path} ({sidecar.kind} analysis, written by drillmc "
+              f"{sidecar.attrs.get('drillmc_version')})")  # fmt: skip
+        try:
+            source = check_sidecar_source(sidecar)
+        except DrillmcError as exc:
+            source = f"refused: {exc}"
+        print(f"source: {sidecar.source} ({source})")
+        if sidecar.kind == "fit":
+            from ..validation import describe  # noqa: PLC0415
+
+            for line in describe(sidecar):
+                print(line)
+        print("datasets: " + ", ".join(sorted(sidecar.data)))
+        return 0
+    state = output_state(args.file, analysis=study_analysis)
+    if state.complete:
+        status = "complete"
+    else:
+        status = f"incomplete: {state.samples_done} of {state.n_samples} samples written"
+        if state.writer is not None:
+            status += f", being written by {writer_name(state.writer)}"
+    print(f"file: {state.file} ({status})")
+    chunks = " x ".join(map(str, state.chunks)) if state.chunks else "none"
+    if state.chunks is None:
+        print(f"data: {state.n_samples} samples x {state.n_times} times, summary-only (no "
+              "trajectories: output.trajectories = false)")  # fmt: skip
+    else:
+        print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
+              f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
+    if state.complete:
+        with open_result(state.file) as result:
+            print(f"post-processed: {post.status(result)}")
+    print("configuration:")
+    for line in _config_summary(state.config_text):
+        print(f"  {line}")
+    print(f"--resume would: {state.resume_action}")
+    return 0
+
+
+def _config_summary(text: str) -> list[str]:
+    import tomllib  # noqa: PLC0415
+
+    from ..laws import PAPER_LAW  # noqa: PLC0415
+    from ..tops import PRESCRIBED  # noqa: PLC0415
+
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return ["(unreadable)"]
+    tr, sim = raw.get("transition", {}), raw.get("simulation", {})
+    string, top, bit = (raw.get(s, {}) for s in ("string", "top", "bit"))
+    model = f"the paper's (one inertia, a prescribed speed, {PAPER_LAW.name})"
+    if string or top or bit:
+        model = (f"{string.get('n', 1)} inertia(s), top {top.get('kind', PRESCRIBED.kind)}, "
+                 f"law {bit.get('law', PAPER_LAW.name)}")  # fmt: skip
+    lines = [
+        f"model: {model}",
+        f"transition: {tr.get('shape')} (step at {tr.get('step_at')})",
+        f"time: t_end {sim.get('t_end')} s, dt {sim.get('dt')} s, output every "
+        f"{sim.get('output_dt')} s; seed {sim.get('seed')}",
+    ]
+    fixed, random = [], []
+    for name, value in raw.get("parameters", {}).items():
+        if isinstance(value, dict):
+            detail = ", ".join(f"{k}={v}" for k, v in value.items() if k != "distribution")
+            random.append(f"{name} {value.get('distribution')}({detail})")
+        else:
+            fixed.append(f"{name}={value}")
+    lines.append("fixed: " + ", ".join(fixed))
+    lines += [f"random: {r}" for r in random] or ["random: none"]
+    study = raw.get("study")
+    if isinstance(study, dict) and study.get("kind") == "sweep":
+        keys, values = study.get("keys", []), study.get("values", [])
+        axes = [f"{k} ({len(v)} values)" for k, v in zip(keys, values, strict=False)]
+        lines.append(f"study: sweep over {' x '.join(axes)}")
+    elif isinstance(study, dict):
+        lines.append(f"study: {study.get('kind')}, n = {study.get('base_samples')} per matrix")
+    drive = raw.get("drive")
+    if isinstance(drive, dict) and drive.get("top_speed"):
+        lines.append(f"drive: measured top speed from {drive['top_speed']} (record time "
+                     f"{drive.get('start', 0.0)} s at t = 0; stored in /drive); parameters.Omega "
+                     "is ignored")  # fmt: skip
+    if isinstance(drive, dict) and ("initial_bit_speed" in drive or "initial_twist" in drive):
+        lines.append(f"initial state: bit speed {drive.get('initial_bit_speed', 0.0)} rad/s, "
+                     f"twist {drive.get('initial_twist', 0.0)} rad")  # fmt: skip
+    return lines

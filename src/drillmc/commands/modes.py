@@ -1,0 +1,58 @@
+"""``drillmc modes``: a string's natural modes, and their figure."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from ..errors import ConfigError
+
+
+def handle(args: argparse.Namespace) -> int:
+    from ..config import load_config  # noqa: PLC0415
+    from ..models.chain import chain_inertias  # noqa: PLC0415
+    from ..models.modes import format_table, natural_modes  # noqa: PLC0415
+
+    if args.modes is not None and args.modes < 1:
+        raise ConfigError("--modes", f"{args.modes} is not a number of modes >= 1")
+    figure, fmt = _figure_name(args.plot) if args.plot is not None else (None, None)
+    if figure is not None:
+        from ..files import check_not_input  # noqa: PLC0415
+
+        check_not_input([figure], [args.config])
+    # the model alone: the step and the output grid are not the modes' (numerics=False)
+    config = load_config(args.config, overrides=args.overrides, numerics=False)
+    # a parameter table's centre is its values' mean (--deterministic has none to give)
+    values = {name: float(p.centre() if p.sample_values is None else p.sample_values.mean())
+              for name, p in config.parameters.items()}  # fmt: skip
+    J, k, names = chain_inertias(config.model, values)
+    found = natural_modes(J, k, top_free=config.model.top.inertia)
+    top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"
+    print(f"{config.model.n} inertias below the top, the top {top}; at the parameters' means")
+    print(format_table(found, names, n_modes=args.modes), end="")
+    if figure is not None:
+        from ..plots import mode_shapes, save  # noqa: PLC0415
+
+        save(mode_shapes(found, names, n_modes=args.modes), figure, fmt)
+        print(f"figure: {figure}")
+    return 0
+
+
+def _figure_name(text: str) -> tuple[Path, str]:
+    """``modes --plot``'s figure file and its format (its suffix), refused in one line before
+    any work unless it names a file (not a directory) ending in .png, .pdf or .svg."""
+    from ..plots import FORMATS  # noqa: PLC0415
+
+    allowed = ", ".join(f".{f}" for f in FORMATS)
+    expects = f"give a figure file such as modes.png (its suffix the format: {allowed})"
+    path = Path(text)
+    if not text or text.endswith(("/", os.sep)) or path.name in ("", ".", ".."):
+        raise ConfigError("--plot", f"{text!r} is not a file name; {expects}")
+    if path.is_dir():
+        raise ConfigError("--plot", f"{text!r} is a directory; {expects}")
+    fmt = path.suffix.lstrip(".").lower()
+    if fmt not in FORMATS:
+        said = f"suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ConfigError("--plot", f"{text!r} has {said}; {expects}")
+    return path, fmt
