@@ -41,7 +41,13 @@ from .design import Grid, Saltelli, Study
 from .errors import ConfigError
 from .measurement import SPEED_UNITS, read_signals
 from .models.chain import PAPER, Chain
-from .models.sections import lumped_values, read_sections, relumped, setting_parameters
+from .models.sections import (
+    is_geometry_setting,
+    lumped_values,
+    read_sections,
+    relumped,
+    setting_parameters,
+)
 
 # The parameters' names (in the matrix's column order), UDUNITS units and long names live in
 # drillmc.schema; they are re-exported here, where most of the package has imported them from.
@@ -616,8 +622,9 @@ def _set_axis(raw: dict[str, Any], key: str, value: float, model: Chain) -> None
     names = setting_parameters(key, model)
     if names is None:
         set_key(raw, key, value)
-    elif len(names) == 1 and not key.startswith(("string.sections", "string.bit_inertia")):
-        raw["parameters"][names[0]] = value
+    elif not is_geometry_setting(key):
+        (name,) = names
+        raw["parameters"][name] = value
     else:
         table = raw.get("string", {})
         before = lumped_values(table, model)

@@ -110,19 +110,23 @@ def axis_label(key: str, model) -> tuple[str, str]:
     (``parameters.T_sb1.mean`` -> ``("static torque, layer 1 (mean)", "N m")``, and the model
     sections' settings through the parameter they set: ``top.k_p``, ``string.k[1]``), a
     geometry section's, or a setting's (``simulation.dt``)."""
-    from .models.sections import SECTION_FIELDS, setting_parameters  # noqa: PLC0415
+    from .models.sections import (  # noqa: PLC0415
+        SECTION_FIELDS,
+        is_geometry_setting,
+        setting_parameters,
+    )
     from .settings import SECTIONS  # noqa: PLC0415
 
     specs = {spec.name: spec for spec in model.parameters}
     parts = key.split(".")
     names = setting_parameters(key, model)
-    if names is not None and len(names) == 1 and names[0] in specs:
-        spec = specs[names[0]]
-        return spec.long_name, spec.units
-    if names is not None:  # a geometry section's value
+    if names is not None and is_geometry_setting(key):
         units, long_name = SECTION_FIELDS.get(parts[-1], ("1", key))
         section = key.split("]")[0].split("[")[-1] if "[" in key else ""
         return (f"{long_name} {int(section) + 1}" if section else long_name), units
+    if names is not None:  # a model section's setting: the parameter it sets
+        spec = specs[names[0]]
+        return spec.long_name, spec.units
     if parts[0] == "parameters" and len(parts) > 1 and parts[1] in specs:
         spec, rest = specs[parts[1]], parts[2:]
         if rest and rest[-1] not in ("mean", "std"):  # a distribution's shape: no units

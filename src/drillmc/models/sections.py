@@ -259,6 +259,12 @@ def default_values(model: Chain) -> dict[str, Any]:
                                                  and math.isnan(spec.default))}  # fmt: skip
 
 
+def is_geometry_setting(key: str) -> bool:
+    """``key`` is a geometry section's number or ``string.bit_inertia``: it sets the string's
+    parameters through the lumping (:func:`relumped`), not one parameter."""
+    return key == "string.bit_inertia" or SECTION_ITEM.fullmatch(key) is not None
+
+
 def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
     """The parameters that the model section's setting ``key`` gives their values, for a grid
     axis: ``top.k_p`` -> ``("k_p",)``, ``top.speed`` -> ``("Omega",)``, ``bit.gamma_b`` ->
@@ -295,7 +301,7 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
             raise ConfigError("--grid", f"{key}: string.{item[1]} has {len(names)} entries "
                               f"(indices 0 to {len(names) - 1}, top first)")  # fmt: skip
         return (names[index],)
-    if key == "string.bit_inertia" or SECTION_ITEM.fullmatch(key):
+    if is_geometry_setting(key):
         names = model.string_names
         return (*names["J"], *names["k"], *names["c"], *names["d"])
     raise ConfigError("--grid", f"{key} is not a numeric setting of [string]; sweep a list "
