@@ -73,6 +73,8 @@ from .kernel import advance, blocks, start
 from .measurement import STUCK_BELOW, Measurement, check_filter, low_pass, statistics
 from .merit import hysteresis
 from .schema import PARAMETER_INDEX, PARAMETER_NAMES, SUMMARY_NAMES
+from .sensors import Sensors
+from .sensors import is_log_scale as sensor_log_scale
 from .tops import PRESCRIBED
 
 
@@ -238,10 +240,11 @@ def problem(
     if base is not None and not base.model.paper and base.model.top.inertia:
         base = prescribed_top(base)  # the record has no motor side: its top speed drives
     model = base.model if base is not None else None
+    sensors = base.sensors if base is not None else Sensors()
     wob = record.wob is not None and model is not None and model.law.layer == ("WOB",)
-    allowed = fittable(model, wob=wob) if model is not None else FITTABLE
+    allowed = (fittable(model, wob=wob) if model is not None else FITTABLE) + sensors.names
     if names is None:
-        names = default_fit(model) if model is not None else DEFAULT_FIT
+        names = default_names(base)
     names = tuple(names)
     for name in names:
         if name not in allowed:
@@ -250,10 +253,11 @@ def problem(
     if len(set(names)) != len(names) or not names:
         raise ConfigError("--fit", "name each parameter once, at least one")
     chain = model is not None and not model.paper
-    limits = (default_bounds(model, base) if chain else dict(BOUNDS)) | dict(bounds or {})
+    limits = (default_bounds(model, base) if chain else dict(BOUNDS)) \
+        | {n: sensors.bounds(n) for n in sensors.names} | dict(bounds or {})  # fmt: skip
     for name, (lo, hi) in limits.items():
-        if chain and name not in names:
-            continue  # a chain's other parameters keep their values
+        if (chain or name in sensors.names) and name not in names:
+            continue  # a chain's, a sensor's other parameters keep their values
         log = _log_scale(name)
         least = "0 < lo" if log else "0 <= lo"
         if not ((0.0 < lo if log else 0.0 <= lo) and lo < hi and math.isfinite(hi)):
@@ -417,6 +421,8 @@ def _run_config(
                   "columns": dict(columns or {}), "speed_unit": speed_unit,
                   "wob": wob},  # fmt: skip
     }
+    if not base.sensors.is_default:  # what the channels report: the cost's
+        raw["sensors"] = base.sensors.to_table()
     if not base.model.paper:  # the model's sections, and its numerics
         whole = base.to_dict()
         raw |= {key: whole[key] for key in ("string", "top", "bit") if key in whole}
@@ -446,7 +452,8 @@ def _log_scale(name: str) -> bool:
     """A scale parameter, searched in log space: the paper's (:data:`LOG_SCALE`) and a chain's
     string parameters (``J_i``, ``k_i``, ``c_i``, ``d_i``)."""
     kind, _, number = name.partition("_")
-    return name in LOG_SCALE or (kind in STRING_BOUNDS and number.isdigit())
+    return name in LOG_SCALE or (kind in STRING_BOUNDS and number.isdigit()) \
+        or sensor_log_scale(name)  # fmt: skip
 
 
 def _to_search(name: str, value: np.ndarray) -> np.ndarray:
@@ -494,6 +501,15 @@ def default_fit(model) -> tuple[str, ...]:
     return (*last, "c_b", *(p.name for p in model.law.parameters), *upper)
 
 
+def default_names(base: Config | None) -> tuple[str, ...]:
+    """What ``--fit`` fits by default of the model ``base`` (``None``: the paper's):
+    :func:`default_fit` of its model, and every parameter of its sensors' instrument
+    (``tau_torque``, ``tau_speed`` of a ``lag``)."""
+    if base is None:
+        return DEFAULT_FIT
+    return default_fit(base.model) + base.sensors.names
+
+
 def default_bounds(model, base: Config | None = None) -> dict[str, tuple[float, float]]:
     """The default search bounds of ``model``'s fittable parameters: :data:`BOUNDS` by name, a
     string parameter's kind's (:data:`STRING_BOUNDS`), else a decade either side of ``base``'s
@@ -524,7 +540,8 @@ def parameter_rows(prob: Problem, X: np.ndarray) -> np.ndarray:
     for name, p in prob.config.parameters.items():
         P[:, index[name]] = p.centre()
     for j, name in enumerate(prob.names):
-        P[:, index[name]] = _from_search(name, X[:, j])
+        if name in index:  # not a sensor's
+            P[:, index[name]] = _from_search(name, X[:, j])
     if prob.coulomb_only and "T_sb1" in index:
         P[:, index["T_sb1"]] = P[:, index["T_cb1"]]
     if prob.coulomb_only:
@@ -533,6 +550,14 @@ def parameter_rows(prob: Problem, X: np.ndarray) -> np.ndarray:
     for upper, lower in _second_layer(model).items():
         P[:, index[lower]] = P[:, index[upper]]
     return np.ascontiguousarray(P)
+
+
+def sensor_values(prob: Problem, X: np.ndarray) -> dict[str, np.ndarray]:
+    """The fitted sensor parameters of candidates ``X`` (search coordinates), by name, one
+    value a candidate (the sensors' other parameters keep their fixed values)."""
+    X = np.atleast_2d(X)
+    own = prob.config.sensors.names
+    return {n: _from_search(n, X[:, j]) for j, n in enumerate(prob.names) if n in own}
 
 
 def chain_state(prob: Problem, P: np.ndarray) -> np.ndarray:
@@ -569,11 +594,33 @@ class Signals:
     friction_torque: np.ndarray
     """The torque on bit ``T_fb`` [N m], the kernel's ``torque_on_bit``."""
     string_torque: np.ndarray
-    """The torque in the shaft just above the bit [N m], what the rig measures."""
+    """The torque in the shaft just above the bit [N m]."""
+    speed_reading: np.ndarray | None = None
+    """The bit speed as the speed channel reports it [rad/s] (the sensors')."""
+    torque_reading: np.ndarray | None = None
+    """The torque as the torque channel reports it [N m]: the sensors' reading of the torque
+    (:attr:`string_torque` or :attr:`friction_torque`) through their instrument."""
 
 
 def signals(prob: Problem, X: np.ndarray) -> Signals:
-    """The :class:`Signals` of candidates ``X`` (search coordinates), as one ensemble."""
+    """The :class:`Signals` of candidates ``X`` (search coordinates), as one ensemble, with
+    what the record's channels report of them (:func:`sensed`)."""
+    return sensed(prob, _model_signals(prob, X), X)
+
+
+def sensed(prob: Problem, out: Signals, X: np.ndarray) -> Signals:
+    """``out`` with the channels' readings: the bit speed and the sensors' torque, each
+    through their instrument at the candidates' values (docs/spec.md section 9), started at
+    the run's start with the output equal to the input."""
+    sensors, dt = prob.config.sensors, prob.data.dt
+    values = sensor_values(prob, X)
+    torque = getattr(out, sensors.torque.signal)
+    return replace(out, speed_reading=sensors.report("speed", out.bit_speed, dt, values),
+                   torque_reading=sensors.report("torque", torque, dt, values))  # fmt: skip
+
+
+def _model_signals(prob: Problem, X: np.ndarray) -> Signals:
+    """The model's signals of candidates ``X``, one ensemble through the kernel."""
     P = parameter_rows(prob, X)
     config = prob.config.replace(n_samples=len(P))
     n = len(P)
@@ -604,10 +651,10 @@ def _chain_signals(prob: Problem, config: Config, P: np.ndarray) -> Signals:
 
 
 def simulate(prob: Problem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The bit speed [rad/s] and the measured torque's counterpart, the string torque [N m],
-    of candidates ``X``: what the cost compares (:func:`signals`)."""
+    """The bit speed [rad/s] and the torque [N m] of candidates ``X`` as the record's channels
+    report them (the sensors': :func:`sensed`): what the cost compares."""
     out = signals(prob, X)
-    return out.bit_speed, out.string_torque
+    return out.speed_reading, out.torque_reading
 
 
 def string_torque(prob: Problem, P: np.ndarray, phi0: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -949,9 +996,12 @@ def fitted_config(prob: Problem, result: Fit) -> Config:
     twist the fit's, driven by the record (``drillmc run`` accepts its TOML)."""
     P = parameter_rows(prob, result.x[None])[0]
     model = prob.config.model
+    sensors = {n: float(v[0]) for n, v in sensor_values(prob, result.x[None]).items()}
     if not model.paper:  # the chain's whole state at the break-away
         raw = prob.config.to_dict()
         raw["parameters"] = {n: float(P[j]) for j, n in enumerate(model.names)}
+        if sensors:
+            raw["sensors"] |= sensors
         state = chain_state(prob, P[None])[0]
         raw.setdefault("drive", {})["initial_state"] = [float(v) for v in state]
         return config_from_dict(raw, drive_values=prob.config.drive_values)
@@ -959,6 +1009,8 @@ def fitted_config(prob: Problem, result: Fit) -> Config:
     parameters = {n: values[n] for n in PARAMETER_NAMES}
     raw = prob.config.to_dict()
     raw["parameters"] = parameters
+    if sensors:
+        raw["sensors"] |= sensors
     raw.setdefault("drive", {})["initial_twist"] = float(initial_twist(prob, P[None])[0])
     return config_from_dict(raw, drive_values=prob.config.drive_values)
 
@@ -1136,7 +1188,7 @@ def check_fit_space(
     validation: Problem | None = None,
 ) -> None:
     """Refuse, before any fitting, a fit whose file would not fit the free space
-    (:func:`drillmc.store.lifecycle.check_space`): ten float64 signals over the window, the
+    (:func:`drillmc.store.lifecycle.check_space`): eleven float64 signals over the window, the
     posterior's draws (``posterior_steps``: with ``--posterior``), a ``validation``'s signals
     and :data:`FIT_OVERHEAD`.
 
@@ -1147,9 +1199,9 @@ def check_fit_space(
     """
     from .store.lifecycle import check_space as check_free  # noqa: PLC0415
 
-    needed = 10 * 8 * int(prob.in_window.sum()) + FIT_OVERHEAD
-    if validation is not None:  # its eight signals over its window
-        needed += 8 * 8 * int(validation.in_window.sum())
+    needed = 11 * 8 * int(prob.in_window.sum()) + FIT_OVERHEAD
+    if validation is not None:  # its nine signals over its window
+        needed += 9 * 8 * int(validation.in_window.sum())
     if posterior_steps is not None:
         walkers = max(WALKERS, 2 * len(prob.names) + 2)
         draws = walkers * len(range(posterior_steps // 3, posterior_steps, THIN))
@@ -1158,9 +1210,18 @@ def check_fit_space(
 
 
 def measured_torque(prob: Problem) -> str:
-    """What the rig's torque is read as, in the model's terms (a fit file's words)."""
-    return "c*(Omega - w) + k*phi" if prob.config.model.paper else \
-        "c_N*(w_(N-1) - w_N) + k_N*phi_N"  # fmt: skip
+    """What the rig's torque is read as, in the model's terms (a fit file's words): the
+    sensors' reading, through their instrument."""
+    sensors = prob.config.sensors
+    if sensors.torque.signal == "friction_torque":
+        quantity = "the torque on the bit, T_fb = T_s - c_b*w - J_b*dw/dt"
+    else:
+        formula = "c*(Omega - w) + k*phi" if prob.config.model.paper else \
+            "c_N*(w_(N-1) - w_N) + k_N*phi_N"  # fmt: skip
+        quantity = f"the shaft's just above the bit, {formula}"
+    if sensors.instrument.parameters:
+        quantity += f", through a {sensors.instrument.title} ({sensors.instrument.equation})"
+    return quantity
 
 
 def window_variables(prob: Problem, out: Signals, prefix: str = "") -> dict:
@@ -1177,18 +1238,19 @@ def window_variables(prob: Problem, out: Signals, prefix: str = "") -> dict:
         f"{data}/bit_speed": Variable((f"{data}/time",), prob.data.bit_speed[keep], "rad/s",
                                       "measured bit speed"),
         f"{data}/torque_on_bit": Variable((f"{data}/time",), prob.data.torque_on_bit[keep],
-                                          "N m", "measured torque (the shaft's, just above "
-                                          "the bit)"),
+                                          "N m", "measured torque"),
         f"{data}/top_speed": Variable((f"{data}/time",), prob.data.top_speed[keep], "rad/s",
                                       "measured top-drive speed"),
         f"{fit}/time": Variable((f"{fit}/time",), time, "s", "time of the record"),
-        f"{fit}/bit_speed": Variable((f"{fit}/time",), out.bit_speed[0, keep], "rad/s",
-                                     "fitted bit speed"),
-        f"{fit}/torque_on_bit": Variable((f"{fit}/time",), out.string_torque[0, keep], "N m",
-                                         "fitted torque in the shaft just above the bit, "
-                                         f"{measured_torque(prob)} (what the rig measures)"),
+        f"{fit}/bit_speed": Variable((f"{fit}/time",), out.speed_reading[0, keep], "rad/s",
+                                     "fitted bit speed as the speed channel reports it"),
+        f"{fit}/torque_on_bit": Variable((f"{fit}/time",), out.torque_reading[0, keep], "N m",
+                                         "fitted torque as the torque channel reports it: "
+                                         f"{measured_torque(prob)}"),
         f"{fit}/friction_torque": Variable((f"{fit}/time",), out.friction_torque[0, keep],
                                            "N m", "fitted friction torque at the bit T_fb"),
+        f"{fit}/string_torque": Variable((f"{fit}/time",), out.string_torque[0, keep],
+                                         "N m", "fitted torque in the shaft just above the bit"),
     }  # fmt: skip
 
 
@@ -1228,7 +1290,7 @@ def write_fit(
     """
     from .sidecar import Variable, write_sidecar  # noqa: PLC0415
 
-    specs = {p.name: p for p in prob.config.model.parameters}
+    specs = {p.name: p for p in (*prob.config.model.parameters, *prob.config.sensors.parameters)}
     PARAMETER_UNITS = {n: p.units for n, p in specs.items()}  # noqa: N806
     PARAMETER_LONG_NAMES = {n: p.long_name for n, p in specs.items()}  # noqa: N806
     measured = measured_torque(prob)
@@ -1250,7 +1312,9 @@ def write_fit(
         "coulomb_values": ",".join(f"{n}={v:.6g}" for n, v in baseline.values.items()),
         "cost_weights": f"speed {W_SPEED}, cycle {W_CYCLE}",
         "filter": "4th-order Butterworth low-pass at 10 Hz, forward and backward",
-        "measured_torque": f"the shaft's just above the bit, {measured}",
+        "measured_torque": measured,
+        "sensors": prob.config.sensors.describe(
+            {n: float(v[0]) for n, v in sensor_values(prob, best.x[None]).items()}),
         "window": np.array(prob.window),
         "start": float(prob.data.time[0]),
         "generations": best.generations,

@@ -54,6 +54,8 @@ from .models.sections import (
 from .schema import PARAMETER_LONG_NAMES as PARAMETER_LONG_NAMES
 from .schema import PARAMETER_NAMES as PARAMETER_NAMES
 from .schema import PARAMETER_UNITS as PARAMETER_UNITS
+from .sensors import Sensors
+from .sensors import from_table as sensors_from_table
 
 
 def _truncnorm(mean: float, std: float, lo: float, hi: float) -> dict[str, Any]:
@@ -83,6 +85,10 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 DEFAULTS |= settings.defaults()
 #: The model's sections (drillmc.models.sections): the string, the top and the bit.
 MODEL_SECTIONS = ("string", "top", "bit")
+#: What a record's channels report of the model (drillmc.sensors): read by the calibration only.
+SENSORS_SECTION = "sensors"
+#: Every section a configuration may have besides the settings' (drillmc.settings).
+OWN_SECTIONS = (*MODEL_SECTIONS, SENSORS_SECTION)
 #: Parameters that may be fixed at ``inf`` (a torque limit: none).
 UNBOUNDED = ("T_max",)
 
@@ -465,6 +471,9 @@ class Config:
     geometry
         A string given as geometry sections: its ``[string]`` table as written (``sections``,
         ``bit_inertia``), kept so that a sweep can vary a section's value; ``None``: lists.
+    sensors
+        ``[sensors]``: what a record's channels report of the model (:mod:`drillmc.sensors`),
+        read by a calibration; a run does not use them.
     """
 
     parameters: dict[str, Parameter]
@@ -492,6 +501,7 @@ class Config:
     initial_state: tuple[float, ...] = ()
     speeds: str = "bit"
     geometry: dict[str, Any] | None = None
+    sensors: Sensors = Sensors()
 
     @property
     def n_times(self) -> int:
@@ -532,6 +542,7 @@ class Config:
             } | ({"speeds": self.speeds} if self.speeds != DEFAULTS["output"]["speeds"] else {}),
         } | ({"drive": drive} if (drive := self._drive_table()) else {}) \
           | self._model_tables() \
+          | ({SENSORS_SECTION: table} if (table := self.sensors.to_table()) else {}) \
           | ({"study": self.study.to_table()} if self.study is not None else {})
 
     def _model_tables(self) -> dict[str, Any]:
@@ -871,10 +882,10 @@ def parse_override(item: str) -> tuple[str, Any]:
 def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set a dotted key in a raw configuration, reaching into parameter tables."""
     parts = key.split(".")
-    if parts[0] not in DEFAULTS and parts[0] not in MODEL_SECTIONS:
+    if parts[0] not in DEFAULTS and parts[0] not in OWN_SECTIONS:
         raise ConfigError(
             _short_key(key), f"unknown section {_short(parts[0])}; allowed: "
-            f"{_list((*DEFAULTS, *MODEL_SECTIONS))}"
+            f"{_list((*DEFAULTS, *OWN_SECTIONS))}"
         )
     if len(parts) == 1:
         raise ConfigError(
@@ -1009,11 +1020,11 @@ def _validate(
     model = sections.model
     defaults = parameter_defaults(sections)
     for section in raw:
-        if section in MODEL_SECTIONS:
-            continue  # read_sections has checked them
+        if section in OWN_SECTIONS:
+            continue  # read_sections and sensors_from_table check them
         if section not in DEFAULTS:
             raise ConfigError(_short_key(section), "unknown section; allowed: "
-                              f"{_list((*DEFAULTS, *MODEL_SECTIONS))}")  # fmt: skip
+                              f"{_list((*DEFAULTS, *OWN_SECTIONS))}")  # fmt: skip
         if not isinstance(raw[section], dict):
             raise ConfigError(section, "expected a table")
         for key in raw[section]:
@@ -1143,6 +1154,7 @@ def _validate(
         initial_state=initial_state,
         speeds=speeds,
         geometry=_geometry_table(raw),
+        sensors=sensors_from_table(raw.get(SENSORS_SECTION)),
     )
     if study is not None:
         config = replace(config, study=study)

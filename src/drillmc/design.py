@@ -247,6 +247,9 @@ def _check_key(key: str) -> None:
         raise ConfigError("--grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}")
     if key.split(".")[0] == "output":
         raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
+    if key.split(".")[0] == "sensors":
+        raise ConfigError("--grid", f"{key} cannot be swept: a sensor changes no run, only what "
+                          "a calibration compares with a record (drillmc calibrate fits it)")
 
 
 def _check_distinct(key: str, values: tuple[float, ...]) -> None:

@@ -149,7 +149,7 @@ def run(prob: cal.Problem, best: cal.Fit) -> Validation:
     out = cal.signals(prob, best.x[None])
     keep = prob.in_window
     data = prob.data.select(keep)
-    w, T = out.bit_speed[:, keep], out.string_torque[:, keep]
+    w, T = out.speed_reading[:, keep], out.torque_reading[:, keep]
     terms, n = score(data, w, T)
     return Validation(problem=prob, signals=out, terms=terms, n=n,
                       measured=merit.figures(data.bit_speed, data.torque_on_bit, data.dt),

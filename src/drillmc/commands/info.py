@@ -30,6 +30,9 @@ def handle(args: argparse.Namespace) -> int:
         if sidecar.kind == "fit":
             from ..validation import describe  # noqa: PLC0415
 
+            # a fit written before sensors read the torque as the shaft's, ideally
+            print("sensors: " + str(sidecar.attrs.get("sensors", "torque: string (the shaft's "
+                                                      "just above the bit); instrument: none")))
             for line in describe(sidecar):
                 print(line)
         print("datasets: " + ", ".join(sorted(sidecar.data)))

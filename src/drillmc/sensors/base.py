@@ -1,0 +1,120 @@
+"""What a sensor is to drillmc (docs/spec.md section 9): what a record's channel reports as a
+function of the model's state, then the instrument's dynamics.
+
+A sensor has two parts, each one module of :mod:`drillmc.sensors` that builds one object:
+
+- a :class:`Reading`: which of the model's quantities the torque channel reports (the torque in
+  the shaft just above the bit, or the torque on the bit, the friction's reaction);
+- an :class:`Instrument`: the dynamics through which both channels, the torque and the bit
+  speed, report it (none, a first-order lag, a second-order low-pass), declared by its
+  parameters once; each channel has its own values, named ``<parameter>_<channel>``
+  (``tau_torque``, ``tau_speed``).
+
+A sensor acts on the model's signals on the record's time grid, after the kernel (numpy and
+scipy only): it changes no run, only what a calibration compares with the record.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..spec import ParameterSpec
+
+#: The channels an instrument reports, each through its own parameters' values.
+CHANNELS = ("torque", "speed")
+
+
+@dataclass(frozen=True)
+class Reading:
+    """What the torque channel reports of the model.
+
+    Attributes
+    ----------
+    name
+        ``[sensors] torque = "<name>"``.
+    title
+        One line: what the channel is.
+    equation
+        The reported quantity as a formula, for the documentation and the fit file.
+    signal
+        The model's signal it is (:class:`drillmc.calibration.Signals`' field):
+        ``"string_torque"`` or ``"friction_torque"``.
+    """
+
+    name: str
+    title: str
+    equation: str
+    signal: str
+
+
+#: ``respond(x, dt, values) -> y``: the instrument's output ``y`` of inputs ``x`` (rows of
+#: samples every ``dt`` seconds from the run's start), each row through its own parameter
+#: values (``values[name]``, one a row, by the instrument's own parameter names), started with
+#: the output equal to the input.
+Respond = Callable[[np.ndarray, float, Mapping[str, np.ndarray]], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Instrument:
+    """The dynamics through which a channel reports its quantity.
+
+    Attributes
+    ----------
+    name
+        ``[sensors] instrument = "<name>"``.
+    title
+        One line.
+    equation
+        Its equation, for the documentation.
+    parameters
+        Its parameters, per channel (``tau`` [s]: the channels' ``tau_torque``, ``tau_speed``).
+        A parameter's ``default`` is the identity where one exists (a lag of 0 s).
+    bounds
+        Each parameter's default search bounds for a calibration, in its units.
+    log_scale
+        The parameters searched in log space.
+    respond
+        :data:`Respond`.
+    """
+
+    name: str
+    title: str
+    equation: str
+    parameters: tuple[ParameterSpec, ...]
+    bounds: Mapping[str, tuple[float, float]]
+    log_scale: tuple[str, ...]
+    respond: Respond
+
+    def channel_parameters(self) -> tuple[ParameterSpec, ...]:
+        """Every channel's parameters, named ``<parameter>_<channel>`` (``tau_torque``)."""
+        return tuple(
+            ParameterSpec(f"{p.name}_{channel}", p.units, f"{p.long_name} of the {channel} "
+                          "channel", p.default, p.low, p.strict)
+            for channel in CHANNELS for p in self.parameters
+        )  # fmt: skip
+
+
+def linear_filter(x: np.ndarray, coefficients: Callable[[int], tuple[np.ndarray, np.ndarray]]
+                  ) -> np.ndarray:  # fmt: skip
+    """Rows of ``x`` through the discrete linear filters ``coefficients(row) -> (b, a)``, each
+    started in its steady state at the row's first value (the output equal to the input). Rows
+    whose coefficients are equal are filtered together."""
+    from scipy.signal import lfilter, lfilter_zi  # noqa: PLC0415
+
+    x = np.atleast_2d(np.asarray(x, float))
+    y = np.empty_like(x)
+    groups: dict[bytes, list[int]] = {}
+    filters = {}
+    for r in range(len(x)):
+        b, a = coefficients(r)
+        key = np.concatenate([b, a]).tobytes()
+        groups.setdefault(key, []).append(r)
+        filters[key] = (b, a)
+    for key, rows in groups.items():
+        b, a = filters[key]
+        zi = lfilter_zi(b, a)[None, :] * x[rows, :1]
+        y[rows], _ = lfilter(b, a, x[rows], axis=1, zi=zi)
+    return y

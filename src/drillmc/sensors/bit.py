@@ -1,0 +1,19 @@
+"""``bit``: the torque channel reports the torque on the bit, the friction's reaction,
+
+    T_fb = T_s - c_b w - J_b dw/dt
+
+the kernel's ``torque_on_bit``: equal to ``T_s`` in stick, so it drops by about ``J_b |dw/dt|``
+where the bit stops (docs/spec.md section 9). What a torque cell below the bit's inertia
+measures.
+"""
+
+from __future__ import annotations
+
+from .base import Reading
+
+READING = Reading(
+    name="bit",
+    title="the torque on the bit (the friction's reaction)",
+    equation="T_fb = T_s - c_b w - J_b dw/dt",
+    signal="friction_torque",
+)
