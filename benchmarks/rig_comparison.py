@@ -1,65 +1,152 @@
-"""Which model is the rig? ``python -m benchmarks.rig_comparison [--out DIR] [MODEL ...]``.
+"""Which model, read by which sensor, is the rig? ``python -m benchmarks.rig_comparison [--out
+DIR] [--jobs N] [--seeds N] [CANDIDATE ...]``.
 
-Calibrates every candidate model of ``configs/rig_*.toml`` (or the ones named) on the rig record
-of Real et al. (2018), ``tests/data/175_completo_1.mat``, over the fit window 37-41 s with
-the default search (the same budget rule for every model: 15 candidates a parameter, at most 200
-generations, then the polish; no posterior), validates each best fit without refitting on
-41-45 s, a window none of them saw, and ranks them with ``drillmc compare``, exactly as the
-docs' *Which model is the rig?* page documents. Each fit is one ``drillmc calibrate`` child
-process, timed (goals on the 2-core box: one 2-inertia fit within 3 minutes, five models within
-15). Prints a markdown table of the seconds and peak memory of each, and the path of the
-comparison (``DIR/rig.md``, ``DIR/rig.h5``, ``DIR/rig.*.png``).
+The candidates are models of ``configs/rig_*.toml`` x readings of the torque channel x
+instruments (issue 28): the four best models of drillmc 0.9.0's comparison (``2dof_stribeck``,
+``1dof``, ``2dof``, ``2dof_coulomb``), each with the torque read in the shaft above the bit
+(``string``) or on the bit (``bit``), through an ideal instrument (``none``) or a fitted
+first-order lag on both channels (``lag``: ``tau_torque`` and ``tau_speed`` fitted, counted as
+parameters), named ``MODEL-READING-INSTRUMENT`` (``2dof_stribeck-bit-lag``); ``--all`` adds the
+other three models. Each is calibrated on the rig record of Real et al. (2018),
+``tests/data/175_completo_1.mat``, over the fit window 37-41 s by the default search and cost
+(the same budget rule for every candidate: 15 candidates a parameter, at most 200 generations,
+then the polish; no posterior), validated without refitting on 41-45 s, a window none of them
+saw, and ranked with ``drillmc compare``. The winner is then fitted again from ``--seeds`` - 1
+other seeds, and the spread of its validation cost printed.
+
+Each fit is one ``drillmc calibrate`` child process (``--jobs`` at once, each on
+``--threads`` = cores / jobs), timed, under one progress bar. Prints a markdown table of the
+seconds and peak memory of each, the seeds' spread, and the path of the comparison
+(``DIR/rig.md``, ``DIR/rig.h5``, ``DIR/rig.*.png``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import h5py
 
 from benchmarks import suite
 from benchmarks.calibration import MAT_OPTIONS, RECORD
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The candidates, in the docs' order (configs/rig_<name>.toml).
-MODELS = ("1dof", "2dof", "2dof_stribeck", "2dof_coulomb", "3dof", "field_1dof", "field_2dof")
+#: The models (configs/rig_<name>.toml): the four best of 0.9.0's comparison, then the others.
+BEST_MODELS = ("2dof_stribeck", "1dof", "2dof", "2dof_coulomb")
+OTHER_MODELS = ("3dof", "field_1dof", "field_2dof")
+READINGS = ("string", "bit")
+INSTRUMENTS = ("none", "lag")
 WOB_COLUMN = ",wob=WOB_Sample_175_complete"
+WINDOWS = ["--window", "37", "41", "--validate", "41", "45"]
+
+
+def candidates(models: tuple[str, ...]) -> list[str]:
+    """``MODEL-READING-INSTRUMENT`` for every model, reading and instrument."""
+    return [f"{m}-{r}-{i}" for m in models for r in READINGS for i in INSTRUMENTS]
+
+
+def model_file(name: str, where: Path) -> Path:
+    """The candidate's model: its configs/rig_<model>.toml with its [sensors] table."""
+    model, reading, instrument = name.split("-")
+    import drillmc  # noqa: PLC0415
+
+    raw = drillmc.load_config(ROOT / "configs" / f"rig_{model}.toml").to_dict()
+    if (reading, instrument) != ("string", "none"):
+        raw["sensors"] = {"torque": reading, "instrument": instrument}
+    path = where / f"rig_{name}.toml"
+    path.write_text(drillmc.config_from_dict(raw).to_toml())
+    return path
+
+
+def calibrate(name: str, out: Path, seed: int, threads: int) -> tuple[str, float, int, Path]:
+    """Fit and validate one candidate (one child process); its seconds, peak memory, file."""
+    data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
+    fit = out / (f"rig_{name}.fit.h5" if seed == 0 else f"rig_{name}.seed{seed}.fit.h5")
+    p = suite.run_process([sys.executable, "-m", "drillmc", "calibrate", str(data),
+                           "-o", str(fit), *WINDOWS, *options,
+                           "--model", str(model_file(name, out / "models")), "--seed",
+                           str(seed), "--threads", str(threads), "--quiet",
+                           "--force"])  # fmt: skip
+    return name, p.seconds, p.peak_rss, fit
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.rig_comparison",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("models", nargs="*", default=MODELS, metavar="MODEL",
-                        help=f"candidates to fit (default: all, {', '.join(MODELS)})")
+    parser.add_argument("candidates", nargs="*", metavar="CANDIDATE",
+                        help="MODEL-READING-INSTRUMENT candidates to fit (default: the four "
+                        "best models x readings x instruments, 16)")
+    parser.add_argument("--all", action="store_true",
+                        help=f"every model, also {', '.join(OTHER_MODELS)} (28 candidates)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "rig",
                         help="directory for the fits and the comparison (default: results/rig)")
+    parser.add_argument("--jobs", type=int, default=2,
+                        help="fits at once (default 2; each gets cores/jobs threads)")
+    parser.add_argument("--seeds", type=int, default=3,
+                        help="seeds the winner is fitted from, 0 first (default 3)")
     args = parser.parse_args()
-    unknown = sorted(set(args.models) - set(MODELS))
+    allowed = candidates(BEST_MODELS + OTHER_MODELS)
+    names = args.candidates or candidates(BEST_MODELS + (OTHER_MODELS if args.all else ()))
+    unknown = sorted(set(names) - set(allowed))
     if unknown:
-        parser.error(f"unknown model {', '.join(unknown)}; allowed: {', '.join(MODELS)}")
-    data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
-    windows = ["--window", "37", "41", "--validate", "41", "45"]
-    args.out.mkdir(parents=True, exist_ok=True)
-    print(f"record: {data}", file=sys.stderr)
-    rows, fits = [], []
-    for name in args.models:
-        fit = args.out / f"rig_{name}.fit.h5"
-        p = suite.run_process([sys.executable, "-m", "drillmc", "calibrate", str(data),
-                               "-o", str(fit), *windows, *options,
-                               "--model", str(ROOT / "configs" / f"rig_{name}.toml"),
+        parser.error(f"unknown candidate {', '.join(unknown)}; allowed: MODEL-READING-"
+                     f"INSTRUMENT, MODEL one of {', '.join(BEST_MODELS + OTHER_MODELS)}, "
+                     f"READING one of {', '.join(READINGS)}, INSTRUMENT one of "
+                     f"{', '.join(INSTRUMENTS)}")  # fmt: skip
+    if args.jobs < 1 or args.seeds < 1:
+        parser.error("--jobs and --seeds must be at least 1")
+    threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    (args.out / "models").mkdir(parents=True, exist_ok=True)
+    print(f"record: {RECORD}; {len(names)} candidates, {args.jobs} at once", file=sys.stderr)
+    from tqdm import tqdm  # noqa: PLC0415
+
+    rows, fits = [], {}
+    with tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar, \
+            ThreadPoolExecutor(args.jobs) as pool:  # fmt: skip
+        for name, seconds, rss, fit in pool.map(lambda n: calibrate(n, args.out, 0, threads),
+                                                names):  # fmt: skip
+            rows.append((name, seconds, rss))
+            fits[name] = fit
+            bar.set_postfix_str(f"{name} {seconds:.0f} s")
+            bar.update()
+        p = suite.run_process([sys.executable, "-m", "drillmc", "compare",
+                               *map(str, fits.values()), "-o", str(args.out / "rig"),
                                "--quiet", "--force"])  # fmt: skip
-        print(f"  rig_{name}: {p.seconds:.1f} s", file=sys.stderr, flush=True)
-        rows.append((f"rig_{name}", p.seconds, p.peak_rss))
-        fits.append(str(fit))
-    p = suite.run_process([sys.executable, "-m", "drillmc", "compare", *fits,
-                           "-o", str(args.out / "rig"), "--quiet"])  # fmt: skip
-    rows.append(("compare", p.seconds, p.peak_rss))
-    print("| model | wall time [s] | peak memory [GB] |\n|---|---|---|")
+        rows.append(("compare", p.seconds, p.peak_rss))
+        winner = _winner(args.out / "rig.h5")
+        costs = {0: _validation_cost(fits[winner])}
+        for _, seconds, rss, fit in pool.map(lambda s: calibrate(winner, args.out, s, threads),
+                                             range(1, args.seeds)):  # fmt: skip
+            seed = len(costs)
+            costs[seed] = _validation_cost(fit)
+            rows.append((f"{winner} seed {seed}", seconds, rss))
+            bar.update()
+    print("| candidate | wall time [s] | peak memory [GB] |\n|---|---|---|")
     for name, seconds, rss in rows:
         print(f"| {name} | {seconds:.0f} | {rss / 1e9:.2f} |")
-    print(f"| all | {sum(r[1] for r in rows):.0f} | |")
-    print(f"\ncomparison: {args.out / 'rig.md'}")
+    print(f"| all (wall, {args.jobs} at once) | {bar.format_dict['elapsed']:.0f} | |")
+    spread = (max(costs.values()) - min(costs.values())) / min(costs.values())
+    print(f"\nwinner: {winner}; validation cost by seed: "
+          + ", ".join(f"{s}: {c:.5g}" for s, c in costs.items())
+          + f"; spread {100 * spread:.2f} % of the lowest")  # fmt: skip
+    print(f"comparison: {args.out / 'rig.md'}")
+
+
+def _winner(comparison: Path) -> str:
+    """The candidate ``drillmc compare`` ranks first (its fit file's ``rig_<name>`` label)."""
+    with h5py.File(comparison) as f:
+        labels = [x.decode() if isinstance(x, bytes) else str(x) for x in f["label"][:]]
+        first = labels[int(f["rank"][:].argmin())]
+    return first.removeprefix("rig_")
+
+
+def _validation_cost(fit: Path) -> float:
+    with h5py.File(fit) as f:
+        return float(f.attrs["validate_cost"])
 
 
 if __name__ == "__main__":

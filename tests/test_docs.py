@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from drillmc.config import DEFAULTS
+from drillmc import sensors
+from drillmc.config import DEFAULTS, SENSORS_SECTION
 from drillmc.laws import LAWS
 from drillmc.models.chain import LAYERS
 from drillmc.reference import commands, reference
@@ -34,7 +35,9 @@ def _module(name: str):
 def configuration_keys() -> list[str]:
     """Every key a configuration may set, from the configuration's own defaults and the models'
     declarations (not from the reference's generator): ``section.key`` for every setting, the
-    name of every parameter, every top's setting and every law's parameter."""
+    name of every parameter, every top's setting and every law's parameter, and the
+    ``[sensors]`` table's keys, readings, instruments and every instrument's channel
+    parameters (:mod:`drillmc.sensors`' registries)."""
     keys = [f"{section}.{key}" for section, values in DEFAULTS.items() if section != "parameters"
             for key in values]  # fmt: skip
     keys += list(DEFAULTS["parameters"])
@@ -44,6 +47,9 @@ def configuration_keys() -> list[str]:
             keys += [p.setting, p.name]
     keys += [p.name for law in LAWS.values() for p in law.parameters]
     keys += [f'"{name}"' for name in LAWS] + [f'"{kind}"' for kind in TOPS]
+    keys += [f"{SENSORS_SECTION}.{key}" for key in sensors.KEYS]
+    keys += [p.name for i in sensors.INSTRUMENTS.values() for p in i.channel_parameters()]
+    keys += [f'"{name}"' for name in (*sensors.READINGS, *sensors.INSTRUMENTS)]
     return list(dict.fromkeys(keys))
 
 
@@ -82,6 +88,8 @@ def test_a_key_left_out_is_found_missing(pages):
         "simulation.refine_speed"]
     assert missing_keys(page.replace("`stribeck`", "").replace("`w_s`", "")) == ['w_s',
                                                                                  '"stribeck"']
+    assert missing_keys(page.replace("`tau_speed`", "")) == ["tau_speed"]
+    assert missing_keys(page.replace("`sensors.instrument`", "")) == ["sensors.instrument"]
 
 
 def test_every_command_of_the_parser_has_a_page_with_every_option(pages):

@@ -74,6 +74,7 @@ def test_the_validation_cost_recomputes_from_the_stored_arrays(fits):
              "data/torque_on_bit", "fit/bit_speed", "fit/torque_on_bit")}  # fmt: skip
         stored, n_stored = f.attrs["validate_cost"], f.attrs["validate_residuals_n"]
         speed_term, cycle_term = f.attrs["validate_cost_speed"], f.attrs["validate_cost_cycle"]
+        rest_term, hold_term = f.attrs["validate_cost_rest"], f.attrs["validate_cost_hold"]
     dt = float(f"{(d['data/time'][-1] - d['data/time'][0]) / (len(d['data/time']) - 1):.12g}")
     wm, Tm = low_pass(d["data/bit_speed"], dt), low_pass(d["data/torque_on_bit"], dt)
     wf, Tf = low_pass(d["fit/bit_speed"], dt), low_pass(d["fit/torque_on_bit"], dt)
@@ -84,9 +85,21 @@ def test_the_validation_cost_recomputes_from_the_stored_arrays(fits):
     seen = np.isfinite(measured)
     off = np.where(np.isfinite(fitted[seen]), fitted[seen] - measured[seen], np.ptp(Tm))
     cycle = np.mean((off / np.std(Tm)) ** 2)
+    # the stuck spells at 50 Hz: the rest depth, and the torque while the record's bit rests
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, 50.0, fs=1.0 / dt, output="sos")
+    rm = np.clip(1.0 - sosfiltfilt(sos, d["data/bit_speed"]) / 3.0, 0.0, 1.0)
+    rf = np.clip(1.0 - sosfiltfilt(sos, d["fit/bit_speed"]) / 3.0, 0.0, 1.0)
+    rest = np.mean(((rf - rm) / np.std(rm)) ** 2)
+    held = sosfiltfilt(sos, d["fit/torque_on_bit"]) - sosfiltfilt(sos, d["data/torque_on_bit"])
+    hold = np.mean(rm / rm.mean() * (held / np.std(Tm)) ** 2)
     assert speed == pytest.approx(speed_term, rel=1e-12)
     assert cycle == pytest.approx(cycle_term, rel=1e-12)
-    assert 0.75 * speed + 0.25 * cycle == pytest.approx(stored, rel=1e-12)
+    assert rest == pytest.approx(rest_term, rel=1e-12)
+    assert hold == pytest.approx(hold_term, rel=1e-12)
+    assert 0.5 * speed + 0.25 * cycle + 0.125 * rest + 0.125 * hold == pytest.approx(stored,
+                                                                                      rel=1e-12)
     every = round(cal.LIKELIHOOD_SPACING / dt)
     assert n_stored == len(range(0, len(wm), every)) + seen.sum()
 

@@ -3,10 +3,12 @@
 A rig's record (:mod:`drillmc.measurement`) gives the top-drive speed, the bit speed and the
 torque on bit. The model is driven by the measured top speed (``[drive] top_speed``, docs/spec.md
 section 1) and its free parameters are fitted so that the simulated bit speed and torque on bit
-match the measured ones over a window, by one cost (:func:`cost`):
+match the measured ones over a window, by one cost (:func:`cost`, :data:`WEIGHTS`):
 
-    J = W_SPEED * mean((w_f - w_f,meas)^2) / var(w_f,meas)
-      + W_CYCLE * mean((T_cycle - T_cycle,meas)^2) / var(T_f,meas)
+    J = 1/2 mean((w_f - w_f,meas)^2) / var(w_f,meas)
+      + 1/4 mean((T_cycle - T_cycle,meas)^2) / var(T_f,meas)
+      + 1/8 mean((r - r_meas)^2) / var(r_meas)
+      + 1/8 mean(r_meas / mean(r_meas) (T_s - T_s,meas)^2) / var(T_f,meas)
 
 ``w_f``, ``T_f`` are the signals low-passed at 10 Hz (:func:`drillmc.measurement.low_pass`, as
 Lobo et al. 2020 do, the same filter for both); ``T_cycle`` is the hysteresis cycle, the mean
@@ -14,18 +16,24 @@ low-passed torque in each of :data:`CYCLE_BINS` bins of low-passed bit speed, se
 accelerating and the decelerating branch (a bin the measurement visits and the model does not
 counts as the torque's whole range off). The first term keeps the phase and the figures a
 drilling engineer reads off the bit speed (stuck time, period, peak), the second the torque's
-level and the cycle's shape and sense, which a time shift does not change.
-``W_SPEED = 3/4``, ``W_CYCLE = 1/4`` (with equal weights the rig's stuck fraction comes out 6
-points high: docs/how-to/calibration.md).
+level and the cycle's shape and sense, which a time shift does not change. The last two see
+the stuck spells at :data:`STICK_CUTOFF` (50 Hz, where the rig's channels still carry signal;
+at 10 Hz a 25-40 ms spell is a shallow dip that a bit which never stops matches nearly as
+well): ``r = clip(1 - w_s/W_REST, 0, 1)`` of the bit speed low-passed there (:func:`rest`: how
+long and how deep the bit rests), and ``T_s``, the torque low-passed there, compared in the
+samples where the record's bit rests (what the torque does while the bit is held: the
+record's falls). drillmc 0.9.0 had the first two alone, weighted 3/4 and 1/4
+(:data:`WEIGHTS_090`); its fits are verified by their own rule (``cost_weights``).
 
-The measured torque is read as the torque in the shaft just above the bit,
-``T_string = c*(Omega - w) + k*phi``, not the friction ``T_fb`` at the bit: on the rig's cycle
-the accelerating branch lies 0.4-0.7 N m above the decelerating one at the same speed (5-15
-rad/s), the sign
-of the bit's inertia torque ``J_b dw/dt = T_string - c_b w - T_fb``, which a friction torque (a
-function of the speed alone in slip) cannot show; and the measured torque is continuous where
-the bit stops, where ``T_fb`` jumps (docs/how-to/calibration.md). :func:`string_torque` computes it
-from the simulated bit speed.
+What the channels report of the model is the model's sensors' (``[sensors]``,
+:mod:`drillmc.sensors`, docs/spec.md section 9): by default the torque in the shaft just above
+the bit, ``T_string = c*(Omega - w) + k*phi``, and the bit speed, through an ideal instrument;
+``torque = "bit"`` reads the torque on the bit instead, the friction's reaction ``T_fb =
+T_string - c_b w - J_b dw/dt`` (the kernel's ``torque_on_bit``, which drops where the bit
+stops), and an instrument (a first-order lag ``tau_torque``, ``tau_speed``, or a second-order
+low-pass) filters both channels as the rig's instrument does, from the run's start, before the
+cost's own filters. The sensors' parameters are fitted like the model's (:func:`sensor_values`).
+:func:`string_torque` computes the paper model's shaft torque from the simulated bit speed.
 
 Where each run starts: at a break-away of the measured bit (the end of a stuck spell, at or
 before the window's start), a known state: ``w = 0`` and the string's torque at the static
@@ -59,8 +67,9 @@ parameter matrix): :func:`fit` runs ``scipy.optimize.differential_evolution(vect
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Protocol
 
@@ -118,9 +127,18 @@ STRING_BOUNDS = {"J": BOUNDS["J_b"], "k": BOUNDS["k"], "c": BOUNDS["c"], "d": BO
 #: ``dt <= STIFF_LIMIT / RK4_REAL_LIMIT * stable_step`` is the paper's ``dt * fastest <=
 #: STIFF_LIMIT``.
 RK4_REAL_LIMIT = 2.785
-#: The cost's weights: the low-passed bit speed in time, and the hysteresis cycle.
-W_SPEED = 0.75
-W_CYCLE = 0.25
+#: The cost's terms and their weights (:func:`residuals`): the low-passed bit speed in time,
+#: the hysteresis cycle, and the stuck spells, the bit's rest and the torque while it is held.
+WEIGHTS = {"speed": 0.5, "cycle": 0.25, "rest": 0.125, "hold": 0.125}
+#: drillmc 0.9.0's weights (the bit speed and the cycle alone), by which its fits are verified.
+WEIGHTS_090 = {"speed": 0.75, "cycle": 0.25}
+#: The cut-off [Hz] at which the stuck spells are seen (:func:`rest`, the ``hold`` term): half
+#: the ~100 Hz the rig's channels carry; at the 10 Hz of the speed term a 25-40 ms stuck spell
+#: is a shallow dip that a bit that never stops matches nearly as well.
+STICK_CUTOFF = 50.0
+#: The bit speed [rad/s] at and above which the bit does not rest at all (:func:`rest`):
+#: ten times the merit's stuck threshold, so that a dip to near rest counts in part.
+W_REST = 3.0
 #: Bins of low-passed bit speed over which the hysteresis cycle is compared.
 CYCLE_BINS = 16
 #: Starts of stuck spells the measured bit speed must show in the window (10 Hz low-passed,
@@ -182,6 +200,26 @@ class Problem:
     """The law's constant-friction member: the static friction torque follows the Coulomb one
     (``T_sb1 = T_cb1``) and the law's :attr:`~drillmc.laws.base.Law.constant` values hold (the
     field law's ``a_2 = 0``): no decay."""
+
+    @cached_property
+    def rest(self) -> np.ndarray:
+        """The measured bit's :func:`rest` over the window (the filter from the run's start)."""
+        return rest(self.data.bit_speed, self.data.dt)[self.in_window]
+
+    @cached_property
+    def rest_scale(self) -> float:
+        """Its standard deviation (1 where it is constant: a window that never rests)."""
+        return float(np.std(self.rest)) or 1.0
+
+    @cached_property
+    def rest_mean(self) -> float:
+        """Its mean (1 where it never rests)."""
+        return float(np.mean(self.rest)) or 1.0
+
+    @cached_property
+    def held_torque(self) -> np.ndarray:
+        """The measured torque low-passed at :data:`STICK_CUTOFF` over the window [N m]."""
+        return low_pass(self.data.torque_on_bit, self.data.dt, STICK_CUTOFF)[self.in_window]
 
     @property
     def search_bounds(self) -> list[tuple[float, float]]:
@@ -673,21 +711,65 @@ def string_torque(prob: Problem, P: np.ndarray, phi0: np.ndarray, w: np.ndarray)
 
 @dataclass(frozen=True)
 class Terms:
-    """The cost's two terms, one per candidate, and their weighted sum."""
+    """The cost's terms (:data:`WEIGHTS`), one value a candidate each, and their weighted sum.
+    ``weights``: the rule they are summed by (a fit file's ``cost_weights``: drillmc 0.9.0's
+    fits had ``speed`` and ``cycle`` alone)."""
 
     speed: np.ndarray
     cycle: np.ndarray
+    rest: np.ndarray
+    hold: np.ndarray
+    weights: Mapping[str, float] = field(default_factory=lambda: dict(WEIGHTS))
 
     @property
     def total(self) -> np.ndarray:
-        return W_SPEED * self.speed + W_CYCLE * self.cycle
+        return sum(weight * getattr(self, name) for name, weight in self.weights.items())
 
 
-def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def describe_weights(weights: Mapping[str, float] = WEIGHTS) -> str:
+    """A fit file's ``cost_weights``: ``"speed 0.5, cycle 0.25, rest 0.125, hold 0.125"``."""
+    return ", ".join(f"{name} {weight}" for name, weight in weights.items())
+
+
+def read_weights(text: str) -> dict[str, float]:
+    """The weights a fit file's ``cost_weights`` names (:func:`describe_weights`).
+
+    Raises
+    ------
+    ValueError
+        Not that form, or a term the cost does not have.
+    """
+    out = {}
+    for item in str(text).split(","):
+        name, _, weight = item.strip().partition(" ")
+        if name not in WEIGHTS:
+            raise ValueError(f"the cost has no term {name!r}")
+        out[name] = float(weight)
+    return out
+
+
+def rest(w: np.ndarray, dt: float) -> np.ndarray:
+    """How deep the bit rests, ``clip(1 - w_s / W_REST, 0, 1)`` of the bit speed ``w`` low-passed
+    at :data:`STICK_CUTOFF` (``w_s``): 1 stuck, 0 above :data:`W_REST`, between them a dip
+    that nearly stops (dimensionless)."""
+    return np.clip(1.0 - low_pass(w, dt, STICK_CUTOFF) / W_REST, 0.0, 1.0)
+
+
+def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, ...]:
     """The cost's residuals of simulated signals ``w``, ``T`` (rows on ``prob.data``'s grid),
-    dimensionless: the low-passed bit speed's over the window in units of the measured one's
-    standard deviation, and the hysteresis cycle's per (branch, bin) the measurement visits, in
-    units of the measured torque's (``inf`` for a candidate that left the finite range)."""
+    dimensionless, one array a term of :data:`WEIGHTS` (``inf`` for a candidate that left the
+    finite range):
+
+    - ``speed``: the low-passed bit speed's over the window in units of the measured one's
+      standard deviation;
+    - ``cycle``: the hysteresis cycle's per (branch, bin) the measurement visits, in units of
+      the measured torque's;
+    - ``rest``: :func:`rest`'s over the window, in units of the measured one's standard
+      deviation: the stuck spells, how long and how deep;
+    - ``hold``: the torque low-passed at :data:`STICK_CUTOFF` while the record's bit rests,
+      each sample weighted by the record's :func:`rest` (normalised to a mean of one), in units
+      of the measured torque's standard deviation: what the torque does in the stuck spells.
+    """
     with np.errstate(over="ignore", invalid="ignore"):
         wf = low_pass(w, prob.data.dt)[:, prob.in_window]
         Tf = low_pass(T, prob.data.dt)[:, prob.in_window]
@@ -697,19 +779,24 @@ def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, 
         miss = np.ptp(prob.torque)  # a bin the model never visits: the torque's range off
         cycle = np.where(np.isfinite(cycles[:, seen]), cycles[:, seen] - prob.cycle[seen],
                          miss) / np.std(prob.torque)  # fmt: skip
+        resting = (rest(w, prob.data.dt)[:, prob.in_window] - prob.rest) / prob.rest_scale
+        Ts = low_pass(T, prob.data.dt, STICK_CUTOFF)[:, prob.in_window]
+        hold = np.sqrt(prob.rest / prob.rest_mean) * (Ts - prob.held_torque) \
+            / np.std(prob.torque)  # fmt: skip
     bad = ~(np.isfinite(w).all(axis=1) & np.isfinite(T).all(axis=1)
             & np.isfinite(speed).all(axis=1))  # fmt: skip
-    speed[bad] = np.inf
-    cycle[bad] = np.inf
-    return speed, cycle
+    for term in (speed, cycle, resting, hold):
+        term[bad] = np.inf
+    return speed, cycle, resting, hold
 
 
-def cost_terms(prob: Problem, w: np.ndarray, T: np.ndarray) -> Terms:
+def cost_terms(prob: Problem, w: np.ndarray, T: np.ndarray,
+               weights: Mapping[str, float] | None = None) -> Terms:  # fmt: skip
     """The cost's terms of simulated signals ``w``, ``T``: the mean squares of
-    :func:`residuals`."""
-    speed, cycle = residuals(prob, w, T)
+    :func:`residuals`, summed by ``weights`` (``None``: :data:`WEIGHTS`)."""
     with np.errstate(over="ignore", invalid="ignore"):
-        return Terms(np.mean(speed**2, axis=1), np.mean(cycle**2, axis=1))
+        squares = [np.mean(r**2, axis=1) for r in residuals(prob, w, T)]
+    return Terms(*squares, weights=dict(weights or WEIGHTS))
 
 
 def cost(prob: Problem, X: np.ndarray) -> np.ndarray:
@@ -977,7 +1064,8 @@ def _coulomb_problem(prob: Problem) -> Problem:
     names = coulomb_names(prob)
     limits = dict(zip(prob.names, prob.bounds, strict=True))
     defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
-    return replace(prob, names=names, bounds=tuple(limits.get(n, defaults[n]) for n in names),
+    return replace(prob, names=names, bounds=tuple(limits[n] if n in limits else defaults[n]
+                                                       for n in names),
                    coulomb_only=True)  # fmt: skip
 
 
@@ -1310,7 +1398,9 @@ def write_fit(
         "cost_cycle": float(best.terms.cycle[0]),
         "cost_coulomb": baseline.cost,
         "coulomb_values": ",".join(f"{n}={v:.6g}" for n, v in baseline.values.items()),
-        "cost_weights": f"speed {W_SPEED}, cycle {W_CYCLE}",
+        "cost_weights": describe_weights(),
+        "cost_rest": float(best.terms.rest[0]),
+        "cost_hold": float(best.terms.hold[0]),
         "filter": "4th-order Butterworth low-pass at 10 Hz, forward and backward",
         "measured_torque": measured,
         "sensors": prob.config.sensors.describe(

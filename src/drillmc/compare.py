@@ -114,10 +114,10 @@ class Entry:
         """The cost on the fit window by the validation's rule (:func:`drillmc.validation.
         score`: from the stored ``/data`` and ``/fit``, the filter over the window alone), the
         like-for-like counterpart of :attr:`validate_cost`."""
-        from .validation import score  # noqa: PLC0415
+        from .validation import score, weights_of  # noqa: PLC0415
 
         record, w, T = stored(self.sidecar.data, "")
-        return float(score(record, w, T)[0].total[0])
+        return float(score(record, w, T, weights_of(self.attrs))[0].total[0])
 
     @property
     def n(self) -> int:
@@ -224,7 +224,8 @@ def read(paths: Sequence[str | Path]) -> list[Entry]:
 
 
 def _check_alike(entries: list[Entry]) -> None:
-    """The same data, the same fit window, the same validation window, each file once."""
+    """The same data, the same fit window, the same validation window, the same cost, each file
+    once."""
     first = entries[0]
 
     def window(e: Entry, key: str) -> str:
@@ -244,6 +245,12 @@ def _check_alike(entries: list[Entry]) -> None:
                 raise ConfigError("FIT", f"{str(e.path)!r} has the {what} {window(e, key)}, "
                                   f"{str(first.path)!r} {window(first, key)}; compare fits of "
                                   f"the same {what}")  # fmt: skip
+        theirs, mine = (x.attrs.get("cost_weights", "speed 0.75, cycle 0.25")
+                        for x in (e, first))  # drillmc 0.9.0's fits: its cost's weights
+        if theirs != mine:
+            raise ConfigError("FIT", f"{str(e.path)!r} was fitted by another cost than "
+                              f"{str(first.path)!r} (weights {theirs} against {mine}); compare "
+                              "fits of the same cost (refit them with one drillmc)")  # fmt: skip
         for group in WINDOWS.values():  # the same samples (a record cut otherwise)
             for name in ("time", "bit_speed", "torque_on_bit", "top_speed"):
                 key = f"{group}data/{name}"

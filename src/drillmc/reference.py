@@ -1,9 +1,10 @@
 """The documentation's references, generated from the code so that they cannot drift from it:
 the configuration reference from the declarations (every setting, :mod:`drillmc.settings`; the
-paper's parameters and their defaults; the model's sections; every top's and law's parameters),
-and the command reference from ``drillmc``'s argument parser (:func:`commands`). The docs build
-(``docs/gen/pages.py``) puts both into the site; ``tests/test_docs.py`` checks that every key and
-every command is there::
+paper's parameters and their defaults; the model's sections; every top's and law's parameters;
+the ``[sensors]`` table, every reading and instrument of :mod:`drillmc.sensors`' registries and
+each instrument's channel parameters), and the command reference from ``drillmc``'s argument
+parser (:func:`commands`). The docs build (``docs/gen/pages.py``) puts both into the site;
+``tests/test_docs.py`` checks that every key and every command is there::
 
     python -c "from drillmc.reference import reference; print(reference())"
 """
@@ -19,13 +20,15 @@ from .laws import LAWS
 from .models.chain import BAND, BIT, LAYERS, TIMES
 from .models.sections import SECTION_KEYS
 from .schema import PARAMETERS
+from .sensors import INSTRUMENTS, KEYS, READINGS, Sensors
 from .settings import SETTINGS
 from .tops import TOPS
 
 
 def reference() -> str:
     """The configuration reference as Markdown: every section's keys (default, units,
-    meaning), the model's sections and every law's and top's parameters."""
+    meaning), the model's sections, every law's and top's parameters and the ``[sensors]``
+    table (:func:`sensors_reference`)."""
     lines = ["| key | default | units | meaning |", "|---|---|---|---|"]
     for s in SETTINGS:
         shown = f"`{s.default!r}`" if not isinstance(s.default, str) else f'`"{s.default}"`'
@@ -62,6 +65,44 @@ def reference() -> str:
         for p in law.parameters:
             lines.append(f"| `{law.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
                          f"{p.long_name} |")  # fmt: skip
+    return "\n".join(lines) + "\n\n" + sensors_reference()
+
+
+def sensors_reference() -> str:
+    """The ``[sensors]`` table as Markdown, from :mod:`drillmc.sensors`' registries: its keys,
+    every reading of the torque channel (:data:`~drillmc.sensors.READINGS`) and every
+    instrument (:data:`~drillmc.sensors.INSTRUMENTS`) with its equation, and each instrument's
+    channel parameters (units, default, meaning, the bounds a calibration searches them
+    within)."""
+    default = Sensors()
+    defaults = {"torque": default.torque.name, "instrument": default.instrument.name}
+    allowed = {"torque": READINGS, "instrument": INSTRUMENTS}
+    lines = ["`[sensors]`: what a record's channels report of the model ([specification]"
+             "(../spec.md) section 9), read by `drillmc calibrate` alone (a run ignores it). "
+             "A channel parameter is fixed here or fitted by `--fit` (by default every "
+             "parameter of the instrument is fitted).", "",
+             "| key | default | meaning |", "|---|---|---|"]  # fmt: skip
+    for key, meaning in KEYS.items():
+        choices = ", ".join(f'`"{name}"`' for name in allowed[key])
+        lines.append(f'| `sensors.{key}` | `"{defaults[key]}"` | {meaning} (one of {choices}) |')
+    lines += ["", "| `[sensors] torque` | the torque channel reports | equation |",
+              "|---|---|---|"]
+    for r in READINGS.values():
+        lines.append(f"| `{r.name}` | {r.title} | `{r.equation}` |")
+    lines += ["", "| `[sensors] instrument` | what it is | equation |", "|---|---|---|"]
+    for i in INSTRUMENTS.values():
+        lines.append(f"| `{i.name}` | {i.title} | `{i.equation}` |")
+    lines += ["", "Each instrument's parameters, one value a channel (`<parameter>_torque`, "
+              "`<parameter>_speed`):", "",
+              "| `[sensors] instrument` | parameter | units | default | fitted within | "
+              "meaning |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for i in INSTRUMENTS.values():
+        sensors = Sensors(instrument=i)
+        for p in i.channel_parameters():
+            lo, hi = sensors.bounds(p.name)
+            scale = " (log)" if sensors.log_scale(p.name) else ""
+            lines.append(f"| `{i.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
+                         f"{lo:g} .. {hi:g}{scale} | {p.long_name} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

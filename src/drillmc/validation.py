@@ -26,6 +26,7 @@ tens of milliseconds.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -93,12 +94,14 @@ def scoring(data: Measurement) -> cal.Problem:
                        edges=edges)  # fmt: skip
 
 
-def score(data: Measurement, bit_speed: np.ndarray, torque: np.ndarray) -> tuple[cal.Terms, int]:
+def score(data: Measurement, bit_speed: np.ndarray, torque: np.ndarray,
+          weights: Mapping[str, float] | None = None) -> tuple[cal.Terms, int]:  # fmt: skip
     """The validation cost's terms of model signals (rows on ``data``'s grid: bit speed
-    [rad/s], torque above the bit [N m]) against the record ``data`` of the window, and the
-    number of its independent residuals (:func:`drillmc.calibration.residual_count`)."""
+    [rad/s], torque [N m], as the channels report them) against the record ``data`` of the
+    window, summed by ``weights`` (``None``: the calibration's), and the number of its
+    independent residuals (:func:`drillmc.calibration.residual_count`)."""
     prob = scoring(data)
-    terms = cal.cost_terms(prob, np.atleast_2d(bit_speed), np.atleast_2d(torque))
+    terms = cal.cost_terms(prob, np.atleast_2d(bit_speed), np.atleast_2d(torque), weights)
     return terms, cal.residual_count(prob)
 
 
@@ -133,6 +136,8 @@ class Validation:
             "validate_cost": self.cost,
             "validate_cost_speed": float(self.terms.speed[0]),
             "validate_cost_cycle": float(self.terms.cycle[0]),
+            "validate_cost_rest": float(self.terms.rest[0]),
+            "validate_cost_hold": float(self.terms.hold[0]),
             "validate_residuals_n": self.n,
             "validate_cost_rule": "the calibration's cost of /validate/fit against "
             "/validate/data, the 10 Hz filter over the validation window alone",
@@ -167,6 +172,18 @@ def stored(data: dict[str, np.ndarray], group: str = GROUP) -> tuple[Measurement
     return record, data[f"{group}fit/bit_speed"], data[f"{group}fit/torque_on_bit"]
 
 
+def weights_of(attrs: Mapping) -> dict[str, float]:
+    """The cost's weights a fit file was written by (its ``cost_weights``; drillmc 0.9.0's
+    without).
+
+    Raises
+    ------
+    ValueError
+        ``cost_weights`` cannot be read.
+    """
+    return cal.read_weights(attrs.get("cost_weights", cal.describe_weights(cal.WEIGHTS_090)))
+
+
 def is_validated(sidecar: Sidecar) -> bool:
     """Whether a fit file (:class:`drillmc.sidecar.Sidecar`) holds a validation."""
     return f"{GROUP}fit/time" in sidecar.data and "validate_cost" in sidecar.attrs
@@ -189,7 +206,11 @@ def check(sidecar: Sidecar) -> tuple[list[str], list[str]]:
     if len(lengths) != 1:
         return [], ["/validate's datasets are of different lengths"]
     record, w, T = stored(data)
-    terms, n = score(record, w, T)
+    try:
+        weights = weights_of(attrs)
+    except ValueError as exc:
+        return [], [f"its cost_weights {attrs.get('cost_weights')!r} cannot be read: {exc}"]
+    terms, n = score(record, w, T, weights)
     problems = []
     cost = float(terms.total[0])
     if not np.isclose(cost, float(attrs["validate_cost"]), rtol=1e-9, atol=0.0):
@@ -221,10 +242,15 @@ def describe(sidecar: Sidecar) -> list[str]:
              f"{float(a['cost']):.4g}",
              f"validation: [{t0:g}, {t1:g}] s (from the break-away at "
              f"{float(a['validate_start']):g} s, no refit), cost {float(a['validate_cost']):.4g} "
-             f"(speed {float(a['validate_cost_speed']):.4g}, cycle "
-             f"{float(a['validate_cost_cycle']):.4g}; {int(a['validate_residuals_n'])} "
-             "residuals)"]  # fmt: skip
+             f"({_terms(a)}; {int(a['validate_residuals_n'])} residuals)"]  # fmt: skip
     for name, (units, _) in merit.FIGURES.items():
         lines.append(f"  {name}: record {float(a[f'validate_measured_{name}']):.4g}, fit "
                      f"{float(a[f'validate_fitted_{name}']):.4g} {units}")  # fmt: skip
     return lines
+
+
+def _terms(attrs: Mapping) -> str:
+    """The validation cost's terms as ``info`` shows them: ``speed 0.01, cycle 0.02, ...``
+    (those the file has)."""
+    return ", ".join(f"{name} {float(attrs[f'validate_cost_{name}']):.4g}" for name in cal.WEIGHTS
+                     if f"validate_cost_{name}" in attrs)  # fmt: skip

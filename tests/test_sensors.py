@@ -1,0 +1,251 @@
+"""Sensors (issue 28 points 1 and 3): what a record's channels report of the model, each part
+declared once (:mod:`drillmc.sensors`), the instruments against an independent integration,
+the ``[sensors]`` table's refusals, a calibration that fits a lag and stores the channels as
+the sensors report them, and a cost that sees the stuck spells."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import drillmc
+from drillmc import calibration as cal
+from drillmc import sensors
+from drillmc.cli import main
+from drillmc.config import config_from_dict, load_config
+from drillmc.errors import ConfigError
+from drillmc.measurement import read_measurement
+
+ROOT = Path(__file__).resolve().parents[1]
+RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
+CONFIGS = ROOT / "configs"
+DT = 1e-3
+
+
+def _signal() -> tuple[np.ndarray, np.ndarray]:
+    """A test input on a 1 ms grid over 0.5 s: a step, a ramp and a 30 Hz wave."""
+    t = np.arange(0.0, 0.5 + DT / 2, DT)
+    x = 0.7 + np.where(t > 0.1, 1.0, 0.0) + 3.0 * np.clip(t - 0.25, 0.0, None) \
+        + 0.4 * np.sin(2 * np.pi * 30.0 * t)  # fmt: skip
+    return t, x
+
+
+def _integrated(rhs, t: np.ndarray, x: np.ndarray, y0: list[float]) -> np.ndarray:
+    """The instrument's ODE integrated by scipy (tight tolerances) with the input linear
+    between samples, as the instruments assume; its output at the samples."""
+    out = [np.array(y0, float)]
+    for n in range(len(t) - 1):
+        x0, x1 = x[n], x[n + 1]
+
+        def u(s, x0=x0, x1=x1, t0=t[n]):
+            return x0 + (x1 - x0) * (s - t0) / DT
+
+        sol = solve_ivp(lambda s, y: rhs(y, u(s)), (t[n], t[n + 1]), out[-1], method="DOP853",
+                        rtol=1e-12, atol=1e-13)  # fmt: skip
+        out.append(sol.y[:, -1])
+    return np.array(out)[:, 0]
+
+
+@pytest.mark.parametrize("tau", [0.002, 0.02, 0.15])
+def test_the_lag_is_the_first_order_ode_solved_exactly(tau):
+    t, x = _signal()
+    y = sensors.INSTRUMENTS["lag"].respond(x[None], DT, {"tau": np.array([tau])})[0]
+    reference = _integrated(lambda y, u: [(u - y[0]) / tau], t, x, [x[0]])
+    assert y[0] == pytest.approx(x[0], abs=1e-14)  # started with the output equal to the input
+    assert np.max(np.abs(y - reference)) < 1e-9
+
+
+@pytest.mark.parametrize(("f", "zeta"), [(20.0, 0.3), (80.0, 1.0 / np.sqrt(2.0))])
+def test_the_second_order_low_pass_is_its_ode_solved_exactly(f, zeta):
+    t, x = _signal()
+    wc = 2 * np.pi * f
+    y = sensors.INSTRUMENTS["second_order"].respond(
+        x[None], DT, {"f": np.array([f]), "zeta": np.array([zeta])})[0]
+    reference = _integrated(lambda y, u: [y[1], wc * wc * (u - y[0]) - 2 * zeta * wc * y[1]],
+                            t, x, [x[0], 0.0])  # fmt: skip
+    assert y[0] == pytest.approx(x[0], abs=1e-12)
+    assert np.max(np.abs(y - reference)) < 1e-8
+
+
+def test_each_row_has_its_own_lag_and_a_zero_lag_is_the_identity():
+    _, x = _signal()
+    rows = np.vstack([x, 2 * x, x])
+    taus = np.array([0.0, 0.01, 0.01])
+    y = sensors.INSTRUMENTS["lag"].respond(rows, DT, {"tau": taus})
+    assert np.array_equal(y[0], x)
+    single = sensors.INSTRUMENTS["lag"].respond(x[None], DT, {"tau": np.array([0.01])})[0]
+    assert np.allclose(y[1], 2 * single, rtol=1e-13, atol=1e-13) and np.array_equal(y[2], single)
+
+
+def test_every_part_is_declared_once_with_units():
+    """The readings and instruments are the registries' (a module each); every channel
+    parameter has units, and its name is its instrument's parameter and the channel's."""
+    assert set(sensors.READINGS) == {"string", "bit"}
+    assert {"none", "lag", "second_order"} <= set(sensors.INSTRUMENTS)
+    lag = sensors.INSTRUMENTS["lag"]
+    assert [p.name for p in lag.channel_parameters()] == ["tau_torque", "tau_speed"]
+    for instrument in sensors.INSTRUMENTS.values():
+        assert set(instrument.bounds) == {p.name for p in instrument.parameters}
+        for p in instrument.channel_parameters():
+            assert p.units and p.long_name
+
+
+def test_a_configuration_keeps_its_sensors_through_its_toml():
+    raw = load_config(CONFIGS / "rig_2dof.toml").to_dict()
+    raw["sensors"] = {"torque": "bit", "instrument": "lag", "tau_torque": 0.02}
+    config = config_from_dict(raw)
+    again = config_from_dict(tomllib.loads(config.to_toml()))
+    assert again.sensors == config.sensors
+    assert again.sensors.values == {"tau_torque": 0.02, "tau_speed": 0.0}
+    assert "sensors" not in load_config(CONFIGS / "rig_2dof.toml").to_dict()  # the default
+
+
+@pytest.mark.parametrize(("table", "key", "words"), [
+    ({"torque": "motor"}, "sensors.torque", "'string', 'bit'"),
+    ({"instrument": "kalman"}, "sensors.instrument", "'lag'"),
+    ({"tau_torque": 0.01}, "sensors.tau_torque", "set sensors.instrument = \"lag\""),
+    ({"instrument": "lag", "tau_torque": -0.01}, "sensors.tau_torque", ">= 0"),
+    ({"instrument": "lag", "tau_torque": "fast"}, "sensors.tau_torque", "finite number"),
+    ({"instrument": "lag", "tau_torque": float("inf")}, "sensors.tau_torque", "finite"),
+    ({"instrument": "lag", "gain": 2.0}, "sensors.gain", "allowed: torque, instrument, "
+     "tau_torque, tau_speed"),
+    ({"instrument": "second_order", "f_torque": 0.0}, "sensors.f_torque", "> 0"),
+])  # fmt: skip
+def test_a_bad_sensors_table_is_refused_by_its_key(table, key, words):
+    with pytest.raises(ConfigError) as caught:
+        sensors.from_table(table)
+    assert caught.value.key == key and words in caught.value.message
+
+
+def test_a_bad_sensors_setting_is_one_line_and_exit_2(tmp_path, capsys):
+    out, model = tmp_path / "fit.h5", tmp_path / "model.toml"
+    model.write_text((CONFIGS / "rig_1dof.toml").read_text() + '\n[sensors]\ntorque = "motor"\n')
+    code = main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
+                 str(model)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "sensors.torque" in err and not out.exists()
+
+
+def test_a_grid_axis_on_a_sensor_is_refused(tmp_path, capsys):
+    code = main(["sweep", str(CONFIGS / "paper_step.toml"), "-o", str(tmp_path / "m.h5"),
+                 "--grid", "sensors.tau_torque=0.01:0.02:2", "--samples", "2"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "sensors.tau_torque cannot be swept" in err
+    assert not (tmp_path / "m.h5").exists()
+
+
+@pytest.fixture(scope="module")
+def lagged_fit(tmp_path_factory):
+    """A tiny fit of the 2-inertia Stribeck model with the torque read on the bit through a
+    fitted lag, validated on a later window."""
+    where = tmp_path_factory.mktemp("sensors")
+    model = where / "model.toml"
+    raw = load_config(CONFIGS / "rig_2dof_stribeck.toml").to_dict()
+    raw["sensors"] = {"torque": "bit", "instrument": "lag", "tau_torque": 0.02}
+    model.write_text(config_from_dict(raw).to_toml())
+    out = where / "fit.h5"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(cal, "GENERATIONS", 2)
+    mp.setattr(cal, "POLISH_ITERATIONS", 2)
+    try:
+        assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38",
+                     "--validate", "38", "39", "--model", str(model), "--fit",
+                     "k_2,T_sb1,tau_torque", "--quiet"]) == 0  # fmt: skip
+    finally:
+        mp.undo()
+    return out, model
+
+
+def test_a_fit_stores_the_channels_as_the_sensors_report_them(lagged_fit):
+    out, model = lagged_fit
+    with h5py.File(out) as f:
+        attrs = dict(f.attrs)
+        tau = float(f["best/tau_torque"][()])
+        assert f["best/tau_torque"].attrs["units"] == "s"
+        fit = {n: f[f"fit/{n}"][:] for n in ("torque_on_bit", "friction_torque",
+                                             "string_torque", "bit_speed")}  # fmt: skip
+        validated = f["validate/fit/torque_on_bit"][:]
+        assert "through a" in f["fit/torque_on_bit"].attrs["long_name"]
+    assert 1e-4 <= tau <= 0.2
+    assert "torque: bit" in attrs["sensors"] and f"tau_torque = {tau:.6g} s" in attrs["sensors"]
+    assert "torque on the bit" in attrs["measured_torque"]
+    # the fitted configuration holds the sensors at the fitted lag
+    config = drillmc.config_from_dict(tomllib.loads(attrs["config"]))
+    assert config.sensors.torque.name == "bit" and config.sensors.values["tau_torque"] == tau
+    # /fit/torque_on_bit is the friction torque through the lag, from the run's start: the
+    # window's part of the whole run's reading differs from a lag started at the window
+    # (the fit's run starts before it), so rerun the problem and compare like for like
+    prob = cal.problem(read_measurement(RIG), (37.0, 38.0), ("k_2", "T_sb1", "tau_torque"),
+                       base=load_config(model))  # fmt: skip
+    x = np.array([[np.log(v) if cal._log_scale(n) else v for n, v in
+                   ((n, float(h5py.File(out)[f"best/{n}"][()])) for n in prob.names)]])
+    sig = cal.signals(prob, x)
+    keep = prob.in_window
+    lagged = sensors.INSTRUMENTS["lag"].respond(sig.friction_torque, prob.data.dt,
+                                                {"tau": np.array([tau])})  # fmt: skip
+    assert np.allclose(fit["torque_on_bit"], lagged[0, keep], rtol=0, atol=1e-12)
+    assert np.array_equal(fit["friction_torque"], sig.friction_torque[0, keep])
+    assert np.array_equal(fit["bit_speed"], sig.bit_speed[0, keep])  # tau_speed 0: as it is
+    assert not np.allclose(fit["torque_on_bit"], fit["friction_torque"])
+    assert np.isfinite(validated).all()
+
+
+def test_info_and_verify_read_a_sensor_fit(lagged_fit, capsys):
+    out, _ = lagged_fit
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    (line,) = [x for x in text.splitlines() if x.startswith("sensors: ")]
+    assert "torque: bit" in line and "instrument: lag" in line and "tau_torque" in line
+    assert "rest" in text and "hold" in text  # the validation's terms
+    assert main(["verify", str(out)]) == 0
+
+
+def test_a_sensor_parameter_of_no_instrument_cannot_be_fitted(tmp_path, capsys):
+    code = main(["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "38",
+                 "--model", str(CONFIGS / "rig_1dof.toml"), "--fit", "k,tau_torque"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "--fit" in err and "'tau_torque' cannot be fitted" in err
+
+
+def test_the_cost_rises_when_the_stuck_spells_are_smoothed_away():
+    """A simulated signal that sticks (the paper's 1-DOF model near its rig fit), and the same
+    signal with each stuck spell smoothed into a dip that never stops: the cost's stuck terms
+    rise, and the whole cost with them; 0.9.0's cost, the speed and the cycle alone, hardly
+    sees it."""
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), base=load_config(CONFIGS /
+                                                                            "rig_1dof.toml"))
+    fitted = {"J_b": 2.1e-4, "k": 2.95, "c": 1e-3, "c_b": 1e-4, "gamma_b": 0.1, "T_sb1": 2.9,
+              "T_cb1": 1.9}  # fmt: skip
+    x = np.array([[np.log(fitted[n]) if cal._log_scale(n) else fitted[n] for n in prob.names]])
+    w, T = cal.simulate(prob, x)
+    assert (w[0][prob.in_window] < 0.3).mean() > 0.05  # it sticks
+    smooth = np.maximum(w, 1.5)
+    from drillmc.measurement import low_pass
+
+    smooth = np.where(w < 3.0, low_pass(smooth, prob.data.dt, 20.0), w)
+    assert (smooth[0][prob.in_window] < 0.3).mean() == 0.0  # it never stops
+    before, after = cal.cost_terms(prob, w, T), cal.cost_terms(prob, smooth, T)
+    assert after.rest[0] > before.rest[0] + 0.2
+    assert after.total[0] > before.total[0] + 0.02
+    old_before = cal.cost_terms(prob, w, T, cal.WEIGHTS_090).total[0]
+    old_after = cal.cost_terms(prob, smooth, T, cal.WEIGHTS_090).total[0]
+    assert after.total[0] - before.total[0] > 3 * (old_after - old_before)
+
+
+def test_the_hold_term_sees_the_torque_in_the_stuck_spells():
+    """The record against itself with its torque raised only where its bit rests: the hold
+    term is the raise (in units of the torque's deviation) squared, the cycle hardly moves."""
+    record = read_measurement(RIG)
+    prob = cal.problem(record, (37.0, 39.0), base=load_config(CONFIGS / "rig_1dof.toml"))
+    w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
+    zero = cal.cost_terms(prob, w, T)
+    assert zero.total[0] == pytest.approx(0.0, abs=1e-20)
+    raised = T + 0.2 * (cal.rest(w, prob.data.dt) > 0.99)
+    terms = cal.cost_terms(prob, w, raised)
+    assert terms.hold[0] > 0.5 * (0.2 / np.std(prob.torque)) ** 2
+    assert terms.speed[0] == 0.0 and terms.rest[0] == 0.0
