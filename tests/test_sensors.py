@@ -19,7 +19,7 @@ from drillmc import sensors
 from drillmc.cli import main
 from drillmc.config import config_from_dict, load_config
 from drillmc.errors import ConfigError
-from drillmc.measurement import read_measurement
+from drillmc.measurement import Measurement, read_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
@@ -213,39 +213,75 @@ def test_a_sensor_parameter_of_no_instrument_cannot_be_fitted(tmp_path, capsys):
 
 
 def test_the_cost_rises_when_the_stuck_spells_are_smoothed_away():
-    """A simulated signal that sticks (the paper's 1-DOF model near its rig fit), and the same
-    signal with each stuck spell smoothed into a dip that never stops: the cost's stuck terms
-    rise, and the whole cost with them; 0.9.0's cost, the speed and the cycle alone, hardly
-    sees it."""
-    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), base=load_config(CONFIGS /
-                                                                            "rig_1dof.toml"))
-    fitted = {"J_b": 2.1e-4, "k": 2.95, "c": 1e-3, "c_b": 1e-4, "gamma_b": 0.1, "T_sb1": 2.9,
-              "T_cb1": 1.9}  # fmt: skip
-    x = np.array([[np.log(fitted[n]) if cal._log_scale(n) else fitted[n] for n in prob.names]])
+    """A simulated record that sticks (the paper's 1-DOF model at 0.9.0's rig fit, driven by
+    the rig's top speed) against the same signal, and against it with each stuck spell smoothed
+    into a dip that never stops: the cost is zero, then its stuck terms and the whole cost
+    rise, several times as much as 0.9.0's cost (the speed and the cycle alone) does."""
+    base = load_config(CONFIGS / "rig_1dof.toml")  # at 0.9.0's fit
+    rig = read_measurement(RIG)
+    prob = cal.problem(rig, (37.0, 39.0), base=base)
+    values = {n: float(base.parameters[n].centre()) for n in prob.names}
+    x = np.array([[cal._to_search(n, np.float64(values[n])) for n in prob.names]])
     w, T = cal.simulate(prob, x)
-    assert (w[0][prob.in_window] < 0.3).mean() > 0.05  # it sticks
-    smooth = np.maximum(w, 1.5)
-    from drillmc.measurement import low_pass
+    assert (w[0][prob.in_window] < 0.3).mean() > 0.1  # it sticks
+    # the simulated signal as the record
+    data = prob.data
+    simulated = Measurement(data.time, data.top_speed, w[0], T[0], source="")
+    sim = cal.problem(simulated, (37.0, 39.0), base=base)
+    skip = round((sim.data.time[0] - data.time[0]) / data.dt)  # its own last break-away
+    w, T = w[:, skip:], T[:, skip:]
+    smooth = _smoothed(w[0])[None]  # each spell a dip to 0.5 rad/s and out again
+    stuck, left = ((v[0][sim.in_window] < 0.3).mean() for v in (w, smooth))
+    assert left < stuck / 3
+    same, after = cal.cost_terms(sim, w, T), cal.cost_terms(sim, smooth, T)
+    assert same.total[0] == 0.0
+    assert after.rest[0] > 0.2 and after.total[0] > 0.03
+    old = cal.cost_terms(sim, smooth, T, cal.WEIGHTS_090).total[0]
+    assert after.total[0] > 3 * old
 
-    smooth = np.where(w < 3.0, low_pass(smooth, prob.data.dt, 20.0), w)
-    assert (smooth[0][prob.in_window] < 0.3).mean() == 0.0  # it never stops
-    before, after = cal.cost_terms(prob, w, T), cal.cost_terms(prob, smooth, T)
-    assert after.rest[0] > before.rest[0] + 0.2
-    assert after.total[0] > before.total[0] + 0.02
-    old_before = cal.cost_terms(prob, w, T, cal.WEIGHTS_090).total[0]
-    old_after = cal.cost_terms(prob, smooth, T, cal.WEIGHTS_090).total[0]
-    assert after.total[0] - before.total[0] > 3 * (old_after - old_before)
+
+def _smoothed(w: np.ndarray, margin: int = 10, floor: float = 0.5) -> np.ndarray:
+    """``w`` with each stuck spell (below 0.3 rad/s) and ``margin`` samples either side
+    replaced by a V-shaped dip to ``floor``: the bit slows, nearly stops, and leaves at once."""
+    out = w.copy()
+    stuck = out < 0.3
+    change = np.flatnonzero(np.diff(stuck.astype(int)))
+    starts = [i + 1 for i in change if stuck[i + 1]] + ([0] if stuck[0] else [])
+    ends = [i for i in change if stuck[i]]
+    for a in sorted(starts):
+        b = next((e for e in ends if e >= a), len(out) - 1)
+        lo, hi = max(a - margin, 0), min(b + margin, len(out) - 1)
+        mid = (lo + hi) // 2
+        out[lo : mid + 1] = np.linspace(out[lo], floor, mid - lo + 1)
+        out[mid : hi + 1] = np.linspace(floor, out[hi], hi - mid + 1)
+    return out
 
 
 def test_the_hold_term_sees_the_torque_in_the_stuck_spells():
-    """The record against itself with its torque raised only where its bit rests: the hold
-    term is the raise (in units of the torque's deviation) squared, the cycle hardly moves."""
+    """The record against itself with its torque raised where its bit rests, by 0.2 N m times
+    the rest's depth: the speed and rest terms stay zero, and the hold term is about the
+    raise squared (in units of the torque's deviation), weighted as the term weights."""
     record = read_measurement(RIG)
     prob = cal.problem(record, (37.0, 39.0), base=load_config(CONFIGS / "rig_1dof.toml"))
     w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
-    zero = cal.cost_terms(prob, w, T)
-    assert zero.total[0] == pytest.approx(0.0, abs=1e-20)
-    raised = T + 0.2 * (cal.rest(w, prob.data.dt) > 0.99)
-    terms = cal.cost_terms(prob, w, raised)
-    assert terms.hold[0] > 0.5 * (0.2 / np.std(prob.torque)) ** 2
+    assert cal.cost_terms(prob, w, T).total[0] == 0.0
+    r = cal.rest(w, prob.data.dt)
+    terms = cal.cost_terms(prob, w, T + 0.2 * r)
+    rw = r[0, prob.in_window]
+    expected = (0.2 / np.std(prob.torque)) ** 2 * np.mean(rw**3) / np.mean(rw)
     assert terms.speed[0] == 0.0 and terms.rest[0] == 0.0
+    assert terms.hold[0] == pytest.approx(expected, rel=0.2)
+
+
+def test_a_record_sampled_below_twice_the_stick_cut_off_is_scored_at_a_lower_one():
+    """A record at 50 Hz (every 20th sample of the rig's excerpt) has no 50 Hz to see the
+    spells at: they are seen at 0.8 of its Nyquist frequency, and the cost is finite."""
+    rig = read_measurement(RIG)
+    every = slice(None, None, 20)
+    slow = Measurement(rig.time[every], rig.top_speed[every], rig.bit_speed[every],
+                       rig.torque_on_bit[every], source="slow")  # fmt: skip
+    assert cal.stick_cutoff(slow.dt) == pytest.approx(20.0) and cal.stick_cutoff(1e-3) == 50.0
+    prob = cal.problem(slow, (37.0, 41.0), base=load_config(CONFIGS / "rig_1dof.toml"))
+    w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
+    terms = cal.cost_terms(prob, w + 0.5, T)
+    assert np.isfinite(terms.total).all() and terms.rest[0] > 0.0

@@ -219,7 +219,8 @@ class Problem:
     @cached_property
     def held_torque(self) -> np.ndarray:
         """The measured torque low-passed at :data:`STICK_CUTOFF` over the window [N m]."""
-        return low_pass(self.data.torque_on_bit, self.data.dt, STICK_CUTOFF)[self.in_window]
+        return low_pass(self.data.torque_on_bit, self.data.dt,
+                        stick_cutoff(self.data.dt))[self.in_window]  # fmt: skip
 
     @property
     def search_bounds(self) -> list[tuple[float, float]]:
@@ -752,7 +753,14 @@ def rest(w: np.ndarray, dt: float) -> np.ndarray:
     """How deep the bit rests, ``clip(1 - w_s / W_REST, 0, 1)`` of the bit speed ``w`` low-passed
     at :data:`STICK_CUTOFF` (``w_s``): 1 stuck, 0 above :data:`W_REST`, between them a dip
     that nearly stops (dimensionless)."""
-    return np.clip(1.0 - low_pass(w, dt, STICK_CUTOFF) / W_REST, 0.0, 1.0)
+    return np.clip(1.0 - low_pass(w, dt, stick_cutoff(dt)) / W_REST, 0.0, 1.0)
+
+
+def stick_cutoff(dt: float) -> float:
+    """The cut-off [Hz] at which the stuck spells are seen in a record sampled every ``dt``
+    seconds: :data:`STICK_CUTOFF`, or 0.8 of the Nyquist frequency where that is lower (a
+    record sampled below 125 Hz)."""
+    return min(STICK_CUTOFF, 0.4 / dt)
 
 
 def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -780,7 +788,7 @@ def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, 
         cycle = np.where(np.isfinite(cycles[:, seen]), cycles[:, seen] - prob.cycle[seen],
                          miss) / np.std(prob.torque)  # fmt: skip
         resting = (rest(w, prob.data.dt)[:, prob.in_window] - prob.rest) / prob.rest_scale
-        Ts = low_pass(T, prob.data.dt, STICK_CUTOFF)[:, prob.in_window]
+        Ts = low_pass(T, prob.data.dt, stick_cutoff(prob.data.dt))[:, prob.in_window]
         hold = np.sqrt(prob.rest / prob.rest_mean) * (Ts - prob.held_torque) \
             / np.std(prob.torque)  # fmt: skip
     bad = ~(np.isfinite(w).all(axis=1) & np.isfinite(T).all(axis=1)
@@ -1308,7 +1316,7 @@ def measured_torque(prob: Problem) -> str:
             "c_N*(w_(N-1) - w_N) + k_N*phi_N"  # fmt: skip
         quantity = f"the shaft's just above the bit, {formula}"
     if sensors.instrument.parameters:
-        quantity += f", through a {sensors.instrument.title} ({sensors.instrument.equation})"
+        quantity += f", through {sensors.instrument.title} ({sensors.instrument.equation})"
     return quantity
 
 

@@ -24,7 +24,7 @@ def handle(args: argparse.Namespace) -> int:
 
         base = load_config(args.model)
     if args.fit is None:
-        names = calibration.default_fit(base.model) if base is not None else CALIBRATION_FIT
+        names = calibration.default_names(base) if base is not None else CALIBRATION_FIT
     else:
         names = tuple(n.strip() for n in args.fit.split(",") if n.strip())
     bounds = {}
