@@ -11,7 +11,8 @@ other three models. Each is calibrated on the rig record of Real et al. (2018),
 ``tests/data/175_completo_1.mat``, over the fit window 37-41 s by the default search and cost
 (the same budget rule for every candidate: 15 candidates a parameter, at most 200 generations,
 then the polish; no posterior), validated without refitting on 41-45 s, a window none of them
-saw, and ranked with ``drillmc compare``. The winner is then fitted again from ``--seeds`` - 1
+saw, and ranked with ``drillmc compare``; each fit is ``--restarts`` independent searches,
+the best polished. The winner is then fitted again from ``--seeds`` - 1
 other seeds, and the spread of its validation cost printed.
 
 Each fit is one ``drillmc calibrate`` child process (``--jobs`` at once, each on
@@ -41,6 +42,9 @@ READINGS = ("string", "bit")
 INSTRUMENTS = ("none", "lag")
 WOB_COLUMN = ",wob=WOB_Sample_175_complete"
 WINDOWS = ["--window", "37", "41", "--validate", "41", "45"]
+#: Independent searches of every fit (the same for every candidate): one search of 200
+#: generations found either of two minima of the winner, 0.040 and 0.059, by its seed.
+RESTARTS = 2
 
 
 def candidates(models: tuple[str, ...]) -> list[str]:
@@ -61,15 +65,20 @@ def model_file(name: str, where: Path) -> Path:
     return path
 
 
-def calibrate(name: str, out: Path, seed: int, threads: int) -> tuple[str, float, int, Path]:
-    """Fit and validate one candidate (one child process); its seconds, peak memory, file."""
+def calibrate(name: str, out: Path, seed: int, threads: int, reuse: bool = False,
+              restarts: int = 1) -> tuple[str, float, int, Path]:  # fmt: skip
+    """Fit and validate one candidate (one child process); its seconds, peak memory, file
+    (``reuse``: a fit file of it already in ``out``, verified, instead: 0 s)."""
     data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
     fit = out / (f"rig_{name}.fit.h5" if seed == 0 else f"rig_{name}.seed{seed}.fit.h5")
+    if reuse and fit.exists():
+        suite.run_process([sys.executable, "-m", "drillmc", "verify", str(fit)])
+        return name, 0.0, 0, fit
     p = suite.run_process([sys.executable, "-m", "drillmc", "calibrate", str(data),
                            "-o", str(fit), *WINDOWS, *options,
                            "--model", str(model_file(name, out / "models")), "--seed",
-                           str(seed), "--threads", str(threads), "--quiet",
-                           "--force"])  # fmt: skip
+                           str(seed), "--restarts", str(restarts), "--threads", str(threads),
+                           "--quiet", "--force"])  # fmt: skip
     return name, p.seconds, p.peak_rss, fit
 
 
@@ -88,6 +97,11 @@ def main() -> None:
                         help="fits at once (default 2; each gets cores/jobs threads)")
     parser.add_argument("--seeds", type=int, default=3,
                         help="seeds the winner is fitted from, 0 first (default 3)")
+    parser.add_argument("--restarts", type=int, default=RESTARTS,
+                        help=f"independent searches of each fit (default {RESTARTS})")
+    parser.add_argument("--reuse", action="store_true",
+                        help="take a candidate's fit already in DIR (verified) instead of "
+                        "fitting it again: finish a comparison that was stopped")
     args = parser.parse_args()
     allowed = candidates(BEST_MODELS + OTHER_MODELS)
     names = args.candidates or candidates(BEST_MODELS + (OTHER_MODELS if args.all else ()))
@@ -107,20 +121,24 @@ def main() -> None:
     rows, fits = [], {}
     with tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar, \
             ThreadPoolExecutor(args.jobs) as pool:  # fmt: skip
-        for name, seconds, rss, fit in pool.map(lambda n: calibrate(n, args.out, 0, threads),
-                                                names):  # fmt: skip
+        def first(n: str) -> tuple[str, float, int, Path]:
+            return calibrate(n, args.out, 0, threads, args.reuse, args.restarts)
+
+        for name, seconds, rss, fit in pool.map(first, names):
             rows.append((name, seconds, rss))
             fits[name] = fit
             bar.set_postfix_str(f"{name} {seconds:.0f} s")
             bar.update()
         p = suite.run_process([sys.executable, "-m", "drillmc", "compare",
                                *map(str, fits.values()), "-o", str(args.out / "rig"),
-                               "--quiet", "--force"])  # fmt: skip
+                               "--quiet"])  # fmt: skip
         rows.append(("compare", p.seconds, p.peak_rss))
         winner = _winner(args.out / "rig.h5")
         costs = {0: _validation_cost(fits[winner])}
-        for _, seconds, rss, fit in pool.map(lambda s: calibrate(winner, args.out, s, threads),
-                                             range(1, args.seeds)):  # fmt: skip
+        def again(s: int) -> tuple[str, float, int, Path]:
+            return calibrate(winner, args.out, s, threads, args.reuse, args.restarts)
+
+        for _, seconds, rss, fit in pool.map(again, range(1, args.seeds)):
             seed = len(costs)
             costs[seed] = _validation_cost(fit)
             rows.append((f"{winner} seed {seed}", seconds, rss))

@@ -419,3 +419,25 @@ def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
     assert counts == [size, size, 5, 5]  # the polish's ensembles of 2 d + 1, two at most
     assert sum(counts) == best.evaluations == cal.budget(prob, generations=1)
     assert np.isfinite(best.cost)
+
+
+def test_restarts_keep_the_best_search_and_the_first_is_the_single_search(monkeypatch, tmp_path):
+    """``restarts`` independent searches: the first is the one-search fit's own (its stream, its
+    cost), the best of them is polished, and every candidate is within the budget."""
+    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
+    one = cal.fit(prob, generations=2, seed=3)
+    counts: list[int] = []
+    three = cal.fit(prob, generations=2, seed=3, restarts=3, progress=counts.append)
+    assert len(one.searches) == 1 and len(three.searches) == 3
+    assert three.searches[0] == one.searches[0]  # the first search is the seed's own
+    assert len(set(three.searches)) == 3  # the others are streams of their own
+    assert three.cost <= min(three.searches) + 1e-12
+    assert sum(counts) == three.evaluations <= cal.budget(prob, generations=2, restarts=3)
+    assert cal.budget(prob, generations=2, restarts=3) - cal.budget(prob, generations=2) \
+        == 2 * 3 * cal.generation_size(prob)  # fmt: skip
+    with pytest.raises(drillmc.ConfigError, match="--restarts"):
+        cal.fit(prob, generations=1, restarts=0)
+    code = main(["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "39",
+                 "--restarts", "17"])  # fmt: skip
+    assert code == 2 and not (tmp_path / "f.h5").exists()

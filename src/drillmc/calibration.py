@@ -151,6 +151,8 @@ WINDOW_STICKS = 2
 #: 0.7 stalled the synthetic recovery at 10 times its cost).
 POPULATION = 15
 GENERATIONS = 200
+#: Most independent searches a fit may make (``--restarts``).
+MAX_RESTARTS = 16
 TOLERANCE = 1e-4
 RECOMBINATION = 0.9
 #: The posterior's walkers (each move hands half of them to the kernel as one ensemble),
@@ -885,6 +887,8 @@ class Fit:
     evaluations: int
     population: int = 0
     """Candidates a generation of the search (0: none searched)."""
+    searches: tuple[float, ...] = ()
+    """Each independent search's best cost, before the polish (:func:`fit`'s ``restarts``)."""
 
 
 def random_state(seed: int) -> np.random.RandomState:
@@ -903,6 +907,16 @@ def random_state(seed: int) -> np.random.RandomState:
     return np.random.RandomState(seed if seed < 2**32 else [seed & 0xFFFFFFFF, seed >> 32])
 
 
+def restart_state(seed: int, restart: int) -> np.random.RandomState:
+    """The generator of search ``restart`` of a fit seeded ``seed``: :func:`random_state` for
+    the first (0), so that a fit of one search is 0.9.0's; for the others Mersenne Twister
+    seeded with the key ``[low word, high word, restart]``, a stream of its own."""
+    if restart == 0:
+        return random_state(seed)
+    seed = check_seed("--seed", seed)
+    return np.random.RandomState([seed & 0xFFFFFFFF, seed >> 32, restart])
+
+
 def fit(
     prob: Problem,
     *,
@@ -910,11 +924,13 @@ def fit(
     generations: int | None = None,
     population: int = POPULATION,
     progress: Callable[[int], None] | None = None,
+    restarts: int = 1,
 ) -> Fit:
     """The global fit: differential evolution over the search bounds, each generation's
-    candidates one ensemble (``vectorized=True``, ``updating="deferred"``), then polished by
-    L-BFGS-B from its best candidate, each gradient (central differences) one ensemble too
-    (:func:`polish`).
+    candidates one ensemble (``vectorized=True``, ``updating="deferred"``), ``restarts``
+    independent searches (:func:`restart_state`: the first is the seed's own stream), then the
+    best of them polished by L-BFGS-B from its best candidate, each gradient (central
+    differences) one ensemble too (:func:`polish`).
 
     ``progress`` is called with the number of candidates of each ensemble, the search's
     generations and the polish's gradients: :func:`budget` in all at most; ``generations`` at
@@ -934,15 +950,19 @@ def fit(
             progress(xt.shape[1])
         return np.where(np.isfinite(values), values, 1e30)
 
-    result = differential_evolution(
+    if not (isinstance(restarts, int) and 1 <= restarts <= MAX_RESTARTS):
+        raise ConfigError("--restarts", f"{restarts!r} is not a whole number from 1 to "
+                          f"{MAX_RESTARTS}")  # fmt: skip
+    results = [differential_evolution(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
-        popsize=population, maxiter=generations, seed=random_state(seed), tol=TOLERANCE,
+        popsize=population, maxiter=generations, seed=restart_state(seed, r), tol=TOLERANCE,
         atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init=start_design(prob),
         polish=False,
-    )  # fmt: skip
+    ) for r in range(restarts)]  # fmt: skip
+    result = min(results, key=lambda r: r.fun)  # the first of equals
     x, polished = polish(prob, result.x, population_cost)
     best = _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
-    return replace(best, population=members[0])
+    return replace(best, population=members[0], searches=tuple(float(r.fun) for r in results))
 
 
 def generation_size(prob: Problem, population: int = POPULATION) -> int:
@@ -954,14 +974,14 @@ def generation_size(prob: Problem, population: int = POPULATION) -> int:
 
 
 def budget(prob: Problem, *, generations: int | None = None,
-           population: int = POPULATION) -> int:  # fmt: skip
-    """The most candidates :func:`fit` evaluates (and reports to its ``progress``): the first
-    population and one a generation (:func:`generation_size`), and the polish's
-    :data:`POLISH_EVALUATIONS` ensembles of ``2 d + 1``; fewer where the search stops early
-    (:data:`TOLERANCE`) or the polish converges."""
+           population: int = POPULATION, restarts: int = 1) -> int:  # fmt: skip
+    """The most candidates :func:`fit` evaluates (and reports to its ``progress``): each of
+    its ``restarts`` searches' first population and one a generation (:func:`generation_size`),
+    and the polish's :data:`POLISH_EVALUATIONS` ensembles of ``2 d + 1``; fewer where a search
+    stops early (:data:`TOLERANCE`) or the polish converges."""
     generations = GENERATIONS if generations is None else generations
     polish_size = 2 * len(prob.names) + 1
-    return generation_size(prob, population) * (generations + 1) \
+    return restarts * generation_size(prob, population) * (generations + 1) \
         + POLISH_EVALUATIONS * polish_size  # fmt: skip
 
 
@@ -1418,6 +1438,8 @@ def write_fit(
         "generations": best.generations,
         "evaluations": best.evaluations,
         "population": best.population,
+        "restarts": len(best.searches) or 1,
+        "search_costs": np.array(best.searches or (best.cost,), float),
         "start_design": start_design(prob),
         "seed": seed,
         "source_path": prob.data.path or str(Path(data_path).resolve()),

@@ -245,6 +245,9 @@ def _parser() -> argparse.ArgumentParser:
         "--steps", type=int, metavar="N",
         help="posterior steps per walker (default 1200; the first third are burn-in)",
     )  # fmt: skip
+    calibrate.add_argument("--restarts", type=int, default=1, metavar="N",
+                           help="independent searches, the best polished (default 1; at most "
+                           "16): a fit whose searches find one minimum is reproduced")  # fmt: skip
     calibrate.add_argument("--seed", type=int, default=0, metavar="S",
                            help="seed of the search and the sampler, 0 to 2^64 - 1 (default "
                            "0)")  # fmt: skip

@@ -55,6 +55,9 @@ def handle(args: argparse.Namespace) -> int:
 
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     seed = check_seed("--seed", args.seed)
+    if not 1 <= args.restarts <= calibration.MAX_RESTARTS:
+        raise ConfigError("--restarts", f"{args.restarts} is not a whole number from 1 to "
+                          f"{calibration.MAX_RESTARTS}")  # fmt: skip
     output = args.output
     from ..files import check_not_input  # noqa: PLC0415
 
@@ -85,7 +88,7 @@ def handle(args: argparse.Namespace) -> int:
     calibration.check_fit_space(output, prob, posterior_steps=steps if args.posterior else None,
                             validation=checked)  # fmt: skip
     started = time.perf_counter()
-    best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet)
+    best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet, restarts=args.restarts)
     posterior = envelope = None
     if args.posterior:
         posterior = calibration.sample_posterior(
@@ -104,7 +107,7 @@ def handle(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit_with_progress(prob, seed: int, *, quiet: bool):
+def _fit_with_progress(prob, seed: int, *, quiet: bool, restarts: int = 1):
     """The fit and the constant-friction baseline, under one progress bar of candidates: its
     total the most both may run (:func:`drillmc.calibration.budget`), so the count never passes
     it; what a search stopped early or a polish converged left unused is taken off the total
@@ -113,10 +116,10 @@ def _fit_with_progress(prob, seed: int, *, quiet: bool):
 
     from .. import calibration  # noqa: PLC0415
 
-    most = calibration.budget(prob)
+    most = calibration.budget(prob, restarts=restarts)
     flat_most = calibration.coulomb_budget(prob)
     with tqdm(total=most + flat_most, unit="run", desc="calibrate", disable=quiet) as bar:
-        best = calibration.fit(prob, seed=seed, progress=bar.update)
+        best = calibration.fit(prob, seed=seed, progress=bar.update, restarts=restarts)
         bar.total = bar.n + flat_most
         bar.refresh()
         baseline = calibration.coulomb(prob, seed=seed, progress=bar.update)
