@@ -365,7 +365,7 @@ def fit_signals(fit, group: str = "") -> Figure:
     t = d["data/time"]
     fig = Figure(figsize=(PAPER_SIZE[0], 1.6 * PAPER_SIZE[1]), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
-    labels = ("bit speed [rad/s]", "torque above the bit [N m]")
+    labels = ("bit speed [rad/s]", "torque channel [N m]")
     for ax, name, label in zip(axes, ("bit_speed", "torque_on_bit"), labels, strict=True):
         ax.plot(t, d[f"data/{name}"], color="0.75", lw=0.6, label="measured")
         ax.plot(t, _low_passed(fit, f"{group}data/{name}"), color="k", lw=1.0,
@@ -396,7 +396,7 @@ def fit_cycles(fit, group: str = "") -> Figure:
                 _low_passed(fit, f"{group}{part}/torque_on_bit"), color=colour, lw=0.8,
                 label=label)  # fmt: skip
     where = "validation window, no refit" if group else "fit window"
-    ax.set(xlabel="bit speed [rad/s]", ylabel="torque above the bit [N m]",
+    ax.set(xlabel="bit speed [rad/s]", ylabel="torque channel [N m]",
            title=f"Hysteresis cycle (10 Hz low-pass; {where})")  # fmt: skip
     ax.legend()
     return fig
@@ -494,7 +494,7 @@ def comparison_cycles(rows) -> Figure:
     axes[0].legend(fontsize=6)
     record = ranked[0].merit["validate"][0].cycle_width
     fig.supxlabel("bit speed [rad/s]", fontsize=8)
-    fig.supylabel("torque above the bit [N m]", fontsize=8)
+    fig.supylabel("torque channel [N m]", fontsize=8)
     fig.suptitle(f"Hysteresis cycles on the validation window (record's width {record:.2g} "
                  "N m)")  # fmt: skip
     return fig
@@ -519,7 +519,7 @@ def comparison_signals(rows) -> Figure:
             ax.set_ylabel(f"[{unit}]", fontsize=7)
             ax.tick_params(labelsize=6)
         row[0].set_title(f"{r.rank}. {r.entry.label}: bit speed", fontsize=7)
-        row[1].set_title(f"torque above the bit (validation cost {r.entry.validate_cost:.3g})",
+        row[1].set_title(f"torque channel (validation cost {r.entry.validate_cost:.3g})",
                          fontsize=7)  # fmt: skip
     axes[0][0].legend(fontsize=6, loc="upper right")
     for ax in axes[-1]:
