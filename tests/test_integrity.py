@@ -145,7 +145,8 @@ def sources(cmp_h5: Path) -> list[str]:
                 for v in np.atleast_1d(f.attrs["source_digests"])]  # fmt: skip
 
 
-@pytest.mark.parametrize("item", ["@cost", "@validate_cost", "@fitted", "@config",
+@pytest.mark.parametrize("item", ["@cost", "@validate_cost", "@fitted", "@config", "@sensors",
+                                  "@cost_weights", "@cost_hold", "@search_costs",
                                   "/best/k@units"])  # fmt: skip
 def test_a_flipped_bit_in_a_fit_s_attribute_is_refused_by_verify_and_compare(
         fits, item, tmp_path, capsys):  # fmt: skip

@@ -285,3 +285,16 @@ def test_a_record_sampled_below_twice_the_stick_cut_off_is_scored_at_a_lower_one
     w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
     terms = cal.cost_terms(prob, w + 0.5, T)
     assert np.isfinite(terms.total).all() and terms.rest[0] > 0.0
+
+
+def test_a_sensor_bound_outside_its_scale_is_refused_in_one_line(tmp_path, capsys):
+    """``tau`` is searched in log space: a lower bound of 0 is refused, keyed --bounds."""
+    model = tmp_path / "model.toml"
+    model.write_text((CONFIGS / "rig_1dof.toml").read_text()
+                     + '\n[sensors]\ninstrument = "lag"\n')  # fmt: skip
+    out = tmp_path / "f.h5"
+    code = main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
+                 str(model), "--bounds", "tau_torque=0:0.05"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--bounds" in err and "tau_torque" in err
+    assert not out.exists()
