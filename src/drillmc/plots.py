@@ -533,6 +533,8 @@ def comparison_ranking(rows) -> Figure:
     cost on the fit window, best first, with its BIC above the best."""
     ranked = sorted(rows, key=lambda r: r.rank)
     fig, (ax,) = _figure(1)
+    width, height = PAPER_SIZE
+    fig.set_size_inches(width, max(height, 0.45 * len(ranked) + 1.0))  # two label lines a model
     y = np.arange(len(ranked))
     ax.barh(y - 0.2, [r.entry.validate_cost for r in ranked], height=0.4, color="C0",
             label="validation window (ranked)")  # fmt: skip
