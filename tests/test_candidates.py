@@ -55,13 +55,15 @@ END_TO_END = ("rig_1dof", "rig_2dof")
 @pytest.mark.parametrize("name", CANDIDATES)
 def test_each_candidate_s_problem_and_cost_at_its_start_values(name):
     base = load_config(CONFIGS / f"{name}.toml")
-    fitted = cal.default_fit(base.model)
+    fitted = cal.default_names(base)
     prob = cal.problem(read_measurement(RIG), (37.0, 38.0), base=base)
-    assert prob.names == fitted  # --fit defaults to what the model declares
+    assert prob.names == fitted  # --fit defaults to what the model declares, and its sensors
+    assert fitted == cal.default_fit(base.model) + base.sensors.names
     assert prob.config.model.n == base.model.n and prob.config.model.law == base.model.law
     field = base.model.law.name == "field"
     assert (prob.config.drive.wob is not None) == field  # the field law follows the record's WOB
     values = dict(zip(base.model.names, drillmc.parameter_matrix(base)[0], strict=True))
+    values |= base.sensors.values
     x = np.array([cal._to_search(n, np.float64(values[n])) for n in fitted])
     for n, (lo, hi) in zip(fitted, prob.bounds, strict=True):
         assert lo <= values[n] <= hi, n  # the start lies in the search's bounds
@@ -194,9 +196,10 @@ def test_a_driven_top_is_run_at_the_record_s_top_speed(kind, tiny, tmp_path, cap
 
 
 def test_rig_best_is_the_comparison_s_winner_at_its_documented_fit():
-    """configs/rig_best.toml holds the 2-inertia Stribeck model's best fit on 37-41 s (docs:
-    "Which model is the rig?"): its values give the documented cost there, from the excerpt,
-    and it is that candidate's model."""
+    """configs/rig_best.toml holds the comparison's winner, the 2-inertia Stribeck model read on
+    the bit through a lag, at its best fit on 37-41 s (docs: "Which model is the rig?"): its
+    values give the documented cost there, from the excerpt, and it is that candidate's model
+    and sensors."""
     best = load_config(CONFIGS / "rig_best.toml")
     stribeck = load_config(CONFIGS / "rig_2dof_stribeck.toml")
     assert best.model.n == stribeck.model.n and best.model.law == stribeck.model.law
@@ -204,4 +207,7 @@ def test_rig_best_is_the_comparison_s_winner_at_its_documented_fit():
     values = dict(zip(best.model.names, drillmc.parameter_matrix(best)[0], strict=True))
     prob = cal.problem(read_measurement(RIG), (37.0, 41.0), fitted, base=best)
     x = np.array([cal._to_search(n, np.float64(values[n])) for n in fitted])
-    assert cal.cost(prob, x[None])[0] == pytest.approx(0.02816, abs=5e-6)
+    assert cal.cost(prob, x[None])[0] == pytest.approx(0.05917, abs=5e-6)
+    # the winner's sensors: the torque on the bit through its fitted lag
+    assert best.sensors.torque.name == "bit" and best.sensors.instrument.name == "lag"
+    assert best.sensors.values["tau_torque"] == pytest.approx(0.0102, abs=5e-5)
