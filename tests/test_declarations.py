@@ -15,6 +15,7 @@ import pytest
 
 from drillmc.laws import LAWS
 from drillmc.models.chain import SPEED, Chain
+from drillmc.sensors import CHANNELS
 from drillmc.spec import columns, positive
 from drillmc.tops import TOPS
 from drillmc.tops.base import Linear
@@ -100,8 +101,9 @@ def _literals(path: Path) -> set[str]:
 
 
 def test_no_law_name_or_top_kind_outside_laws_and_tops():
-    # "speed" is also the name of the chain's trajectory of every inertia's speed
-    names = (set(LAWS) | set(TOPS)) - {SPEED.name}
+    # "speed" is also the name of the chain's trajectory of every inertia's speed, and "torque"
+    # and "speed" the sensors' channels (drillmc.sensors.CHANNELS)
+    names = (set(LAWS) | set(TOPS)) - {SPEED.name, *CHANNELS}
     files = [p for p in SRC.rglob("*.py") if p.parent.name not in ("laws", "tops")]
     found = {(p.relative_to(SRC).as_posix(), s) for p in files for s in _literals(p) & names}
     assert not found

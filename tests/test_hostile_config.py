@@ -5,8 +5,6 @@ written in a configuration is relative to that file's directory, in every sectio
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -394,26 +392,40 @@ def test_state_limit_shrinks_with_the_models_rates():
     assert state_limit(drillmc.load_config(None).parameters, PAPER_MODEL, 0.01) == MAX_STATE
 
 
-def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path):
-    """The paper's model with k = 1e6 N m/rad: RK4 at 10 ms cannot follow its 900 Hz mode, so
-    every sample is flagged nonfinite: that is said, and the exit status is 1 (the file is
-    written: a refused input's 2 leaves none)."""
+def _unchecked_step(monkeypatch) -> None:
+    """The configuration's step check off: k = 1e6 N m/rad is refused by it (the paper model's
+    stability limit, 5e-4 s against its 0.01 s), so only this way does a run get to integrate
+    what RK4 cannot follow, the path the tests below are about."""
+    import drillmc.config
+
+    monkeypatch.setattr(drillmc.config, "_check_step_size", lambda *a, **k: None)
+
+
+def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path, capsys, monkeypatch):
+    """The paper's model with k = 1e6 N m/rad, its step unchecked: RK4 at 10 ms cannot follow
+    its 900 Hz mode, so every sample is flagged nonfinite: that is said, and the exit status is
+    1 (the file is written: a refused input's 2 leaves none)."""
+    from drillmc.cli import main
+
+    _unchecked_step(monkeypatch)
     out = tmp_path / "o.h5"
-    proc = subprocess.run([sys.executable, "-m", "drillmc", "run", "-o", str(out), "--samples",
-                           "2", "--set", "parameters.k=1e6", "--set", "simulation.t_end=1.0",
-                           str(Path(__file__).parents[1] / "configs" / "paper_step.toml")],
-                          capture_output=True, text=True, check=False)  # fmt: skip
-    assert proc.returncode == 1, proc.stderr
-    assert proc.stderr.count("\n") == 1 and "wrote" not in proc.stderr
+    code = main(["run", "-o", str(out), "--samples", "2", "--set", "parameters.k=1e6", "--set",
+                 "simulation.t_end=1.0", "--quiet",
+                 str(Path(__file__).parents[1] / "configs" / "paper_step.toml")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert err.count("\n") == 1 and "wrote" not in err
     assert out.is_file()
-    assert "every one of the 2 samples left the finite range" in proc.stderr
+    assert "every one of the 2 samples left the finite range" in err
 
 
 @pytest.mark.parametrize("command", ["sweep", "sensitivity"])
-def test_a_study_whose_every_row_left_the_finite_range_fails(command, tmp_path, capsys):
+def test_a_study_whose_every_row_left_the_finite_range_fails(command, tmp_path, capsys,
+                                                             monkeypatch):  # fmt: skip
     """A study is a run too: every row non-finite is said, exit 1, the file kept."""
     from drillmc.cli import main
 
+    _unchecked_step(monkeypatch)
     out = tmp_path / "s.h5"
     extra = ["--grid", "parameters.c_b=0.02,0.03"] if command == "sweep" else ["--samples", "2"]
     argv = [command, str(Path(__file__).parents[1] / "configs" / "paper_step.toml"), "-o",
@@ -454,3 +466,16 @@ def test_the_mode_shapes_of_a_1000_inertia_string_are_drawn_readably():
     assert all(line.get_marker() in (None, "None", "") for line in lines)
     assert len(ax.get_yticks()) <= plots.MODE_TICKS
     assert len(plots.mode_shapes(modes, names, n_modes=3).axes[0].get_lines()) == 3 + 1
+
+
+def test_the_paper_model_s_step_is_checked_against_its_damping(tmp_path, capsys):
+    """``parameters.c = 10`` makes the paper model's damping rate (c + c_b)/J_b 315 1/s, past
+    RK4's stability at its 0.01 s step: refused before any work, naming the step's limit and
+    the term (a fuzzed override found every sample leaving the finite range instead)."""
+    out = tmp_path / "r.h5"
+    code = main(["run", str(Path(__file__).parents[1] / "configs" / "paper_step.toml"), "-o",
+                 str(out), "--quiet",
+                 "--samples", "2", "--set", "parameters.c=10.0"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert "simulation.dt" in err and "dt <= 0.008831 s" in err and "parameters.c" in err

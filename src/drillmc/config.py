@@ -1606,26 +1606,27 @@ def _check_step_size(
             f"(dt/{refine if refine_speed > 0 else 1}) must keep rate * step <= 1; "
             f"the largest allowed dt is {largest:.4g} s",
         )
-    if not model.paper:
-        keys = {} if keys is None else keys
-        bounds = {n: p.bounds for n, p in parameters.items()}
-        values = model.stiffest(bounds)
-        terms = model.rate_terms(values)
-        named = _named_term(values, keys)
-        _check_finite_rates(parameters, model, keys)
-        stable = model.stable_step(bounds)
-        if dt > stable:
-            rate, names, what = max(terms)
-            formula = model.law.zero_slope_term[1] if model.law.zero_slope_term else ""
-            raise ConfigError(
-                "simulation.dt",
-                f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
-                f"mode over the configured values needs dt <= {stable:.4g} s; the stiffest "
-                f"term is the {what} {named(names[0])} over the inertia "
-                f"{', '.join(named(n) for n in names[1:])}, about {rate:.4g} 1/s "
-                f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'), formula)}, or "
-                "lower simulation.dt)",
-            )
+    # the linear part's stability, the paper's model's too (its damping over the bit's inertia:
+    # c = 10 N m s/rad at dt = 0.01 s is past it, and every sample left the finite range)
+    keys = {} if keys is None else keys
+    bounds = {n: p.bounds for n, p in parameters.items()}
+    values = model.stiffest(bounds)
+    terms = model.rate_terms(values)
+    named = _named_term(values, keys)
+    _check_finite_rates(parameters, model, keys)
+    stable = model.stable_step(bounds)
+    if dt > stable:
+        rate, names, what = max(terms)
+        formula = model.law.zero_slope_term[1] if model.law.zero_slope_term else ""
+        raise ConfigError(
+            "simulation.dt",
+            f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
+            f"mode over the configured values needs dt <= {stable:.4g} s; the stiffest "
+            f"term is the {what} {named(names[0])} over the inertia "
+            f"{', '.join(named(n) for n in names[1:])}, about {rate:.4g} 1/s "
+            f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'), formula)}, or "
+            "lower simulation.dt)",
+        )
 
 
 def _named_term(values: Mapping[str, float], keys: Mapping[str, str]):
