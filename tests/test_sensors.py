@@ -281,7 +281,7 @@ def test_a_record_sampled_below_twice_the_stick_cut_off_is_scored_at_a_lower_one
     slow = Measurement(rig.time[every], rig.top_speed[every], rig.bit_speed[every],
                        rig.torque_on_bit[every], source="slow")  # fmt: skip
     assert cal.stick_cutoff(slow.dt) == pytest.approx(20.0) and cal.stick_cutoff(1e-3) == 50.0
-    prob = cal.problem(slow, (37.0, 41.0), base=load_config(CONFIGS / "rig_1dof.toml"))
+    prob = cal.problem(slow, (37.0, 41.0))  # the paper's values: stable at the 20 ms step
     w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
     terms = cal.cost_terms(prob, w + 0.5, T)
     assert np.isfinite(terms.total).all() and terms.rest[0] > 0.0
