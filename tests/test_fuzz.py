@@ -102,6 +102,11 @@ def _check(code: int, err: str, out: Path) -> None:
         assert len(lines) == 1 and lines[0].startswith("drillmc: error: "), err
         assert not out.exists() and not partial.exists()
         return
+    if code == 1:  # every sample left the finite range: said in one line, the file complete
+        assert err.count("\n") == 1 and "left the finite range" in err, err
+        with h5py.File(out, "r") as f:
+            assert f.attrs["complete"] == 1 and (f["summary/nonfinite"][:] != 0).all()
+        return
     assert code == 0, err
     with h5py.File(out, "r") as f:
         assert f.attrs["complete"] == 1
