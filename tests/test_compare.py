@@ -185,3 +185,28 @@ def test_a_compare_killed_before_its_end_leaves_no_cmp_md(fits, tmp_path):
     subprocess.run(argv, check=True)
     assert (tmp_path / "cmp.md").read_text().startswith("<!-- drillmc compare of: ")
     assert not partial.exists()
+
+
+def test_fits_of_different_costs_are_not_compared():
+    """Two fits alike in record and windows but summed by different cost weights (0.9.0's and
+    this version's) are refused, naming both rules; one without ``cost_weights`` is 0.9.0's."""
+    from types import SimpleNamespace
+
+    from drillmc.compare import Entry, _check_alike
+    from drillmc.errors import ConfigError
+
+    def entry(name: str, digest: str, **attrs) -> Entry:
+        base = {"source_digest": "d", "window": np.array([37.0, 41.0]),
+                "validate_window": np.array([41.0, 45.0])}  # fmt: skip
+        return Entry(Path(name), digest, SimpleNamespace(attrs=base | attrs, data={}))
+
+    new = entry("a.fit.h5", "1", cost_weights=cal.describe_weights())
+    old = entry("b.fit.h5", "2")  # written before cost_weights existed: 0.9.0's
+    with pytest.raises(ConfigError) as caught:
+        _check_alike([new, old])
+    message = caught.value.message
+    assert "another cost" in message and "speed 0.75, cycle 0.25" in message
+    assert cal.describe_weights() in message
+    old_too = entry("c.fit.h5", "3", cost_weights="speed 0.75, cycle 0.25")
+    with pytest.raises(ConfigError):
+        _check_alike([new, old_too])
