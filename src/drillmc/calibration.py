@@ -950,9 +950,7 @@ def fit(
             progress(xt.shape[1])
         return np.where(np.isfinite(values), values, 1e30)
 
-    if not (isinstance(restarts, int) and 1 <= restarts <= MAX_RESTARTS):
-        raise ConfigError("--restarts", f"{restarts!r} is not a whole number from 1 to "
-                          f"{MAX_RESTARTS}")  # fmt: skip
+    check_restarts(restarts)
     results = [differential_evolution(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
         popsize=population, maxiter=generations, seed=restart_state(seed, r), tol=TOLERANCE,
@@ -963,6 +961,26 @@ def fit(
     x, polished = polish(prob, result.x, population_cost)
     best = _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
     return replace(best, population=members[0], searches=tuple(float(r.fun) for r in results))
+
+
+def check_restarts(restarts: int) -> int:
+    """``restarts``, a whole number from 1 to :data:`MAX_RESTARTS`.
+
+    Raises
+    ------
+    ConfigError
+        Keyed ``--restarts``: anything else.
+    """
+    if isinstance(restarts, bool) or not isinstance(restarts, int) \
+            or not 1 <= restarts <= MAX_RESTARTS:  # fmt: skip
+        raise ConfigError("--restarts", f"{restarts!r} is not a whole number from 1 to "
+                          f"{MAX_RESTARTS}")  # fmt: skip
+    return restarts
+
+
+def fitted_sensors(prob: Problem, result: Fit) -> dict[str, float]:
+    """The sensor parameters ``result`` fitted, by name [their units] (none fitted: ``{}``)."""
+    return {n: v for n, v in result.values.items() if n in prob.config.sensors.names}
 
 
 def generation_size(prob: Problem, population: int = POPULATION) -> int:
@@ -1112,7 +1130,7 @@ def fitted_config(prob: Problem, result: Fit) -> Config:
     twist the fit's, driven by the record (``drillmc run`` accepts its TOML)."""
     P = parameter_rows(prob, result.x[None])[0]
     model = prob.config.model
-    sensors = {n: float(v[0]) for n, v in sensor_values(prob, result.x[None]).items()}
+    sensors = fitted_sensors(prob, result)
     if not model.paper:  # the chain's whole state at the break-away
         raw = prob.config.to_dict()
         raw["parameters"] = {n: float(P[j]) for j, n in enumerate(model.names)}
@@ -1432,7 +1450,7 @@ def write_fit(
         "filter": "4th-order Butterworth low-pass at 10 Hz, forward and backward",
         "measured_torque": measured,
         "sensors": prob.config.sensors.describe(
-            {n: float(v[0]) for n, v in sensor_values(prob, best.x[None]).items()}),
+            fitted_sensors(prob, best)),
         "window": np.array(prob.window),
         "start": float(prob.data.time[0]),
         "generations": best.generations,

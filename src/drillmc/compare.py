@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from . import merit
+from .calibration import WEIGHTS_090, describe_weights
 from .errors import ConfigError, StoreError
 from .files import file_kind, is_regular, mode_at, sha256
 from .sidecar import Sidecar, text_list
@@ -245,7 +246,7 @@ def _check_alike(entries: list[Entry]) -> None:
                 raise ConfigError("FIT", f"{str(e.path)!r} has the {what} {window(e, key)}, "
                                   f"{str(first.path)!r} {window(first, key)}; compare fits of "
                                   f"the same {what}")  # fmt: skip
-        theirs, mine = (x.attrs.get("cost_weights", "speed 0.75, cycle 0.25")
+        theirs, mine = (x.attrs.get("cost_weights", describe_weights(WEIGHTS_090))
                         for x in (e, first))  # drillmc 0.9.0's fits: its cost's weights
         if theirs != mine:
             raise ConfigError("FIT", f"{str(e.path)!r} was fitted by another cost than "

@@ -55,9 +55,7 @@ def handle(args: argparse.Namespace) -> int:
 
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     seed = check_seed("--seed", args.seed)
-    if not 1 <= args.restarts <= calibration.MAX_RESTARTS:
-        raise ConfigError("--restarts", f"{args.restarts} is not a whole number from 1 to "
-                          f"{calibration.MAX_RESTARTS}")  # fmt: skip
+    calibration.check_restarts(args.restarts)  # before any work
     output = args.output
     from ..files import check_not_input  # noqa: PLC0415
 
