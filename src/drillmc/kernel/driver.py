@@ -159,6 +159,8 @@ TILE = 64
 RELEASE_MARGIN = 1e-9
 #: Mode changes allowed inside one nominal step before a sample is declared stalled.
 MAX_EVENTS_PER_STEP = 64
+#: A slip step that overflows is retaken refined, then halved at most this many times more.
+MAX_HALVINGS = 8
 #: Window lengths [s] for the stick-slip severity: [t1 - 5, t1) and [t_end - 10, t_end].
 SEVERITY_WINDOW_BEFORE = 5.0
 SEVERITY_WINDOW_AFTER = 10.0
@@ -713,9 +715,16 @@ def advance_lane(j, t, t_target, run, drive, i_drive, par, st):
             if h >= span * (1.0 - 1e-9):
                 h = span
             phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof, refined)
-            if not (math.isfinite(phi1) and math.isfinite(w1)):
-                st[FAILED, j] = 1.0
-                return
+            while not (math.isfinite(phi1) and math.isfinite(w1)):
+                # The stages overshot zero speed into the slip torque's continuation, which
+                # grows as exp(gamma_b |w|) past it, and overflowed: a large twist's
+                # acceleration carries |w| from above refine_speed through zero in one step.
+                # Retake the step refined, then halved, as a step near zero speed.
+                if h <= h_small * 0.5**MAX_HALVINGS:
+                    st[FAILED, j] = 1.0
+                    return
+                h = h_small if h > h_small else 0.5 * h
+                phi1, w1 = rk4_step(0.0, phi, w, h, s, m, prof, True)
             if s * w1 > 0.0:
                 # Slip -> slip: w keeps its sign over the step.
                 t = t_b if h == span else t + h
