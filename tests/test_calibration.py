@@ -421,6 +421,18 @@ def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
     assert np.isfinite(best.cost)
 
 
+def test_the_search_strategy_is_scipys_and_best1bin_by_default(monkeypatch):
+    """``strategy`` reaches differential evolution: the default is :data:`STRATEGY`'s stream,
+    another strategy from the same seed searches differently (benchmarks.rig_search)."""
+    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
+    default = cal.fit(prob, generations=2, seed=3)
+    assert cal.STRATEGY == "best1bin"
+    assert cal.fit(prob, generations=2, seed=3, strategy="best1bin").searches == default.searches
+    other = cal.fit(prob, generations=2, seed=3, strategy="rand1bin")
+    assert other.searches != default.searches
+
+
 def test_restarts_keep_the_best_search_and_the_first_is_the_single_search(monkeypatch, tmp_path):
     """``restarts`` independent searches: the first is the one-search fit's own (its stream, its
     cost), the best of them is polished, and every candidate is within the budget."""

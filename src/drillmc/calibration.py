@@ -155,6 +155,9 @@ GENERATIONS = 200
 MAX_RESTARTS = 16
 TOLERANCE = 1e-4
 RECOMBINATION = 0.9
+#: scipy's mutation strategy: the best candidate plus a scaled difference of two others (the
+#: rig's two-inertia model has two minima; ``benchmarks.rig_search`` compares strategies).
+STRATEGY = "best1bin"
 #: The posterior's walkers (each move hands half of them to the kernel as one ensemble),
 #: steps, of which the first third are burn-in, and thinning.
 WALKERS = 64
@@ -925,6 +928,7 @@ def fit(
     population: int = POPULATION,
     progress: Callable[[int], None] | None = None,
     restarts: int = 1,
+    strategy: str = STRATEGY,
 ) -> Fit:
     """The global fit: differential evolution over the search bounds, each generation's
     candidates one ensemble (``vectorized=True``, ``updating="deferred"``), ``restarts``
@@ -934,7 +938,7 @@ def fit(
 
     ``progress`` is called with the number of candidates of each ensemble, the search's
     generations and the polish's gradients: :func:`budget` in all at most; ``generations`` at
-    most (``None``: :data:`GENERATIONS`).
+    most (``None``: :data:`GENERATIONS`); ``strategy`` scipy's (:data:`STRATEGY`).
     """
     generations = GENERATIONS if generations is None else generations
     from scipy.optimize import differential_evolution  # noqa: PLC0415
@@ -955,7 +959,7 @@ def fit(
         population_cost, prob.search_bounds, vectorized=True, updating="deferred",
         popsize=population, maxiter=generations, seed=restart_state(seed, r), tol=TOLERANCE,
         atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init=start_design(prob),
-        polish=False,
+        polish=False, strategy=strategy,
     ) for r in range(restarts)]  # fmt: skip
     result = min(results, key=lambda r: r.fun)  # the first of equals
     x, polished = polish(prob, result.x, population_cost)

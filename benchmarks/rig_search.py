@@ -1,0 +1,94 @@
+"""Which minimum does one search of the rig's winner find? ``python -m benchmarks.rig_search
+[--candidate NAME] [--strategy S] [--generations G] [--population P] [--jobs N] SEED ...``.
+
+The rig comparison's winner (``benchmarks.rig_comparison``) has more than one minimum on the
+fit window, and one differential-evolution search lands in one of them by its seed. This
+benchmark measures that: it runs one search (no restarts, then the polish) of a candidate
+from each seed, on the record ``tests/data/175_completo_1.mat`` over 37-41 s, validates each
+fit on 41-45 s without refitting, and prints a markdown table: seed, fit cost, validation cost,
+the generations run, the seconds, and which way round the fit puts the two inertias (``J_1 <
+J_2``, the light top's minimum, or ``J_1 > J_2``), with the spread of the validation costs.
+``--strategy`` is scipy's (``best1bin``, the fit's; ``currenttobest1bin``, ``rand1bin``,
+...). Each seed is a process of its own, ``--jobs`` at once, one kernel thread each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from benchmarks.calibration import RECORD
+from benchmarks.rig_comparison import ROOT, model_file
+
+COLUMNS = {"time": "Time_Sample_175_complete", "top_speed": "Top_Speed_Sample_175_complete",
+           "bit_speed": "Bit_Speed_Sample_175_complete",
+           "torque_on_bit": "Bit_Torque_Sample_175_complete", "wob": "WOB_Sample_175_complete"}
+FIT_WINDOW, VALIDATION_WINDOW = (37.0, 41.0), (41.0, 45.0)
+
+
+def search(candidate: str, seed: int, strategy: str, generations: int,
+           population: int) -> dict[str, object]:  # fmt: skip
+    """One search of ``candidate`` from ``seed``, validated: a row of the table."""
+    import numba  # noqa: PLC0415
+
+    numba.set_num_threads(1)
+    from drillmc import calibration, validation  # noqa: PLC0415
+    from drillmc.config import load_config  # noqa: PLC0415
+    from drillmc.measurement import read_measurement  # noqa: PLC0415
+
+    where = Path(os.environ.get("TMPDIR", "/tmp")) / f"rig_search_{os.getpid()}"
+    where.mkdir(parents=True, exist_ok=True)
+    base = load_config(model_file(candidate, where))
+    record = read_measurement(RECORD, columns=COLUMNS, speed_unit="rpm")
+    prob = calibration.problem(record, FIT_WINDOW, None, base=base, columns=COLUMNS,
+                               speed_unit="rpm")  # fmt: skip
+    checked = validation.problem(record, VALIDATION_WINDOW, prob, base=base, columns=COLUMNS,
+                                 speed_unit="rpm")  # fmt: skip
+    started = time.perf_counter()
+    best = calibration.fit(prob, seed=seed, generations=generations, population=population,
+                           strategy=strategy)  # fmt: skip
+    seconds = time.perf_counter() - started
+    values = best.values
+    order = ("J_1 < J_2" if values["J_1"] < values["J_2"] else "J_1 > J_2") \
+        if {"J_1", "J_2"} <= set(values) else "-"  # fmt: skip
+    return {"seed": seed, "cost": best.cost, "validation": validation.run(checked, best).cost,
+            "generations": best.generations, "seconds": seconds, "order": order}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.rig_search", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("seeds", nargs="+", type=int, metavar="SEED")
+    parser.add_argument("--candidate", default="2dof_stribeck-bit-lag",
+                        help="MODEL-READING-INSTRUMENT (default 2dof_stribeck-bit-lag)")
+    parser.add_argument("--strategy", default="best1bin", help="scipy's (default best1bin)")
+    parser.add_argument("--generations", type=int, default=200, help="at most (default 200)")
+    parser.add_argument("--population", type=int, default=15,
+                        help="candidates a parameter (default 15)")
+    parser.add_argument("--jobs", type=int, default=2, help="searches at once (default 2)")
+    args = parser.parse_args()
+    print(f"record: {RECORD.relative_to(ROOT)}; {args.candidate}, {args.strategy}, "
+          f"{args.generations} generations, {args.population} a parameter", file=sys.stderr)
+    with ProcessPoolExecutor(args.jobs) as pool:
+        rows = list(pool.map(search, [args.candidate] * len(args.seeds), args.seeds,
+                             [args.strategy] * len(args.seeds),
+                             [args.generations] * len(args.seeds),
+                             [args.population] * len(args.seeds)))  # fmt: skip
+    print("| seed | fit cost | validation cost | generations | seconds | inertias |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['seed']} | {r['cost']:.5f} | {r['validation']:.5f} | {r['generations']} "
+              f"| {r['seconds']:.0f} | {r['order']} |")
+    costs = [r["validation"] for r in rows if math.isfinite(r["validation"])]
+    if costs:
+        print(f"\nvalidation cost spread: {100 * (max(costs) / min(costs) - 1):.1f} % of the "
+              "lowest")
+
+
+if __name__ == "__main__":
+    main()
