@@ -43,7 +43,8 @@ INSTRUMENTS = ("none", "lag")
 WOB_COLUMN = ",wob=WOB_Sample_175_complete"
 WINDOWS = ["--window", "37", "41", "--validate", "41", "45"]
 #: Independent searches of every fit (the same for every candidate): one search of 200
-#: generations found either of two minima of the winner, 0.040 and 0.059, by its seed.
+#: generations ends in the winner's light-top minimum (0.059) or, one in three, in a family of
+#: heavy-top minima lower on the fit window (docs/rig.md; ``benchmarks.rig_search``).
 RESTARTS = 2
 
 
