@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -41,9 +41,8 @@ def search(candidate: str, seed: int, strategy: str, generations: int,
     from drillmc.config import load_config  # noqa: PLC0415
     from drillmc.measurement import read_measurement  # noqa: PLC0415
 
-    where = Path(os.environ.get("TMPDIR", "/tmp")) / f"rig_search_{os.getpid()}"
-    where.mkdir(parents=True, exist_ok=True)
-    base = load_config(model_file(candidate, where))
+    with tempfile.TemporaryDirectory() as where:
+        base = load_config(model_file(candidate, Path(where)))
     record = read_measurement(RECORD, columns=COLUMNS, speed_unit="rpm")
     prob = calibration.problem(record, FIT_WINDOW, None, base=base, columns=COLUMNS,
                                speed_unit="rpm")  # fmt: skip
