@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
@@ -31,10 +32,10 @@ def synthetic_record(truth: dict[str, float], *, seed: int = 1) -> Measurement:
     measured with white noise (0.2 rad/s, 0.05 N m at 1 kHz)."""
     rig = read_measurement(RIG)
     prob = cal.problem(rig, (rig.time[0] + 0.6, rig.time[-1]), tuple(truth))
-    prob = cal.replace(prob, data=cal.Measurement(*(getattr(rig, s) for s in (
+    prob = replace(prob, data=Measurement(*(getattr(rig, s) for s in (
         "time", "top_speed", "bit_speed", "torque_on_bit")), source=rig.source),
         in_window=np.ones(len(rig.time), bool))  # fmt: skip
-    prob = cal.replace(prob, config=cal._run_config(None, prob.data, RIG, None, "rad/s"))
+    prob = replace(prob, config=cal._run_config(None, prob.data, RIG, None, "rad/s"))
     x = np.array([cal._to_search(n, np.array(v)) for n, v in truth.items()])
     w, T = cal.simulate(prob, x[None])
     rng = np.random.default_rng(seed)
@@ -391,8 +392,8 @@ class _Bar:
 
 
 def test_the_progress_count_never_passes_its_total_and_ends_at_it(tmp_path, monkeypatch):
-    monkeypatch.setattr(cal, "GENERATIONS", 2)
-    monkeypatch.setattr(cal, "POLISH_ITERATIONS", 2)
+    monkeypatch.setattr(cal.search, "GENERATIONS", 2)
+    monkeypatch.setattr(cal.search, "POLISH_ITERATIONS", 2)
     monkeypatch.setattr("tqdm.tqdm", _Bar)
     _Bar.bars.clear()
     out = tmp_path / "f.fit.h5"
@@ -413,7 +414,7 @@ def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
     cal.fit(prob, generations=1, progress=free.append)
     assert size == 32 and free[:2] == [size, size]  # Sobol': 2 * 15 rounded up
     assert len(free) - 2 > 2  # this polish takes more than two ensembles of its own accord
-    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    monkeypatch.setattr(cal.search, "POLISH_EVALUATIONS", 2)
     counts: list[int] = []
     best = cal.fit(prob, generations=1, progress=counts.append)
     assert counts == [size, size, 5, 5]  # the polish's ensembles of 2 d + 1, two at most
@@ -424,7 +425,7 @@ def test_a_fit_evaluates_at_most_its_budget_the_polish_included(monkeypatch):
 def test_the_search_strategy_is_scipys_and_best1bin_by_default(monkeypatch):
     """``strategy`` reaches differential evolution: the default is :data:`STRATEGY`'s stream,
     another strategy from the same seed searches differently (benchmarks.rig_search)."""
-    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    monkeypatch.setattr(cal.search, "POLISH_EVALUATIONS", 2)
     prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
     default = cal.fit(prob, generations=2, seed=3)
     assert cal.STRATEGY == "best1bin"
@@ -436,7 +437,7 @@ def test_the_search_strategy_is_scipys_and_best1bin_by_default(monkeypatch):
 def test_restarts_keep_the_best_search_and_the_first_is_the_single_search(monkeypatch, tmp_path):
     """``restarts`` independent searches: the first is the one-search fit's own (its stream, its
     cost), the best of them is polished, and every candidate is within the budget."""
-    monkeypatch.setattr(cal, "POLISH_EVALUATIONS", 2)
+    monkeypatch.setattr(cal.search, "POLISH_EVALUATIONS", 2)
     prob = cal.problem(read_measurement(RIG), (37.0, 39.0), ("k", "T_cb1"))
     one = cal.fit(prob, generations=2, seed=3)
     counts: list[int] = []

@@ -32,8 +32,8 @@ WINDOW = ("37", "38")
 @pytest.fixture
 def tiny(monkeypatch):
     """A tiny search budget: two generations, two polish iterations."""
-    monkeypatch.setattr(cal, "GENERATIONS", 2)
-    monkeypatch.setattr(cal, "POLISH_ITERATIONS", 2)
+    monkeypatch.setattr(cal.search, "GENERATIONS", 2)
+    monkeypatch.setattr(cal.search, "POLISH_ITERATIONS", 2)
 
 
 def test_every_rig_candidate_is_a_config_with_a_header_saying_what_and_why():

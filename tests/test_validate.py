@@ -14,6 +14,7 @@ import pytest
 from drillmc import calibration as cal
 from drillmc.cli import main
 from drillmc.measurement import low_pass, read_measurement
+from drillmc.merit import hysteresis
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
@@ -80,8 +81,8 @@ def test_the_validation_cost_recomputes_from_the_stored_arrays(fits):
     wf, Tf = low_pass(d["fit/bit_speed"], dt), low_pass(d["fit/torque_on_bit"], dt)
     speed = np.mean(((wf - wm) / np.std(wm)) ** 2)
     edges = np.linspace(wm.min(), wm.max(), cal.CYCLE_BINS + 1)
-    measured = cal.hysteresis(wm[None], Tm[None], edges, dt)[0]
-    fitted = cal.hysteresis(wf[None], Tf[None], edges, dt)[0]
+    measured = hysteresis(wm[None], Tm[None], edges, dt)[0]
+    fitted = hysteresis(wf[None], Tf[None], edges, dt)[0]
     seen = np.isfinite(measured)
     off = np.where(np.isfinite(fitted[seen]), fitted[seen] - measured[seen], np.ptp(Tm))
     cycle = np.mean((off / np.std(Tm)) ** 2)

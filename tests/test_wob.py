@@ -169,8 +169,8 @@ def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_
                                                                             monkeypatch):
     from drillmc import calibration as cal  # noqa: PLC0415
 
-    monkeypatch.setattr(cal, "GENERATIONS", 1)
-    monkeypatch.setattr(cal, "POLISH_ITERATIONS", 1)
+    monkeypatch.setattr(cal.search, "GENERATIONS", 1)
+    monkeypatch.setattr(cal.search, "POLISH_ITERATIONS", 1)
     out = tmp_path / "field.fit.h5"
     assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
                  str(ROOT / "configs" / "rig_field_1dof.toml"), "--fit", "a_0,a_2",

@@ -90,7 +90,7 @@ def scoring(data: Measurement) -> cal.Problem:
     return cal.Problem(data=data, window=(float(data.time[0]), float(data.time[-1])),
                        config=None, names=(), bounds=(),  # type: ignore[arg-type]
                        in_window=np.ones(len(data.time), bool), speed=speed, torque=torque,
-                       cycle=cal.hysteresis(speed[None], torque[None], edges, data.dt)[0],
+                       cycle=merit.hysteresis(speed[None], torque[None], edges, data.dt)[0],
                        edges=edges)  # fmt: skip
 
 
