@@ -14,11 +14,17 @@ in-tree ``__pycache__`` work as before) whose entries carry a *manifest*, derive
 - the manifest holds the SHA-256 of each of their source files, and a digest of each plain value
   (number, string, tuple, array) they read from a module's globals, or as an attribute of a
   module global (``layout.LANES``): numba freezes those into the machine code, and they may be
-  imported from a module nothing compiled comes from (``schema``).
+  imported from a module nothing compiled comes from (``schema``);
+- and the file each of their modules is imported from: an entry is keyed by its entry's file
+  (where it is kept) and its signature, which names a plugin's law or top by its module and
+  class (:mod:`drillmc.plugins`), not by the file; another copy of the plugin (another
+  environment's, a checkout on ``PYTHONPATH``) is another file, and a miss.
 
 Loading an entry recomputes the manifest's digests (a few dozen files, a millisecond or two);
 any difference is a miss, and the kernel compiles afresh and replaces the entry. numba's own
-package is left out: its version is part of every cache index already.
+package is left out: its version is part of every cache index already. An index that names a
+class which no longer imports (a plugin's columns tuple, its package uninstalled) is read as an
+empty one: its kernels compile afresh and the index is written anew, without it.
 
 Not covered: a value a typing function computes and closes over in its implementation that
 comes from outside every recorded module (the registry's laws and tops are functions, which are
@@ -37,10 +43,10 @@ from types import CodeType, FunctionType, ModuleType
 import numba
 import numpy as np
 from numba.core import event
-from numba.core.caching import CompileResultCacheImpl, FunctionCache
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, IndexDataCacheFile
 
 #: The manifest's format; an entry of another is stale.
-FORMAT = 1
+FORMAT = 2
 _NUMBA_DIR = os.path.dirname(os.path.abspath(numba.__file__)) + os.sep
 
 # What each library the kernel may link was compiled from: the set of Python functions compiled
@@ -119,13 +125,27 @@ def _names(code: CodeType) -> set[str]:
 _MISSING = object()
 
 
-def _lookup(module: str, name: str, attr: str):
-    mod = sys.modules.get(module)
+def _module(name: str) -> ModuleType | None:
+    """The module ``name``, imported if it is not yet; ``None`` if it is gone."""
+    mod = sys.modules.get(name)
     if mod is None:
         try:
-            mod = importlib.import_module(module)
+            mod = importlib.import_module(name)
         except Exception:  # noqa: BLE001 - a module gone is a stale entry
-            return _MISSING
+            return None
+    return mod
+
+
+def _module_file(mod: ModuleType | None) -> str | None:
+    """The real path of the file ``mod`` was imported from (``None``: none)."""
+    path = getattr(mod, "__file__", None)
+    return os.path.realpath(path) if isinstance(path, str) else None
+
+
+def _lookup(module: str, name: str, attr: str):
+    mod = _module(module)
+    if mod is None:
+        return _MISSING
     value = mod.__dict__.get(name, _MISSING)
     if attr and value is not _MISSING:
         value = getattr(value, attr, _MISSING)
@@ -135,12 +155,14 @@ def _lookup(module: str, name: str, attr: str):
 def manifest(functions, nested=()) -> dict:
     """The manifest of a kernel compiled from ``functions`` (and linking libraries whose
     manifests are ``nested``): ``{"format", "files": {path: sha256}, "values": {(module, name,
-    attr): digest}}``."""
+    attr): digest}, "modules": {module: the real path of its file}}``."""
     files: dict[str, str] = {}
     values: dict[tuple[str, str, str], str] = {}
+    modules: dict[str, str] = {}
     for m in nested:
         files.update(m["files"])
         values.update(m["values"])
+        modules.update(m["modules"])
     for fn in functions:
         path = fn.__code__.co_filename
         if not _tracked(path):
@@ -152,6 +174,9 @@ def manifest(functions, nested=()) -> dict:
         module = sys.modules.get(fn.__module__ or "")
         if module is None or module.__dict__ is not fn.__globals__:
             continue  # generated code: no module to find its globals in again
+        origin = _module_file(module)
+        if origin is not None:
+            modules[fn.__module__] = origin
         names = _names(fn.__code__)
         for name in names:
             value = fn.__globals__.get(name, _MISSING)
@@ -168,15 +193,19 @@ def manifest(functions, nested=()) -> dict:
             digest = _value_digest(value)
             if digest is not None:
                 values[(fn.__module__, name, "")] = digest
-    return {"format": FORMAT, "files": files, "values": values}
+    return {"format": FORMAT, "files": files, "values": values, "modules": modules}
 
 
 def is_fresh(m) -> bool:
-    """Every file and value of the manifest ``m`` is as it was when the entry was compiled."""
+    """Every file and value of the manifest ``m`` is as it was when the entry was compiled, and
+    each of its modules is imported from the file it was compiled from."""
     if not isinstance(m, dict) or m.get("format") != FORMAT:
         return False
     for path, digest in m["files"].items():
         if _file_digest(path) != digest:
+            return False
+    for name, path in m["modules"].items():
+        if _module_file(_module(name)) != path:
             return False
     for (module, name, attr), digest in m["values"].items():
         value = _lookup(module, name, attr)
@@ -224,11 +253,29 @@ class _Impl(CompileResultCacheImpl):
         return cres
 
 
+class _IndexFile(IndexDataCacheFile):
+    """numba's index and data files, but an index that cannot be read back because it names a
+    class that no longer imports (a plugin's columns tuple in a signature, the plugin gone, or
+    renamed) is an empty index rather than an error: every kernel run from it would raise."""
+
+    def _load_index(self):
+        try:
+            return super()._load_index()
+        except OSError:
+            raise
+        except Exception:  # noqa: BLE001 - unpickling a signature runs the plugin's imports
+            return {}
+
+
 class SourceTreeCache(FunctionCache):
     """A dispatcher's on-disk cache whose entries are valid while every module compiled into
-    them is unchanged (module docstring)."""
+    them is unchanged and imported from the same file (module docstring)."""
 
     _impl_class = _Impl
+
+    def __init__(self, py_func) -> None:
+        super().__init__(py_func)
+        self._cache_file.__class__ = _IndexFile
 
 
 def enable(dispatcher):

@@ -13,8 +13,11 @@ What a rig's channels report of the model: the torque channel's :class:`~.base.R
 
 A sensor's parameters are fixed here or fitted by ``drillmc calibrate --fit tau_torque``, like
 a model's. To add a reading or an instrument, write a module like :mod:`.lag` and name it in
-:data:`READINGS` or :data:`INSTRUMENTS`; the configuration, the calibration, the fit file and
-the documentation find it there.
+:data:`READINGS` or :data:`INSTRUMENTS`; or, from another package, declare the module as an
+entry point of the ``drillmc.sensors`` group (:mod:`drillmc.plugins`): drillmc takes its
+``SENSOR``, a :class:`~.base.Reading` (into :data:`READINGS`) or an :class:`~.base.Instrument`
+(into :data:`INSTRUMENTS`). The configuration, the calibration, the fit file and the
+documentation find it there.
 """
 
 from __future__ import annotations
@@ -27,15 +30,24 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..plugins import Group, Registry
 from ..spec import ParameterSpec
 from . import bit, lag, none, second_order, string
 from .base import CHANNELS, Instrument, Reading
 
-#: Every reading of the torque channel by its ``[sensors] torque`` name.
-READINGS: dict[str, Reading] = {r.name: r for r in (string.READING, bit.READING)}
-#: Every instrument by its ``[sensors] instrument`` name.
-INSTRUMENTS: dict[str, Instrument] = {i.name: i for i in (none.INSTRUMENT, lag.INSTRUMENT,
-                                                          second_order.INSTRUMENT)}  # fmt: skip
+#: The entry points of other packages' sensors: a module whose ``SENSOR`` is a :class:`Reading`
+#: or an :class:`Instrument`, which goes into :data:`READINGS` or :data:`INSTRUMENTS`.
+GROUP = Group(name="drillmc.sensors", attribute="SENSOR", kinds=(Reading, Instrument),
+              key="name", what="sensor",
+              example="as drillmc/sensors/lag.py defines INSTRUMENT")  # fmt: skip
+
+#: Every reading of the torque channel by its ``[sensors] torque`` name: drillmc's own, then
+#: the plugins' (read on first use).
+READINGS: Registry[Reading] = Registry(GROUP, Reading, (string.READING, bit.READING))
+#: Every instrument by its ``[sensors] instrument`` name: drillmc's own, then the plugins'.
+INSTRUMENTS: Registry[Instrument] = Registry(
+    GROUP, Instrument, (none.INSTRUMENT, lag.INSTRUMENT, second_order.INSTRUMENT)
+)
 #: The ``[sensors]`` table's keys that choose the parts.
 KEYS = {"torque": "the torque channel's reading", "instrument": "the channels' instrument"}
 
@@ -107,8 +119,14 @@ def _base(name: str) -> str:
 
 
 def every_parameter() -> dict[str, tuple[Instrument, ParameterSpec]]:
-    """Every instrument's channel parameters by name, with their instrument."""
-    return {p.name: (i, p) for i in INSTRUMENTS.values() for p in i.channel_parameters()}
+    """Every instrument's channel parameters by name, with their instrument: the first in
+    :data:`INSTRUMENTS` that has the name (drillmc's own before a plugin's, so that a plugin's
+    instrument with a parameter of the same name changes nothing of theirs)."""
+    found: dict[str, tuple[Instrument, ParameterSpec]] = {}
+    for i in INSTRUMENTS.values():
+        for p in i.channel_parameters():
+            found.setdefault(p.name, (i, p))
+    return found
 
 
 def is_log_scale(name: str) -> bool:

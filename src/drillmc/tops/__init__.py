@@ -1,16 +1,29 @@
 """Top boundaries, one module each (docs/spec.md section 7), and their registry: a prescribed
 speed, or a top drive with inertia driven by a constant torque or a PI speed controller.
 
-To add one, write a module like :mod:`drillmc.tops.torque` and name it in :data:`TOPS`.
+To add one, write a module like :mod:`drillmc.tops.torque` and name it in :data:`TOPS`; or, from
+another package, declare the module as an entry point of the ``drillmc.tops`` group
+(:mod:`drillmc.plugins`), and drillmc takes its ``TOP``.
 """
 
 from __future__ import annotations
 
+from ..plugins import Group, Registry
 from . import pi, speed, torque
 from .base import Top
 
-#: Every top by its ``[top] kind``.
-TOPS: dict[str, Top] = {top.kind: top for top in (speed.TOP, torque.TOP, pi.TOP)}
+
+def _classes(top: Top) -> tuple[type, ...]:
+    """A top's columns classes: its own, and its modes' if it has modes."""
+    return (top.columns,) if top.modes is None else (top.columns, top.modes.columns)
+
+
+#: The entry points of other packages' tops: a module whose ``TOP`` is a :class:`Top`.
+GROUP = Group(name="drillmc.tops", attribute="TOP", kinds=(Top,), key="kind", what="top",
+              example="as drillmc/tops/speed.py does", classes=_classes)  # fmt: skip
+
+#: Every top by its ``[top] kind``: drillmc's own, then the plugins' (read on first use).
+TOPS: Registry[Top] = Registry(GROUP, Top, (speed.TOP, torque.TOP, pi.TOP))
 
 #: The prescribed top speed: ``[top] kind``'s default (the paper's), and the top a calibration
 #: runs a driven top's string under (:func:`drillmc.calibration.prescribed_top`).
