@@ -395,10 +395,11 @@ def test_state_limit_shrinks_with_the_models_rates():
 def _unchecked_step(monkeypatch) -> None:
     """The configuration's step check off: k = 1e6 N m/rad is refused by it (the paper model's
     stability limit, 5e-4 s against its 0.01 s), so only this way does a run get to integrate
-    what RK4 cannot follow, the path the tests below are about."""
-    import drillmc.config
+    what RK4 cannot follow, the path the tests below are about. It is switched off where the
+    validation's steps call it (drillmc.config.validate)."""
+    import drillmc.config.validate
 
-    monkeypatch.setattr(drillmc.config, "_check_step_size", lambda *a, **k: None)
+    monkeypatch.setattr(drillmc.config.validate, "_check_step_size", lambda *a, **k: None)
 
 
 def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path, capsys, monkeypatch):
