@@ -48,7 +48,9 @@ def synthetic_record(truth: dict[str, float], *, seed: int = 1) -> Measurement:
 def recovered():
     record = synthetic_record(TRUTH)
     prob = cal.problem(record, WINDOW)
-    return prob, cal.fit(prob, seed=3)
+    # two searches, the rig comparison's budget: one search from seed 3 ends with c_b 24 % low
+    # (seeds 0 and 1: -7 % and +7 %), two within 10 %
+    return prob, cal.fit(prob, seed=3, restarts=2)
 
 
 def test_known_parameters_are_recovered_from_noisy_synthetic_data(recovered):
