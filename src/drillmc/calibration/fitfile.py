@@ -186,20 +186,47 @@ def write_fit(
     the run's start, the figures of merit (:func:`quality`), the noise model, ``source`` (the
     record's file name), ``source_path`` and ``source_digest`` (its SHA-256).
     """
-    from ..sidecar import Variable, write_sidecar  # noqa: PLC0415
+    from ..sidecar import write_sidecar  # noqa: PLC0415
 
-    specs = {p.name: p for p in (*prob.config.model.parameters, *prob.config.sensors.parameters)}
-    PARAMETER_UNITS = {n: p.units for n, p in specs.items()}  # noqa: N806
-    PARAMETER_LONG_NAMES = {n: p.long_name for n, p in specs.items()}  # noqa: N806
-    measured = measured_torque(prob)
     variables = window_variables(prob, signals(prob, best.x[None]))
     if validation is not None:  # /validate/data, /validate/fit: laid out as /data and /fit
         variables |= validation.variables()
-    for name, value in best.values.items():
-        long_name = f"best fit of {PARAMETER_LONG_NAMES[name]}"
-        variables[f"best/{name}"] = Variable((), np.float64(value), PARAMETER_UNITS[name],
-                                             long_name)  # fmt: skip
-    attrs: dict = {
+    variables |= _best_variables(prob, best)
+    attrs = _fit_attrs(prob, best, baseline, data_path, seed)
+    if validation is not None:
+        attrs |= validation.attrs()
+    if posterior is not None:
+        more, noise = _posterior_entries(prob, posterior)
+        variables |= more
+        attrs |= noise
+    if envelope is not None:
+        variables |= _envelope_variables(envelope)
+    # the digest of the bytes the fit was made from (read once), not of the file as it is now
+    digest = prob.data.digest or sha256(data_path)
+    return write_sidecar(path, "fit", data_path, digest, variables, attrs,
+                         replace=replace)  # fmt: skip
+
+
+def _units_and_names(prob: Problem) -> tuple[dict[str, str], dict[str, str]]:
+    """Every fitted parameter's units and long name (the model's and the sensors')."""
+    specs = {p.name: p for p in (*prob.config.model.parameters, *prob.config.sensors.parameters)}
+    return {n: p.units for n, p in specs.items()}, {n: p.long_name for n, p in specs.items()}
+
+
+def _best_variables(prob: Problem, best: Fit) -> dict:
+    """``/best/<name>``: each fitted parameter's best value, a scalar in its units."""
+    from ..sidecar import Variable  # noqa: PLC0415
+
+    units, long_names = _units_and_names(prob)
+    return {f"best/{name}": Variable((), np.float64(value), units[name],
+                                     f"best fit of {long_names[name]}")
+            for name, value in best.values.items()}  # fmt: skip
+
+
+def _fit_attrs(prob: Problem, best: Fit, baseline: Fit, data_path: str | Path,
+               seed: int) -> dict:  # fmt: skip
+    """The fit file's root attributes of the fit itself (:func:`write_fit`)."""
+    return {
         "title": "drillmc calibration against a measured record",
         "config": fitted_config(prob, best).to_toml(),
         "fitted": ",".join(prob.names),
@@ -212,9 +239,8 @@ def write_fit(
         "cost_rest": float(best.terms.rest[0]),
         "cost_hold": float(best.terms.hold[0]),
         "filter": "4th-order Butterworth low-pass at 10 Hz, forward and backward",
-        "measured_torque": measured,
-        "sensors": prob.config.sensors.describe(
-            fitted_sensors(prob, best)),
+        "measured_torque": measured_torque(prob),
+        "sensors": prob.config.sensors.describe(fitted_sensors(prob, best)),
         "window": np.array(prob.window),
         "start": float(prob.data.time[0]),
         "generations": best.generations,
@@ -228,34 +254,40 @@ def write_fit(
         "residuals_n": residual_count(prob),
         **quality(prob, best),
     }
-    if validation is not None:
-        attrs |= validation.attrs()
-    if posterior is not None:
-        n = len(posterior.samples)
-        variables["posterior/draw"] = Variable(("posterior/draw",), np.arange(n), "1",
-                                               "posterior draw")  # fmt: skip
-        for j, name in enumerate(prob.names):
-            variables[f"posterior/{name}"] = Variable(
-                ("posterior/draw",), posterior.samples[:, j], PARAMETER_UNITS[name],
-                f"posterior draw of {PARAMETER_LONG_NAMES[name]}")  # fmt: skip
-        variables["posterior/log_probability"] = Variable(
-            ("posterior/draw",), posterior.log_probability, "1", "log posterior (unnormalised)")
-        attrs |= {"noise_variance": posterior.noise.variance, "noise_n": posterior.noise.n,
-                  "noise_speed": posterior.noise.speed,
-                  "noise_model": "the cost's residuals, weighted as in the cost, independent "
-                  "Gaussian of variance noise_variance (the best fit's cost): log L = "
-                  "-noise_n * J / (2 noise_variance); noise_n independent residuals, the "
-                  f"low-passed bit speed's every {LIKELIHOOD_SPACING} s and the cycle's bins",
-                  "walkers": posterior.walkers, "steps": posterior.steps,
-                  "burn_in": posterior.steps // 3, "thin": posterior.thin,
-                  "acceptance": posterior.acceptance}  # fmt: skip
-    if envelope is not None:
-        for level, row in zip(("low", "high"), envelope, strict=True):
-            variables[f"predictive/bit_speed_{level}"] = Variable(
+
+
+def _posterior_entries(prob: Problem, posterior: Posterior) -> tuple[dict, dict]:
+    """``/posterior/*`` and the noise model's and the sampler's root attributes."""
+    from ..sidecar import Variable  # noqa: PLC0415
+
+    units, long_names = _units_and_names(prob)
+    n = len(posterior.samples)
+    variables = {"posterior/draw": Variable(("posterior/draw",), np.arange(n), "1",
+                                            "posterior draw")}  # fmt: skip
+    for j, name in enumerate(prob.names):
+        variables[f"posterior/{name}"] = Variable(
+            ("posterior/draw",), posterior.samples[:, j], units[name],
+            f"posterior draw of {long_names[name]}")  # fmt: skip
+    variables["posterior/log_probability"] = Variable(
+        ("posterior/draw",), posterior.log_probability, "1", "log posterior (unnormalised)")
+    attrs = {"noise_variance": posterior.noise.variance, "noise_n": posterior.noise.n,
+             "noise_speed": posterior.noise.speed,
+             "noise_model": "the cost's residuals, weighted as in the cost, independent "
+             "Gaussian of variance noise_variance (the best fit's cost): log L = "
+             "-noise_n * J / (2 noise_variance); noise_n independent residuals, the "
+             f"low-passed bit speed's every {LIKELIHOOD_SPACING} s and the cycle's bins",
+             "walkers": posterior.walkers, "steps": posterior.steps,
+             "burn_in": posterior.steps // 3, "thin": posterior.thin,
+             "acceptance": posterior.acceptance}  # fmt: skip
+    return variables, attrs
+
+
+def _envelope_variables(envelope: np.ndarray) -> dict:
+    """``/predictive/bit_speed_low``, ``_high``: the posterior predictive envelope."""
+    from ..sidecar import Variable  # noqa: PLC0415
+
+    return {f"predictive/bit_speed_{level}": Variable(
                 ("fit/time",), row, "rad/s",
                 f"posterior predictive {PREDICTIVE_LEVELS[level == 'high']} quantile of the "
-                "low-passed bit speed")  # fmt: skip
-    # the digest of the bytes the fit was made from (read once), not of the file as it is now
-    digest = prob.data.digest or sha256(data_path)
-    return write_sidecar(path, "fit", data_path, digest, variables, attrs,
-                         replace=replace)  # fmt: skip
+                "low-passed bit speed")
+            for level, row in zip(("low", "high"), envelope, strict=True)}  # fmt: skip
