@@ -14,8 +14,9 @@ import re
 import shlex
 import signal
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import TypeAlias
 
 from ._version import __version__
 from .commands import calibrate as calibrate_command
@@ -74,14 +75,30 @@ NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|
                              re.IGNORECASE)
 
 
+#: The subparsers action of ``drillmc``'s parser, that each command's builder adds its parser to.
+_Commands: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
+
+
 def _parser() -> argparse.ArgumentParser:
+    """The ``drillmc`` parser: its own options, then one subparser per command, in the order
+    ``drillmc --help`` lists them."""
     parser = _Parser(
         prog="drillmc",
         description="Monte Carlo ensembles of drill-string stick-slip through a rock transition.",
     )
     parser.add_argument("--version", action="version", version=f"drillmc {__version__}")
     commands = parser.add_subparsers(title="commands", required=True, metavar="COMMAND")
+    for add in _COMMANDS:
+        add(commands)
+    return parser
 
+
+# --------------------------------------------------------------------------------------------
+# Each command's arguments: one builder a command, in the order ``drillmc --help`` lists them
+
+
+def _add_run(commands: _Commands) -> None:
+    """``drillmc run``: an ensemble into an HDF5 file."""
     run = commands.add_parser(
         "run",
         help="run an ensemble from a TOML configuration into an HDF5 file",
@@ -103,6 +120,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(func=run_command.handle)
 
+
+def _add_sweep(commands: _Commands) -> None:
+    """``drillmc sweep``: a stability map over a grid of settings."""
     sweep = commands.add_parser(
         "sweep",
         help="a stability map: a grid of settings as one summary-only ensemble, analysed",
@@ -126,6 +146,9 @@ def _parser() -> argparse.ArgumentParser:
                       deterministic="one sample per cell, every random parameter at its mean")
     sweep.set_defaults(func=sweep_command.handle)
 
+
+def _add_sensitivity(commands: _Commands) -> None:
+    """``drillmc sensitivity``: Sobol indices of every summary."""
     sensitivity = commands.add_parser(
         "sensitivity",
         help="Sobol indices of every summary with respect to every random parameter",
@@ -138,6 +161,9 @@ def _parser() -> argparse.ArgumentParser:
                       "least 2; default 256)")  # fmt: skip
     sensitivity.set_defaults(func=sensitivity_command.handle)
 
+
+def _add_info(commands: _Commands) -> None:
+    """``drillmc info``: what a result file holds."""
     info = commands.add_parser(
         "info",
         help="describe a result file: shape, configuration, completeness, what --resume would do",
@@ -148,6 +174,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     info.set_defaults(func=info_command.handle)
 
+
+def _add_verify(commands: _Commands) -> None:
+    """``drillmc verify``: every block's CRC32 and a file's structure."""
     verify = commands.add_parser(
         "verify",
         help="check every block's CRC32 and a file's structure (e.g. after a copy)",
@@ -157,9 +186,12 @@ def _parser() -> argparse.ArgumentParser:
         "status 0 if sound, 2 with what is wrong where.",
     )
     verify.add_argument("file", type=Path, help="result (OUT.h5) or analysis (OUT.post.h5) file")
-    verify.add_argument("--quiet", action="store_true", help="no progress bar; print only errors")
+    _quiet_option(verify, "no progress bar; print only errors")
     verify.set_defaults(func=verify_command.handle)
 
+
+def _add_post(commands: _Commands) -> None:
+    """``drillmc post``: a complete run's analysis into OUT.post.h5."""
     post = commands.add_parser(
         "post",
         help="post-process a complete run into OUT.post.h5 beside it",
@@ -176,9 +208,12 @@ def _parser() -> argparse.ArgumentParser:
         metavar="PERCENT",
         help="envelope levels in percent (default: 0.5 50 99.5, the 99 %% envelope and median)",
     )
-    post.add_argument("--quiet", action="store_true", help="print nothing")
+    _quiet_option(post, "print nothing")
     post.set_defaults(func=post_command.handle)
 
+
+def _add_plot(commands: _Commands) -> None:
+    """``drillmc plot``: the paper's figures from one or more runs."""
     plot = commands.add_parser(
         "plot",
         help="draw the paper's figures from one or more runs",
@@ -187,13 +222,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     plot.add_argument("files", type=Path, nargs="+", help="HDF5 files written by `drillmc run`")
     plot.add_argument("-o", "--output", type=Path, default=Path("."), help="directory for figures")
-    plot.add_argument("--format", default="png", help="png (default), pdf or svg")
+    _format_option(plot)
     plot.add_argument(
         "--compare", action="store_true", help="overlay the runs on common axes (step vs linear)"
     )
-    plot.add_argument("--quiet", action="store_true", help="print nothing")
+    _quiet_option(plot, "print nothing")
     plot.set_defaults(func=plot_command.handle)
 
+
+def _add_calibrate(commands: _Commands) -> None:
+    """``drillmc calibrate``: a fit of the model to a measured record, into FIT.h5."""
     calibrate = commands.add_parser(
         "calibrate",
         help="fit the model to a measured record (a test rig), optionally with its posterior",
@@ -208,6 +246,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     calibrate.add_argument("data", type=Path, help="the record: CSV or .mat")
     calibrate.add_argument("-o", "--output", type=Path, required=True, help="FIT.h5 to write")
+    _calibration_windows(calibrate)
+    _calibration_fitted(calibrate)
+    _calibration_search(calibrate)
+    _calibration_record(calibrate)
+    calibrate.add_argument("--force", action="store_true", help="overwrite an existing FIT.h5")
+    _quiet_option(calibrate, "no progress bar, no summary")
+    _threads_option(calibrate)
+    calibrate.set_defaults(func=calibrate_command.handle)
+
+
+def _calibration_windows(calibrate: argparse.ArgumentParser) -> None:
+    """``calibrate``'s windows of the record: the one fitted and the one validated on."""
     calibrate.add_argument("--window", type=float, nargs=2, required=True, metavar=("T0", "T1"),
                            help="the record's time span to fit [s], e.g. 37 41; it must hold "
                            "a whole stick-slip cycle of the record: two starts of a stuck "
@@ -219,6 +269,10 @@ def _parser() -> argparse.ArgumentParser:
         "with its cost and figures of merit; it must hold a whole stick-slip cycle and may "
         "not overlap --window",
     )  # fmt: skip
+
+
+def _calibration_fitted(calibrate: argparse.ArgumentParser) -> None:
+    """``calibrate``'s model and what of it is fitted, within which bounds."""
     calibrate.add_argument(
         "--fit", metavar="NAMES",
         help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}; with "
@@ -237,6 +291,11 @@ def _parser() -> argparse.ArgumentParser:
         help="search bounds of a fitted parameter in its units (repeatable; defaults: the "
         "calibration how-to)",
     )  # fmt: skip
+
+
+def _calibration_search(calibrate: argparse.ArgumentParser) -> None:
+    """``calibrate``'s searches and posterior sampler: whether to sample, how long, how many
+    searches, from which seed."""
     calibrate.add_argument(
         "--posterior", action="store_true",
         help="also sample the Bayesian posterior (emcee; drillmc[calibrate])",
@@ -251,6 +310,10 @@ def _parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--seed", type=int, default=0, metavar="S",
                            help="seed of the search and the sampler, 0 to 2^64 - 1 (default "
                            "0)")  # fmt: skip
+
+
+def _calibration_record(calibrate: argparse.ArgumentParser) -> None:
+    """``calibrate``'s reading of the record: its variables' names and its speeds' unit."""
     calibrate.add_argument(
         "--columns", metavar="MAP",
         help="the record's variable names: time=NAME,top_speed=NAME,bit_speed=NAME,"
@@ -259,12 +322,10 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     calibrate.add_argument("--speed-unit", default="rad/s", choices=("rad/s", "rpm"),
                            help="the record's unit of both speeds (default rad/s)")  # fmt: skip
-    calibrate.add_argument("--force", action="store_true", help="overwrite an existing FIT.h5")
-    calibrate.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    calibrate.add_argument("--threads", type=int, metavar="N",
-                           help="kernel threads (default: all)")  # fmt: skip
-    calibrate.set_defaults(func=calibrate_command.handle)
 
+
+def _add_compare(commands: _Commands) -> None:
+    """``drillmc compare``: validated fits side by side, ranked."""
     compare = commands.add_parser(
         "compare",
         help="calibrated models side by side, ranked on their validation window",
@@ -281,10 +342,13 @@ def _parser() -> argparse.ArgumentParser:
                          help="writes CMP.md, CMP.h5 and CMP.<figure>.<format>; an earlier "
                          "comparison of the same fits is replaced, anything else there is "
                          "refused")  # fmt: skip
-    compare.add_argument("--format", default="png", help="figures: png (default), pdf or svg")
-    compare.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    _format_option(compare, "figures: png (default), pdf or svg")
+    _quiet_option(compare, "no progress bar, no summary")
     compare.set_defaults(func=compare_command.handle)
 
+
+def _add_modes(commands: _Commands) -> None:
+    """``drillmc modes``: the string's natural frequencies and mode shapes."""
     modes = commands.add_parser(
         "modes",
         help="the string's undamped natural frequencies [Hz] and mode shapes",
@@ -304,6 +368,9 @@ def _parser() -> argparse.ArgumentParser:
                        "suffix the format: .png, .pdf or .svg)")  # fmt: skip
     modes.set_defaults(func=modes_command.handle)
 
+
+def _add_reproduce(commands: _Commands) -> None:
+    """``drillmc reproduce``: the paper's study, and the map and indices beyond it."""
     reproduce = commands.add_parser(
         "reproduce",
         help="reproduce the paper (both transitions, figures, report) and go beyond it",
@@ -318,9 +385,8 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument(
         "--samples", type=int, metavar="N", help="samples per shape (default: 10000)"
     )
-    reproduce.add_argument("--seed", type=int, metavar="S",
-                           help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
-    reproduce.add_argument("--format", default="png", help="png (default), pdf or svg")
+    _seed_option(reproduce)
+    _format_option(reproduce)
     reproduce.add_argument(
         "--compression", choices=("gzip", "none"), default="gzip",
         help="output.compression of DIR/step.h5 and DIR/linear.h5, which hold every sample's "
@@ -333,9 +399,19 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="only the paper's study: skip the stability map and the Sobol indices",
     )
-    reproduce.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    _quiet_option(reproduce, "no progress bar, no table")
     reproduce.set_defaults(func=reproduce_command.handle)
-    return parser
+
+
+#: The commands' builders, in the order ``drillmc --help`` lists the commands.
+_COMMANDS: tuple[Callable[[_Commands], None], ...] = (
+    _add_run, _add_sweep, _add_sensitivity, _add_info, _add_verify, _add_post, _add_plot,
+    _add_calibrate, _add_compare, _add_modes, _add_reproduce,
+)  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# Options that several commands share
 
 
 def _ensemble_options(
@@ -346,8 +422,7 @@ def _ensemble_options(
     parser.add_argument("config", type=Path, help="TOML configuration (configs/paper_step.toml)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
     parser.add_argument("--samples", type=int, metavar="N", help=samples)
-    parser.add_argument("--seed", type=int, metavar="S",
-                        help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
+    _seed_option(parser)
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -368,8 +443,8 @@ def _ensemble_options(
         help="continue an interrupted run into the same file (same configuration); does "
         "nothing if the file is complete, starts the run if there is none",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar, no closing line")
-    parser.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
+    _quiet_option(parser, "no progress bar, no closing line")
+    _threads_option(parser)
     parser.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -378,6 +453,30 @@ def _ensemble_options(
     )
     if deterministic is not None:
         parser.add_argument("--deterministic", action="store_true", help=deterministic)
+
+
+def _seed_option(parser: argparse.ArgumentParser) -> None:
+    """``--seed S``: the seed of a run's parameter matrix (``calibrate`` has its own, of its
+    search)."""
+    parser.add_argument("--seed", type=int, metavar="S",
+                        help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
+
+
+def _threads_option(parser: argparse.ArgumentParser) -> None:
+    """``--threads N``: the kernel's threads."""
+    parser.add_argument("--threads", type=int, metavar="N", help="kernel threads (default: all)")
+
+
+def _format_option(
+    parser: argparse.ArgumentParser, text: str = "png (default), pdf or svg"
+) -> None:
+    """``--format``: the figures' file format, ``png`` unless given; ``text`` its help."""
+    parser.add_argument("--format", default="png", help=text)
+
+
+def _quiet_option(parser: argparse.ArgumentParser, text: str) -> None:
+    """``--quiet``: less output; ``text``, its help, says what the command then leaves out."""
+    parser.add_argument("--quiet", action="store_true", help=text)
 
 
 class Interrupted(KeyboardInterrupt):

@@ -237,113 +237,182 @@ def check_data(what: str, nbytes: int, values: int = 0, *, key: str) -> None:
 # What a run holds
 
 
-def _items(config: Config, *, in_memory: bool) -> list[_Item]:
-    n, n_times = config.n_samples, config.n_times
-    itemsize = np.dtype(config.dtype).itemsize
-    rows = min(config.chunk_samples, n)
-    width = min(config.chunk_times, n_times)
-    chunk = rows * width * itemsize
-    n_windows = -(-n_times // width)
-    n_blocks = -(-n // config.chunk_samples)
-    groups = -(-rows // LANES)
-    threads = _threads()
-    n_par = len(config.model.names)
-    N_SUMMARY = len(config.model.summaries)  # noqa: N806  (the module's default, per model)
-    # trajectories the kernel computes, each (sample, time) array counted once (a chain's
-    # speeds: one per inertia); the paper's model has two
-    n_out = sum(config.model.n_inertias if f.dims else 1
-                for f in config.model.outputs(config.speeds == "all"))  # fmt: skip
-    dtype = config.dtype
+#: What to change, for a message: to lower what the run's length drives, its chunks, its samples.
+_LONGER = "lower simulation.t_end or raise simulation.output_dt"
+_CHUNKS = "lower output.chunk_samples or output.chunk_times (the defaults are 128 x 1024)"
+_SAMPLES = "lower simulation.n_samples"
 
-    longer = "lower simulation.t_end or raise simulation.output_dt"
-    chunks = "lower output.chunk_samples or output.chunk_times (the defaults are 128 x 1024)"
-    samples = "lower simulation.n_samples"
-    # the buffers under the chunk setting raised furthest above its default
-    chunk_key = "output.chunk_samples" if rows / 128 >= width / 1024 else "output.chunk_times"
-    buffers = 2 * n_out * chunk
-    which = "both trajectories" if n_out == 2 else f"the {n_out} trajectories"
-    buffer_what = f"two windows of {which}, {rows:,} x {width:,} {dtype} each"
-    if not in_memory:
-        # the padding chunk (store.Chunks), and under gzip HDF5's chunk and its compressed copy
-        buffers += chunk * (3 if config.compression == "gzip" else 1)
-        buffer_what += ", and the padding chunk"
-    items = [
+
+@dataclass(frozen=True)
+class _Sizes:
+    """The sizes of a run's arrays that the items are counted from."""
+
+    n: int  # samples
+    n_times: int  # output times
+    itemsize: int  # bytes of a stored trajectory value (output.dtype)
+    dtype: str  # output.dtype
+    rows: int  # samples of a block (chunk_samples, clipped to the run)
+    width: int  # output times of a window (chunk_times, clipped to the run)
+    n_par: int  # parameters a sample (the model's columns)
+    n_summary: int  # per-sample summaries (the model's)
+    n_out: int  # trajectories the kernel computes, each (sample, time) array counted once
+
+    @property
+    def chunk(self) -> int:
+        """Bytes of one window of one trajectory: ``rows x width`` values."""
+        return self.rows * self.width * self.itemsize
+
+
+def _sizes(config: Config) -> _Sizes:
+    """The sizes of ``config``'s run that its memory is counted from."""
+    return _Sizes(
+        n=config.n_samples,
+        n_times=config.n_times,
+        itemsize=np.dtype(config.dtype).itemsize,
+        dtype=config.dtype,
+        rows=min(config.chunk_samples, config.n_samples),
+        width=min(config.chunk_times, config.n_times),
+        n_par=len(config.model.names),
+        n_summary=len(config.model.summaries),  # the module's N_SUMMARY is the paper model's
+        # a chain's speeds: one per inertia; the paper's model has two
+        n_out=sum(config.model.n_inertias if f.dims else 1
+                  for f in config.model.outputs(config.speeds == "all")),  # fmt: skip
+    )
+
+
+def _items(config: Config, *, in_memory: bool) -> list[_Item]:
+    """Every large array a run of ``config`` holds, by the setting that drives it, in the order
+    :func:`check_memory` names them."""
+    s = _sizes(config)
+    return [
+        *_time_items(s),
+        _buffer_item(s, config, in_memory=in_memory),
+        _block_item(s),
+        *_sample_items(s, config, in_memory=in_memory),
+        *_drive_items(config),
+        *_held_items(s, config, in_memory=in_memory),
+    ]
+
+
+def _time_items(s: _Sizes) -> list[_Item]:
+    """What the run's length drives (``simulation.t_end``): the time grid, a whole block's
+    trajectories and the list of windows."""
+    n_windows = -(-s.n_times // s.width)
+    return [
         _Item(
             "simulation.t_end",
-            16 * n_times,
-            f"the time grid of {n_times:,} output times",
-            longer,
+            16 * s.n_times,
+            f"the time grid of {s.n_times:,} output times",
+            _LONGER,
         ),
         _Item(
             "simulation.t_end",
-            n_out * rows * n_times * itemsize + rows * N_SUMMARY * 8,
-            f"a whole block's trajectories, {_count(rows, 'sample')} x {n_times:,} times of "
-            f"{dtype}, computed in one piece to blank a failed sample",
-            f"{longer}, or lower output.chunk_samples (the samples of a block)",
+            s.n_out * s.rows * s.n_times * s.itemsize + s.rows * s.n_summary * 8,
+            f"a whole block's trajectories, {_count(s.rows, 'sample')} x {s.n_times:,} times of "
+            f"{s.dtype}, computed in one piece to blank a failed sample",
+            f"{_LONGER}, or lower output.chunk_samples (the samples of a block)",
         ),
         _Item(
             "simulation.t_end",
             n_windows * LIST_ENTRY,
-            f"the list of {n_windows:,} windows of {width:,} output times",
-            f"{longer}, or raise output.chunk_times (the default is 1024)",
+            f"the list of {n_windows:,} windows of {s.width:,} output times",
+            f"{_LONGER}, or raise output.chunk_times (the default is 1024)",
         ),
-        _Item(chunk_key, buffers, buffer_what, chunks),
-        _Item(
-            "output.chunk_samples",
-            rows * (n_par + 3 * N_SUMMARY) * 8
-            + groups * N_STATE * LANES * 8
-            + threads * THREAD_SCRATCH,
-            f"a block's parameters, kernel state and summaries ({rows:,} samples)",
-            chunks,
-        ),
+    ]
+
+
+def _buffer_item(s: _Sizes, config: Config, *, in_memory: bool) -> _Item:
+    """The run's window buffers, under the chunk setting raised furthest above its default."""
+    chunk_key = "output.chunk_samples" if s.rows / 128 >= s.width / 1024 else "output.chunk_times"
+    buffers = 2 * s.n_out * s.chunk
+    which = "both trajectories" if s.n_out == 2 else f"the {s.n_out} trajectories"
+    buffer_what = f"two windows of {which}, {s.rows:,} x {s.width:,} {s.dtype} each"
+    if not in_memory:
+        # the padding chunk (store.Chunks), and under gzip HDF5's chunk and its compressed copy
+        buffers += s.chunk * (3 if config.compression == "gzip" else 1)
+        buffer_what += ", and the padding chunk"
+    return _Item(chunk_key, buffers, buffer_what, _CHUNKS)
+
+
+def _block_item(s: _Sizes) -> _Item:
+    """A block's parameters, the kernel's state of its lanes and summaries, and the kernel
+    threads' scratch (``output.chunk_samples``)."""
+    groups = -(-s.rows // LANES)
+    return _Item(
+        "output.chunk_samples",
+        s.rows * (s.n_par + 3 * s.n_summary) * 8
+        + groups * N_STATE * LANES * 8
+        + _threads() * THREAD_SCRATCH,
+        f"a block's parameters, kernel state and summaries ({s.rows:,} samples)",
+        _CHUNKS,
+    )
+
+
+def _sample_items(s: _Sizes, config: Config, *, in_memory: bool) -> list[_Item]:
+    """What the number of samples drives (``simulation.n_samples``): the parameter matrix, the
+    result's parameters and summaries, and the list of blocks."""
+    n_blocks = -(-s.n // config.chunk_samples)
+    return [
         _Item(
             "simulation.n_samples",
-            n * n_par * 8,
-            f"the parameter matrix of {n:,} samples x {n_par} float64",
-            samples,
+            s.n * s.n_par * 8,
+            f"the parameter matrix of {s.n:,} samples x {s.n_par} float64",
+            _SAMPLES,
         ),
         _Item(
             "simulation.n_samples",
             # the result's parameters and summaries; from a file the parameters are read twice
             # (once to read the stored configuration back), in memory the summaries are held
             # both as the store's matrix and as the result's columns
-            n * (2 * n_par + N_SUMMARY) * 8 if not in_memory else n * (n_par + 2 * N_SUMMARY) * 8,
-            f"the result's parameters and per-sample summaries of {n:,} samples",
-            samples,
+            s.n * (2 * s.n_par + s.n_summary) * 8
+            if not in_memory
+            else s.n * (s.n_par + 2 * s.n_summary) * 8,
+            f"the result's parameters and per-sample summaries of {s.n:,} samples",
+            _SAMPLES,
         ),
         _Item(
             "simulation.n_samples",
             n_blocks * LIST_ENTRY,
             f"the list of {n_blocks:,} blocks",
-            f"{samples}, or raise output.chunk_samples",
+            f"{_SAMPLES}, or raise output.chunk_samples",
         ),
     ]
-    if config.drive is not None:
-        knots = len(config.drive.time)
-        items.append(
-            _Item(
-                "drive.top_speed",
-                DRIVE_COPIES * 16 * knots,
-                f"the measured drive's {knots:,} knots, time and speed in float64, in up to "
-                f"{DRIVE_COPIES} copies",
-                "give a record sampled more coarsely, or lower simulation.t_end (only the "
-                "record's knots that cover the run are kept)",
-            )
+
+
+def _drive_items(config: Config) -> list[_Item]:
+    """A measured drive's knots (``drive.top_speed``), in their copies; none without one."""
+    if config.drive is None:
+        return []
+    knots = len(config.drive.time)
+    return [
+        _Item(
+            "drive.top_speed",
+            DRIVE_COPIES * 16 * knots,
+            f"the measured drive's {knots:,} knots, time and speed in float64, in up to "
+            f"{DRIVE_COPIES} copies",
+            "give a record sampled more coarsely, or lower simulation.t_end (only the "
+            "record's knots that cover the run are kept)",
         )
-    if in_memory and config.trajectories:
-        hint = f"{samples}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
-        if dtype != "float32":
-            hint += ", or store float32 (output.dtype)"
-        items.append(
-            _Item(
-                "simulation.n_samples",
-                n_out * n * n_times * itemsize,
-                f"the trajectories held in memory, {n_out} x {n:,} samples x {n_times:,} times of "
-                f"{dtype}",
-                hint,
-            )
+    ]
+
+
+def _held_items(s: _Sizes, config: Config, *, in_memory: bool) -> list[_Item]:
+    """The whole trajectories a run in memory holds (``simulation.n_samples``); none for a run
+    into a file or one that keeps no trajectories."""
+    if not (in_memory and config.trajectories):
+        return []
+    hint = f"{_SAMPLES}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
+    if s.dtype != "float32":
+        hint += ", or store float32 (output.dtype)"
+    return [
+        _Item(
+            "simulation.n_samples",
+            s.n_out * s.n * s.n_times * s.itemsize,
+            f"the trajectories held in memory, {s.n_out} x {s.n:,} samples x {s.n_times:,} "
+            f"times of {s.dtype}",
+            hint,
         )
-    return items
+    ]
 
 
 def _threads() -> int:

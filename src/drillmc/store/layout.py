@@ -236,6 +236,13 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
     none is trusted alone. The stored configuration is read back with its tabulated parameters
     taken from the file (``/parameters``), never from the table's path.
 
+    The checks run in one order, so that the first thing wrong is the one named: the root's
+    items and their CRC32s (:func:`_check_root`), the stored configuration
+    (:func:`_stored_config`), the root attributes against it (:func:`_check_attributes`), the
+    datasets' presence, shapes and kinds (:func:`_check_datasets`), the trajectories' dtype and
+    chunks (:func:`_check_trajectories`), and last that a file that says it is complete has
+    every block written.
+
     Returns
     -------
     (Config, Layout)
@@ -247,89 +254,11 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
     """
     where = repr(str(path))
     try:
-        attrs = f.attrs
-        if "config" not in attrs or "summary" not in f:
-            raise StoreError(f"{where} is not a drillmc result file")
-        bad = checksums.check(f)  # None: a file written before its items had CRC32s
-        if bad:
-            raise StoreError(f"{where} is damaged: {', '.join(bad)} "
-                             f"{'does' if len(bad) == 1 else 'do'} not match "
-                             f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
-                             f"attribute {checksums.KEY!r})")  # fmt: skip
-        for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
-            if name not in attrs:
-                raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
-        for group in ("parameters", "summary", "progress"):
-            if not isinstance(f.get(group), h5py.Group):
-                raise StoreError(f"{where} is damaged: the group /{group} is missing")
-        text = text_attr(attrs["config"])
-        try:
-            raw = tomllib.loads(text)
-        except (tomllib.TOMLDecodeError, RecursionError):
-            raise StoreError(f"{where} is damaged: its configuration is not TOML") from None
-        names = _parameter_names(raw, where)
-        for name in names:
-            if not isinstance(f["parameters"].get(name), h5py.Dataset):
-                raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
-        tables = {n: f["parameters"][n][:] for n in names}
-        try:
-            config = config_from_dict(raw, table_values=tables, drive_values=_drive(f, raw, where))
-        except DrillmcError as exc:
-            version = text_attr(attrs["drillmc_version"])
-            raise StoreError(
-                f"{where}: its stored configuration cannot be read by drillmc {__version__} "
-                f"(written by {version}): {exc}"
-            ) from None
-        n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
-        for name, expected in (("n_samples", n), ("n_times", n_times), ("block_size", block),
-                               ("seed", config.seed)):  # fmt: skip
-            value = attrs[name]
-            if not np.isscalar(value) or int(value) != expected:
-                raise StoreError(
-                    f"{where} is damaged: its attribute {name} = {value!r} disagrees with its "
-                    f"configuration ({expected})"
-                )
-        complete_attr = attrs["complete"]
-        if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
-            raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
-        fields = trajectory_fields(config)
-        stored = trajectory_names(config)
-        expected_datasets = {
-            "time": ((n_times,), "f"),
-            "sample": ((n,), "i"),
-            **{fd.name: (trajectory_shape(config, fd), "f") for fd in fields},
-            **{f"parameters/{name}": ((n,), "f") for name in config.model.names},
-            **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.model.summaries},
-            "progress/block_done": ((n_blocks(n, block),), "i"),
-            "progress/block_crc32": ((n_blocks(n, block),), "u"),
-        }
-        version = text_attr(attrs["drillmc_version"])
-        for name, (shape, kind) in expected_datasets.items():
-            ds = f.get(name)
-            if not isinstance(ds, h5py.Dataset) and name not in f and version != __version__:
-                raise StoreError(
-                    f"{where} was written by drillmc {version}, which did not store /{name}; "
-                    f"this is drillmc {__version__}: run it again (or read it with {version})"
-                )
-            if not isinstance(ds, h5py.Dataset):
-                raise StoreError(f"{where} is damaged: /{name} is missing")
-            if ds.shape != shape or ds.dtype.kind != kind:
-                raise StoreError(
-                    f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
-                )
-        every = [fd.name for fd in config.model.outputs(all_speeds=True)]
-        for name in set(every) - set(stored):
-            if name in f:
-                raise StoreError(f"{where} is damaged: a run that does not store /{name} has "
-                                 "one")  # fmt: skip
-        for fd in fields:
-            ds = f[fd.name]
-            name, chunks = fd.name, trajectory_chunks(config, fd)
-            if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
-                raise StoreError(
-                    f"{where} is damaged: /{name} is {ds.dtype} in chunks {ds.chunks}; its "
-                    f"configuration says {config.dtype} in chunks {chunks}"
-                )
+        _check_root(f, where)
+        config = _stored_config(f, where)
+        said_complete = _check_attributes(f, config, where)
+        _check_datasets(f, config, where)
+        _check_trajectories(f, config, where)
         done = f["progress/block_done"][:]
         crc = f["progress/block_crc32"][:]
     except StoreError:
@@ -337,15 +266,123 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
     except H5_ERRORS as exc:
         raise StoreError(f"{where} is damaged ({reason(exc)})") from None
     all_done = bool(np.all(done == 1))
-    if int(complete_attr) == 1 and not all_done and not resumable:
+    if said_complete and not all_done and not resumable:
         raise StoreError(
             f"{where} is damaged: it says complete, but {int((done != 1).sum())} of its "
             f"{len(done)} blocks are not recorded as written"
         )
-    return config, Layout(complete=int(complete_attr) == 1 and all_done, block_done=done,
+    return config, Layout(complete=said_complete and all_done, block_done=done,
                           block_crc32=crc)  # fmt: skip
 
 
+def _check_root(f: h5py.File, where: str) -> None:
+    """That ``f`` is a result file at all, that its items match their CRC32s, and that it has
+    every root attribute and group."""
+    attrs = f.attrs
+    if "config" not in attrs or "summary" not in f:
+        raise StoreError(f"{where} is not a drillmc result file")
+    bad = checksums.check(f)  # None: a file written before its items had CRC32s
+    if bad:
+        raise StoreError(f"{where} is damaged: {', '.join(bad)} "
+                         f"{'does' if len(bad) == 1 else 'do'} not match "
+                         f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
+                         f"attribute {checksums.KEY!r})")  # fmt: skip
+    for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
+        if name not in attrs:
+            raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
+    for group in ("parameters", "summary", "progress"):
+        if not isinstance(f.get(group), h5py.Group):
+            raise StoreError(f"{where} is damaged: the group /{group} is missing")
+
+
+def _stored_config(f: h5py.File, where: str) -> Config:
+    """The configuration ``f`` stores, read back with its tabulated parameters and its measured
+    drive taken from the file; its TOML, its model and every parameter's dataset checked on the
+    way."""
+    text = text_attr(f.attrs["config"])
+    try:
+        raw = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError):
+        raise StoreError(f"{where} is damaged: its configuration is not TOML") from None
+    names = _parameter_names(raw, where)
+    for name in names:
+        if not isinstance(f["parameters"].get(name), h5py.Dataset):
+            raise StoreError(f"{where} is damaged: /parameters/{name} is missing")
+    tables = {n: f["parameters"][n][:] for n in names}
+    try:
+        return config_from_dict(raw, table_values=tables, drive_values=_drive(f, raw, where))
+    except DrillmcError as exc:
+        version = text_attr(f.attrs["drillmc_version"])
+        raise StoreError(
+            f"{where}: its stored configuration cannot be read by drillmc {__version__} "
+            f"(written by {version}): {exc}"
+        ) from None
+
+
+def _check_attributes(f: h5py.File, config: Config, where: str) -> bool:
+    """That the root attributes agree with the stored configuration, and ``complete`` is 0 or
+    1: whether the file says it is complete."""
+    attrs = f.attrs
+    for name, expected in (("n_samples", config.n_samples), ("n_times", config.n_times),
+                           ("block_size", config.chunk_samples),
+                           ("seed", config.seed)):  # fmt: skip
+        value = attrs[name]
+        if not np.isscalar(value) or int(value) != expected:
+            raise StoreError(
+                f"{where} is damaged: its attribute {name} = {value!r} disagrees with its "
+                f"configuration ({expected})"
+            )
+    complete_attr = attrs["complete"]
+    if not np.isscalar(complete_attr) or int(complete_attr) not in (0, 1):
+        raise StoreError(f"{where} is damaged: its attribute complete = {complete_attr!r}")
+    return int(complete_attr) == 1
+
+
+def _check_datasets(f: h5py.File, config: Config, where: str) -> None:
+    """That every dataset the configuration's run stores is there, of its shape and kind (one
+    missing from a file of another version: that version did not store it)."""
+    n, n_times, block = config.n_samples, config.n_times, config.chunk_samples
+    expected_datasets = {
+        "time": ((n_times,), "f"),
+        "sample": ((n,), "i"),
+        **{fd.name: (trajectory_shape(config, fd), "f") for fd in trajectory_fields(config)},
+        **{f"parameters/{name}": ((n,), "f") for name in config.model.names},
+        **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.model.summaries},
+        "progress/block_done": ((n_blocks(n, block),), "i"),
+        "progress/block_crc32": ((n_blocks(n, block),), "u"),
+    }
+    version = text_attr(f.attrs["drillmc_version"])
+    for name, (shape, kind) in expected_datasets.items():
+        ds = f.get(name)
+        if not isinstance(ds, h5py.Dataset) and name not in f and version != __version__:
+            raise StoreError(
+                f"{where} was written by drillmc {version}, which did not store /{name}; "
+                f"this is drillmc {__version__}: run it again (or read it with {version})"
+            )
+        if not isinstance(ds, h5py.Dataset):
+            raise StoreError(f"{where} is damaged: /{name} is missing")
+        if ds.shape != shape or ds.dtype.kind != kind:
+            raise StoreError(
+                f"{where} is damaged: /{name} is {ds.dtype} {ds.shape}, expected {shape}"
+            )
+
+
+def _check_trajectories(f: h5py.File, config: Config, where: str) -> None:
+    """That the file holds no trajectory its run does not store, and those it stores are of
+    the configuration's dtype and chunks."""
+    every = [fd.name for fd in config.model.outputs(all_speeds=True)]
+    for name in set(every) - set(trajectory_names(config)):
+        if name in f:
+            raise StoreError(f"{where} is damaged: a run that does not store /{name} has "
+                             "one")  # fmt: skip
+    for fd in trajectory_fields(config):
+        ds = f[fd.name]
+        name, chunks = fd.name, trajectory_chunks(config, fd)
+        if ds.dtype != np.dtype(config.dtype) or ds.chunks != chunks:
+            raise StoreError(
+                f"{where} is damaged: /{name} is {ds.dtype} in chunks {ds.chunks}; its "
+                f"configuration says {config.dtype} in chunks {chunks}"
+            )
 
 
 def _parameter_names(raw: dict[str, Any], where: str) -> tuple[str, ...]:
