@@ -104,11 +104,25 @@ def test_api_round_trip_in_memory():
     assert set(result.parameters) == set(drillmc.PARAMETER_NAMES)
 
 
-def test_progress_bar_only_when_asked(tmp_path, capsys):
+def test_progress_bar_only_when_asked(tmp_path, capsys, monkeypatch):
+    """The library draws no bar of its own (issue 29 point 3): it reports to the bar it is
+    handed; the command hands one on a terminal, unless --quiet."""
+    from drillmc.commands.common import Bar
+
     config = drillmc.load_config(None).replace(n_samples=3, t_end=2.0)
-    drillmc.run(config, tmp_path / "a.h5", progress=True).close()
-    assert "sample" in capsys.readouterr().err
-    drillmc.run(config, tmp_path / "b.h5").close()  # stderr is not a terminal here
+    drillmc.run(config, tmp_path / "a.h5", progress=Bar("drillmc", "sample",
+                                                        terminal_only=False)).close()
+    err = capsys.readouterr().err
+    assert "sample" in err and "3/3 [" in err  # tqdm's, ended at its total
+    drillmc.run(config, tmp_path / "b.h5").close()  # none handed: none drawn
+    assert capsys.readouterr().err == ""
+    args = ["run", str(PAPER), "--samples", "3", "--set", "simulation.t_end=2.0"]
+    assert main([*args, "-o", str(tmp_path / "c.h5")]) == 0  # stderr is not a terminal here
+    assert capsys.readouterr().err.startswith(f"wrote {tmp_path / 'c.h5'}: 3 samples")
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main([*args, "-o", str(tmp_path / "d.h5")]) == 0
+    assert "3/3 [" in capsys.readouterr().err
+    assert main([*args, "-o", str(tmp_path / "e.h5"), "--quiet"]) == 0
     assert capsys.readouterr().err == ""
 
 

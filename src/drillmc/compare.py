@@ -54,6 +54,7 @@ from . import merit
 from .calibration import WEIGHTS_090, describe_weights
 from .errors import ConfigError, StoreError
 from .files import file_kind, is_regular, mode_at, sha256
+from .progress import Progress, given, reporting
 from .sidecar import Sidecar, text_list
 from .sidecar import check_sources as check_sources  # where it was: info/verify of a CMP.h5
 from .validation import is_validated, stored
@@ -218,7 +219,7 @@ def read(paths: Sequence[str | Path]) -> list[Entry]:
         if not is_validated(sidecar):
             raise ConfigError("FIT", f"{str(path)!r} has no validation; calibrate it again with "
                               "--validate T0 T1 (a window none of the fits saw)")  # fmt: skip
-        verify_or_raise(path, progress=False)  # before anything of it is used
+        verify_or_raise(path)  # before anything of it is used
         entries.append(Entry(path, sha256(path), sidecar))
     _check_alike(entries)
     return entries
@@ -492,25 +493,38 @@ def variables(rows: list[Row]) -> dict:
 
 
 def compare(
-    paths: Sequence[str | Path], stem: str | Path, *, fmt: str = "png", progress: bool = True
+    paths: Sequence[str | Path],
+    stem: str | Path,
+    *,
+    fmt: str = "png",
+    progress: Progress | None = None,
 ) -> dict[str, Path]:
     """Compare the fit files ``paths`` into ``CMP.md``, ``CMP.h5`` and the figures (see the
     module); returns the files written by role (``md``, ``h5``, and each figure's name).
+
+    Parameters
+    ----------
+    progress
+        Told of the steps once every check has passed (:mod:`drillmc.progress`): one piece of
+        work of ``len(FIGURES) + 3`` steps (the table, each figure, ``CMP.h5``, ``CMP.md``), a
+        step a count. ``None`` (or ``False``): no reports.
 
     Raises
     ------
     DrillmcError
         One line: a file is not a validated fit, the fits differ in their data or windows, an
         output cannot be written; nothing is written then.
+    TypeError
+        ``progress=True`` (drillmc 0.9's bar of its own; the library draws none).
     """
     import h5py  # noqa: PLC0415
     import matplotlib  # noqa: PLC0415  (rc settings only)
-    from tqdm import tqdm  # noqa: PLC0415
 
     from . import plots  # noqa: PLC0415
     from .lock import Lock  # noqa: PLC0415
     from .sidecar import replace_whole, write_sidecar  # noqa: PLC0415
 
+    progress = given(progress)
     if fmt not in plots.FORMATS:
         raise ConfigError("--format", f"{fmt!r}; choose one of {', '.join(plots.FORMATS)}")
     if not paths:
@@ -521,10 +535,9 @@ def compare(
     mine = identity(entries)
     with Lock.acquire(files["h5"]):  # before anything is written, as a run's
         check_outputs(stem, entries, fmt)  # again: it cannot change now
-        with tqdm(total=len(FIGURES) + 3, desc="compare", unit="step",
-                  disable=not progress) as bar:  # fmt: skip
+        with reporting(progress, len(FIGURES) + 3) as advance:
             rows = table(entries)
-            bar.update(1)
+            advance(1)
             written: dict[str, Path] = {}
             marker = {FIGURE_KEYS[fmt]: FIGURE_MARKER.format(identity=mine)}
             with matplotlib.rc_context(plots.RC):
@@ -534,7 +547,7 @@ def compare(
                     target = figure_path(stem, name, fmt)
                     plots.save(draw(rows), target, fmt, metadata=marker)
                     written[name] = target
-                    bar.update(1)
+                    advance(1)
             first = entries[0].attrs
             strings = h5py.string_dtype()
             attrs = {
@@ -558,11 +571,11 @@ def compare(
             written["h5"] = write_sidecar(files["h5"], KIND, source_name(entries), mine,
                                           variables(rows), attrs, replace=True,
                                           locked=True)  # fmt: skip
-            bar.update(1)
+            advance(1)
             text = markdown(rows, [written[n] for n in FIGURES])
             replace_whole(files["md"], text.encode())
             written["md"] = files["md"]
-            bar.update(1)
+            advance(1)
     return written
 
 

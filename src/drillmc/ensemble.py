@@ -19,6 +19,7 @@ from .config import Config
 from .errors import ConfigError, DrillmcError, StoreError
 from .executors import drive
 from .executors.local import LocalExecutor
+from .progress import Progress, given
 from .resources import check_memory
 from .sampling import parameter_matrix
 from .store import Result, open_result, open_run
@@ -31,7 +32,7 @@ def run(
     *,
     force: bool = False,
     resume: bool = False,
-    progress: bool | None = None,
+    progress: Progress | None = None,
     threads: int | None = None,
     scheduler: str | None = None,
 ) -> Result:
@@ -49,7 +50,10 @@ def run(
         Continue an interrupted run of the same configuration into ``path`` (computing only the
         samples not yet written); a complete file is left as it is; no file starts the run.
     progress
-        Show a progress bar on stderr; by default only when stderr is a terminal.
+        Told of the samples as they are computed (:mod:`drillmc.progress`): one piece of work
+        of ``config.n_samples``, a resumed run's samples done before; the library draws no bar
+        (``drillmc run``'s is :class:`drillmc.commands.common.Bar`). ``None`` (or ``False``):
+        no reports.
     threads
         Numba threads for the kernel; by default numba's (``NUMBA_NUM_THREADS``, else all cores).
     scheduler
@@ -68,7 +72,10 @@ def run(
         The output cannot be written, or ``resume`` finds a different run there.
     KeyboardInterrupt
         Interrupted: the block being written is finished, the file is left resumable.
+    TypeError
+        ``progress=True`` (drillmc 0.9's bar of its own; the library draws none).
     """
+    progress = given(progress)
     if threads is not None:
         import numba  # noqa: PLC0415  (only to set the thread count)
 

@@ -22,6 +22,7 @@ import numpy as np
 from . import design, ensemble, plots, post, sensitivity, sweep
 from .config import Config, load_config
 from .errors import StoreError
+from .progress import Progress, given
 
 SHAPES = ("step", "linear")
 #: The studies beyond the paper: their files in DIR.
@@ -89,7 +90,7 @@ def reproduce(
     *,
     seed: int | None = None,
     force: bool = False,
-    progress: bool | None = None,
+    progress: Progress | None = None,
     fmt: str = "png",
     paper_only: bool = False,
     compression: str = DEFAULT_COMPRESSION,
@@ -101,7 +102,9 @@ def reproduce(
     sample at every output time), with ``compression`` (``output.compression``): gzip by
     default, lossless, so every value, envelope, statistic and figure is the same as without
     it (``"none"``), in about a seventh of the space (10,000 samples a shape: 830 MB a file
-    without it)."""
+    without it). ``progress`` is told of every run's samples, a piece of work a run (as
+    :func:`drillmc.run` tells it)."""
+    progress = given(progress)  # before any work
     out = Path(out_dir)
     configs = {shape: paper_config(shape, n_samples, seed).replace(compression=compression)
                for shape in SHAPES}  # fmt: skip

@@ -10,16 +10,15 @@ computed from, and then the source, as above.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from . import checksums
 from .errors import DrillmcError, StoreError
 from .files import H5_ERRORS, reason
+from .progress import Progress, counted, given, reporting
 from .sidecar import check_sidecar_source, is_analysis_file, read_sidecar
 from .store import Chunks, Result, block_slice, open_result, output_times, summary_crc32
 from .store.layout import trajectory_names
@@ -38,7 +37,7 @@ class Report:
         return not self.problems
 
 
-def verify(path: str | Path, *, progress: bool | None = None) -> Report:
+def verify(path: str | Path, *, progress: Progress | None = None) -> Report:
     """Verify a result or analysis file (see the module).
 
     Parameters
@@ -46,7 +45,9 @@ def verify(path: str | Path, *, progress: bool | None = None) -> Report:
     path
         The file.
     progress
-        A progress bar over the blocks on stderr; by default only on a terminal.
+        Told of the blocks as they are read back (:mod:`drillmc.progress`): one piece of work
+        of the result's blocks (an analysis file's: its source's), a block a count, whether
+        recorded or not. ``None`` (or ``False``): no reports.
 
     Returns
     -------
@@ -58,7 +59,10 @@ def verify(path: str | Path, *, progress: bool | None = None) -> Report:
     StoreError
         The file cannot be opened as a drillmc file at all (missing, not HDF5, structurally
         damaged): one line.
+    TypeError
+        ``progress=True`` (drillmc 0.9's bar of its own; the library draws none).
     """
+    progress = given(progress)
     path = Path(path)
     report = Report(path)
     if is_analysis_file(path):
@@ -87,7 +91,7 @@ def verify(path: str | Path, *, progress: bool | None = None) -> Report:
     return report
 
 
-def _verify_result(result: Result, report: Report, progress: bool | None) -> None:
+def _verify_result(result: Result, report: Report, progress: Progress | None) -> None:
     from .sampling import parameter_matrix  # noqa: PLC0415  (scipy only when verifying)
 
     f = result._file  # noqa: SLF001  (the raw layout: chunks and progress records)
@@ -116,23 +120,24 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
     if wrong:
         report.problems.append(f"{where}: {', '.join(wrong)} differ from what its "
                                "configuration gives")  # fmt: skip
-    show = sys.stderr.isatty() if progress is None else progress
     bad = []
-    for i in tqdm(range(len(done)), desc="verify", unit="block", disable=not show):
-        if done[i] != 1:
-            continue
-        rows = block_slice(i, n, block)
-        try:
-            arrays = [ds[rows] for ds in trajectories + summaries]
-        except H5_ERRORS as exc:
-            bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
-                       f"({reason(exc)})")  # fmt: skip
-            continue
-        k = len(trajectories)
-        crc = summary_crc32(arrays[k:], chunks.crc32(arrays[:k]) if chunks is not None else 0)
-        if crc != int(recorded[i]):
-            bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match its "
-                       "CRC32")  # fmt: skip
+    with reporting(progress, len(done)) as advance:
+        for i in counted(range(len(done)), advance):
+            if done[i] != 1:
+                continue
+            rows = block_slice(i, n, block)
+            try:
+                arrays = [ds[rows] for ds in trajectories + summaries]
+            except H5_ERRORS as exc:
+                bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
+                           f"({reason(exc)})")  # fmt: skip
+                continue
+            k = len(trajectories)
+            crc = summary_crc32(arrays[k:], chunks.crc32(arrays[:k]) if chunks is not None
+                                else 0)  # fmt: skip
+            if crc != int(recorded[i]):
+                bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match "
+                           "its CRC32")  # fmt: skip
     n_done = int((done == 1).sum())
     if bad:
         report.problems.extend(f"{where}: {b}" for b in bad)
@@ -154,7 +159,7 @@ def _verify_result(result: Result, report: Report, progress: bool | None) -> Non
         report.checked.append("parameters equal those its configuration's seed gives")
 
 
-def verify_or_raise(path: str | Path, *, progress: bool | None = None) -> Report:
+def verify_or_raise(path: str | Path, *, progress: Progress | None = None) -> Report:
     """:func:`verify`, raising one :class:`StoreError` that lists every problem."""
     report = verify(path, progress=progress)
     if not report.ok:

@@ -1,14 +1,68 @@
-"""What the commands that run an ensemble share: their configuration from the shared options,
-the check that no output is an input, ``drillmc.run``'s options, and the one line that says a
-run's every sample failed."""
+"""What the commands share: the progress bar they hand the library (:class:`Bar`); and for
+those that run an ensemble, their configuration from the shared options, the check that no
+output is an input, ``drillmc.run``'s options, and the one line that says a run's every sample
+failed."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError, DrillmcError
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
+
+
+class Bar:
+    """A :class:`drillmc.progress.Progress` drawn on stderr with tqdm: a bar a piece of work the
+    library reports, opened at its start (at what was done before: a resumed run's samples)
+    and closed at its end.
+
+    Parameters
+    ----------
+    desc, unit
+        The bar's label and what it counts (tqdm's ``desc`` and ``unit``).
+    terminal_only
+        Draw only when stderr is a terminal, as it is when each piece of work starts.
+    **options
+        More of tqdm's options (``smoothing``).
+    """
+
+    def __init__(self, desc: str, unit: str, *, terminal_only: bool = True,
+                 **options: Any) -> None:  # fmt: skip
+        self.desc, self.unit, self.terminal_only, self.options = desc, unit, terminal_only, options
+        self._bar: tqdm | None = None
+
+    def start(self, total: int, done: int = 0) -> None:
+        from tqdm import tqdm  # noqa: PLC0415  (not for `drillmc --help`)
+
+        self.end()
+        self._bar = tqdm(total=total, initial=done, desc=self.desc, unit=self.unit,
+                         disable=self.terminal_only and not sys.stderr.isatty(),
+                         **self.options)  # fmt: skip
+
+    def __call__(self, n: int) -> None:
+        if self._bar is not None:
+            self._bar.update(n)
+
+    def end(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def progress_bar(quiet: bool, desc: str, unit: str, **options: Any) -> Bar | None:
+    """The :class:`Bar` a command hands the library (``options`` as its), or with ``--quiet``
+    none: the library then reports to nothing."""
+    return None if quiet else Bar(desc, unit, **options)
+
+
+def run_bar(quiet: bool) -> Bar | None:
+    """A run's bar (samples, samples/s, ETA), on a terminal unless ``--quiet``."""
+    return progress_bar(quiet, "drillmc", "sample", smoothing=0.1)
 
 
 def load(args: argparse.Namespace, *, samples: int | None = None, **extra):
@@ -79,5 +133,5 @@ def not_over_inputs(args: argparse.Namespace, config, *analyses: str) -> None:
 
 def run_options(args: argparse.Namespace) -> dict:
     return {"force": args.force, "resume": args.resume,
-            "progress": False if args.quiet else None, "threads": args.threads,
+            "progress": run_bar(args.quiet), "threads": args.threads,
             "scheduler": args.scheduler}  # fmt: skip

@@ -7,6 +7,7 @@ import sys
 import time
 
 from ..errors import ConfigError
+from .common import run_bar
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -29,7 +30,7 @@ def handle(args: argparse.Namespace) -> int:
         args.samples,
         seed=args.seed,
         force=args.force,
-        progress=False if args.quiet else None,
+        progress=run_bar(args.quiet),  # a bar a run
         fmt=args.format,
         paper_only=args.paper_only,
         compression=args.compression,

@@ -4,23 +4,23 @@ An executor computes the blocks it is given, from their slices of the parameter 
 and yields :class:`Piece` s: a window of a block's output times (:mod:`~.local`, which keeps a
 window's outputs in cache and writes while the next computes) or a whole block (:mod:`~.cluster`,
 one Dask task per block). :func:`drive` is the one loop that stores them: one writer thread (the
-kernel releases the GIL, so writing overlaps computing), one progress bar, one way of writing a
-finished block, whichever executor ran it (the idea of a ``pool.map``).
+kernel releases the GIL, so writing overlaps computing), one progress report (to the caller's
+:class:`~drillmc.progress.Progress`), one way of writing a finished block, whichever executor ran
+it (the idea of a ``pool.map``).
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from tqdm import tqdm
 
 from ..config import Config
 from ..design import Grid
+from ..progress import Progress, reporting
 from ..store import Store, n_blocks, samples_in
 
 
@@ -49,22 +49,22 @@ class Executor(Protocol):
 
 
 def drive(
-    config: Config, P: np.ndarray, store: Store, executor: Executor, progress: bool | None
+    config: Config, P: np.ndarray, store: Store, executor: Executor, progress: Progress | None
 ) -> None:
     """Compute every block ``store`` lacks with ``executor`` and store it.
 
     Parameters
     ----------
     progress
-        A progress bar on stderr (samples, samples/s, ETA); by default only on a terminal.
+        Told of the samples (:mod:`drillmc.progress`): one piece of work of
+        ``config.n_samples``, those of the blocks ``store`` holds already done before (a resumed
+        run's), then each block's samples as it is handed to be written; ``None``: no reports.
     """
     n, size = config.n_samples, store.block_size
     done = store.done_blocks()
     todo = [i for i in range(n_blocks(n, size)) if i not in done]
-    show = sys.stderr.isatty() if progress is None else progress
     with (
-        tqdm(total=n, initial=samples_in(done, n, size), unit="sample", disable=not show,
-             desc="drillmc", smoothing=0.1) as bar,  # fmt: skip
+        reporting(progress, n, samples_in(done, n, size)) as advance,
         Writer() as writer,
     ):
         for piece in executor.pieces(config, P, todo, size):
@@ -80,7 +80,7 @@ def drive(
             if piece.submitted is not None:
                 piece.submitted(future)
             if piece.summary is not None:
-                bar.update(len(piece.summary))
+                advance(len(piece.summary))
 
 
 def by_cell(config: Config) -> bool:
