@@ -38,9 +38,12 @@ def measure(n_samples: int) -> list[dict]:
         config = drillmc.load_config(
             None,
             samples=n,
-            overrides=[f"transition.shape={shape}", f"transition.step_at={step_at}",
-                       f"parameters.c_b={c_b}"],
-        )  # fmt: skip
+            overrides=[
+                f"transition.shape={shape}",
+                f"transition.step_at={step_at}",
+                f"parameters.c_b={c_b}",
+            ],
+        )
         P = drillmc.parameter_matrix(config)
         start = time.perf_counter()
         refs = [
@@ -54,13 +57,19 @@ def measure(n_samples: int) -> list[dict]:
         for dt, refine in STEPS:
             c = config.replace(dt=dt, refine=refine)
             w, T, _ = drillmc.integrate(c, P, dtype="float64")
-            rows.append({
-                "shape": shape, "c_b": c_b, "samples": n, "resticking": resticking,
-                "dt": dt, "refine": refine,
-                "max_err_w": float(np.abs(w - ref_w).max()),
-                "max_err_T": float(np.abs(T - ref_T).max()),
-                "reference_s_per_sample": ref_time,
-            })  # fmt: skip
+            rows.append(
+                {
+                    "shape": shape,
+                    "c_b": c_b,
+                    "samples": n,
+                    "resticking": resticking,
+                    "dt": dt,
+                    "refine": refine,
+                    "max_err_w": float(np.abs(w - ref_w).max()),
+                    "max_err_T": float(np.abs(T - ref_T).max()),
+                    "reference_s_per_sample": ref_time,
+                }
+            )
     return rows
 
 

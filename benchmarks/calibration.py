@@ -25,19 +25,25 @@ from benchmarks import suite
 ROOT = Path(__file__).resolve().parents[1]
 RECORD = ROOT / "tests" / "data" / "175_completo_1.mat"
 EXCERPT = ROOT / "tests" / "data" / "rig_175_window.csv"
-MAT_OPTIONS = ["--speed-unit", "rpm", "--columns",
-               "time=Time_Sample_175_complete,top_speed=Top_Speed_Sample_175_complete,"
-               "bit_speed=Bit_Speed_Sample_175_complete,"
-               "torque_on_bit=Bit_Torque_Sample_175_complete"]  # fmt: skip
+MAT_OPTIONS = [
+    "--speed-unit",
+    "rpm",
+    "--columns",
+    "time=Time_Sample_175_complete,top_speed=Top_Speed_Sample_175_complete,"
+    "bit_speed=Bit_Speed_Sample_175_complete,"
+    "torque_on_bit=Bit_Torque_Sample_175_complete",
+]
 
 
 def _row(name: str, args: list[str], out: Path) -> dict[str, object]:
-    p = suite.run_process([sys.executable, "-m", "drillmc", "calibrate", *args, "-o", str(out),
-                           "--quiet", "--force"])  # fmt: skip
+    p = suite.run_process(
+        [sys.executable, "-m", "drillmc", "calibrate", *args, "-o", str(out), "--quiet", "--force"]
+    )
     with h5py.File(out) as fit:
         attrs = dict(fit.attrs)
-        runs = int(attrs["evaluations"]) + (int(attrs["walkers"]) * int(attrs["steps"])
-                                            if "walkers" in attrs else 0)  # fmt: skip
+        runs = int(attrs["evaluations"]) + (
+            int(attrs["walkers"]) * int(attrs["steps"]) if "walkers" in attrs else 0
+        )
     print(f"  {name}: {p.seconds:.1f} s", file=sys.stderr, flush=True)
     return {"name": name, "seconds": p.seconds, "peak_rss": p.peak_rss, "runs": runs, **attrs}
 
@@ -60,16 +66,20 @@ def main() -> None:
         common = [str(data), *options, *window, *extra]
         rows.append(_row("fit", common, out / "fit.h5"))
         rows.append(_row("fit + posterior", [*common, "--posterior", *steps], out / "post.h5"))
-    print("| command | s | peak RSS [MB] | candidates | candidates/s | cost (Coulomb only) | "
-          "stuck "
-          "fraction fit / record | period [s] fit / record | peak [rad/s] fit / record |")
+    print(
+        "| command | s | peak RSS [MB] | candidates | candidates/s | cost (Coulomb only) | "
+        "stuck "
+        "fraction fit / record | period [s] fit / record | peak [rad/s] fit / record |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['name']} | {r['seconds']:.0f} | {r['peak_rss'] / 1e6:.0f} | {r['runs']:,} | "
-              f"{r['runs'] / r['seconds']:,.0f} | {r['cost']:.4f} ({r['cost_coulomb']:.4f}) | "
-              f"{r['fitted_stuck_fraction']:.3f} / {r['measured_stuck_fraction']:.3f} | "
-              f"{r['fitted_stick_slip_period']:.4f} / {r['measured_stick_slip_period']:.4f} | "
-              f"{r['fitted_peak_speed']:.2f} / {r['measured_peak_speed']:.2f} |")  # fmt: skip
+        print(
+            f"| {r['name']} | {r['seconds']:.0f} | {r['peak_rss'] / 1e6:.0f} | {r['runs']:,} | "
+            f"{r['runs'] / r['seconds']:,.0f} | {r['cost']:.4f} ({r['cost_coulomb']:.4f}) | "
+            f"{r['fitted_stuck_fraction']:.3f} / {r['measured_stuck_fraction']:.3f} | "
+            f"{r['fitted_stick_slip_period']:.4f} / {r['measured_stick_slip_period']:.4f} | "
+            f"{r['fitted_peak_speed']:.2f} / {r['measured_peak_speed']:.2f} |"
+        )
 
 
 if __name__ == "__main__":

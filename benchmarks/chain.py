@@ -46,11 +46,17 @@ def _reference(config, top: dict, law: dict) -> dict:
     model, p = config.model, {n: k.centre() for n, k in config.parameters.items()}
     names = model.string_names
     return reference_chain(
-        [p[n] for n in names["J"]], [p[n] for n in names["k"]], [p[n] for n in names["c"]],
-        d=[p[n] for n in names["d"]] + [0.0], c_b=p["c_b"], law=law,
+        [p[n] for n in names["J"]],
+        [p[n] for n in names["k"]],
+        [p[n] for n in names["c"]],
+        d=[p[n] for n in names["d"]] + [0.0],
+        c_b=p["c_b"],
+        law=law,
         rock={k: p[k] for k in ROCK} | {"shape": config.shape, "step_at": config.step_at},
-        top=top, t_end=config.t_end, output_dt=config.output_dt,
-    )  # fmt: skip
+        top=top,
+        t_end=config.t_end,
+        output_dt=config.output_dt,
+    )
 
 
 def accuracy(quick: bool = False) -> list[tuple[str, float, float]]:
@@ -59,16 +65,34 @@ def accuracy(quick: bool = False) -> list[tuple[str, float, float]]:
     karnopp = {"name": "karnopp_exp", "gamma_b": 0.9}
     pi = {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0}
     cases = [
-        ("4-DOF, stiff PI (k_p 20000, k_i 5000)", [], pi | {"k_p": 20000.0, "k_i": 5000.0},
-         karnopp),
-        ("4-DOF, soft PI (k_p 500, k_i 100)", ["top.k_p=500", "top.k_i=100"],
-         pi | {"k_p": 500.0, "k_i": 100.0}, karnopp),
-        *((f"4-DOF, stiff PI, torque limit {limit / 1000:g} kN m", [f"top.limit={limit}"],
-           pi | {"k_p": 20000.0, "k_i": 5000.0, "limit": limit}, karnopp)
-          for limit in (15000.0, 13000.0)),
-        ("4-DOF, constant torque 11.5 kN m", None,
-         {"kind": "torque", "J": 930.0, "c_r": 425.0, "torque": 11500.0}, karnopp),
-    ]  # fmt: skip
+        (
+            "4-DOF, stiff PI (k_p 20000, k_i 5000)",
+            [],
+            pi | {"k_p": 20000.0, "k_i": 5000.0},
+            karnopp,
+        ),
+        (
+            "4-DOF, soft PI (k_p 500, k_i 100)",
+            ["top.k_p=500", "top.k_i=100"],
+            pi | {"k_p": 500.0, "k_i": 100.0},
+            karnopp,
+        ),
+        *(
+            (
+                f"4-DOF, stiff PI, torque limit {limit / 1000:g} kN m",
+                [f"top.limit={limit}"],
+                pi | {"k_p": 20000.0, "k_i": 5000.0, "limit": limit},
+                karnopp,
+            )
+            for limit in (15000.0, 13000.0)
+        ),
+        (
+            "4-DOF, constant torque 11.5 kN m",
+            None,
+            {"kind": "torque", "J": 930.0, "c_r": 425.0, "torque": 11500.0},
+            karnopp,
+        ),
+    ]
     rows = []
     for label, overrides, top, law in cases[:1] if quick else cases:
         if overrides is None:  # another kind of top: the benchmark's [top] table replaced
@@ -81,15 +105,30 @@ def accuracy(quick: bool = False) -> list[tuple[str, float, float]]:
         rows.append((label, *_errors(config, _reference(config, top, law))))
     if quick:
         return rows
-    two = ["string.J=[0.02, 0.0318]", "string.k=[0.2, 0.073]", "string.c=[1e-3, 1e-4]",
-           "string.d=[0.002]", "bit.law='stribeck'", "bit.w_s=1.5", "bit.delta=2.0",
-           "simulation.dt=0.005", "simulation.t_end=40.0", "parameters.t1=20.0",
-           "parameters.t2=30.0", "transition.shape='linear'", "output.dtype='float64'",
-           "parameters.T_cb1=3.0", "parameters.T_cb2=5.0", "parameters.T_sb1=6.0",
-           "parameters.T_sb2=8.0", "top.speed=10.0"]  # fmt: skip
+    two = [
+        "string.J=[0.02, 0.0318]",
+        "string.k=[0.2, 0.073]",
+        "string.c=[1e-3, 1e-4]",
+        "string.d=[0.002]",
+        "bit.law='stribeck'",
+        "bit.w_s=1.5",
+        "bit.delta=2.0",
+        "simulation.dt=0.005",
+        "simulation.t_end=40.0",
+        "parameters.t1=20.0",
+        "parameters.t2=30.0",
+        "transition.shape='linear'",
+        "output.dtype='float64'",
+        "parameters.T_cb1=3.0",
+        "parameters.T_cb2=5.0",
+        "parameters.T_sb1=6.0",
+        "parameters.T_sb2=8.0",
+        "top.speed=10.0",
+    ]
     config = drillmc.load_config(None, overrides=two, samples=1)
-    ref = _reference(config, {"kind": "speed", "Omega": 10.0},
-                     {"name": "stribeck", "w_s": 1.5, "delta": 2.0})  # fmt: skip
+    ref = _reference(
+        config, {"kind": "speed", "Omega": 10.0}, {"name": "stribeck", "w_s": 1.5, "delta": 2.0}
+    )
     rows.append(("2 inertias, Stribeck (delta 2), re-sticking", *_errors(config, ref)))
     return rows
 
@@ -98,8 +137,10 @@ def _errors(config, ref) -> tuple[float, float]:
     outputs, _ = blocks.integrate(config, parameter_matrix(config.replace(n_samples=1)))
     w, T = outputs["bit_speed"][0], outputs["torque_on_bit"][0]
     agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
-    return (float(np.abs(w - ref["bit_speed"])[agree].max()),
-            float(np.abs(T - ref["torque_on_bit"])[agree].max()))  # fmt: skip
+    return (
+        float(np.abs(w - ref["bit_speed"])[agree].max()),
+        float(np.abs(T - ref["torque_on_bit"])[agree].max()),
+    )
 
 
 def speed(n: int) -> dict[str, float]:
@@ -120,8 +161,20 @@ def speed(n: int) -> dict[str, float]:
         best_light = min(best_light, time.perf_counter() - start)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "nl4.h5"
-        args = [sys.executable, "-m", "drillmc", "run", str(NL4), "-o", str(out), "--samples",
-                str(n), "--quiet", "--set", RANDOM[0]]  # fmt: skip
+        args = [
+            sys.executable,
+            "-m",
+            "drillmc",
+            "run",
+            str(NL4),
+            "-o",
+            str(out),
+            "--samples",
+            str(n),
+            "--quiet",
+            "--set",
+            RANDOM[0],
+        ]
         subprocess.run(args + ["--force"], check=True)  # warm: compiled and cached
         start = time.perf_counter()
         subprocess.run(args + ["--force"], check=True)

@@ -31,8 +31,9 @@ def speed_of_light(P, n, n_y, cols, rock, law, top, dt, n_steps):
         Omega = top_reference(top, p)
         for i in range(n, 2 * n):
             W[Y, i] = Omega if Omega > 0.0 else 1.0
-        prof = Profile(T_cb=p[rock.A1], dT_cb=0.0, T_sb=p[rock.B1], dT_sb=0.0, Omega=Omega,
-                       dOmega=None)  # fmt: skip
+        prof = Profile(
+            T_cb=p[rock.A1], dT_cb=0.0, T_sb=p[rock.B1], dT_sb=0.0, Omega=Omega, dOmega=None
+        )
         c_b = p[rock.c_b]
         for _ in range(n_steps):
             rk4(Y, dt, TRIAL, W, n, 1.0, False, G, c_b, law, top, p, prof)

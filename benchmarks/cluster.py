@@ -30,8 +30,14 @@ def per_block_overhead(n: int) -> tuple[float, list[tuple[int, float]]]:
     """Seconds per block against block size on local:2; the intercept is the task overhead."""
     points = []
     for block in (16, 32, 64, 128, 256):
-        extra = ("--scheduler", "local:2", "--set", f"output.chunk_samples={block}",
-                 "--set", "simulation.t_end=20.0")  # fmt: skip
+        extra = (
+            "--scheduler",
+            "local:2",
+            "--set",
+            f"output.chunk_samples={block}",
+            "--set",
+            "simulation.t_end=20.0",
+        )
         warm = suite.cli_run("step", 2 * block, 2, extra=extra)  # cluster start-up alone
         p = suite.cli_run("step", n, 2, extra=extra)
         points.append((block, (p.seconds - warm.seconds) / (n / block - 2)))
@@ -72,8 +78,10 @@ def main() -> None:
         print(f"| {block} | {seconds * 1e3:.1f} ms |")
     print(f"\nper-block overhead (intercept): {overhead * 1e3:.1f} ms")
     rate = write_rate()
-    print(f"client write rate: {rate:,.0f} samples/s "
-          f"({rate * 2 * 10001 * 4 / 1e6:,.0f} MB/s of float32 trajectories)")  # fmt: skip
+    print(
+        f"client write rate: {rate:,.0f} samples/s "
+        f"({rate * 2 * 10001 * 4 / 1e6:,.0f} MB/s of float32 trajectories)"
+    )
 
 
 if __name__ == "__main__":

@@ -32,15 +32,24 @@ EXCERPT = ROOT / "tests" / "data" / "rig_175_window.csv"
 CASES = {
     "at rest": [],
     "low damping (c_b = 0.003)": ["parameters.c_b=0.003"],
-    "starts turning (3 rad/s, 60 rad)": ["drive.initial_bit_speed=3.0",
-                                         "drive.initial_twist=60.0"],
+    "starts turning (3 rad/s, 60 rad)": [
+        "drive.initial_bit_speed=3.0",
+        "drive.initial_twist=60.0",
+    ],
     "starts backwards (-2 rad/s)": ["drive.initial_bit_speed=-2.0"],
 }
-RIG_STRING = ["parameters.J_b=0.01", "parameters.k=0.3", "parameters.c_b=0.005",
-              "parameters.gamma_b=0.5", "parameters.t1=40.0", "parameters.t2=50.0",
-              'parameters.T_cb1={distribution="uniform", support=[1.2, 1.6]}',
-              'parameters.T_sb1={distribution="uniform", support=[2.2, 2.8]}',
-              "parameters.T_cb2=1.4", "parameters.T_sb2=2.5"]  # fmt: skip
+RIG_STRING = [
+    "parameters.J_b=0.01",
+    "parameters.k=0.3",
+    "parameters.c_b=0.005",
+    "parameters.gamma_b=0.5",
+    "parameters.t1=40.0",
+    "parameters.t2=50.0",
+    'parameters.T_cb1={distribution="uniform", support=[1.2, 1.6]}',
+    'parameters.T_sb1={distribution="uniform", support=[2.2, 2.8]}',
+    "parameters.T_cb2=1.4",
+    "parameters.T_sb2=2.5",
+]
 
 
 def _drive_csv(path: Path) -> Path:
@@ -61,17 +70,31 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         drive = _drive_csv(Path(tmp) / "drive.csv")
         for name, extra in CASES.items():
-            config = drillmc.load_config(None, samples=n_accuracy, overrides=[
-                f"drive.top_speed={drive}", "simulation.t_end=30.0", "parameters.t1.mean=40.0",
-                "parameters.t1.support=[38.0, 42.0]", "parameters.t2.mean=60.0",
-                *extra])  # fmt: skip
+            config = drillmc.load_config(
+                None,
+                samples=n_accuracy,
+                overrides=[
+                    f"drive.top_speed={drive}",
+                    "simulation.t_end=30.0",
+                    "parameters.t1.mean=40.0",
+                    "parameters.t1.support=[38.0, 42.0]",
+                    "parameters.t2.mean=60.0",
+                    *extra,
+                ],
+            )
             P = drillmc.parameter_matrix(config)
             w, T, S = kernel.integrate(config, P, "float64")
-            refs = [reference.simulate(dict(zip(PARAMETER_NAMES, row, strict=True)),
-                                       shape=config.shape, t_end=config.t_end,
-                                       output_dt=config.output_dt, drive=config.drive_values,
-                                       initial=(config.initial_bit_speed, config.initial_twist))
-                    for row in P]  # fmt: skip
+            refs = [
+                reference.simulate(
+                    dict(zip(PARAMETER_NAMES, row, strict=True)),
+                    shape=config.shape,
+                    t_end=config.t_end,
+                    output_dt=config.output_dt,
+                    drive=config.drive_values,
+                    initial=(config.initial_bit_speed, config.initial_twist),
+                )
+                for row in P
+            ]
             err_w = max(np.abs(w[i] - r["bit_speed"]).max() for i, r in enumerate(refs))
             err_T = max(np.abs(T[i] - r["torque_on_bit"]).max() for i, r in enumerate(refs))
             sticks = S[:, drillmc.SUMMARY_NAMES.index("n_stick")]
@@ -81,10 +104,19 @@ def main() -> None:
     print("| rig drive, 4 s from 37 s | dt [ms] | samples | samples/s |")
     print("|---|---|---|---|")
     for dt in (0.001, 0.01):
-        config = drillmc.load_config(None, samples=n_speed, overrides=[
-            f"drive.top_speed={EXCERPT}", "drive.start=37.0", "simulation.t_end=4.0",
-            f"simulation.dt={dt}", f"simulation.output_dt={max(dt, 0.001)}",
-            "drive.initial_twist=7.0", *RIG_STRING])  # fmt: skip
+        config = drillmc.load_config(
+            None,
+            samples=n_speed,
+            overrides=[
+                f"drive.top_speed={EXCERPT}",
+                "drive.start=37.0",
+                "simulation.t_end=4.0",
+                f"simulation.dt={dt}",
+                f"simulation.output_dt={max(dt, 0.001)}",
+                "drive.initial_twist=7.0",
+                *RIG_STRING,
+            ],
+        )
         P = drillmc.parameter_matrix(config)
         kernel.summarize(config, P[:2])  # compiled
         best = np.inf

@@ -31,12 +31,22 @@ def main() -> None:
     if not path.exists():
         start = time.perf_counter()
         subprocess.run(
-            [*drillmc, "run", str(ROOT / "configs" / "paper_step.toml"), "-o", str(path),
-             "--samples", str(args.samples), "--quiet"],
+            [
+                *drillmc,
+                "run",
+                str(ROOT / "configs" / "paper_step.toml"),
+                "-o",
+                str(path),
+                "--samples",
+                str(args.samples),
+                "--quiet",
+            ],
             check=True,
-        )  # fmt: skip
-        print(f"run: {args.samples} samples in {time.perf_counter() - start:.1f} s, "
-              f"{path.stat().st_size / 2**30:.2f} GiB")  # fmt: skip
+        )
+        print(
+            f"run: {args.samples} samples in {time.perf_counter() - start:.1f} s, "
+            f"{path.stat().st_size / 2**30:.2f} GiB"
+        )
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     start = time.perf_counter()
     subprocess.run([*drillmc, "post", str(path), "--quiet"], check=True)

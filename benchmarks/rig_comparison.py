@@ -66,8 +66,9 @@ def model_file(name: str, where: Path) -> Path:
     return path
 
 
-def calibrate(name: str, out: Path, seed: int, threads: int, reuse: bool = False,
-              restarts: int = 1) -> tuple[str, float, int, Path]:  # fmt: skip
+def calibrate(
+    name: str, out: Path, seed: int, threads: int, reuse: bool = False, restarts: int = 1
+) -> tuple[str, float, int, Path]:
     """Fit and validate one candidate (one child process); its seconds, peak memory, file
     (``reuse``: a fit file of it already in ``out``, verified, instead: 0 s)."""
     data, options = RECORD, [*MAT_OPTIONS[:-1], MAT_OPTIONS[-1] + WOB_COLUMN]
@@ -75,43 +76,88 @@ def calibrate(name: str, out: Path, seed: int, threads: int, reuse: bool = False
     if reuse and fit.exists():
         suite.run_process([sys.executable, "-m", "drillmc", "verify", str(fit)])
         return name, 0.0, 0, fit
-    p = suite.run_process([sys.executable, "-m", "drillmc", "calibrate", str(data),
-                           "-o", str(fit), *WINDOWS, *options,
-                           "--model", str(model_file(name, out / "models")), "--seed",
-                           str(seed), "--restarts", str(restarts), "--threads", str(threads),
-                           "--quiet", "--force"])  # fmt: skip
+    p = suite.run_process(
+        [
+            sys.executable,
+            "-m",
+            "drillmc",
+            "calibrate",
+            str(data),
+            "-o",
+            str(fit),
+            *WINDOWS,
+            *options,
+            "--model",
+            str(model_file(name, out / "models")),
+            "--seed",
+            str(seed),
+            "--restarts",
+            str(restarts),
+            "--threads",
+            str(threads),
+            "--quiet",
+            "--force",
+        ]
+    )
     return name, p.seconds, p.peak_rss, fit
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.rig_comparison",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("candidates", nargs="*", metavar="CANDIDATE",
-                        help="MODEL-READING-INSTRUMENT candidates to fit (default: the four "
-                        "best models x readings x instruments, 16)")
-    parser.add_argument("--all", action="store_true",
-                        help=f"every model, also {', '.join(OTHER_MODELS)} (28 candidates)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "rig",
-                        help="directory for the fits and the comparison (default: results/rig)")
-    parser.add_argument("--jobs", type=int, default=2,
-                        help="fits at once (default 2; each gets cores/jobs threads)")
-    parser.add_argument("--seeds", type=int, default=3,
-                        help="seeds the winner is fitted from, 0 first (default 3)")
-    parser.add_argument("--restarts", type=int, default=RESTARTS,
-                        help=f"independent searches of each fit (default {RESTARTS})")
-    parser.add_argument("--reuse", action="store_true",
-                        help="take a candidate's fit already in DIR (verified) instead of "
-                        "fitting it again: finish a comparison that was stopped")
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.rig_comparison",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "candidates",
+        nargs="*",
+        metavar="CANDIDATE",
+        help="MODEL-READING-INSTRUMENT candidates to fit (default: the four "
+        "best models x readings x instruments, 16)",
+    )
+    parser.add_argument(
+        "--all",
+        action="store_true",
+        help=f"every model, also {', '.join(OTHER_MODELS)} (28 candidates)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results" / "rig",
+        help="directory for the fits and the comparison (default: results/rig)",
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=2,
+        help="fits at once (default 2; each gets cores/jobs threads)",
+    )
+    parser.add_argument(
+        "--seeds", type=int, default=3, help="seeds the winner is fitted from, 0 first (default 3)"
+    )
+    parser.add_argument(
+        "--restarts",
+        type=int,
+        default=RESTARTS,
+        help=f"independent searches of each fit (default {RESTARTS})",
+    )
+    parser.add_argument(
+        "--reuse",
+        action="store_true",
+        help="take a candidate's fit already in DIR (verified) instead of "
+        "fitting it again: finish a comparison that was stopped",
+    )
     args = parser.parse_args()
     allowed = candidates(BEST_MODELS + OTHER_MODELS)
     names = args.candidates or candidates(BEST_MODELS + (OTHER_MODELS if args.all else ()))
     unknown = sorted(set(names) - set(allowed))
     if unknown:
-        parser.error(f"unknown candidate {', '.join(unknown)}; allowed: MODEL-READING-"
-                     f"INSTRUMENT, MODEL one of {', '.join(BEST_MODELS + OTHER_MODELS)}, "
-                     f"READING one of {', '.join(READINGS)}, INSTRUMENT one of "
-                     f"{', '.join(INSTRUMENTS)}")  # fmt: skip
+        parser.error(
+            f"unknown candidate {', '.join(unknown)}; allowed: MODEL-READING-"
+            f"INSTRUMENT, MODEL one of {', '.join(BEST_MODELS + OTHER_MODELS)}, "
+            f"READING one of {', '.join(READINGS)}, INSTRUMENT one of "
+            f"{', '.join(INSTRUMENTS)}"
+        )
     if args.jobs < 1 or args.seeds < 1:
         parser.error("--jobs and --seeds must be at least 1")
     threads = max(1, (os.cpu_count() or 1) // args.jobs)
@@ -120,8 +166,11 @@ def main() -> None:
     from tqdm import tqdm  # noqa: PLC0415
 
     rows, fits = [], {}
-    with tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar, \
-            ThreadPoolExecutor(args.jobs) as pool:  # fmt: skip
+    with (
+        tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar,
+        ThreadPoolExecutor(args.jobs) as pool,
+    ):
+
         def first(n: str) -> tuple[str, float, int, Path]:
             return calibrate(n, args.out, 0, threads, args.reuse, args.restarts)
 
@@ -130,12 +179,22 @@ def main() -> None:
             fits[name] = fit
             bar.set_postfix_str(f"{name} {seconds:.0f} s")
             bar.update()
-        p = suite.run_process([sys.executable, "-m", "drillmc", "compare",
-                               *map(str, fits.values()), "-o", str(args.out / "rig"),
-                               "--quiet"])  # fmt: skip
+        p = suite.run_process(
+            [
+                sys.executable,
+                "-m",
+                "drillmc",
+                "compare",
+                *map(str, fits.values()),
+                "-o",
+                str(args.out / "rig"),
+                "--quiet",
+            ]
+        )
         rows.append(("compare", p.seconds, p.peak_rss))
         winner = _winner(args.out / "rig.h5")
         costs = {0: _validation_cost(fits[winner])}
+
         def again(s: int) -> tuple[str, float, int, Path]:
             return calibrate(winner, args.out, s, threads, args.reuse, args.restarts)
 
@@ -149,9 +208,11 @@ def main() -> None:
         print(f"| {name} | {seconds:.0f} | {rss / 1e9:.2f} |")
     print(f"| all (wall, {args.jobs} at once) | {bar.format_dict['elapsed']:.0f} | |")
     spread = (max(costs.values()) - min(costs.values())) / min(costs.values())
-    print(f"\nwinner: {winner}; validation cost by seed: "
-          + ", ".join(f"{s}: {c:.5g}" for s, c in costs.items())
-          + f"; spread {100 * spread:.2f} % of the lowest")  # fmt: skip
+    print(
+        f"\nwinner: {winner}; validation cost by seed: "
+        + ", ".join(f"{s}: {c:.5g}" for s, c in costs.items())
+        + f"; spread {100 * spread:.2f} % of the lowest"
+    )
     print(f"comparison: {args.out / 'rig.md'}")
 
 

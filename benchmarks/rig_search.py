@@ -25,14 +25,19 @@ from pathlib import Path
 from benchmarks.calibration import RECORD
 from benchmarks.rig_comparison import ROOT, model_file
 
-COLUMNS = {"time": "Time_Sample_175_complete", "top_speed": "Top_Speed_Sample_175_complete",
-           "bit_speed": "Bit_Speed_Sample_175_complete",
-           "torque_on_bit": "Bit_Torque_Sample_175_complete", "wob": "WOB_Sample_175_complete"}
+COLUMNS = {
+    "time": "Time_Sample_175_complete",
+    "top_speed": "Top_Speed_Sample_175_complete",
+    "bit_speed": "Bit_Speed_Sample_175_complete",
+    "torque_on_bit": "Bit_Torque_Sample_175_complete",
+    "wob": "WOB_Sample_175_complete",
+}
 FIT_WINDOW, VALIDATION_WINDOW = (37.0, 41.0), (41.0, 45.0)
 
 
-def search(candidate: str, seed: int, strategy: str, generations: int,
-           population: int) -> dict[str, object]:  # fmt: skip
+def search(
+    candidate: str, seed: int, strategy: str, generations: int, population: int
+) -> dict[str, object]:
     """One search of ``candidate`` from ``seed``, validated: a row of the table."""
     import numba  # noqa: PLC0415
 
@@ -44,49 +49,80 @@ def search(candidate: str, seed: int, strategy: str, generations: int,
     with tempfile.TemporaryDirectory() as where:
         base = load_config(model_file(candidate, Path(where)))
     record = read_measurement(RECORD, columns=COLUMNS, speed_unit="rpm")
-    prob = calibration.problem(record, FIT_WINDOW, None, base=base, columns=COLUMNS,
-                               speed_unit="rpm")  # fmt: skip
-    checked = validation.problem(record, VALIDATION_WINDOW, prob, base=base, columns=COLUMNS,
-                                 speed_unit="rpm")  # fmt: skip
+    prob = calibration.problem(
+        record, FIT_WINDOW, None, base=base, columns=COLUMNS, speed_unit="rpm"
+    )
+    checked = validation.problem(
+        record, VALIDATION_WINDOW, prob, base=base, columns=COLUMNS, speed_unit="rpm"
+    )
     started = time.perf_counter()
-    best = calibration.fit(prob, seed=seed, generations=generations, population=population,
-                           strategy=strategy)  # fmt: skip
+    best = calibration.fit(
+        prob, seed=seed, generations=generations, population=population, strategy=strategy
+    )
     seconds = time.perf_counter() - started
     values = best.values
-    order = ("J_1 < J_2" if values["J_1"] < values["J_2"] else "J_1 > J_2") \
-        if {"J_1", "J_2"} <= set(values) else "-"  # fmt: skip
-    return {"seed": seed, "cost": best.cost, "validation": validation.run(checked, best).cost,
-            "generations": best.generations, "seconds": seconds, "order": order}
+    order = (
+        ("J_1 < J_2" if values["J_1"] < values["J_2"] else "J_1 > J_2")
+        if {"J_1", "J_2"} <= set(values)
+        else "-"
+    )
+    return {
+        "seed": seed,
+        "cost": best.cost,
+        "validation": validation.run(checked, best).cost,
+        "generations": best.generations,
+        "seconds": seconds,
+        "order": order,
+    }
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.rig_search", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.rig_search",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("seeds", nargs="+", type=int, metavar="SEED")
-    parser.add_argument("--candidate", default="2dof_stribeck-bit-lag",
-                        help="MODEL-READING-INSTRUMENT (default 2dof_stribeck-bit-lag)")
+    parser.add_argument(
+        "--candidate",
+        default="2dof_stribeck-bit-lag",
+        help="MODEL-READING-INSTRUMENT (default 2dof_stribeck-bit-lag)",
+    )
     parser.add_argument("--strategy", default="best1bin", help="scipy's (default best1bin)")
     parser.add_argument("--generations", type=int, default=200, help="at most (default 200)")
-    parser.add_argument("--population", type=int, default=15,
-                        help="candidates a parameter (default 15)")
+    parser.add_argument(
+        "--population", type=int, default=15, help="candidates a parameter (default 15)"
+    )
     parser.add_argument("--jobs", type=int, default=2, help="searches at once (default 2)")
     args = parser.parse_args()
-    print(f"record: {RECORD.relative_to(ROOT)}; {args.candidate}, {args.strategy}, "
-          f"{args.generations} generations, {args.population} a parameter", file=sys.stderr)
+    print(
+        f"record: {RECORD.relative_to(ROOT)}; {args.candidate}, {args.strategy}, "
+        f"{args.generations} generations, {args.population} a parameter",
+        file=sys.stderr,
+    )
     with ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(search, [args.candidate] * len(args.seeds), args.seeds,
-                             [args.strategy] * len(args.seeds),
-                             [args.generations] * len(args.seeds),
-                             [args.population] * len(args.seeds)))  # fmt: skip
+        rows = list(
+            pool.map(
+                search,
+                [args.candidate] * len(args.seeds),
+                args.seeds,
+                [args.strategy] * len(args.seeds),
+                [args.generations] * len(args.seeds),
+                [args.population] * len(args.seeds),
+            )
+        )
     print("| seed | fit cost | validation cost | generations | seconds | inertias |")
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['seed']} | {r['cost']:.5f} | {r['validation']:.5f} | {r['generations']} "
-              f"| {r['seconds']:.0f} | {r['order']} |")
+        print(
+            f"| {r['seed']} | {r['cost']:.5f} | {r['validation']:.5f} | {r['generations']} "
+            f"| {r['seconds']:.0f} | {r['order']} |"
+        )
     costs = [r["validation"] for r in rows if math.isfinite(r["validation"])]
     if costs:
-        print(f"\nvalidation cost spread: {100 * (max(costs) / min(costs) - 1):.1f} % of the "
-              "lowest")
+        print(
+            f"\nvalidation cost spread: {100 * (max(costs) / min(costs) - 1):.1f} % of the lowest"
+        )
 
 
 if __name__ == "__main__":

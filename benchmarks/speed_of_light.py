@@ -79,7 +79,8 @@ def speed_of_light(P: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
                 p4, w4 = stage4(phi[j], w[j], dt, Omega[j], a2[j], a3[j])
                 a4[j] = slip_acceleration(dt, Omega[j], p4, w4, 1.0, m, prof)
             for j in range(nl):
-                phi[j], w[j] = combine(phi[j], w[j], dt, Omega[j], Omega[j], Omega[j], a1[j],
-                                       a2[j], a3[j], a4[j])  # fmt: skip
+                phi[j], w[j] = combine(
+                    phi[j], w[j], dt, Omega[j], Omega[j], Omega[j], a1[j], a2[j], a3[j], a4[j]
+                )
         w_end[lo : lo + nl] = w
     return w_end

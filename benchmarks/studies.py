@@ -29,8 +29,13 @@ def _row(name: str, samples: int, args: list[str], out: Path) -> dict[str, objec
     p = suite.run_process([sys.executable, "-m", "drillmc", *args, "-o", str(out), "--quiet"])
     size = out.stat().st_size
     print(f"  {name}: {p.seconds:.1f} s", file=sys.stderr, flush=True)
-    return {"name": name, "samples": samples, "seconds": p.seconds, "peak_rss": p.peak_rss,
-            "bytes_per_sample": size / samples}  # fmt: skip
+    return {
+        "name": name,
+        "samples": samples,
+        "seconds": p.seconds,
+        "peak_rss": p.peak_rss,
+        "bytes_per_sample": size / samples,
+    }
 
 
 def main() -> None:
@@ -51,24 +56,41 @@ def main() -> None:
         sweep = ["sweep", PAPER, *GRID, "--samples", str(n)]
         rows.append(_row(f"sweep, {CELLS} cells x {n}", CELLS * n, sweep, out / "map.h5"))
         n = args.sobol_n
-        rows.append(_row(f"sensitivity, n = {n} (d = 6)", n * 8,
-                         ["sensitivity", PAPER, "--samples", str(n)], out / "s.h5"))  # fmt: skip
+        rows.append(
+            _row(
+                f"sensitivity, n = {n} (d = 6)",
+                n * 8,
+                ["sensitivity", PAPER, "--samples", str(n)],
+                out / "s.h5",
+            )
+        )
         n = args.summary_only
-        rows.append(_row(f"run, summary-only, {n}", n, ["run", PAPER, "--samples", str(n),
-                         "--set", "output.trajectories=false"], out / "so.h5"))  # fmt: skip
+        rows.append(
+            _row(
+                f"run, summary-only, {n}",
+                n,
+                ["run", PAPER, "--samples", str(n), "--set", "output.trajectories=false"],
+                out / "so.h5",
+            )
+        )
         n = args.trajectories
-        rows.append(_row(f"run, trajectories, {n}", n, ["run", PAPER, "--samples", str(n)],
-                         out / "tr.h5"))  # fmt: skip
+        rows.append(
+            _row(f"run, trajectories, {n}", n, ["run", PAPER, "--samples", str(n)], out / "tr.h5")
+        )
     print("| command | samples | s | samples/s | peak RSS [MB] | bytes a sample |")
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['name']} | {r['samples']:,} | {r['seconds']:.1f} | "
-              f"{r['samples'] / r['seconds']:,.0f} | {r['peak_rss'] / 1e6:.0f} | "
-              f"{r['bytes_per_sample']:,.0f} |")  # fmt: skip
+        print(
+            f"| {r['name']} | {r['samples']:,} | {r['seconds']:.1f} | "
+            f"{r['samples'] / r['seconds']:,.0f} | {r['peak_rss'] / 1e6:.0f} | "
+            f"{r['bytes_per_sample']:,.0f} |"
+        )
     so, tr = rows[2], rows[3]
     ratio = (so["samples"] / so["seconds"]) / (tr["samples"] / tr["seconds"])
-    print(f"\nsummary-only samples/s over the trajectory run's, end to end: {ratio:.2f}x "
-          "(goal >= 1.3x)")  # fmt: skip
+    print(
+        f"\nsummary-only samples/s over the trajectory run's, end to end: {ratio:.2f}x "
+        "(goal >= 1.3x)"
+    )
 
 
 if __name__ == "__main__":

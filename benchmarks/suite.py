@@ -122,7 +122,7 @@ def reference_runs(
             rtol=rtol,
             atol=atol,
             method=method,
-        )  # fmt: skip
+        )
         for row in P
     ]
     return time.perf_counter() - start, np.array([r["bit_speed"] for r in runs])
@@ -149,8 +149,9 @@ def run_process(args: list[str], env: dict[str, str] | None = None) -> Process:
     """Run a command, sampling its resident memory every 20 ms (Linux ``/proc``)."""
     samples: list[tuple[float, int]] = []
     start = time.perf_counter()
-    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     stop = threading.Event()
 
     def watch() -> None:
@@ -192,10 +193,21 @@ def cli_run(
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         out = Path(tmp) / "run.h5"
         return run_process(
-            [sys.executable, "-m", "drillmc", "run", str(CONFIGS / f"paper_{shape}.toml"),
-             "-o", str(out), "--samples", str(n_samples), "--quiet", *extra],
+            [
+                sys.executable,
+                "-m",
+                "drillmc",
+                "run",
+                str(CONFIGS / f"paper_{shape}.toml"),
+                "-o",
+                str(out),
+                "--samples",
+                str(n_samples),
+                "--quiet",
+                *extra,
+            ],
             env=env,
-        )  # fmt: skip
+        )
 
 
 def max_error(w: np.ndarray, ref: np.ndarray) -> float:

@@ -94,6 +94,7 @@ def simulate(
             xs = np.concatenate([[a], knots[(knots > a) & (knots < b)], [b]])
             ys = np.interp(xs, knots, speeds)
             return float(np.sum(0.5 * (ys[1:] + ys[:-1]) * np.diff(xs)))
+
     n = round(t_end / output_dt) + 1
     grid = np.arange(n) * output_dt
     w_out = np.full(n, np.nan)

@@ -29,16 +29,23 @@ def paper_config(**settings: object) -> drillmc.Config:
     ``shape="linear"`` sets ``transition.shape``; ``c_b=0.003`` sets ``parameters.c_b``.
     """
     sections = {
-        "shape": "transition", "step_at": "transition", "t_end": "simulation",
-        "dt": "simulation", "output_dt": "simulation", "n_samples": "simulation",
-        "seed": "simulation", "refine": "simulation", "dtype": "output",
+        "shape": "transition",
+        "step_at": "transition",
+        "t_end": "simulation",
+        "dt": "simulation",
+        "output_dt": "simulation",
+        "n_samples": "simulation",
+        "seed": "simulation",
+        "refine": "simulation",
+        "dtype": "output",
         "chunk_samples": "output",
-    }  # fmt: skip
+    }
     overrides = [
-        f"{sections.get(k, 'parameters')}.{k}={v!r}" if not isinstance(v, str)
+        f"{sections.get(k, 'parameters')}.{k}={v!r}"
+        if not isinstance(v, str)
         else f"{sections.get(k, 'parameters')}.{k}={v}"
         for k, v in settings.items()
-    ]  # fmt: skip
+    ]
     return drillmc.load_config(None, overrides=overrides)
 
 
@@ -73,8 +80,9 @@ def paper_step() -> drillmc.Config:
     return drillmc.load_config(CONFIGS / "paper_step.toml")
 
 
-def rerun_fit(fit_file: Path, where: Path, pairs: dict[str, str] | None = None
-              ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], Path]:  # fmt: skip
+def rerun_fit(
+    fit_file: Path, where: Path, pairs: dict[str, str] | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], Path]:
     """``drillmc run`` of a fit file's fitted configuration (its ``config`` attribute), written
     into ``where``: the fit's window datasets ``/fit/<name>`` and the rerun's datasets on the
     same times, by the fit's names (``pairs``: fit name -> run name; the bit speed's by
@@ -98,8 +106,11 @@ def tmpfs(mount: Path, options: str, why: str = "") -> Iterator[Path]:
     a small or a read-only file system, refused to root too) for the ``with`` block, or the
     test skipped where none can be mounted (``why``: what covers it then)."""
     mount.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mount)],
-                          capture_output=True, check=False)  # fmt: skip
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mount)],
+        capture_output=True,
+        check=False,
+    )
     if done.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs ({options}) here{why}")
     try:

@@ -42,7 +42,9 @@ CASES = {
     "empty support": ("", ["--set", "parameters.T_cb2.support=[6.0, 4.0]"], "T_cb2.support"),
     "support not a pair": ("", ["--set", "parameters.T_cb2.support=[4.0]"], "T_cb2.support"),
     "paper misprint: mean outside support": (
-        "", ["--set", "parameters.T_cb1.support=[2.4, 2.6]"], "parameters.T_cb1.support",
+        "",
+        ["--set", "parameters.T_cb1.support=[2.4, 2.6]"],
+        "parameters.T_cb1.support",
     ),
     "nan in --set": ("", ["--set", "simulation.t_end=nan"], "simulation.t_end"),
     "inf in a support": ("", ["--set", "parameters.t2.support=[56.0, inf]"], "t2.support"),
@@ -51,7 +53,8 @@ CASES = {
     "J_b zero": ("", ["--set", "parameters.J_b=0"], "parameters.J_b"),
     "k negative": ("", ["--set", "parameters.k=-0.073"], "parameters.k"),
     "random J_b down to 0": (
-        "", ["--set", 'parameters.J_b={distribution="uniform", support=[0.0, 0.1]}'],
+        "",
+        ["--set", 'parameters.J_b={distribution="uniform", support=[0.0, 0.1]}'],
         "parameters.J_b",
     ),
     "dt zero": ("", ["--set", "simulation.dt=0"], "simulation.dt"),
@@ -61,13 +64,20 @@ CASES = {
     "refine huge": ("", ["--set", "simulation.refine=1e19"], "simulation.refine"),
     "dt tiny": ("", ["--set", "simulation.dt=1e-300"], "simulation.dt"),
     "output_dt not a multiple": (
-        "", ["--set", "simulation.output_dt=0.012"], "simulation.output_dt",
+        "",
+        ["--set", "simulation.output_dt=0.012"],
+        "simulation.output_dt",
     ),
     "t_end not a multiple": ("", ["--set", "simulation.t_end=100.005"], "simulation.t_end"),
-    "dt too large": ("", ["--set", "simulation.dt=0.2", "--set", "simulation.output_dt=0.2"],
-                     "simulation.dt"),
+    "dt too large": (
+        "",
+        ["--set", "simulation.dt=0.2", "--set", "simulation.output_dt=0.2"],
+        "simulation.dt",
+    ),
     "T_cb above T_sb possible": (
-        "", ["--set", "parameters.T_cb2.support=[4.0, 6.5]"], "parameters.T_cb2",
+        "",
+        ["--set", "parameters.T_cb2.support=[4.0, 6.5]"],
+        "parameters.T_cb2",
     ),
     "t1 after t2 possible": ("", ["--set", "parameters.t1.support=[24.0, 60.0]"], "parameters.t1"),
     "bad shape": ("", ["--set", "transition.shape=ramp"], "transition.shape"),
@@ -78,7 +88,7 @@ CASES = {
     "not TOML": ("[simulation\n", [], "config"),
     "negative seed": ("", ["--seed", "-1"], "simulation.seed"),
     "threads zero": ("", ["--threads", "0"], "--threads"),
-}  # fmt: skip
+}
 
 
 def _run(tmp_path: Path, toml: str, extra: list[str], capsys) -> tuple[int, str, Path]:
@@ -123,8 +133,19 @@ def test_growth_rate_matches_model_md():
 def test_t_end_before_or_inside_the_transition_is_allowed(tmp_path, capsys):
     for t_end in ("20.0", "50.0"):
         out = tmp_path / f"t{t_end}.h5"
-        code = main(["run", str(PAPER), "-o", str(out), "--samples", "3", "--quiet",
-                     "--set", f"simulation.t_end={t_end}"])  # fmt: skip
+        code = main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "3",
+                "--quiet",
+                "--set",
+                f"simulation.t_end={t_end}",
+            ]
+        )
         assert code == 0 and out.exists()
 
 
@@ -193,10 +214,21 @@ def test_missing_config_file(tmp_path, capsys):
 def test_no_traceback_from_the_console_script(tmp_path):
     out = tmp_path / "out.h5"
     proc = subprocess.run(
-        [sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
-         "--set", "parameters.T_cb1.support=[2.4, 2.6]"],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "drillmc",
+            "run",
+            str(PAPER),
+            "-o",
+            str(out),
+            "--set",
+            "parameters.T_cb1.support=[2.4, 2.6]",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "parameters.T_cb1.support" in proc.stderr

@@ -31,8 +31,24 @@ def chain_fit(tmp_path_factory):
     out = tmp_path_factory.mktemp("chain") / "rig2.fit.h5"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cal, "GENERATIONS", 4)
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", *WINDOW, "--model",
-                     str(RIG_2DOF), "--fit", ",".join(FIT), "--quiet"]) == 0  # fmt: skip
+        assert (
+            main(
+                [
+                    "calibrate",
+                    str(RIG),
+                    "-o",
+                    str(out),
+                    "--window",
+                    *WINDOW,
+                    "--model",
+                    str(RIG_2DOF),
+                    "--fit",
+                    ",".join(FIT),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     return out
 
 
@@ -54,15 +70,19 @@ def test_a_chain_calibration_writes_its_parameters_with_the_model_s_units(chain_
         assert config.model.n == 2 and config.model.top.kind == "speed"
         for name in FIT:  # plain numbers, the fit's
             assert config.parameters[name].to_toml_value() == pytest.approx(
-                float(fit["best"][name][()]))
-        assert config.parameters["T_sb2"].to_toml_value() == config.parameters[
-            "T_sb1"].to_toml_value()  # one rock layer  # fmt: skip
+                float(fit["best"][name][()])
+            )
+        assert (
+            config.parameters["T_sb2"].to_toml_value()
+            == config.parameters["T_sb1"].to_toml_value()
+        )  # one rock layer
         assert len(config.initial_state) == config.model.n_state
 
 
 def test_drillmc_run_reproduces_the_chain_fit(chain_fit, tmp_path):
-    fitted, rerun, _ = rerun_fit(chain_fit, tmp_path, {"bit_speed": "bit_speed",
-                                                       "torque_on_bit": "string_torque"})
+    fitted, rerun, _ = rerun_fit(
+        chain_fit, tmp_path, {"bit_speed": "bit_speed", "torque_on_bit": "string_torque"}
+    )
     for name in fitted:  # bit for bit
         assert np.array_equal(rerun[name], fitted[name]), name
 
@@ -84,8 +104,18 @@ def test_the_chain_start_is_a_quasi_static_break_away():
 
 def test_the_chain_default_fit_and_its_bounds():
     model = load_config(RIG_2DOF).model
-    assert cal.default_fit(model) == ("J_1", "J_2", "k_1", "k_2", "c_1", "c_2", "c_b",
-                                      "gamma_b", "T_sb1", "T_cb1")  # fmt: skip
+    assert cal.default_fit(model) == (
+        "J_1",
+        "J_2",
+        "k_1",
+        "k_2",
+        "c_1",
+        "c_2",
+        "c_b",
+        "gamma_b",
+        "T_sb1",
+        "T_cb1",
+    )
     assert set(cal.default_fit(model)) <= set(cal.fittable(model))
     assert "T_sb2" not in cal.fittable(model) and "Omega" not in cal.fittable(model)
     assert cal.default_fit(drillmc.config.PAPER) == cal.DEFAULT_FIT == CALIBRATION_FIT
@@ -98,10 +128,18 @@ def test_the_chain_default_fit_and_its_bounds():
         (["--model", str(RIG_2DOF), "--fit", "k_2,T_sb2"], "'T_sb2' cannot be fitted"),
         (["--model", str(RIG_2DOF), "--fit", "k_2", "--bounds", "k_2=0:1"], "0 < lo"),
     ],
-)  # fmt: skip
+)
 def test_bad_chain_calibrations_are_refused_in_one_line(args, words, tmp_path, capsys):
-    argv = ["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", *WINDOW,
-            "--quiet", *args]  # fmt: skip
+    argv = [
+        "calibrate",
+        str(RIG),
+        "-o",
+        str(tmp_path / "f.h5"),
+        "--window",
+        *WINDOW,
+        "--quiet",
+        *args,
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1
@@ -122,8 +160,10 @@ def test_the_paper_model_through_model_is_today_s_path(tmp_path):
 
 def test_the_rig_2dof_configuration_runs(tmp_path):
     out = tmp_path / "rig2.h5"
-    assert main(["run", str(RIG_2DOF), "-o", str(out), "--quiet", "--set",
-                 "simulation.t_end=3.0"]) == 0  # fmt: skip
+    assert (
+        main(["run", str(RIG_2DOF), "-o", str(out), "--quiet", "--set", "simulation.t_end=3.0"])
+        == 0
+    )
     with h5py.File(out) as run:
         w = run["bit_speed"][0]
         assert np.isfinite(w).all() and (w == 0.0).any() and w.max() > 5.0  # stick-slip

@@ -23,8 +23,15 @@ from drillmc.measurement import Measurement, read_measurement
 RIG = Path(__file__).parent / "data" / "rig_175_window.csv"
 WINDOW = (37.0, 41.0)
 #: A rig-scale string in stick-slip under the rig's drive: the truth the synthetic record has.
-TRUTH = {"J_b": 0.002, "k": 1.0, "c": 0.01, "c_b": 0.005, "gamma_b": 0.3, "T_sb1": 3.0,
-         "T_cb1": 1.5}  # fmt: skip
+TRUTH = {
+    "J_b": 0.002,
+    "k": 1.0,
+    "c": 0.01,
+    "c_b": 0.005,
+    "gamma_b": 0.3,
+    "T_sb1": 3.0,
+    "T_cb1": 1.5,
+}
 
 
 def synthetic_record(truth: dict[str, float], *, seed: int = 1) -> Measurement:
@@ -32,9 +39,14 @@ def synthetic_record(truth: dict[str, float], *, seed: int = 1) -> Measurement:
     measured with white noise (0.2 rad/s, 0.05 N m at 1 kHz)."""
     rig = read_measurement(RIG)
     prob = cal.problem(rig, (rig.time[0] + 0.6, rig.time[-1]), tuple(truth))
-    prob = replace(prob, data=Measurement(*(getattr(rig, s) for s in (
-        "time", "top_speed", "bit_speed", "torque_on_bit")), source=rig.source),
-        in_window=np.ones(len(rig.time), bool))  # fmt: skip
+    prob = replace(
+        prob,
+        data=Measurement(
+            *(getattr(rig, s) for s in ("time", "top_speed", "bit_speed", "torque_on_bit")),
+            source=rig.source,
+        ),
+        in_window=np.ones(len(rig.time), bool),
+    )
     prob = replace(prob, config=cal._run_config(None, prob.data, RIG, None, "rad/s"))
     x = np.array([cal._to_search(n, np.array(v)) for n, v in truth.items()])
     w, T = cal.simulate(prob, x[None])
@@ -89,8 +101,10 @@ def _statistics(fit: h5py.File, group: str):
 def rig_fit(tmp_path_factory):
     """The rig's calibration as the docs document it, on the fixture's window."""
     out = tmp_path_factory.mktemp("fit") / "rig.fit.h5"
-    assert main(["calibrate", str(RIG), "-o", str(out), "--window", *map(str, WINDOW),
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(["calibrate", str(RIG), "-o", str(out), "--window", *map(str, WINDOW), "--quiet"])
+        == 0
+    )
     return out
 
 
@@ -109,12 +123,18 @@ def test_the_rig_s_fit_meets_the_quality_goals(rig_fit):
 def test_the_fit_file_holds_the_issue_s_layout(rig_fit):
     with h5py.File(rig_fit) as fit:
         n = len(fit["data/time"])
-        assert fit["data/time"][0] == pytest.approx(WINDOW[0]) and fit["data/time"][-1] == \
-            pytest.approx(WINDOW[1])  # fmt: skip
-        for name, units in (("data/time", "s"), ("data/bit_speed", "rad/s"),
-                            ("data/torque_on_bit", "N m"), ("data/top_speed", "rad/s"),
-                            ("fit/time", "s"), ("fit/bit_speed", "rad/s"),
-                            ("fit/torque_on_bit", "N m")):  # fmt: skip
+        assert fit["data/time"][0] == pytest.approx(WINDOW[0]) and fit["data/time"][
+            -1
+        ] == pytest.approx(WINDOW[1])
+        for name, units in (
+            ("data/time", "s"),
+            ("data/bit_speed", "rad/s"),
+            ("data/torque_on_bit", "N m"),
+            ("data/top_speed", "rad/s"),
+            ("fit/time", "s"),
+            ("fit/bit_speed", "rad/s"),
+            ("fit/torque_on_bit", "N m"),
+        ):
             assert fit[name].shape == (n,) and fit[name].attrs["units"] == units, name
         assert np.array_equal(fit["data/time"][:], fit["fit/time"][:])
         for name in cal.DEFAULT_FIT:
@@ -127,7 +147,8 @@ def test_the_fit_file_holds_the_issue_s_layout(rig_fit):
     with h5py.File(rig_fit) as fit:
         for name in cal.DEFAULT_FIT:  # plain numbers
             assert config.parameters[name].to_toml_value() == pytest.approx(
-                float(fit["best"][name][()]))
+                float(fit["best"][name][()])
+            )
 
 
 def test_drillmc_run_accepts_the_fitted_configuration(rig_fit, tmp_path):
@@ -140,8 +161,10 @@ def test_info_verify_and_plot_read_the_fit(rig_fit, tmp_path, capsys):
     assert "is the one it was fitted to" in capsys.readouterr().out
     assert main(["verify", str(rig_fit), "--quiet"]) == 0
     assert main(["plot", str(rig_fit), "-o", str(tmp_path), "--quiet"]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["rig.fit_cycles.png",
-                                                           "rig.fit_signals.png"]  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "rig.fit_cycles.png",
+        "rig.fit_signals.png",
+    ]
 
 
 def test_a_changed_record_makes_the_fit_stale(rig_fit, tmp_path, capsys):
@@ -171,16 +194,41 @@ def synthetic_csv(tmp_path_factory) -> Path:
     record = synthetic_record(TRUTH)
     path = tmp_path_factory.mktemp("synthetic") / "synthetic.csv"
     columns = np.c_[record.time, record.top_speed, record.bit_speed, record.torque_on_bit]
-    np.savetxt(path, columns, delimiter=",", header="time,top_speed,bit_speed,torque_on_bit",
-               comments="", fmt="%.10g")  # fmt: skip
+    np.savetxt(
+        path,
+        columns,
+        delimiter=",",
+        header="time,top_speed,bit_speed,torque_on_bit",
+        comments="",
+        fmt="%.10g",
+    )
     return path
 
 
 def test_the_cli_posterior_and_its_figures(synthetic_csv, tmp_path):
     out = tmp_path / "s.fit.h5"
-    assert main(["calibrate", str(synthetic_csv), "-o", str(out), "--window", "37", "41",
-                 "--fit", "J_b,k,T_sb1,T_cb1", "--posterior", "--steps", "30", "--seed", "4",
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(synthetic_csv),
+                "-o",
+                str(out),
+                "--window",
+                "37",
+                "41",
+                "--fit",
+                "J_b,k,T_sb1,T_cb1",
+                "--posterior",
+                "--steps",
+                "30",
+                "--seed",
+                "4",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     with h5py.File(out) as fit:
         draws = len(fit["posterior/draw"])
         assert draws == fit.attrs["walkers"] * (30 - 10) // 10
@@ -211,10 +259,9 @@ def test_the_cli_posterior_and_its_figures(synthetic_csv, tmp_path):
         (["--steps", "5", "--posterior"], "--steps"),
         (["--threads", "0"], "--threads"),
     ],
-)  # fmt: skip
+)
 def test_bad_calibrations_are_refused_in_one_line(args, words, tmp_path, capsys):
-    argv = ["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "41",
-            "--quiet"]  # fmt: skip
+    argv = ["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "41", "--quiet"]
     assert main(argv + args) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1
@@ -233,8 +280,7 @@ def test_a_record_that_is_not_one_is_refused(kind, tmp_path, capsys):
             f["x"] = np.arange(3.0)
     elif kind == "empty":
         data.write_text("")
-    argv = ["calibrate", str(data), "-o", str(tmp_path / "f.h5"), "--window", "0", "1",
-            "--quiet"]  # fmt: skip
+    argv = ["calibrate", str(data), "-o", str(tmp_path / "f.h5"), "--window", "0", "1", "--quiet"]
     assert main(argv) == 2
     assert capsys.readouterr().err.count("\n") == 1
 
@@ -242,28 +288,53 @@ def test_a_record_that_is_not_one_is_refused(kind, tmp_path, capsys):
 def test_an_existing_fit_needs_force(rig_fit, tmp_path, capsys):
     target = tmp_path / "f.h5"
     target.write_bytes(b"mine")
-    assert main(["calibrate", str(RIG), "-o", str(target), "--window", "37", "41",
-                 "--quiet"]) == 2  # fmt: skip
+    assert main(["calibrate", str(RIG), "-o", str(target), "--window", "37", "41", "--quiet"]) == 2
     assert "--force" in capsys.readouterr().err and target.read_bytes() == b"mine"
 
 
 @pytest.mark.skipif(shutil.which("strace") is None, reason="needs strace")
 def test_a_calibration_killed_at_any_write_leaves_no_fit_or_a_whole_one(synthetic_csv, tmp_path):
     out = tmp_path / "k.fit.h5"
-    argv = [sys.executable, "-m", "drillmc", "calibrate", str(synthetic_csv), "-o", str(out),
-            "--window", "37", "38", "--fit", "k", "--quiet", "--force"]  # fmt: skip
+    argv = [
+        sys.executable,
+        "-m",
+        "drillmc",
+        "calibrate",
+        str(synthetic_csv),
+        "-o",
+        str(out),
+        "--window",
+        "37",
+        "38",
+        "--fit",
+        "k",
+        "--quiet",
+        "--force",
+    ]
     trace = tmp_path / "trace"
-    subprocess.run(["strace", "-f", "-qq", "-e", "trace=write,pwrite64", "-o", str(trace),
-                    *argv], check=True)  # fmt: skip
-    writes = sum(1 for line in trace.read_text().splitlines() if " write(" in line
-                 or "pwrite64(" in line)  # fmt: skip
+    subprocess.run(
+        ["strace", "-f", "-qq", "-e", "trace=write,pwrite64", "-o", str(trace), *argv], check=True
+    )
+    writes = sum(
+        1 for line in trace.read_text().splitlines() if " write(" in line or "pwrite64(" in line
+    )
     assert writes >= 1
     with h5py.File(out) as fit:
         cost = fit.attrs["cost"]
     out.unlink()
     for k in range(1, writes + 1):
-        subprocess.run(["strace", "-f", "-qq", "-o", "/dev/null", "-e",
-                        f"inject=write,pwrite64:signal=KILL:when={k}", *argv])  # fmt: skip
+        subprocess.run(
+            [
+                "strace",
+                "-f",
+                "-qq",
+                "-o",
+                "/dev/null",
+                "-e",
+                f"inject=write,pwrite64:signal=KILL:when={k}",
+                *argv,
+            ]
+        )
         if out.exists():  # never half a fit under its name
             assert main(["verify", str(out), "--quiet"]) == 0, k
             out.unlink()
@@ -274,8 +345,21 @@ def test_a_calibration_killed_at_any_write_leaves_no_fit_or_a_whole_one(syntheti
 
 def test_two_racing_calibrations_without_force_leave_one_fit(synthetic_csv, tmp_path):
     out = tmp_path / "race.fit.h5"
-    argv = [sys.executable, "-m", "drillmc", "calibrate", str(synthetic_csv), "-o", str(out),
-            "--window", "37", "38", "--fit", "k", "--quiet"]  # fmt: skip
+    argv = [
+        sys.executable,
+        "-m",
+        "drillmc",
+        "calibrate",
+        str(synthetic_csv),
+        "-o",
+        str(out),
+        "--window",
+        "37",
+        "38",
+        "--fit",
+        "k",
+        "--quiet",
+    ]
     procs = [subprocess.Popen(argv, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     results = sorted((p.wait(), p.stderr.read()) for p in procs)
     assert [rc for rc, _ in results] == [0, 2]  # the existence is checked again under the lock
@@ -287,17 +371,26 @@ def test_two_racing_calibrations_without_force_leave_one_fit(synthetic_csv, tmp_
 # Issue 27: records the cost cannot use are refused in one line, before any fitting
 
 
-def _record_csv(path: Path, *, every: int = 1, rows: slice = slice(None), since: float = -1.0,
-                names: dict[str, str] | None = None, **channels: float) -> Path:  # fmt: skip
+def _record_csv(
+    path: Path,
+    *,
+    every: int = 1,
+    rows: slice = slice(None),
+    since: float = -1.0,
+    names: dict[str, str] | None = None,
+    **channels: float,
+) -> Path:
     """The rig's excerpt (every ``every``-th of its ``rows``) with ``channels`` constants from
     time ``since`` on, its columns renamed by ``names``."""
     rig = np.genfromtxt(RIG, delimiter=",", names=True)[rows][::every]
     later = rig["time"] >= since
-    columns = [np.where(later, channels[n], rig[n]) if n in channels else rig[n]
-               for n in rig.dtype.names]  # fmt: skip
+    columns = [
+        np.where(later, channels[n], rig[n]) if n in channels else rig[n] for n in rig.dtype.names
+    ]
     header = ",".join((names or {}).get(n, n) for n in rig.dtype.names)
-    np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="",
-               fmt="%.10g")  # fmt: skip
+    np.savetxt(
+        path, np.column_stack(columns), delimiter=",", header=header, comments="", fmt="%.10g"
+    )
     return path
 
 
@@ -315,12 +408,14 @@ def _refused(argv: list[str], monkeypatch, capsys) -> str:
 
 
 @pytest.mark.parametrize("every", [100, 50])  # 10 Hz, 20 Hz: the cut-off at or above Nyquist
-def test_a_record_sampled_too_slowly_for_the_filter_is_refused(every, tmp_path, monkeypatch,
-                                                               capsys):  # fmt: skip
+def test_a_record_sampled_too_slowly_for_the_filter_is_refused(
+    every, tmp_path, monkeypatch, capsys
+):
     data = _record_csv(tmp_path / "slow.csv", every=every)
     rate = 1000 / every
-    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "41"],
-                   monkeypatch, capsys)  # fmt: skip
+    err = _refused(
+        [str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "41"], monkeypatch, capsys
+    )
     assert f"DATA: slow.csv is sampled at {rate:g} Hz" in err
     assert "low-passes the bit speed and the torque at 10 Hz" in err
     assert "needs a sampling rate above 20 Hz" in err
@@ -329,33 +424,53 @@ def test_a_record_sampled_too_slowly_for_the_filter_is_refused(every, tmp_path, 
 
 def test_a_record_too_short_for_the_filter_is_refused(tmp_path, monkeypatch, capsys):
     data = _record_csv(tmp_path / "short.csv", rows=slice(500, 512))
-    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "37.011"],
-                   monkeypatch, capsys)  # fmt: skip
+    err = _refused(
+        [str(data), "-o", str(tmp_path / "f.h5"), "--window", "37", "37.011"], monkeypatch, capsys
+    )
     assert "DATA: short.csv has 12 samples; the cost's 10 Hz filter needs at least 16" in err
 
 
 @pytest.mark.parametrize(
     ("channels", "extra", "words"),
     [
-        ({"torque_on_bit": 0.0}, [], "--window: the record's torque_on_bit is 0 N m throughout "
-         "[37, 41] s: a constant channel carries no information"),  # the cost was NaN
+        (
+            {"torque_on_bit": 0.0},
+            [],
+            "--window: the record's torque_on_bit is 0 N m throughout "
+            "[37, 41] s: a constant channel carries no information",
+        ),  # the cost was NaN
         ({"torque_on_bit": 2.5}, [], "torque_on_bit is 2.5 N m throughout [37, 41] s"),
-        ({"bit_speed": 3.0}, [], "--window: the record's bit_speed is 3 rad/s throughout "
-         "[37, 41] s: a constant channel"),
-        ({"top_speed": 0.0}, [], "--window: the record's top_speed is 0 throughout the run "
-         "[36.946, 41] s"),
-        ({"torque_on_bit": 2.5, "since": 39.2}, ["--validate", "39.5", "41.5"],
-         "--validate: the record's torque_on_bit is 2.5 N m throughout [39.5, 41.5] s"),
-        ({"torque_on_bit": 2.5, "names": {"torque_on_bit": "T"}},
-         ["--columns", "torque_on_bit=T"], "the record's torque_on_bit ('T') is 2.5 N m"),
+        (
+            {"bit_speed": 3.0},
+            [],
+            "--window: the record's bit_speed is 3 rad/s throughout "
+            "[37, 41] s: a constant channel",
+        ),
+        (
+            {"top_speed": 0.0},
+            [],
+            "--window: the record's top_speed is 0 throughout the run [36.946, 41] s",
+        ),
+        (
+            {"torque_on_bit": 2.5, "since": 39.2},
+            ["--validate", "39.5", "41.5"],
+            "--validate: the record's torque_on_bit is 2.5 N m throughout [39.5, 41.5] s",
+        ),
+        (
+            {"torque_on_bit": 2.5, "names": {"torque_on_bit": "T"}},
+            ["--columns", "torque_on_bit=T"],
+            "the record's torque_on_bit ('T') is 2.5 N m",
+        ),
     ],
-)  # fmt: skip
-def test_a_channel_that_carries_no_information_is_refused(channels, extra, words, tmp_path,
-                                                          monkeypatch, capsys):  # fmt: skip
+)
+def test_a_channel_that_carries_no_information_is_refused(
+    channels, extra, words, tmp_path, monkeypatch, capsys
+):
     data = _record_csv(tmp_path / "flat.csv", **channels)
     window = ["37", "39"] if extra and extra[0] == "--validate" else ["37", "41"]
-    err = _refused([str(data), "-o", str(tmp_path / "f.h5"), "--window", *window, *extra],
-                   monkeypatch, capsys)  # fmt: skip
+    err = _refused(
+        [str(data), "-o", str(tmp_path / "f.h5"), "--window", *window, *extra], monkeypatch, capsys
+    )
     assert words in err, err
     assert not (tmp_path / "f.h5").exists()
 
@@ -449,10 +564,22 @@ def test_restarts_keep_the_best_search_and_the_first_is_the_single_search(monkey
     assert len(set(three.searches)) == 3  # the others are streams of their own
     assert three.cost <= min(three.searches) + 1e-12
     assert sum(counts) == three.evaluations <= cal.budget(prob, generations=2, restarts=3)
-    assert cal.budget(prob, generations=2, restarts=3) - cal.budget(prob, generations=2) \
-        == 2 * 3 * cal.generation_size(prob)  # fmt: skip
+    assert cal.budget(prob, generations=2, restarts=3) - cal.budget(
+        prob, generations=2
+    ) == 2 * 3 * cal.generation_size(prob)
     with pytest.raises(drillmc.ConfigError, match="--restarts"):
         cal.fit(prob, generations=1, restarts=0)
-    code = main(["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "39",
-                 "--restarts", "17"])  # fmt: skip
+    code = main(
+        [
+            "calibrate",
+            str(RIG),
+            "-o",
+            str(tmp_path / "f.h5"),
+            "--window",
+            "37",
+            "39",
+            "--restarts",
+            "17",
+        ]
+    )
     assert code == 2 and not (tmp_path / "f.h5").exists()

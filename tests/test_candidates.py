@@ -24,8 +24,16 @@ from drillmc.models.chain import Chain
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
 CONFIGS = ROOT / "configs"
-CANDIDATES = ("rig_1dof", "rig_2dof", "rig_2dof_stribeck", "rig_2dof_coulomb", "rig_3dof",
-              "rig_field_1dof", "rig_field_2dof", "rig_best")  # fmt: skip
+CANDIDATES = (
+    "rig_1dof",
+    "rig_2dof",
+    "rig_2dof_stribeck",
+    "rig_2dof_coulomb",
+    "rig_3dof",
+    "rig_field_1dof",
+    "rig_field_2dof",
+    "rig_best",
+)
 WINDOW = ("37", "38")
 
 
@@ -78,8 +86,22 @@ def test_each_candidate_s_problem_and_cost_at_its_start_values(name):
 def test_a_candidate_calibrates_on_the_excerpt(name, tiny, tmp_path):
     model_file = CONFIGS / f"{name}.toml"
     out = tmp_path / f"{name}.fit.h5"
-    assert main(["calibrate", str(RIG), "-o", str(out), "--window", *WINDOW, "--model",
-                 str(model_file), "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(RIG),
+                "-o",
+                str(out),
+                "--window",
+                *WINDOW,
+                "--model",
+                str(model_file),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     base = load_config(model_file)
     with h5py.File(out) as fit:
         fitted = tuple(fit.attrs["fitted"].split(","))
@@ -104,8 +126,14 @@ def test_rig_1dof_is_today_s_default_calibration():
     a = cal.problem(rig, (37.0, 38.0))
     b = cal.problem(rig, (37.0, 38.0), base=load_config(CONFIGS / "rig_1dof.toml"))
     assert a.names == b.names == cal.DEFAULT_FIT
-    X = np.array([cal._to_search(n, np.float64(v)) for n, v in zip(
-        a.names, (2.11e-4, 1.18, 0.105, 1.1e-5, 0.041, 2.96, 5e-5), strict=True)])[None]
+    X = np.array(
+        [
+            cal._to_search(n, np.float64(v))
+            for n, v in zip(
+                a.names, (2.11e-4, 1.18, 0.105, 1.1e-5, 0.041, 2.96, 5e-5), strict=True
+            )
+        ]
+    )[None]
     assert np.array_equal(cal.cost(a, X), cal.cost(b, X))
 
 
@@ -145,16 +173,18 @@ def test_each_law_s_constant_friction_yardstick_fits_only_what_acts_in_it(name, 
     # the member's slip torque does not move with the speed: its constants hold in every row
     bounds = cal.default_bounds(model, base)
     names = cal.coulomb_names(prob)
-    flat_prob = replace(prob, names=names, bounds=tuple(bounds[n] for n in names),
-                        coulomb_only=True)  # fmt: skip
+    flat_prob = replace(
+        prob, names=names, bounds=tuple(bounds[n] for n in names), coulomb_only=True
+    )
     P = cal.parameter_rows(flat_prob, np.array(flat_prob.search_bounds).mean(axis=1)[None])[0]
     index = model.index
     for name, value in model.law.constant:
         assert P[index[name]] == value
     layer = ("WOB1", "WOB1") if model.law.layer == ("WOB",) else ("T_cb1", "T_sb1")
     A, B = (P[index[n]] for n in layer)
-    torques = [model.law.slip_torque(model.law.column_tuple(index), P, w, A, B)
-               for w in (5.0, 10.0, 20.0)]  # fmt: skip
+    torques = [
+        model.law.slip_torque(model.law.column_tuple(index), P, w, A, B) for w in (5.0, 10.0, 20.0)
+    ]
     assert max(torques) - min(torques) <= 1e-9 * max(abs(t) for t in torques)
 
 
@@ -165,22 +195,39 @@ def test_the_field_law_s_yardstick_is_fitted_in_its_own_space(tiny, tmp_path):
     prob = cal.problem(read_measurement(RIG), (37.0, 38.0), base=base)
     baseline = cal.coulomb(prob, seed=0)
     assert tuple(baseline.values) == ("J_b", "k", "c", "c_b", "a_0", "a_1")
-    flat = replace(prob, names=tuple(baseline.values), coulomb_only=True,
-                   bounds=prob.bounds[:6])
+    flat = replace(prob, names=tuple(baseline.values), coulomb_only=True, bounds=prob.bounds[:6])
     assert baseline.cost == pytest.approx(float(cal.cost(flat, baseline.x[None])[0]), rel=1e-12)
 
 
 @pytest.mark.parametrize("kind", ["torque", "pi"])
 def test_a_driven_top_is_run_at_the_record_s_top_speed(kind, tiny, tmp_path, capsys):
     text = (CONFIGS / "rig_2dof.toml").read_text()
-    top = {"torque": 'kind = "torque"\nJ = 5e-3\nc_r = 1e-3\ntorque = 1.0',
-           "pi": 'kind = "pi"\nJ = 5e-3\nc_r = 1e-3\nk_p = 0.5\nk_i = 2.0\nspeed = 5.0'}[kind]
+    top = {
+        "torque": 'kind = "torque"\nJ = 5e-3\nc_r = 1e-3\ntorque = 1.0',
+        "pi": 'kind = "pi"\nJ = 5e-3\nc_r = 1e-3\nk_p = 0.5\nk_i = 2.0\nspeed = 5.0',
+    }[kind]
     model = tmp_path / "driven.toml"
     model.write_text(text.replace('kind = "speed"\nspeed = 5.0         # rad/s', top))
     assert load_config(model).model.top.kind == kind
     out = tmp_path / "driven.fit.h5"
-    assert main(["calibrate", str(RIG), "-o", str(out), "--window", *WINDOW, "--model",
-                 str(model), "--fit", "k_2,T_sb1", "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(RIG),
+                "-o",
+                str(out),
+                "--window",
+                *WINDOW,
+                "--model",
+                str(model),
+                "--fit",
+                "k_2,T_sb1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no motor side" in err and "prescribed-speed" in err
     with h5py.File(out) as fit:
@@ -189,8 +236,9 @@ def test_a_driven_top_is_run_at_the_record_s_top_speed(kind, tiny, tmp_path, cap
     # the same fit as the prescribed-speed model's
     rig = read_measurement(RIG)
     a = cal.problem(rig, (37.0, 38.0), ("k_2", "T_sb1"), base=load_config(model))
-    b = cal.problem(rig, (37.0, 38.0), ("k_2", "T_sb1"), base=load_config(CONFIGS /
-                                                                          "rig_2dof.toml"))
+    b = cal.problem(
+        rig, (37.0, 38.0), ("k_2", "T_sb1"), base=load_config(CONFIGS / "rig_2dof.toml")
+    )
     X = np.array([[0.2, 2.9]])
     assert np.array_equal(cal.cost(a, X), cal.cost(b, X))
 

@@ -22,11 +22,21 @@ from kernels.chain import simulate_chain as reference_chain
 BOUND = 5e-4
 
 NL4 = {  # docs/spec.md section 7, Navarro-Lopez and Cortes (2007)
-    "J": [2782.25, 750.0, 471.9698], "k": [698.063, 1080.0, 907.48],
-    "c": [139.6126, 190.0, 181.49], "c_b": 50.0, "gamma_b": 0.9, "D_v": 1e-6,
-    "T_cb1": 7572.3797625, "T_cb2": 8556.625, "T_sb1": 12115.80762, "T_sb2": 13690.6,
-    "t1": 50.0, "t2": 50.0, "J_0": 930.0, "c_r": 425.0,
-}  # fmt: skip
+    "J": [2782.25, 750.0, 471.9698],
+    "k": [698.063, 1080.0, 907.48],
+    "c": [139.6126, 190.0, 181.49],
+    "c_b": 50.0,
+    "gamma_b": 0.9,
+    "D_v": 1e-6,
+    "T_cb1": 7572.3797625,
+    "T_cb2": 8556.625,
+    "T_sb1": 12115.80762,
+    "T_sb2": 13690.6,
+    "t1": 50.0,
+    "t2": 50.0,
+    "J_0": 930.0,
+    "c_r": 425.0,
+}
 
 
 def _values(model: Chain, values: dict) -> np.ndarray:
@@ -39,11 +49,30 @@ def _values(model: Chain, values: dict) -> np.ndarray:
     return np.array([[float(row[name]) for name in model.names]])
 
 
-def _compare(model, values, ref, *, t_end=100.0, output_dt=0.01, dt=0.01, refine=16,
-             step_at="t1", shape="step", drive=None):  # fmt: skip
-    run = chain_run(model, dt=dt, output_dt=output_dt, t_end=t_end, shape=shape,
-                    step_at=step_at, refine=refine, all_speeds=True,
-                    drive_mean=None if drive is None else float(np.mean(drive[1])))  # fmt: skip
+def _compare(
+    model,
+    values,
+    ref,
+    *,
+    t_end=100.0,
+    output_dt=0.01,
+    dt=0.01,
+    refine=16,
+    step_at="t1",
+    shape="step",
+    drive=None,
+):
+    run = chain_run(
+        model,
+        dt=dt,
+        output_dt=output_dt,
+        t_end=t_end,
+        shape=shape,
+        step_at=step_at,
+        refine=refine,
+        all_speeds=True,
+        drive_mean=None if drive is None else float(np.mean(drive[1])),
+    )
     table = None if drive is None else np.ascontiguousarray(np.stack(drive))
     out = integrate_chain(model, _values(model, values), run, table)
     w, T = out["bit_speed"][0], out["torque_on_bit"][0]
@@ -56,19 +85,26 @@ def _compare(model, values, ref, *, t_end=100.0, output_dt=0.01, dt=0.01, refine
 def _nl4_reference(top: dict) -> dict:
     v = NL4
     return reference_chain(
-        v["J"], v["k"], v["c"], c_b=v["c_b"], law={"name": "karnopp_exp", "gamma_b": 0.9},
+        v["J"],
+        v["k"],
+        v["c"],
+        c_b=v["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
         rock={key: v[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
         | {"shape": "step", "step_at": "t1"},
-        top=top, t_end=100.0, output_dt=0.01,
-    )  # fmt: skip
+        top=top,
+        t_end=100.0,
+        output_dt=0.01,
+    )
 
 
 @pytest.mark.parametrize("gains, sticks", [((20000.0, 5000.0), True), ((500.0, 100.0), False)])
 def test_4dof_benchmark_under_a_pi_matches_the_reference(gains, sticks):
     k_p, k_i = gains
     model = Chain(n=3, law=LAWS["karnopp_exp"], top=TOPS["pi"])
-    ref = _nl4_reference({"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0, "k_p": k_p,
-                          "k_i": k_i})  # fmt: skip
+    ref = _nl4_reference(
+        {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0, "k_p": k_p, "k_i": k_i}
+    )
     values = NL4 | {"Omega": 5.0, "k_p": k_p, "k_i": k_i, "T_max": math.inf}
     out, dw, dT = _compare(model, values, ref)
     assert dw <= BOUND
@@ -86,25 +122,47 @@ def test_4dof_benchmark_under_a_constant_torque_matches_the_reference():
     assert dw <= BOUND
 
 
-TWO = {"J": [0.02, 0.0318], "k": [0.2, 0.073], "c": [1e-3, 1e-4], "d": [0.002], "c_b": 0.03,
-       "D_v": 1e-6, "T_cb1": 3.0, "T_cb2": 5.0, "T_sb1": 6.0, "T_sb2": 8.0, "t1": 20.0,
-       "t2": 30.0, "Omega": 10.0}  # fmt: skip
+TWO = {
+    "J": [0.02, 0.0318],
+    "k": [0.2, 0.073],
+    "c": [1e-3, 1e-4],
+    "d": [0.002],
+    "c_b": 0.03,
+    "D_v": 1e-6,
+    "T_cb1": 3.0,
+    "T_cb2": 5.0,
+    "T_sb1": 6.0,
+    "T_sb2": 8.0,
+    "t1": 20.0,
+    "t2": 30.0,
+    "Omega": 10.0,
+}
 
 
-@pytest.mark.parametrize("law, extra", [
-    ("karnopp_exp", {"gamma_b": 0.9}),
-    ("stribeck", {"w_s": 1.5, "delta": 2.0}),
-    ("coulomb", {}),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "law, extra",
+    [
+        ("karnopp_exp", {"gamma_b": 0.9}),
+        ("stribeck", {"w_s": 1.5, "delta": 2.0}),
+        ("coulomb", {}),
+    ],
+)
 def test_two_inertias_under_each_sticking_law_match_the_reference(law, extra):
     model = Chain(n=2, law=LAWS[law], top=TOPS["speed"])
     v = TWO | extra
     ref = reference_chain(
-        v["J"], v["k"], v["c"], d=v["d"] + [0.0], c_b=v["c_b"], law={"name": law} | extra,
+        v["J"],
+        v["k"],
+        v["c"],
+        d=v["d"] + [0.0],
+        c_b=v["c_b"],
+        law={"name": law} | extra,
         rock={key: v[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
-        | {"shape": "linear"}, top={"kind": "speed", "Omega": v["Omega"]}, t_end=40.0,
+        | {"shape": "linear"},
+        top={"kind": "speed", "Omega": v["Omega"]},
+        t_end=40.0,
         output_dt=0.01,
-    )  # fmt: skip
+    )
     out, dw, _ = _compare(model, v, ref, t_end=40.0, shape="linear", dt=0.005)
     assert dw <= BOUND
     assert len(ref["stick_starts"]) >= 3  # re-sticking: the events are exercised
@@ -112,14 +170,19 @@ def test_two_inertias_under_each_sticking_law_match_the_reference(law, extra):
 
 def test_the_field_law_has_no_events_and_matches_the_reference():
     model = Chain(n=2, law=LAWS["field"], top=TOPS["speed"])
-    v = TWO | {"a_0": 0.003, "a_1": 1.91, "a_2": 8.5, "a_3": 5.47, "WOB1": 500.0,
-               "WOB2": 800.0}  # fmt: skip
+    v = TWO | {"a_0": 0.003, "a_1": 1.91, "a_2": 8.5, "a_3": 5.47, "WOB1": 500.0, "WOB2": 800.0}
     ref = reference_chain(
-        v["J"], v["k"], v["c"], d=v["d"] + [0.0], c_b=v["c_b"],
+        v["J"],
+        v["k"],
+        v["c"],
+        d=v["d"] + [0.0],
+        c_b=v["c_b"],
         law={"name": "field", "a": (0.003, 1.91, 8.5, 5.47)},
         rock={"WOB1": 500.0, "WOB2": 800.0, "t1": 20.0, "t2": 30.0, "shape": "step"},
-        top={"kind": "speed", "Omega": v["Omega"]}, t_end=40.0, output_dt=0.01,
-    )  # fmt: skip
+        top={"kind": "speed", "Omega": v["Omega"]},
+        t_end=40.0,
+        output_dt=0.01,
+    )
     out, dw, _ = _compare(model, v, ref, t_end=40.0, step_at="midpoint", dt=0.002)
     assert dw <= BOUND
     assert out["summary"][0][3] == 0.0  # no stick phase
@@ -131,8 +194,21 @@ def test_the_paper_model_through_the_chain_kernel_matches_the_paper_reference():
     assert Chain(n=1).paper and not Chain(n=1, top=TOPS["pi"]).paper
     for sample in (reference.PAPER, reference.PAPER | {"T_sb1": 7.1, "T_cb1": 2.5}):
         ref = reference.simulate(sample, shape="step", t_end=100.0, output_dt=0.01)
-        names = ("J_b", "c", "k", "c_b", "D_v", "gamma_b", "T_cb1", "T_cb2", "T_sb1", "T_sb2",
-                 "t1", "t2", "Omega")  # fmt: skip
+        names = (
+            "J_b",
+            "c",
+            "k",
+            "c_b",
+            "D_v",
+            "gamma_b",
+            "T_cb1",
+            "T_cb2",
+            "T_sb1",
+            "T_sb2",
+            "t1",
+            "t2",
+            "Omega",
+        )
         chain = _NamedChain(names)
         run = chain_run(chain, dt=0.01, output_dt=0.01, t_end=100.0, step_at="midpoint")
         out = integrate_chain(chain, np.array([[sample[n] for n in names]]), run)
@@ -160,8 +236,7 @@ class _NamedChain(Chain):
 def test_stick_is_exact_and_breakaway_is_where_the_string_torque_reaches_the_static_torque():
     model = Chain(n=2, law=LAWS["karnopp_exp"], top=TOPS["speed"])
     v = TWO | {"gamma_b": 0.9}
-    run = chain_run(model, dt=0.005, output_dt=0.005, t_end=40.0, shape="linear",
-                    all_speeds=True)  # fmt: skip
+    run = chain_run(model, dt=0.005, output_dt=0.005, t_end=40.0, shape="linear", all_speeds=True)
     out = integrate_chain(model, _values(model, v), run)
     w, T, S = out["bit_speed"][0], out["torque_on_bit"][0], out["string_torque"][0]
     stuck = w == 0.0
@@ -180,17 +255,26 @@ def test_the_error_falls_as_dt_to_the_fourth_through_the_events():
     model = Chain(n=2, law=LAWS["karnopp_exp"], top=TOPS["speed"])
     v = TWO | {"gamma_b": 0.9}
     ref = reference_chain(
-        v["J"], v["k"], v["c"], d=v["d"] + [0.0], c_b=v["c_b"],
+        v["J"],
+        v["k"],
+        v["c"],
+        d=v["d"] + [0.0],
+        c_b=v["c_b"],
         law={"name": "karnopp_exp", "gamma_b": 0.9},
         rock={key: v[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
-        | {"shape": "linear"}, top={"kind": "speed", "Omega": v["Omega"]}, t_end=40.0,
-        output_dt=0.02, rtol=1e-12, atol=1e-12,
-    )  # fmt: skip
+        | {"shape": "linear"},
+        top={"kind": "speed", "Omega": v["Omega"]},
+        t_end=40.0,
+        output_dt=0.02,
+        rtol=1e-12,
+        atol=1e-12,
+    )
     assert len(ref["stick_starts"]) >= 3
     errors = []
     for dt in (0.004, 0.002):
-        _, dw, _ = _compare(model, v, ref, t_end=40.0, output_dt=0.02, dt=dt, refine=1,
-                            shape="linear")  # fmt: skip
+        _, dw, _ = _compare(
+            model, v, ref, t_end=40.0, output_dt=0.02, dt=dt, refine=1, shape="linear"
+        )
         errors.append(dw)
     assert errors[0] / errors[1] >= 8.0, errors
 
@@ -204,19 +288,35 @@ def test_a_pi_set_speed_from_a_record_matches_the_reference(tmp_path):
     speed = 5.0 + 1.5 * np.sin(2 * np.pi * t / 20.0)
     record = tmp_path / "set.csv"
     np.savetxt(record, np.c_[t, speed], delimiter=",", header="time,top_speed", comments="")
-    nl4 = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / \
-        "navarro_lopez_4dof.toml"  # fmt: skip
-    config = drillmc.load_config(nl4, overrides=[f"drive.top_speed={record}",
-                                                 "simulation.t_end=60.0",
-                                                 "output.dtype='float64'"])  # fmt: skip
+    nl4 = (
+        __import__("pathlib").Path(__file__).resolve().parents[1]
+        / "configs"
+        / "navarro_lopez_4dof.toml"
+    )
+    config = drillmc.load_config(
+        nl4,
+        overrides=[f"drive.top_speed={record}", "simulation.t_end=60.0", "output.dtype='float64'"],
+    )
     outputs, _ = blocks.integrate(config, drillmc.parameter_matrix(config))
     ref = reference_chain(
-        NL4["J"], NL4["k"], NL4["c"], c_b=NL4["c_b"], law={"name": "karnopp_exp", "gamma_b": 0.9},
+        NL4["J"],
+        NL4["k"],
+        NL4["c"],
+        c_b=NL4["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
         rock={key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
         | {"shape": "step", "step_at": "t1"},
-        top={"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": (t, speed), "k_p": 20000.0,
-             "k_i": 5000.0}, t_end=60.0, output_dt=0.01,
-    )  # fmt: skip
+        top={
+            "kind": "pi",
+            "J": 930.0,
+            "c_r": 425.0,
+            "speed": (t, speed),
+            "k_p": 20000.0,
+            "k_i": 5000.0,
+        },
+        t_end=60.0,
+        output_dt=0.01,
+    )
     w = outputs["bit_speed"][0]
     agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
     assert agree.mean() > 0.995

@@ -23,10 +23,21 @@ from kernels import chain, reference  # noqa: E402
 P = reference.PAPER
 KARNOPP = {"name": "karnopp_exp", "gamma_b": P["gamma_b"]}
 #: docs/spec.md section 7's benchmark string (below the rotary table) and its rock.
-BENCH = {"J": (2782.25, 750.0, 471.9698), "k": (698.063, 1080.0, 907.48),
-         "c": (139.6126, 190.0, 181.49), "c_b": 50.0}  # fmt: skip
-BENCH_ROCK = {"T_sb1": 12115.80762, "T_sb2": 13690.6, "T_cb1": 7572.3797625,
-              "T_cb2": 8556.625, "t1": 50.0, "t2": 50.0, "shape": "step"}  # fmt: skip
+BENCH = {
+    "J": (2782.25, 750.0, 471.9698),
+    "k": (698.063, 1080.0, 907.48),
+    "c": (139.6126, 190.0, 181.49),
+    "c_b": 50.0,
+}
+BENCH_ROCK = {
+    "T_sb1": 12115.80762,
+    "T_sb2": 13690.6,
+    "T_cb1": 7572.3797625,
+    "T_cb2": 8556.625,
+    "t1": 50.0,
+    "t2": 50.0,
+    "shape": "step",
+}
 TABLE = {"J": 930.0, "c_r": 425.0}
 
 
@@ -37,10 +48,17 @@ def paper_rock(p: dict, shape: str = "step", step_at: str = "midpoint") -> dict:
 
 def one_dof(p: dict, t_end: float, shape: str = "step", step_at: str = "midpoint", **kw):
     return chain.simulate_chain(
-        [p["J_b"]], [p["k"]], [p["c"]], c_b=p["c_b"], law=KARNOPP,
-        rock=paper_rock(p, shape, step_at), top={"kind": "speed", "Omega": p["Omega"]},
-        t_end=t_end, output_dt=0.01, **kw,
-    )  # fmt: skip
+        [p["J_b"]],
+        [p["k"]],
+        [p["c"]],
+        c_b=p["c_b"],
+        law=KARNOPP,
+        rock=paper_rock(p, shape, step_at),
+        top={"kind": "speed", "Omega": p["Omega"]},
+        t_end=t_end,
+        output_dt=0.01,
+        **kw,
+    )
 
 
 # -- N = 1 is the paper's model: kernels/reference.py -------------------------------------------
@@ -84,13 +102,21 @@ def test_one_inertia_under_a_measured_drive_from_a_turning_start():
     knots = np.linspace(0.0, 20.0, 41)
     speeds = 15.0 + 6.0 * np.sin(knots) - np.where((knots > 8) & (knots < 10), 25.0, 0.0)
     p = {**P, "t1": 5.0, "t2": 12.0}
-    ref = reference.simulate(p, shape="linear", t_end=20.0, drive=(knots, speeds),
-                             initial=(3.0, 40.0))  # fmt: skip
+    ref = reference.simulate(
+        p, shape="linear", t_end=20.0, drive=(knots, speeds), initial=(3.0, 40.0)
+    )
     got = chain.simulate_chain(
-        [p["J_b"]], [p["k"]], [p["c"]], c_b=p["c_b"], law=KARNOPP, rock=paper_rock(p, "linear"),
-        top={"kind": "speed", "drive": (knots, speeds)}, t_end=20.0, output_dt=0.01,
+        [p["J_b"]],
+        [p["k"]],
+        [p["c"]],
+        c_b=p["c_b"],
+        law=KARNOPP,
+        rock=paper_rock(p, "linear"),
+        top={"kind": "speed", "drive": (knots, speeds)},
+        t_end=20.0,
+        output_dt=0.01,
         initial={"speeds": [3.0], "twists": [40.0]},
-    )  # fmt: skip
+    )
     assert len(ref["stick_times"]) >= 1
     assert np.abs(got["bit_speed"] - ref["bit_speed"]).max() < 1e-7
     np.testing.assert_allclose(got["speeds"][0], np.interp(got["time"], knots, speeds))
@@ -101,9 +127,16 @@ def test_stribeck_with_delta_one_is_karnopp_exp():
     a = one_dof(p, 30.0)
     law = {"name": "stribeck", "w_s": 1.0 / P["gamma_b"], "delta": 1.0}
     b = chain.simulate_chain(
-        [p["J_b"]], [p["k"]], [p["c"]], c_b=p["c_b"], law=law, rock=paper_rock(p),
-        top={"kind": "speed", "Omega": p["Omega"]}, t_end=30.0, output_dt=0.01,
-    )  # fmt: skip
+        [p["J_b"]],
+        [p["k"]],
+        [p["c"]],
+        c_b=p["c_b"],
+        law=law,
+        rock=paper_rock(p),
+        top={"kind": "speed", "Omega": p["Omega"]},
+        t_end=30.0,
+        output_dt=0.01,
+    )
     assert len(a["stick_starts"]) >= 2
     assert np.abs(a["bit_speed"] - b["bit_speed"]).max() < 1e-7
 
@@ -121,30 +154,59 @@ def _steady(T_m: float, d: np.ndarray, T_cb: float) -> tuple[float, np.ndarray]:
 def test_steady_sliding_under_a_torque_top_stays_put():
     d = np.array([20.0, 5.0, 0.0])
     T_cb = 8000.0
-    rock = {"T_cb1": T_cb, "T_cb2": T_cb, "T_sb1": 12000.0, "T_sb2": 12000.0,
-            "t1": 5.0, "t2": 8.0, "shape": "linear"}  # fmt: skip
+    rock = {
+        "T_cb1": T_cb,
+        "T_cb2": T_cb,
+        "T_sb1": 12000.0,
+        "T_sb2": 12000.0,
+        "t1": 5.0,
+        "t2": 8.0,
+        "shape": "linear",
+    }
     w, phi = _steady(12500.0, d, T_cb)
     r = chain.simulate_chain(
-        BENCH["J"], BENCH["k"], BENCH["c"], d=d, c_b=BENCH["c_b"], law={"name": "coulomb"},
-        rock=rock, top={"kind": "torque", **TABLE, "torque": 12500.0}, t_end=20.0,
-        output_dt=0.1, initial={"speeds": np.full(4, w), "twists": phi},
-    )  # fmt: skip
+        BENCH["J"],
+        BENCH["k"],
+        BENCH["c"],
+        d=d,
+        c_b=BENCH["c_b"],
+        law={"name": "coulomb"},
+        rock=rock,
+        top={"kind": "torque", **TABLE, "torque": 12500.0},
+        t_end=20.0,
+        output_dt=0.1,
+        initial={"speeds": np.full(4, w), "twists": phi},
+    )
     assert r["events"] == []
     np.testing.assert_allclose(r["speeds"], w, rtol=1e-10)
-    np.testing.assert_allclose(r["twists"], phi[:, None] * np.ones((1, r["time"].size)),
-                               rtol=1e-10)  # fmt: skip
+    np.testing.assert_allclose(
+        r["twists"], phi[:, None] * np.ones((1, r["time"].size)), rtol=1e-10
+    )
     np.testing.assert_allclose(r["torque_on_bit"], T_cb, rtol=1e-12)
 
 
 def test_torque_top_from_rest_settles_into_the_torque_balance():
     # 100 s of the benchmark string (~0.4 s wall): its slowest damped mode decays as ~exp(-0.1 t)
     T_cb, T_m = 7572.3797625, 12500.0
-    rock = {"T_cb1": T_cb, "T_cb2": T_cb, "T_sb1": 12115.8, "T_sb2": 12115.8,
-            "t1": 50.0, "t2": 50.0}  # fmt: skip
+    rock = {
+        "T_cb1": T_cb,
+        "T_cb2": T_cb,
+        "T_sb1": 12115.8,
+        "T_sb2": 12115.8,
+        "t1": 50.0,
+        "t2": 50.0,
+    }
     r = chain.simulate_chain(
-        BENCH["J"], BENCH["k"], BENCH["c"], c_b=BENCH["c_b"], law={"name": "coulomb"},
-        rock=rock, top={"kind": "torque", **TABLE, "torque": T_m}, t_end=100.0, output_dt=0.1,
-    )  # fmt: skip
+        BENCH["J"],
+        BENCH["k"],
+        BENCH["c"],
+        c_b=BENCH["c_b"],
+        law={"name": "coulomb"},
+        rock=rock,
+        top={"kind": "torque", **TABLE, "torque": T_m},
+        t_end=100.0,
+        output_dt=0.1,
+    )
     w = r["speeds"][:, -1]
     assert r["stick_starts"] == [] and len(r["breakaways"]) == 1
     assert np.ptp(w) < 1e-4  # everything turns at the top's speed
@@ -158,11 +220,18 @@ def test_prescribed_top_steady_state_motor_torque():
     S = np.array([T_cb + (c_b + d.sum()) * Omega, T_cb + (c_b + d[1]) * Omega])
     k = np.array([200.0, 300.0])
     r = chain.simulate_chain(
-        [10.0, 5.0], k, [2.0, 1.0], d=d, c_b=c_b, law={"name": "coulomb"},
+        [10.0, 5.0],
+        k,
+        [2.0, 1.0],
+        d=d,
+        c_b=c_b,
+        law={"name": "coulomb"},
         rock={"T_cb1": T_cb, "T_cb2": T_cb, "T_sb1": 800.0, "T_sb2": 800.0, "t1": 1, "t2": 2},
-        top={"kind": "speed", "Omega": Omega}, t_end=10.0, output_dt=0.5,
+        top={"kind": "speed", "Omega": Omega},
+        t_end=10.0,
+        output_dt=0.5,
         initial={"speeds": [Omega, Omega], "twists": S / k},
-    )  # fmt: skip
+    )
     np.testing.assert_allclose(r["speeds"], Omega, rtol=1e-11)
     np.testing.assert_allclose(r["motor_torque"], S[0], rtol=1e-11)
 
@@ -176,8 +245,13 @@ def _energy_residual(r: dict, J: np.ndarray, k, c, d, c_b: float, J0: float, c_r
     rel = w[:-1] - w[1:]
     E = 0.5 * (J0 * w[0] ** 2 + J @ w[1:] ** 2 + np.asarray(k) @ phi**2)
     power_in = r["motor_torque"] * w[0]
-    lost = (c_r * w[0] ** 2 + np.asarray(c) @ rel**2 + d @ w[1:] ** 2
-            + c_b * w[-1] ** 2 + r["torque_on_bit"] * w[-1])  # fmt: skip
+    lost = (
+        c_r * w[0] ** 2
+        + np.asarray(c) @ rel**2
+        + d @ w[1:] ** 2
+        + c_b * w[-1] ** 2
+        + r["torque_on_bit"] * w[-1]
+    )
     balance = E[-1] - E[0] - simpson(power_in - lost, x=r["time"])
     return balance, simpson(np.abs(power_in) + np.abs(lost), x=r["time"])
 
@@ -185,12 +259,17 @@ def _energy_residual(r: dict, J: np.ndarray, k, c, d, c_b: float, J0: float, c_r
 def test_energy_balance_field_law_under_a_stiff_pi():
     J, d = np.asarray(BENCH["J"]), np.array([10.0, 0.0, 0.0])
     r = chain.simulate_chain(
-        J, BENCH["k"], BENCH["c"], d=d, c_b=BENCH["c_b"],
+        J,
+        BENCH["k"],
+        BENCH["c"],
+        d=d,
+        c_b=BENCH["c_b"],
         law={"name": "field", "a": (0.1, 1.91, 8.5, 5.47)},
         rock={"WOB1": 9.7e4, "WOB2": 1.1e5, "t1": 5.0, "t2": 10.0, "shape": "linear"},
         top={"kind": "pi", **TABLE, "speed": 5.0, "k_p": 20000.0, "k_i": 5000.0},
-        t_end=20.0, output_dt=0.002,
-    )  # fmt: skip
+        t_end=20.0,
+        output_dt=0.002,
+    )
     assert r["events"] == [] and r["stick_starts"] == [] and r["breakaways"] == []
     res, scale = _energy_residual(r, J, BENCH["k"], BENCH["c"], d, BENCH["c_b"], *TABLE.values())
     assert abs(res) < 1e-8 * scale, (res, scale)
@@ -201,13 +280,20 @@ def test_energy_balance_through_stick_slip():
     # the events, so the quadrature is looser
     J = np.asarray(BENCH["J"])
     r = chain.simulate_chain(
-        J, BENCH["k"], BENCH["c"], c_b=BENCH["c_b"], law={"name": "karnopp_exp", "gamma_b": 0.9},
-        rock=BENCH_ROCK, top={"kind": "pi", **TABLE, "speed": 5.0, "k_p": 2e4, "k_i": 5e3},
-        t_end=40.0, output_dt=0.002,
-    )  # fmt: skip
+        J,
+        BENCH["k"],
+        BENCH["c"],
+        c_b=BENCH["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock=BENCH_ROCK,
+        top={"kind": "pi", **TABLE, "speed": 5.0, "k_p": 2e4, "k_i": 5e3},
+        t_end=40.0,
+        output_dt=0.002,
+    )
     assert len(r["stick_starts"]) == 2
-    res, scale = _energy_residual(r, J, BENCH["k"], BENCH["c"], np.zeros(3), BENCH["c_b"],
-                                  *TABLE.values())  # fmt: skip
+    res, scale = _energy_residual(
+        r, J, BENCH["k"], BENCH["c"], np.zeros(3), BENCH["c_b"], *TABLE.values()
+    )
     assert abs(res) < 1e-6 * scale, (res, scale)
 
 
@@ -220,10 +306,18 @@ def test_field_law_is_the_smooth_ode():
     J, k, c, c_b, Omega = (0.05, 0.0318), (0.4, 0.5), (1e-3, 1e-4), 0.005, 10.0
     knots, wob = np.array([0.0, 4.0, 6.0, 15.0]), np.array([500.0, 500.0, 900.0, 700.0])
     r = chain.simulate_chain(
-        J, k, c, c_b=c_b, law={"name": "field", "a": (a0, a1, a2, a3)},
-        rock={"wob": (knots, wob)}, top={"kind": "speed", "Omega": Omega}, t_end=10.0,
-        output_dt=0.01, rtol=1e-12, atol=1e-12,
-    )  # fmt: skip
+        J,
+        k,
+        c,
+        c_b=c_b,
+        law={"name": "field", "a": (a0, a1, a2, a3)},
+        rock={"wob": (knots, wob)},
+        top={"kind": "speed", "Omega": Omega},
+        t_end=10.0,
+        output_dt=0.01,
+        rtol=1e-12,
+        atol=1e-12,
+    )
 
     def rhs(t, y):
         p1, p2, w1, w2 = y
@@ -233,8 +327,9 @@ def test_field_law_is_the_smooth_ode():
 
     # (at 1e-12 both: at 1e-10 DOP853's own error is ~5e-8 here, the field law's slope at
     # w = 0 being a fast damping, ~500 1/s)
-    ref = solve_ivp(rhs, (0, 10), [0, 0, 0, 0], method="DOP853", rtol=1e-12, atol=1e-12,
-                    t_eval=r["time"])  # fmt: skip
+    ref = solve_ivp(
+        rhs, (0, 10), [0, 0, 0, 0], method="DOP853", rtol=1e-12, atol=1e-12, t_eval=r["time"]
+    )
     assert r["events"] == []
     assert np.abs(r["speeds"][1:] - ref.y[2:]).max() < 1e-7  # of 40 rad/s
     assert np.abs(r["twists"] - ref.y[:2]).max() < 1e-7
@@ -245,13 +340,19 @@ def test_field_law_is_the_smooth_ode():
 
 def test_field_wob_record_is_the_linear_transition():
     law = {"name": "field", "a": (0.003, 1.91, 8.5, 5.47)}
-    common = dict(c_b=0.005, law=law, top={"kind": "speed", "Omega": 10.0}, t_end=12.0,
-                  output_dt=0.05)  # fmt: skip
-    a = chain.simulate_chain([0.0318], [0.073], [1e-4], **common,
-                             rock={"WOB1": 500.0, "WOB2": 800.0, "t1": 3.0, "t2": 7.0,
-                                   "shape": "linear"})  # fmt: skip
-    b = chain.simulate_chain([0.0318], [0.073], [1e-4], **common,
-                             rock={"wob": ([3.0, 7.0], [500.0, 800.0])})  # fmt: skip
+    common = dict(
+        c_b=0.005, law=law, top={"kind": "speed", "Omega": 10.0}, t_end=12.0, output_dt=0.05
+    )
+    a = chain.simulate_chain(
+        [0.0318],
+        [0.073],
+        [1e-4],
+        **common,
+        rock={"WOB1": 500.0, "WOB2": 800.0, "t1": 3.0, "t2": 7.0, "shape": "linear"},
+    )
+    b = chain.simulate_chain(
+        [0.0318], [0.073], [1e-4], **common, rock={"wob": ([3.0, 7.0], [500.0, 800.0])}
+    )
     assert np.abs(a["bit_speed"] - b["bit_speed"]).max() < 1e-12
 
 
@@ -264,9 +365,16 @@ TWO_ROCK = {"T_cb1": 3.0, "T_cb2": 5.0, "T_sb1": 6.0, "T_sb2": 8.0, "t1": 30.0, 
 @pytest.fixture(scope="module")
 def two_inertias():
     return chain.simulate_chain(
-        TWO["J"], TWO["k"], TWO["c"], c_b=TWO["c_b"], law=KARNOPP, rock=TWO_ROCK,
-        top={"kind": "speed", "Omega": 20.0}, t_end=40.0, output_dt=0.01,
-    )  # fmt: skip
+        TWO["J"],
+        TWO["k"],
+        TWO["c"],
+        c_b=TWO["c_b"],
+        law=KARNOPP,
+        rock=TWO_ROCK,
+        top={"kind": "speed", "Omega": 20.0},
+        t_end=40.0,
+        output_dt=0.01,
+    )
 
 
 def test_two_inertias_first_breakaway_is_the_closed_form(two_inertias):
@@ -324,9 +432,16 @@ def test_two_inertias_stick_and_break_away_consistently(two_inertias):
 def limited_pi():
     top = {"kind": "pi", **TABLE, "speed": 5.0, "k_p": 20000.0, "k_i": 5000.0, "limit": 15000.0}
     return chain.simulate_chain(
-        BENCH["J"], BENCH["k"], BENCH["c"], c_b=BENCH["c_b"], law={"name": "karnopp_exp",
-        "gamma_b": 0.9}, rock=BENCH_ROCK, top=top, t_end=20.0, output_dt=0.001,
-    )  # fmt: skip
+        BENCH["J"],
+        BENCH["k"],
+        BENCH["c"],
+        c_b=BENCH["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock=BENCH_ROCK,
+        top=top,
+        t_end=20.0,
+        output_dt=0.001,
+    )
 
 
 def test_pi_integral_is_held_while_the_limit_clips(limited_pi):
@@ -363,9 +478,16 @@ def test_pi_limit_changes_only_what_clips(limited_pi):
     # an unlimited controller winds its integral up far more in the same start-up
     top = {"kind": "pi", **TABLE, "speed": 5.0, "k_p": 20000.0, "k_i": 5000.0}
     free = chain.simulate_chain(
-        BENCH["J"], BENCH["k"], BENCH["c"], c_b=BENCH["c_b"], law={"name": "karnopp_exp",
-        "gamma_b": 0.9}, rock=BENCH_ROCK, top=top, t_end=20.0, output_dt=0.001,
-    )  # fmt: skip
+        BENCH["J"],
+        BENCH["k"],
+        BENCH["c"],
+        c_b=BENCH["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock=BENCH_ROCK,
+        top=top,
+        t_end=20.0,
+        output_dt=0.001,
+    )
     assert np.abs(free["motor_torque"]).max() > 15000.0 * 5
     assert limited_pi["integral"][-1] != free["integral"][-1]
 
@@ -383,9 +505,17 @@ def test_pi_limit_changes_only_what_clips(limited_pi):
     ],
 )
 def test_bad_input_is_named(change, message):
-    args = {"J": [0.0318], "k": [0.073], "c": [1e-4], "c_b": 0.03, "law": KARNOPP,
-            "rock": paper_rock(P), "top": {"kind": "speed", "Omega": 20.0}, "t_end": 1.0,
-            "output_dt": 0.1}  # fmt: skip
+    args = {
+        "J": [0.0318],
+        "k": [0.073],
+        "c": [1e-4],
+        "c_b": 0.03,
+        "law": KARNOPP,
+        "rock": paper_rock(P),
+        "top": {"kind": "speed", "Omega": 20.0},
+        "t_end": 1.0,
+        "output_dt": 0.1,
+    }
     args.update(change)
     J, k, c = args.pop("J"), args.pop("k"), args.pop("c")
     with pytest.raises(ValueError, match=message):

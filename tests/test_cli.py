@@ -25,8 +25,15 @@ def test_help_on_every_command(command, capsys):
     text = capsys.readouterr().out
     assert "usage: drillmc" in text
     if command == ["run"]:
-        for option in ("--samples", "--seed", "--set", "--parameters", "--deterministic",
-                       "--force", "--quiet"):  # fmt: skip
+        for option in (
+            "--samples",
+            "--seed",
+            "--set",
+            "--parameters",
+            "--deterministic",
+            "--force",
+            "--quiet",
+        ):
             assert option in text
 
 
@@ -110,8 +117,9 @@ def test_progress_bar_only_when_asked(tmp_path, capsys, monkeypatch):
     from drillmc.commands.common import Bar
 
     config = drillmc.load_config(None).replace(n_samples=3, t_end=2.0)
-    drillmc.run(config, tmp_path / "a.h5", progress=Bar("drillmc", "sample",
-                                                        terminal_only=False)).close()
+    drillmc.run(
+        config, tmp_path / "a.h5", progress=Bar("drillmc", "sample", terminal_only=False)
+    ).close()
     err = capsys.readouterr().err
     assert "sample" in err and "3/3 [" in err  # tqdm's, ended at its total
     drillmc.run(config, tmp_path / "b.h5").close()  # none handed: none drawn

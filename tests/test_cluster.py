@@ -25,8 +25,15 @@ distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
-ARGS = ["--samples", "640", "--set", "simulation.t_end=40.0", "--set", "output.chunk_samples=64",
-        "--quiet"]  # fmt: skip
+ARGS = [
+    "--samples",
+    "640",
+    "--set",
+    "simulation.t_end=40.0",
+    "--set",
+    "output.chunk_samples=64",
+    "--quiet",
+]
 
 
 def _same(a: Path, b: Path) -> None:
@@ -70,7 +77,7 @@ def test_a_worker_killed_mid_run(tmp_path, monkeypatch):
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-        ) as local,  # fmt: skip
+        ) as local,
         distributed.Client(local) as client,
     ):
         pids = client.run(os.getpid)
@@ -102,8 +109,7 @@ def test_unreachable_scheduler(tmp_path, capsys, monkeypatch):
     out = tmp_path / "nowhere.h5"
     start = time.monotonic()
     with dask.config.set({"distributed.comm.timeouts.connect": "600s"}):
-        code = main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler",
-                     "tcp://127.0.0.1:1"])  # fmt: skip
+        code = main(["run", str(PAPER), "-o", str(out), *ARGS, "--scheduler", "tcp://127.0.0.1:1"])
     err = capsys.readouterr().err
     assert code == 2 and "cannot reach the Dask scheduler" in err and "--scheduler" in err
     assert "within 2 s" in err and len(err.strip().splitlines()) == 1
@@ -120,16 +126,18 @@ def test_bad_local_cluster_size(bad, tmp_path, capsys):
 def test_resume_on_a_cluster(plain, tmp_path):
     # an interrupted plain run, finished on the cluster: the same file
     out = tmp_path / "resumed.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
-                             *ARGS])  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out), *ARGS]
+    )
     try:
         wait_for_blocks(out, 2, proc)  # of 10
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     assert not out.exists() and partial_path(out).exists()  # interrupted: there is work left
-    assert main(["run", str(PAPER), "-o", str(out), *ARGS, "--resume",
-                 "--scheduler", "local:2"]) == 0  # fmt: skip
+    assert (
+        main(["run", str(PAPER), "-o", str(out), *ARGS, "--resume", "--scheduler", "local:2"]) == 0
+    )
     _same(plain, out)
 
 
@@ -159,8 +167,13 @@ def test_a_worker_error_names_the_block_and_samples():
 def test_a_measured_drive_and_an_initial_state_travel_to_the_workers(tmp_path):
     drive_csv = tmp_path / "drive.csv"
     t = np.arange(0.0, 41.0, 0.05)
-    np.savetxt(drive_csv, np.c_[t, 8.0 + 4.0 * np.sin(t)], delimiter=",",
-               header="time,top_speed", comments="")  # fmt: skip
+    np.savetxt(
+        drive_csv,
+        np.c_[t, 8.0 + 4.0 * np.sin(t)],
+        delimiter=",",
+        header="time,top_speed",
+        comments="",
+    )
     args = [*ARGS, "--set", f"drive.top_speed={drive_csv}", "--set", "drive.initial_twist=100.0"]
     local, remote = tmp_path / "local.h5", tmp_path / "remote.h5"
     assert main(["run", str(PAPER), "-o", str(local), *args]) == 0
@@ -173,9 +186,17 @@ def test_a_measured_drive_and_an_initial_state_travel_to_the_workers(tmp_path):
 def test_a_chain_model_on_a_cluster_gives_the_plain_file(tmp_path):
     """A chain (its outputs by name, an inertia dimension) travels to the workers and back."""
     nl4 = Path(__file__).resolve().parents[1] / "configs" / "navarro_lopez_4dof.toml"
-    args = ["--samples", "6", "--quiet", "--set", "output.chunk_samples=2", "--set",
-            "simulation.t_end=20.0", "--set", "parameters.T_sb1={distribution='uniform', "
-            "support=[11500.0, 12700.0]}"]  # fmt: skip
+    args = [
+        "--samples",
+        "6",
+        "--quiet",
+        "--set",
+        "output.chunk_samples=2",
+        "--set",
+        "simulation.t_end=20.0",
+        "--set",
+        "parameters.T_sb1={distribution='uniform', support=[11500.0, 12700.0]}",
+    ]
     local, remote = tmp_path / "local.h5", tmp_path / "remote.h5"
     assert main(["run", str(nl4), "-o", str(local), *args]) == 0
     assert main(["run", str(nl4), "-o", str(remote), *args, "--scheduler", "local:2"]) == 0

@@ -29,8 +29,10 @@ def calibrate(out: Path, window: tuple[str, str], *args: str) -> Path:
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cal, "GENERATIONS", 2)
         mp.setattr(cal, "POLISH_ITERATIONS", 2)
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", *window, "--quiet",
-                     *args]) == 0  # fmt: skip
+        assert (
+            main(["calibrate", str(RIG), "-o", str(out), "--window", *window, "--quiet", *args])
+            == 0
+        )
     return out
 
 
@@ -42,9 +44,16 @@ def validated_fits(where: Path) -> dict[str, Path]:
     """Two validated fits of the excerpt, the paper model's and a 2-inertia chain's."""
     return {
         "paper": calibrate(where / "paper.fit.h5", FIT, "--fit", "k,T_sb1", *VALIDATE),
-        "chain": calibrate(where / "chain.fit.h5", FIT, "--model", str(RIG_2DOF), "--fit",
-                           "k_2,J_2,T_sb1", *VALIDATE),
-    }  # fmt: skip
+        "chain": calibrate(
+            where / "chain.fit.h5",
+            FIT,
+            "--model",
+            str(RIG_2DOF),
+            "--fit",
+            "k_2,J_2,T_sb1",
+            *VALIDATE,
+        ),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -52,28 +61,42 @@ def fits(tmp_path_factory):
     where = tmp_path_factory.mktemp("compare")
     fit, val = FIT, VALIDATE
     return validated_fits(where) | {
-        "other_validate": calibrate(where / "v.fit.h5", fit, "--fit", "k", "--validate", "39",
-                                    "40.5"),
+        "other_validate": calibrate(
+            where / "v.fit.h5", fit, "--fit", "k", "--validate", "39", "40.5"
+        ),
         "other_window": calibrate(where / "w.fit.h5", ("37", "38.5"), "--fit", "k", *val),
         "plain": calibrate(where / "plain.fit.h5", fit, "--fit", "k"),
-    }  # fmt: skip
+    }
 
 
 @pytest.fixture(scope="module")
 def compared(fits, tmp_path_factory):
     out = tmp_path_factory.mktemp("cmp") / "cmp"
-    assert main(["compare", str(fits["paper"]), str(fits["chain"]), "-o", str(out),
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(["compare", str(fits["paper"]), str(fits["chain"]), "-o", str(out), "--quiet"]) == 0
+    )
     return out
 
 
 def test_the_information_criteria_are_the_posterior_s_normalised_likelihood(fits, compared):
     with h5py.File(compared.with_suffix(".h5")) as f:
         n = int(f.attrs["residuals_n"])
-        rows = {str(label.decode() if isinstance(label, bytes) else label): i
-                for i, label in enumerate(f["label"][:])}  # fmt: skip
-        table = {name: f[name][:] for name in ("cost_fit", "k", "minus_2_log_likelihood",
-                                               "aic", "bic", "cost_validate", "rank")}
+        rows = {
+            str(label.decode() if isinstance(label, bytes) else label): i
+            for i, label in enumerate(f["label"][:])
+        }
+        table = {
+            name: f[name][:]
+            for name in (
+                "cost_fit",
+                "k",
+                "minus_2_log_likelihood",
+                "aic",
+                "bic",
+                "cost_validate",
+                "rank",
+            )
+        }
     for i in range(2):
         J, k = table["cost_fit"][i], table["k"][i]
         m2ll = n * (math.log(2 * math.pi * J) + 1)
@@ -91,7 +114,8 @@ def test_the_information_criteria_are_the_posterior_s_normalised_likelihood(fits
     J = table["cost_fit"][rows["paper"]]
     logp = cal.log_probability(prob, x[None], cal.Noise(J, n, 0.0))[0]
     assert -2 * logp + n * math.log(2 * math.pi * J) == pytest.approx(
-        table["minus_2_log_likelihood"][rows["paper"]], rel=1e-9)
+        table["minus_2_log_likelihood"][rows["paper"]], rel=1e-9
+    )
     # ranked on the validation window
     assert list(np.argsort(table["rank"])) == list(np.argsort(table["cost_validate"]))
 
@@ -124,9 +148,11 @@ def test_the_figures_of_merit_are_the_fit_files(fits, compared):
     with h5py.File(compared.with_suffix(".h5")) as cmp, h5py.File(fits["paper"]) as fit:
         for name in ("stuck_fraction", "cycle_width", "stuck_torque_change"):
             assert cmp[f"record/validate/{name}"][()] == pytest.approx(
-                fit.attrs[f"validate_measured_{name}"])
+                fit.attrs[f"validate_measured_{name}"]
+            )
             assert cmp[f"merit/validate/{name}"][0] == pytest.approx(
-                fit.attrs[f"validate_fitted_{name}"], nan_ok=True)
+                fit.attrs[f"validate_fitted_{name}"], nan_ok=True
+            )
 
 
 @pytest.mark.parametrize(
@@ -136,7 +162,7 @@ def test_the_figures_of_merit_are_the_fit_files(fits, compared):
         ("other_window", "has the fit window [37, 38.5] s"),
         ("plain", "has no validation; calibrate it again with --validate"),
     ],
-)  # fmt: skip
+)
 def test_fits_that_do_not_compare_are_refused_in_one_line(fits, other, words, tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", str(fits["paper"]), str(fits[other]), "-o", str(out)]) == 2
@@ -149,16 +175,21 @@ def test_fits_that_do_not_compare_are_refused_in_one_line(fits, other, words, tm
 
 def test_a_file_that_is_not_a_fit_is_refused(fits, compared, tmp_path, capsys):
     for path in (RIG, compared.with_suffix(".h5")):
-        assert main(["compare", str(fits["paper"]), str(path), "-o",
-                     str(tmp_path / "cmp")]) == 2  # fmt: skip
+        assert main(["compare", str(fits["paper"]), str(path), "-o", str(tmp_path / "cmp")]) == 2
         err = capsys.readouterr().err
         assert "FIT.h5" in err and err.count("\n") == 1, err
     assert list(tmp_path.iterdir()) == []
 
 
 def test_only_an_earlier_comparison_of_the_same_fits_is_replaced(fits, tmp_path, capsys):
-    argv = ["compare", str(fits["paper"]), str(fits["chain"]), "-o", str(tmp_path / "cmp"),
-            "--quiet"]  # fmt: skip
+    argv = [
+        "compare",
+        str(fits["paper"]),
+        str(fits["chain"]),
+        "-o",
+        str(tmp_path / "cmp"),
+        "--quiet",
+    ]
     mine = tmp_path / "cmp.md"
     mine.write_text("my notes\n")
     assert main(argv) == 2
@@ -174,11 +205,32 @@ def test_a_compare_killed_before_its_end_leaves_no_cmp_md(fits, tmp_path):
     """Killed at the last moment before CMP.md is whole, the rename of its partial (the
     figures and CMP.h5 come first), it leaves no CMP.md; the next comparison completes."""
     out = tmp_path / "cmp"
-    argv = [sys.executable, "-m", "drillmc", "compare", str(fits["paper"]), str(fits["chain"]),
-            "-o", str(out), "--quiet"]  # fmt: skip
+    argv = [
+        sys.executable,
+        "-m",
+        "drillmc",
+        "compare",
+        str(fits["paper"]),
+        str(fits["chain"]),
+        "-o",
+        str(out),
+        "--quiet",
+    ]
     partial = tmp_path / "cmp.md.partial"
-    proc = subprocess.run(["strace", "-f", "-qq", "-o", "/dev/null", "-P", str(partial), "-e",
-                           "inject=rename:signal=KILL:when=1", *argv])  # fmt: skip
+    proc = subprocess.run(
+        [
+            "strace",
+            "-f",
+            "-qq",
+            "-o",
+            "/dev/null",
+            "-P",
+            str(partial),
+            "-e",
+            "inject=rename:signal=KILL:when=1",
+            *argv,
+        ]
+    )
     assert proc.returncode != 0 and partial.exists()  # killed there, its partial whole
     assert not (tmp_path / "cmp.md").exists()
     assert (tmp_path / "cmp.h5").exists()  # written before it
@@ -196,8 +248,11 @@ def test_fits_of_different_costs_are_not_compared():
     from drillmc.errors import ConfigError
 
     def entry(name: str, digest: str, **attrs) -> Entry:
-        base = {"source_digest": "d", "window": np.array([37.0, 41.0]),
-                "validate_window": np.array([41.0, 45.0])}  # fmt: skip
+        base = {
+            "source_digest": "d",
+            "window": np.array([37.0, 41.0]),
+            "validate_window": np.array([41.0, 45.0]),
+        }
         return Entry(Path(name), digest, SimpleNamespace(attrs=base | attrs, data={}))
 
     new = entry("a.fit.h5", "1", cost_weights=cal.describe_weights())

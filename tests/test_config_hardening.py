@@ -165,8 +165,12 @@ print(json.dumps(results), flush=True)
 os._exit(0)  # without waiting for a thread left blocked
 """
 
-KINDS = {"fifo": "a FIFO", "dev-zero": "a character device", "directory": "a directory",
-         "socket": "a socket"}  # fmt: skip
+KINDS = {
+    "fifo": "a FIFO",
+    "dev-zero": "a character device",
+    "directory": "a directory",
+    "socket": "a socket",
+}
 WAYS = {  # how the path is given: the key the message names, what it asks for instead
     "config": ("config", "a TOML file"),
     "--parameters": ("--parameters", "a CSV file"),
@@ -181,9 +185,11 @@ def not_regular(tmp_path_factory) -> dict[str, dict]:
     try:
         proc = subprocess.run(
             [sys.executable, "-c", CHILD, str(tmp), str(TIMEOUT)],
-            capture_output=True, text=True, timeout=(len(KINDS) * len(WAYS) + 1) * TIMEOUT,
+            capture_output=True,
+            text=True,
+            timeout=(len(KINDS) * len(WAYS) + 1) * TIMEOUT,
             check=False,
-        )  # fmt: skip
+        )
     except subprocess.TimeoutExpired:
         pytest.fail("the child trying paths that are not regular files did not finish")
     assert proc.returncode == 0, proc.stderr
@@ -208,8 +214,11 @@ def test_fifo_from_the_command_line(tmp_path):
         try:
             proc = subprocess.run(
                 [sys.executable, "-m", "drillmc", "run", *args, "-o", str(tmp_path / "o.h5")],
-                capture_output=True, text=True, timeout=DEADLINE, check=False,
-            )  # fmt: skip
+                capture_output=True,
+                text=True,
+                timeout=DEADLINE,
+                check=False,
+            )
         except subprocess.TimeoutExpired:
             pytest.fail(f"drillmc run {' '.join(args)} still running after {DEADLINE:.0f} s")
         assert proc.returncode == 2 and "FIFO" in proc.stderr, proc.stderr
@@ -348,9 +357,12 @@ def test_chunk_bytes_are_those_of_the_clipped_chunk():
     small = drillmc.load_config(
         None,
         samples=1,
-        overrides=["output.chunk_samples=16777216", "output.chunk_times=16777216",
-                   "simulation.t_end=1.0"],
-    )  # fmt: skip
+        overrides=[
+            "output.chunk_samples=16777216",
+            "output.chunk_times=16777216",
+            "simulation.t_end=1.0",
+        ],
+    )
     assert (small.chunk_samples, small.chunk_times) == (2**24, 2**24)
 
 

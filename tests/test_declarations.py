@@ -67,14 +67,22 @@ def test_a_law_and_a_top_declare_their_linear_part():
 def test_a_new_law_and_top_need_no_edit_of_the_chain():
     """A law and a top the chain has never heard of, named differently from every registered
     one: their declarations alone give the linear part and the step-size check's terms."""
-    law = replace(LAWS["field"], name="other", zero_slope=lambda values, A, B: 7.0 * A,
-                  zero_slope_term=("a_1", "7 WOB"))  # fmt: skip
+    law = replace(
+        LAWS["field"],
+        name="other",
+        zero_slope=lambda values, A, B: 7.0 * A,
+        zero_slope_term=("a_1", "7 WOB"),
+    )
     torque = TOPS["torque"]
     spec = positive("J_t", "kg m2", "another top's inertia", 1.0)
     params = (spec, *torque.parameters[1:])
-    top = replace(torque, kind="other", parameters=params,
-                  columns=columns("OtherColumns", params, __name__),
-                  linear=Linear("J_t", "c_r", gain="T_m"))  # fmt: skip
+    top = replace(
+        torque,
+        kind="other",
+        parameters=params,
+        columns=columns("OtherColumns", params, __name__),
+        linear=Linear("J_t", "c_r", gain="T_m"),
+    )
     chain = Chain(n=2, law=law, top=top)
     values = {p.name: 2.0 for p in chain.parameters} | {"WOB1": 3.0, "WOB2": 5.0}
     A = chain.linear_rates(values)
@@ -83,8 +91,11 @@ def test_a_new_law_and_top_need_no_edit_of_the_chain():
     top_row = 2 * chain.n
     assert A[top_row, top_row] == -(2.0 + 2.0) / 2.0 - 2.0 / 2.0  # c_r + c_1, then the gain
     terms = {(names, what) for _, names, what in chain.rate_terms(values)}
-    assert {(("a_1", "J_2"), "law"), (("c_r", "J_t"), "damping"),
-            (("T_m", "J_t"), "gain")} <= terms  # fmt: skip
+    assert {
+        (("a_1", "J_2"), "law"),
+        (("c_r", "J_t"), "damping"),
+        (("T_m", "J_t"), "gain"),
+    } <= terms
     m, _, _ = chain.pencil(values)
     assert np.array_equal(m, [2.0, 2.0, 2.0])
 
@@ -92,12 +103,20 @@ def test_a_new_law_and_top_need_no_edit_of_the_chain():
 def _literals(path: Path) -> set[str]:
     """The string constants of a module that are not docstrings."""
     tree = ast.parse(path.read_text())
-    docstrings = {id(node.body[0].value) for node in ast.walk(tree)
-                  if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef))
-                  and node.body and isinstance(node.body[0], ast.Expr)}  # fmt: skip
-    return {node.value for node in ast.walk(tree)
-            if isinstance(node, ast.Constant) and isinstance(node.value, str)
-            and id(node) not in docstrings}  # fmt: skip
+    docstrings = {
+        id(node.body[0].value)
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef))
+        and node.body
+        and isinstance(node.body[0], ast.Expr)
+    }
+    return {
+        node.value
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant)
+        and isinstance(node.value, str)
+        and id(node) not in docstrings
+    }
 
 
 def test_no_law_name_or_top_kind_outside_laws_and_tops():

@@ -38,8 +38,12 @@ def configuration_keys() -> list[str]:
     name of every parameter, every top's setting and every law's parameter, and the
     ``[sensors]`` table's keys, readings, instruments and every instrument's channel
     parameters (:mod:`drillmc.sensors`' registries)."""
-    keys = [f"{section}.{key}" for section, values in DEFAULTS.items() if section != "parameters"
-            for key in values]  # fmt: skip
+    keys = [
+        f"{section}.{key}"
+        for section, values in DEFAULTS.items()
+        if section != "parameters"
+        for key in values
+    ]
     keys += list(DEFAULTS["parameters"])
     keys += [spec.name for spec in LAYERS["WOB"]]
     for top in TOPS.values():
@@ -85,25 +89,37 @@ def test_the_configuration_page_holds_the_generated_reference_and_every_key(page
 def test_a_key_left_out_is_found_missing(pages):
     page = pages["reference/configuration.md"]
     assert missing_keys(page.replace("`simulation.refine_speed`", "")) == [
-        "simulation.refine_speed"]
-    assert missing_keys(page.replace("`stribeck`", "").replace("`w_s`", "")) == ['w_s',
-                                                                                 '"stribeck"']
+        "simulation.refine_speed"
+    ]
+    assert missing_keys(page.replace("`stribeck`", "").replace("`w_s`", "")) == [
+        "w_s",
+        '"stribeck"',
+    ]
     assert missing_keys(page.replace("`tau_speed`", "")) == ["tau_speed"]
     assert missing_keys(page.replace("`sensors.instrument`", "")) == ["sensors.instrument"]
 
 
 def test_every_command_of_the_parser_has_a_page_with_every_option(pages):
     found = commands()
-    assert {"run", "post", "plot", "reproduce", "sweep", "sensitivity", "calibrate", "modes",
-            "verify", "info"} <= {c.name for c in found}  # fmt: skip
+    assert {
+        "run",
+        "post",
+        "plot",
+        "reproduce",
+        "sweep",
+        "sensitivity",
+        "calibrate",
+        "modes",
+        "verify",
+        "info",
+    } <= {c.name for c in found}
     for command in found:
         page = pages[f"commands/{command.name}.md"]
         assert page.startswith(f"# drillmc {command.name}")
         assert missing_options(page, command) == [], command.name
         assert f"({command.name}.md)" in pages["commands/index.md"]
     run = next(c for c in found if c.name == "run")
-    assert missing_options(pages["commands/run.md"].replace("`--resume`", ""), run) == [
-        "--resume"]
+    assert missing_options(pages["commands/run.md"].replace("`--resume`", ""), run) == ["--resume"]
 
 
 def test_a_command_added_to_the_parser_gets_a_page_and_a_nav_entry(monkeypatch):
@@ -122,24 +138,35 @@ def test_a_command_added_to_the_parser_gets_a_page_and_a_nav_entry(monkeypatch):
     assert "`--against`" in made["commands/contrast.md"]
     assert made["commands/contrast.md"].startswith("# drillmc contrast\n\nContrast models.")
     nav = hooks.on_config({"nav": [{"Home": "index.md"}, {"Commands": ["commands/index.md"]}]})
-    assert nav["nav"][1]["Commands"] == ["commands/index.md", {"run": "commands/run.md"},
-                                         {"contrast": "commands/contrast.md"}]
+    assert nav["nav"][1]["Commands"] == [
+        "commands/index.md",
+        {"run": "commands/run.md"},
+        {"contrast": "commands/contrast.md"},
+    ]
 
 
 def test_the_built_site_has_every_key_and_every_command(tmp_path):
     if importlib.util.find_spec("mkdocs") is None:
-        pytest.skip("mkdocs is not installed (pip install '.[docs]'); the generated pages are "
-                    "checked above")
+        pytest.skip(
+            "mkdocs is not installed (pip install '.[docs]'); the generated pages are "
+            "checked above"
+        )
     site = tmp_path / "site"
     # no switch of the notices either (issue 27 point 37: a plain build prints none of them)
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("NO_MKDOCS_2_WARNING", "DISABLE_MKDOCS_2_WARNING")}  # fmt: skip
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("NO_MKDOCS_2_WARNING", "DISABLE_MKDOCS_2_WARNING")
+    }
     env["DRILLMC_DOCS_FIGURES"] = "off"
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"),
-                                                       env.get("PYTHONPATH")]))  # fmt: skip
-    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
-                           str(site)], cwd=ROOT, env=env, capture_output=True,
-                          text=True)  # fmt: skip  (not --quiet: strict mode then ignores warnings)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), env.get("PYTHONPATH")]))
+    proc = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )  # fmt: skip  (not --quiet: strict mode then ignores warnings)
     assert proc.returncode == 0, proc.stderr
     assert "WARNING" not in proc.stderr, proc.stderr
     for notice in ("end of life", "MkDocs 2", "ProperDocs", "NO_MKDOCS_2_WARNING"):
@@ -166,9 +193,18 @@ def tour_files(args) -> tuple[list[Path], list[Path]]:
     from drillmc import post, sensitivity, sweep  # noqa: PLC0415
 
     command = args.func.__name__.lstrip("_")
-    names = {"run": ("config", "parameters"), "sweep": ("config",), "sensitivity": ("config",),
-             "info": ("file",), "verify": ("file",), "post": ("file",), "plot": ("files",),
-             "calibrate": ("data", "model"), "compare": ("fits",), "modes": ("config",)}
+    names = {
+        "run": ("config", "parameters"),
+        "sweep": ("config",),
+        "sensitivity": ("config",),
+        "info": ("file",),
+        "verify": ("file",),
+        "post": ("file",),
+        "plot": ("files",),
+        "calibrate": ("data", "model"),
+        "compare": ("fits",),
+        "modes": ("config",),
+    }
     reads = []
     for name in names.get(command, ()):
         value = getattr(args, name, None)
@@ -203,8 +239,9 @@ def test_every_file_a_readme_tour_line_reads_is_in_the_repository_or_made_before
         args = build_parser().parse_args(shlex.split(line, comments=True)[1:])
         reads, writes = tour_files(args)
         for path in reads:
-            assert path in made or (ROOT / path).is_file(), f"{line!r} reads {path}, which " \
-                "no line before it writes"  # fmt: skip
+            assert path in made or (ROOT / path).is_file(), (
+                f"{line!r} reads {path}, which no line before it writes"
+            )
         made.update(writes)
 
 

@@ -19,12 +19,18 @@ from drillmc.errors import ConfigError
 
 RIG = Path(__file__).parent / "data" / "rig_175_window.csv"
 # A rig-like string (issue 14's scale: J_b ~ 0.01, k ~ 0.3), stick-slip under the rig's drive.
-RIG_LIKE = ["parameters.J_b=0.01", "parameters.k=0.3", "parameters.c_b=0.005",
-            "parameters.gamma_b=0.5",
-            'parameters.T_cb1={distribution="uniform", support=[1.2, 1.6]}',
-            'parameters.T_sb1={distribution="uniform", support=[2.2, 2.8]}',
-            "parameters.t1=40.0", "parameters.t2=50.0", "parameters.T_cb2=1.4",
-            "parameters.T_sb2=2.5"]  # fmt: skip
+RIG_LIKE = [
+    "parameters.J_b=0.01",
+    "parameters.k=0.3",
+    "parameters.c_b=0.005",
+    "parameters.gamma_b=0.5",
+    'parameters.T_cb1={distribution="uniform", support=[1.2, 1.6]}',
+    'parameters.T_sb1={distribution="uniform", support=[2.2, 2.8]}',
+    "parameters.t1=40.0",
+    "parameters.t2=50.0",
+    "parameters.T_cb2=1.4",
+    "parameters.T_sb2=2.5",
+]
 
 
 def _drive_csv(path: Path, t_end: float, step: float = 0.05) -> Path:
@@ -42,17 +48,30 @@ def drive_file(tmp_path_factory) -> Path:
 
 
 def _config(drive: Path, *extra: str, samples: int = 12) -> drillmc.Config:
-    return drillmc.load_config(None, samples=samples, overrides=[
-        f"drive.top_speed={drive}", "simulation.t_end=30.0", "parameters.t1.mean=40.0",
-        "parameters.t1.support=[38.0, 42.0]", "parameters.t2.mean=60.0", *extra])  # fmt: skip
+    return drillmc.load_config(
+        None,
+        samples=samples,
+        overrides=[
+            f"drive.top_speed={drive}",
+            "simulation.t_end=30.0",
+            "parameters.t1.mean=40.0",
+            "parameters.t1.support=[38.0, 42.0]",
+            "parameters.t2.mean=60.0",
+            *extra,
+        ],
+    )
 
 
 @pytest.mark.parametrize(
     "extra",
-    [(), ("parameters.c_b=0.003",), ("drive.initial_bit_speed=3.0", "drive.initial_twist=60.0"),
-     ("drive.initial_bit_speed=-2.0",)],
+    [
+        (),
+        ("parameters.c_b=0.003",),
+        ("drive.initial_bit_speed=3.0", "drive.initial_twist=60.0"),
+        ("drive.initial_bit_speed=-2.0",),
+    ],
     ids=["at-rest", "low-damping", "starts-turning", "starts-backwards"],
-)  # fmt: skip
+)
 def test_a_varying_drive_agrees_with_the_reference(drive_file, extra):
     config = _config(drive_file, *extra)
     P = drillmc.parameter_matrix(config)
@@ -66,8 +85,9 @@ def test_a_varying_drive_agrees_with_the_reference(drive_file, extra):
 
 def test_the_fast_path_equals_the_exact_path_under_a_drive(drive_file):
     for dt, output_dt in ((0.01, 0.01), (0.001, 0.01)):  # knots inside steps; on step ends
-        config = _config(drive_file, f"simulation.dt={dt}", f"simulation.output_dt={output_dt}",
-                         samples=70)  # fmt: skip
+        config = _config(
+            drive_file, f"simulation.dt={dt}", f"simulation.output_dt={output_dt}", samples=70
+        )
         P = drillmc.parameter_matrix(config)
         fast = kernel.integrate(config, P, "float64")
         exact = kernel.integrate(config, P, "float64", vector=False)
@@ -78,11 +98,13 @@ def test_the_fast_path_equals_the_exact_path_under_a_drive(drive_file):
 def test_a_constant_table_is_the_constant_drive(tmp_path):
     flat = tmp_path / "flat.csv"
     t = np.linspace(0.0, 30.0, 7)
-    np.savetxt(flat, np.c_[t, np.full_like(t, 20.0)], delimiter=",", header="time,top_speed",
-               comments="")  # fmt: skip
+    np.savetxt(
+        flat, np.c_[t, np.full_like(t, 20.0)], delimiter=",", header="time,top_speed", comments=""
+    )
     constant = drillmc.load_config(None, samples=40, overrides=["simulation.t_end=30.0"])
-    driven = drillmc.load_config(None, samples=40, overrides=["simulation.t_end=30.0",
-                                                          f"drive.top_speed={flat}"])  # fmt: skip
+    driven = drillmc.load_config(
+        None, samples=40, overrides=["simulation.t_end=30.0", f"drive.top_speed={flat}"]
+    )
     P = drillmc.parameter_matrix(constant)
     a = kernel.integrate(constant, P, "float64")
     b = kernel.integrate(driven, P, "float64")
@@ -94,10 +116,25 @@ def test_the_rig_s_drive_runs_from_the_cli_and_is_stored(tmp_path):
     out = tmp_path / "rig.h5"
     config_file = tmp_path / "c.toml"
     config_file.write_text("")
-    args = ["run", str(config_file), "-o", str(out), "--samples", "16", "--quiet", "--set",
-            f"drive.top_speed={RIG}", "--set", "drive.start=37.0", "--set",
-            "simulation.t_end=4.0", "--set", "simulation.dt=0.001", "--set",
-            "simulation.output_dt=0.001"] + [a for o in RIG_LIKE for a in ("--set", o)]
+    args = [
+        "run",
+        str(config_file),
+        "-o",
+        str(out),
+        "--samples",
+        "16",
+        "--quiet",
+        "--set",
+        f"drive.top_speed={RIG}",
+        "--set",
+        "drive.start=37.0",
+        "--set",
+        "simulation.t_end=4.0",
+        "--set",
+        "simulation.dt=0.001",
+        "--set",
+        "simulation.output_dt=0.001",
+    ] + [a for o in RIG_LIKE for a in ("--set", o)]
     assert main(args) == 0
     with h5py.File(out) as f:
         knots = f["drive/time"][:]
@@ -128,8 +165,13 @@ def test_a_result_never_reads_its_drive_again(tmp_path, drive_file, capsys):
     assert main(["post", str(out)]) == 0
     local.unlink()
     changed = np.genfromtxt(drive_file, delimiter=",", names=True)
-    np.savetxt(local, np.c_[changed["time"], changed["top_speed"] + 1.0], delimiter=",",
-               header="time,top_speed", comments="")  # fmt: skip
+    np.savetxt(
+        local,
+        np.c_[changed["time"], changed["top_speed"] + 1.0],
+        delimiter=",",
+        header="time,top_speed",
+        comments="",
+    )
     assert main(["run", str(config_file), "-o", str(out), "--samples", "8", "--resume"]) == 2
     assert "drive read from" in capsys.readouterr().err
     with h5py.File(out) as f:
@@ -141,15 +183,18 @@ def test_a_result_never_reads_its_drive_again(tmp_path, drive_file, capsys):
     [
         (["drive.top_speed=/nonexistent/drive.csv"], "drive.top_speed", "does not exist"),
         (["drive.top_speed=RIG", "simulation.t_end=10.0"], "drive.top_speed", "covers 36.5"),
-        (["drive.top_speed=RIG", "drive.start=37.0", "drive.speed_unit=rps"],
-         "drive.speed_unit", "rps"),
-        (["drive.top_speed=RIG", "drive.columns={time=\"t\"}"], "drive.columns", "'t'"),
-        (["drive.top_speed=RIG", "drive.columns={speed=\"t\"}"], "drive.columns", "signal"),
+        (
+            ["drive.top_speed=RIG", "drive.start=37.0", "drive.speed_unit=rps"],
+            "drive.speed_unit",
+            "rps",
+        ),
+        (["drive.top_speed=RIG", 'drive.columns={time="t"}'], "drive.columns", "'t'"),
+        (["drive.top_speed=RIG", 'drive.columns={speed="t"}'], "drive.columns", "signal"),
         (["drive.top_speed=3.0"], "drive.top_speed", "path"),
-        (["drive.initial_twist=\"a\""], "drive.initial_twist", ""),
+        (['drive.initial_twist="a"'], "drive.initial_twist", ""),
         (["drive.top_speed=RIG", "drive.start=40.0"], "drive.top_speed", "40 .. 140"),
     ],
-)  # fmt: skip
+)
 def test_a_bad_drive_is_refused_naming_its_setting(overrides, key, message):
     overrides = [o.replace("RIG", str(RIG)) for o in overrides]
     with pytest.raises(ConfigError) as caught:

@@ -34,7 +34,7 @@ values = st.one_of(
     scalars,
     st.lists(
         st.one_of(st.floats(-100, 100), st.integers(-5, 100), st.text(max_size=2)), max_size=3
-    ),  # fmt: skip
+    ),
     st.dictionaries(
         st.sampled_from(["distribution", "mean", "std", "support", "file", "x"]),
         st.one_of(
@@ -43,7 +43,7 @@ values = st.one_of(
             st.lists(st.floats(-10, 100), max_size=3),
         ),
         max_size=5,
-    ),  # fmt: skip
+    ),
 )
 
 # Keys whose valid values would make a run long: fuzzed with bad values or short valid ones.
@@ -56,12 +56,22 @@ TIMING = {
     "output.chunk_samples": st.one_of(scalars, st.sampled_from([1, 2, 64])),
     "output.chunk_times": st.one_of(scalars, st.sampled_from([1, 7, 1024])),
 }
-OTHER_KEYS = [
-    f"{section}.{key}" for section, table in DEFAULTS.items() for key in table
-    if f"{section}.{key}" not in TIMING
-] + [f"parameters.{n}.{f}" for n in PARAMETER_NAMES for f in ("mean", "std", "support")] + [
-    "simulation.nonsense", "nosection.key", "parameters.T_xx", "parameters", "output",
-]  # fmt: skip
+OTHER_KEYS = (
+    [
+        f"{section}.{key}"
+        for section, table in DEFAULTS.items()
+        for key in table
+        if f"{section}.{key}" not in TIMING
+    ]
+    + [f"parameters.{n}.{f}" for n in PARAMETER_NAMES for f in ("mean", "std", "support")]
+    + [
+        "simulation.nonsense",
+        "nosection.key",
+        "parameters.T_xx",
+        "parameters",
+        "output",
+    ]
+)
 
 
 def _toml(value) -> str:
@@ -91,8 +101,9 @@ overrides = st.lists(
 )
 names = st.text(
     st.characters(blacklist_categories=("Cs", "Cc"), blacklist_characters="/\\"),
-    min_size=1, max_size=12,
-).filter(lambda s: s not in (".", ".."))  # fmt: skip
+    min_size=1,
+    max_size=12,
+).filter(lambda s: s not in (".", ".."))
 
 
 def _check(code: int, err: str, out: Path) -> None:
@@ -125,8 +136,17 @@ def _check(code: int, err: str, out: Path) -> None:
 def test_fuzzed_overrides(sets, name, tmp_path_factory, capsys):
     tmp = tmp_path_factory.mktemp("fuzz")
     out = tmp / f"{name}.h5"
-    args = ["run", str(PAPER), "-o", str(out), "--quiet", "--samples", "2",
-            "--set", "simulation.t_end=1.0"]  # fmt: skip
+    args = [
+        "run",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--quiet",
+        "--samples",
+        "2",
+        "--set",
+        "simulation.t_end=1.0",
+    ]
     for key, value in sets:
         args += ["--set", f"{key}={_toml(value)}"]
     code = main(args)
@@ -146,15 +166,26 @@ def test_fuzzed_overrides(sets, name, tmp_path_factory, capsys):
             max_size=5,
         ),
         max_size=4,
-    ),  # fmt: skip
+    ),
 )
 def test_fuzzed_parameter_tables(header, rows, tmp_path_factory, capsys):
     tmp = tmp_path_factory.mktemp("csv")
     table = tmp / "p.csv"
     table.write_text("\n".join(",".join(r) for r in [header, *rows]) + "\n")
     out = tmp / "out.h5"
-    code = main(["run", str(PAPER), "-o", str(out), "--quiet", "--parameters", str(table),
-                 "--set", "simulation.t_end=1.0"])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(PAPER),
+            "-o",
+            str(out),
+            "--quiet",
+            "--parameters",
+            str(table),
+            "--set",
+            "simulation.t_end=1.0",
+        ]
+    )
     _check(code, capsys.readouterr().err, out)
 
 
@@ -179,8 +210,17 @@ def test_fuzzed_parameter_tables(header, rows, tmp_path_factory, capsys):
 )
 def test_extreme_but_valid_physics(sets, tmp_path, capsys):
     out = tmp_path / "extreme.h5"
-    args = ["run", str(PAPER), "-o", str(out), "--quiet", "--samples", "4",
-            "--set", "simulation.t_end=20.0"]  # fmt: skip
+    args = [
+        "run",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--quiet",
+        "--samples",
+        "4",
+        "--set",
+        "simulation.t_end=20.0",
+    ]
     for s in sets:
         args += ["--set", s]
     code = main(args)
@@ -223,12 +263,13 @@ sections = st.dictionaries(
     st.one_of(
         st.dictionaries(
             st.sampled_from([*(k for t in DEFAULTS.values() for k in t), "junk"]),
-            values, max_size=4,
+            values,
+            max_size=4,
         ),
         scalars,
     ),
     max_size=3,
-)  # fmt: skip
+)
 
 
 def _toml_file(raw: dict) -> str:
@@ -254,6 +295,17 @@ def test_fuzzed_configuration_files(raw, tmp_path_factory, capsys):
     config = tmp / "c.toml"
     config.write_text(_toml_file(raw))
     out = tmp / "out.h5"
-    code = main(["run", str(config), "-o", str(out), "--quiet", "--samples", "2",
-                 "--set", "simulation.t_end=1.0"])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(config),
+            "-o",
+            str(out),
+            "--quiet",
+            "--samples",
+            "2",
+            "--set",
+            "simulation.t_end=1.0",
+        ]
+    )
     _check(code, capsys.readouterr().err, out)

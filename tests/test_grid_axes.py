@@ -99,10 +99,16 @@ def test_every_geometry_value_relumps_the_string():
     raw = FIELD.read_text()
     for name, (units, _) in SECTION_FIELDS.items():
         key = "string.bit_inertia" if name == "bit_inertia" else f"string.sections[1].{name}"
-        values = {"length": (150.0, 250.0), "outer_diameter": (0.2, 0.24),
-                  "inner_diameter": (0.05, 0.09), "G": (70e9, 80e9), "rho": (7000.0, 8000.0),
-                  "damping": (10.0, 30.0), "local_damping": (0.5, 1.0),
-                  "bit_inertia": (5.0, 50.0)}[name]  # fmt: skip
+        values = {
+            "length": (150.0, 250.0),
+            "outer_diameter": (0.2, 0.24),
+            "inner_diameter": (0.05, 0.09),
+            "G": (70e9, 80e9),
+            "rho": (7000.0, 8000.0),
+            "damping": (10.0, 30.0),
+            "local_damping": (0.5, 1.0),
+            "bit_inertia": (5.0, 50.0),
+        }[name]
         P = cells_matrix(config, key, values)
         assert not np.array_equal(P[0], P[1]), key
         for c, value in enumerate(values):  # each cell: the plain run of its geometry
@@ -122,31 +128,48 @@ def test_a_parameters_override_survives_a_geometry_axis():
     P = cells_matrix(config, "string.sections[0].length", (1000.0, 2000.0))
     column = config.model.index["k_3"]
     np.testing.assert_array_equal(P[:, :, column], 12345.0)
-    assert not np.array_equal(P[0, :, config.model.index["k_4"]],
-                              P[1, :, config.model.index["k_4"]])  # fmt: skip
+    assert not np.array_equal(
+        P[0, :, config.model.index["k_4"]], P[1, :, config.model.index["k_4"]]
+    )
 
 
-@pytest.mark.parametrize("key, values", [
-    ("simulation.dt", (0.01, 0.005)), ("simulation.refine", (1, 2)),
-    ("simulation.refine_speed", (1.0, 2.0)), ("simulation.t_end", (1.0, 2.0)),
-    ("drive.initial_bit_speed", (0.5, 1.0)), ("drive.initial_twist", (0.01, 0.02)),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "key, values",
+    [
+        ("simulation.dt", (0.01, 0.005)),
+        ("simulation.refine", (1, 2)),
+        ("simulation.refine_speed", (1.0, 2.0)),
+        ("simulation.t_end", (1.0, 2.0)),
+        ("drive.initial_bit_speed", (0.5, 1.0)),
+        ("drive.initial_twist", (0.01, 0.02)),
+    ],
+)
 def test_every_numerics_setting_is_its_cells(key, values):
     config = load_config(FOUR_DOF, overrides=SHORT).replace(n_samples=2, trajectories=False)
     study = with_study(config, Grid((key,), (values,)))
     section, name = key.split(".")
     for cell, value in zip(study.cells, values, strict=True):
-        got = cell.to_dict()[section].get(name) if section == "drive" else \
-            cell.to_dict()[section][name]  # fmt: skip
+        got = (
+            cell.to_dict()[section].get(name)
+            if section == "drive"
+            else cell.to_dict()[section][name]
+        )
         assert got == value
 
 
-@pytest.mark.parametrize("key, why", [
-    ("top.kind", "not a number"), ("bit.law", "not a number"),
-    ("string.n", "number of inertias"), ("string.sections[0].n", "number of inertias"),
-    ("string.sections[0].name", "not a number"), ("top.no_such", "not a setting"),
-    ("string.k[9]", "has 3 entries"), ("string.J", "not a numeric setting"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "key, why",
+    [
+        ("top.kind", "not a number"),
+        ("bit.law", "not a number"),
+        ("string.n", "number of inertias"),
+        ("string.sections[0].n", "number of inertias"),
+        ("string.sections[0].name", "not a number"),
+        ("top.no_such", "not a setting"),
+        ("string.k[9]", "has 3 entries"),
+        ("string.J", "not a numeric setting"),
+    ],
+)
 def test_a_key_that_is_no_number_is_refused_by_name_before_any_work(key, why):
     config = load_config(FIELD if "sections" in key else FOUR_DOF, overrides=SHORT)
     with pytest.raises(ConfigError, match=why) as info:
@@ -168,8 +191,12 @@ def test_a_top_axis_cell_is_the_plain_run_of_its_setting():
     ``bit.gamma_b`` and ``string.k[1]`` has the summaries of ``--set KEY=VALUE`` (common random
     numbers), and the cells differ (0.9.0 ran the configured value in every cell)."""
     base = load_config(FOUR_DOF, overrides=["simulation.t_end=20.0"]).replace(n_samples=2)
-    for key, values in [("top.k_p", (500.0, 20000.0)), ("top.speed", (3.0, 6.0)),
-                        ("bit.gamma_b", (0.5, 1.5)), ("string.k[1]", (800.0, 1500.0))]:
+    for key, values in [
+        ("top.k_p", (500.0, 20000.0)),
+        ("top.speed", (3.0, 6.0)),
+        ("bit.gamma_b", (0.5, 1.5)),
+        ("string.k[1]", (800.0, 1500.0)),
+    ]:
         study = with_study(base, Grid((key,), (values,)))
         result = drillmc.run(study, progress=False)
         swept = np.asarray(result.summary["peak_speed"]).reshape(2, 2)
@@ -178,8 +205,9 @@ def test_a_top_axis_cell_is_the_plain_run_of_its_setting():
             overrides = ["simulation.t_end=20.0", f"{key}={value}", "output.trajectories=false"]
             if key.startswith("string."):
                 overrides[1] = f"parameters.k_2={value}"
-            plain = drillmc.run(load_config(FOUR_DOF, overrides=overrides).replace(n_samples=2),
-                                progress=False)  # fmt: skip
+            plain = drillmc.run(
+                load_config(FOUR_DOF, overrides=overrides).replace(n_samples=2), progress=False
+            )
             np.testing.assert_array_equal(swept[c], plain.summary["peak_speed"], err_msg=key)
 
 
@@ -203,8 +231,9 @@ def test_a_chain_sweep_plots_with_named_axes_and_the_legend_off_the_data(tmp_pat
 
     config = load_config(FOUR_DOF, overrides=SHORT).replace(n_samples=2)
     out = tmp_path / "map.h5"
-    sweep.run(config, Grid(("top.k_p", "top.speed"), ((500.0, 20000.0), (3.0, 6.0))), out,
-              progress=False)  # fmt: skip
+    sweep.run(
+        config, Grid(("top.k_p", "top.speed"), ((500.0, 20000.0), (3.0, 6.0))), out, progress=False
+    )
     assert main(["plot", str(out), "-o", str(tmp_path / "figures")]) == 0
     assert list((tmp_path / "figures").glob("*stick_slip_map.png"))
     figure = stick_slip_map(*sweep.load(out))

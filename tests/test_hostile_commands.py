@@ -95,8 +95,9 @@ def test_a_boundary_seed_round_trips_through_the_file_and_resume(seed, tiny, tmp
     # exactly: the neighbouring seed (the same float64) is another run
     before = _sha(out)
     neighbour = seed + 1 if seed == 0 else seed - 1
-    assert main(["run", str(tiny), "-o", str(out), "--seed", str(neighbour), "--resume",
-                 *QUIET]) == 2  # fmt: skip
+    assert (
+        main(["run", str(tiny), "-o", str(out), "--seed", str(neighbour), "--resume", *QUIET]) == 2
+    )
     line = _one_line(capsys.readouterr().err)
     assert "simulation.seed" in line and str(seed) in line and str(neighbour) in line
     assert main(["run", str(tiny), "-o", str(out), "--seed", str(seed), "--resume", *QUIET]) == 0
@@ -105,8 +106,24 @@ def test_a_boundary_seed_round_trips_through_the_file_and_resume(seed, tiny, tmp
 
 def test_a_study_s_largest_seed_is_stored_and_its_rows_rebuilt(tiny, tmp_path):
     out = tmp_path / "m.h5"
-    assert main(["sweep", str(tiny), "-o", str(out), "--grid", "parameters.Omega=10,20",
-                 "--samples", "2", "--seed", str(MAX_SEED), *QUIET]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "-o",
+                str(out),
+                "--grid",
+                "parameters.Omega=10,20",
+                "--samples",
+                "2",
+                "--seed",
+                str(MAX_SEED),
+                *QUIET,
+            ]
+        )
+        == 0
+    )
     with h5py.File(out) as f:
         assert int(f.attrs["seed"]) == MAX_SEED
     assert main(["verify", str(out), "--quiet"]) == 0  # the rows rebuilt from the seed
@@ -117,8 +134,9 @@ SEED_COMMANDS = ["run", "sweep", "sensitivity", "reproduce", "calibrate", "confi
 
 @pytest.mark.parametrize("seed", [MAX_SEED + 1, -1], ids=["2**64", "-1"])
 @pytest.mark.parametrize("command", SEED_COMMANDS)
-def test_a_seed_outside_0_to_2_64_is_refused_in_one_line(command, seed, tiny, tmp_path, capsys,
-                                                         monkeypatch):  # fmt: skip
+def test_a_seed_outside_0_to_2_64_is_refused_in_one_line(
+    command, seed, tiny, tmp_path, capsys, monkeypatch
+):
     monkeypatch.setattr(ensemble, "run", _unreached)
     monkeypatch.setattr(calibration, "fit", _unreached)
     out = tmp_path / "out" / "x.h5"
@@ -131,8 +149,10 @@ def test_a_seed_outside_0_to_2_64_is_refused_in_one_line(command, seed, tiny, tm
         argv = ["sweep", str(tiny), "-o", str(out), "--grid", "parameters.Omega=10,20", *seed_args]
         key = "simulation.seed"
     elif command == "reproduce":
-        argv, key = ["reproduce", "-o", str(out.parent / "paper"), "--samples", "2", *seed_args], \
-            "simulation.seed"  # fmt: skip
+        argv, key = (
+            ["reproduce", "-o", str(out.parent / "paper"), "--samples", "2", *seed_args],
+            "simulation.seed",
+        )
     elif command == "calibrate":
         argv = ["calibrate", str(RIG), "-o", str(out), "--window", "37", "41", *seed_args]
         key = "--seed"
@@ -146,10 +166,14 @@ def test_a_seed_outside_0_to_2_64_is_refused_in_one_line(command, seed, tiny, tm
 
 def test_calibrate_draws_any_seed_s_own_stream_and_keeps_0_6_0_s():
     for seed in (0, 7, 2**32 - 1):  # the seeds 0.6.0 took: their stream, so their fits
-        assert np.array_equal(calibration.random_state(seed).get_state()[1],
-                              np.random.RandomState(seed).get_state()[1])  # fmt: skip
-    states = [calibration.random_state(s).get_state()[1] for s in
-              (2**32 - 1, 2**32, MAX_SEED - 1, MAX_SEED)]  # fmt: skip
+        assert np.array_equal(
+            calibration.random_state(seed).get_state()[1],
+            np.random.RandomState(seed).get_state()[1],
+        )
+    states = [
+        calibration.random_state(s).get_state()[1]
+        for s in (2**32 - 1, 2**32, MAX_SEED - 1, MAX_SEED)
+    ]
     for i in range(len(states)):
         for j in range(i):
             assert not np.array_equal(states[i], states[j])
@@ -160,8 +184,25 @@ def test_calibrate_draws_any_seed_s_own_stream_and_keeps_0_6_0_s():
 def test_calibrate_with_the_largest_seed_is_stored_and_reproduced(tmp_path):
     fits = [tmp_path / "a.fit.h5", tmp_path / "b.fit.h5"]
     for out in fits:
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--fit", "k",
-                     "--seed", str(MAX_SEED), *QUIET]) == 0  # fmt: skip
+        assert (
+            main(
+                [
+                    "calibrate",
+                    str(RIG),
+                    "-o",
+                    str(out),
+                    "--window",
+                    "37",
+                    "38",
+                    "--fit",
+                    "k",
+                    "--seed",
+                    str(MAX_SEED),
+                    *QUIET,
+                ]
+            )
+            == 0
+        )
     with h5py.File(fits[0]) as a, h5py.File(fits[1]) as b:
         assert int(a.attrs["seed"]) == MAX_SEED
         assert a["best/k"][()] == b["best/k"][()] and a.attrs["cost"] == b.attrs["cost"]
@@ -171,13 +212,20 @@ def test_calibrate_with_the_largest_seed_is_stored_and_reproduced(tmp_path):
 # --- 8. calibrate checks its output first, as run does --------------------------------------
 
 
-@pytest.mark.parametrize("where", ["missing directory", "a directory", "a FIFO", "under a file",
-                                   "read-only mount", "full disk"])  # fmt: skip
-def test_calibrate_refuses_an_output_it_cannot_write_before_fitting(where, tmp_path, capsys,
-                                                                    monkeypatch, request):
+@pytest.mark.parametrize(
+    "where",
+    ["missing directory", "a directory", "a FIFO", "under a file", "read-only mount", "full disk"],
+)
+def test_calibrate_refuses_an_output_it_cannot_write_before_fitting(
+    where, tmp_path, capsys, monkeypatch, request
+):
     monkeypatch.setattr(calibration, "fit", _unreached)
-    out = {"missing directory": tmp_path / "nowhere" / "f.h5", "a directory": tmp_path / "d",
-           "a FIFO": tmp_path / "fifo.h5", "under a file": tmp_path / "file" / "f.h5"}.get(where)
+    out = {
+        "missing directory": tmp_path / "nowhere" / "f.h5",
+        "a directory": tmp_path / "d",
+        "a FIFO": tmp_path / "fifo.h5",
+        "under a file": tmp_path / "file" / "f.h5",
+    }.get(where)
     if where == "a directory":
         out.mkdir()
     elif where == "a FIFO":
@@ -190,8 +238,10 @@ def test_calibrate_refuses_an_output_it_cannot_write_before_fitting(where, tmp_p
         out = request.getfixturevalue("tiny_disk") / "f.h5"
     before = sorted(tmp_path.rglob("*"))
     for force in ([], ["--force"]):
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "41", *force,
-                     *QUIET]) == 2  # fmt: skip
+        assert (
+            main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "41", *force, *QUIET])
+            == 2
+        )
         line = _one_line(capsys.readouterr().err)
         assert str(out) in line or str(out.parent) in line, line
     assert sorted(tmp_path.rglob("*")) == before  # nothing made, not even a lock
@@ -202,15 +252,29 @@ def test_calibrate_refuses_an_output_it_cannot_write_before_fitting(where, tmp_p
 # --- 9. reproduce -o: one line, before any work -------------------------------------------
 
 
-@pytest.mark.parametrize("where", ["onto a file", "under a file", "a FIFO", "a dangling link",
-                                   "read-only mount", "under a read-only mount"])  # fmt: skip
-def test_reproduce_refuses_a_directory_it_cannot_write_before_any_work(where, tmp_path, capsys,
-                                                                       monkeypatch, request):
+@pytest.mark.parametrize(
+    "where",
+    [
+        "onto a file",
+        "under a file",
+        "a FIFO",
+        "a dangling link",
+        "read-only mount",
+        "under a read-only mount",
+    ],
+)
+def test_reproduce_refuses_a_directory_it_cannot_write_before_any_work(
+    where, tmp_path, capsys, monkeypatch, request
+):
     monkeypatch.setattr(ensemble, "run", _unreached)
     file = tmp_path / "notes.txt"
     file.write_bytes(b"mine")
-    out = {"onto a file": file, "under a file": file / "paper", "a FIFO": tmp_path / "fifo",
-           "a dangling link": tmp_path / "link"}.get(where)
+    out = {
+        "onto a file": file,
+        "under a file": file / "paper",
+        "a FIFO": tmp_path / "fifo",
+        "a dangling link": tmp_path / "link",
+    }.get(where)
     if where == "a FIFO":
         os.mkfifo(out)
     elif where == "a dangling link":
@@ -248,28 +312,53 @@ def test_reproduce_refuses_a_directory_where_a_run_goes(tmp_path, capsys, monkey
         ("log:1:2:" + "9" * 5000, "N = a number of 5000 digits is more than"),
         ("1" + ",1" * 100_000, "100,001 values are more than"),
     ],
-    ids=["superscript", "arabic-indic", "zero", "float", "1e8", "1e10", "5000 digits",
-         "long list"],
-)  # fmt: skip
-def test_a_grid_count_is_checked_before_any_value_is_built(spec, words, tiny, tmp_path, capsys,
-                                                           monkeypatch):  # fmt: skip
+    ids=[
+        "superscript",
+        "arabic-indic",
+        "zero",
+        "float",
+        "1e8",
+        "1e10",
+        "5000 digits",
+        "long list",
+    ],
+)
+def test_a_grid_count_is_checked_before_any_value_is_built(
+    spec, words, tiny, tmp_path, capsys, monkeypatch
+):
     monkeypatch.setattr(design, "_spaced", _unreached)
     monkeypatch.setattr(ensemble, "run", _unreached)
     out = tmp_path / "m.h5"
-    assert main(["sweep", str(tiny), "-o", str(out), "--grid", f"parameters.Omega={spec}",
-                 *QUIET]) == 2  # fmt: skip
+    assert (
+        main(["sweep", str(tiny), "-o", str(out), "--grid", f"parameters.Omega={spec}", *QUIET])
+        == 2
+    )
     line = _one_line(capsys.readouterr().err)
     assert "--grid: parameters.Omega: " + words in line and len(line) < 200, line
     assert not out.exists()
 
 
-def test_the_product_of_the_axes_is_checked_before_any_axis_is_built(tiny, tmp_path, capsys,
-                                                                      monkeypatch):  # fmt: skip
+def test_the_product_of_the_axes_is_checked_before_any_axis_is_built(
+    tiny, tmp_path, capsys, monkeypatch
+):
     monkeypatch.setattr(design, "_spaced", _unreached)
     monkeypatch.setattr(ensemble, "run", _unreached)
-    assert main(["sweep", str(tiny), "-o", str(tmp_path / "m.h5"), "--grid",
-                 "parameters.Omega=1:2:1000", "--grid", "parameters.c_b=0.01:0.02:1000",
-                 *QUIET]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "-o",
+                str(tmp_path / "m.h5"),
+                "--grid",
+                "parameters.Omega=1:2:1000",
+                "--grid",
+                "parameters.c_b=0.01:0.02:1000",
+                *QUIET,
+            ]
+        )
+        == 2
+    )
     line = _one_line(capsys.readouterr().err)
     assert "1,000 x 1,000 = 1,000,000 cells; at most 100,000" in line
     grid = design.parse_grids(["parameters.Omega=1,2,3", "parameters.c_b=0.1,0.2"])
@@ -300,10 +389,10 @@ def test_the_product_of_the_axes_is_checked_before_any_axis_is_built(tiny, tmp_p
         ("local:²", "local:N, N from 1 to"),
         ("local:" + "9" * 5000, "local:N, N from 1 to"),
     ],
-)  # fmt: skip
-def test_a_malformed_scheduler_address_is_one_line_before_connecting(address, words, tiny,
-                                                                     tmp_path, capsys,
-                                                                     monkeypatch):  # fmt: skip
+)
+def test_a_malformed_scheduler_address_is_one_line_before_connecting(
+    address, words, tiny, tmp_path, capsys, monkeypatch
+):
     distributed = pytest.importorskip("distributed")
     monkeypatch.setattr(distributed, "Client", _unreached)
     monkeypatch.setattr(distributed, "LocalCluster", _unreached)
@@ -321,8 +410,10 @@ def test_dask_tls_settings_that_cannot_be_used_are_one_line(tmp_path):
     from drillmc.executors import cluster  # noqa: PLC0415
 
     missing = str(tmp_path / "missing.pem")
-    settings = {"distributed.comm.tls.ca-file": missing,
-                "distributed.comm.tls.client.cert": missing}  # fmt: skip
+    settings = {
+        "distributed.comm.tls.ca-file": missing,
+        "distributed.comm.tls.client.cert": missing,
+    }
     with dask.config.set(settings), pytest.raises(ConfigError, match="TLS settings cannot"):
         cluster.scheduler_address("tls://127.0.0.1:1")
     assert cluster.scheduler_address("[::1]:8786") == "tcp://[::1]:8786"
@@ -331,11 +422,19 @@ def test_dask_tls_settings_that_cannot_be_used_are_one_line(tmp_path):
 # --- 17. a calibration window must hold a whole stick-slip cycle ---------------------------
 
 
-@pytest.mark.parametrize("window", [("37", "37.001"), ("37", "37.5"), ("36.6", "37.0"),
-                                    ("37.0001", "37.0002"), ("37.0001", "37.0012")])
-def test_a_window_without_a_whole_stick_slip_cycle_is_refused_before_fitting(window, tmp_path,
-                                                                             capsys,
-                                                                             monkeypatch):
+@pytest.mark.parametrize(
+    "window",
+    [
+        ("37", "37.001"),
+        ("37", "37.5"),
+        ("36.6", "37.0"),
+        ("37.0001", "37.0002"),
+        ("37.0001", "37.0012"),
+    ],
+)
+def test_a_window_without_a_whole_stick_slip_cycle_is_refused_before_fitting(
+    window, tmp_path, capsys, monkeypatch
+):
     monkeypatch.setattr(calibration, "fit", _unreached)
     out = tmp_path / "f.h5"
     assert main(["calibrate", str(RIG), "-o", str(out), "--window", *window, *QUIET]) == 2
@@ -358,8 +457,10 @@ def test_the_window_rule_is_in_the_help_and_a_cycle_is_enough(capsys):
 
 def test_sensitivity_says_its_least_n(tiny, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(ensemble, "run", _unreached)
-    assert main(["sensitivity", str(tiny), "-o", str(tmp_path / "s.h5"), "--samples", "1",
-                 *QUIET]) == 2  # fmt: skip
+    assert (
+        main(["sensitivity", str(tiny), "-o", str(tmp_path / "s.h5"), "--samples", "1", *QUIET])
+        == 2
+    )
     line = _one_line(capsys.readouterr().err)
     assert "1 is too few: n is at least 2" in line and "not a power of 2" not in line
     assert sensitivity.design(drillmc.load_config(tiny, samples=2)).base_samples == 2
@@ -369,11 +470,14 @@ def test_sensitivity_says_its_least_n(tiny, tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.parametrize("command", ["sweep", "sensitivity"])
-def test_a_complete_study_points_to_resume_which_writes_its_analysis(command, tiny, tmp_path,
-                                                                     capsys):  # fmt: skip
+def test_a_complete_study_points_to_resume_which_writes_its_analysis(
+    command, tiny, tmp_path, capsys
+):
     out = tmp_path / "s.h5"
-    args = {"sweep": ["--grid", "parameters.Omega=10,20", "--samples", "2"],
-            "sensitivity": ["--samples", "2"]}[command]  # fmt: skip
+    args = {
+        "sweep": ["--grid", "parameters.Omega=10,20", "--samples", "2"],
+        "sensitivity": ["--samples", "2"],
+    }[command]
     argv = [command, str(tiny), "-o", str(out), *args, *QUIET]
     assert main(argv) == 0
     analysis = (sweep if command == "sweep" else sensitivity).analysis_path(out)
@@ -393,9 +497,9 @@ def test_a_complete_study_points_to_resume_which_writes_its_analysis(command, ti
 
 @pytest.mark.parametrize("command", ["run", "sweep", "sensitivity"])
 @pytest.mark.parametrize("output", ["", ".", ".."])
-def test_an_output_that_names_no_file_is_one_line_before_any_work(command, output, tiny,
-                                                                  tmp_path, capsys,
-                                                                  monkeypatch):  # fmt: skip
+def test_an_output_that_names_no_file_is_one_line_before_any_work(
+    command, output, tiny, tmp_path, capsys, monkeypatch
+):
     """``-o ""`` was a ``ValueError`` traceback for ``sweep`` and ``sensitivity`` (the analysis'
     name built from an empty one)."""
     monkeypatch.chdir(tmp_path)
@@ -407,8 +511,9 @@ def test_an_output_that_names_no_file_is_one_line_before_any_work(command, outpu
 
 
 @pytest.mark.parametrize("value", ["-inf", "-nan", "-Infinity", "-1e3"])
-def test_a_negative_or_non_finite_window_is_a_value_not_an_option(value, tmp_path, capsys,
-                                                                  monkeypatch):  # fmt: skip
+def test_a_negative_or_non_finite_window_is_a_value_not_an_option(
+    value, tmp_path, capsys, monkeypatch
+):
     """``--window -inf 39`` was argparse's usage and "expected 2 arguments" (it took ``-inf``
     for an option): now the window's own check names T0."""
     monkeypatch.setattr(calibration, "fit", _unreached)

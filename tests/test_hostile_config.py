@@ -97,17 +97,29 @@ def _decoy(tmp_path: Path, monkeypatch, name: str, good: str, decoy: str) -> Pat
 TABLE = '{distribution = "table", file = "t.csv"}'
 
 
-@pytest.mark.parametrize(("old", "new", "name", "good"), [
-    ("[parameters]\n", f"[parameters]\nD_v = {TABLE}\n", "D_v", [1e-6, 2e-6]),
-    ("k_p = 20000.0", f"k_p = {TABLE}", "k_p", [700.0, 800.0]),
-    ("[parameters]\n", f"[bit]\ngamma_b = {TABLE}\n[parameters]\n", "gamma_b", [0.8, 0.9]),
-    ("J = [2782.25, 750.0, 471.9698]", f"J = [2782.25, {TABLE}, 471.9698]", "J_2",
-     [700.0, 800.0]),
-    ("c = [139.6126, 190.0, 181.49]", f"c = [139.6126, 190.0, 181.49]\nd = [{TABLE}, 1.0]",
-     "d_1", [7.0, 8.0]),
-])  # fmt: skip
-def test_a_parameter_tables_file_is_beside_the_configuration(old, new, name, good, tmp_path,
-                                                             monkeypatch):  # fmt: skip
+@pytest.mark.parametrize(
+    ("old", "new", "name", "good"),
+    [
+        ("[parameters]\n", f"[parameters]\nD_v = {TABLE}\n", "D_v", [1e-6, 2e-6]),
+        ("k_p = 20000.0", f"k_p = {TABLE}", "k_p", [700.0, 800.0]),
+        ("[parameters]\n", f"[bit]\ngamma_b = {TABLE}\n[parameters]\n", "gamma_b", [0.8, 0.9]),
+        (
+            "J = [2782.25, 750.0, 471.9698]",
+            f"J = [2782.25, {TABLE}, 471.9698]",
+            "J_2",
+            [700.0, 800.0],
+        ),
+        (
+            "c = [139.6126, 190.0, 181.49]",
+            f"c = [139.6126, 190.0, 181.49]\nd = [{TABLE}, 1.0]",
+            "d_1",
+            [7.0, 8.0],
+        ),
+    ],
+)
+def test_a_parameter_tables_file_is_beside_the_configuration(
+    old, new, name, good, tmp_path, monkeypatch
+):
     """[parameters], [top], [bit] and [string]'s lists: the file beside the configuration is
     read, not the working directory's file of the same name."""
     rows = "".join(f"{v!r}\n" for v in good)
@@ -130,8 +142,9 @@ def test_a_measured_drives_record_is_beside_the_configuration(tmp_path, monkeypa
 
 def test_a_path_given_with_set_stays_relative_to_the_working_directory(tmp_path, monkeypatch):
     cfg = _decoy(tmp_path, monkeypatch, "t.csv", "k_p\n700.0\n", "k_p\n1.0\n2.0\n")
-    config = drillmc.load_config(_write(cfg / "c.toml", CHAIN), overrides=[
-        'top.k_p={distribution="table", file="t.csv"}'])  # fmt: skip
+    config = drillmc.load_config(
+        _write(cfg / "c.toml", CHAIN), overrides=['top.k_p={distribution="table", file="t.csv"}']
+    )
     assert list(config.parameters["k_p"].values) == [1.0, 2.0]
 
 
@@ -139,10 +152,15 @@ def test_a_path_given_with_set_stays_relative_to_the_working_directory(tmp_path,
 # Points 13-17, 23, 24: the model's sections
 
 
-@pytest.mark.parametrize(("where", "value", "key"), [
-    ("top.kind", '["pi"]', "top.kind"), ("top.kind", "{a = 1}", "top.kind"),
-    ("bit.law", '["stribeck"]', "bit.law"), ("bit.law", "{a = 1}", "bit.law"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("where", "value", "key"),
+    [
+        ("top.kind", '["pi"]', "top.kind"),
+        ("top.kind", "{a = 1}", "top.kind"),
+        ("bit.law", '["stribeck"]', "bit.law"),
+        ("bit.law", "{a = 1}", "bit.law"),
+    ],
+)
 def test_a_kind_or_law_that_is_a_list_or_table(where, value, key, tmp_path, capsys):
     section, name = where.split(".")
     path = _write(tmp_path / "c.toml", f"[{section}]\n{name} = {value}\n")
@@ -159,8 +177,9 @@ def test_a_string_of_only_a_local_damping_number(tmp_path, capsys):
 
 def test_rates_beyond_floating_point_name_the_string(tmp_path, capsys):
     """k_1 / J_1 = 1e600 is no number: named, not a LinAlgError in the step's check."""
-    path = _write(tmp_path / "c.toml", "[string]\nJ = [1e-300, 1.0]\nk = [1e300, 1.0]\n"
-                  "c = [0.0, 0.0]\n")  # fmt: skip
+    path = _write(
+        tmp_path / "c.toml", "[string]\nJ = [1e-300, 1.0]\nk = [1e300, 1.0]\nc = [0.0, 0.0]\n"
+    )
     err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.k[0]", capsys)
     assert "string.J[0]" in err
     # modes checks no step, but the model's rates all the same (it was an IndexError)
@@ -173,18 +192,23 @@ def test_a_section_beyond_floating_point_names_its_keys(diameter, tmp_path, caps
     """D**4 overflows (1e100), rho I_p L / n overflows (1e76), or underflows to 0 (1e-90): the
     section's own keys are named, never parameters.J_1 or an OverflowError."""
     text = PIPE.replace("outer_diameter = 0.127", f"outer_diameter = {diameter}").replace(
-        "inner_diameter = 0.1086", "inner_diameter = 0.0")
+        "inner_diameter = 0.1086", "inner_diameter = 0.0"
+    )
     path = _write(tmp_path / "c.toml", text)
-    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")],
-                   "string.sections[0].outer_diameter", capsys)  # fmt: skip
+    err = _refused(
+        ["run", str(path), "-o", str(tmp_path / "o.h5")],
+        "string.sections[0].outer_diameter",
+        capsys,
+    )
     assert "length" in err and "rho" in err and "J_1" not in err
 
 
 @pytest.mark.parametrize("n", ["30000000", "1000000000", "1000000000000000000"])
 def test_a_section_of_too_many_segments_is_refused_before_lumping(n, tmp_path, capsys):
     path = _write(tmp_path / "c.toml", PIPE.replace("n = 20", f"n = {n}"))
-    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.sections[0].n",
-                   capsys)  # fmt: skip
+    err = _refused(
+        ["run", str(path), "-o", str(tmp_path / "o.h5")], "string.sections[0].n", capsys
+    )
     assert "1000" in err
 
 
@@ -193,14 +217,17 @@ def test_many_sections_are_counted_together(tmp_path, capsys):
     _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], "string.sections[1].n", capsys)
 
 
-@pytest.mark.parametrize(("old", "new", "key"), [
-    ("length = 1500.0", "length = -1.0", "length"),
-    ("outer_diameter = 0.127", "outer_diameter = 0.1", "outer_diameter"),  # below the inner
-    ("damping = 20.0", "damping = -1.0", "damping"),
-    ("inner_diameter = 0.1086", "inner_diameter = -0.1", "inner_diameter"),
-    ("damping = 20.0", "local_damping = -2.0", "local_damping"),
-    ('name = "pipe"', 'name = ""', "name"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("length = 1500.0", "length = -1.0", "length"),
+        ("outer_diameter = 0.127", "outer_diameter = 0.1", "outer_diameter"),  # below the inner
+        ("damping = 20.0", "damping = -1.0", "damping"),
+        ("inner_diameter = 0.1086", "inner_diameter = -0.1", "inner_diameter"),
+        ("damping = 20.0", "local_damping = -2.0", "local_damping"),
+        ('name = "pipe"', 'name = ""', "name"),
+    ],
+)
 def test_a_bad_section_names_the_users_key(old, new, key, tmp_path, capsys):
     path = _write(tmp_path / "c.toml", PIPE.replace(old, new))
     err = _refused(["modes", str(path)], f"string.sections[0].{key}", capsys)
@@ -217,11 +244,22 @@ def test_the_bound_of_the_stability_limit_is_below_the_exact_limit_and_close():
     exceeds the exact limit from the eigenvalues, and is within 5 % of it, on every top."""
     from drillmc.models.chain import rk4_limits  # noqa: PLC0415
 
-    configs = [drillmc.load_config(Path(__file__).parents[1] / "configs" / name)
-               for name in ("field_string.toml", "navarro_lopez_4dof.toml", "rig_2dof.toml")]
-    configs.append(drillmc.load_config(None, overrides=[
-        "string.J=[1.0, 2.0, 3.0]", "string.k=[10.0, 20.0, 30.0]", "string.c=[1.0, 2.0, 0.5]",
-        "string.d=[0.3, 0.2]", "bit.law='field'"]))  # fmt: skip
+    configs = [
+        drillmc.load_config(Path(__file__).parents[1] / "configs" / name)
+        for name in ("field_string.toml", "navarro_lopez_4dof.toml", "rig_2dof.toml")
+    ]
+    configs.append(
+        drillmc.load_config(
+            None,
+            overrides=[
+                "string.J=[1.0, 2.0, 3.0]",
+                "string.k=[10.0, 20.0, 30.0]",
+                "string.c=[1.0, 2.0, 0.5]",
+                "string.d=[0.3, 0.2]",
+                "bit.law='field'",
+            ],
+        )
+    )
     for config in configs:
         model = config.model
         values = model.stiffest({n: p.bounds for n, p in config.parameters.items()})
@@ -233,29 +271,53 @@ def test_the_bound_of_the_stability_limit_is_below_the_exact_limit_and_close():
 def test_a_1000_inertia_string_is_checked_by_the_bound(tmp_path, capsys):
     """The documented largest string: its step check refuses a step its stiffest segment
     cannot take, naming the section to cut coarser (the dense eigenvalues took 22-88 s)."""
-    text = (PIPE.replace("n = 20", "n = 996") + PIPE.replace('"pipe"', '"bha"').replace(
-        "n = 20", "n = 4") + CHAIN[CHAIN.index("[top]"):].replace("[parameters]\n",
-        "[parameters]\nt1 = 0.5\n", 0))  # fmt: skip
+    text = (
+        PIPE.replace("n = 20", "n = 996")
+        + PIPE.replace('"pipe"', '"bha"').replace("n = 20", "n = 4")
+        + CHAIN[CHAIN.index("[top]") :].replace("[parameters]\n", "[parameters]\nt1 = 0.5\n", 0)
+    )
     path = _write(tmp_path / "c.toml", text)
     config = drillmc.load_config(path, overrides=["simulation.dt=1e-4"])
     assert config.model.n == 1000 and config.model.n_state > 200
     step = config.model.stable_step({n: p.bounds for n, p in config.parameters.items()})
     assert 1e-4 < step < 1e-3
-    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"), "--set",
-                    "simulation.dt=1e-3"], "simulation.dt", capsys)  # fmt: skip
+    err = _refused(
+        ["run", str(path), "-o", str(tmp_path / "o.h5"), "--set", "simulation.dt=1e-3"],
+        "simulation.dt",
+        capsys,
+    )
     assert "the spring k_" in err and "cut string.sections[0] in fewer segments" in err
 
 
-@pytest.mark.parametrize(("overrides", "named", "hint"), [
-    (["top.k_p=1e6"], "the gain k_p = 1e+06 (top.k_p)", "lower top.k_p"),
-    (["parameters.c_b=1e6"], "the damping c_b = 1e+06 (parameters.c_b)", "lower parameters.c_b"),
-    (["string.k=[698.063, 1080.0, 4e7]"], "the spring k_3 = 4e+07 (string.k[2])",
-     "soften string.k[2]"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("overrides", "named", "hint"),
+    [
+        (["top.k_p=1e6"], "the gain k_p = 1e+06 (top.k_p)", "lower top.k_p"),
+        (
+            ["parameters.c_b=1e6"],
+            "the damping c_b = 1e+06 (parameters.c_b)",
+            "lower parameters.c_b",
+        ),
+        (
+            ["string.k=[698.063, 1080.0, 4e7]"],
+            "the spring k_3 = 4e+07 (string.k[2])",
+            "soften string.k[2]",
+        ),
+    ],
+)
 def test_a_step_beyond_the_limit_names_the_stiff_term(overrides, named, hint, tmp_path, capsys):
     path = _write(tmp_path / "c.toml", CHAIN)
-    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"),
-                    *(a for o in overrides for a in ("--set", o))], "simulation.dt", capsys)
+    err = _refused(
+        [
+            "run",
+            str(path),
+            "-o",
+            str(tmp_path / "o.h5"),
+            *(a for o in overrides for a in ("--set", o)),
+        ],
+        "simulation.dt",
+        capsys,
+    )
     assert named in err and hint in err
     assert "segments" not in err  # a list string has none to cut
 
@@ -264,8 +326,9 @@ def test_a_step_beyond_the_limit_names_the_stiff_term(overrides, named, hint, tm
 # Point 25: `drillmc modes` reads the model only
 
 
-@pytest.mark.parametrize("overrides", [["simulation.dt=0.5"], ["simulation.dt=1e-9"],
-                                       ["simulation.t_end=0.015"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "overrides", [["simulation.dt=0.5"], ["simulation.dt=1e-9"], ["simulation.t_end=0.015"]]
+)
 def test_modes_does_not_check_the_integration(overrides, tmp_path, capsys):
     path = _write(tmp_path / "c.toml", CHAIN)
     argv = ["modes", str(path), *(a for o in overrides for a in ("--set", o))]
@@ -275,8 +338,9 @@ def test_modes_does_not_check_the_integration(overrides, tmp_path, capsys):
 
 def test_modes_of_a_parameter_table_is_at_its_mean(tmp_path, capsys):
     (tmp_path / "t.csv").write_text("J_1\n2700.0\n2900.0\n")
-    text = CHAIN.replace("[parameters]\n", '[parameters]\nJ_1 = {distribution = "table", '
-                         'file = "t.csv"}\n')  # fmt: skip
+    text = CHAIN.replace(
+        "[parameters]\n", '[parameters]\nJ_1 = {distribution = "table", file = "t.csv"}\n'
+    )
     assert main(["modes", str(_write(tmp_path / "c.toml", text))]) == 0
     at_mean = capsys.readouterr().out
     fixed = CHAIN.replace("J = [2782.25,", "J = [2800.0,")
@@ -291,20 +355,36 @@ def test_modes_of_a_parameter_table_is_at_its_mean(tmp_path, capsys):
 def test_an_unlimited_torque_in_a_parameter_table(tmp_path):
     (tmp_path / "t.csv").write_text("T_max\ninf\n12000.0\n")
     path = _write(tmp_path / "c.toml", CHAIN)
-    for config in (drillmc.load_config(path, parameter_table=tmp_path / "t.csv"),
-                   drillmc.load_config(path, overrides=[
-                       f'top.limit={{distribution="table", file="{tmp_path / "t.csv"}"}}'])):
+    for config in (
+        drillmc.load_config(path, parameter_table=tmp_path / "t.csv"),
+        drillmc.load_config(
+            path, overrides=[f'top.limit={{distribution="table", file="{tmp_path / "t.csv"}"}}']
+        ),
+    ):
         assert list(config.parameters["T_max"].values) == [math.inf, 12000.0]
-        assert drillmc.config_from_dict(config.to_dict(), table_values={
-            "T_max": config.parameters["T_max"].values}) == config  # as a result reads it
+        assert (
+            drillmc.config_from_dict(
+                config.to_dict(), table_values={"T_max": config.parameters["T_max"].values}
+            )
+            == config
+        )  # as a result reads it
 
 
-@pytest.mark.parametrize(("column", "value"), [("T_max", "-inf"), ("k_p", "inf"),
-                                               ("J_1", "inf")])  # fmt: skip
+@pytest.mark.parametrize(("column", "value"), [("T_max", "-inf"), ("k_p", "inf"), ("J_1", "inf")])
 def test_other_infinities_in_a_table_are_refused_as_it_is_read(column, value, tmp_path, capsys):
     (tmp_path / "t.csv").write_text(f"{column}\n{value}\n")
-    err = _refused(["run", str(_write(tmp_path / "c.toml", CHAIN)), "-o", str(tmp_path / "o.h5"),
-                    "--parameters", str(tmp_path / "t.csv")], "--parameters", capsys)
+    err = _refused(
+        [
+            "run",
+            str(_write(tmp_path / "c.toml", CHAIN)),
+            "-o",
+            str(tmp_path / "o.h5"),
+            "--parameters",
+            str(tmp_path / "t.csv"),
+        ],
+        "--parameters",
+        capsys,
+    )
     assert "not a finite number" in err and "config:" not in err
 
 
@@ -337,8 +417,9 @@ def test_a_resume_mismatch_names_the_default_value_given(tmp_path):
     stored = drillmc.load_config(path, overrides=["output.speeds='all'"])
     now = drillmc.load_config(path, overrides=["output.speeds='bit'"])
     with h5py.File(tmp_path / "o.h5", "w") as f:
-        f.attrs.update(config=stored.to_toml(), drillmc_version=__version__,
-                       n_times=stored.n_times)  # fmt: skip
+        f.attrs.update(
+            config=stored.to_toml(), drillmc_version=__version__, n_times=stored.n_times
+        )
         with pytest.raises(StoreError) as info:
             check_same_run(f, now, tmp_path / "o.h5")
         assert "output.speeds is 'all' in the file, 'bit' now" in str(info.value)
@@ -350,23 +431,46 @@ def test_a_resume_mismatch_names_the_default_value_given(tmp_path):
 # Point 7: an initial state beyond float64, and a run whose every sample failed
 
 
-@pytest.mark.parametrize(("overrides", "key"), [
-    (["drive.initial_state=[1e300, 0, 0, 0, 0, 0, 0, 0]"], "drive.initial_state"),
-    (["drive.initial_state=[0, 0, 0, 0, 0, -1e151, 0, 0]"], "drive.initial_state"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        (["drive.initial_state=[1e300, 0, 0, 0, 0, 0, 0, 0]"], "drive.initial_state"),
+        (["drive.initial_state=[0, 0, 0, 0, 0, -1e151, 0, 0]"], "drive.initial_state"),
+    ],
+)
 def test_an_initial_state_beyond_the_kernels_range_is_refused(overrides, key, tmp_path, capsys):
     path = _write(tmp_path / "c.toml", CHAIN)
-    err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5"),
-                    *(a for o in overrides for a in ("--set", o))], key, capsys)
+    err = _refused(
+        [
+            "run",
+            str(path),
+            "-o",
+            str(tmp_path / "o.h5"),
+            *(a for o in overrides for a in ("--set", o)),
+        ],
+        key,
+        capsys,
+    )
     assert "at most 1e+150" in err
     assert not (tmp_path / "o.h5").exists()
 
 
 @pytest.mark.parametrize("key", ["drive.initial_bit_speed", "drive.initial_twist"])
 def test_the_paper_models_initial_state_is_bounded_too(key, capsys):
-    err = _refused(["run", "-o", "unused.h5", "--set", f"{key}=1e200", "--set",
-                    "parameters.t1=20.0", str(Path(__file__).parents[1] / "configs" /
-                                                  "paper_step.toml")], key, capsys)  # fmt: skip
+    err = _refused(
+        [
+            "run",
+            "-o",
+            "unused.h5",
+            "--set",
+            f"{key}=1e200",
+            "--set",
+            "parameters.t1=20.0",
+            str(Path(__file__).parents[1] / "configs" / "paper_step.toml"),
+        ],
+        key,
+        capsys,
+    )
     assert "1e+200" in err
 
 
@@ -375,9 +479,16 @@ def test_state_limit_shrinks_with_the_models_rates():
     an initial state is refused just above it and taken just below."""
     from drillmc.config import MAX_STATE, state_limit  # noqa: PLC0415
 
-    stiff = ["string.J=[1e-40, 1e-40]", "string.k=[1e40, 1e40]", "string.c=[0.0, 0.0]",
-             "simulation.dt=1e-40", "simulation.output_dt=1e-40", "simulation.t_end=1e-40",
-             "simulation.refine_speed=0", "parameters.gamma_b=0.0"]  # fmt: skip
+    stiff = [
+        "string.J=[1e-40, 1e-40]",
+        "string.k=[1e40, 1e40]",
+        "string.c=[0.0, 0.0]",
+        "simulation.dt=1e-40",
+        "simulation.output_dt=1e-40",
+        "simulation.t_end=1e-40",
+        "simulation.refine_speed=0",
+        "parameters.gamma_b=0.0",
+    ]
     config = drillmc.load_config(None, overrides=stiff)
     limit = state_limit(config.parameters, config.model, config.dt)
     assert 0 < limit < 1e-10 * MAX_STATE
@@ -410,9 +521,21 @@ def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path, capsys, 
 
     _unchecked_step(monkeypatch)
     out = tmp_path / "o.h5"
-    code = main(["run", "-o", str(out), "--samples", "2", "--set", "parameters.k=1e6", "--set",
-                 "simulation.t_end=1.0", "--quiet",
-                 str(Path(__file__).parents[1] / "configs" / "paper_step.toml")])  # fmt: skip
+    code = main(
+        [
+            "run",
+            "-o",
+            str(out),
+            "--samples",
+            "2",
+            "--set",
+            "parameters.k=1e6",
+            "--set",
+            "simulation.t_end=1.0",
+            "--quiet",
+            str(Path(__file__).parents[1] / "configs" / "paper_step.toml"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1, err
     assert err.count("\n") == 1 and "wrote" not in err
@@ -421,31 +544,44 @@ def test_a_run_whose_every_sample_left_the_finite_range_fails(tmp_path, capsys, 
 
 
 @pytest.mark.parametrize("command", ["sweep", "sensitivity"])
-def test_a_study_whose_every_row_left_the_finite_range_fails(command, tmp_path, capsys,
-                                                             monkeypatch):  # fmt: skip
+def test_a_study_whose_every_row_left_the_finite_range_fails(
+    command, tmp_path, capsys, monkeypatch
+):
     """A study is a run too: every row non-finite is said, exit 1, the file kept."""
     from drillmc.cli import main
 
     _unchecked_step(monkeypatch)
     out = tmp_path / "s.h5"
     extra = ["--grid", "parameters.c_b=0.02,0.03"] if command == "sweep" else ["--samples", "2"]
-    argv = [command, str(Path(__file__).parents[1] / "configs" / "paper_step.toml"), "-o",
-            str(out), *extra, "--set", "parameters.k=1e6", "--set", "simulation.t_end=1.0",
-            "--quiet", *(["--samples", "2"] if command == "sweep" else [])]  # fmt: skip
+    argv = [
+        command,
+        str(Path(__file__).parents[1] / "configs" / "paper_step.toml"),
+        "-o",
+        str(out),
+        *extra,
+        "--set",
+        "parameters.k=1e6",
+        "--set",
+        "simulation.t_end=1.0",
+        "--quiet",
+        *(["--samples", "2"] if command == "sweep" else []),
+    ]
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "left the finite range" in err
     assert out.is_file()
 
 
-@pytest.mark.parametrize(("old", "new", "key"), [
-    ("J = [2782.25, 750.0, 471.9698]", "J = [2782.25, inf, 471.9698]", "string.J[1]"),
-    ("k = [698.063, 1080.0, 907.48]", "k = [698.063, -1080.0, 907.48]", "string.k[1]"),
-    ("k_i = 5000.0", "k_i = -5.0", "top.k_i"),
-    ("J = 930.0", "J = 0.0", "top.J"),
-])  # fmt: skip
-def test_a_bad_value_of_the_models_sections_names_the_users_key(old, new, key, tmp_path,
-                                                                capsys):  # fmt: skip
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("J = [2782.25, 750.0, 471.9698]", "J = [2782.25, inf, 471.9698]", "string.J[1]"),
+        ("k = [698.063, 1080.0, 907.48]", "k = [698.063, -1080.0, 907.48]", "string.k[1]"),
+        ("k_i = 5000.0", "k_i = -5.0", "top.k_i"),
+        ("J = 930.0", "J = 0.0", "top.J"),
+    ],
+)
+def test_a_bad_value_of_the_models_sections_names_the_users_key(old, new, key, tmp_path, capsys):
     """Not parameters.J_2, parameters.k_i: keys the user never wrote."""
     path = _write(tmp_path / "c.toml", CHAIN.replace(old, new, 1))
     err = _refused(["run", str(path), "-o", str(tmp_path / "o.h5")], key, capsys)
@@ -474,9 +610,19 @@ def test_the_paper_model_s_step_is_checked_against_its_damping(tmp_path, capsys)
     RK4's stability at its 0.01 s step: refused before any work, naming the step's limit and
     the term (a fuzzed override found every sample leaving the finite range instead)."""
     out = tmp_path / "r.h5"
-    code = main(["run", str(Path(__file__).parents[1] / "configs" / "paper_step.toml"), "-o",
-                 str(out), "--quiet",
-                 "--samples", "2", "--set", "parameters.c=10.0"])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(Path(__file__).parents[1] / "configs" / "paper_step.toml"),
+            "-o",
+            str(out),
+            "--quiet",
+            "--samples",
+            "2",
+            "--set",
+            "parameters.c=10.0",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and not out.exists()
     assert "simulation.dt" in err and "dt <= 0.008831 s" in err and "parameters.c" in err

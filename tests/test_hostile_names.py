@@ -69,8 +69,9 @@ def made(tmp_path_factory) -> Path:
     assert main(["sweep", str(config), "-o", str(d / "m.h5"), *SWEEP]) == 0
     assert main(["sensitivity", str(config), "-o", str(d / "s.h5"), *SENSITIVITY]) == 0
     x = sidecar.Variable(("x",), np.arange(3.0), "1", "x")
-    sidecar.write_sidecar(d / "fit.h5", "fit", RIG, sha256(RIG), {"x": x},
-                          {"source_path": str(RIG)}, replace=False)  # fmt: skip
+    sidecar.write_sidecar(
+        d / "fit.h5", "fit", RIG, sha256(RIG), {"x": x}, {"source_path": str(RIG)}, replace=False
+    )
     return d
 
 
@@ -83,8 +84,13 @@ def config(made, tmp_path) -> Path:
 
 def _intruder(made: Path, what: str, target: Path) -> None:
     """Put ``what`` (a complete result, an analysis of a kind, a text file) at ``target``."""
-    sources = {"result": "r.h5", "post": "r.post.h5", "sweep": "m.sweep.h5",
-               "sensitivity": "s.sensitivity.h5", "fit": "fit.h5"}  # fmt: skip
+    sources = {
+        "result": "r.h5",
+        "post": "r.post.h5",
+        "sweep": "m.sweep.h5",
+        "sensitivity": "s.sensitivity.h5",
+        "fit": "fit.h5",
+    }
     if what == "text":
         target.write_bytes(b"my only copy of a week's notes\n")
     else:
@@ -118,8 +124,9 @@ def test_an_analysis_name_holding_anything_else_is_refused_untouched(
     # a source whose name no analysis of `made` names: every analysis there is of another source
     source = tmp_path / {"post": "q.h5", "sweep": "map.h5", "sensitivity": "sobol.h5"}[kind]
     if kind == "post" or mode == "resume":  # a complete result to analyse
-        shutil.copyfile(made / {"post": "r.h5", "sweep": "m.h5", "sensitivity": "s.h5"}[kind],
-                        source)  # fmt: skip
+        shutil.copyfile(
+            made / {"post": "r.h5", "sweep": "m.h5", "sensitivity": "s.h5"}[kind], source
+        )
     target = sidecar.sidecar_path(source, kind)
     _intruder(made, what, target)
     before, listing = _sha(target), _listing(tmp_path)
@@ -206,8 +213,9 @@ def _link(how: str, lock: Path, keep: Path) -> Path | None:
     return None
 
 
-def _check_untouched(line: str, lock: Path, how: str, keep: Path, kept: str,
-                     nowhere: Path | None) -> None:  # fmt: skip
+def _check_untouched(
+    line: str, lock: Path, how: str, keep: Path, kept: str, nowhere: Path | None
+) -> None:
     assert f"the lock {str(lock)!r} is" in line and "never writes a lock through it" in line
     assert ("hard link" if how == "hardlink" else "symbolic link") in line
     assert _sha(keep) == kept
@@ -220,8 +228,14 @@ def _check_untouched(line: str, lock: Path, how: str, keep: Path, kept: str,
 
 
 # (command kind, which of its locks): a run's own lock, or its analysis's
-LOCKS = [("run", "run"), ("post", "analysis"), ("sweep", "run"), ("sweep", "analysis"),
-         ("sensitivity", "run"), ("sensitivity", "analysis")]  # fmt: skip
+LOCKS = [
+    ("run", "run"),
+    ("post", "analysis"),
+    ("sweep", "run"),
+    ("sweep", "analysis"),
+    ("sensitivity", "run"),
+    ("sensitivity", "analysis"),
+]
 
 
 @pytest.mark.parametrize("how", LINKS)
@@ -269,23 +283,31 @@ def test_calibrate_never_writes_its_lock_through_a_link(tmp_path, capsys):
     kept = _sha(keep)
     out = tmp_path / "f.h5"
     lock_path(out).symlink_to(keep.name)
-    argv = ["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--fit", "k",
-            "--quiet"]  # fmt: skip
+    argv = ["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--fit", "k", "--quiet"]
     assert main(argv) == 2
-    _check_untouched(_one_line(capsys.readouterr().err), lock_path(out), "symlink", keep, kept,
-                     None)  # fmt: skip
+    _check_untouched(
+        _one_line(capsys.readouterr().err), lock_path(out), "symlink", keep, kept, None
+    )
     assert not out.exists()
 
 
 @pytest.mark.parametrize("name", ["out.h5.creating", "out.h5.partial"])
-def test_a_runs_own_scratch_names_are_never_written_through_a_link(made, config, tmp_path,
-                                                                   capsys, name):  # fmt: skip
+def test_a_runs_own_scratch_names_are_never_written_through_a_link(
+    made, config, tmp_path, capsys, name
+):
     keep = tmp_path / "keep.h5"
     shutil.copyfile(made / "r.h5", keep)
     kept = _sha(keep)
     (tmp_path / name).symlink_to(keep.name)
-    argv = ["run", str(config), "-o", str(tmp_path / "out.h5"), "--quiet", "--set",
-            "simulation.seed=7"]  # fmt: skip
+    argv = [
+        "run",
+        str(config),
+        "-o",
+        str(tmp_path / "out.h5"),
+        "--quiet",
+        "--set",
+        "simulation.seed=7",
+    ]
     if name.endswith(".partial"):  # --resume would write the run into the link's target
         assert main([*argv, "--resume"]) == 2
         line = _one_line(capsys.readouterr().err)
@@ -315,8 +337,9 @@ def test_an_analysis_partial_is_never_written_through_a_link(made, tmp_path):
 def _subprocess(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     try:
-        return subprocess.run([*DRILLMC, *argv], cwd=cwd, capture_output=True, text=True,
-                              timeout=TIMEOUT, env=env)  # fmt: skip
+        return subprocess.run(
+            [*DRILLMC, *argv], cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT, env=env
+        )
     except subprocess.TimeoutExpired:
         pytest.fail(f"drillmc {' '.join(argv)} blocked on a FIFO")
 
@@ -341,8 +364,9 @@ FIFO_CASES = [
 ]
 
 
-@pytest.mark.parametrize(("fifo", "argv", "status"), FIFO_CASES,
-                         ids=[f"{c[0]}-{c[1][0]}" for c in FIFO_CASES])  # fmt: skip
+@pytest.mark.parametrize(
+    ("fifo", "argv", "status"), FIFO_CASES, ids=[f"{c[0]}-{c[1][0]}" for c in FIFO_CASES]
+)
 def test_a_fifo_never_blocks_a_reader(made, tmp_path, fifo, argv, status):
     for name in ("r.h5", "m.h5", "s.h5"):
         shutil.copyfile(made / name, tmp_path / name)
@@ -374,14 +398,19 @@ def _blocker(how: str, path: Path) -> None:
 
 
 @pytest.mark.parametrize("kind", ["sweep", "sensitivity"])
-@pytest.mark.parametrize("where", ["long", "fifo:", "fifo:.partial", "fifo:.lock", "dir:",
-                                   "dir:.partial", "dir:.lock"])  # fmt: skip
+@pytest.mark.parametrize(
+    "where", ["long", "fifo:", "fifo:.partial", "fifo:.lock", "dir:", "dir:.partial", "dir:.lock"]
+)
 def test_a_study_checks_its_analysis_names_before_running(config, tmp_path, capsys, kind, where):
     source = tmp_path / (f"{LONG}.h5" if where == "long" else "map.h5")
     if where != "long":
         how, suffix = where.split(":")
-        _blocker(how, sidecar.sidecar_path(source, kind).with_name(
-            sidecar.sidecar_path(source, kind).name + suffix))  # fmt: skip
+        _blocker(
+            how,
+            sidecar.sidecar_path(source, kind).with_name(
+                sidecar.sidecar_path(source, kind).name + suffix
+            ),
+        )
     listing = _listing(tmp_path)
     assert main(_command(kind, config, source)) == 2
     line = _one_line(capsys.readouterr().err)
@@ -411,8 +440,10 @@ def test_post_checks_its_names_before_computing(made, tmp_path, capsys, monkeypa
     assert _listing(tmp_path) == listing and _sha(source) == kept
 
 
-@pytest.mark.parametrize("where", ["long", "fifo:.creating", "fifo:.partial", "fifo:.lock",
-                                   "dir:.creating", "dir:.lock"])  # fmt: skip
+@pytest.mark.parametrize(
+    "where",
+    ["long", "fifo:.creating", "fifo:.partial", "fifo:.lock", "dir:.creating", "dir:.lock"],
+)
 def test_a_run_checks_its_names_before_running(config, tmp_path, capsys, where):
     out = tmp_path / ("x" * 244 + ".h5" if where == "long" else "out.h5")  # .creating: 256
     if where != "long":
@@ -474,15 +505,18 @@ def test_two_plot_processes_into_one_directory(made, tmp_path):
         shutil.copyfile(made / name, tmp_path / name)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     argv = [*DRILLMC, "plot", "r.h5", "m.h5", "-o", "figs", "--quiet"]
-    procs = [subprocess.Popen(argv, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
-             for _ in range(2)]  # fmt: skip
+    procs = [
+        subprocess.Popen(argv, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
     outcomes = [(p.wait(timeout=TIMEOUT), p.stderr.read()) for p in procs]
     for rc, err in outcomes:
         assert rc == 0 or (rc == 2 and len(err.strip().splitlines()) == 1), err
     assert any(rc == 0 for rc, _ in outcomes)
     figures = sorted((tmp_path / "figs").iterdir())
-    assert [p.name for p in figures] == sorted(["m_stick_slip_map.png", "r_distributions.png",
-                                                "r_fig4_convergence.png"])  # fmt: skip
+    assert [p.name for p in figures] == sorted(
+        ["m_stick_slip_map.png", "r_distributions.png", "r_fig4_convergence.png"]
+    )
     assert all(_is_whole_png(p) for p in figures)
 
 
@@ -496,8 +530,9 @@ def test_info_says_resume_writes_a_missing_study_analysis(made, config, tmp_path
     target = sidecar.sidecar_path(source, kind)
     assert main(["info", str(source)]) == 0
     said = capsys.readouterr().out.strip().splitlines()[-1]
-    assert said == (f"--resume would: write its missing analysis {target.name} (the run is "
-                    "complete)")  # fmt: skip
+    assert said == (
+        f"--resume would: write its missing analysis {target.name} (the run is complete)"
+    )
     assert main(_command(kind, config, source, "--resume")) == 0
     assert sidecar.read_sidecar(target, kind).attrs["source"] == source.name
     capsys.readouterr()
@@ -509,8 +544,9 @@ def test_info_says_resume_writes_a_missing_study_analysis(made, config, tmp_path
 
 
 @pytest.mark.parametrize("kind", ["run", "post", "sweep", "sensitivity"])
-def test_a_lock_whose_pid_cannot_be_written_is_removed(made, config, tmp_path, capsys,
-                                                       monkeypatch, kind):  # fmt: skip
+def test_a_lock_whose_pid_cannot_be_written_is_removed(
+    made, config, tmp_path, capsys, monkeypatch, kind
+):
     # the lock file is created, then the disk refuses its 28 bytes (ENOSPC)
     import drillmc.lock
 
@@ -548,10 +584,12 @@ def test_no_refused_command_on_a_full_disk_leaves_a_lock(made, config, full_disk
     finally:
         os.close(fd)
     listing = _listing(full_disk)
-    for argv in (["run", str(config), "-o", str(full_disk / "out.h5"), "--quiet"],
-                 ["post", str(full_disk / "r.h5"), "--quiet"],
-                 _command("sweep", config, full_disk / "m.h5"),
-                 _command("sensitivity", config, full_disk / "s.h5")):  # fmt: skip
+    for argv in (
+        ["run", str(config), "-o", str(full_disk / "out.h5"), "--quiet"],
+        ["post", str(full_disk / "r.h5"), "--quiet"],
+        _command("sweep", config, full_disk / "m.h5"),
+        _command("sensitivity", config, full_disk / "s.h5"),
+    ):
         assert main(argv) == 2, argv
         assert "space" in _one_line(capsys.readouterr().err).lower()
         assert _listing(full_disk) == listing, argv

@@ -34,8 +34,9 @@ def _sha(path: Path) -> str:
 
 def _drive(path: Path, speed: float, t_end: float = 3.0) -> Path:
     t = np.linspace(0.0, t_end, 7)
-    np.savetxt(path, np.c_[t, np.full_like(t, speed)], delimiter=",", header="time,top_speed",
-               comments="")  # fmt: skip
+    np.savetxt(
+        path, np.c_[t, np.full_like(t, speed)], delimiter=",", header="time,top_speed", comments=""
+    )
     return path
 
 
@@ -75,8 +76,11 @@ def test_parameters_given_on_the_command_line_are_the_working_directory_s(lab, c
         assert f["parameters/T_cb1"][:].tolist() == [3.0, 3.1]  # ./p.csv, not d/p.csv
         assert f["parameters/T_sb1"][:].tolist() == [6.0, 6.1]
     for name in ("T_cb1", "T_sb1"):
-        assert raw["parameters"][name] == {"distribution": "table", "file": str(lab / "p.csv"),
-                                           "sha256": _sha(lab / "p.csv")}  # fmt: skip
+        assert raw["parameters"][name] == {
+            "distribution": "table",
+            "file": str(lab / "p.csv"),
+            "sha256": _sha(lab / "p.csv"),
+        }
 
 
 @pytest.mark.parametrize(
@@ -86,16 +90,30 @@ def test_parameters_given_on_the_command_line_are_the_working_directory_s(lab, c
         ('[drive]\ntop_speed = "drive.csv"\n', [], "d/drive.csv"),
         ("", ["--set", "drive.top_speed=drive.csv"], "drive.csv"),
         # a tabulated parameter's file: written in the file, given with --set whole or in part
-        ('[parameters]\nT_cb1 = { distribution = "table", file = "p.csv" }\n'
-         'T_sb1 = { distribution = "table", file = "p.csv" }\n', [], "d/p.csv"),
-        ("", ["--set", 'parameters.T_cb1={distribution="table", file="p.csv"}',
-              "--set", 'parameters.T_sb1={distribution="table", file="p.csv"}'], "p.csv"),
-        ('[parameters]\nT_cb1 = { distribution = "table", file = "p.csv" }\n'
-         'T_sb1 = { distribution = "table", file = "p.csv" }\n',
-         ["--set", "parameters.T_cb1.file=p.csv", "--set", "parameters.T_sb1.file=p.csv"],
-         "p.csv"),
+        (
+            '[parameters]\nT_cb1 = { distribution = "table", file = "p.csv" }\n'
+            'T_sb1 = { distribution = "table", file = "p.csv" }\n',
+            [],
+            "d/p.csv",
+        ),
+        (
+            "",
+            [
+                "--set",
+                'parameters.T_cb1={distribution="table", file="p.csv"}',
+                "--set",
+                'parameters.T_sb1={distribution="table", file="p.csv"}',
+            ],
+            "p.csv",
+        ),
+        (
+            '[parameters]\nT_cb1 = { distribution = "table", file = "p.csv" }\n'
+            'T_sb1 = { distribution = "table", file = "p.csv" }\n',
+            ["--set", "parameters.T_cb1.file=p.csv", "--set", "parameters.T_sb1.file=p.csv"],
+            "p.csv",
+        ),
     ],
-)  # fmt: skip
+)
 def test_every_path_follows_the_one_rule(lab, written, given, used, capsys):
     (lab / "d" / "E.toml").write_text(SMALL + written)
     code = main(["run", "d/E.toml", "-o", "x.h5", "--quiet", *given])
@@ -124,8 +142,9 @@ def test_each_file_is_opened_once(lab, monkeypatch):
         return real_open(path, *args, **kwargs)
 
     monkeypatch.setattr(os, "open", counting_open)
-    config = drillmc.load_config("d/C.toml", parameter_table="p.csv",
-                                 overrides=["drive.top_speed=drive.csv"])  # fmt: skip
+    config = drillmc.load_config(
+        "d/C.toml", parameter_table="p.csv", overrides=["drive.top_speed=drive.csv"]
+    )
     assert opened.count(str(lab / "p.csv")) == 1
     assert opened.count(str(lab / "drive.csv")) == 1
     assert config.drive.file == str(lab / "drive.csv")
@@ -139,8 +158,10 @@ def test_a_path_is_stored_resolved(lab):
 
 
 def test_a_changed_file_is_refused_by_its_stored_digest(lab, capsys):
-    assert main(["run", "d/C.toml", "-o", "x.h5", "--quiet", "--set",
-                 "drive.top_speed=drive.csv"]) == 0  # fmt: skip
+    assert (
+        main(["run", "d/C.toml", "-o", "x.h5", "--quiet", "--set", "drive.top_speed=drive.csv"])
+        == 0
+    )
     with h5py.File(lab / "x.h5") as f:
         (lab / "again.toml").write_text(str(f.attrs["config"]))
     assert main(["run", "again.toml", "-o", "y.h5", "--quiet"]) == 0  # the same record: as given
@@ -183,8 +204,18 @@ def test_knots_the_snap_would_merge_are_refused_before_the_run(tmp_path, suffix,
     assert main(["run", str(config), "-o", str(out), "--quiet"]) == 0
     before = _sha(out)
     drive = _snapping(tmp_path / f"drive{suffix}")
-    code = main(["run", str(config), "-o", str(out), "--force", "--quiet", "--set",
-                 f"drive.top_speed={drive}"])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(config),
+            "-o",
+            str(out),
+            "--force",
+            "--quiet",
+            "--set",
+            f"drive.top_speed={drive}",
+        ]
+    )
     line = _one_line(capsys.readouterr().err)
     assert code == 2 and "drive.top_speed" in line and "one step boundary" in line
     assert "0.02 and 0.0200000000001 s" in line
@@ -199,24 +230,36 @@ def test_a_path_that_cannot_be_stored_is_refused_before_the_run(tmp_path, capsys
     with open(name, "wb") as handle:
         handle.write(b"time,top_speed\n0,20\n1,20\n3,20\n")
     out = tmp_path / "u.h5"
-    code = main(["run", str(config), "-o", str(out), "--quiet", "--set",
-                 "drive.top_speed=" + os.fsdecode(name)])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(config),
+            "-o",
+            str(out),
+            "--quiet",
+            "--set",
+            "drive.top_speed=" + os.fsdecode(name),
+        ]
+    )
     line = _one_line(capsys.readouterr().err)
     assert code == 2 and "drive.top_speed" in line and "UTF-8" in line
     assert sorted(os.listdir(tmp_path)) == sorted(["C.toml", os.fsdecode(b"\xff.csv")])
 
 
 def test_a_configuration_read_from_files_reads_back_as_itself(lab):
-    config = drillmc.load_config("d/C.toml", parameter_table="p.csv",
-                                 overrides=["drive.top_speed=drive.csv"])  # fmt: skip
+    config = drillmc.load_config(
+        "d/C.toml", parameter_table="p.csv", overrides=["drive.top_speed=drive.csv"]
+    )
     from drillmc.config import config_from_dict  # noqa: PLC0415
 
     back = config_from_dict(
         tomllib.loads(config.to_toml()),
-        table_values={n: drillmc.parameter_matrix(config)[:, j]
-                      for j, n in enumerate(drillmc.PARAMETER_NAMES)},
+        table_values={
+            n: drillmc.parameter_matrix(config)[:, j]
+            for j, n in enumerate(drillmc.PARAMETER_NAMES)
+        },
         drive_values=config.drive_values,
-    )  # fmt: skip
+    )
     assert back == config
 
 
@@ -231,8 +274,12 @@ def _mat(path: Path, kind: str) -> Path:
         path.write_bytes(b"")
     else:
         t = np.arange(0.0, 3.0, 0.001)
-        signals = {"time": t, "top_speed": np.full_like(t, 20.0), "bit_speed": np.sin(t),
-                   "torque_on_bit": np.cos(t)}  # fmt: skip
+        signals = {
+            "time": t,
+            "top_speed": np.full_like(t, 20.0),
+            "bit_speed": np.sin(t),
+            "torque_on_bit": np.cos(t),
+        }
         scipy.io.savemat(path, signals, do_compression=True)
         data = bytearray(path.read_bytes())
         for i in range(400, len(data) - 16):  # every compressed block after the first's start
@@ -251,8 +298,15 @@ def test_a_broken_mat_file_is_one_line(tmp_path, kind, command, capsys):
         key = "DATA"
     else:
         (tmp_path / "C.toml").write_text(SMALL)
-        args = ["run", str(tmp_path / "C.toml"), "-o", str(out), "--quiet", "--set",
-                f"drive.top_speed={record}"]  # fmt: skip
+        args = [
+            "run",
+            str(tmp_path / "C.toml"),
+            "-o",
+            str(out),
+            "--quiet",
+            "--set",
+            f"drive.top_speed={record}",
+        ]
         key = "drive.top_speed"
     assert main(args) == 2
     line = _one_line(capsys.readouterr().err)
@@ -277,8 +331,11 @@ def test_a_record_too_large_for_memory_is_refused_before_it_is_parsed(tmp_path, 
     drive = _long_drive(tmp_path / "long.csv", 20_000)
     size = drive.stat().st_size
     # room for the file's bytes, not for the values parsed from them
-    monkeypatch.setattr(resources, "_limits",
-                        lambda: [(resources.DATA_MARGIN_BYTES + 2 * size, "the physical memory")])
+    monkeypatch.setattr(
+        resources,
+        "_limits",
+        lambda: [(resources.DATA_MARGIN_BYTES + 2 * size, "the physical memory")],
+    )
     parsed = []
     monkeypatch.setattr(np, "loadtxt", lambda *a, **k: parsed.append(1))  # must not be reached
     overrides = [f"drive.top_speed={drive}", "simulation.t_end=10.0"]  # it covers 20 s
@@ -307,8 +364,9 @@ def test_a_record_is_read_within_what_is_counted(tmp_path):
     counted = drive.stat().st_size + resources.VALUE_BYTES * 2 * rows
     tracemalloc.start()
     try:
-        config = drillmc.load_config(None, overrides=[f"drive.top_speed={drive}",
-                                                      "simulation.t_end=100.0"])  # fmt: skip
+        config = drillmc.load_config(
+            None, overrides=[f"drive.top_speed={drive}", "simulation.t_end=100.0"]
+        )
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -318,12 +376,14 @@ def test_a_record_is_read_within_what_is_counted(tmp_path):
 
 def test_a_run_counts_its_drive_s_knots(tmp_path):
     drive = _long_drive(tmp_path / "long.csv", 200_001)
-    config = drillmc.load_config(None, overrides=[f"drive.top_speed={drive}",
-                                                  "simulation.t_end=200.0"])  # fmt: skip
+    config = drillmc.load_config(
+        None, overrides=[f"drive.top_speed={drive}", "simulation.t_end=200.0"]
+    )
     needed = resources.memory_needed(config, in_memory=False)
     assert needed["drive.top_speed"] == resources.DRIVE_COPIES * 16 * 200_001
-    assert resources.memory_needed(drillmc.load_config(None), in_memory=False)[
-        "drive.top_speed"] == 0  # fmt: skip
+    assert (
+        resources.memory_needed(drillmc.load_config(None), in_memory=False)["drive.top_speed"] == 0
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -338,15 +398,20 @@ def _rig_variant(path: Path, edit) -> Path:
 
 CSV_CASES = {
     "a comment first": (lambda lines: ["# rig record, 175 rpm\n", *lines], "line 1 is a comment"),
-    "decimal commas": (lambda lines: [lines[0]] + [x.replace(".", ",") for x in lines[1:]],
-                       "line 2 (row 1) has 10 values, but the header (line 1) names 5; a decimal "
-                       "comma"),
-    "a bad value far down": (lambda lines: [*lines[:5001], "41.5,1.0,x,2.0,550.0\n"],
-                             "line 5002 (row 5001), column 'bit_speed': 'x' is not a number"),
-    "a short line": (lambda lines: [*lines[:40], "36.539,5.0\n", *lines[41:]],
-                     "line 41 (row 40) has 2 values, but the header (line 1) names 5"),
+    "decimal commas": (
+        lambda lines: [lines[0]] + [x.replace(".", ",") for x in lines[1:]],
+        "line 2 (row 1) has 10 values, but the header (line 1) names 5; a decimal comma",
+    ),
+    "a bad value far down": (
+        lambda lines: [*lines[:5001], "41.5,1.0,x,2.0,550.0\n"],
+        "line 5002 (row 5001), column 'bit_speed': 'x' is not a number",
+    ),
+    "a short line": (
+        lambda lines: [*lines[:40], "36.539,5.0\n", *lines[41:]],
+        "line 41 (row 40) has 2 values, but the header (line 1) names 5",
+    ),
     "no header": (lambda lines: lines[1:], "line 1 holds numbers"),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("case", list(CSV_CASES))
@@ -360,8 +425,9 @@ def test_a_bad_csv_line_is_named_in_one_line(tmp_path, case, capsys):
     assert not out.exists()
     (tmp_path / "C.toml").write_text(SMALL)  # the same file as a drive: the same words
     with pytest.raises(ConfigError) as info:
-        drillmc.load_config(tmp_path / "C.toml", overrides=[f"drive.top_speed={record}",
-                                                            "drive.start=37.0"])  # fmt: skip
+        drillmc.load_config(
+            tmp_path / "C.toml", overrides=[f"drive.top_speed={record}", "drive.start=37.0"]
+        )
     assert info.value.key == "drive.top_speed" and words in info.value.message
 
 
@@ -374,8 +440,9 @@ def test_a_byte_order_mark_is_stripped(tmp_path, monkeypatch):
     for signal in ("time", "top_speed", "bit_speed", "torque_on_bit"):
         assert np.array_equal(getattr(marked, signal), getattr(plain, signal))
     (tmp_path / "p.csv").write_bytes(bom + b"T_cb1,T_sb1\r\n3.0,6.0\r\n3.1,6.1\r\n")
-    (tmp_path / "C.toml").write_bytes(bom + SMALL.encode() + b'[drive]\ntop_speed = "rig.csv"\n'
-                                      b"start = 37.0\n")  # fmt: skip
+    (tmp_path / "C.toml").write_bytes(
+        bom + SMALL.encode() + b'[drive]\ntop_speed = "rig.csv"\nstart = 37.0\n'
+    )
     config = drillmc.load_config("C.toml", parameter_table="p.csv")
     assert config.parameters["T_cb1"].values.tolist() == [3.0, 3.1]
     assert config.drive.top_speed[0] == plain.top_speed[500]
@@ -398,15 +465,26 @@ def test_huge_values_are_refused_without_warnings_naming_the_line(tmp_path, sign
         assert info.value.key == "DATA"  # no --columns was given
         assert f"line 4 (row 3), {signal}: " in info.value.message
         assert "out of range" in info.value.message and "1e+12" in info.value.message
-        code = main(["calibrate", str(record), "-o", str(tmp_path / "f.h5"), "--window", "37",
-                     "38", "--quiet"])  # fmt: skip
+        code = main(
+            [
+                "calibrate",
+                str(record),
+                "-o",
+                str(tmp_path / "f.h5"),
+                "--window",
+                "37",
+                "38",
+                "--quiet",
+            ]
+        )
     line = _one_line(capsys.readouterr().err)
     assert code == 2 and "error: DATA: " in line and "line 4 (row 3)" in line
 
 
 def test_content_errors_are_keyed_by_the_file_and_names_by_columns(tmp_path):
-    record = _rig_variant(tmp_path / "rig.csv",
-                          lambda lines: [*lines[:3], lines[2], *lines[4:]])  # time repeats
+    record = _rig_variant(
+        tmp_path / "rig.csv", lambda lines: [*lines[:3], lines[2], *lines[4:]]
+    )  # time repeats
     with pytest.raises(ConfigError) as info:
         read_measurement(record)
     assert info.value.key == "DATA" and "line 4 (row 3)" in info.value.message
@@ -415,8 +493,12 @@ def test_content_errors_are_keyed_by_the_file_and_names_by_columns(tmp_path):
         read_measurement(RIG, columns={"bit_speed": "w"})
     assert info.value.key == "--columns" and "'w'" in info.value.message
     with pytest.raises(ConfigError) as info:  # a signal the file lacks, no --columns given
-        read_measurement(_rig_variant(tmp_path / "three.csv", lambda lines: [
-            ",".join(x.split(",")[:3]) + "\n" for x in lines]))  # fmt: skip
+        read_measurement(
+            _rig_variant(
+                tmp_path / "three.csv",
+                lambda lines: [",".join(x.split(",")[:3]) + "\n" for x in lines],
+            )
+        )
     assert info.value.key == "DATA" and "torque_on_bit" in info.value.message
     drive = tmp_path / "drive.csv"
     drive.write_text("time,top_speed\n0,20\n1,inf\n3,20\n")
@@ -431,8 +513,9 @@ def test_a_table_of_one_column_and_the_slow_path_agree(tmp_path):
     by line, to the same values."""
     table = tmp_path / "p.csv"
     table.write_bytes(b"T_cb1\r\n3.0\r\n   \r\n3.1\r\n\r\n")
-    assert drillmc.load_config(None, parameter_table=table).parameters["T_cb1"].values.tolist() \
-        == [3.0, 3.1]  # fmt: skip
+    assert drillmc.load_config(None, parameter_table=table).parameters[
+        "T_cb1"
+    ].values.tolist() == [3.0, 3.1]
     from drillmc import datafile  # noqa: PLC0415  (new in issue 19: imported where needed)
 
     file = datafile.read(table, "--parameters", "a CSV file")

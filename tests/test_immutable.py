@@ -28,8 +28,15 @@ from drillmc.store import partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 DRILLMC = [sys.executable, "-m", "drillmc"]
-SMALL = ["--samples", "40", "--set", "simulation.t_end=10.0", "--set", "output.chunk_samples=16",
-         "--quiet"]  # fmt: skip
+SMALL = [
+    "--samples",
+    "40",
+    "--set",
+    "simulation.t_end=10.0",
+    "--set",
+    "output.chunk_samples=16",
+    "--quiet",
+]
 
 
 def _sha(path: Path) -> str:
@@ -132,8 +139,11 @@ def test_plot_reads_the_analysis_file_without_recomputing(copy, tmp_path, monkey
 def _writes(command: list[str], log: Path) -> int:
     """The write calls of ``command``'s busiest process (strace counts ``when=K`` per process;
     a helper process that Python starts has a count of its own)."""
-    subprocess.run(["strace", "-f", "-qq", "-o", str(log), "-e", "trace=write,pwrite64,writev",
-                    *command], check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        ["strace", "-f", "-qq", "-o", str(log), "-e", "trace=write,pwrite64,writev", *command],
+        check=True,
+        capture_output=True,
+    )
     counts: dict[str, int] = {}
     for line in log.read_text().splitlines():
         pid, _, call = line.partition(" ")
@@ -158,9 +168,20 @@ def test_a_kill_at_every_write_of_post_never_damages_anything(copy, tmp_path):
     for k in range(1, count + 1):
         shutil.copyfile(copy, tmp_path / "keep")  # the earlier analysis back in place
         assert main(["post", str(copy), "--quiet"]) == 0
-        done = subprocess.run(["strace", "-f", "-qq", "-o", "/dev/null", "-e",
-                               f"inject=write,pwrite64,writev:signal=KILL:when={k}", *command],
-                              capture_output=True, text=True)  # fmt: skip
+        done = subprocess.run(
+            [
+                "strace",
+                "-f",
+                "-qq",
+                "-o",
+                "/dev/null",
+                "-e",
+                f"inject=write,pwrite64,writev:signal=KILL:when={k}",
+                *command,
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert done.returncode != 0 or k == count  # killed (the last write may be the exit's)
         assert _sha(copy) == result_sha, k
         assert _sha(side) in (earlier, newer), k
@@ -261,15 +282,26 @@ def test_verify_names_a_damaged_analysis(copy, capsys):
 def test_two_runs_on_one_output_exactly_one_proceeds(tmp_path):
     """10 times, two runs of one output started 0-18 ms apart: one proceeds, the other is
     told who writes it (never advice to --resume) and nothing of the first is harmed."""
-    args = ["run", str(PAPER), "--samples", "256", "--set", "simulation.t_end=20.0",
-            "--set", "output.chunk_samples=32", "--quiet"]  # fmt: skip
+    args = [
+        "run",
+        str(PAPER),
+        "--samples",
+        "256",
+        "--set",
+        "simulation.t_end=20.0",
+        "--set",
+        "output.chunk_samples=32",
+        "--quiet",
+    ]
     for trial in range(10):
         out = tmp_path / f"race{trial}.h5"
-        first = subprocess.Popen([*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE,
-                                 text=True)  # fmt: skip
+        first = subprocess.Popen(
+            [*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE, text=True
+        )
         time.sleep(2 * trial / 1000)
-        second = subprocess.Popen([*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE,
-                                  text=True)  # fmt: skip
+        second = subprocess.Popen(
+            [*DRILLMC, *args, "-o", str(out)], stderr=subprocess.PIPE, text=True
+        )
         outcomes = [(p.wait(timeout=DEADLINE), p.stderr.read()) for p in (first, second)]
         codes = sorted(code for code, _ in outcomes)
         assert codes == [0, 2], (trial, outcomes)
@@ -319,32 +351,64 @@ def test_a_dangling_symlink_needs_force(tmp_path, capsys):
 
 def test_a_time_grid_that_cannot_fit_memory_is_refused_before_anything(tmp_path, capsys):
     out = tmp_path / "huge.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "1", "--set",
-                 "simulation.t_end=2e7", "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "1",
+                "--set",
+                "simulation.t_end=2e7",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "simulation.t_end" in _one_line(capsys.readouterr().err)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_huge_chunks_are_refused_by_validation(tmp_path, capsys):
     out = tmp_path / "chunks.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--set", "output.chunk_samples=16777216",
-                 "--set", "output.chunk_times=16777216", "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--set",
+                "output.chunk_samples=16777216",
+                "--set",
+                "output.chunk_times=16777216",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "chunk" in _one_line(capsys.readouterr().err)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_too_many_threads_is_one_line(tmp_path, capsys):
-    assert main(["run", str(PAPER), "-o", str(tmp_path / "t.h5"), *SMALL,
-                 "--threads", "1000"]) == 2  # fmt: skip
+    assert (
+        main(["run", str(PAPER), "-o", str(tmp_path / "t.h5"), *SMALL, "--threads", "1000"]) == 2
+    )
     assert "--threads" in _one_line(capsys.readouterr().err)
 
 
 def test_a_parameter_table_that_is_a_fifo_is_refused_without_hanging(tmp_path):
     fifo = tmp_path / "table.csv"
     os.mkfifo(fifo)
-    done = subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(tmp_path / "t.h5"),
-                           "--parameters", str(fifo)], capture_output=True, text=True,
-                          timeout=DEADLINE)  # fmt: skip
+    done = subprocess.run(
+        [*DRILLMC, "run", str(PAPER), "-o", str(tmp_path / "t.h5"), "--parameters", str(fifo)],
+        capture_output=True,
+        text=True,
+        timeout=DEADLINE,
+    )
     assert done.returncode == 2
     assert "not a regular file" in _one_line(done.stderr)
 
@@ -353,8 +417,22 @@ def test_info_and_post_never_reopen_the_parameter_table(tmp_path, capsys):
     table = tmp_path / "table.csv"
     table.write_text("T_cb1,T_sb1\n3.0,6.0\n3.1,6.2\n")
     out = tmp_path / "tab.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--parameters", str(table), "--set",
-                 "simulation.t_end=10.0", "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--parameters",
+                str(table),
+                "--set",
+                "simulation.t_end=10.0",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     table.unlink()
     os.mkfifo(table)  # would hang a reader that opened it
     assert main(["info", str(out)]) == 0
@@ -383,8 +461,15 @@ def _damage(path: Path, how: str) -> None:
             handle.write(b"\0" * 64)
 
 
-DAMAGES = ["no_summary", "no_t1", "block_size_0", "block_size_16", "n_samples", "seed",
-           "zeroed_header"]  # fmt: skip
+DAMAGES = [
+    "no_summary",
+    "no_t1",
+    "block_size_0",
+    "block_size_16",
+    "n_samples",
+    "seed",
+    "zeroed_header",
+]
 
 
 @pytest.mark.parametrize("how", DAMAGES)
@@ -421,9 +506,22 @@ def test_complete_set_on_a_partial_file_is_not_believed(copy, capsys):
 
 def test_sigint_twice_50_ms_apart_is_one_line(tmp_path):
     out = tmp_path / "twice.h5"
-    proc = subprocess.Popen([*DRILLMC, "run", str(PAPER), "-o", str(out), "--samples", "4000",
-                             "--set", "output.chunk_samples=64", "--quiet"],
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            *DRILLMC,
+            "run",
+            str(PAPER),
+            "-o",
+            str(out),
+            "--samples",
+            "4000",
+            "--set",
+            "output.chunk_samples=64",
+            "--quiet",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     wait_for_blocks(out, 1, proc)  # mid-run, its signal handlers in place
     proc.send_signal(signal.SIGINT)
     time.sleep(0.05)  # the second Ctrl-C of an impatient user (its outcome is the same at any gap)
@@ -432,8 +530,23 @@ def test_sigint_twice_50_ms_apart_is_one_line(tmp_path):
     err = proc.stderr.read()
     assert code == 130, err
     assert "interrupted by SIGINT" in _one_line(err)
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "4000", "--set",
-                 "output.chunk_samples=64", "--quiet", "--resume"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "4000",
+                "--set",
+                "output.chunk_samples=64",
+                "--quiet",
+                "--resume",
+            ]
+        )
+        == 0
+    )
 
 
 def test_fsync_runs_are_the_same_run_and_resume_across_the_setting(tmp_path):
@@ -468,8 +581,11 @@ def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
     run = tmp_path / "r.h5"
     _run_small(run)
     plots.plot_files([run], out)
-    assert all(src.startswith(dst + ".") and src.endswith(".partial")
-               for src, dst in calls if dst.endswith(".png"))  # fmt: skip
+    assert all(
+        src.startswith(dst + ".") and src.endswith(".partial")
+        for src, dst in calls
+        if dst.endswith(".png")
+    )
     assert sum(dst.endswith(".png") for _, dst in calls) == len(plots.FIGURES)
     assert not list(out.glob("*.partial"))
 
@@ -514,23 +630,33 @@ def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
     subprocess.run(args, check=True, capture_output=True)
     for moment, (name, during) in enumerate(REPRODUCE_MOMENTS):
         since = time.time_ns()
-        proc = subprocess.Popen([*args, "--force"], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)  # fmt: skip
+        proc = subprocess.Popen(
+            [*args, "--force"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         try:
-            wait_for(lambda m=moment, t=since: _reached(out, m, t), f"{name} was written",
-                     proc=proc)  # fmt: skip
+            wait_for(
+                lambda m=moment, t=since: _reached(out, m, t), f"{name} was written", proc=proc
+            )
             assert proc.poll() is None, f"reproduce finished before its kill during {during}"
         finally:
             proc.send_signal(signal.SIGKILL)
             proc.wait()
-        for result, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
-                             ("sobol", "sensitivity")):  # fmt: skip
+        for result, kind in (
+            ("step", "post"),
+            ("linear", "post"),
+            ("map", "sweep"),
+            ("sobol", "sensitivity"),
+        ):
             path = out / f"{result}.h5"
             assert main(["verify", str(path), "--quiet"]) == 0, (during, result)
             side = sidecar_path(path, kind)
             if side.exists():
                 read_sidecar(side, kind)  # whole (it may be of the result before)
     subprocess.run([*args, "--force"], check=True, capture_output=True)
-    for name, kind in (("step", "post"), ("linear", "post"), ("map", "sweep"),
-                       ("sobol", "sensitivity")):  # fmt: skip
+    for name, kind in (
+        ("step", "post"),
+        ("linear", "post"),
+        ("map", "sweep"),
+        ("sobol", "sensitivity"),
+    ):
         assert main(["verify", str(sidecar_path(out / f"{name}.h5", kind)), "--quiet"]) == 0

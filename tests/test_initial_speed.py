@@ -20,8 +20,11 @@ from drillmc import kernel
 # +5000 the first sample, whose crossing step overshoots only mildly: 5.5e-2).
 @pytest.mark.parametrize("speed, bound", [(-2767.0, 1e-2), (-3000.0, 1e-2), (5000.0, 0.1)])
 def test_a_fast_start_through_zero_speed_stays_finite(speed, bound):
-    config = drillmc.load_config(CONFIGS / "paper_step.toml", samples=2, overrides=[
-        "simulation.t_end=1.0", f"drive.initial_bit_speed={speed}"])  # fmt: skip
+    config = drillmc.load_config(
+        CONFIGS / "paper_step.toml",
+        samples=2,
+        overrides=["simulation.t_end=1.0", f"drive.initial_bit_speed={speed}"],
+    )
     P = drillmc.parameter_matrix(config)
     err_w, err_T, S = max_errors(config, P, reference_runs(config, P))
     assert (S[:, drillmc.SUMMARY_NAMES.index("nonfinite")] == 0).all()

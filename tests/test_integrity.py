@@ -21,10 +21,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper_step.toml"
 NL4 = ROOT / "configs" / "navarro_lopez_4dof.toml"
 SMALL = {
-    "paper": (PAPER, ["--samples", "40", "--set", "simulation.t_end=10.0", "--set",
-                      "output.chunk_samples=16"]),
+    "paper": (
+        PAPER,
+        ["--samples", "40", "--set", "simulation.t_end=10.0", "--set", "output.chunk_samples=16"],
+    ),
     "chain": (NL4, ["--samples", "2", "--set", "simulation.t_end=2.0"]),
-}  # fmt: skip
+}
 
 
 def describe(item: str) -> str:
@@ -78,8 +80,15 @@ def test_a_result_s_checksums_cover_every_item_no_block_covers(result):
     which, path = result
     with h5py.File(path) as f:
         table = json.loads(f.attrs["checksums"])
-        expected = {"/time", "/sample", "@config", "@seed", "@n_times", "@drillmc_version",
-                    "/time@units"} | {f"/parameters/{n}" for n in f["parameters"]}
+        expected = {
+            "/time",
+            "/sample",
+            "@config",
+            "@seed",
+            "@n_times",
+            "@drillmc_version",
+            "/time@units",
+        } | {f"/parameters/{n}" for n in f["parameters"]}
         if which == "chain":
             expected |= {"/inertia", "/speed@units"}
         assert expected <= set(table)
@@ -87,8 +96,9 @@ def test_a_result_s_checksums_cover_every_item_no_block_covers(result):
     assert main(["verify", str(path), "--quiet"]) == 0
 
 
-@pytest.mark.parametrize("item", ["/time", "/inertia", "/sample", "/parameters/c_b", "@config",
-                                  "@seed", "/time@units"])  # fmt: skip
+@pytest.mark.parametrize(
+    "item", ["/time", "/inertia", "/sample", "/parameters/c_b", "@config", "@seed", "/time@units"]
+)
 def test_a_flipped_bit_in_a_result_s_item_is_refused_naming_it(result, item, tmp_path, capsys):
     which, source = result
     if item == "/inertia" and which == "paper":
@@ -130,7 +140,8 @@ def fits(tmp_path_factory) -> dict[str, Path]:
 
     where = tmp_path_factory.mktemp("fits")
     return validated_fits(where) | {
-        "k": calibrate(where / "k.fit.h5", FIT, "--fit", "k", *VALIDATE)}
+        "k": calibrate(where / "k.fit.h5", FIT, "--fit", "k", *VALIDATE)
+    }
 
 
 def digest(path: Path) -> str:
@@ -141,15 +152,29 @@ def digest(path: Path) -> str:
 
 def sources(cmp_h5: Path) -> list[str]:
     with h5py.File(cmp_h5) as f:
-        return [v.decode() if isinstance(v, bytes) else str(v)
-                for v in np.atleast_1d(f.attrs["source_digests"])]  # fmt: skip
+        return [
+            v.decode() if isinstance(v, bytes) else str(v)
+            for v in np.atleast_1d(f.attrs["source_digests"])
+        ]
 
 
-@pytest.mark.parametrize("item", ["@cost", "@validate_cost", "@fitted", "@config", "@sensors",
-                                  "@cost_weights", "@cost_hold", "@search_costs",
-                                  "/best/k@units"])  # fmt: skip
+@pytest.mark.parametrize(
+    "item",
+    [
+        "@cost",
+        "@validate_cost",
+        "@fitted",
+        "@config",
+        "@sensors",
+        "@cost_weights",
+        "@cost_hold",
+        "@search_costs",
+        "/best/k@units",
+    ],
+)
 def test_a_flipped_bit_in_a_fit_s_attribute_is_refused_by_verify_and_compare(
-        fits, item, tmp_path, capsys):  # fmt: skip
+    fits, item, tmp_path, capsys
+):
     bad = tmp_path / "paper.fit.h5"
     shutil.copyfile(fits["paper"], bad)
     flip_bit(bad, item, bit=0)
@@ -168,8 +193,10 @@ def test_a_fit_whose_validate_cost_was_set_tiny_is_never_ranked(fits, tmp_path, 
     shutil.copyfile(fits["paper"], bad)
     with h5py.File(bad, "r+") as f:
         f.attrs["validate_cost"] = 1.3e-308
-    assert main(["compare", str(bad), str(fits["chain"]), "-o", str(tmp_path / "cmp"),
-                 "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(["compare", str(bad), str(fits["chain"]), "-o", str(tmp_path / "cmp"), "--quiet"])
+        == 2
+    )
     assert "the attribute 'validate_cost'" in one_line(capsys.readouterr().err)
     assert not (tmp_path / "cmp.h5").exists() and not (tmp_path / "cmp.md").exists()
 
@@ -182,8 +209,10 @@ def test_a_fit_written_before_attribute_checksums_is_refused_by_compare(fits, tm
         del f.attrs["checksums"]
     assert main(["verify", str(old)]) == 0
     assert "its attributes are not covered" in capsys.readouterr().out
-    assert main(["compare", str(old), str(fits["chain"]), "-o", str(tmp_path / "cmp"),
-                 "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(["compare", str(old), str(fits["chain"]), "-o", str(tmp_path / "cmp"), "--quiet"])
+        == 2
+    )
     assert "written before a fit's attributes had CRC32s" in one_line(capsys.readouterr().err)
 
 
@@ -222,20 +251,41 @@ def test_the_same_comparison_is_decided_by_the_fits_content(fits, tmp_path, caps
     shutil.copyfile(fits["k"], there / "a.fit.h5")
     shutil.copyfile(fits["chain"], there / "b.fit.h5")
     out = tmp_path / "cmp"
-    assert main(["compare", str(here / "a.fit.h5"), str(here / "b.fit.h5"), "-o", str(out),
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            ["compare", str(here / "a.fit.h5"), str(here / "b.fit.h5"), "-o", str(out), "--quiet"]
+        )
+        == 0
+    )
     before = {p.name: digest(p) for p in tmp_path.glob("cmp*")}
-    assert main(["compare", str(there / "a.fit.h5"), str(there / "b.fit.h5"), "-o", str(out),
-                 "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "compare",
+                str(there / "a.fit.h5"),
+                str(there / "b.fit.h5"),
+                "-o",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "compare replaces only its own files of the same fits" in one_line(
-        capsys.readouterr().err)
+        capsys.readouterr().err
+    )
     assert {p.name: digest(p) for p in tmp_path.glob("cmp*")} == before
     # the same fits, in another order and from copies elsewhere: the same comparison
     shutil.copyfile(fits["paper"], there / "p.fit.h5")
-    assert main(["compare", str(here / "b.fit.h5"), str(there / "p.fit.h5"), "-o", str(out),
-                 "--quiet"]) == 0  # fmt: skip
-    assert sorted(sources(tmp_path / "cmp.h5")) == sorted(digest(fits[k]) for k in
-                                                          ("paper", "chain"))  # fmt: skip
+    assert (
+        main(
+            ["compare", str(here / "b.fit.h5"), str(there / "p.fit.h5"), "-o", str(out), "--quiet"]
+        )
+        == 0
+    )
+    assert sorted(sources(tmp_path / "cmp.h5")) == sorted(
+        digest(fits[k]) for k in ("paper", "chain")
+    )
     assert main(["verify", str(tmp_path / "cmp.h5"), "--quiet"]) == 0
 
 
@@ -243,8 +293,19 @@ def test_the_same_comparison_is_decided_by_the_fits_content(fits, tmp_path, caps
 def test_a_user_s_own_file_at_any_name_compare_writes_is_kept(fits, name, tmp_path, capsys):
     mine = tmp_path / name
     mine.write_bytes(b"my own file\n")
-    assert main(["compare", str(fits["paper"]), str(fits["chain"]), "-o",
-                 str(tmp_path / "cmp"), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "compare",
+                str(fits["paper"]),
+                str(fits["chain"]),
+                "-o",
+                str(tmp_path / "cmp"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     line = one_line(capsys.readouterr().err)
     assert name in line and "move it away" in line, line
     assert mine.read_bytes() == b"my own file\n"
@@ -291,14 +352,39 @@ def test_two_compares_racing_on_one_output_leave_one_comparison(fits, tmp_path):
     import sys
 
     out = tmp_path / "cmp"
-    first = subprocess.Popen([sys.executable, "-c", PAUSE, "compare", str(fits["paper"]),
-                              str(fits["chain"]), "-o", str(out), "--quiet"],
-                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)  # fmt: skip
+    first = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            PAUSE,
+            "compare",
+            str(fits["paper"]),
+            str(fits["chain"]),
+            "-o",
+            str(out),
+            "--quiet",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert first.stdout.readline() == "drawing\n"  # it is past its checks, drawing
-        second = subprocess.run([sys.executable, "-m", "drillmc", "compare", str(fits["k"]),
-                                 "-o", str(out), "--quiet"], capture_output=True, text=True,
-                                timeout=600)  # fmt: skip
+        second = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "drillmc",
+                "compare",
+                str(fits["k"]),
+                "-o",
+                str(out),
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert second.returncode == 2, second.stderr
         assert "is being written by drillmc process" in one_line(second.stderr)
         assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp.h5.lock"]
@@ -321,7 +407,12 @@ def test_two_compares_racing_on_one_output_leave_one_comparison(fits, tmp_path):
     for name in ("cycles", "signals", "ranking"):
         assert f"drillmc compare {key}".encode() in (tmp_path / f"cmp.{name}.png").read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "cmp.cycles.png", "cmp.h5", "cmp.md", "cmp.ranking.png", "cmp.signals.png"]
+        "cmp.cycles.png",
+        "cmp.h5",
+        "cmp.md",
+        "cmp.ranking.png",
+        "cmp.signals.png",
+    ]
 
 
 # --- point 12: no output over an input ---------------------------------------------------
@@ -351,12 +442,28 @@ def test_calibrate_never_writes_over_its_record_or_its_model(how, tmp_path, caps
             target.symlink_to(source)
         elif how == "hardlink":
             os.link(source, target)
-        refused_over_input(["calibrate", str(record), "--model", str(model), "-o", str(target),
-                            "--window", "37", "39", "--force", "--quiet"], source, capsys)
+        refused_over_input(
+            [
+                "calibrate",
+                str(record),
+                "--model",
+                str(model),
+                "-o",
+                str(target),
+                "--window",
+                "37",
+                "39",
+                "--force",
+                "--quiet",
+            ],
+            source,
+            capsys,
+        )
 
 
-@pytest.mark.parametrize("command", [["run"], ["sweep", "--grid", "parameters.Omega=10,20"],
-                                     ["sensitivity"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "command", [["run"], ["sweep", "--grid", "parameters.Omega=10,20"], ["sensitivity"]]
+)
 @pytest.mark.parametrize("how", ["same", "hardlink"])
 def test_an_ensemble_never_writes_over_its_configuration(command, how, tmp_path, capsys):
     config = tmp_path / "paper.toml"
@@ -364,12 +471,14 @@ def test_an_ensemble_never_writes_over_its_configuration(command, how, tmp_path,
     target = config if how == "same" else tmp_path / "out.h5"
     if how == "hardlink":
         os.link(config, target)
-    refused_over_input([command[0], str(config), "-o", str(target), *command[1:], *CHEAP,
-                        "--force"], config, capsys)  # fmt: skip
+    refused_over_input(
+        [command[0], str(config), "-o", str(target), *command[1:], *CHEAP, "--force"],
+        config,
+        capsys,
+    )
 
 
-def test_post_plot_compare_and_modes_never_write_over_their_inputs(result, fits, tmp_path,
-                                                                  capsys):  # fmt: skip
+def test_post_plot_compare_and_modes_never_write_over_their_inputs(result, fits, tmp_path, capsys):
     which, source = result
     if which != "paper":
         pytest.skip("one result is enough")
@@ -384,8 +493,9 @@ def test_post_plot_compare_and_modes_never_write_over_their_inputs(result, fits,
     refused_over_input(["plot", str(run), "-o", str(figures), "--quiet"], run, capsys)
     fit = tmp_path / "a.fit.h5"
     shutil.copyfile(fits["paper"], fit)
-    refused_over_input(["compare", str(fit), "-o", str(tmp_path / "a.fit"), "--quiet"], fit,
-                       capsys)  # fmt: skip
+    refused_over_input(
+        ["compare", str(fit), "-o", str(tmp_path / "a.fit"), "--quiet"], fit, capsys
+    )
     config = tmp_path / "paper.svg"  # a configuration under a figure's name: modes --plot's
     shutil.copyfile(PAPER, config)  # name check passes it, the input check refuses it
     refused_over_input(["modes", str(config), "--plot", str(config)], config, capsys)

@@ -62,8 +62,21 @@ def _edit(path: Path, old: str, new: str) -> None:
 
 
 def _run_chain(src: Path, cache: Path, config: Path, out: Path) -> np.ndarray:
-    subprocess.run([sys.executable, "-m", "drillmc", "run", str(config), "-o", str(out),
-                    "--force", "--quiet"], env=_env(src, cache), check=True)  # fmt: skip
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "drillmc",
+            "run",
+            str(config),
+            "-o",
+            str(out),
+            "--force",
+            "--quiet",
+        ],
+        env=_env(src, cache),
+        check=True,
+    )
     with h5py.File(out, "r") as f:
         return np.concatenate([f["bit_speed"][...].ravel(), f["torque_on_bit"][...].ravel()])
 
@@ -76,9 +89,13 @@ def _manifests(cache: Path) -> list[dict]:
 def test_editing_a_law_recompiles_the_chain_kernel(tmp_path):
     src = tmp_path / "src"
     shutil.copytree(SRC, src / "drillmc", ignore=shutil.ignore_patterns("__pycache__"))
-    found = subprocess.run([sys.executable, "-c", "import drillmc; print(drillmc.__file__)"],
-                           env=_env(src, tmp_path / "x"), capture_output=True, text=True,
-                           check=True).stdout.strip()  # fmt: skip
+    found = subprocess.run(
+        [sys.executable, "-c", "import drillmc; print(drillmc.__file__)"],
+        env=_env(src, tmp_path / "x"),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
     assert Path(found).is_relative_to(src)  # the copy runs, not the installed package
     config = tmp_path / "chain.toml"
     config.write_text(CHAIN)
@@ -98,8 +115,10 @@ def test_editing_a_law_recompiles_the_chain_kernel(tmp_path):
     # the kernel's modules, not the laws and tops it did not.
     (m,) = [m for m in _manifests(cache) if any(p.endswith("chain.py") for p in m["files"])]
     files = {str(Path(p).relative_to(src / "drillmc")) for p in m["files"]}
-    kernel = {f"kernel/{name}.py" for name in ("chain", "physics", "profile", "top_drive",
-                                               "karnopp", "driver")}  # fmt: skip
+    kernel = {
+        f"kernel/{name}.py"
+        for name in ("chain", "physics", "profile", "top_drive", "karnopp", "driver")
+    }
     assert kernel | {"laws/coulomb.py", "tops/speed.py"} <= files
     assert not {"laws/stribeck.py", "laws/field.py", "tops/pi.py", "cli.py"} & files
     # kernel/layout.py compiles no function; its row numbers are read as constants.
@@ -156,8 +175,9 @@ print(f(np.arange(3.0)).tolist(), sum(f.stats.cache_hits.values()))
 def _run_toy(root: Path, cache: Path) -> tuple[list[float], int]:
     env = _env(root, cache)
     env["PYTHONPATH"] = os.pathsep.join([str(root), str(SRC.parent)])
-    out = subprocess.run([sys.executable, "-c", RUN_TOY], env=env, capture_output=True,
-                         text=True, check=True).stdout.split(" ", 3)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", RUN_TOY], env=env, capture_output=True, text=True, check=True
+    ).stdout.split(" ", 3)
     return [float(v.strip("[],")) for v in out[:3]], int(out[3])
 
 

@@ -38,17 +38,56 @@ def test_summary_columns_are_the_schemas():
     ("names", "size"),
     [
         (("INV_J_B", "T_JUMP", "FIRST_BREAK", "LAST_BREAK", "SLOPE_CB", "SLOPE_SB"), None),
-        (("TWIST", "BIT_SPEED", "DIRECTION", "STUCK", "T_STICK", "TWIST_AT_STICK", "T_RELEASE",
-          "FAILED", "T_BREAKAWAY", "N_STICK", "STICK_BEFORE", "N_STICK_AFTER",
-          "FIRST_STICK_AFTER", "STUCK_TIME", "STUCK_TIME_AFTER", "PEAK_SPEED",
-          "MAX_SPEED_BEFORE", "MIN_SPEED_BEFORE", "MAX_SPEED_AFTER", "MIN_SPEED_AFTER", "SUM_W2",
-          "SUM_T2", "MAX_ABS_SPEED", "MAX_TORQUE", "MAX_TORQUE_AFTER"), "N_STATE"),
-        (("STEP_T_CB", "STEP_DT_CB", "STEP_T_SB", "STEP_DT_SB", "STEP_OMEGA", "STEP_DOMEGA",
-          "STEP_OMEGA_MID", "STEP_OMEGA_END",
-          "ACCEL1", "ACCEL2", "ACCEL3",
-          "ACCEL4", "OUTPUT_DECAY"), "N_WORK"),
+        (
+            (
+                "TWIST",
+                "BIT_SPEED",
+                "DIRECTION",
+                "STUCK",
+                "T_STICK",
+                "TWIST_AT_STICK",
+                "T_RELEASE",
+                "FAILED",
+                "T_BREAKAWAY",
+                "N_STICK",
+                "STICK_BEFORE",
+                "N_STICK_AFTER",
+                "FIRST_STICK_AFTER",
+                "STUCK_TIME",
+                "STUCK_TIME_AFTER",
+                "PEAK_SPEED",
+                "MAX_SPEED_BEFORE",
+                "MIN_SPEED_BEFORE",
+                "MAX_SPEED_AFTER",
+                "MIN_SPEED_AFTER",
+                "SUM_W2",
+                "SUM_T2",
+                "MAX_ABS_SPEED",
+                "MAX_TORQUE",
+                "MAX_TORQUE_AFTER",
+            ),
+            "N_STATE",
+        ),
+        (
+            (
+                "STEP_T_CB",
+                "STEP_DT_CB",
+                "STEP_T_SB",
+                "STEP_DT_SB",
+                "STEP_OMEGA",
+                "STEP_DOMEGA",
+                "STEP_OMEGA_MID",
+                "STEP_OMEGA_END",
+                "ACCEL1",
+                "ACCEL2",
+                "ACCEL3",
+                "ACCEL4",
+                "OUTPUT_DECAY",
+            ),
+            "N_WORK",
+        ),
     ],
-)  # fmt: skip
+)
 def test_every_row_of_an_array_is_named_once(names, size):
     rows = [getattr(layout, name) for name in names]
     if size is None:  # the derived parameter rows follow the parameter matrix's columns
@@ -94,14 +133,36 @@ def test_the_named_tuples_fields():
 def test_numerics_is_built_from_the_config(shape, dtype):
     config = drillmc.load_config(None, overrides=[f"transition.shape={shape}"])
     run = kernel.numerics(config, np.dtype(dtype), vector=False)
-    assert run._fields == ("shape", "step_at", "dt", "steps_per_output", "output_dt", "n_times",
-                           "t_end", "refine", "refine_speed", "vector", "limit", "driven",
-                           "drive_mean")  # fmt: skip
+    assert run._fields == (
+        "shape",
+        "step_at",
+        "dt",
+        "steps_per_output",
+        "output_dt",
+        "n_times",
+        "t_end",
+        "refine",
+        "refine_speed",
+        "vector",
+        "limit",
+        "driven",
+        "drive_mean",
+    )
     assert run == (
-        SHAPE_CODES[shape], STEP_AT_CODES[config.step_at], config.dt, config.steps_per_output,
-        config.output_dt, config.n_times, (config.n_times - 1) * config.output_dt, config.refine,
-        config.refine_speed, False, float(np.finfo(dtype).max), False, 0.0,
-    )  # fmt: skip
+        SHAPE_CODES[shape],
+        STEP_AT_CODES[config.step_at],
+        config.dt,
+        config.steps_per_output,
+        config.output_dt,
+        config.n_times,
+        (config.n_times - 1) * config.output_dt,
+        config.refine,
+        config.refine_speed,
+        False,
+        float(np.finfo(dtype).max),
+        False,
+        0.0,
+    )
     # exact Python types, so that numba compiles the kernel once for every configuration
     types = (int, int, float, int, float, int, float, int, float, bool, float, bool, float)
     assert tuple(type(v) for v in run) == types
@@ -135,8 +196,11 @@ def test_every_summary_column_is_filled_with_its_quantity():
     P = drillmc.parameter_matrix(config)
     n = len(P)
     sentinel = -12345.0
-    out = (np.full((n, config.n_times), sentinel), np.full((n, config.n_times), sentinel),
-           np.full((n, len(drillmc.SUMMARY_NAMES)), sentinel))  # fmt: skip
+    out = (
+        np.full((n, config.n_times), sentinel),
+        np.full((n, config.n_times), sentinel),
+        np.full((n, len(drillmc.SUMMARY_NAMES)), sentinel),
+    )
     w, T, S = drillmc.integrate(config, P, out=out)
     assert not (S == sentinel).any()
     col = schema.SUMMARY_INDEX

@@ -113,8 +113,10 @@ def test_holder_neither_takes_nor_changes_the_lock(tmp_path):
     assert holder(out) is None
     after = os.stat(lock_path(out))
     assert (after.st_ino, after.st_size, after.st_mtime_ns) == (
-        before.st_ino, before.st_size, before.st_mtime_ns
-    )  # fmt: skip
+        before.st_ino,
+        before.st_size,
+        before.st_mtime_ns,
+    )
     assert lock_path(out).read_text() == "left by someone"
     with Lock.acquire(out):  # holder() left no flock behind
         assert holder(out)["pid"] == os.getpid()

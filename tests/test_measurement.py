@@ -93,10 +93,13 @@ def test_the_full_mat_record_reads_as_the_fixture(rig):
         ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,x,3\n2,1,2,3\n", {}, "line 3"),
         ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n", {}, "at least 3"),
         ("time,a,b,c\n0,1,2,3\n1,1,2,3\n2,1,2,3\n", {"columns": {"speed": "a"}}, "not a signal"),
-        ("time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,2,3\n2,1,2,3\n",
-         {"speed_unit": "deg/s"}, "rad/s, rpm"),
+        (
+            "time,top_speed,bit_speed,torque_on_bit\n0,1,2,3\n1,1,2,3\n2,1,2,3\n",
+            {"speed_unit": "deg/s"},
+            "rad/s, rpm",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_records_are_refused_saying_why(text, kwargs, words, tmp_path):
     path = tmp_path / "record.csv"
     path.write_text(text)
@@ -112,12 +115,15 @@ def test_a_window_outside_the_record_is_refused(rig):
         rig.window(39.0, 38.0)
 
 
-@pytest.mark.parametrize(("t0", "t1", "words"), [
-    (math.nan, 39.0, "T0 = nan is not a number"),
-    (37.0, math.nan, "T1 = nan is not a number"),
-    (37.0, math.inf, "T1 = inf is not a finite time"),
-    (-math.inf, 39.0, "T0 = -inf is not a finite time"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("t0", "t1", "words"),
+    [
+        (math.nan, 39.0, "T0 = nan is not a number"),
+        (37.0, math.nan, "T1 = nan is not a number"),
+        (37.0, math.inf, "T1 = inf is not a finite time"),
+        (-math.inf, 39.0, "T0 = -inf is not a finite time"),
+    ],
+)
 def test_a_window_time_that_is_no_number_is_named(rig, t0, t1, words):
     with pytest.raises(ConfigError, match=words):  # not "empty", not "not inside"
         rig.window(t0, t1)

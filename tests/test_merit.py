@@ -50,8 +50,9 @@ def test_the_stuck_rule_is_the_calibration_window_s():
 
 def test_torque_swing_is_the_range():
     T = 0.8 + 2.4 * phase() / (CYCLE - 1)  # a sawtooth from 0.8 to 3.2 N m
-    assert merit.figures(stick_slip(), T, DT, filtered=True).torque_swing == pytest.approx(2.4,
-                                                                                          abs=1e-12)
+    assert merit.figures(stick_slip(), T, DT, filtered=True).torque_swing == pytest.approx(
+        2.4, abs=1e-12
+    )
 
 
 def test_the_torque_change_during_stuck_spells():
@@ -83,8 +84,9 @@ def test_figures_undefined_on_a_signal_without_them_are_nan():
     w = np.full(N, 2.0)  # turning slowly, never stuck, never in 5-15 rad/s
     got = merit.figures(w, np.ones(N), DT, filtered=True)
     assert got.stuck_fraction == 0.0
-    assert all(math.isnan(v) for v in (got.stick_slip_period, got.cycle_width,
-                                       got.stuck_torque_change))  # fmt: skip
+    assert all(
+        math.isnan(v) for v in (got.stick_slip_period, got.cycle_width, got.stuck_torque_change)
+    )
 
 
 def test_one_rule_for_record_and_model_the_10_hz_low_pass():

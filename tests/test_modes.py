@@ -87,10 +87,12 @@ def chains() -> list[tuple[str, np.ndarray, np.ndarray, bool]]:
     pipe = dataclasses.replace(PIPE, n=12)
     clamped = lump([pipe, BHA], top_free=False, bit_inertia=40.0)
     free = lump([pipe, BHA], top_free=True, top_inertia=900.0)
-    return [("benchmark", np.array(BENCH_J), np.array(BENCH_K), True),
-            ("benchmark clamped", np.array(BENCH_J[1:]), np.array(BENCH_K), False),
-            ("pipe+bha clamped", clamped.J, clamped.k, False),
-            ("pipe+bha free", free.J, free.k, True)]  # fmt: skip
+    return [
+        ("benchmark", np.array(BENCH_J), np.array(BENCH_K), True),
+        ("benchmark clamped", np.array(BENCH_J[1:]), np.array(BENCH_K), False),
+        ("pipe+bha clamped", clamped.J, clamped.k, False),
+        ("pipe+bha free", free.J, free.k, True),
+    ]
 
 
 @pytest.mark.parametrize(("name", "J", "k", "top_free"), chains(), ids=lambda v: str(v)[:20])
@@ -129,15 +131,17 @@ def test_the_sign_convention():
 
 @pytest.mark.parametrize(
     ("J", "k", "top_free", "key"),
-    [([], [], False, "string.J"),
-     ([[1.0, 2.0]], [1.0], False, "string.J"),
-     ([1.0, 2.0], [1.0], False, "string.k"),
-     ([1.0, 2.0], [1.0, 1.0], True, "string.k"),
-     ([1.0, 0.0], [1.0, 1.0], False, "string.J"),
-     ([1.0, float("nan")], [1.0], True, "string.J"),
-     ([1.0, 2.0], [1.0, -1.0], False, "string.k"),
-     ([1.0, 2.0], [float("inf")], True, "string.k")],
-)  # fmt: skip
+    [
+        ([], [], False, "string.J"),
+        ([[1.0, 2.0]], [1.0], False, "string.J"),
+        ([1.0, 2.0], [1.0], False, "string.k"),
+        ([1.0, 2.0], [1.0, 1.0], True, "string.k"),
+        ([1.0, 0.0], [1.0, 1.0], False, "string.J"),
+        ([1.0, float("nan")], [1.0], True, "string.J"),
+        ([1.0, 2.0], [1.0, -1.0], False, "string.k"),
+        ([1.0, 2.0], [float("inf")], True, "string.k"),
+    ],
+)
 def test_natural_modes_rejects_a_bad_chain(J, k, top_free, key):
     with pytest.raises(ConfigError) as caught:
         natural_modes(J, k, top_free=top_free)
@@ -182,8 +186,9 @@ def test_half_segment_ends_are_the_exact_discrete_chain():
     m, k = PIPE.rho * PIPE.polar_moment * LENGTH / n, chain.k[0]
     j = np.arange(1, n + 1)
     exact = 2 * np.sqrt(k / m) * np.sin((2 * j - 1) * np.pi / (4 * n)) / (2 * np.pi)
-    np.testing.assert_allclose(natural_modes(chain.J, chain.k, top_free=False).frequencies,
-                               exact, rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        natural_modes(chain.J, chain.k, top_free=False).frequencies, exact, rtol=1e-12
+    )
 
 
 def test_half_segment_ends_converge_to_the_continuum():
@@ -229,9 +234,20 @@ def test_lump_bookkeeping():
     mass = [s.rho * s.polar_moment * s.L for s in (pipe, BHA)]
     assert free.J.sum() == pytest.approx(sum(mass) + 40.0 + 900.0, rel=1e-14)
     half_pipe, half_bha = mass[0] / 6, mass[1] / 8
-    np.testing.assert_allclose(free.J, [900 + half_pipe, 2 * half_pipe, 2 * half_pipe,
-                                        half_pipe + half_bha, 2 * half_bha, 2 * half_bha,
-                                        2 * half_bha, half_bha + 40], rtol=1e-14)  # fmt: skip
+    np.testing.assert_allclose(
+        free.J,
+        [
+            900 + half_pipe,
+            2 * half_pipe,
+            2 * half_pipe,
+            half_pipe + half_bha,
+            2 * half_bha,
+            2 * half_bha,
+            2 * half_bha,
+            half_bha + 40,
+        ],
+        rtol=1e-14,
+    )
     # springs in series: each section's stiffness G I_p / L
     for s, springs in ((pipe, free.k[:3]), (BHA, free.k[3:])):
         assert 1.0 / np.sum(1.0 / springs) == pytest.approx(s.G * s.polar_moment / s.L)
@@ -263,12 +279,25 @@ def test_section_properties():
 
 
 BAD_SECTIONS = [
-    ({"d": 0.2286}, "D"), ({"d": 0.3}, "D"), ({"D": 0.0}, "D"), ({"D": -0.1}, "D"),
-    ({"L": 0.0}, "L"), ({"L": float("inf")}, "L"), ({"G": float("nan")}, "G"),
-    ({"rho": -7850.0}, "rho"), ({"d": -0.01}, "d"), ({"n": 0}, "n"), ({"n": 2.5}, "n"),
-    ({"n": 20.0}, "n"), ({"n": True}, "n"), ({"c": -1.0}, "c"), ({"local_damping": -0.1},
-    "local_damping"), ({"name": ""}, "name"), ({"L": "1000"}, "L"), ({"D": True}, "D"),
-]  # fmt: skip
+    ({"d": 0.2286}, "D"),
+    ({"d": 0.3}, "D"),
+    ({"D": 0.0}, "D"),
+    ({"D": -0.1}, "D"),
+    ({"L": 0.0}, "L"),
+    ({"L": float("inf")}, "L"),
+    ({"G": float("nan")}, "G"),
+    ({"rho": -7850.0}, "rho"),
+    ({"d": -0.01}, "d"),
+    ({"n": 0}, "n"),
+    ({"n": 2.5}, "n"),
+    ({"n": 20.0}, "n"),
+    ({"n": True}, "n"),
+    ({"c": -1.0}, "c"),
+    ({"local_damping": -0.1}, "local_damping"),
+    ({"name": ""}, "name"),
+    ({"L": "1000"}, "L"),
+    ({"D": True}, "D"),
+]
 
 
 @pytest.mark.parametrize(("change", "field"), BAD_SECTIONS, ids=lambda v: str(v))
@@ -283,21 +312,30 @@ def test_a_bad_section_names_its_key(change, field):
 
 
 def test_numpy_numbers_are_numbers():
-    ok = Section("pipe", L=np.float64(LENGTH), D=np.float32(0.127), d=np.float64(0.1086),
-                 G=G, rho=RHO, n=np.int64(5))  # fmt: skip
+    ok = Section(
+        "pipe",
+        L=np.float64(LENGTH),
+        D=np.float32(0.127),
+        d=np.float64(0.1086),
+        G=G,
+        rho=RHO,
+        n=np.int64(5),
+    )
     assert len(lump([ok], top_free=False).J) == 5
 
 
 @pytest.mark.parametrize(
     ("sections", "options", "key"),
-    [([], {}, "string.sections"),
-     (PIPE, {}, "string.sections"),
-     ([PIPE, {"L": 1.0}], {}, "string.sections[1]"),
-     ([PIPE], {"bit_inertia": -1.0}, "string.bit_inertia"),
-     ([PIPE], {"bit_inertia": float("nan")}, "string.bit_inertia"),
-     ([PIPE], {"top_inertia": -1.0, "top_free": True}, "top.J"),
-     ([PIPE], {"top_inertia": 900.0}, "top.J")],
-)  # fmt: skip
+    [
+        ([], {}, "string.sections"),
+        (PIPE, {}, "string.sections"),
+        ([PIPE, {"L": 1.0}], {}, "string.sections[1]"),
+        ([PIPE], {"bit_inertia": -1.0}, "string.bit_inertia"),
+        ([PIPE], {"bit_inertia": float("nan")}, "string.bit_inertia"),
+        ([PIPE], {"top_inertia": -1.0, "top_free": True}, "top.J"),
+        ([PIPE], {"top_inertia": 900.0}, "top.J"),
+    ],
+)
 def test_lump_rejects(sections, options, key):
     options = {"top_free": False, **options}
     with pytest.raises(ConfigError) as caught:
@@ -310,12 +348,20 @@ def test_lump_rejects(sections, options, key):
 NL4 = Path(__file__).resolve().parents[1] / "configs" / "navarro_lopez_4dof.toml"
 
 
-@pytest.mark.parametrize("name, why", [
-    ("r.h5", "has suffix '.h5'"), ("", "is not a file name"), ("modes", "has no suffix"),
-    ("figs/", "is not a file name"), (".", "is not a file name"), ("here", "is a directory"),
-])  # fmt: skip
-def test_modes_plot_refuses_what_is_not_a_figure_name_in_one_line(tmp_path, monkeypatch,
-                                                                  capsys, name, why):
+@pytest.mark.parametrize(
+    "name, why",
+    [
+        ("r.h5", "has suffix '.h5'"),
+        ("", "is not a file name"),
+        ("modes", "has no suffix"),
+        ("figs/", "is not a file name"),
+        (".", "is not a file name"),
+        ("here", "is a directory"),
+    ],
+)
+def test_modes_plot_refuses_what_is_not_a_figure_name_in_one_line(
+    tmp_path, monkeypatch, capsys, name, why
+):
     """Issue 27 point 18: ``--plot r.h5`` and ``--plot ""`` were matplotlib's ValueErrors;
     ``--plot modes`` wrote a PNG named ``modes`` and ``--plot figs/`` a file named ``figs``."""
     monkeypatch.chdir(tmp_path)

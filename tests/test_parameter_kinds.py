@@ -85,8 +85,11 @@ def test_truncnorm_bounds_centre_toml(p):
     assert p.centre() == p.mean
     assert p.is_random and p.sample_values is None
     assert p.to_toml_value() == {
-        "distribution": "truncnorm", "mean": p.mean, "std": p.std, "support": [p.lo, p.hi]
-    }  # fmt: skip
+        "distribution": "truncnorm",
+        "mean": p.mean,
+        "std": p.std,
+        "support": [p.lo, p.hi],
+    }
 
 
 @pytest.mark.parametrize("p", TRUNCNORMALS, ids=repr)

@@ -22,21 +22,36 @@ from tests.test_chain_kernel import BOUND, NL4, _values
 MODEL = Chain(n=3, law=LAWS["karnopp_exp"], top=TOPS["pi"])
 PI = {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0, "k_p": 20000.0, "k_i": 5000.0}
 ROCK = {key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")} | {
-    "shape": "step", "step_at": "t1"}  # fmt: skip
-NL4_CONFIG = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / \
-    "navarro_lopez_4dof.toml"  # fmt: skip
+    "shape": "step",
+    "step_at": "t1",
+}
+NL4_CONFIG = (
+    __import__("pathlib").Path(__file__).resolve().parents[1]
+    / "configs"
+    / "navarro_lopez_4dof.toml"
+)
 
 
 def _reference(limit: float, t_end: float, output_dt: float = 0.01, tol: float = 1e-10) -> dict:
-    return reference_chain(NL4["J"], NL4["k"], NL4["c"], c_b=NL4["c_b"],
-                           law={"name": "karnopp_exp", "gamma_b": 0.9}, rock=ROCK,
-                           top=PI | {"limit": limit}, t_end=t_end, output_dt=output_dt,
-                           rtol=tol, atol=tol)  # fmt: skip
+    return reference_chain(
+        NL4["J"],
+        NL4["k"],
+        NL4["c"],
+        c_b=NL4["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock=ROCK,
+        top=PI | {"limit": limit},
+        t_end=t_end,
+        output_dt=output_dt,
+        rtol=tol,
+        atol=tol,
+    )
 
 
 def _kernel(limit: float, t_end: float, dt: float = 0.01, output_dt: float = 0.01) -> dict:
-    run = chain_run(MODEL, dt=dt, output_dt=output_dt, t_end=t_end, step_at="t1", refine=1,
-                    all_speeds=True)  # fmt: skip
+    run = chain_run(
+        MODEL, dt=dt, output_dt=output_dt, t_end=t_end, step_at="t1", refine=1, all_speeds=True
+    )
     values = NL4 | {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "T_max": limit}
     return integrate_chain(MODEL, _values(MODEL, values), run)
 
@@ -48,8 +63,9 @@ def _bit_error(out: dict, ref: dict) -> float:
     return float(np.abs(w - ref["bit_speed"])[agree].max())
 
 
-@pytest.mark.parametrize("limit, modes", [(15000.0, {"clip", "hold", "free"}),
-                                          (13000.0, {"clip", "free"})])  # fmt: skip
+@pytest.mark.parametrize(
+    "limit, modes", [(15000.0, {"clip", "hold", "free"}), (13000.0, {"clip", "free"})]
+)
 def test_4dof_benchmark_under_a_limited_pi_matches_the_reference(limit, modes):
     ref = _reference(limit, 100.0)
     kinds = {e["kind"] for e in ref["events"]}
@@ -80,8 +96,9 @@ def test_a_limit_that_never_clips_is_no_limit_bit_for_bit():
     rows = [_values(MODEL, values | {"T_max": limit}) for limit in (math.inf, 1e9)]
     tops = [model_columns(MODEL, P)[3] for P in rows]
     assert type(tops[0]) is not type(tops[1])  # a finite limit compiles the switching top
-    run = chain_run(MODEL, dt=0.01, output_dt=0.01, t_end=40.0, step_at="t1", refine=1,
-                    all_speeds=True)  # fmt: skip
+    run = chain_run(
+        MODEL, dt=0.01, output_dt=0.01, t_end=40.0, step_at="t1", refine=1, all_speeds=True
+    )
     free, limited = (integrate_chain(MODEL, P, run) for P in rows)
     for name in free:
         assert np.array_equal(free[name], limited[name], equal_nan=True), name
@@ -90,8 +107,9 @@ def test_a_limit_that_never_clips_is_no_limit_bit_for_bit():
 def test_a_run_in_windows_is_one_run():
     """The controller's mode is carried from window to window: a window boundary inside a clip
     episode (10-11.7 s) changes nothing, bit for bit (chunked runs, --resume)."""
-    config = drillmc.load_config(NL4_CONFIG, overrides=["top.limit=15000.0",
-                                                        "simulation.t_end=20.0"])  # fmt: skip
+    config = drillmc.load_config(
+        NL4_CONFIG, overrides=["top.limit=15000.0", "simulation.t_end=20.0"]
+    )
     P = drillmc.parameter_matrix(config)
     whole, summary = blocks.integrate(config, P)
     n_times = config.n_times
@@ -117,15 +135,27 @@ def test_a_limited_pi_under_a_measured_set_speed_matches_the_reference(tmp_path)
     speed = 5.0 + 1.5 * np.sin(2 * np.pi * t / 20.0)
     record = tmp_path / "set.csv"
     np.savetxt(record, np.c_[t, speed], delimiter=",", header="time,top_speed", comments="")
-    config = drillmc.load_config(NL4_CONFIG, overrides=[f"drive.top_speed={record}",
-                                                        "simulation.t_end=60.0",
-                                                        "output.dtype='float64'",
-                                                        "top.limit=15000.0"])  # fmt: skip
+    config = drillmc.load_config(
+        NL4_CONFIG,
+        overrides=[
+            f"drive.top_speed={record}",
+            "simulation.t_end=60.0",
+            "output.dtype='float64'",
+            "top.limit=15000.0",
+        ],
+    )
     outputs, _ = blocks.integrate(config, drillmc.parameter_matrix(config))
-    ref = reference_chain(NL4["J"], NL4["k"], NL4["c"], c_b=NL4["c_b"],
-                          law={"name": "karnopp_exp", "gamma_b": 0.9}, rock=ROCK,
-                          top=PI | {"speed": (t, speed), "limit": 15000.0}, t_end=60.0,
-                          output_dt=0.01)  # fmt: skip
+    ref = reference_chain(
+        NL4["J"],
+        NL4["k"],
+        NL4["c"],
+        c_b=NL4["c_b"],
+        law={"name": "karnopp_exp", "gamma_b": 0.9},
+        rock=ROCK,
+        top=PI | {"speed": (t, speed), "limit": 15000.0},
+        t_end=60.0,
+        output_dt=0.01,
+    )
     kinds = [e["kind"] for e in ref["events"]]
     assert "".join(k[0] for k in kinds[1:]) == "b" + "scbf" * 2 + "sc", kinds
     assert _bit_error(outputs, ref) <= BOUND

@@ -67,16 +67,20 @@ DEMO = {"law": "demo_coulomb", "top": "demo_speed"}
 TREE = {"law": "coulomb", "top": "speed"}
 
 
-def write_distribution(site: Path, name: str, version: str,
-                       entry_points: dict[str, dict[str, str]]) -> None:  # fmt: skip
+def write_distribution(
+    site: Path, name: str, version: str, entry_points: dict[str, dict[str, str]]
+) -> None:
     """A distribution's metadata in ``site``, as pip leaves it: ``METADATA`` and the entry
     points (``{group: {name: value}}``), which :func:`importlib.metadata.entry_points` reads."""
     info = site / f"{name.replace('-', '_')}-{version}.dist-info"
     info.mkdir(parents=True)
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
-    (info / "entry_points.txt").write_text("".join(
-        f"[{group}]\n" + "".join(f"{k} = {v}\n" for k, v in eps.items()) + "\n"
-        for group, eps in entry_points.items()))  # fmt: skip
+    (info / "entry_points.txt").write_text(
+        "".join(
+            f"[{group}]\n" + "".join(f"{k} = {v}\n" for k, v in eps.items()) + "\n"
+            for group, eps in entry_points.items()
+        )
+    )
 
 
 def install(site: Path, project: Path = PLUGIN) -> Path:
@@ -85,8 +89,9 @@ def install(site: Path, project: Path = PLUGIN) -> Path:
     meta = tomllib.loads((project / "pyproject.toml").read_text())["project"]
     for package in (project / "src").iterdir():
         if (package / "__init__.py").is_file():
-            shutil.copytree(package, site / package.name,
-                            ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+            shutil.copytree(
+                package, site / package.name, ignore=shutil.ignore_patterns("__pycache__")
+            )
     write_distribution(site, meta["name"], meta["version"], meta["entry-points"])
     return site
 
@@ -98,13 +103,19 @@ def environment(site: Path | None, cache: Path) -> dict[str, str]:
     return env
 
 
-def drillmc(args: list[str], site: Path | None, cache: Path, cwd: Path,
-            code: int = 0) -> subprocess.CompletedProcess:  # fmt: skip
+def drillmc(
+    args: list[str], site: Path | None, cache: Path, cwd: Path, code: int = 0
+) -> subprocess.CompletedProcess:
     """``python -m drillmc ARGS`` with the plugin of ``site`` installed (``None``: none),
     asserting its exit status."""
-    done = subprocess.run([sys.executable, "-m", "drillmc", *map(str, args)], cwd=cwd,
-                          env=environment(site, cache), capture_output=True, text=True,
-                          check=False)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-m", "drillmc", *map(str, args)],
+        cwd=cwd,
+        env=environment(site, cache),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert done.returncode == code, done.stderr
     return done
 
@@ -112,8 +123,9 @@ def drillmc(args: list[str], site: Path | None, cache: Path, cwd: Path,
 RANDOM = '{ distribution = "truncnorm", mean = 2.0, std = 0.1, support = [1.8, 2.2] }'
 
 
-def chain(where: Path, name: str, extra: str = "", T_cb: str = RANDOM, n: int = 3,
-          **models: str) -> Path:  # fmt: skip
+def chain(
+    where: Path, name: str, extra: str = "", T_cb: str = RANDOM, n: int = 3, **models: str
+) -> Path:
     """``CHAIN`` as ``where/name.toml``: ``models`` its law and top, ``T_cb`` the upper layer's
     Coulomb torque [N m] (a TOML value), ``n`` the samples, ``extra`` more tables."""
     path = where / f"{name}.toml"
@@ -125,8 +137,11 @@ def datasets(path: Path) -> dict[str, np.ndarray]:
     """Every dataset of an HDF5 file by its path."""
     found: dict[str, np.ndarray] = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: found.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)  # fmt: skip
+        f.visititems(
+            lambda name, obj: (
+                found.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
+            )
+        )
     return found
 
 
@@ -157,15 +172,21 @@ def test_the_registries_take_the_plugin_s_modules_on_first_use(plugin, tmp_path)
         print(all(f"`{name}`" in reference() for name in
                   ("demo_coulomb", "demo_speed", "demo_bit", "demo_lag")))
     """)
-    done = subprocess.run([sys.executable, "-c", script], env=environment(site, cache),
-                          capture_output=True, text=True, check=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        env=environment(site, cache),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     imported, registries, documented = done.stdout.splitlines()
     assert imported == "False"
     # drillmc's own first, then the plugins'; a sensor by its kind: a reading or an instrument
-    assert registries == str(["karnopp_exp", "coulomb", "stribeck", "field", "demo_coulomb"]) \
-        + " " + str(["speed", "torque", "pi", "demo_speed"]) + " " \
-        + str(["string", "bit", "demo_bit"]) + " " \
-        + str(["none", "lag", "second_order", "demo_lag"])  # fmt: skip
+    assert registries == str(
+        ["karnopp_exp", "coulomb", "stribeck", "field", "demo_coulomb"]
+    ) + " " + str(["speed", "torque", "pi", "demo_speed"]) + " " + str(
+        ["string", "bit", "demo_bit"]
+    ) + " " + str(["none", "lag", "second_order", "demo_lag"])
     assert documented == "True"  # the configuration reference lists them
 
 
@@ -195,13 +216,18 @@ def test_a_sweep_runs_grid_axes_of_the_plugin_s_law_and_top(plugin, tmp_path):
     maps = {}
     for name, models in (("demo", DEMO), ("tree", TREE)):
         out = tmp_path / f"{name}.map.h5"
-        drillmc(["sweep", chain(tmp_path, name, **models), *grid, "-o", out, "--quiet"], site,
-                cache, tmp_path)  # fmt: skip
+        drillmc(
+            ["sweep", chain(tmp_path, name, **models), *grid, "-o", out, "--quiet"],
+            site,
+            cache,
+            tmp_path,
+        )
         maps[name] = datasets(out)
         assert (tmp_path / f"{name}.map.sweep.h5").is_file()
     swept = maps["demo"]
-    cells = set(zip(swept["parameters/T_cb1"].tolist(), swept["parameters/Omega"].tolist(),
-                    strict=True))  # fmt: skip
+    cells = set(
+        zip(swept["parameters/T_cb1"].tolist(), swept["parameters/Omega"].tolist(), strict=True)
+    )
     assert cells == {(1.8, 4.0), (1.8, 6.0), (2.2, 4.0), (2.2, 6.0)}
     assert len(set(swept["summary/int_w2"].tolist())) == 4  # each cell ran its own values
     assert_same(swept, maps["tree"])
@@ -212,15 +238,37 @@ def test_calibrate_fits_the_plugin_s_model_as_the_in_tree_one(plugin, tmp_path):
     bit (its search, its best values, its signals)."""
     site, cache = plugin
     fits = {}
-    for name, models, sensors in (("demo", DEMO, ("demo_bit", "demo_lag")),
-                                  ("tree", TREE, ("bit", "lag"))):  # fmt: skip
-        extra = (f'\n[sensors]\ntorque = "{sensors[0]}"\ninstrument = "{sensors[1]}"\n'
-                 "tau_torque = 0.01\n")  # fmt: skip
+    for name, models, sensors in (
+        ("demo", DEMO, ("demo_bit", "demo_lag")),
+        ("tree", TREE, ("bit", "lag")),
+    ):
+        extra = (
+            f'\n[sensors]\ntorque = "{sensors[0]}"\ninstrument = "{sensors[1]}"\n'
+            "tau_torque = 0.01\n"
+        )
         model = chain(tmp_path, name, extra=extra, **models)
         out = tmp_path / f"{name}.fit.h5"
-        drillmc(["calibrate", RIG, "-o", out, "--window", "37", "39", "--model", model,
-                 "--fit", "T_cb1,tau_torque", "--bounds", "T_cb1=1.5:2.5", "--quiet"], site,
-                cache, tmp_path)  # fmt: skip
+        drillmc(
+            [
+                "calibrate",
+                RIG,
+                "-o",
+                out,
+                "--window",
+                "37",
+                "39",
+                "--model",
+                model,
+                "--fit",
+                "T_cb1,tau_torque",
+                "--bounds",
+                "T_cb1=1.5:2.5",
+                "--quiet",
+            ],
+            site,
+            cache,
+            tmp_path,
+        )
         with h5py.File(out) as f:
             fits[name] = (datasets(out), float(f.attrs["cost"]), str(f.attrs["sensors"]))
     (demo, cost, sensors), (tree, tree_cost, _) = fits["demo"], fits["tree"]
@@ -240,8 +288,13 @@ def kernel_files(site: Path, cache: Path) -> list[str]:
         print(json.dumps([f for m in entries if any(f.endswith("chain.py") for f in m["files"])
                           for f in m["files"]]))
     """)
-    done = subprocess.run([sys.executable, "-c", script], env=environment(site, cache),
-                          capture_output=True, text=True, check=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        env=environment(site, cache),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(done.stdout)
 
 
@@ -278,9 +331,12 @@ def test_the_kernel_cache_follows_the_plugin_s_source(tmp_path):
 
 # A plugin that cannot be taken: (group, entry point, its modules' sources, what the one line
 # says). ``COULOMB`` is a copy of drillmc/laws/coulomb.py with its imports made absolute.
-COULOMB = (Path(__file__).resolve().parents[1] / "src" / "drillmc" / "laws" / "coulomb.py"
-           ).read_text().replace("from ..spec", "from drillmc.spec").replace(
-    "from .base", "from drillmc.laws.base")  # fmt: skip
+COULOMB = (
+    (Path(__file__).resolve().parents[1] / "src" / "drillmc" / "laws" / "coulomb.py")
+    .read_text()
+    .replace("from ..spec", "from drillmc.spec")
+    .replace("from .base", "from drillmc.laws.base")
+)
 RENAMED = COULOMB.replace('name="coulomb"', 'name="soft"')
 BAD = {
     "no attribute": (
@@ -352,26 +408,43 @@ def test_a_plugin_that_cannot_be_taken_is_one_line_naming_it(case, tmp_path):
     drillmc(["run", "--help"], site, tmp_path / "cache", tmp_path)
     # Any command that reads a model looks in the registries: the one line, before any work.
     config = chain(tmp_path, "tree", extra='\n[sensors]\ninstrument = "lag"\n', **TREE)
-    done = drillmc(["run", config, "-o", tmp_path / "out.h5", "--quiet"], site,
-                   tmp_path / "cache", tmp_path, code=2)  # fmt: skip
+    done = drillmc(
+        ["run", config, "-o", tmp_path / "out.h5", "--quiet"],
+        site,
+        tmp_path / "cache",
+        tmp_path,
+        code=2,
+    )
     line = done.stderr.strip()
     assert "\n" not in line and "Traceback" not in line
-    assert line.startswith(f"drillmc: error: entry point {group}:{name} (package "
-                           "drillmc-plugin-bad 0.2.0): ")  # fmt: skip
+    assert line.startswith(
+        f"drillmc: error: entry point {group}:{name} (package drillmc-plugin-bad 0.2.0): "
+    )
     assert message in line
     assert not (tmp_path / "out.h5").exists()
 
 
 def test_two_packages_adding_one_name_are_refused_naming_both(tmp_path):
     site = install(tmp_path / "site")
-    write_distribution(site, "drillmc-plugin-twin", "1.0", {"drillmc.tops": {
-        "demo_speed": "drillmc_plugin_demo.demo_speed"}})  # fmt: skip
-    done = drillmc(["run", chain(tmp_path, "tree", **TREE), "-o", tmp_path / "out.h5"], site,
-                   tmp_path / "cache", tmp_path, code=2)  # fmt: skip
+    write_distribution(
+        site,
+        "drillmc-plugin-twin",
+        "1.0",
+        {"drillmc.tops": {"demo_speed": "drillmc_plugin_demo.demo_speed"}},
+    )
+    done = drillmc(
+        ["run", chain(tmp_path, "tree", **TREE), "-o", tmp_path / "out.h5"],
+        site,
+        tmp_path / "cache",
+        tmp_path,
+        code=2,
+    )
     line = done.stderr.strip()
     assert "\n" not in line and "entry point drillmc.tops:demo_speed (package " in line
-    assert "the top 'demo_speed' is also the entry point 'drillmc_plugin_demo.demo_speed' of " \
-        "package drillmc-plugin-" in line  # fmt: skip
+    assert (
+        "the top 'demo_speed' is also the entry point 'drillmc_plugin_demo.demo_speed' of "
+        "package drillmc-plugin-" in line
+    )
 
 
 def test_a_plugin_that_looks_in_its_registry_on_import_sees_drillmc_s_own(tmp_path):
@@ -383,9 +456,16 @@ def test_a_plugin_that_looks_in_its_registry_on_import_sees_drillmc_s_own(tmp_pa
     peek = "\nfrom drillmc.laws import LAWS\n\nSEEN = list(LAWS)\n"
     (site / "peek" / "soft.py").write_text(RENAMED.replace("CoulombColumns", "SoftColumns") + peek)
     write_distribution(site, "drillmc-plugin-peek", "1.0", {"drillmc.laws": {"soft": "peek.soft"}})
-    script = "from drillmc.laws import LAWS\nnames = list(LAWS)\nimport peek.soft\n" \
-        "print(names, peek.soft.SEEN)"  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", script], env=environment(site, tmp_path),
-                          capture_output=True, text=True, check=True)  # fmt: skip
+    script = (
+        "from drillmc.laws import LAWS\nnames = list(LAWS)\nimport peek.soft\n"
+        "print(names, peek.soft.SEEN)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        env=environment(site, tmp_path),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     own = ["karnopp_exp", "coulomb", "stribeck", "field"]
     assert done.stdout.strip() == f"{[*own, 'soft']} {own}"

@@ -41,10 +41,12 @@ def test_envelopes_equal_numpy_quantile_exactly(small, block):
         full = getattr(result, name)
         expected = np.quantile(full, np.array(a.levels) / 100, axis=0)
         assert np.array_equal(getattr(a, f"{name}_quantiles"), expected)
-        np.testing.assert_allclose(getattr(a, f"{name}_mean"), full.mean(axis=0, dtype=float),
-                                   rtol=1e-12)  # fmt: skip
-        np.testing.assert_allclose(getattr(a, f"{name}_std"), full.std(axis=0, dtype=float),
-                                   rtol=1e-10, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            getattr(a, f"{name}_mean"), full.mean(axis=0, dtype=float), rtol=1e-12
+        )
+        np.testing.assert_allclose(
+            getattr(a, f"{name}_std"), full.std(axis=0, dtype=float), rtol=1e-10, atol=1e-12
+        )
     assert np.array_equal(a.stuck_probability, (result.bit_speed == 0).mean(axis=0))
 
 
@@ -184,8 +186,21 @@ def test_compare_overlays_two_runs(small_file, tmp_path, capsys):
         PAPER, samples=10, overrides=["transition.shape=linear", "simulation.t_end=12.0"]
     )
     drillmc.run(config, other).close()
-    assert main(["plot", str(small_file), str(other), "--compare", "-o", str(tmp_path),
-                 "--format", "pdf"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "plot",
+                str(small_file),
+                str(other),
+                "--compare",
+                "-o",
+                str(tmp_path),
+                "--format",
+                "pdf",
+            ]
+        )
+        == 0
+    )
     files = sorted(p.name for p in tmp_path.glob("compare_*.pdf"))
     assert len(files) == len(plots.FIGURES)
     fig = plots.stuck_probability([plots.Run.from_file(small_file), plots.Run.from_file(other)])
@@ -241,8 +256,10 @@ def test_paper_findings_with_2000_samples():
         assert a.convergence_change("bit_speed") < 0.01
     # the torque envelope narrows to the spread of T_cb2 after a ramp, stays wide after a step
     end = step.time > 90.0
-    width = {k: (a.torque_on_bit_quantiles[-1] - a.torque_on_bit_quantiles[0])[end].mean()
-             for k, a in analyses.items()}  # fmt: skip
+    width = {
+        k: (a.torque_on_bit_quantiles[-1] - a.torque_on_bit_quantiles[0])[end].mean()
+        for k, a in analyses.items()
+    }
     assert width["linear"] < 1.5 < width["step"]
 
 

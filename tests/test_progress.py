@@ -121,8 +121,11 @@ def _imports(path: Path) -> set[str]:
 def test_no_module_outside_the_commands_and_the_cli_imports_tqdm():
     """At the top, inside a function or under TYPE_CHECKING: only ``drillmc.commands`` and
     ``drillmc.cli`` may draw a bar (and ``commands.common.Bar`` does)."""
-    importers = {path.relative_to(SRC).as_posix() for path in SRC.rglob("*.py")
-                 if any(name.split(".")[0] == "tqdm" for name in _imports(path))}  # fmt: skip
+    importers = {
+        path.relative_to(SRC).as_posix()
+        for path in SRC.rglob("*.py")
+        if any(name.split(".")[0] == "tqdm" for name in _imports(path))
+    }
     assert "commands/common.py" in importers  # the test sees an import where there is one
     outside = {p for p in importers if not (p.startswith("commands/") or p == "cli.py")}
     assert not outside, outside
@@ -183,8 +186,26 @@ def fit(tmp_path_factory) -> Path:
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cal, "GENERATIONS", 2)
         mp.setattr(cal, "POLISH_ITERATIONS", 2)
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "39", "--fit",
-                     "k", "--validate", "39", "41", "--quiet"]) == 0  # fmt: skip
+        assert (
+            main(
+                [
+                    "calibrate",
+                    str(RIG),
+                    "-o",
+                    str(out),
+                    "--window",
+                    "37",
+                    "39",
+                    "--fit",
+                    "k",
+                    "--validate",
+                    "39",
+                    "41",
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     return out
 
 

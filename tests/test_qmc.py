@@ -13,8 +13,9 @@ RANDOM = ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")
 
 def _matrix(sampler: str, n: int, seed: int = 20171203, **extra: str) -> np.ndarray:
     overrides = [f"simulation.sampler={sampler}", *(f"{k}={v}" for k, v in extra.items())]
-    return drillmc.parameter_matrix(drillmc.load_config(None, samples=n, seed=seed,
-                                                        overrides=overrides))  # fmt: skip
+    return drillmc.parameter_matrix(
+        drillmc.load_config(None, samples=n, seed=seed, overrides=overrides)
+    )
 
 
 def test_sobol_means_are_closer_than_random_ones():
@@ -57,10 +58,10 @@ def test_an_unknown_sampler_is_refused():
 
 
 def test_a_sobol_run_goes_through_the_kernel_and_store(tmp_path):
-    config = drillmc.load_config(None, samples=64, overrides=["simulation.sampler=sobol",
-                                                              "simulation.t_end=10.0"])
+    config = drillmc.load_config(
+        None, samples=64, overrides=["simulation.sampler=sobol", "simulation.t_end=10.0"]
+    )
     result = drillmc.run(config, tmp_path / "sobol.h5")
     with result:
         assert result.complete and result.config.sampler == "sobol"
-        assert np.array_equal(result.parameters["T_cb1"],
-                              drillmc.parameter_matrix(config)[:, 7])  # fmt: skip
+        assert np.array_equal(result.parameters["T_cb1"], drillmc.parameter_matrix(config)[:, 7])

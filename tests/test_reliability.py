@@ -24,8 +24,15 @@ from drillmc.store import HDF5Store, open_run, partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
 # A run of about 1.5 s in 30 blocks: long enough to be killed at many moments.
-RUN = ["--samples", "1920", "--set", "simulation.t_end=60.0", "--set", "output.chunk_samples=64",
-       "--quiet"]  # fmt: skip
+RUN = [
+    "--samples",
+    "1920",
+    "--set",
+    "simulation.t_end=60.0",
+    "--set",
+    "output.chunk_samples=64",
+    "--quiet",
+]
 DRILLMC = [sys.executable, "-m", "drillmc"]
 
 
@@ -36,8 +43,11 @@ def _cli(out: Path, *extra: str) -> list[str]:
 def _datasets(path: Path) -> dict[str, np.ndarray]:
     out = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)  # fmt: skip
+        f.visititems(
+            lambda name, obj: (
+                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
+            )
+        )
         out["attrs"] = {k: f.attrs[k] for k in f.attrs}
     return out
 
@@ -79,8 +89,9 @@ def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
     targets = sorted(rng.sample(range(2, KILL_BLOCKS - 14), 9))
     progress: list[int] = []
     for i in range(10):
-        proc = subprocess.Popen([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN,
-                                 "--resume"])  # fmt: skip
+        proc = subprocess.Popen(
+            [*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN, "--resume"]
+        )
         try:
             if i == 0:  # just after the layout is written
                 wait_for(partial_path(out).exists, "the partial file appeared", proc=proc)
@@ -94,8 +105,9 @@ def test_sigkill_at_ten_random_moments_then_resume(tmp_path):
     assert progress == sorted(progress), progress  # a kill never loses a recorded block
     assert all(done >= t for done, t in zip(progress[1:], targets, strict=True)), progress
     assert 0 < progress[-1] < KILL_BLOCKS  # killed mid-run, with work saved
-    subprocess.run([*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN, "--resume"],
-                   check=True)  # fmt: skip
+    subprocess.run(
+        [*DRILLMC, "run", str(PAPER), "-o", str(out), *KILL_RUN, "--resume"], check=True
+    )
     assert out.exists() and not partial_path(out).exists()
     assert not out.with_name(out.name + ".lock").exists()
     _assert_same_file(out, reference)
@@ -133,8 +145,23 @@ def test_resume_on_complete_file_does_nothing(uninterrupted, tmp_path, capsys):
 
 def test_resume_without_a_file_starts_the_run(tmp_path):
     out = tmp_path / "fresh.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "4", "--quiet", "--resume",
-                 "--set", "simulation.t_end=2.0"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "4",
+                "--quiet",
+                "--resume",
+                "--set",
+                "simulation.t_end=2.0",
+            ]
+        )
+        == 0
+    )
     assert drillmc.open_result(out).complete
 
 
@@ -151,8 +178,9 @@ def test_resume_refuses_a_partial_run_of_another_configuration(tmp_path, capsys)
 def test_a_corrupted_block_is_recomputed(uninterrupted, tmp_path):
     # A recorded block whose data do not match its CRC32 is computed again.
     out = tmp_path / "tampered.h5"
-    config = drillmc.load_config(PAPER, samples=1920, overrides=[
-        "simulation.t_end=60.0", "output.chunk_samples=64"])  # fmt: skip
+    config = drillmc.load_config(
+        PAPER, samples=1920, overrides=["simulation.t_end=60.0", "output.chunk_samples=64"]
+    )
     shutil.copy(uninterrupted, partial_path(out))
     with h5py.File(partial_path(out), "r+") as f:
         f.attrs["complete"] = 0
@@ -163,8 +191,9 @@ def test_a_corrupted_block_is_recomputed(uninterrupted, tmp_path):
 
 
 def _config_for(out_dir: Path, samples: int) -> drillmc.Config:
-    return drillmc.load_config(PAPER, samples=samples, overrides=[
-        "simulation.t_end=60.0", "output.chunk_samples=64"])  # fmt: skip
+    return drillmc.load_config(
+        PAPER, samples=samples, overrides=["simulation.t_end=60.0", "output.chunk_samples=64"]
+    )
 
 
 def test_simulated_write_failure_leaves_a_resumable_file(uninterrupted, tmp_path, monkeypatch):
@@ -202,13 +231,26 @@ def test_real_disk_full(small_disk, capsys):
     # written beside it fills the disk mid-run.
     out = small_disk / "run.h5"
     filler = small_disk / "filler"
-    config = drillmc.load_config(PAPER, samples=96, overrides=[
-        "simulation.t_end=60.0", "output.chunk_samples=16"])  # fmt: skip
+    config = drillmc.load_config(
+        PAPER, samples=96, overrides=["simulation.t_end=60.0", "output.chunk_samples=16"]
+    )
     store = open_run(config, out, drillmc.parameter_matrix).store
     store.close()
     filler.write_bytes(b"\0" * (shutil.disk_usage(small_disk).free - 1_000_000))
-    args = ["run", str(PAPER), "-o", str(out), "--samples", "96", "--quiet", "--resume",
-            "--set", "simulation.t_end=60.0", "--set", "output.chunk_samples=16"]  # fmt: skip
+    args = [
+        "run",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--samples",
+        "96",
+        "--quiet",
+        "--resume",
+        "--set",
+        "simulation.t_end=60.0",
+        "--set",
+        "output.chunk_samples=16",
+    ]
     code = main(args)
     err = capsys.readouterr().err
     assert code == 2 and "No space left" in err and "Traceback" not in err, err
@@ -251,8 +293,23 @@ def test_existing_partial_needs_resume_or_force(tmp_path, capsys):
     open_run(config, out, drillmc.parameter_matrix).store.close()
     assert main(["run", str(PAPER), "-o", str(out), "--samples", "4"]) == 2
     assert "--resume" in capsys.readouterr().err
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "4", "--force", "--quiet",
-                 "--set", "simulation.t_end=1.0"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "4",
+                "--force",
+                "--quiet",
+                "--set",
+                "simulation.t_end=1.0",
+            ]
+        )
+        == 0
+    )
     assert out.exists() and not partial_path(out).exists()
 
 

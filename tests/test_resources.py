@@ -63,8 +63,12 @@ def test_big_items_are_not_undercounted():
 
 
 def test_chunk_sizes_are_clipped_to_the_run():
-    big = _config("output.chunk_samples=16777216", "output.chunk_times=16777216",
-                  "simulation.t_end=1.0", samples=3)  # fmt: skip
+    big = _config(
+        "output.chunk_samples=16777216",
+        "output.chunk_times=16777216",
+        "simulation.t_end=1.0",
+        samples=3,
+    )
     small = _config("simulation.t_end=1.0", samples=3)
     assert resources.memory_needed(big, in_memory=False) == resources.memory_needed(
         small, in_memory=False
@@ -74,8 +78,9 @@ def test_chunk_sizes_are_clipped_to_the_run():
 def test_the_count_covers_what_a_run_allocates(tmp_path):
     """numpy's allocations in a run, traced, stay within the count (without its margin)."""
     for in_memory in (True, False):
-        config = _config("simulation.t_end=20.0", "output.dtype=float64",
-                         "output.chunk_times=512", samples=300)  # fmt: skip
+        config = _config(
+            "simulation.t_end=20.0", "output.dtype=float64", "output.chunk_times=512", samples=300
+        )
         path = None if in_memory else tmp_path / f"run{in_memory}.h5"
         drillmc.run(config.replace(n_samples=2), path, progress=False).close()  # compiled
         if path is not None:
@@ -258,8 +263,13 @@ def test_resources_imports_neither_numba_nor_the_kernel():
         elif isinstance(node, ast.ImportFrom):
             imported.add("." * node.level + (node.module or ""))
     assert "numba" not in imported and ".kernel" not in imported
-    assert imported <= set(sys.stdlib_module_names) | {"numpy", ".config", ".errors", ".schema",
-                                                       "__future__"}
+    assert imported <= set(sys.stdlib_module_names) | {
+        "numpy",
+        ".config",
+        ".errors",
+        ".schema",
+        "__future__",
+    }
 
 
 def test_summary_count_matches_the_kernel():

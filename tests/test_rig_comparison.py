@@ -28,13 +28,18 @@ def test_each_candidate_s_model_file_has_its_sensors(tmp_path):
         assert config.model == base.model
         assert config.sensors.torque.name == reading
         assert config.sensors.instrument.name == instrument
-        assert config.sensors.names == (("tau_torque", "tau_speed") if instrument == "lag"
-                                        else ())  # fmt: skip
+        assert config.sensors.names == (("tau_torque", "tau_speed") if instrument == "lag" else ())
 
 
 def test_an_unknown_candidate_is_refused_in_one_line(tmp_path):
-    args = [sys.executable, "-m", "benchmarks.rig_comparison", "2dof-motor-lag", "--out",
-            str(tmp_path)]  # fmt: skip
+    args = [
+        sys.executable,
+        "-m",
+        "benchmarks.rig_comparison",
+        "2dof-motor-lag",
+        "--out",
+        str(tmp_path),
+    ]
     p = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 2 and "unknown candidate 2dof-motor-lag" in p.stderr
     assert not any(tmp_path.iterdir())

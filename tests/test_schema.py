@@ -16,8 +16,15 @@ from drillmc.cli import main
 from drillmc.store import HDF5Store, MemoryStore, Store
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
-SMALL = ["--samples", "40", "--set", "simulation.t_end=10.0", "--set", "output.chunk_samples=16",
-         "--quiet"]  # fmt: skip
+SMALL = [
+    "--samples",
+    "40",
+    "--set",
+    "simulation.t_end=10.0",
+    "--set",
+    "output.chunk_samples=16",
+    "--quiet",
+]
 
 
 @pytest.fixture(scope="module")
@@ -67,10 +74,13 @@ print(codes, sorted(m for m in sys.modules if m.split('.')[0] == 'numba'))
 
 
 def test_reading_never_imports_numba(result, tmp_path):
-    commands = [["info", str(result)], ["post", str(result), "--quiet"],
-                ["plot", str(result), "-o", str(tmp_path / "figs"), "--quiet"],
-                ["verify", str(result), "--quiet"], ["verify", str(post.analysis_path(result)),
-                                                     "--quiet"]]  # fmt: skip
+    commands = [
+        ["info", str(result)],
+        ["post", str(result), "--quiet"],
+        ["plot", str(result), "-o", str(tmp_path / "figs"), "--quiet"],
+        ["verify", str(result), "--quiet"],
+        ["verify", str(post.analysis_path(result)), "--quiet"],
+    ]
     code = BLOCK_NUMBA.format(commands=commands, path=str(result))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -30,8 +30,12 @@ DT = 1e-3
 def _signal() -> tuple[np.ndarray, np.ndarray]:
     """A test input on a 1 ms grid over 0.5 s: a step, a ramp and a 30 Hz wave."""
     t = np.arange(0.0, 0.5 + DT / 2, DT)
-    x = 0.7 + np.where(t > 0.1, 1.0, 0.0) + 3.0 * np.clip(t - 0.25, 0.0, None) \
-        + 0.4 * np.sin(2 * np.pi * 30.0 * t)  # fmt: skip
+    x = (
+        0.7
+        + np.where(t > 0.1, 1.0, 0.0)
+        + 3.0 * np.clip(t - 0.25, 0.0, None)
+        + 0.4 * np.sin(2 * np.pi * 30.0 * t)
+    )
     return t, x
 
 
@@ -45,8 +49,14 @@ def _integrated(rhs, t: np.ndarray, x: np.ndarray, y0: list[float]) -> np.ndarra
         def u(s, x0=x0, x1=x1, t0=t[n]):
             return x0 + (x1 - x0) * (s - t0) / DT
 
-        sol = solve_ivp(lambda s, y: rhs(y, u(s)), (t[n], t[n + 1]), out[-1], method="DOP853",
-                        rtol=1e-12, atol=1e-13)  # fmt: skip
+        sol = solve_ivp(
+            lambda s, y: rhs(y, u(s)),
+            (t[n], t[n + 1]),
+            out[-1],
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-13,
+        )
         out.append(sol.y[:, -1])
     return np.array(out)[:, 0]
 
@@ -65,9 +75,11 @@ def test_the_second_order_low_pass_is_its_ode_solved_exactly(f, zeta):
     t, x = _signal()
     wc = 2 * np.pi * f
     y = sensors.INSTRUMENTS["second_order"].respond(
-        x[None], DT, {"f": np.array([f]), "zeta": np.array([zeta])})[0]
-    reference = _integrated(lambda y, u: [y[1], wc * wc * (u - y[0]) - 2 * zeta * wc * y[1]],
-                            t, x, [x[0], 0.0])  # fmt: skip
+        x[None], DT, {"f": np.array([f]), "zeta": np.array([zeta])}
+    )[0]
+    reference = _integrated(
+        lambda y, u: [y[1], wc * wc * (u - y[0]) - 2 * zeta * wc * y[1]], t, x, [x[0], 0.0]
+    )
     assert y[0] == pytest.approx(x[0], abs=1e-12)
     assert np.max(np.abs(y - reference)) < 1e-8
 
@@ -105,17 +117,23 @@ def test_a_configuration_keeps_its_sensors_through_its_toml():
     assert "sensors" not in load_config(CONFIGS / "rig_2dof.toml").to_dict()  # the default
 
 
-@pytest.mark.parametrize(("table", "key", "words"), [
-    ({"torque": "motor"}, "sensors.torque", "'string', 'bit'"),
-    ({"instrument": "kalman"}, "sensors.instrument", "'lag'"),
-    ({"tau_torque": 0.01}, "sensors.tau_torque", "set sensors.instrument = \"lag\""),
-    ({"instrument": "lag", "tau_torque": -0.01}, "sensors.tau_torque", ">= 0"),
-    ({"instrument": "lag", "tau_torque": "fast"}, "sensors.tau_torque", "finite number"),
-    ({"instrument": "lag", "tau_torque": float("inf")}, "sensors.tau_torque", "finite"),
-    ({"instrument": "lag", "gain": 2.0}, "sensors.gain", "allowed: torque, instrument, "
-     "tau_torque, tau_speed"),
-    ({"instrument": "second_order", "f_torque": 0.0}, "sensors.f_torque", "> 0"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("table", "key", "words"),
+    [
+        ({"torque": "motor"}, "sensors.torque", "'string', 'bit'"),
+        ({"instrument": "kalman"}, "sensors.instrument", "'lag'"),
+        ({"tau_torque": 0.01}, "sensors.tau_torque", 'set sensors.instrument = "lag"'),
+        ({"instrument": "lag", "tau_torque": -0.01}, "sensors.tau_torque", ">= 0"),
+        ({"instrument": "lag", "tau_torque": "fast"}, "sensors.tau_torque", "finite number"),
+        ({"instrument": "lag", "tau_torque": float("inf")}, "sensors.tau_torque", "finite"),
+        (
+            {"instrument": "lag", "gain": 2.0},
+            "sensors.gain",
+            "allowed: torque, instrument, tau_torque, tau_speed",
+        ),
+        ({"instrument": "second_order", "f_torque": 0.0}, "sensors.f_torque", "> 0"),
+    ],
+)
 def test_a_bad_sensors_table_is_refused_by_its_key(table, key, words):
     with pytest.raises(ConfigError) as caught:
         sensors.from_table(table)
@@ -125,15 +143,26 @@ def test_a_bad_sensors_table_is_refused_by_its_key(table, key, words):
 def test_a_bad_sensors_setting_is_one_line_and_exit_2(tmp_path, capsys):
     out, model = tmp_path / "fit.h5", tmp_path / "model.toml"
     model.write_text((CONFIGS / "rig_1dof.toml").read_text() + '\n[sensors]\ntorque = "motor"\n')
-    code = main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
-                 str(model)])  # fmt: skip
+    code = main(
+        ["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model", str(model)]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "sensors.torque" in err and not out.exists()
 
 
 def test_a_grid_axis_on_a_sensor_is_refused(tmp_path, capsys):
-    code = main(["sweep", str(CONFIGS / "paper_step.toml"), "-o", str(tmp_path / "m.h5"),
-                 "--grid", "sensors.tau_torque=0.01:0.02:2", "--samples", "2"])  # fmt: skip
+    code = main(
+        [
+            "sweep",
+            str(CONFIGS / "paper_step.toml"),
+            "-o",
+            str(tmp_path / "m.h5"),
+            "--grid",
+            "sensors.tau_torque=0.01:0.02:2",
+            "--samples",
+            "2",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "sensors.tau_torque cannot be swept" in err
     assert not (tmp_path / "m.h5").exists()
@@ -153,9 +182,28 @@ def lagged_fit(tmp_path_factory):
     mp.setattr(cal, "GENERATIONS", 2)
     mp.setattr(cal, "POLISH_ITERATIONS", 2)
     try:
-        assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38",
-                     "--validate", "38", "39", "--model", str(model), "--fit",
-                     "k_2,T_sb1,tau_torque", "--quiet"]) == 0  # fmt: skip
+        assert (
+            main(
+                [
+                    "calibrate",
+                    str(RIG),
+                    "-o",
+                    str(out),
+                    "--window",
+                    "37",
+                    "38",
+                    "--validate",
+                    "38",
+                    "39",
+                    "--model",
+                    str(model),
+                    "--fit",
+                    "k_2,T_sb1,tau_torque",
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     finally:
         mp.undo()
     return out, model
@@ -167,8 +215,10 @@ def test_a_fit_stores_the_channels_as_the_sensors_report_them(lagged_fit):
         attrs = dict(f.attrs)
         tau = float(f["best/tau_torque"][()])
         assert f["best/tau_torque"].attrs["units"] == "s"
-        fit = {n: f[f"fit/{n}"][:] for n in ("torque_on_bit", "friction_torque",
-                                             "string_torque", "bit_speed")}  # fmt: skip
+        fit = {
+            n: f[f"fit/{n}"][:]
+            for n in ("torque_on_bit", "friction_torque", "string_torque", "bit_speed")
+        }
         validated = f["validate/fit/torque_on_bit"][:]
         assert "through a" in f["fit/torque_on_bit"].attrs["long_name"]
     assert 1e-4 <= tau <= 0.2
@@ -180,14 +230,25 @@ def test_a_fit_stores_the_channels_as_the_sensors_report_them(lagged_fit):
     # /fit/torque_on_bit is the friction torque through the lag, from the run's start: the
     # window's part of the whole run's reading differs from a lag started at the window
     # (the fit's run starts before it), so rerun the problem and compare like for like
-    prob = cal.problem(read_measurement(RIG), (37.0, 38.0), ("k_2", "T_sb1", "tau_torque"),
-                       base=load_config(model))  # fmt: skip
-    x = np.array([[np.log(v) if cal._log_scale(n) else v for n, v in
-                   ((n, float(h5py.File(out)[f"best/{n}"][()])) for n in prob.names)]])
+    prob = cal.problem(
+        read_measurement(RIG),
+        (37.0, 38.0),
+        ("k_2", "T_sb1", "tau_torque"),
+        base=load_config(model),
+    )
+    x = np.array(
+        [
+            [
+                np.log(v) if cal._log_scale(n) else v
+                for n, v in ((n, float(h5py.File(out)[f"best/{n}"][()])) for n in prob.names)
+            ]
+        ]
+    )
     sig = cal.signals(prob, x)
     keep = prob.in_window
-    lagged = sensors.INSTRUMENTS["lag"].respond(sig.friction_torque, prob.data.dt,
-                                                {"tau": np.array([tau])})  # fmt: skip
+    lagged = sensors.INSTRUMENTS["lag"].respond(
+        sig.friction_torque, prob.data.dt, {"tau": np.array([tau])}
+    )
     assert np.allclose(fit["torque_on_bit"], lagged[0, keep], rtol=0, atol=1e-12)
     assert np.array_equal(fit["friction_torque"], sig.friction_torque[0, keep])
     assert np.array_equal(fit["bit_speed"], sig.bit_speed[0, keep])  # tau_speed 0: as it is
@@ -206,8 +267,21 @@ def test_info_and_verify_read_a_sensor_fit(lagged_fit, capsys):
 
 
 def test_a_sensor_parameter_of_no_instrument_cannot_be_fitted(tmp_path, capsys):
-    code = main(["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "38",
-                 "--model", str(CONFIGS / "rig_1dof.toml"), "--fit", "k,tau_torque"])  # fmt: skip
+    code = main(
+        [
+            "calibrate",
+            str(RIG),
+            "-o",
+            str(tmp_path / "f.h5"),
+            "--window",
+            "37",
+            "38",
+            "--model",
+            str(CONFIGS / "rig_1dof.toml"),
+            "--fit",
+            "k,tau_torque",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "--fit" in err and "'tau_torque' cannot be fitted" in err
 
@@ -278,8 +352,13 @@ def test_a_record_sampled_below_twice_the_stick_cut_off_is_scored_at_a_lower_one
     spells at: they are seen at 0.8 of its Nyquist frequency, and the cost is finite."""
     rig = read_measurement(RIG)
     every = slice(None, None, 20)
-    slow = Measurement(rig.time[every], rig.top_speed[every], rig.bit_speed[every],
-                       rig.torque_on_bit[every], source="slow")  # fmt: skip
+    slow = Measurement(
+        rig.time[every],
+        rig.top_speed[every],
+        rig.bit_speed[every],
+        rig.torque_on_bit[every],
+        source="slow",
+    )
     assert cal.stick_cutoff(slow.dt) == pytest.approx(20.0) and cal.stick_cutoff(1e-3) == 50.0
     prob = cal.problem(slow, (37.0, 41.0))  # the paper's values: stable at the 20 ms step
     w, T = prob.data.bit_speed[None], prob.data.torque_on_bit[None]
@@ -290,11 +369,23 @@ def test_a_record_sampled_below_twice_the_stick_cut_off_is_scored_at_a_lower_one
 def test_a_sensor_bound_outside_its_scale_is_refused_in_one_line(tmp_path, capsys):
     """``tau`` is searched in log space: a lower bound of 0 is refused, keyed --bounds."""
     model = tmp_path / "model.toml"
-    model.write_text((CONFIGS / "rig_1dof.toml").read_text()
-                     + '\n[sensors]\ninstrument = "lag"\n')  # fmt: skip
+    model.write_text((CONFIGS / "rig_1dof.toml").read_text() + '\n[sensors]\ninstrument = "lag"\n')
     out = tmp_path / "f.h5"
-    code = main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
-                 str(model), "--bounds", "tau_torque=0:0.05"])  # fmt: skip
+    code = main(
+        [
+            "calibrate",
+            str(RIG),
+            "-o",
+            str(out),
+            "--window",
+            "37",
+            "38",
+            "--model",
+            str(model),
+            "--bounds",
+            "tau_torque=0:0.05",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--bounds" in err and "tau_torque" in err
     assert not out.exists()

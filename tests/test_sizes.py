@@ -53,14 +53,23 @@ def test_the_walk_sees_the_package():
 
 def test_no_module_outside_the_kernels_is_over_800_lines():
     lengths = {path: len(text.splitlines()) for path, text in _sources()}
-    long = [f"{path}: {n} lines" for path, n in lengths.items()
-            if path not in KERNEL_FILES and n > MAX_FILE_LINES]  # fmt: skip
+    long = [
+        f"{path}: {n} lines"
+        for path, n in lengths.items()
+        if path not in KERNEL_FILES and n > MAX_FILE_LINES
+    ]
     assert not long, f"modules over {MAX_FILE_LINES} lines (split by concept): {long}"
 
 
 def test_no_function_outside_the_kernels_is_over_100_lines():
-    long = [f"{path}:{line} {name}: {n} lines"
-            for path, text in _sources() if not path.startswith(KERNEL)
-            for name, line, n in _functions(text) if n > MAX_FUNCTION_LINES]  # fmt: skip
-    assert not long, (f"functions over {MAX_FUNCTION_LINES} lines (split into named pieces of "
-                      f"one purpose): {long}")  # fmt: skip
+    long = [
+        f"{path}:{line} {name}: {n} lines"
+        for path, text in _sources()
+        if not path.startswith(KERNEL)
+        for name, line, n in _functions(text)
+        if n > MAX_FUNCTION_LINES
+    ]
+    assert not long, (
+        f"functions over {MAX_FUNCTION_LINES} lines (split into named pieces of "
+        f"one purpose): {long}"
+    )

@@ -72,16 +72,25 @@ def test_xarray_gives_labelled_arrays(small_file):
 NL4 = PAPER.with_name("navarro_lopez_4dof.toml")
 
 
-@pytest.mark.parametrize("config_file, overrides", [
-    (PAPER, []),
-    (PAPER, ["output.dtype='float64'", "output.compression='gzip'",
-             "simulation.seed=18446744073709551615"]),
-    (PAPER, ["output.trajectories=false"]),
-    (NL4, ["output.speeds='all'"]),
-    (PAPER, ["drive.top_speed=DRIVE"]),
-], ids=["paper", "float64-gzip-big-seed", "summary-only", "chain-speeds", "drive"])  # fmt: skip
-def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_file,
-                                                               overrides):
+@pytest.mark.parametrize(
+    "config_file, overrides",
+    [
+        (PAPER, []),
+        (
+            PAPER,
+            [
+                "output.dtype='float64'",
+                "output.compression='gzip'",
+                "simulation.seed=18446744073709551615",
+            ],
+        ),
+        (PAPER, ["output.trajectories=false"]),
+        (NL4, ["output.speeds='all'"]),
+        (PAPER, ["drive.top_speed=DRIVE"]),
+    ],
+    ids=["paper", "float64-gzip-big-seed", "summary-only", "chain-speeds", "drive"],
+)
+def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_file, overrides):
     """Issue 27 point 36: a Result in memory had no route to xarray. Its Dataset is the one
     xarray opens from the file the same run writes: same variables, dims, coordinates,
     values and attributes, root and groups."""
@@ -91,8 +100,9 @@ def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_
     t = np.arange(0.0, 3.01, 0.5)
     np.savetxt(drive, np.c_[t, 10.0 + t], delimiter=",", header="time,top_speed", comments="")
     overrides = [o.replace("DRIVE", str(drive)) for o in overrides]
-    config = drillmc.load_config(config_file, samples=5, overrides=["simulation.t_end=3.0",
-                                                                    *overrides])  # fmt: skip
+    config = drillmc.load_config(
+        config_file, samples=5, overrides=["simulation.t_end=3.0", *overrides]
+    )
     memory = drillmc.run(config)
     out = tmp_path / "r.h5"
     drillmc.run(config, out).close()
@@ -104,8 +114,9 @@ def test_to_xarray_of_a_result_in_memory_is_the_file_s_dataset(tmp_path, config_
             assert ("checksums" in theirs.attrs) == (group is None)
             theirs.attrs.pop("checksums", None)
             xr.testing.assert_identical(ours, theirs)
-            assert {k: type(v) for k, v in ours.attrs.items()} == \
-                {k: type(v) for k, v in theirs.attrs.items()}  # fmt: skip
+            assert {k: type(v) for k, v in ours.attrs.items()} == {
+                k: type(v) for k, v in theirs.attrs.items()
+            }
             for name in ours.variables:
                 assert ours[name].dtype == theirs[name].dtype, name
     ds = memory.to_xarray()
@@ -123,8 +134,7 @@ def test_to_xarray_without_xarray_says_what_to_install(monkeypatch):
 
     from drillmc.errors import ConfigError
 
-    result = drillmc.run(drillmc.load_config(PAPER, samples=2,
-                                             overrides=["simulation.t_end=1.0"]))  # fmt: skip
+    result = drillmc.run(drillmc.load_config(PAPER, samples=2, overrides=["simulation.t_end=1.0"]))
     real = builtins.__import__
 
     def no_xarray(name, *args, **kwargs):
@@ -178,19 +188,35 @@ def test_block_size_and_threads_do_not_change_results(tmp_path):
         out = tmp_path / f"t{threads}-b{block}.h5"
         env["NUMBA_NUM_THREADS"] = str(threads)
         subprocess.run(
-            [sys.executable, "-m", "drillmc", "run", str(PAPER), "-o", str(out),
-             "--samples", "33", "--set", "simulation.t_end=40.0",
-             "--set", f"output.chunk_samples={block}", "--quiet"],
-            env=env, check=True,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "drillmc",
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "33",
+                "--set",
+                "simulation.t_end=40.0",
+                "--set",
+                f"output.chunk_samples={block}",
+                "--quiet",
+            ],
+            env=env,
+            check=True,
+        )
         outputs.append(out)
     with h5py.File(outputs[0], "r") as a:
         for other in outputs[1:]:
             with h5py.File(other, "r") as b:
                 for group in ("bit_speed", "torque_on_bit", "parameters", "summary"):
-                    names = [group] if isinstance(a[group], h5py.Dataset) else [
-                        f"{group}/{n}" for n in a[group]
-                    ]  # fmt: skip
+                    names = (
+                        [group]
+                        if isinstance(a[group], h5py.Dataset)
+                        else [f"{group}/{n}" for n in a[group]]
+                    )
                     for name in names:
                         assert np.array_equal(a[name][:], b[name][:], equal_nan=True), name
 
@@ -209,9 +235,24 @@ def test_nonfinite_sample_is_flagged_not_stored():
 def test_float64_and_gzip(tmp_path):
     out = tmp_path / "f64.h5"
     # chunks of 300 output times: three windows, the last one short
-    assert main(["run", str(PAPER), "-o", str(out), *SMALL, "--set", "output.dtype=float64",
-                 "--set", "output.compression=gzip",
-                 "--set", "output.chunk_times=300"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                *SMALL,
+                "--set",
+                "output.dtype=float64",
+                "--set",
+                "output.compression=gzip",
+                "--set",
+                "output.chunk_times=300",
+            ]
+        )
+        == 0
+    )
     config = drillmc.load_config(PAPER, samples=20, overrides=["simulation.t_end=8.0"])
     w, _, _ = drillmc.integrate(config, drillmc.parameter_matrix(config), dtype="float64")
     with h5py.File(out, "r") as f:
@@ -223,8 +264,23 @@ def test_float64_and_gzip(tmp_path):
 def test_force_overwrites(small_file, tmp_path):
     out = tmp_path / "o.h5"
     out.write_bytes(b"old")
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "2", "--force", "--quiet",
-                 "--set", "simulation.t_end=1.0"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "2",
+                "--force",
+                "--quiet",
+                "--set",
+                "simulation.t_end=1.0",
+            ]
+        )
+        == 0
+    )
     with h5py.File(out, "r") as f:
         assert f.attrs["complete"] == 1
 
@@ -265,8 +321,11 @@ def test_writing_blocks_changes_raw_data_only(tmp_path):
     # After creation a run writes no HDF5 metadata, so a kill at any moment leaves a file that
     # opens; whole chunks are written directly, edge chunks included (20 samples in blocks of
     # 8, 801 output times in chunks of 300), and read back as the kernel computed them.
-    config = drillmc.load_config(PAPER, samples=20, overrides=[
-        "simulation.t_end=8.0", "output.chunk_samples=8", "output.chunk_times=300"])  # fmt: skip
+    config = drillmc.load_config(
+        PAPER,
+        samples=20,
+        overrides=["simulation.t_end=8.0", "output.chunk_samples=8", "output.chunk_times=300"],
+    )
     P = drillmc.parameter_matrix(config)
     w, T, S = drillmc.integrate(config, P)
     path = tmp_path / "raw.h5"
@@ -293,9 +352,26 @@ def test_flagged_sample_is_blank_in_every_window(tmp_path):
     # A sample whose outputs leave float32's range is flagged and stored as NaN at every output
     # time, though the run writes it window by window (201 output times in chunks of 50).
     out = tmp_path / "flagged.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "3", "--quiet",
-                 "--set", "simulation.t_end=2.0", "--set", "output.chunk_times=50",
-                 "--set", "parameters.Omega=4.7e38"]) == 1  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "3",
+                "--quiet",
+                "--set",
+                "simulation.t_end=2.0",
+                "--set",
+                "output.chunk_times=50",
+                "--set",
+                "parameters.Omega=4.7e38",
+            ]
+        )
+        == 1
+    )
     # 1: the file is written, but every sample left the finite range (said on stderr)
     with h5py.File(out, "r") as f:
         assert f["bit_speed"].chunks == (3, 50)

@@ -71,25 +71,44 @@ def test_bad_grid_specs_say_what_is_wrong(spec, words, tmp_path, capsys):
 
 def test_a_key_twice_and_a_bad_cell_are_refused(tmp_path, capsys):
     out = str(tmp_path / "m.h5")
-    assert main(["sweep", str(PAPER), "-o", out, "--grid", "parameters.Omega=1,2",
-                 "--grid", "parameters.Omega=3,4", *SHORT]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(PAPER),
+                "-o",
+                out,
+                "--grid",
+                "parameters.Omega=1,2",
+                "--grid",
+                "parameters.Omega=3,4",
+                *SHORT,
+            ]
+        )
+        == 2
+    )
     assert "given twice" in capsys.readouterr().err
-    assert main(["sweep", str(PAPER), "-o", out, "--grid", "parameters.J_b=0.03,-1",
-                 *SHORT]) == 2  # fmt: skip
+    assert main(["sweep", str(PAPER), "-o", out, "--grid", "parameters.J_b=0.03,-1", *SHORT]) == 2
     err = capsys.readouterr().err
     assert "parameters.J_b" in err and "grid cell parameters.J_b=-1" in err
-    assert main(["sweep", str(PAPER), "-o", out, "--grid", "parameters.Omegaa=1,2",
-                 *SHORT]) == 2  # fmt: skip
+    assert main(["sweep", str(PAPER), "-o", out, "--grid", "parameters.Omegaa=1,2", *SHORT]) == 2
     assert "unknown parameter" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
 
 def test_the_grid_is_c_ordered():
-    grid = design.grid([design.parse_grid("parameters.Omega=1,2,3"),
-                        design.parse_grid("parameters.c_b=0.1,0.2")])  # fmt: skip
+    grid = design.grid(
+        [design.parse_grid("parameters.Omega=1,2,3"), design.parse_grid("parameters.c_b=0.1,0.2")]
+    )
     assert grid.shape == (3, 2) and grid.dims == ("Omega", "c_b")
-    assert [grid.cell(c) for c in range(6)] == [(1, 0.1), (1, 0.2), (2, 0.1), (2, 0.2),
-                                                (3, 0.1), (3, 0.2)]  # fmt: skip
+    assert [grid.cell(c) for c in range(6)] == [
+        (1, 0.1),
+        (1, 0.2),
+        (2, 0.1),
+        (2, 0.2),
+        (3, 0.1),
+        (3, 0.2),
+    ]
 
 
 # --------------------------------------------------------------------------------- the sweep
@@ -98,8 +117,19 @@ def test_the_grid_is_c_ordered():
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("map") / "map.h5"
-    args = ["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
-            "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", *SHORT]  # fmt: skip
+    args = [
+        "sweep",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--grid",
+        "parameters.Omega=8:24:5",
+        "--grid",
+        "parameters.T_sb1.mean=5.4,6.0,6.6",
+        "--samples",
+        "24",
+        *SHORT,
+    ]
     assert main(args) == 0
     return out
 
@@ -107,9 +137,26 @@ def swept(tmp_path_factory) -> Path:
 def test_a_cell_equals_the_plain_run_sample_for_sample(swept, tmp_path):
     # cell (3, 2): Omega = 20, T_sb1.mean = 6.6
     plain = tmp_path / "cell.h5"
-    assert main(["run", str(PAPER), "-o", str(plain), "--samples", "24", "--set",
-                 "parameters.Omega=20.0", "--set", "parameters.T_sb1.mean=6.6", "--set",
-                 "output.trajectories=false", *SHORT]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(plain),
+                "--samples",
+                "24",
+                "--set",
+                "parameters.Omega=20.0",
+                "--set",
+                "parameters.T_sb1.mean=6.6",
+                "--set",
+                "output.trajectories=false",
+                *SHORT,
+            ]
+        )
+        == 0
+    )
     c = 3 * 3 + 2
     with drillmc.open_result(swept) as m, drillmc.open_result(plain) as p:
         rows = slice(c * 24, (c + 1) * 24)
@@ -125,11 +172,16 @@ def test_the_map_s_layout_and_statistics(swept):
         assert f.attrs["source"] == swept.name and f.attrs["drillmc_kind"] == "sweep"
         assert f["Omega"][:].tolist() == [8.0, 12.0, 16.0, 20.0, 24.0]
         assert np.allclose(f["T_sb1_mean"][:], [5.4, 6.0, 6.6])
-        for name in ("stick_slip_before_fraction", "stick_slip_after_fraction_low",
-                     "stuck_fraction_mean", "n_valid"):  # fmt: skip
+        for name in (
+            "stick_slip_before_fraction",
+            "stick_slip_after_fraction_low",
+            "stuck_fraction_mean",
+            "n_valid",
+        ):
             assert f[name].shape == (5, 3), name
-            assert [d.label or f[name].dims[i][0].name.lstrip("/")
-                    for i, d in enumerate(f[name].dims)] == ["Omega", "T_sb1_mean"]  # fmt: skip
+            assert [
+                d.label or f[name].dims[i][0].name.lstrip("/") for i, d in enumerate(f[name].dims)
+            ] == ["Omega", "T_sb1_mean"]
         assert f["peak_speed_quantiles"].shape == (5, 3, 3)
         data = {k: f[k][()] for k in f}
     with drillmc.open_result(swept) as m:
@@ -143,8 +195,10 @@ def test_the_map_s_layout_and_statistics(swept):
     assert np.allclose(data["stuck_fraction_mean"], stuck.mean(axis=-1))
     assert np.allclose(data["peak_speed_quantiles"][..., 1], np.median(peak, axis=-1))
     frac = data["stick_slip_before_fraction"]
-    assert np.all((data["stick_slip_before_fraction_low"] <= frac)
-                  & (frac <= data["stick_slip_before_fraction_high"]))  # fmt: skip
+    assert np.all(
+        (data["stick_slip_before_fraction_low"] <= frac)
+        & (frac <= data["stick_slip_before_fraction_high"])
+    )
     # the physics: slow top speeds stick-slip before t1, fast ones settle into sliding
     assert frac[0].min() == 1.0 and frac[-1].max() < frac[0].min()
 
@@ -196,9 +250,22 @@ def test_a_stored_study_that_does_not_fit_its_rows_is_refused():
 
 def test_an_interrupted_sweep_resumes_to_the_same_map(swept, tmp_path):
     out = tmp_path / "map.h5"
-    args = [*DRILLMC, "sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
-            "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", *SHORT,
-            "--set", "output.chunk_samples=8"]  # fmt: skip
+    args = [
+        *DRILLMC,
+        "sweep",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--grid",
+        "parameters.Omega=8:24:5",
+        "--grid",
+        "parameters.T_sb1.mean=5.4,6.0,6.6",
+        "--samples",
+        "24",
+        *SHORT,
+        "--set",
+        "output.chunk_samples=8",
+    ]
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     wait_for_blocks(out, 2, proc)  # of 45: mid-sweep
     proc.send_signal(signal.SIGINT)
@@ -244,8 +311,22 @@ def test_the_map_s_figures(swept, tmp_path):
     names = sorted(p.name for p in tmp_path.iterdir())
     assert "map_stick_slip_map.png" in names, names
     one = tmp_path / "one.h5"
-    assert main(["sweep", str(PAPER), "-o", str(one), "--grid", "parameters.Omega=4,8,16",
-                 "--samples", "4", *SHORT]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(PAPER),
+                "-o",
+                str(one),
+                "--grid",
+                "parameters.Omega=4,8,16",
+                "--samples",
+                "4",
+                *SHORT,
+            ]
+        )
+        == 0
+    )
     assert main(["plot", str(one), "-o", str(tmp_path), "--quiet"]) == 0
     assert (tmp_path / "one_stick_slip_map.png").stat().st_size > 10_000
 
@@ -279,7 +360,7 @@ def test_saltelli_rows_pair_a_b_and_ab():
     A, B = saltelli_uniforms(8, 3, 1)
     rows = saltelli_stack(A, B)
     assert rows.shape == (8 * 5, 3)
-    AB_1 = rows[3 * 8:4 * 8]
+    AB_1 = rows[3 * 8 : 4 * 8]
     assert np.array_equal(AB_1[:, 1], B[:, 1]) and np.array_equal(AB_1[:, [0, 2]], A[:, [0, 2]])
 
 
@@ -288,8 +369,22 @@ def indexed(tmp_path_factory) -> Path:
     # t_end = 35 s: the step ((t1 + t2)/2 >= 40 s) and t2 (>= 56 s) lie beyond the run's end,
     # so the lower layer's T_sb2, T_cb2 and t2 enter no summary
     out = tmp_path_factory.mktemp("sobol") / "s.h5"
-    assert main(["sensitivity", str(PAPER), "-o", str(out), "--samples", "64", "--set",
-                 "simulation.t_end=35.0", "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sensitivity",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "64",
+                "--set",
+                "simulation.t_end=35.0",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -335,12 +430,17 @@ def test_the_table_says_an_index_outside_0_1_is_sampling_error(indexed):
     st = found.data["ST"]
     rows = [str(x) for x in found.data["summary"]]
     shown = [rows.index(n) for n in sensitivity.TABLE_SUMMARIES if n in rows]
-    outside = [(i, j) for i in shown for j in range(st.shape[1])
-               if np.isfinite(st[i, j]) and not 0 <= st[i, j] <= 1]  # fmt: skip
+    outside = [
+        (i, j)
+        for i in shown
+        for j in range(st.shape[1])
+        if np.isfinite(st[i, j]) and not 0 <= st[i, j] <= 1
+    ]
     assert outside  # at n = 64 peak_speed's ST of T_sb1 is 1.01
     note = sensitivity.table(found).splitlines()[-1]
-    assert note.startswith("note: an index outside [0, 1] is the estimator's sampling error at "
-                           "n = 64"), note  # fmt: skip
+    assert note.startswith(
+        "note: an index outside [0, 1] is the estimator's sampling error at n = 64"
+    ), note
     names = [str(x) for x in found.data["parameter"]]
     for i, j in outside:
         assert f"{rows[i]}/{names[j]} {st[i, j]:.3f}" in note
@@ -366,14 +466,45 @@ def test_resume_of_a_complete_study_says_no_sample_was_run(swept, indexed, tmp_p
     out, s = tmp_path / "map.h5", tmp_path / "s.h5"
     shutil.copy(swept, out)
     shutil.copy(indexed, s)
-    assert main(["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
-                 "--grid", "parameters.T_sb1.mean=5.4,6.0,6.6", "--samples", "24", "--set",
-                 "simulation.t_end=40.0", "--resume"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--grid",
+                "parameters.Omega=8:24:5",
+                "--grid",
+                "parameters.T_sb1.mean=5.4,6.0,6.6",
+                "--samples",
+                "24",
+                "--set",
+                "simulation.t_end=40.0",
+                "--resume",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "was already complete: no sample was run" in err and "samples/s" not in err, err
     assert f"wrote its analysis {sweep.analysis_path(out)} again" in err
-    assert main(["sensitivity", str(PAPER), "-o", str(s), "--samples", "64", "--set",
-                 "simulation.t_end=35.0", "--resume"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sensitivity",
+                str(PAPER),
+                "-o",
+                str(s),
+                "--samples",
+                "64",
+                "--set",
+                "simulation.t_end=35.0",
+                "--resume",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "was already complete: no sample was run" in err, err
     assert f"wrote its indices {sensitivity.analysis_path(s)} again" in err
@@ -384,8 +515,19 @@ def test_resume_refuses_another_grid_and_force_is_needed_to_replace(swept, tmp_p
 
     out = tmp_path / "map.h5"
     shutil.copy(swept, out)
-    args = ["sweep", str(PAPER), "-o", str(out), "--grid", "parameters.Omega=8:24:5",
-            "--grid", "parameters.T_sb1.mean=5.4,6.0,6.7", "--samples", "24", *SHORT]  # fmt: skip
+    args = [
+        "sweep",
+        str(PAPER),
+        "-o",
+        str(out),
+        "--grid",
+        "parameters.Omega=8:24:5",
+        "--grid",
+        "parameters.T_sb1.mean=5.4,6.0,6.7",
+        "--samples",
+        "24",
+        *SHORT,
+    ]
     assert main([*args, "--resume"]) == 2
     err = capsys.readouterr().err
     assert "study.values" in err and "different run" in err
@@ -395,8 +537,17 @@ def test_resume_refuses_another_grid_and_force_is_needed_to_replace(swept, tmp_p
 
 def test_a_sweep_on_a_cluster_equals_the_local_one(tmp_path):
     pytest.importorskip("distributed")
-    args = ["--grid", "simulation.dt=0.005,0.0025", "--grid", "parameters.Omega=10,20",
-            "--samples", "12", *SHORT, "--set", "output.chunk_samples=8"]  # fmt: skip
+    args = [
+        "--grid",
+        "simulation.dt=0.005,0.0025",
+        "--grid",
+        "parameters.Omega=10,20",
+        "--samples",
+        "12",
+        *SHORT,
+        "--set",
+        "output.chunk_samples=8",
+    ]
     local, remote = tmp_path / "local.h5", tmp_path / "remote.h5"
     assert main(["sweep", str(PAPER), "-o", str(local), *args]) == 0
     assert main(["sweep", str(PAPER), "-o", str(remote), *args, "--scheduler", "local:1"]) == 0
@@ -409,11 +560,27 @@ def test_a_sweep_on_a_cluster_equals_the_local_one(tmp_path):
 
 def test_compare_over_studies_alone_draws_each_map(swept, tmp_path):
     one = tmp_path / "one.h5"
-    assert main(["sweep", str(PAPER), "-o", str(one), "--grid", "parameters.Omega=4,16",
-                 "--samples", "4", *SHORT]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "sweep",
+                str(PAPER),
+                "-o",
+                str(one),
+                "--grid",
+                "parameters.Omega=4,16",
+                "--samples",
+                "4",
+                *SHORT,
+            ]
+        )
+        == 0
+    )
     assert main(["plot", str(swept), str(one), "-o", str(tmp_path), "--compare", "--quiet"]) == 0
-    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["map_stick_slip_map.png",
-                                                             "one_stick_slip_map.png"]  # fmt: skip
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "map_stick_slip_map.png",
+        "one_stick_slip_map.png",
+    ]
 
 
 def test_a_cell_without_a_valid_sample_is_nan_and_counted(recwarn):

@@ -17,8 +17,15 @@ from drillmc.cli import main
 from drillmc.store import partial_path
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper_step.toml"
-ARGS = ["--samples", "600", "--set", "simulation.t_end=40.0", "--set", "output.chunk_samples=64",
-        "--quiet"]  # fmt: skip
+ARGS = [
+    "--samples",
+    "600",
+    "--set",
+    "simulation.t_end=40.0",
+    "--set",
+    "output.chunk_samples=64",
+    "--quiet",
+]
 SUMMARY_ONLY = ["--set", "output.trajectories=false"]
 
 
@@ -42,8 +49,9 @@ def test_the_summaries_equal_the_trajectory_runs_bit_for_bit(pair):
     for name in full:
         assert full[name].dtype == only[name].dtype
         assert np.array_equal(full[name], only[name], equal_nan=True), name
-    config = drillmc.load_config(PAPER, samples=50, overrides=["simulation.t_end=20.0",
-                                                               "output.trajectories=false"])
+    config = drillmc.load_config(
+        PAPER, samples=50, overrides=["simulation.t_end=20.0", "output.trajectories=false"]
+    )
     in_memory = drillmc.run(config)
     assert in_memory.bit_speed is None and not in_memory.has_trajectories
     reference = drillmc.run(config.replace(trajectories=True))
@@ -57,8 +65,23 @@ def test_the_file_holds_no_trajectories_and_under_300_bytes_a_sample(tmp_path, p
         assert "bit_speed" not in f and "torque_on_bit" not in f
         assert f["time"].shape == (4001,)
     out = tmp_path / "many.h5"
-    assert main(["run", str(PAPER), "-o", str(out), "--samples", "20000", "--set",
-                 "simulation.t_end=10.0", *SUMMARY_ONLY, "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                str(PAPER),
+                "-o",
+                str(out),
+                "--samples",
+                "20000",
+                "--set",
+                "simulation.t_end=10.0",
+                *SUMMARY_ONLY,
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert os.path.getsize(out) / 20000 < 300
 
 
@@ -95,15 +118,19 @@ def test_the_analysis_gives_what_needs_no_trajectories(pair, tmp_path, capsys):
         assert "bit_speed_quantiles" not in f and "convergence_bit_speed" in f
         assert "stuck_probability" in f.attrs["needs_trajectories"]
     written = plots.plot_files([only], tmp_path / "figs")
-    assert sorted(p.name for p in written) == ["only_distributions.png",
-                                               "only_fig4_convergence.png"]
+    assert sorted(p.name for p in written) == [
+        "only_distributions.png",
+        "only_fig4_convergence.png",
+    ]
 
 
 def test_a_summary_only_run_on_dask_gives_the_same_file(pair, tmp_path):
     pytest.importorskip("distributed")
     _, only = pair
     out = tmp_path / "dask.h5"
-    assert main(["run", str(PAPER), "-o", str(out), *ARGS, *SUMMARY_ONLY,
-                 "--scheduler", "local:2"]) == 0  # fmt: skip
+    assert (
+        main(["run", str(PAPER), "-o", str(out), *ARGS, *SUMMARY_ONLY, "--scheduler", "local:2"])
+        == 0
+    )
     a, b = _summaries(only), _summaries(out)
     assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in a)

@@ -28,20 +28,34 @@ def calibrate(out: Path, *args: str) -> int:
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cal, "GENERATIONS", 2)
         mp.setattr(cal, "POLISH_ITERATIONS", 2)
-        return main(["calibrate", str(RIG), "-o", str(out), "--window", *FIT_WINDOW,
-                     "--quiet", *args])  # fmt: skip
+        return main(
+            ["calibrate", str(RIG), "-o", str(out), "--window", *FIT_WINDOW, "--quiet", *args]
+        )
 
 
 @pytest.fixture(scope="module")
 def fits(tmp_path_factory):
     """The paper's model and a 2-inertia chain, validated; the paper's also without."""
     where = tmp_path_factory.mktemp("validate")
-    out = {"paper": where / "paper.fit.h5", "chain": where / "chain.fit.h5",
-           "plain": where / "plain.fit.h5"}  # fmt: skip
+    out = {
+        "paper": where / "paper.fit.h5",
+        "chain": where / "chain.fit.h5",
+        "plain": where / "plain.fit.h5",
+    }
     assert calibrate(out["paper"], "--fit", "k,T_sb1", "--validate", *VALIDATE) == 0
     assert calibrate(out["plain"], "--fit", "k,T_sb1") == 0
-    assert calibrate(out["chain"], "--model", str(RIG_2DOF), "--fit", "k_2,J_2,T_sb1",
-                     "--validate", *VALIDATE) == 0  # fmt: skip
+    assert (
+        calibrate(
+            out["chain"],
+            "--model",
+            str(RIG_2DOF),
+            "--fit",
+            "k_2,J_2,T_sb1",
+            "--validate",
+            *VALIDATE,
+        )
+        == 0
+    )
     return out
 
 
@@ -71,8 +85,16 @@ def test_validate_is_laid_out_as_data_and_fit(fits, which):
 def test_the_validation_cost_recomputes_from_the_stored_arrays(fits):
     """The calibration's cost, written out here from its definition, over /validate alone."""
     with h5py.File(fits["paper"]) as f:
-        d = {name: f[f"validate/{name}"][:] for name in ("data/time", "data/bit_speed",
-             "data/torque_on_bit", "fit/bit_speed", "fit/torque_on_bit")}  # fmt: skip
+        d = {
+            name: f[f"validate/{name}"][:]
+            for name in (
+                "data/time",
+                "data/bit_speed",
+                "data/torque_on_bit",
+                "fit/bit_speed",
+                "fit/torque_on_bit",
+            )
+        }
         stored, n_stored = f.attrs["validate_cost"], f.attrs["validate_residuals_n"]
         speed_term, cycle_term = f.attrs["validate_cost_speed"], f.attrs["validate_cost_cycle"]
         rest_term, hold_term = f.attrs["validate_cost_rest"], f.attrs["validate_cost_hold"]
@@ -99,8 +121,9 @@ def test_the_validation_cost_recomputes_from_the_stored_arrays(fits):
     assert cycle == pytest.approx(cycle_term, rel=1e-12)
     assert rest == pytest.approx(rest_term, rel=1e-12)
     assert hold == pytest.approx(hold_term, rel=1e-12)
-    assert 0.5 * speed + 0.25 * cycle + 0.125 * rest + 0.125 * hold == pytest.approx(stored,
-                                                                                      rel=1e-12)
+    assert 0.5 * speed + 0.25 * cycle + 0.125 * rest + 0.125 * hold == pytest.approx(
+        stored, rel=1e-12
+    )
     every = round(cal.LIKELIHOOD_SPACING / dt)
     assert n_stored == len(range(0, len(wm), every)) + seen.sum()
 
@@ -121,8 +144,9 @@ def test_the_validation_s_figures_of_merit_are_stored(fits):
         time = f["validate/data/time"][:]
         dt = float(f"{(time[-1] - time[0]) / (len(time) - 1):.12g}")
         for who, group in (("measured", "data"), ("fitted", "fit")):
-            got = merit.figures(f[f"validate/{group}/bit_speed"][:],
-                                f[f"validate/{group}/torque_on_bit"][:], dt)  # fmt: skip
+            got = merit.figures(
+                f[f"validate/{group}/bit_speed"][:], f[f"validate/{group}/torque_on_bit"][:], dt
+            )
             for name, value in got.as_dict().items():
                 assert f.attrs[f"validate_{who}_{name}"] == pytest.approx(value, nan_ok=True)
         assert f.attrs["validate_measured_stuck_torque_change"] < 0  # the rig's falls
@@ -135,8 +159,11 @@ def test_info_verify_and_plot_show_the_validation(fits, tmp_path, capsys):
     assert main(["verify", str(fits["chain"]), "--quiet"]) == 0
     assert main(["plot", str(fits["paper"]), "-o", str(tmp_path), "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "paper.fit_cycles.png", "paper.fit_signals.png", "paper.fit_validate_cycles.png",
-        "paper.fit_validate_signals.png"]  # fmt: skip
+        "paper.fit_cycles.png",
+        "paper.fit_signals.png",
+        "paper.fit_validate_cycles.png",
+        "paper.fit_validate_signals.png",
+    ]
 
 
 def test_verify_recomputes_the_validation_cost(fits, tmp_path, capsys):
@@ -162,16 +189,31 @@ def test_verify_recomputes_the_validation_cost(fits, tmp_path, capsys):
         (("39.5", "nan"), "--validate: T1 = nan is not a number"),
         (("inf", "41"), "--validate: T0 = inf is not a finite time"),
     ],
-)  # fmt: skip
-def test_a_bad_validation_window_is_refused_before_any_fitting(window, words, tmp_path, capsys,
-                                                               monkeypatch):  # fmt: skip
+)
+def test_a_bad_validation_window_is_refused_before_any_fitting(
+    window, words, tmp_path, capsys, monkeypatch
+):
     def no_fit(*args, **kwargs):
         raise AssertionError("fitted before the validation window was checked")
 
     monkeypatch.setattr(cal, "fit", no_fit)
     out = tmp_path / "f.h5"
-    assert main(["calibrate", str(RIG), "-o", str(out), "--window", *FIT_WINDOW,
-                 "--validate", *window, "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(RIG),
+                "-o",
+                str(out),
+                "--window",
+                *FIT_WINDOW,
+                "--validate",
+                *window,
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1, err
     assert not out.exists()

@@ -31,8 +31,14 @@ STRING = {"J": [1.0e-3, 2.0e-3], "k": [20.0, 1.18], "c": [0.01, 0.105]}
 
 def _record(path: Path, wob: np.ndarray, t: np.ndarray) -> Path:
     speed = 5.0 + 2.0 * np.sin(2.0 * np.pi * t / 1.7)
-    np.savetxt(path, np.c_[t, speed, wob], delimiter=",", header="time,top_speed,wob",
-               comments="", fmt="%.10g")  # fmt: skip
+    np.savetxt(
+        path,
+        np.c_[t, speed, wob],
+        delimiter=",",
+        header="time,top_speed,wob",
+        comments="",
+        fmt="%.10g",
+    )
     return path
 
 
@@ -42,10 +48,9 @@ def _config(tmp_path: Path, record: Path | None, t_end: float, *, wob: bool = Tr
         "top": {"kind": "speed", "speed": 5.0},
         "bit": {"law": "field", **{f"a_{i}": v for i, v in enumerate(LAW)}},
         "parameters": {"c_b": 1e-3, "WOB1": 550.0, "WOB2": 550.0, "t1": 100.0, "t2": 100.0},
-        "simulation": {"t_end": t_end, "dt": 2e-4, "output_dt": 1e-3, "n_samples": 1,
-                       "refine": 1},
+        "simulation": {"t_end": t_end, "dt": 2e-4, "output_dt": 1e-3, "n_samples": 1, "refine": 1},
         "output": {"dtype": "float64"},
-    }  # fmt: skip
+    }
     if record is not None:
         raw["drive"] = {"top_speed": str(record), "wob": wob}
     return drillmc.config_from_dict(raw)
@@ -73,8 +78,18 @@ def test_the_excerpt_s_other_columns_are_unchanged():
 
 
 def test_a_wob_column_that_the_record_lacks_is_named(tmp_path, capsys):
-    argv = ["calibrate", str(RIG), "-o", str(tmp_path / "f.h5"), "--window", "37", "38",
-            "--columns", "wob=WOB_x", "--quiet"]  # fmt: skip
+    argv = [
+        "calibrate",
+        str(RIG),
+        "-o",
+        str(tmp_path / "f.h5"),
+        "--window",
+        "37",
+        "38",
+        "--columns",
+        "wob=WOB_x",
+        "--quiet",
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "--columns" in err and "'WOB_x'" in err and err.count("\n") == 1
@@ -89,11 +104,18 @@ def test_the_field_law_follows_a_measured_wob_as_the_reference_does(tmp_path):
     config = _config(tmp_path, record, 6.0)
     assert np.array_equal(config.drive.wob, np.array([float(f"{v:.10g}") for v in wob]))
     ref = reference_chain(
-        STRING["J"], STRING["k"], STRING["c"], c_b=1e-3, law={"name": "field", "a": LAW},
+        STRING["J"],
+        STRING["k"],
+        STRING["c"],
+        c_b=1e-3,
+        law={"name": "field", "a": LAW},
         rock={"wob": (config.drive.time, config.drive.wob)},
         top={"kind": "speed", "Omega": 5.0, "drive": (config.drive.time, config.drive.top_speed)},
-        t_end=6.0, output_dt=1e-3, rtol=1e-12, atol=1e-12,
-    )  # fmt: skip
+        t_end=6.0,
+        output_dt=1e-3,
+        rtol=1e-12,
+        atol=1e-12,
+    )
     errors = []
     for dt in (5e-4, 2.5e-4):
         run = config.replace(dt=dt)
@@ -103,11 +125,16 @@ def test_the_field_law_follows_a_measured_wob_as_the_reference_does(tmp_path):
     assert errors[0] / errors[1] >= 10.0, errors  # 2^4 = 16: fourth order
     # the WOB matters: the same run at the constant WOB1 is far off the reference
     constant = reference_chain(
-        STRING["J"], STRING["k"], STRING["c"], c_b=1e-3, law={"name": "field", "a": LAW},
+        STRING["J"],
+        STRING["k"],
+        STRING["c"],
+        c_b=1e-3,
+        law={"name": "field", "a": LAW},
         rock={"WOB1": 550.0, "WOB2": 550.0, "t1": 100.0, "t2": 100.0},
         top={"kind": "speed", "Omega": 5.0, "drive": (config.drive.time, config.drive.top_speed)},
-        t_end=6.0, output_dt=1e-3,
-    )  # fmt: skip
+        t_end=6.0,
+        output_dt=1e-3,
+    )
     assert np.abs(constant["bit_speed"] - ref["bit_speed"]).max() > 100 * BOUND
 
 
@@ -127,8 +154,9 @@ def test_a_run_stores_its_wob_and_reads_it_back(tmp_path):
     record = _record(tmp_path / "rec.csv", 500.0 + 100.0 * t, t)
     config = _config(tmp_path, record, 1.0)
     (tmp_path / "run.toml").write_text(config.to_toml())
-    assert main(["run", str(tmp_path / "run.toml"), "-o", str(tmp_path / "run.h5"),
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(["run", str(tmp_path / "run.toml"), "-o", str(tmp_path / "run.h5"), "--quiet"]) == 0
+    )
     with h5py.File(tmp_path / "run.h5") as f:
         assert np.array_equal(f["drive/wob"][:], config.drive.wob)
         assert f["drive/wob"].attrs["units"] == "N"
@@ -149,10 +177,13 @@ def test_a_measured_wob_is_refused_where_it_has_no_meaning(tmp_path, law, record
     t = np.arange(0.0, 1.0005, 0.01)
     path = _record(tmp_path / "rec.csv", np.full(t.shape, 550.0), t)
     law_values = {f"a_{i}": v for i, v in enumerate(LAW)} if law == "field" else {}
-    raw = {"bit": {"law": law} | law_values, "string": STRING,
-           "parameters": {"WOB1": 550.0, "WOB2": 550.0} if law == "field" else {},
-           "drive": {"wob": True} | ({"top_speed": str(path)} if record else {}),
-           "simulation": {"t_end": 1.0, "dt": 2e-4, "output_dt": 1e-3}}  # fmt: skip
+    raw = {
+        "bit": {"law": law} | law_values,
+        "string": STRING,
+        "parameters": {"WOB1": 550.0, "WOB2": 550.0} if law == "field" else {},
+        "drive": {"wob": True} | ({"top_speed": str(path)} if record else {}),
+        "simulation": {"t_end": 1.0, "dt": 2e-4, "output_dt": 1e-3},
+    }
     with pytest.raises(ConfigError, match=words) as info:
         drillmc.config_from_dict(raw)
     assert info.value.key == "drive.wob"
@@ -165,16 +196,31 @@ def test_a_negative_wob_is_refused(tmp_path):
         _config(tmp_path, path, 1.0)
 
 
-def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_path,
-                                                                            monkeypatch):
+def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_path, monkeypatch):
     from drillmc import calibration as cal  # noqa: PLC0415
 
     monkeypatch.setattr(cal.search, "GENERATIONS", 1)
     monkeypatch.setattr(cal.search, "POLISH_ITERATIONS", 1)
     out = tmp_path / "field.fit.h5"
-    assert main(["calibrate", str(RIG), "-o", str(out), "--window", "37", "38", "--model",
-                 str(ROOT / "configs" / "rig_field_1dof.toml"), "--fit", "a_0,a_2",
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(RIG),
+                "-o",
+                str(out),
+                "--window",
+                "37",
+                "38",
+                "--model",
+                str(ROOT / "configs" / "rig_field_1dof.toml"),
+                "--fit",
+                "a_0,a_2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     fitted, rerun, rerun_file = rerun_fit(out, tmp_path)
     assert np.array_equal(rerun["bit_speed"], fitted["bit_speed"])  # bit for bit
     with h5py.File(out) as fit:
@@ -189,9 +235,9 @@ def test_a_field_fit_follows_the_record_s_wob_and_drillmc_run_reproduces_it(tmp_
 
 
 @pytest.mark.parametrize("where", ["record", "model"])
-def test_a_field_fit_whose_wob_is_zero_throughout_is_refused_before_fitting(where, tmp_path,
-                                                                            monkeypatch,
-                                                                            capsys):  # fmt: skip
+def test_a_field_fit_whose_wob_is_zero_throughout_is_refused_before_fitting(
+    where, tmp_path, monkeypatch, capsys
+):
     from drillmc import calibration as cal  # noqa: PLC0415
 
     def unreached(*args, **kwargs):
@@ -208,14 +254,36 @@ def test_a_field_fit_whose_wob_is_zero_throughout_is_refused_before_fitting(wher
         columns = [rig[n] for n in names]
         model = tmp_path / "zero.toml"
         text = (ROOT / "configs" / "rig_field_1dof.toml").read_text()
-        model.write_text(text.replace("WOB1 = 565.0", "WOB1 = 0.0").replace("WOB2 = 565.0",
-                                                                            "WOB2 = 0.0"))
+        model.write_text(
+            text.replace("WOB1 = 565.0", "WOB1 = 0.0").replace("WOB2 = 565.0", "WOB2 = 0.0")
+        )
     data = tmp_path / "record.csv"
-    np.savetxt(data, np.column_stack(columns), delimiter=",", header=",".join(names),
-               comments="", fmt="%.10g")  # fmt: skip
+    np.savetxt(
+        data,
+        np.column_stack(columns),
+        delimiter=",",
+        header=",".join(names),
+        comments="",
+        fmt="%.10g",
+    )
     out = tmp_path / "f.fit.h5"
-    assert main(["calibrate", str(data), "-o", str(out), "--window", "37", "41", "--model",
-                 str(model), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                str(data),
+                "-o",
+                str(out),
+                "--window",
+                "37",
+                "41",
+                "--model",
+                str(model),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1, err
     law = "the field law's torque is WOB a_0 (...), 0 whatever its parameters"

@@ -33,15 +33,24 @@ SAMPLES = 256
 #: The short calibration: differential evolution's generations and candidates a parameter (for
 #: the fit and its constant-friction baseline), and the posterior's steps (the fewest it takes).
 GENERATIONS, COULOMB_GENERATIONS, POPULATION, POSTERIOR_STEPS = 60, 30, 8, 30
-FIGURES = ("fig4_convergence", "fig5_bit_speed_envelope", "fig6_torque_envelope",
-           "stuck_probability", "distributions")  # fmt: skip
+FIGURES = (
+    "fig4_convergence",
+    "fig5_bit_speed_envelope",
+    "fig6_torque_envelope",
+    "stuck_probability",
+    "distributions",
+)
 #: Every figure the pages show, by the name they show it under (figures/<name>.png).
 NAMES = (
     *(f"{prefix}_{name}" for prefix in ("compare", "step") for name in FIGURES),
-    "map_stick_slip_map", "sobol_sobol_indices",
-    "rig_signals", "rig_cycles", "rig_posterior", "rig_predictive",
+    "map_stick_slip_map",
+    "sobol_sobol_indices",
+    "rig_signals",
+    "rig_cycles",
+    "rig_posterior",
+    "rig_predictive",
     "modes_nl4",
-)  # fmt: skip
+)
 
 
 def draw(out: Path) -> list[Path]:
@@ -57,20 +66,34 @@ def draw(out: Path) -> list[Path]:
         ensemble.run(report.paper_config(shape, SAMPLES), path, progress=False).close()
         post.post_file(path)
     step = report.paper_config("step")
-    sweep.run(step.replace(n_samples=report.MAP_SAMPLES), design.parse_grids(report.MAP_GRID),
-              work / "map.h5", progress=False)  # fmt: skip
-    sensitivity.run(step.replace(n_samples=report.SOBOL_SAMPLES), work / "sobol.h5",
-                    progress=False)  # fmt: skip
+    sweep.run(
+        step.replace(n_samples=report.MAP_SAMPLES),
+        design.parse_grids(report.MAP_GRID),
+        work / "map.h5",
+        progress=False,
+    )
+    sensitivity.run(
+        step.replace(n_samples=report.SOBOL_SAMPLES), work / "sobol.h5", progress=False
+    )
     with contextlib.redirect_stdout(io.StringIO()):  # its table is on the modes page
         code = main(["modes", str(NL4), "--plot", str(out / "modes_nl4.png")])
     prob = calibration.problem(read_measurement(RIG), (37.0, 41.0), calibration.DEFAULT_FIT)
     best = calibration.fit(prob, seed=0, generations=GENERATIONS, population=POPULATION)
-    baseline = calibration.coulomb(prob, seed=0, generations=COULOMB_GENERATIONS,
-                                   population=POPULATION)  # fmt: skip
+    baseline = calibration.coulomb(
+        prob, seed=0, generations=COULOMB_GENERATIONS, population=POPULATION
+    )
     posterior = calibration.sample_posterior(prob, best, seed=0, steps=POSTERIOR_STEPS)
     envelope = calibration.predictive(prob, posterior, seed=0)
-    calibration.write_fit(work / "rig.fit.h5", prob, best, baseline, RIG, posterior=posterior,
-                          envelope=envelope, seed=0)  # fmt: skip
+    calibration.write_fit(
+        work / "rig.fit.h5",
+        prob,
+        best,
+        baseline,
+        RIG,
+        posterior=posterior,
+        envelope=envelope,
+        seed=0,
+    )
     plots.plot_files(shapes, work, compare=True)
     plots.plot_files([shapes[0], work / "map.h5", work / "sobol.h5", work / "rig.fit.h5"], work)
     if code:
@@ -89,8 +112,14 @@ def placeholders(out: Path) -> list[Path]:
 
     for name in NAMES:
         fig = Figure(figsize=(4, 1))
-        fig.text(0.5, 0.5, f"{name}: not drawn (DRILLMC_DOCS_FIGURES=off)", ha="center",
-                 va="center", fontsize=7)  # fmt: skip
+        fig.text(
+            0.5,
+            0.5,
+            f"{name}: not drawn (DRILLMC_DOCS_FIGURES=off)",
+            ha="center",
+            va="center",
+            fontsize=7,
+        )
         fig.savefig(out / f"{name}.png", dpi=60)
     return [out / f"{n}.png" for n in NAMES]
 

@@ -13,8 +13,11 @@ from drillmc.reference import commands
 def on_config(config):
     for item in config["nav"]:
         if isinstance(item, dict) and "Commands" in item:
-            pages = [p for p in item["Commands"] if not str(p).startswith("commands/") or
-                     p == "commands/index.md"]  # fmt: skip
+            pages = [
+                p
+                for p in item["Commands"]
+                if not str(p).startswith("commands/") or p == "commands/index.md"
+            ]
             item["Commands"] = pages + [{c.name: f"commands/{c.name}.md"} for c in commands()]
             return config
     raise ValueError("mkdocs.yml's nav has no 'Commands' section for the command pages")

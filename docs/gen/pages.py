@@ -31,8 +31,10 @@ def command_page(command: Command, docs: Path = DOCS) -> str:
         head = prose.read_text().rstrip()
     else:
         head = f"# drillmc {command.name}\n\n{command.summary[:1].upper()}{command.summary[1:]}."
-    return (f"{head}\n\n## Reference\n\nGenerated from the command's argument parser (what "
-            f"`drillmc {command.name} --help` prints).\n\n{command_reference(command)}")
+    return (
+        f"{head}\n\n## Reference\n\nGenerated from the command's argument parser (what "
+        f"`drillmc {command.name} --help` prints).\n\n{command_reference(command)}"
+    )
 
 
 def index_page(all_commands: tuple[Command, ...], docs: Path = DOCS) -> str:

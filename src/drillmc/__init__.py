@@ -38,6 +38,7 @@ def __getattr__(name: str):
         return value
     raise AttributeError(f"module 'drillmc' has no attribute {name!r}")
 
+
 __all__ = [
     "PARAMETER_NAMES",
     "SUMMARY_NAMES",

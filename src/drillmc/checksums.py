@@ -53,8 +53,9 @@ def _read(f: h5py.File, item: str) -> Any:
     return obj[()]
 
 
-def items(f: h5py.File, *, skip_data: Iterable[str] = (), skip_attrs: Iterable[str] = ()
-          ) -> list[str]:  # fmt: skip
+def items(
+    f: h5py.File, *, skip_data: Iterable[str] = (), skip_attrs: Iterable[str] = ()
+) -> list[str]:
     """Every item of ``f``: its root attributes (but ``skip_attrs``), every dataset's values
     (but those whose path, without the leading ``/``, is in ``skip_data`` or under a group
     ending in ``/`` there) and their :data:`DATASET_ATTRS`."""

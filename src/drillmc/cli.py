@@ -71,8 +71,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 #: What a negative number looks like on the command line (no option of drillmc's does).
-NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$",
-                             re.IGNORECASE)
+NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+)
 
 
 #: The subparsers action of ``drillmc``'s parser, that each command's builder adds its parser to.
@@ -108,8 +109,7 @@ def _add_run(commands: _Commands) -> None:
     _ensemble_options(
         run,
         samples="number of Monte Carlo samples",
-        deterministic="one sample, every random parameter at its mean (a uniform at its "
-        "midpoint)",
+        deterministic="one sample, every random parameter at its mean (a uniform at its midpoint)",
     )
     run.add_argument(
         "--parameters",
@@ -142,8 +142,11 @@ def _add_sweep(commands: _Commands) -> None:
         "simulation.dt, ...) and its values, START:STOP:N (N values, "
         "both ends included), log:START:STOP:N or a comma list (repeatable: one axis each)",
     )
-    _ensemble_options(sweep, samples="samples per cell",
-                      deterministic="one sample per cell, every random parameter at its mean")
+    _ensemble_options(
+        sweep,
+        samples="samples per cell",
+        deterministic="one sample per cell, every random parameter at its mean",
+    )
     sweep.set_defaults(func=sweep_command.handle)
 
 
@@ -157,8 +160,10 @@ def _add_sensitivity(commands: _Commands) -> None:
         "sobol_indices), with 95 %% bootstrap intervals: the N (d + 2) runs are one "
         "summary-only ensemble into S.h5, the indices go into S.sensitivity.h5 beside it.",
     )
-    _ensemble_options(sensitivity, samples="N, rows of each Saltelli matrix (a power of 2, at "
-                      "least 2; default 256)")  # fmt: skip
+    _ensemble_options(
+        sensitivity,
+        samples="N, rows of each Saltelli matrix (a power of 2, at least 2; default 256)",
+    )
     sensitivity.set_defaults(func=sensitivity_command.handle)
 
 
@@ -258,70 +263,102 @@ def _add_calibrate(commands: _Commands) -> None:
 
 def _calibration_windows(calibrate: argparse.ArgumentParser) -> None:
     """``calibrate``'s windows of the record: the one fitted and the one validated on."""
-    calibrate.add_argument("--window", type=float, nargs=2, required=True, metavar=("T0", "T1"),
-                           help="the record's time span to fit [s], e.g. 37 41; it must hold "
-                           "a whole stick-slip cycle of the record: two starts of a stuck "
-                           "spell of its 10 Hz low-passed bit speed")  # fmt: skip
     calibrate.add_argument(
-        "--validate", type=float, nargs=2, metavar=("T0", "T1"),
+        "--window",
+        type=float,
+        nargs=2,
+        required=True,
+        metavar=("T0", "T1"),
+        help="the record's time span to fit [s], e.g. 37 41; it must hold "
+        "a whole stick-slip cycle of the record: two starts of a stuck "
+        "spell of its 10 Hz low-passed bit speed",
+    )
+    calibrate.add_argument(
+        "--validate",
+        type=float,
+        nargs=2,
+        metavar=("T0", "T1"),
         help="after the fit, run the best fit (no refit) on this window of the record [s], "
         "from its last break-away before T0, and store it as /validate/data, /validate/fit "
         "with its cost and figures of merit; it must hold a whole stick-slip cycle and may "
         "not overlap --window",
-    )  # fmt: skip
+    )
 
 
 def _calibration_fitted(calibrate: argparse.ArgumentParser) -> None:
     """``calibrate``'s model and what of it is fitted, within which bounds."""
     calibrate.add_argument(
-        "--fit", metavar="NAMES",
+        "--fit",
+        metavar="NAMES",
         help=f"comma-separated parameters to fit (default {','.join(CALIBRATION_FIT)}; with "
         "--model a chain's J, k, c of its last two inertias, c_b, its law's parameters, T_sb1 "
         "and T_cb1 where the law has them); the others keep the paper's (the model's) values",
-    )  # fmt: skip
+    )
     calibrate.add_argument(
-        "--model", type=Path, metavar="MODEL.toml",
+        "--model",
+        type=Path,
+        metavar="MODEL.toml",
         help="the model to fit (any of the layer: its [string], [top], [bit] and parameters "
         "the starting point and the fixed values); a driven top is run at the record's top "
         "speed, the record has no motor side; a field law follows the record's wob "
         "(default: the paper's)",
-    )  # fmt: skip
+    )
     calibrate.add_argument(
-        "--bounds", action="append", default=[], metavar="NAME=LO:HI",
+        "--bounds",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI",
         help="search bounds of a fitted parameter in its units (repeatable; defaults: the "
         "calibration how-to)",
-    )  # fmt: skip
+    )
 
 
 def _calibration_search(calibrate: argparse.ArgumentParser) -> None:
     """``calibrate``'s searches and posterior sampler: whether to sample, how long, how many
     searches, from which seed."""
     calibrate.add_argument(
-        "--posterior", action="store_true",
+        "--posterior",
+        action="store_true",
         help="also sample the Bayesian posterior (emcee; drillmc[calibrate])",
-    )  # fmt: skip
+    )
     calibrate.add_argument(
-        "--steps", type=int, metavar="N",
+        "--steps",
+        type=int,
+        metavar="N",
         help="posterior steps per walker (default 1200; the first third are burn-in)",
-    )  # fmt: skip
-    calibrate.add_argument("--restarts", type=int, default=1, metavar="N",
-                           help="independent searches, the best polished (default 1; at most "
-                           "16): a fit whose searches find one minimum is reproduced")  # fmt: skip
-    calibrate.add_argument("--seed", type=int, default=0, metavar="S",
-                           help="seed of the search and the sampler, 0 to 2^64 - 1 (default "
-                           "0)")  # fmt: skip
+    )
+    calibrate.add_argument(
+        "--restarts",
+        type=int,
+        default=1,
+        metavar="N",
+        help="independent searches, the best polished (default 1; at most "
+        "16): a fit whose searches find one minimum is reproduced",
+    )
+    calibrate.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the search and the sampler, 0 to 2^64 - 1 (default 0)",
+    )
 
 
 def _calibration_record(calibrate: argparse.ArgumentParser) -> None:
     """``calibrate``'s reading of the record: its variables' names and its speeds' unit."""
     calibrate.add_argument(
-        "--columns", metavar="MAP",
+        "--columns",
+        metavar="MAP",
         help="the record's variable names: time=NAME,top_speed=NAME,bit_speed=NAME,"
         "torque_on_bit=NAME, and wob=NAME for its weight on bit [N] (those left out are named "
         "as themselves; a CSV's wob column is read as it is)",
-    )  # fmt: skip
-    calibrate.add_argument("--speed-unit", default="rad/s", choices=("rad/s", "rpm"),
-                           help="the record's unit of both speeds (default rad/s)")  # fmt: skip
+    )
+    calibrate.add_argument(
+        "--speed-unit",
+        default="rad/s",
+        choices=("rad/s", "rpm"),
+        help="the record's unit of both speeds (default rad/s)",
+    )
 
 
 def _add_compare(commands: _Commands) -> None:
@@ -336,12 +373,23 @@ def _add_compare(commands: _Commands) -> None:
         "by the cost on the validation window, into CMP.md and CMP.h5, with the figures "
         "CMP.cycles, CMP.signals and CMP.ranking.",
     )
-    compare.add_argument("fits", type=Path, nargs="+", metavar="FIT.h5",
-                         help="validated fit files of the same record and windows")  # fmt: skip
-    compare.add_argument("-o", "--output", type=Path, required=True, metavar="CMP",
-                         help="writes CMP.md, CMP.h5 and CMP.<figure>.<format>; an earlier "
-                         "comparison of the same fits is replaced, anything else there is "
-                         "refused")  # fmt: skip
+    compare.add_argument(
+        "fits",
+        type=Path,
+        nargs="+",
+        metavar="FIT.h5",
+        help="validated fit files of the same record and windows",
+    )
+    compare.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        metavar="CMP",
+        help="writes CMP.md, CMP.h5 and CMP.<figure>.<format>; an earlier "
+        "comparison of the same fits is replaced, anything else there is "
+        "refused",
+    )
     _format_option(compare, "figures: png (default), pdf or svg")
     _quiet_option(compare, "no progress bar, no summary")
     compare.set_defaults(func=compare_command.handle)
@@ -357,15 +405,35 @@ def _add_modes(commands: _Commands) -> None:
         "torque or pi) is a free inertia (its controller is not a spring), a prescribed speed a "
         "clamp. A free top has a rigid mode at 0 Hz.",
     )
-    modes.add_argument("config", type=Path, nargs="?", metavar="CONFIG",
-                       help="TOML configuration (default: the paper's)")  # fmt: skip
-    modes.add_argument("--set", dest="overrides", action="append", default=[],
-                       metavar="KEY=VALUE", help="override a setting (repeatable)")  # fmt: skip
-    modes.add_argument("--modes", type=int, default=None, metavar="N",
-                       help="show the lowest N modes (default: all)")  # fmt: skip
-    modes.add_argument("--plot", default=None, metavar="FIGURE.png",
-                       help="draw the mode shapes into this figure file, e.g. modes.png (its "
-                       "suffix the format: .png, .pdf or .svg)")  # fmt: skip
+    modes.add_argument(
+        "config",
+        type=Path,
+        nargs="?",
+        metavar="CONFIG",
+        help="TOML configuration (default: the paper's)",
+    )
+    modes.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting (repeatable)",
+    )
+    modes.add_argument(
+        "--modes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="show the lowest N modes (default: all)",
+    )
+    modes.add_argument(
+        "--plot",
+        default=None,
+        metavar="FIGURE.png",
+        help="draw the mode shapes into this figure file, e.g. modes.png (its "
+        "suffix the format: .png, .pdf or .svg)",
+    )
     modes.set_defaults(func=modes_command.handle)
 
 
@@ -388,11 +456,13 @@ def _add_reproduce(commands: _Commands) -> None:
     _seed_option(reproduce)
     _format_option(reproduce)
     reproduce.add_argument(
-        "--compression", choices=("gzip", "none"), default="gzip",
+        "--compression",
+        choices=("gzip", "none"),
+        default="gzip",
         help="output.compression of DIR/step.h5 and DIR/linear.h5, which hold every sample's "
         "trajectories: gzip (default, lossless: the same results; about 120 MB a file at "
         "10,000 samples) or none (830 MB a file, written faster)",
-    )  # fmt: skip
+    )
     reproduce.add_argument("--force", action="store_true", help="overwrite existing runs in DIR")
     reproduce.add_argument(
         "--paper-only",
@@ -405,9 +475,18 @@ def _add_reproduce(commands: _Commands) -> None:
 
 #: The commands' builders, in the order ``drillmc --help`` lists the commands.
 _COMMANDS: tuple[Callable[[_Commands], None], ...] = (
-    _add_run, _add_sweep, _add_sensitivity, _add_info, _add_verify, _add_post, _add_plot,
-    _add_calibrate, _add_compare, _add_modes, _add_reproduce,
-)  # fmt: skip
+    _add_run,
+    _add_sweep,
+    _add_sensitivity,
+    _add_info,
+    _add_verify,
+    _add_post,
+    _add_plot,
+    _add_calibrate,
+    _add_compare,
+    _add_modes,
+    _add_reproduce,
+)
 
 
 # --------------------------------------------------------------------------------------------
@@ -458,8 +537,9 @@ def _ensemble_options(
 def _seed_option(parser: argparse.ArgumentParser) -> None:
     """``--seed S``: the seed of a run's parameter matrix (``calibrate`` has its own, of its
     search)."""
-    parser.add_argument("--seed", type=int, metavar="S",
-                        help="seed of the parameter matrix, 0 to 2^64 - 1")  # fmt: skip
+    parser.add_argument(
+        "--seed", type=int, metavar="S", help="seed of the parameter matrix, 0 to 2^64 - 1"
+    )
 
 
 def _threads_option(parser: argparse.ArgumentParser) -> None:
@@ -528,8 +608,5 @@ def _interrupted(exc: Interrupted, args: argparse.Namespace) -> int:
             saved = "no sample was saved yet"
         print(f"drillmc: interrupted by {name}; {saved}; continue with: {again}", file=sys.stderr)
     else:
-        print(f"drillmc: interrupted by {name}; every complete file is as it was",
-              file=sys.stderr)  # fmt: skip
+        print(f"drillmc: interrupted by {name}; every complete file is as it was", file=sys.stderr)
     return 128 + exc.signum
-
-

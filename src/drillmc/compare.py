@@ -139,15 +139,18 @@ class Entry:
             return f"1 inertia (the paper's), top {PRESCRIBED.kind}, {PAPER_LAW.name}"
         n = len(string.get("J", [])) or string.get("n", 1)
         inertias = "1 inertia" if n == 1 else f"{n} inertias"
-        return (f"{inertias}, top {top.get('kind', PRESCRIBED.kind)}, "
-                f"{bit.get('law', PAPER_LAW.name)}")  # fmt: skip
+        return (
+            f"{inertias}, top {top.get('kind', PRESCRIBED.kind)}, {bit.get('law', PAPER_LAW.name)}"
+        )
 
     def merit(self, window: str) -> tuple[merit.Merit, merit.Merit]:
         """The figures of merit ``(record, model)`` on ``window`` (``"fit"``, ``"validate"``),
         from the stored signals."""
         record, w, T = stored(self.sidecar.data, WINDOWS[window])
-        return (merit.figures(record.bit_speed, record.torque_on_bit, record.dt),
-                merit.figures(w, T, record.dt))  # fmt: skip
+        return (
+            merit.figures(record.bit_speed, record.torque_on_bit, record.dt),
+            merit.figures(w, T, record.dt),
+        )
 
 
 def criteria(cost: float, n: int, k: int) -> tuple[float, float, float]:
@@ -172,8 +175,11 @@ def outputs(stem: str | Path) -> dict[str, Path]:
     text = str(stem)
     stem = Path(stem)
     if not text or text.endswith(os.sep) or stem.name in ("", ".", ".."):
-        raise ConfigError("-o", f"{text!r} is not a name for the comparison's files (-o CMP "
-                          "writes CMP.md, CMP.h5 and CMP.<figure>.png)")  # fmt: skip
+        raise ConfigError(
+            "-o",
+            f"{text!r} is not a name for the comparison's files (-o CMP "
+            "writes CMP.md, CMP.h5 and CMP.<figure>.png)",
+        )
     if stem.suffix in (".md", ".h5"):
         stem = stem.with_suffix("")
     return {"md": stem.with_name(stem.name + ".md"), "h5": stem.with_name(stem.name + ".h5")}
@@ -213,12 +219,17 @@ def read(paths: Sequence[str | Path]) -> list[Entry]:
         except StoreError as exc:
             raise StoreError(f"{exc}{'' if 'damaged' in str(exc) else hint}") from None
         if not sidecar.sealed:
-            raise StoreError(f"{str(path)!r} was written before a fit's attributes had CRC32s "
-                             "(its cost is not covered); calibrate it again to compare "
-                             "it")  # fmt: skip
+            raise StoreError(
+                f"{str(path)!r} was written before a fit's attributes had CRC32s "
+                "(its cost is not covered); calibrate it again to compare "
+                "it"
+            )
         if not is_validated(sidecar):
-            raise ConfigError("FIT", f"{str(path)!r} has no validation; calibrate it again with "
-                              "--validate T0 T1 (a window none of the fits saw)")  # fmt: skip
+            raise ConfigError(
+                "FIT",
+                f"{str(path)!r} has no validation; calibrate it again with "
+                "--validate T0 T1 (a window none of the fits saw)",
+            )
         verify_or_raise(path)  # before anything of it is used
         entries.append(Entry(path, sha256(path), sidecar))
     _check_alike(entries)
@@ -238,27 +249,40 @@ def _check_alike(entries: list[Entry]) -> None:
         if e.digest == first.digest:
             raise ConfigError("FIT", f"{str(e.path)!r} and {str(first.path)!r} are the same fit")
         if e.attrs["source_digest"] != first.attrs["source_digest"]:
-            raise ConfigError("FIT", f"{str(e.path)!r} was fitted to another record than "
-                              f"{str(first.path)!r} ({e.attrs.get('source')} against "
-                              f"{first.attrs.get('source')}: their SHA-256 differ); compare "
-                              "fits of the same data")  # fmt: skip
+            raise ConfigError(
+                "FIT",
+                f"{str(e.path)!r} was fitted to another record than "
+                f"{str(first.path)!r} ({e.attrs.get('source')} against "
+                f"{first.attrs.get('source')}: their SHA-256 differ); compare "
+                "fits of the same data",
+            )
         for key, what in (("window", "fit window"), ("validate_window", "validation window")):
             if not np.array_equal(e.attrs[key], first.attrs[key]):
-                raise ConfigError("FIT", f"{str(e.path)!r} has the {what} {window(e, key)}, "
-                                  f"{str(first.path)!r} {window(first, key)}; compare fits of "
-                                  f"the same {what}")  # fmt: skip
-        theirs, mine = (x.attrs.get("cost_weights", describe_weights(WEIGHTS_090))
-                        for x in (e, first))  # drillmc 0.9.0's fits: its cost's weights
+                raise ConfigError(
+                    "FIT",
+                    f"{str(e.path)!r} has the {what} {window(e, key)}, "
+                    f"{str(first.path)!r} {window(first, key)}; compare fits of "
+                    f"the same {what}",
+                )
+        theirs, mine = (
+            x.attrs.get("cost_weights", describe_weights(WEIGHTS_090)) for x in (e, first)
+        )  # drillmc 0.9.0's fits: its cost's weights
         if theirs != mine:
-            raise ConfigError("FIT", f"{str(e.path)!r} was fitted by another cost than "
-                              f"{str(first.path)!r} (weights {theirs} against {mine}); compare "
-                              "fits of the same cost (refit them with one drillmc)")  # fmt: skip
+            raise ConfigError(
+                "FIT",
+                f"{str(e.path)!r} was fitted by another cost than "
+                f"{str(first.path)!r} (weights {theirs} against {mine}); compare "
+                "fits of the same cost (refit them with one drillmc)",
+            )
         for group in WINDOWS.values():  # the same samples (a record cut otherwise)
             for name in ("time", "bit_speed", "torque_on_bit", "top_speed"):
                 key = f"{group}data/{name}"
                 if not np.array_equal(e.sidecar.data[key], first.sidecar.data[key]):
-                    raise ConfigError("FIT", f"{str(e.path)!r} and {str(first.path)!r} hold "
-                                      f"different /{key}; compare fits of the same data")
+                    raise ConfigError(
+                        "FIT",
+                        f"{str(e.path)!r} and {str(first.path)!r} hold "
+                        f"different /{key}; compare fits of the same data",
+                    )
 
 
 def identity(entries: list[Entry]) -> str:
@@ -287,12 +311,16 @@ def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> N
     mine = identity(entries)
     digests = sorted(e.digest for e in entries)
     check_not_input([files["h5"], files["md"], *figures], [e.path for e in entries])
-    checks = [(files["h5"], "comparison file", lambda p: _h5_digests(p) == digests),
-              (files["md"], "table", lambda p: _md_identity(p) == mine)]
+    checks = [
+        (files["h5"], "comparison file", lambda p: _h5_digests(p) == digests),
+        (files["md"], "table", lambda p: _md_identity(p) == mine),
+    ]
     checks += [(f, "figure", lambda p: _figure_marked(p, mine)) for f in figures]
-    rule = ("compare replaces only its own files of the same fits (as an analysis replaces only "
-            "an earlier analysis of the same kind and source); move it away (or give -o another "
-            "name)")  # fmt: skip
+    rule = (
+        "compare replaces only its own files of the same fits (as an analysis replaces only "
+        "an earlier analysis of the same kind and source); move it away (or give -o another "
+        "name)"
+    )
     for path, role, ours in checks:
         check_writable(path, force=True)  # a name the file system holds, a directory
         check_writable(path.with_name(path.name + ".partial"), force=True)
@@ -300,12 +328,16 @@ def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> N
         if mode is None:
             continue
         if not stat.S_ISREG(mode):
-            raise StoreError(f"cannot write the {role} {str(path)!r}: it is {file_kind(mode)}, "
-                             f"not a regular file; {rule}")  # fmt: skip
+            raise StoreError(
+                f"cannot write the {role} {str(path)!r}: it is {file_kind(mode)}, "
+                f"not a regular file; {rule}"
+            )
         if not ours(path):
-            raise StoreError(f"cannot write the {role} {str(path)!r}: it is not drillmc "
-                             f"compare's own {role} of this comparison (of "
-                             f"{source_name(entries)!r}, by the fits' SHA-256), and {rule}")
+            raise StoreError(
+                f"cannot write the {role} {str(path)!r}: it is not drillmc "
+                f"compare's own {role} of this comparison (of "
+                f"{source_name(entries)!r}, by the fits' SHA-256), and {rule}"
+            )
     check_lock_name(files["h5"])
 
 
@@ -372,6 +404,7 @@ class Row:
 def table(entries: list[Entry]) -> list[Row]:
     """The comparison's rows, in the order of ``entries``, each with its rank on the
     validation cost (1: the lowest)."""
+
     def cost(i: int) -> float:  # a model whose validation run failed ranks last
         value = entries[i].validate_cost
         return value if math.isfinite(value) else math.inf
@@ -396,49 +429,69 @@ def markdown(rows: list[Row], figures: list[Path]) -> str:
     ranked = sorted(rows, key=lambda r: r.rank)
     best_bic = min((r.bic for r in rows if math.isfinite(r.bic)), default=math.nan)
     entries = [r.entry for r in rows]
-    lines = [MARKER.format(identity=identity(entries), sources=source_name(entries)), "",
-             "# Which model is the record? drillmc compare", "",
-             f"Record {first.get('source')} (SHA-256 {first['source_digest']}); fit window "
-             f"{f0:g}-{f1:g} s, validation window {v0:g}-{v1:g} s (no model was fitted on "
-             f"it). **Ranked by the cost on the validation window**, lowest first. "
-             f"`-2 log L = n (log(2 pi J_best) + 1)` with n = {rows[0].entry.n} independent "
-             "residuals of the fit window and `J_best` its cost; AIC = -2 log L + 2k, BIC = "
-             "-2 log L + k log n (lower is better; differences matter, not values). The fit "
-             "window's cost *as validated* is its cost by the validation's rule (the 10 Hz "
-             "filter over the window's stored signals alone, not from the run's start): the "
-             "like-for-like counterpart of the validation window's.", "",
-             "| rank | model | fitted parameters | k | cost, fit window (minimised) | cost, fit "
-             "window (as validated) | cost, validation window | -2 log L | AIC | BIC | BIC - "
-             "best |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        MARKER.format(identity=identity(entries), sources=source_name(entries)),
+        "",
+        "# Which model is the record? drillmc compare",
+        "",
+        f"Record {first.get('source')} (SHA-256 {first['source_digest']}); fit window "
+        f"{f0:g}-{f1:g} s, validation window {v0:g}-{v1:g} s (no model was fitted on "
+        f"it). **Ranked by the cost on the validation window**, lowest first. "
+        f"`-2 log L = n (log(2 pi J_best) + 1)` with n = {rows[0].entry.n} independent "
+        "residuals of the fit window and `J_best` its cost; AIC = -2 log L + 2k, BIC = "
+        "-2 log L + k log n (lower is better; differences matter, not values). The fit "
+        "window's cost *as validated* is its cost by the validation's rule (the 10 Hz "
+        "filter over the window's stored signals alone, not from the run's start): the "
+        "like-for-like counterpart of the validation window's.",
+        "",
+        "| rank | model | fitted parameters | k | cost, fit window (minimised) | cost, fit "
+        "window (as validated) | cost, validation window | -2 log L | AIC | BIC | BIC - "
+        "best |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in ranked:
         e = r.entry
-        lines.append(f"| {r.rank} | {e.label} ({e.model}) | {', '.join(e.names)} | {e.k} | "
-                     f"{_number(e.cost)} | {_number(e.cost_as_validated)} | "
-                     f"{_number(e.validate_cost)} | {_number(r.m2ll, 5)} | "
-                     f"{_number(r.aic, 5)} | {_number(r.bic, 5)} | "
-                     f"{_number(r.bic - best_bic, 3)} |")  # fmt: skip
+        lines.append(
+            f"| {r.rank} | {e.label} ({e.model}) | {', '.join(e.names)} | {e.k} | "
+            f"{_number(e.cost)} | {_number(e.cost_as_validated)} | "
+            f"{_number(e.validate_cost)} | {_number(r.m2ll, 5)} | "
+            f"{_number(r.aic, 5)} | {_number(r.bic, 5)} | "
+            f"{_number(r.bic - best_bic, 3)} |"
+        )
     heads = list(merit.FIGURES)
-    for window, title in (("validate", f"validation window {v0:g}-{v1:g} s"),
-                          ("fit", f"fit window {f0:g}-{f1:g} s")):  # fmt: skip
-        lines += ["", f"Figures of merit on the {title} (10 Hz low-pass; stuck below 0.3 "
-                  "rad/s; drillmc.merit):", "",
-                  "| | " + " | ".join(f"{h} [{merit.FIGURES[h][0]}]" for h in heads) + " |",
-                  "|---|" + "---|" * len(heads)]  # fmt: skip
+    for window, title in (
+        ("validate", f"validation window {v0:g}-{v1:g} s"),
+        ("fit", f"fit window {f0:g}-{f1:g} s"),
+    ):
+        lines += [
+            "",
+            f"Figures of merit on the {title} (10 Hz low-pass; stuck below 0.3 "
+            "rad/s; drillmc.merit):",
+            "",
+            "| | " + " | ".join(f"{h} [{merit.FIGURES[h][0]}]" for h in heads) + " |",
+            "|---|" + "---|" * len(heads),
+        ]
         record = ranked[0].merit[window][0].as_dict()
         lines.append("| record | " + " | ".join(_number(record[h]) for h in heads) + " |")
         for r in ranked:
             values = r.merit[window][1].as_dict()
-            lines.append(f"| {r.entry.label} | " + " | ".join(_number(values[h]) for h in heads)
-                         + " |")  # fmt: skip
+            lines.append(
+                f"| {r.entry.label} | " + " | ".join(_number(values[h]) for h in heads) + " |"
+            )
     lines += ["", "Sources:", ""]
     for r in rows:  # with each search's budget spent, for the reader to judge it alike
         a = r.entry.attrs
-        per = (f" of {int(a['population'])} ({a['population'] / r.entry.k:.3g} a parameter, "
-               f"{a['start_design']} start)" if "population" in a else "")
-        lines.append(f"- `{r.entry.path.resolve()}` (SHA-256 {r.entry.digest}): "
-                     f"{int(a['generations'])} generations{per}, {int(a['evaluations']):,} "
-                     f"candidates, seed {a['seed']}")  # fmt: skip
+        per = (
+            f" of {int(a['population'])} ({a['population'] / r.entry.k:.3g} a parameter, "
+            f"{a['start_design']} start)"
+            if "population" in a
+            else ""
+        )
+        lines.append(
+            f"- `{r.entry.path.resolve()}` (SHA-256 {r.entry.digest}): "
+            f"{int(a['generations'])} generations{per}, {int(a['evaluations']):,} "
+            f"candidates, seed {a['seed']}"
+        )
     lines += ["", "Figures: " + ", ".join(f"`{f.name}`" for f in figures), ""]
     return "\n".join(lines)
 
@@ -452,43 +505,75 @@ def variables(rows: list[Row]) -> dict:
         "model": Variable(m, np.arange(len(rows)), "1", "model (the order of the fits given)"),
         "label": Variable(m, np.array([r.entry.label for r in rows]), "1", "fit file's name"),
         "description": Variable(m, np.array([r.entry.model for r in rows]), "1", "the model"),
-        "source_path": Variable(m, np.array([str(r.entry.path.resolve()) for r in rows]), "1",
-                                "the fit file's path"),
-        "source_sha256": Variable(m, np.array([r.entry.digest for r in rows]), "1",
-                                  "the fit file's SHA-256"),
-        "fitted": Variable(m, np.array([",".join(r.entry.names) for r in rows]), "1",
-                           "the parameters fitted"),
+        "source_path": Variable(
+            m, np.array([str(r.entry.path.resolve()) for r in rows]), "1", "the fit file's path"
+        ),
+        "source_sha256": Variable(
+            m, np.array([r.entry.digest for r in rows]), "1", "the fit file's SHA-256"
+        ),
+        "fitted": Variable(
+            m, np.array([",".join(r.entry.names) for r in rows]), "1", "the parameters fitted"
+        ),
         "k": Variable(m, np.array([r.entry.k for r in rows]), "1", "parameters fitted"),
-        "cost_fit": Variable(m, np.array([r.entry.cost for r in rows]), "1",
-                             "cost on the fit window (J_best)"),
-        "cost_fit_as_validated": Variable(m, np.array([r.entry.cost_as_validated for r in rows]),
-                                          "1", "cost on the fit window by the validation's "
-                                          "rule (from the stored signals)"),
-        "cost_validate": Variable(m, np.array([r.entry.validate_cost for r in rows]), "1",
-                                  "cost on the validation window"),
-        "minus_2_log_likelihood": Variable(m, np.array([r.m2ll for r in rows]), "1",
-                                           "n (log(2 pi J_best) + 1)"),
+        "cost_fit": Variable(
+            m, np.array([r.entry.cost for r in rows]), "1", "cost on the fit window (J_best)"
+        ),
+        "cost_fit_as_validated": Variable(
+            m,
+            np.array([r.entry.cost_as_validated for r in rows]),
+            "1",
+            "cost on the fit window by the validation's rule (from the stored signals)",
+        ),
+        "cost_validate": Variable(
+            m,
+            np.array([r.entry.validate_cost for r in rows]),
+            "1",
+            "cost on the validation window",
+        ),
+        "minus_2_log_likelihood": Variable(
+            m, np.array([r.m2ll for r in rows]), "1", "n (log(2 pi J_best) + 1)"
+        ),
         "aic": Variable(m, np.array([r.aic for r in rows]), "1", "-2 log L + 2 k"),
         "bic": Variable(m, np.array([r.bic for r in rows]), "1", "-2 log L + k log n"),
-        "generations": Variable(m, np.array([int(r.entry.attrs["generations"]) for r in rows]),
-                                "1", "generations of the fit's search"),
-        "evaluations": Variable(m, np.array([int(r.entry.attrs["evaluations"]) for r in rows]),
-                                "1", "candidates the fit's search evaluated"),
-        "population": Variable(m, np.array([int(r.entry.attrs.get("population", 0))
-                                            for r in rows]),
-                               "1", "candidates a generation of the fit's search (0: not "
-                               "stored, a fit before 0.9.0)"),
-        "rank": Variable(m, np.array([r.rank for r in rows]), "1",
-                         "rank by the cost on the validation window (1: lowest)"),
-    }  # fmt: skip
+        "generations": Variable(
+            m,
+            np.array([int(r.entry.attrs["generations"]) for r in rows]),
+            "1",
+            "generations of the fit's search",
+        ),
+        "evaluations": Variable(
+            m,
+            np.array([int(r.entry.attrs["evaluations"]) for r in rows]),
+            "1",
+            "candidates the fit's search evaluated",
+        ),
+        "population": Variable(
+            m,
+            np.array([int(r.entry.attrs.get("population", 0)) for r in rows]),
+            "1",
+            "candidates a generation of the fit's search (0: not stored, a fit before 0.9.0)",
+        ),
+        "rank": Variable(
+            m,
+            np.array([r.rank for r in rows]),
+            "1",
+            "rank by the cost on the validation window (1: lowest)",
+        ),
+    }
     for window in WINDOWS:
         for name, (units, long_name) in merit.FIGURES.items():
             out[f"record/{window}/{name}"] = Variable(
-                (), np.float64(rows[0].merit[window][0].as_dict()[name]), units,
-                f"record, {window} window: {long_name}")  # fmt: skip
+                (),
+                np.float64(rows[0].merit[window][0].as_dict()[name]),
+                units,
+                f"record, {window} window: {long_name}",
+            )
             out[f"merit/{window}/{name}"] = Variable(
-                m, np.array([r.merit[window][1].as_dict()[name] for r in rows]), units,
-                f"model, {window} window: {long_name}")  # fmt: skip
+                m,
+                np.array([r.merit[window][1].as_dict()[name] for r in rows]),
+                units,
+                f"model, {window} window: {long_name}",
+            )
     return out
 
 
@@ -541,9 +626,11 @@ def compare(
             written: dict[str, Path] = {}
             marker = {FIGURE_KEYS[fmt]: FIGURE_MARKER.format(identity=mine)}
             with matplotlib.rc_context(plots.RC):
-                for name, draw in (("cycles", plots.comparison_cycles),
-                                   ("signals", plots.comparison_signals),
-                                   ("ranking", plots.comparison_ranking)):  # fmt: skip
+                for name, draw in (
+                    ("cycles", plots.comparison_cycles),
+                    ("signals", plots.comparison_signals),
+                    ("ranking", plots.comparison_ranking),
+                ):
                     target = figure_path(stem, name, fmt)
                     plots.save(draw(rows), target, fmt, metadata=marker)
                     written[name] = target
@@ -553,8 +640,7 @@ def compare(
             attrs = {
                 "title": "drillmc comparison of calibrated models",
                 "sources": np.array([e.path.name for e in entries], dtype=strings),
-                "source_paths": np.array([str(e.path.resolve()) for e in entries],
-                                         dtype=strings),
+                "source_paths": np.array([str(e.path.resolve()) for e in entries], dtype=strings),
                 "source_digests": np.array([e.digest for e in entries], dtype=strings),
                 "record": str(first.get("source_path", "")),
                 "record_digest": str(first["source_digest"]),
@@ -566,11 +652,18 @@ def compare(
                 "J_best, the best fit's cost (calibration.log_probability's likelihood, "
                 "normalised)",
                 "ranking": "by the cost on the validation window, lowest first",
-            }  # fmt: skip
+            }
             # the comparison's own identity (source_digest): its fits' digests, in any order
-            written["h5"] = write_sidecar(files["h5"], KIND, source_name(entries), mine,
-                                          variables(rows), attrs, replace=True,
-                                          locked=True)  # fmt: skip
+            written["h5"] = write_sidecar(
+                files["h5"],
+                KIND,
+                source_name(entries),
+                mine,
+                variables(rows),
+                attrs,
+                replace=True,
+                locked=True,
+            )
             advance(1)
             text = markdown(rows, [written[n] for n in FIGURES])
             replace_whole(files["md"], text.encode())

@@ -306,16 +306,21 @@ def _is_number(text: str) -> bool:
 def _header(file: DataFile, key: str, header: str, number: int, line: str) -> tuple[str, ...]:
     at = f"{file.shown} line {number}"
     if line.lstrip().startswith("#"):
-        raise ConfigError(key, f"{at} is a comment ({_cell(line.strip())}); the first line must "
-                          f"be the header of {header}, without '#'")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{at} is a comment ({_cell(line.strip())}); the first line must "
+            f"be the header of {header}, without '#'",
+        )
     names = tuple(cell.strip() for cell in line.split(","))
     if all(_is_number(name) for name in names):
-        raise ConfigError(key, f"{at} holds numbers ({_cell(line.strip())}), not a header; the "
-                          f"first line must be the header of {header}")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{at} holds numbers ({_cell(line.strip())}), not a header; the "
+            f"first line must be the header of {header}",
+        )
     for j, name in enumerate(names):
         if not name:
-            raise ConfigError(key, f"{at}, the header, has an empty column name (column "
-                              f"{j + 1})")  # fmt: skip
+            raise ConfigError(key, f"{at}, the header, has an empty column name (column {j + 1})")
         if name in names[:j]:
             raise ConfigError(key, f"{at}, the header, names {_cell(name)} twice")
     return names
@@ -348,16 +353,23 @@ def _parse_slowly(file: DataFile, key: str, names: tuple[str, ...], header: int)
             cells = line.strip().split(",")
             at = f"{file.shown} line {number} (row {row})"
             if len(cells) != len(names):
-                hint = ("; a decimal comma would do this: write numbers with a decimal point "
-                        "'.'" if len(cells) > len(names) else "")  # fmt: skip
-                raise ConfigError(key, f"{at} has {len(cells)} values, but the header (line "
-                                  f"{header}) names {len(names)}{hint}")  # fmt: skip
+                hint = (
+                    "; a decimal comma would do this: write numbers with a decimal point '.'"
+                    if len(cells) > len(names)
+                    else ""
+                )
+                raise ConfigError(
+                    key,
+                    f"{at} has {len(cells)} values, but the header (line "
+                    f"{header}) names {len(names)}{hint}",
+                )
             for name, cell in zip(names, cells, strict=True):
                 try:
                     out.append(float(cell))
                 except ValueError:
-                    raise ConfigError(key, f"{at}, column {_cell(name)}: {_cell(cell.strip())} "
-                                      "is not a number") from None  # fmt: skip
+                    raise ConfigError(
+                        key, f"{at}, column {_cell(name)}: {_cell(cell.strip())} is not a number"
+                    ) from None
     except UnicodeDecodeError:
         raise _not_utf8(file, key) from None
     return np.frombuffer(out, dtype=np.float64).reshape(-1, len(names))
@@ -392,5 +404,8 @@ def check_values(
         value = float(values[row])
         within = f" of magnitude at most {largest:g}" if math.isfinite(largest) else ""
         what = "out of range" if math.isfinite(value) else "not a finite number"
-        raise ConfigError(key, f"{where(row)}, {label}: {value!r} is {what}; the values must be "
-                          f"finite numbers{within}")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{where(row)}, {label}: {value!r} is {what}; the values must be "
+            f"finite numbers{within}",
+        )

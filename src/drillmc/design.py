@@ -114,8 +114,11 @@ class Grid:
         return self.n_cells * samples
 
     def to_table(self) -> dict[str, Any]:
-        return {"kind": self.kind, "keys": list(self.keys), "values": [list(v) for v in
-                                                                      self.values]}  # fmt: skip
+        return {
+            "kind": self.kind,
+            "keys": list(self.keys),
+            "values": [list(v) for v in self.values],
+        }
 
 
 @dataclass(frozen=True)
@@ -145,8 +148,11 @@ class Saltelli:
         return self.base_samples * (self.d + 2)
 
     def to_table(self) -> dict[str, Any]:
-        return {"kind": self.kind, "base_samples": self.base_samples,
-                "parameters": list(self.names)}  # fmt: skip
+        return {
+            "kind": self.kind,
+            "base_samples": self.base_samples,
+            "parameters": list(self.names),
+        }
 
 
 Study = Grid | Saltelli
@@ -202,8 +208,9 @@ class _Axis:
     def build(self) -> tuple[str, tuple[float, ...]]:
         if self.spaced is None:
             unbounded = self.key in UNBOUNDED_KEYS
-            values = tuple(_number(self.key, v, whole=True, unbounded=unbounded)
-                           for v in self.spec.split(","))  # fmt: skip
+            values = tuple(
+                _number(self.key, v, whole=True, unbounded=unbounded) for v in self.spec.split(",")
+            )
         else:
             values = _spaced(*self.spaced[:2], self.count, self.spaced[2])
         _check_distinct(self.key, values)
@@ -214,8 +221,9 @@ def _axis(item: str) -> _Axis:
     key, sep, spec = item.partition("=")
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
-        raise ConfigError("--grid", f"{_shown(item)} is not KEY=SPEC (e.g. "
-                          "parameters.Omega=5:25:11)")  # fmt: skip
+        raise ConfigError(
+            "--grid", f"{_shown(item)} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)"
+        )
     _check_key(key)
     parts = spec.split(":")
     log = parts[0].strip() == "log"
@@ -228,12 +236,16 @@ def _axis(item: str) -> _Axis:
             raise ConfigError("--grid", f"{key}: log:START:STOP:N needs START and STOP > 0")
         return _Axis(key, count, spec, (start, stop, log))
     if log or len(parts) != 1:
-        raise ConfigError("--grid", f"{key}: {_shown(spec)} is not START:STOP:N, "
-                          "log:START:STOP:N or a comma list")  # fmt: skip
+        raise ConfigError(
+            "--grid",
+            f"{key}: {_shown(spec)} is not START:STOP:N, log:START:STOP:N or a comma list",
+        )
     count = spec.count(",") + 1
     if count > MAX_CELLS:
-        raise ConfigError("--grid", f"{key}: {count:,} values are more than the {MAX_CELLS:,} "
-                          "cells a grid may have")  # fmt: skip
+        raise ConfigError(
+            "--grid",
+            f"{key}: {count:,} values are more than the {MAX_CELLS:,} cells a grid may have",
+        )
     return _Axis(key, count, spec, None)
 
 
@@ -248,8 +260,11 @@ def _check_key(key: str) -> None:
     if key.split(".")[0] == "output":
         raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
     if key.split(".")[0] == "sensors":
-        raise ConfigError("--grid", f"{key} cannot be swept: a sensor changes no run, only what "
-                          "a calibration compares with a record (drillmc calibrate fits it)")
+        raise ConfigError(
+            "--grid",
+            f"{key} cannot be swept: a sensor changes no run, only what "
+            "a calibration compares with a record (drillmc calibrate fits it)",
+        )
 
 
 def _check_distinct(key: str, values: tuple[float, ...]) -> None:
@@ -281,13 +296,15 @@ def _count(key: str, text: str) -> int:
     text, before any value is made: ``1:2:10000000000`` would build 80 GB of them)."""
     text = text.strip()
     if not (text.isascii() and text.isdigit()) or not text.strip("0"):
-        raise ConfigError("--grid", f"{key}: N = {_shown(text)} is not a whole number >= 1 "
-                          "(decimal digits 0-9)")  # fmt: skip
+        raise ConfigError(
+            "--grid", f"{key}: N = {_shown(text)} is not a whole number >= 1 (decimal digits 0-9)"
+        )
     digits = text.lstrip("0")
     if len(digits) > len(str(MAX_CELLS)) or int(digits) > MAX_CELLS:
         shown = f"{int(digits):,}" if len(digits) <= 30 else f"a number of {len(digits)} digits"
-        raise ConfigError("--grid", f"{key}: N = {shown} is more than the {MAX_CELLS:,} cells a "
-                          "grid may have")  # fmt: skip
+        raise ConfigError(
+            "--grid", f"{key}: N = {shown} is more than the {MAX_CELLS:,} cells a grid may have"
+        )
     return int(digits)
 
 
@@ -307,8 +324,10 @@ def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
         if keys.index(key) != i:
             raise ConfigError("--grid", f"{key} is given twice")
         if names.index(names[i]) != i:
-            raise ConfigError("--grid", f"{key} and {keys[names.index(names[i])]} both name the "
-                              f"axis {names[i]!r}")  # fmt: skip
+            raise ConfigError(
+                "--grid",
+                f"{key} and {keys[names.index(names[i])]} both name the axis {names[i]!r}",
+            )
     _check_cells([len(v) for _, v in items])
     return Grid(keys, tuple(v for _, v in items))
 
@@ -318,8 +337,9 @@ def _check_cells(counts: list[int]) -> None:
     cells = math.prod(counts)
     if cells > MAX_CELLS:
         shape = " x ".join(f"{n:,}" for n in counts)
-        raise ConfigError("--grid", f"{shape} = {cells:,} cells; at most {MAX_CELLS:,} are "
-                          "allowed")  # fmt: skip
+        raise ConfigError(
+            "--grid", f"{shape} = {cells:,} cells; at most {MAX_CELLS:,} are allowed"
+        )
 
 
 def from_table(table: Any) -> Study:
@@ -334,14 +354,17 @@ def from_table(table: Any) -> Study:
     if not isinstance(table, dict):
         raise ConfigError("study", "expected a table")
     kind = table.get("kind")
-    allowed = {"sweep": ("kind", "keys", "values"),
-               "sensitivity": ("kind", "base_samples", "parameters")}  # fmt: skip
+    allowed = {
+        "sweep": ("kind", "keys", "values"),
+        "sensitivity": ("kind", "base_samples", "parameters"),
+    }
     if kind not in allowed:
         raise ConfigError("study.kind", f"{kind!r} is not allowed; choose sweep or sensitivity")
     for key in table:
         if key not in allowed[kind]:
-            raise ConfigError(f"study.{key}", f"unknown key for a {kind}; allowed: "
-                              f"{', '.join(allowed[kind])}")  # fmt: skip
+            raise ConfigError(
+                f"study.{key}", f"unknown key for a {kind}; allowed: {', '.join(allowed[kind])}"
+            )
     for key in allowed[kind]:
         if key not in table:
             raise ConfigError(f"study.{key}", f"missing; a {kind} needs it")
@@ -355,13 +378,20 @@ def from_table(table: Any) -> Study:
     keys, values = table["keys"], table["values"]
     if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
         raise ConfigError("study.keys", "expected a list of dotted settings")
-    if (not isinstance(values, list) or len(values) != len(keys)
-            or not all(isinstance(v, list) and v for v in values)):  # fmt: skip
+    if (
+        not isinstance(values, list)
+        or len(values) != len(keys)
+        or not all(isinstance(v, list) and v for v in values)
+    ):
         raise ConfigError("study.values", "expected one non-empty list of numbers per key")
     items = []
     for key, vals in zip(keys, values, strict=True):
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) and (
-                math.isfinite(v) or (key in UNBOUNDED_KEYS and v == math.inf)) for v in vals):
+        if not all(
+            isinstance(v, int | float)
+            and not isinstance(v, bool)
+            and (math.isfinite(v) or (key in UNBOUNDED_KEYS and v == math.inf))
+            for v in vals
+        ):
             raise ConfigError("study.values", f"{key}: expected finite numbers")
         _check_key(key)
         _check_distinct(key, tuple(vals))

@@ -82,8 +82,9 @@ def run(
         largest = numba.config.NUMBA_NUM_THREADS
         if not 1 <= threads <= largest:
             raise ConfigError(
-                "--threads", f"{threads} is not allowed; this machine runs 1 to {largest} "
-                "kernel threads (NUMBA_NUM_THREADS)"
+                "--threads",
+                f"{threads} is not allowed; this machine runs 1 to {largest} "
+                "kernel threads (NUMBA_NUM_THREADS)",
             )
         numba.set_num_threads(threads)
     check_memory(config, in_memory=path is None)  # before anything is allocated or started
@@ -130,9 +131,11 @@ def _refuse_complete_study(config: Config, path: Path) -> None:
         return  # another run, or not one: run's own refusal says so
     kind = config.study.kind
     what = {"sensitivity": "sensitivity study"}.get(kind, kind)
-    raise StoreError(f"{str(path)!r} is this {what}, complete; --resume writes its analysis "
-                     f"{str(sidecar_path(path, kind))!r} again from it, without recomputing "
-                     "(--force recomputes every sample)")  # fmt: skip
+    raise StoreError(
+        f"{str(path)!r} is this {what}, complete; --resume writes its analysis "
+        f"{str(sidecar_path(path, kind))!r} again from it, without recomputing "
+        "(--force recomputes every sample)"
+    )
 
 
 def _run(config, path, force, resume, progress, connection) -> Result:

@@ -145,8 +145,9 @@ def check_not_input(outputs: Iterable[str | Path], inputs: Iterable[str | Path |
     for out in map(Path, outputs):
         ident, resolved = _identity(out), _resolved(out)
         for path, theirs, where in known:
-            if (ident is not None and ident == theirs) or (resolved is not None
-                                                           and resolved == where):  # fmt: skip
+            if (ident is not None and ident == theirs) or (
+                resolved is not None and resolved == where
+            ):
                 same = "" if resolved == where else " (the same file by another name)"
                 raise StoreError(
                     f"cannot write {str(out)!r}: it is the command's input {str(path)!r}"

@@ -190,16 +190,21 @@ class Lock:
             # O_EXCL first, to know whether the file is ours to remove on a refusal; O_NOFOLLOW:
             # never through a link; O_NONBLOCK: opening a FIFO must not wait for its other end
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_RDWR | os.O_NOFOLLOW
-                             | os.O_NONBLOCK, 0o644)  # fmt: skip
+                fd = os.open(
+                    self.path,
+                    os.O_CREAT | os.O_EXCL | os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK,
+                    0o644,
+                )
             except FileExistsError:
                 created = False
-                fd = os.open(self.path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK,
-                             0o644)  # fmt: skip
+                fd = os.open(
+                    self.path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK, 0o644
+                )
         except OSError as exc:
             check_lock_name(self.output)  # replaced under us by a link, FIFO, ...: say so
-            raise StoreError(f"cannot create the lock {str(self.path)!r}: "
-                             f"{exc.strerror or exc}") from None  # fmt: skip
+            raise StoreError(
+                f"cannot create the lock {str(self.path)!r}: {exc.strerror or exc}"
+            ) from None
         try:
             info = os.fstat(fd)
             if not stat.S_ISREG(info.st_mode):

@@ -98,20 +98,28 @@ class Measurement:
         for name, t in (("T0", t0), ("T1", t1)):  # a NaN compares false: it is no "empty" window
             if not math.isfinite(t):
                 what = "not a number" if math.isnan(t) else "not a finite time"
-                raise ConfigError("--window", f"{name} = {t} is {what}; give T0 < T1 in seconds "
-                                  f"inside the record's [{lo:g}, {hi:g}] s")  # fmt: skip
+                raise ConfigError(
+                    "--window",
+                    f"{name} = {t} is {what}; give T0 < T1 in seconds "
+                    f"inside the record's [{lo:g}, {hi:g}] s",
+                )
         if not t0 < t1:
             raise ConfigError("--window", f"[{t0}, {t1}] is empty; need T0 < T1")
         if t0 < lo or t1 > hi:
-            raise ConfigError("--window", f"[{t0}, {t1}] s is not inside the record's "
-                              f"[{lo:g}, {hi:g}] s")  # fmt: skip
+            raise ConfigError(
+                "--window", f"[{t0}, {t1}] s is not inside the record's [{lo:g}, {hi:g}] s"
+            )
         return self.select((self.time >= t0) & (self.time <= t1))
 
     def select(self, keep: np.ndarray) -> Measurement:
         """The samples where ``keep`` (boolean, one per sample) is true."""
-        return Measurement(*(getattr(self, s)[keep] for s in SIGNALS), source=self.source,
-                           path=self.path, digest=self.digest,
-                           wob=None if self.wob is None else self.wob[keep])  # fmt: skip
+        return Measurement(
+            *(getattr(self, s)[keep] for s in SIGNALS),
+            source=self.source,
+            path=self.path,
+            digest=self.digest,
+            wob=None if self.wob is None else self.wob[keep],
+        )
 
 
 def read_measurement(
@@ -145,12 +153,19 @@ def read_measurement(
     if np.ptp(step) > 1e-6 * step.mean():
         off = np.abs(step - np.median(step))
         row = int(np.argmax(off > 0.5e-6 * step.mean())) + 1
-        raise ConfigError("DATA", f"time in {signals.where(row)} is not increasing at a uniform "
-                          f"rate: it steps by {step[row - 1]:.6g} s there, by "
-                          f"{np.median(step):.6g} s mostly")  # fmt: skip
-    return Measurement(*(signals.data[s] for s in SIGNALS), source=Path(path).name,
-                       path=signals.path, digest=signals.digest,
-                       wob=signals.data.get("wob"))  # fmt: skip
+        raise ConfigError(
+            "DATA",
+            f"time in {signals.where(row)} is not increasing at a uniform "
+            f"rate: it steps by {step[row - 1]:.6g} s there, by "
+            f"{np.median(step):.6g} s mostly",
+        )
+    return Measurement(
+        *(signals.data[s] for s in SIGNALS),
+        source=Path(path).name,
+        path=signals.path,
+        digest=signals.digest,
+        wob=signals.data.get("wob"),
+    )
 
 
 @dataclass(frozen=True)
@@ -193,8 +208,11 @@ def read_signals(
     given = dict(columns or {})
     unknown = set(given) - set(SIGNALS) - set(OPTIONAL)
     if unknown:
-        raise ConfigError(columns_key, f"{', '.join(sorted(unknown))} is not a signal; the "
-                          f"signals are {', '.join(SIGNALS + OPTIONAL)}")  # fmt: skip
+        raise ConfigError(
+            columns_key,
+            f"{', '.join(sorted(unknown))} is not a signal; the "
+            f"signals are {', '.join(SIGNALS + OPTIONAL)}",
+        )
     names = {s: given.get(s, s) for s in signals}
     twice = [name for name in set(names.values()) if list(names.values()).count(name) > 1]
     if twice:
@@ -213,8 +231,9 @@ def read_signals(
                 signals = (*signals, signal)
         for signal, name in names.items():
             if name not in table.names:
-                raise _missing(file, signal, name, table.names, key if signal not in given
-                               else columns_key)  # fmt: skip
+                raise _missing(
+                    file, signal, name, table.names, key if signal not in given else columns_key
+                )
         raw = {name: table.column(name) for name in names.values()}
         where = table.where
     data = {}
@@ -225,8 +244,9 @@ def read_signals(
                 raise TypeError
             values = np.asarray(raw[name], dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(key, f"{name!r} in {file.shown} is not an array of real "
-                              "numbers") from None  # fmt: skip
+            raise ConfigError(
+                key, f"{name!r} in {file.shown} is not an array of real numbers"
+            ) from None
         label = f"{signal}" + (f" ({name!r})" if name != signal else "")
         datafile.check_values(values, key, where=where, label=label, largest=LARGEST)
         if signal in ("top_speed", "bit_speed") and SPEED_UNITS[speed_unit] != 1.0:
@@ -235,17 +255,22 @@ def read_signals(
     lengths = {signal: len(v) for signal, v in data.items()}
     if len(set(lengths.values())) != 1:
         shown = ", ".join(f"{signal} {n:,}" for signal, n in lengths.items())
-        raise ConfigError(key, f"the signals of {file.shown} are not of one length ({shown} "
-                          "samples)")  # fmt: skip
+        raise ConfigError(
+            key, f"the signals of {file.shown} are not of one length ({shown} samples)"
+        )
     if lengths["time"] < least:
-        raise ConfigError(key, f"{file.shown} has {lengths['time']} samples; at least {least} "
-                          "are needed")  # fmt: skip
+        raise ConfigError(
+            key, f"{file.shown} has {lengths['time']} samples; at least {least} are needed"
+        )
     step = np.diff(data["time"])
     if not (step > 0).all():
         row = int(np.argmax(~(step > 0))) + 1
         now, before = float(data["time"][row]), float(data["time"][row - 1])
-        raise ConfigError(key, f"time in {where(row)} is {now!r} s, not after the {before!r} s "
-                          "before it: time must increase")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"time in {where(row)} is {now!r} s, not after the {before!r} s "
+            "before it: time must increase",
+        )
     return Signals(data, file.path, file.digest, where)
 
 
@@ -254,8 +279,7 @@ def _missing(
 ) -> ConfigError:
     listed = sorted(has)
     shown = ", ".join(listed[:12]) + (", ..." if len(listed) > 12 else "")
-    return ConfigError(key, f"{file.shown} has no variable {name!r} for {signal}; it has "
-                       f"{shown}")  # fmt: skip
+    return ConfigError(key, f"{file.shown} has no variable {name!r} for {signal}; it has {shown}")
 
 
 def _read_mat(
@@ -283,8 +307,7 @@ def _read_mat(
         raise refused(exc) from None
     for signal, name in names.items():
         if name not in listed:
-            raise _missing(file, signal, name, listed, key if signal not in given else
-                           columns_key)  # fmt: skip
+            raise _missing(file, signal, name, listed, key if signal not in given else columns_key)
     wanted = sorted(set(names.values()))
     values = sum(math.prod(listed[name]) for name in wanted)
     # a variable is decompressed, then converted to float64: count it twice over
@@ -318,13 +341,19 @@ def check_filter(record: Measurement, key: str = "DATA") -> None:
     """
     rate = 1.0 / record.dt
     if not rate > 2.0 * CUTOFF:
-        raise ConfigError(key, f"{record.source} is sampled at {rate:.4g} Hz (every "
-                          f"{record.dt:.4g} s); the cost low-passes the bit speed and the torque "
-                          f"at {CUTOFF:g} Hz, which needs a sampling rate above {2 * CUTOFF:g} Hz "
-                          "(twice the cut-off): give a record sampled faster")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{record.source} is sampled at {rate:.4g} Hz (every "
+            f"{record.dt:.4g} s); the cost low-passes the bit speed and the torque "
+            f"at {CUTOFF:g} Hz, which needs a sampling rate above {2 * CUTOFF:g} Hz "
+            "(twice the cut-off): give a record sampled faster",
+        )
     if len(record.time) < FILTER_SAMPLES:
-        raise ConfigError(key, f"{record.source} has {len(record.time)} samples; the cost's "
-                          f"{CUTOFF:g} Hz filter needs at least {FILTER_SAMPLES}")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{record.source} has {len(record.time)} samples; the cost's "
+            f"{CUTOFF:g} Hz filter needs at least {FILTER_SAMPLES}",
+        )
 
 
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:

@@ -38,16 +38,22 @@ WIDTH_SPEEDS = (5.0, 15.0)
 WIDTH_BINS = 10
 #: Each figure's units and a short description (the order of tables).
 FIGURES = {
-    "stuck_fraction": ("1", "fraction of the time stuck (10 Hz low-passed bit speed below "
-                       f"{STUCK_BELOW} rad/s)"),
+    "stuck_fraction": (
+        "1",
+        f"fraction of the time stuck (10 Hz low-passed bit speed below {STUCK_BELOW} rad/s)",
+    ),
     "stick_slip_period": ("s", "mean time between the starts of consecutive stuck spells"),
     "peak_speed": ("rad/s", "largest low-passed bit speed"),
     "torque_swing": ("N m", "low-passed torque above the bit, largest minus smallest"),
-    "cycle_width": ("N m", "mean over 5-15 rad/s of the accelerating minus the decelerating "
-                    "branch's torque"),
-    "stuck_torque_change": ("N m", "mean over whole stuck spells of the torque at the spell's "
-                            "end minus at its start"),
-}  # fmt: skip
+    "cycle_width": (
+        "N m",
+        "mean over 5-15 rad/s of the accelerating minus the decelerating branch's torque",
+    ),
+    "stuck_torque_change": (
+        "N m",
+        "mean over whole stuck spells of the torque at the spell's end minus at its start",
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -108,8 +114,9 @@ def cycle_width(speed: np.ndarray, torque: np.ndarray, dt: float) -> float:
     """The hysteresis cycle's width of low-passed signals [N m] (see the module)."""
 
     edges = np.linspace(*WIDTH_SPEEDS, WIDTH_BINS + 1)
-    cycle = hysteresis(np.asarray(speed, float)[None], np.asarray(torque, float)[None], edges,
-                       dt)[0]  # fmt: skip
+    cycle = hysteresis(np.asarray(speed, float)[None], np.asarray(torque, float)[None], edges, dt)[
+        0
+    ]
     falling, rising = cycle[:WIDTH_BINS], cycle[WIDTH_BINS:]
     both = np.isfinite(falling) & np.isfinite(rising)
     return float(np.mean(rising[both] - falling[both])) if both.any() else math.nan

@@ -25,8 +25,13 @@ FORMATS = ("png", "pdf", "svg")
 N_TRAJECTORIES = 3
 COLOURS = ("C0", "C3", "C2", "C1")
 PAPER_SIZE = (6.5, 3.4)  # inches: one text-width figure
-RC = {"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8, "axes.grid": True,
-      "grid.alpha": 0.3}  # fmt: skip
+RC = {
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "legend.fontsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+}
 
 
 @dataclass
@@ -63,12 +68,15 @@ class Run:
                 summary=result.summary,
                 t1=result.parameters["t1"],
                 t2=result.parameters["t2"],
-                Omega=float(np.median(result.parameters["Omega"])) if "Omega" in
-                result.parameters else float(np.nanmedian(result.summary["peak_speed"])) / 2,
+                Omega=float(np.median(result.parameters["Omega"]))
+                if "Omega" in result.parameters
+                else float(np.nanmedian(result.summary["peak_speed"])) / 2,
                 trajectories={
                     name: np.asarray(getattr(result, name)[valid.tolist()])
                     for name in post.TRAJECTORIES
-                } if result.has_trajectories else {},  # fmt: skip
+                }
+                if result.has_trajectories
+                else {},
             )
 
 
@@ -112,17 +120,22 @@ def envelope(runs: list[Run], name: str) -> Figure:
         lo, hi = int(np.argmin(a.levels)), int(np.argmax(a.levels))
         prefix = f"{run.label}: " if len(runs) > 1 else ""
         width = a.levels[hi] - a.levels[lo]
-        ax.fill_between(t, q[lo], q[hi], color=colour, alpha=0.25, lw=0,
-                        label=f"{prefix}{width:g} % envelope")  # fmt: skip
+        ax.fill_between(
+            t, q[lo], q[hi], color=colour, alpha=0.25, lw=0, label=f"{prefix}{width:g} % envelope"
+        )
         ax.plot(t, getattr(a, f"{name}_mean"), color=colour, lw=1.0, label=f"{prefix}mean")
         if len(runs) == 1:
             for k, traj in enumerate(run.trajectories[name]):
-                ax.plot(t, traj, color="k", lw=0.3, alpha=0.35,
-                        label="samples" if k == 0 else None)  # fmt: skip
+                ax.plot(
+                    t, traj, color="k", lw=0.3, alpha=0.35, label="samples" if k == 0 else None
+                )
     if name == "bit_speed":
         ax.axhline(runs[0].Omega, color="k", ls="--", lw=0.8, label="Omega")
-    ax.set(xlabel="time t [s]", ylabel=f"{name.replace('_', ' ')} [{units}]",
-           xlim=(runs[0].analysis.time[0], runs[0].analysis.time[-1]))  # fmt: skip
+    ax.set(
+        xlabel="time t [s]",
+        ylabel=f"{name.replace('_', ' ')} [{units}]",
+        xlim=(runs[0].analysis.time[0], runs[0].analysis.time[-1]),
+    )
     fig.legend(loc="outside lower center", ncols=4)
     title = "Bit speed" if name == "bit_speed" else "Torque on bit"
     fig.suptitle(f"{title}: envelope over samples")
@@ -134,8 +147,13 @@ def stuck_probability(runs: list[Run]) -> Figure:
     fig, (ax,) = _figure()
     _shade_transition(ax, runs)
     for colour, run in zip(COLOURS, runs, strict=False):
-        ax.plot(run.analysis.time, run.analysis.stuck_probability, color=colour, lw=0.8,
-                label=run.label)  # fmt: skip
+        ax.plot(
+            run.analysis.time,
+            run.analysis.stuck_probability,
+            color=colour,
+            lw=0.8,
+            label=run.label,
+        )
     ax.set(xlabel="time t [s]", ylabel="P(stuck)", ylim=(0, 1.02))
     fig.legend(loc="outside lower center", ncols=3)
     fig.suptitle("Probability of the bit being stuck")
@@ -188,8 +206,12 @@ def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
     # tick and a legend entry per mode took most of a minute to draw and could not be read.
     marker = "o" if len(names) <= MODE_MARKERS else None
     for m in range(count):
-        ax.plot(modes.shapes[m], depth, marker=marker,
-                label=f"mode {modes.numbers[m]}: {modes.frequencies[m]:.4g} Hz")  # fmt: skip
+        ax.plot(
+            modes.shapes[m],
+            depth,
+            marker=marker,
+            label=f"mode {modes.numbers[m]}: {modes.frequencies[m]:.4g} Hz",
+        )
     ax.axvline(0.0, color="0.6", lw=0.8)
     ticks = np.unique(np.linspace(0, len(names) - 1, min(len(names), MODE_TICKS)).round())
     ax.set_yticks(ticks, [names[int(i)] for i in ticks])
@@ -199,8 +221,10 @@ def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
     if count <= MODE_LEGEND:
         fig.legend(loc="outside right upper", fontsize="small")
     else:
-        ax.set_title(f"undamped mode shapes, top to bottom (the lowest {count}: "
-                     f"{modes.frequencies[0]:.4g} to {modes.frequencies[count - 1]:.4g} Hz)")
+        ax.set_title(
+            f"undamped mode shapes, top to bottom (the lowest {count}: "
+            f"{modes.frequencies[0]:.4g} to {modes.frequencies[count - 1]:.4g} Hz)"
+        )
     return fig
 
 
@@ -236,15 +260,15 @@ def _new_partial(target: Path) -> tuple[Path, int]:
     """A file created for ``target``'s drawing under a name no other process uses (``O_EXCL``:
     never an existing file or a link), with the permissions a plain file gets (the umask's)."""
     for _ in range(100):
-        partial = target.with_name(f"{target.name}.{os.getpid()}.{secrets.token_hex(4)}"
-                                   ".partial")  # fmt: skip
+        partial = target.with_name(f"{target.name}.{os.getpid()}.{secrets.token_hex(4)}.partial")
         try:
             fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
         except FileExistsError:
             continue
         except OSError as exc:
-            raise StoreError(f"cannot write the figure {str(target)!r}: "
-                             f"{exc.strerror or exc}") from None  # fmt: skip
+            raise StoreError(
+                f"cannot write the figure {str(target)!r}: {exc.strerror or exc}"
+            ) from None
         return partial, fd
     raise StoreError(f"cannot write the figure {str(target)!r}: no free name for its drawing")
 
@@ -262,8 +286,7 @@ def stick_slip_map(sidecar, config) -> Figure:
     dims = grid.dims[:2]
     first = tuple(slice(None) if d in dims else 0 for d in grid.dims)
     centres = sweep.centres(config)
-    names = [sweep.stability_parameter(k) if centres is not None else None
-             for k in grid.keys[:2]]  # fmt: skip
+    names = [sweep.stability_parameter(k) if centres is not None else None for k in grid.keys[:2]]
     labels = [_axis_label(key, config.model) for key in grid.keys[:2]]
     fig, axes = _figure(2)
     for ax, window, layer in zip(axes, ("before", "after"), (1, 2), strict=True):
@@ -278,17 +301,21 @@ def stick_slip_map(sidecar, config) -> Figure:
                 fine = np.linspace(x.min(), x.max(), 2001)
                 margin = sweep.stability_margin({**centres, names[0]: fine}, layer)
                 for i, crossing in enumerate(fine[1:][np.diff(np.sign(margin)) != 0]):
-                    ax.axvline(crossing, color="C3", ls="--", label=None if i else
-                               f"linear stability boundary, layer {layer}")  # fmt: skip
+                    ax.axvline(
+                        crossing,
+                        color="C3",
+                        ls="--",
+                        label=None if i else f"linear stability boundary, layer {layer}",
+                    )
             ax.set(xlabel=labels[0], ylabel=title, ylim=(-0.02, 1.02))
             _legend_below(ax)
             continue
         x, y = data[dims[0]], data[dims[1]]
-        mesh = ax.pcolormesh(x, y, fraction.T, shading="nearest", vmin=0, vmax=1,
-                             cmap="viridis")  # fmt: skip
+        mesh = ax.pcolormesh(x, y, fraction.T, shading="nearest", vmin=0, vmax=1, cmap="viridis")
         if any(n is not None for n in names):
-            X, Y = np.meshgrid(np.linspace(x.min(), x.max(), 400),
-                               np.linspace(y.min(), y.max(), 400))  # fmt: skip
+            X, Y = np.meshgrid(
+                np.linspace(x.min(), x.max(), 400), np.linspace(y.min(), y.max(), 400)
+            )
             p = {**centres, **{n: v for n, v in zip(names, (X, Y), strict=True) if n}}
             margin = sweep.stability_margin(p, layer)
             if margin.min() < 0 < margin.max():
@@ -298,8 +325,10 @@ def stick_slip_map(sidecar, config) -> Figure:
         fig.colorbar(mesh, ax=ax, label=title)
         ax.set(xlabel=labels[0], ylabel=labels[1], title=title)
     rest = [f"{k} = {v[0]}" for k, v in zip(grid.keys[2:], grid.values[2:], strict=True)]
-    fig.suptitle(f"Stability map, {config.samples_per_cell} samples a cell"
-                 + (f" ({', '.join(rest)})" if rest else ""))  # fmt: skip
+    fig.suptitle(
+        f"Stability map, {config.samples_per_cell} samples a cell"
+        + (f" ({', '.join(rest)})" if rest else "")
+    )
     return fig
 
 
@@ -329,22 +358,31 @@ def sobol_indices(sidecar) -> Figure:
     x = np.arange(len(parameters))
     width = 0.8 / max(1, len(shown))
     for ax, index in zip(axes, ("S1", "ST"), strict=True):
-        for k, (name, colour) in enumerate(zip(shown, [f"C{i}" for i in range(10)],
-                                               strict=False)):  # fmt: skip
+        for k, (name, colour) in enumerate(zip(shown, [f"C{i}" for i in range(10)], strict=False)):
             i = summaries.index(name)
             value = data[index][i]
             low, high = data[f"{index}_low"][i], data[f"{index}_high"][i]
             err = np.nan_to_num(np.clip([value - low, high - value], 0, None))
-            ax.bar(x + (k - (len(shown) - 1) / 2) * width, value, width, yerr=err,
-                   color=colour, capsize=2, label=name)  # fmt: skip
+            ax.bar(
+                x + (k - (len(shown) - 1) / 2) * width,
+                value,
+                width,
+                yerr=err,
+                color=colour,
+                capsize=2,
+                label=name,
+            )
         ax.set_xticks(x, parameters)
         highs = [np.nanmax(data[f"{index}_high"][summaries.index(n)]) for n in shown]
         top = np.nanmax([1.0, *highs])
-        ax.set(ylabel=f"{'first-order' if index == 'S1' else 'total'} Sobol index {index}",
-               ylim=(0, max(1.05, 1.05 * top)))  # fmt: skip
+        ax.set(
+            ylabel=f"{'first-order' if index == 'S1' else 'total'} Sobol index {index}",
+            ylim=(0, max(1.05, 1.05 * top)),
+        )
     axes[1].legend(fontsize=7)
-    fig.suptitle(f"Sobol indices (n = {sidecar.attrs.get('base_samples')}, 95 % bootstrap "
-                 "intervals)")  # fmt: skip
+    fig.suptitle(
+        f"Sobol indices (n = {sidecar.attrs.get('base_samples')}, 95 % bootstrap intervals)"
+    )
     return fig
 
 
@@ -361,29 +399,43 @@ def fit_signals(fit, group: str = "") -> Figure:
     """A fit's bit speed and torque on bit against time: measured (as recorded, and low-passed
     at 10 Hz) and fitted (low-passed by the same filter); ``group`` ``"validate/"``: on its
     validation window."""
-    d = {name[len(group):]: v for name, v in fit.data.items() if name.startswith(group)}
+    d = {name[len(group) :]: v for name, v in fit.data.items() if name.startswith(group)}
     t = d["data/time"]
     fig = Figure(figsize=(PAPER_SIZE[0], 1.6 * PAPER_SIZE[1]), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     labels = ("bit speed [rad/s]", "torque channel [N m]")
     for ax, name, label in zip(axes, ("bit_speed", "torque_on_bit"), labels, strict=True):
         ax.plot(t, d[f"data/{name}"], color="0.75", lw=0.6, label="measured")
-        ax.plot(t, _low_passed(fit, f"{group}data/{name}"), color="k", lw=1.0,
-                label="measured, 10 Hz low-pass")  # fmt: skip
-        ax.plot(d["fit/time"], _low_passed(fit, f"{group}fit/{name}"), color="C0", lw=1.0,
-                label="fitted, 10 Hz low-pass")  # fmt: skip
+        ax.plot(
+            t,
+            _low_passed(fit, f"{group}data/{name}"),
+            color="k",
+            lw=1.0,
+            label="measured, 10 Hz low-pass",
+        )
+        ax.plot(
+            d["fit/time"],
+            _low_passed(fit, f"{group}fit/{name}"),
+            color="C0",
+            lw=1.0,
+            label="fitted, 10 Hz low-pass",
+        )
         ax.set(ylabel=label)
     axes[0].plot(t, d["data/top_speed"], color="C1", lw=0.6, alpha=0.7, label="top speed (drive)")
     axes[0].legend(loc="upper right", ncols=2)
     axes[1].set(xlabel="time [s]")
     if group:
         t0, t1 = (float(v) for v in fit.attrs["validate_window"])
-        fig.suptitle(f"Validation on {t0:g}-{t1:g} s of {fit.attrs.get('source')} (no refit): "
-                     f"cost {fit.attrs['validate_cost']:.3g} (fit window "
-                     f"{fit.attrs['cost']:.3g})")  # fmt: skip
+        fig.suptitle(
+            f"Validation on {t0:g}-{t1:g} s of {fit.attrs.get('source')} (no refit): "
+            f"cost {fit.attrs['validate_cost']:.3g} (fit window "
+            f"{fit.attrs['cost']:.3g})"
+        )
     else:
-        fig.suptitle(f"Calibration against {fit.attrs.get('source')}: cost "
-                     f"{fit.attrs['cost']:.3g} (Coulomb only {fit.attrs['cost_coulomb']:.3g})")
+        fig.suptitle(
+            f"Calibration against {fit.attrs.get('source')}: cost "
+            f"{fit.attrs['cost']:.3g} (Coulomb only {fit.attrs['cost_coulomb']:.3g})"
+        )
     return fig
 
 
@@ -392,12 +444,19 @@ def fit_cycles(fit, group: str = "") -> Figure:
     fitted, overlaid; ``group`` ``"validate/"``: on its validation window."""
     fig, (ax,) = _figure(1)
     for part, colour, label in (("data", "k", "measured"), ("fit", "C0", "fitted")):
-        ax.plot(_low_passed(fit, f"{group}{part}/bit_speed"),
-                _low_passed(fit, f"{group}{part}/torque_on_bit"), color=colour, lw=0.8,
-                label=label)  # fmt: skip
+        ax.plot(
+            _low_passed(fit, f"{group}{part}/bit_speed"),
+            _low_passed(fit, f"{group}{part}/torque_on_bit"),
+            color=colour,
+            lw=0.8,
+            label=label,
+        )
     where = "validation window, no refit" if group else "fit window"
-    ax.set(xlabel="bit speed [rad/s]", ylabel="torque channel [N m]",
-           title=f"Hysteresis cycle (10 Hz low-pass; {where})")  # fmt: skip
+    ax.set(
+        xlabel="bit speed [rad/s]",
+        ylabel="torque channel [N m]",
+        title=f"Hysteresis cycle (10 Hz low-pass; {where})",
+    )
     ax.legend()
     return fig
 
@@ -422,8 +481,9 @@ def fit_posterior(fit) -> Figure:
                 ax.set_yticks([])
             else:
                 ax.plot(x, fit.data[f"posterior/{yi}"], ".", ms=1, color="C0", alpha=0.3)
-                ax.plot(float(fit.data[f"best/{xj}"]), float(fit.data[f"best/{yi}"]), "+",
-                        color="C3")  # fmt: skip
+                ax.plot(
+                    float(fit.data[f"best/{xj}"]), float(fit.data[f"best/{yi}"]), "+", color="C3"
+                )
             ax.tick_params(labelsize=5)
             if i == n - 1:
                 ax.set_xlabel(xj, fontsize=7)
@@ -439,10 +499,22 @@ def fit_predictive(fit) -> Figure:
     d = fit.data
     t = d["fit/time"]
     fig, (ax,) = _figure(1)
-    ax.fill_between(t, d["predictive/bit_speed_low"], d["predictive/bit_speed_high"],
-                    color="C0", alpha=0.3, lw=0, label="99 % posterior predictive")  # fmt: skip
-    ax.plot(d["data/time"], _low_passed(fit, "data/bit_speed"), color="k", lw=0.8,
-            label="measured, 10 Hz low-pass")  # fmt: skip
+    ax.fill_between(
+        t,
+        d["predictive/bit_speed_low"],
+        d["predictive/bit_speed_high"],
+        color="C0",
+        alpha=0.3,
+        lw=0,
+        label="99 % posterior predictive",
+    )
+    ax.plot(
+        d["data/time"],
+        _low_passed(fit, "data/bit_speed"),
+        color="k",
+        lw=0.8,
+        label="measured, 10 Hz low-pass",
+    )
     ax.set(xlabel="time [s]", ylabel="bit speed [rad/s]")
     ax.legend(loc="upper right")
     return fig
@@ -457,8 +529,10 @@ def fit_figures(path: Path) -> dict[str, Figure]:
     check_sidecar_source(fit)
     figures = {"signals": fit_signals(fit), "cycles": fit_cycles(fit)}
     if "validate/fit/time" in fit.data:
-        figures |= {"validate_signals": fit_signals(fit, "validate/"),
-                    "validate_cycles": fit_cycles(fit, "validate/")}  # fmt: skip
+        figures |= {
+            "validate_signals": fit_signals(fit, "validate/"),
+            "validate_cycles": fit_cycles(fit, "validate/"),
+        }
     if "posterior/draw" in fit.data:
         figures |= {"posterior": fit_posterior(fit), "predictive": fit_predictive(fit)}
     return figures
@@ -482,12 +556,20 @@ def comparison_cycles(rows) -> Figure:
     fig, axes = _grid(len(ranked), 0.8 * PAPER_SIZE[1])
     for ax, r in zip(axes, ranked, strict=True):
         fit = r.entry.sidecar
-        ax.plot(_low_passed(fit, "validate/data/bit_speed"),
-                _low_passed(fit, "validate/data/torque_on_bit"), color="k", lw=0.7,
-                label="record")  # fmt: skip
-        ax.plot(_low_passed(fit, "validate/fit/bit_speed"),
-                _low_passed(fit, "validate/fit/torque_on_bit"), color="C0", lw=0.7,
-                label="model")  # fmt: skip
+        ax.plot(
+            _low_passed(fit, "validate/data/bit_speed"),
+            _low_passed(fit, "validate/data/torque_on_bit"),
+            color="k",
+            lw=0.7,
+            label="record",
+        )
+        ax.plot(
+            _low_passed(fit, "validate/fit/bit_speed"),
+            _low_passed(fit, "validate/fit/torque_on_bit"),
+            color="C0",
+            lw=0.7,
+            label="model",
+        )
         width = r.merit["validate"][1].cycle_width
         ax.set_title(f"{r.rank}. {r.entry.label}: width {width:.2g} N m", fontsize=7)
         ax.tick_params(labelsize=6)
@@ -495,8 +577,7 @@ def comparison_cycles(rows) -> Figure:
     record = ranked[0].merit["validate"][0].cycle_width
     fig.supxlabel("bit speed [rad/s]", fontsize=8)
     fig.supylabel("torque channel [N m]", fontsize=8)
-    fig.suptitle(f"Hysteresis cycles on the validation window (record's width {record:.2g} "
-                 "N m)")  # fmt: skip
+    fig.suptitle(f"Hysteresis cycles on the validation window (record's width {record:.2g} N m)")
     return fig
 
 
@@ -504,23 +585,26 @@ def comparison_signals(rows) -> Figure:
     """``drillmc compare``: each model's bit speed and torque on the validation window against
     time over the record's (10 Hz low-pass), a row a model, in the order of the ranking."""
     ranked = sorted(rows, key=lambda r: r.rank)
-    fig = Figure(figsize=(PAPER_SIZE[0], 0.7 * PAPER_SIZE[1] * len(ranked) + 0.6),
-                 layout="constrained")  # fmt: skip
+    fig = Figure(
+        figsize=(PAPER_SIZE[0], 0.7 * PAPER_SIZE[1] * len(ranked) + 0.6), layout="constrained"
+    )
     axes = fig.subplots(len(ranked), 2, squeeze=False, sharex=True)
     for row, r in zip(axes, ranked, strict=True):
         fit = r.entry.sidecar
         t = fit.data["validate/data/time"]
-        for ax, name, unit in zip(row, ("bit_speed", "torque_on_bit"), ("rad/s", "N m"),
-                                  strict=True):  # fmt: skip
-            ax.plot(t, _low_passed(fit, f"validate/data/{name}"), color="k", lw=0.7,
-                    label="record")  # fmt: skip
-            ax.plot(t, _low_passed(fit, f"validate/fit/{name}"), color="C0", lw=0.7,
-                    label="model")  # fmt: skip
+        for ax, name, unit in zip(
+            row, ("bit_speed", "torque_on_bit"), ("rad/s", "N m"), strict=True
+        ):
+            ax.plot(
+                t, _low_passed(fit, f"validate/data/{name}"), color="k", lw=0.7, label="record"
+            )
+            ax.plot(t, _low_passed(fit, f"validate/fit/{name}"), color="C0", lw=0.7, label="model")
             ax.set_ylabel(f"[{unit}]", fontsize=7)
             ax.tick_params(labelsize=6)
         row[0].set_title(f"{r.rank}. {r.entry.label}: bit speed", fontsize=7)
-        row[1].set_title(f"torque channel (validation cost {r.entry.validate_cost:.3g})",
-                         fontsize=7)  # fmt: skip
+        row[1].set_title(
+            f"torque channel (validation cost {r.entry.validate_cost:.3g})", fontsize=7
+        )
     axes[0][0].legend(fontsize=6, loc="upper right")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]", fontsize=7)
@@ -536,12 +620,20 @@ def comparison_ranking(rows) -> Figure:
     width, height = PAPER_SIZE
     fig.set_size_inches(width, max(height, 0.45 * len(ranked) + 1.0))  # two label lines a model
     y = np.arange(len(ranked))
-    ax.barh(y - 0.2, [r.entry.validate_cost for r in ranked], height=0.4, color="C0",
-            label="validation window (ranked)")  # fmt: skip
+    ax.barh(
+        y - 0.2,
+        [r.entry.validate_cost for r in ranked],
+        height=0.4,
+        color="C0",
+        label="validation window (ranked)",
+    )
     ax.barh(y + 0.2, [r.entry.cost for r in ranked], height=0.4, color="0.6", label="fit window")
     best = min((r.bic for r in ranked if np.isfinite(r.bic)), default=np.nan)
-    ax.set_yticks(y, [f"{r.rank}. {r.entry.label}\n(k {r.entry.k}, BIC +{r.bic - best:.3g})"
-                      for r in ranked], fontsize=7)  # fmt: skip
+    ax.set_yticks(
+        y,
+        [f"{r.rank}. {r.entry.label}\n(k {r.entry.k}, BIC +{r.bic - best:.3g})" for r in ranked],
+        fontsize=7,
+    )
     ax.invert_yaxis()
     ax.set(xlabel="cost (dimensionless)", title="Ranking on the validation window")
     ax.legend(fontsize=7)
@@ -549,13 +641,16 @@ def comparison_ranking(rows) -> Figure:
 
 
 #: Every figure a study's or a fit's file may give (:func:`_study_figures`), by its kind.
-STUDY_FIGURES = {"fit": ("signals", "cycles", "validate_signals", "validate_cycles",
-                         "posterior", "predictive"),
-                 "sweep": ("stick_slip_map",), "sensitivity": ("sobol_indices",)}  # fmt: skip
+STUDY_FIGURES = {
+    "fit": ("signals", "cycles", "validate_signals", "validate_cycles", "posterior", "predictive"),
+    "sweep": ("stick_slip_map",),
+    "sensitivity": ("sobol_indices",),
+}
 
 
-def _not_over_inputs(out: Path, studies: dict[Path, str | None], fmt: str, labels: list[str],
-                     compare: bool) -> None:  # fmt: skip
+def _not_over_inputs(
+    out: Path, studies: dict[Path, str | None], fmt: str, labels: list[str], compare: bool
+) -> None:
     """Refuse, before any figure, a figure name that is one of the files read (a run, a
     study's or a fit's file, the analysis beside it)."""
     from .files import check_not_input  # noqa: PLC0415
@@ -563,10 +658,16 @@ def _not_over_inputs(out: Path, studies: dict[Path, str | None], fmt: str, label
 
     prefixes = ["compare"] if compare and labels else labels
     targets = [out / f"{prefix}_{name}.{fmt}" for prefix in prefixes for name in FIGURES]
-    targets += [out / f"{p.stem}_{name}.{fmt}" for p, kind in studies.items() if kind
-                for name in STUDY_FIGURES.get(kind, ())]  # fmt: skip
-    inputs = [*studies, *(sidecar_path(p, k) for p in studies
-                          for k in ("post", "sweep", "sensitivity"))]  # fmt: skip
+    targets += [
+        out / f"{p.stem}_{name}.{fmt}"
+        for p, kind in studies.items()
+        if kind
+        for name in STUDY_FIGURES.get(kind, ())
+    ]
+    inputs = [
+        *studies,
+        *(sidecar_path(p, k) for p in studies for k in ("post", "sweep", "sensitivity")),
+    ]
     check_not_input(targets, inputs)
 
 
@@ -618,10 +719,22 @@ def plot_files(
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")
     labels = labels or [None] * len(paths)
     studies = {Path(p): _study_kind(Path(p)) for p in paths}
-    _not_over_inputs(out, studies, fmt, [label or Path(p).stem for p, label in zip(
-        paths, labels, strict=True) if studies[Path(p)] is None], compare)  # fmt: skip
-    runs = [Run.from_file(p, label) for p, label in zip(paths, labels, strict=True)
-            if studies[Path(p)] is None]  # fmt: skip
+    _not_over_inputs(
+        out,
+        studies,
+        fmt,
+        [
+            label or Path(p).stem
+            for p, label in zip(paths, labels, strict=True)
+            if studies[Path(p)] is None
+        ],
+        compare,
+    )
+    runs = [
+        Run.from_file(p, label)
+        for p, label in zip(paths, labels, strict=True)
+        if studies[Path(p)] is None
+    ]
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -638,8 +751,9 @@ def plot_files(
                 written.append(target)
         for prefix, group in groups.items():
             for name, draw in FIGURES.items():
-                if name in NEEDS_TRAJECTORIES and any(r.analysis.bit_speed_mean is None
-                                                      for r in group):  # fmt: skip
+                if name in NEEDS_TRAJECTORIES and any(
+                    r.analysis.bit_speed_mean is None for r in group
+                ):
                     continue  # a summary-only run: no envelopes, no P(stuck) against time
                 target = out / f"{prefix}_{name}.{fmt}"
                 save(draw(group), target, fmt)

@@ -59,8 +59,7 @@ class PluginError(ConfigError):
         self.group = entry_point.group
         self.name = entry_point.name
         self.package = package_of(entry_point)
-        super().__init__(f"entry point {self.group}:{self.name} (package {self.package})",
-                         message)  # fmt: skip
+        super().__init__(f"entry point {self.group}:{self.name} (package {self.package})", message)
 
 
 def package_of(entry_point: EntryPoint) -> str:
@@ -133,10 +132,13 @@ def _claim(group: Group, value: Any, entry_point: EntryPoint | None = None) -> N
     for cls in group.classes(value):
         taken = _CLASSES.get(cls.__name__)
         if taken is not None and taken[0] is not cls and entry_point is not None:
-            raise PluginError(entry_point, f"its columns class is named {cls.__name__!r}, as "
-                              f"the columns class of the {taken[1]} is; numba tells laws and "
-                              f"tops apart by that name: name the class after the "
-                              f"{group.what} ({group.name_of(value)!r})")  # fmt: skip
+            raise PluginError(
+                entry_point,
+                f"its columns class is named {cls.__name__!r}, as "
+                f"the columns class of the {taken[1]} is; numba tells laws and "
+                f"tops apart by that name: name the class after the "
+                f"{group.what} ({group.name_of(value)!r})",
+            )
         _CLASSES.setdefault(cls.__name__, (cls, holder))
 
 
@@ -160,28 +162,39 @@ def load(group: Group) -> tuple[Plugin, ...]:
 
 def _take(group: Group, ep: EntryPoint) -> Any:
     if ep.attr:
-        raise PluginError(ep, f"names {ep.value!r}; an entry point of {group.name} names a "
-                          f"module, whose {group.attribute} drillmc takes")  # fmt: skip
+        raise PluginError(
+            ep,
+            f"names {ep.value!r}; an entry point of {group.name} names a "
+            f"module, whose {group.attribute} drillmc takes",
+        )
     try:
         module = importlib.import_module(ep.module)
     except Exception as exc:  # noqa: BLE001 - any failure of a plugin's import is its package's
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        raise PluginError(ep, f"cannot import {ep.module}: {type(exc).__name__}"
-                          f"{': ' + first if first else ''}") from exc  # fmt: skip
+        raise PluginError(
+            ep, f"cannot import {ep.module}: {type(exc).__name__}{': ' + first if first else ''}"
+        ) from exc
     kinds = " or ".join(f"{k.__module__}.{k.__qualname__}" for k in group.kinds)
     if not hasattr(module, group.attribute):
-        raise PluginError(ep, f"module {ep.module} has no {group.attribute}: a {group.what} "
-                          f"plugin's module defines {group.attribute}, a {kinds}, "
-                          f"{group.example}")  # fmt: skip
+        raise PluginError(
+            ep,
+            f"module {ep.module} has no {group.attribute}: a {group.what} "
+            f"plugin's module defines {group.attribute}, a {kinds}, "
+            f"{group.example}",
+        )
     value = getattr(module, group.attribute)
     if not isinstance(value, group.kinds):
-        raise PluginError(ep, f"{ep.module}.{group.attribute} is a {type(value).__name__}, "
-                          f"not a {kinds}")  # fmt: skip
+        raise PluginError(
+            ep, f"{ep.module}.{group.attribute} is a {type(value).__name__}, not a {kinds}"
+        )
     name = group.name_of(value)
     if name != ep.name:
-        raise PluginError(ep, f"{ep.module}.{group.attribute} is the {group.what} {name!r}: "
-                          f"an entry point is named as the {group.what} it adds (its "
-                          f"{group.key})")  # fmt: skip
+        raise PluginError(
+            ep,
+            f"{ep.module}.{group.attribute} is the {group.what} {name!r}: "
+            f"an entry point is named as the {group.what} it adds (its "
+            f"{group.key})",
+        )
     return value
 
 
@@ -231,12 +244,18 @@ class Registry(Mapping[str, T], Generic[T]):
                 continue
             ep, name = plugin.entry_point, self.group.name_of(plugin.value)
             if name in self._own:
-                raise PluginError(ep, f"the {self.group.what} {name!r} is drillmc's own; give "
-                                  f"the plugin's a name of its own")  # fmt: skip
+                raise PluginError(
+                    ep,
+                    f"the {self.group.what} {name!r} is drillmc's own; give "
+                    f"the plugin's a name of its own",
+                )
             if name in origin:
-                raise PluginError(ep, f"the {self.group.what} {name!r} is also the entry point "
-                                  f"{origin[name].value!r} of package "
-                                  f"{package_of(origin[name])}")  # fmt: skip
+                raise PluginError(
+                    ep,
+                    f"the {self.group.what} {name!r} is also the entry point "
+                    f"{origin[name].value!r} of package "
+                    f"{package_of(origin[name])}",
+                )
             _claim(self.group, plugin.value, ep)
             origin[name] = ep
             entries[name] = plugin.value

@@ -46,9 +46,14 @@ DISTRIBUTIONS = ("peak_speed", "severity_before", "severity_after")
 #: What a summary-only run (``output.trajectories = false``) cannot give: ``None`` in its
 #: :class:`Analysis`, absent from its analysis file (whose ``needs_trajectories`` lists them).
 NEEDS_TRAJECTORIES = (
-    "bit_speed_quantiles", "bit_speed_mean", "bit_speed_std", "torque_on_bit_quantiles",
-    "torque_on_bit_mean", "torque_on_bit_std", "stuck_probability",
-)  # fmt: skip
+    "bit_speed_quantiles",
+    "bit_speed_mean",
+    "bit_speed_std",
+    "torque_on_bit_quantiles",
+    "torque_on_bit_mean",
+    "torque_on_bit_std",
+    "stuck_probability",
+)
 
 
 @dataclass
@@ -163,8 +168,11 @@ def analyse(
         A level outside [0, 100].
     """
     levels_arr = np.asarray(levels, dtype=float)
-    if (levels_arr.ndim != 1 or levels_arr.size == 0
-            or not np.all((levels_arr >= 0) & (levels_arr <= 100))):  # fmt: skip
+    if (
+        levels_arr.ndim != 1
+        or levels_arr.size == 0
+        or not np.all((levels_arr >= 0) & (levels_arr <= 100))
+    ):
         raise ConfigError(
             "--levels", f"envelope levels must be percentages in [0, 100], got {list(levels)}"
         )

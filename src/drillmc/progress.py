@@ -54,15 +54,18 @@ def given(progress: Progress | bool | None) -> Progress | None:
         :class:`Progress`.
     """
     if progress is True:
-        raise TypeError("progress=True: the library draws no progress bar of its own; give it "
-                        "a drillmc.progress.Progress (drillmc.commands.common.Bar draws one "
-                        "with tqdm), or None")  # fmt: skip
+        raise TypeError(
+            "progress=True: the library draws no progress bar of its own; give it "
+            "a drillmc.progress.Progress (drillmc.commands.common.Bar draws one "
+            "with tqdm), or None"
+        )
     return None if progress is None or progress is False else progress
 
 
 @contextmanager
-def reporting(progress: Progress | bool | None, total: int, done: int = 0
-              ) -> Iterator[Callable[[int], None]]:  # fmt: skip
+def reporting(
+    progress: Progress | bool | None, total: int, done: int = 0
+) -> Iterator[Callable[[int], None]]:
     """One piece of work of ``total`` units (``done`` of them done before) reported to
     ``progress`` (as :func:`given` takes it): started on entering, ended on leaving, whether
     the work finished or raised.

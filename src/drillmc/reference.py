@@ -34,37 +34,57 @@ def reference() -> str:
         shown = f"`{s.default!r}`" if not isinstance(s.default, str) else f'`"{s.default}"`'
         allowed = f" (one of {', '.join(repr(c) for c in s.choices)})" if s.choices else ""
         lines.append(f"| `{s.dotted}` | {shown} | {s.units} | {s.meaning}{allowed} |")
-    lines += ["", "Parameters (`[parameters]`; each a number, or a distribution table; an entry "
-              "here overrides a model section's value of the same name):", "",
-              "| parameter | default | units | meaning |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "Parameters (`[parameters]`; each a number, or a distribution table; an entry "
+        "here overrides a model section's value of the same name):",
+        "",
+        "| parameter | default | units | meaning |",
+        "|---|---|---|---|",
+    ]
     seen = set()
     for f in (*PARAMETERS, *(p for p in (*BIT, *BAND, *TIMES))):
         if f.name not in seen:
             seen.add(f.name)
-            lines.append(f"| `{f.name}` | {_shown(DEFAULTS['parameters'][f.name])} | {f.units} "
-                         f"| {f.long_name} |")  # fmt: skip
+            lines.append(
+                f"| `{f.name}` | {_shown(DEFAULTS['parameters'][f.name])} | {f.units} "
+                f"| {f.long_name} |"
+            )
     for spec in LAYERS["WOB"]:
-        lines.append(f"| `{spec.name}` | `{spec.default!r}` | {spec.units} | {spec.long_name} "
-                     "(the field law) |")  # fmt: skip
-    lines += ["", "`[string]`: `n`, or per-inertia lists top to bottom, the bit last: `J` "
-              "[kg m2] (`J_1` ... `J_N`), `k` [N m/rad] and `c` [N m s/rad] above each "
-              "inertia, `d` [N m s/rad] the local damping of the inertias above the bit; or "
-              "`[[string.sections]]` of tube with "
-              + ", ".join(f"`{key}`" for key in SECTION_KEYS) + " and `bit_inertia` [kg m2].",
-              "", "| `[top] kind` | setting | parameter | units | default | meaning |",
-              "|---|---|---|---|---|---|"]  # fmt: skip
+        lines.append(
+            f"| `{spec.name}` | `{spec.default!r}` | {spec.units} | {spec.long_name} "
+            "(the field law) |"
+        )
+    lines += [
+        "",
+        "`[string]`: `n`, or per-inertia lists top to bottom, the bit last: `J` "
+        "[kg m2] (`J_1` ... `J_N`), `k` [N m/rad] and `c` [N m s/rad] above each "
+        "inertia, `d` [N m s/rad] the local damping of the inertias above the bit; or "
+        "`[[string.sections]]` of tube with "
+        + ", ".join(f"`{key}`" for key in SECTION_KEYS)
+        + " and `bit_inertia` [kg m2].",
+        "",
+        "| `[top] kind` | setting | parameter | units | default | meaning |",
+        "|---|---|---|---|---|---|",
+    ]
     for top in TOPS.values():
         for p in top.parameters or ():
-            lines.append(f"| `{top.kind}` | `{p.setting}` | `{p.name}` | {p.units} | "
-                         f"`{p.default!r}` | {p.long_name} |")  # fmt: skip
-    lines += ["", "| `[bit] law` | parameter | units | default | meaning |",
-              "|---|---|---|---|---|"]
+            lines.append(
+                f"| `{top.kind}` | `{p.setting}` | `{p.name}` | {p.units} | "
+                f"`{p.default!r}` | {p.long_name} |"
+            )
+    lines += [
+        "",
+        "| `[bit] law` | parameter | units | default | meaning |",
+        "|---|---|---|---|---|",
+    ]
     for law in LAWS.values():
         if not law.parameters:
             lines.append(f"| `{law.name}` | | | | {law.title} |")
         for p in law.parameters:
-            lines.append(f"| `{law.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
-                         f"{p.long_name} |")  # fmt: skip
+            lines.append(
+                f"| `{law.name}` | `{p.name}` | {p.units} | `{p.default!r}` | {p.long_name} |"
+            )
     return "\n".join(lines) + "\n\n" + sensors_reference()
 
 
@@ -77,32 +97,45 @@ def sensors_reference() -> str:
     default = Sensors()
     defaults = {"torque": default.torque.name, "instrument": default.instrument.name}
     allowed = {"torque": READINGS, "instrument": INSTRUMENTS}
-    lines = ["`[sensors]`: what a record's channels report of the model ([specification]"
-             "(../spec.md) section 9), read by `drillmc calibrate` alone (a run ignores it). "
-             "A channel parameter is fixed here or fitted by `--fit` (by default every "
-             "parameter of the instrument is fitted).", "",
-             "| key | default | meaning |", "|---|---|---|"]  # fmt: skip
+    lines = [
+        "`[sensors]`: what a record's channels report of the model ([specification]"
+        "(../spec.md) section 9), read by `drillmc calibrate` alone (a run ignores it). "
+        "A channel parameter is fixed here or fitted by `--fit` (by default every "
+        "parameter of the instrument is fitted).",
+        "",
+        "| key | default | meaning |",
+        "|---|---|---|",
+    ]
     for key, meaning in KEYS.items():
         choices = ", ".join(f'`"{name}"`' for name in allowed[key])
         lines.append(f'| `sensors.{key}` | `"{defaults[key]}"` | {meaning} (one of {choices}) |')
-    lines += ["", "| `[sensors] torque` | the torque channel reports | equation |",
-              "|---|---|---|"]
+    lines += [
+        "",
+        "| `[sensors] torque` | the torque channel reports | equation |",
+        "|---|---|---|",
+    ]
     for r in READINGS.values():
         lines.append(f"| `{r.name}` | {r.title} | `{r.equation}` |")
     lines += ["", "| `[sensors] instrument` | what it is | equation |", "|---|---|---|"]
     for i in INSTRUMENTS.values():
         lines.append(f"| `{i.name}` | {i.title} | `{i.equation}` |")
-    lines += ["", "Each instrument's parameters, one value a channel (`<parameter>_torque`, "
-              "`<parameter>_speed`):", "",
-              "| `[sensors] instrument` | parameter | units | default | fitted within | "
-              "meaning |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "Each instrument's parameters, one value a channel (`<parameter>_torque`, "
+        "`<parameter>_speed`):",
+        "",
+        "| `[sensors] instrument` | parameter | units | default | fitted within | meaning |",
+        "|---|---|---|---|---|---|",
+    ]
     for i in INSTRUMENTS.values():
         sensors = Sensors(instrument=i)
         for p in i.channel_parameters():
             lo, hi = sensors.bounds(p.name)
             scale = " (log)" if sensors.log_scale(p.name) else ""
-            lines.append(f"| `{i.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
-                         f"{lo:g} .. {hi:g}{scale} | {p.long_name} |")  # fmt: skip
+            lines.append(
+                f"| `{i.name}` | `{p.name}` | {p.units} | `{p.default!r}` | "
+                f"{lo:g} .. {hi:g}{scale} | {p.long_name} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -112,7 +145,6 @@ def _shown(value: Any) -> str:
         lo, hi = value["support"]
         return f"truncnorm {value['mean']:g} ± {value['std']:g} on [{lo:g}, {hi:g}]"
     return f"`{value!r}`"
-
 
 
 @dataclass(frozen=True)
@@ -171,8 +203,13 @@ def command_reference(command: Command, width: int = 88) -> str:
         names = ", ".join(f"`{n}`" for n in action.option_strings) or f"`{action.dest}`"
         value = _metavar(action)
         default = action.default
-        hidden = default is None or default is False or default == [] \
-            or default == argparse.SUPPRESS or not action.option_strings
+        hidden = (
+            default is None
+            or default is False
+            or default == []
+            or default == argparse.SUPPRESS
+            or not action.option_strings
+        )
         shown = "" if hidden else f"`{default}`"
         meaning = _cell(expand(action)) if action.help else ""
         if action.choices and not isinstance(action, argparse._SubParsersAction):
@@ -190,8 +227,11 @@ def _metavar(action: argparse.Action) -> str:
     if action.metavar is None and action.choices:
         return "`{" + ",".join(str(c) for c in action.choices) + "}`"
     metavar = action.metavar or action.dest.upper()
-    parts = metavar if isinstance(metavar, tuple) else (metavar,) * (
-        action.nargs if isinstance(action.nargs, int) else 1)
+    parts = (
+        metavar
+        if isinstance(metavar, tuple)
+        else (metavar,) * (action.nargs if isinstance(action.nargs, int) else 1)
+    )
     shown = " ".join(str(p) for p in parts)
     if action.nargs in ("*", "+"):
         shown += " ..."

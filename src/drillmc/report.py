@@ -106,8 +106,10 @@ def reproduce(
     :func:`drillmc.run` tells it)."""
     progress = given(progress)  # before any work
     out = Path(out_dir)
-    configs = {shape: paper_config(shape, n_samples, seed).replace(compression=compression)
-               for shape in SHAPES}  # fmt: skip
+    configs = {
+        shape: paper_config(shape, n_samples, seed).replace(compression=compression)
+        for shape in SHAPES
+    }
     runs = dict(configs) if paper_only else configs | _study_configs(seed)
     _make_directory(out, runs, force=force)  # every check before any work
     rows = []
@@ -124,8 +126,12 @@ def reproduce(
     if not paper_only:
         base = paper_config("step", seed=seed)
         options = {"force": force, "progress": progress}
-        sweep.run(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID),
-                  out / "map.h5", **options)  # fmt: skip
+        sweep.run(
+            base.replace(n_samples=MAP_SAMPLES),
+            design.parse_grids(MAP_GRID),
+            out / "map.h5",
+            **options,
+        )
         sensitivity.run(base.replace(n_samples=SOBOL_SAMPLES), out / "sobol.h5", **options)
         studies = [out / f"{name}.h5" for name in STUDIES]
         extra = plots.plot_files(studies, out, fmt=fmt)
@@ -148,8 +154,10 @@ def _study_configs(seed: int | None) -> dict[str, Config]:
 
     base = paper_config("step", seed=seed)
     sobol = base.replace(n_samples=SOBOL_SAMPLES)
-    return {"map": with_study(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID)),
-            "sobol": with_study(sobol, sensitivity.design(sobol))}  # fmt: skip
+    return {
+        "map": with_study(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID)),
+        "sobol": with_study(sobol, sensitivity.design(sobol)),
+    }
 
 
 def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
@@ -172,18 +180,23 @@ def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
         probe = probe.parent
     if not probe.is_dir():
         kind = "a regular file" if probe.is_file() else file_kind(os.lstat(probe).st_mode)
-        raise StoreError(f"cannot write into {str(out)!r}: {str(probe)!r} is {kind}, not a "
-                         "directory; give another --output")  # fmt: skip
+        raise StoreError(
+            f"cannot write into {str(out)!r}: {str(probe)!r} is {kind}, not a "
+            "directory; give another --output"
+        )
     if not os.access(probe, os.W_OK | os.X_OK):
-        raise StoreError(f"cannot write into {str(out)!r}: directory {str(probe)!r} is not "
-                         "writable")  # fmt: skip
+        raise StoreError(
+            f"cannot write into {str(out)!r}: directory {str(probe)!r} is not writable"
+        )
     if probe == out:
         for name in runs:
             check_writable(out / f"{name}.h5", force=force)
         analyses = [post.analysis_path(out / f"{s}.h5") for s in SHAPES]
         if "map" in runs:
-            analyses += [sweep.analysis_path(out / "map.h5"),
-                         sensitivity.analysis_path(out / "sobol.h5")]  # fmt: skip
+            analyses += [
+                sweep.analysis_path(out / "map.h5"),
+                sensitivity.analysis_path(out / "sobol.h5"),
+            ]
         for path in [*analyses, out / "report.md"]:
             check_writable(path, force=True)  # replaced whole; refused if not a regular file
     check_space(probe / "report.md", sum(estimated_bytes(c) for c in runs.values()))
@@ -275,12 +288,14 @@ def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
         "[rad/s] |",
         "|---|---|---|",
     ]
-    edges = [_crossing(omega, data["stick_slip_before_fraction"][:, j], 0.5)
-             for j in range(len(means))]  # fmt: skip
+    edges = [
+        _crossing(omega, data["stick_slip_before_fraction"][:, j], 0.5) for j in range(len(means))
+    ]
     for mean, edge in zip(means, edges, strict=True):
         star = sweep.critical_speed({**centres, "T_sb1": float(mean)}, 1)
-        lines.append(f"| {mean:.2f} | {'not in the map' if edge is None else f'{edge:.1f}'} | "
-                     f"{star:.2f} |")  # fmt: skip
+        lines.append(
+            f"| {mean:.2f} | {'not in the map' if edge is None else f'{edge:.1f}'} | {star:.2f} |"
+        )
     j = int(np.argmin(abs(means - 6.0)))
     p = data["stick_slip_before_fraction"][:, j]
     sure = omega[(p >= 0.95) & (omega > critical)]
@@ -290,18 +305,27 @@ def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
         "",
         f"Steady sliding at the paper's means is linearly unstable only below Omega* = "
         f"{critical:.2f} rad/s (gamma_b (T_sb - T_cb) exp(-gamma_b Omega) > c + c_b)"
-        + (f", yet stick-slip before t1 is near-certain (P >= 0.95) up to Omega = "
-           f"{sure.max():g} rad/s: above Omega* stable sliding and a stick-slip cycle "
-           "coexist, and the start-up from rest decides which the bit settles on."
-           if sure.size else ".")
-        + (" A larger static friction moves the edge of the stick-slip band to higher speeds."
-           if rising else "")
-        + (f" At the paper's Omega = 20 rad/s and T_sb1 mean = {means[j]:g} N m, P = "
-           f"{p[at_paper[0]]:.2f} [{data['stick_slip_before_fraction_low'][at_paper[0], j]:.2f}"
-           f", {data['stick_slip_before_fraction_high'][at_paper[0], j]:.2f}]."
-           if at_paper.size else ""),
+        + (
+            f", yet stick-slip before t1 is near-certain (P >= 0.95) up to Omega = "
+            f"{sure.max():g} rad/s: above Omega* stable sliding and a stick-slip cycle "
+            "coexist, and the start-up from rest decides which the bit settles on."
+            if sure.size
+            else "."
+        )
+        + (
+            " A larger static friction moves the edge of the stick-slip band to higher speeds."
+            if rising
+            else ""
+        )
+        + (
+            f" At the paper's Omega = 20 rad/s and T_sb1 mean = {means[j]:g} N m, P = "
+            f"{p[at_paper[0]]:.2f} [{data['stick_slip_before_fraction_low'][at_paper[0], j]:.2f}"
+            f", {data['stick_slip_before_fraction_high'][at_paper[0], j]:.2f}]."
+            if at_paper.size
+            else ""
+        ),
         "",
-    ]  # fmt: skip
+    ]
     indices = sensitivity.load(sobol_path)
     d = indices.data
     summaries = [str(x) for x in d["summary"]]
@@ -320,18 +344,24 @@ def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
             continue
         k = int(np.nanargmax(st))
         small = [names[j] for j in range(len(names)) if d["ST_high"][i, j] < 0.05]
-        lines.append(f"| {name} | {names[k]}: {st[k]:.2f} [{d['ST_low'][i, k]:.2f}, "
-                     f"{d['ST_high'][i, k]:.2f}] | {', '.join(small) or 'none'} |")  # fmt: skip
+        lines.append(
+            f"| {name} | {names[k]}: {st[k]:.2f} [{d['ST_low'][i, k]:.2f}, "
+            f"{d['ST_high'][i, k]:.2f}] | {', '.join(small) or 'none'} |"
+        )
     ranked = [summaries.index(n) for n in RANKED]
     never = [names[j] for j in range(len(names)) if np.all(d["ST_high"][ranked, j] < 0.05)]
     lines += [
         "",
-        (f"{', '.join(never)} matter to none of these summaries (every ST interval below "
-         "0.05). " if never else "")
+        (
+            f"{', '.join(never)} matter to none of these summaries (every ST interval below "
+            "0.05). "
+            if never
+            else ""
+        )
         + "ST above 1 is the estimator's sampling error at this n; --samples in "
         "`drillmc sensitivity` narrows the intervals as 1/sqrt(n).",
         "",
-    ]  # fmt: skip
+    ]
     for name in figures:
         lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)

@@ -52,8 +52,13 @@ MARGIN_FACTOR = 1.25
 MARGIN_BYTES = 200 * 10**6
 
 #: The settings :func:`memory_needed` keys its figures by.
-KEYS = ("simulation.t_end", "simulation.n_samples", "output.chunk_samples", "output.chunk_times",
-        "drive.top_speed")  # fmt: skip
+KEYS = (
+    "simulation.t_end",
+    "simulation.n_samples",
+    "output.chunk_samples",
+    "output.chunk_times",
+    "drive.top_speed",
+)
 #: The copies of a measured drive's knots (time and speed, float64) a run holds at most: the
 #: configuration's, the kernel's table of them, and on ``--resume`` the file's /drive read back
 #: (twice: checked, and as the stored configuration's), and its comparison with the new one's.
@@ -224,8 +229,9 @@ def check_data(what: str, nbytes: int, values: int = 0, *, key: str) -> None:
     if not limits or wanted <= min(limits)[0]:
         return
     have, where = min(limits)
-    parts = f"its {_size(nbytes)}" + (f" and up to {values:,} values parsed from them"
-                                      if values else "")  # fmt: skip
+    parts = f"its {_size(nbytes)}" + (
+        f" and up to {values:,} values parsed from them" if values else ""
+    )
     raise ConfigError(
         key,
         f"{what} needs about {_size(need)} of memory ({parts}), {_size(wanted)} with a safety "
@@ -275,8 +281,10 @@ def _sizes(config: Config) -> _Sizes:
         n_par=len(config.model.names),
         n_summary=len(config.model.summaries),  # the module's N_SUMMARY is the paper model's
         # a chain's speeds: one per inertia; the paper's model has two
-        n_out=sum(config.model.n_inertias if f.dims else 1
-                  for f in config.model.outputs(config.speeds == "all")),  # fmt: skip
+        n_out=sum(
+            config.model.n_inertias if f.dims else 1
+            for f in config.model.outputs(config.speeds == "all")
+        ),
     )
 
 

@@ -94,8 +94,10 @@ def uniforms(config: Config) -> list[np.ndarray]:
     points with ``simulation.sampler = "sobol"``."""
     n = config.n_samples
     sobol = _sobol(config) if config.sampler == "sobol" else {}
-    return [sobol[name] if name in sobol else stream(config.seed, name).random(n)
-            for name in config.model.names]  # fmt: skip
+    return [
+        sobol[name] if name in sobol else stream(config.seed, name).random(n)
+        for name in config.model.names
+    ]
 
 
 def samples(config: Config, u: list[np.ndarray] | None = None) -> np.ndarray:
@@ -122,8 +124,11 @@ def _sobol(config: Config) -> dict[str, np.ndarray]:
     """The scrambled Sobol uniforms of the random (not tabulated) parameters, by name."""
     import warnings  # noqa: PLC0415
 
-    names = [n for n in config.model.names if config.parameters[n].is_random
-             and config.parameters[n].sample_values is None]  # fmt: skip
+    names = [
+        n
+        for n in config.model.names
+        if config.parameters[n].is_random and config.parameters[n].sample_values is None
+    ]
     if not names:
         return {}
     # the scrambling's own stream, apart from the columns' (spawn key 13 is no column)

@@ -49,18 +49,33 @@ SUMMARIES: tuple[Field, ...] = (
     Field("n_stick", "1", "number of stick phases after the first break-away", "int32"),
     Field("stuck_fraction", "1", "fraction of [0, t_end] spent stuck"),
     Field("peak_speed", "rad/s", "largest bit speed on the output grid"),
-    Field("severity_before", "1", "stick-slip severity (max w - min w)/(2 Omega) over "
-          "[t1 - 5 s, t1); 0 if the run ends before that window"),  # fmt: skip
-    Field("severity_after", "1", "stick-slip severity (max w - min w)/(2 Omega) over "
-          "[t_end - 10 s, t_end]"),  # fmt: skip
+    Field(
+        "severity_before",
+        "1",
+        "stick-slip severity (max w - min w)/(2 Omega) over "
+        "[t1 - 5 s, t1); 0 if the run ends before that window",
+    ),
+    Field(
+        "severity_after",
+        "1",
+        "stick-slip severity (max w - min w)/(2 Omega) over [t_end - 10 s, t_end]",
+    ),
     Field("int_w2", "rad2/s", "integral of w^2 over [0, t_end], trapezoidal"),
     Field("int_T2", "N2 m2 s", "integral of T_fb^2 over [0, t_end], trapezoidal"),
     Field("t_breakaway", "s", "first break-away; t_end if the bit never breaks away"),
-    Field("stick_slip_period", "s", "mean time between the starts of consecutive stick phases "
-          "that begin in [t2, t_end]; 0 if fewer than two begin there"),  # fmt: skip
+    Field(
+        "stick_slip_period",
+        "s",
+        "mean time between the starts of consecutive stick phases "
+        "that begin in [t2, t_end]; 0 if fewer than two begin there",
+    ),
     Field("stuck_fraction_after", "1", "fraction of [t2, t_end] spent stuck; 0 if t2 >= t_end"),
-    Field("max_torque_after", "N m", "largest |torque on bit| on the output grid in [t2, t_end]; "
-          "0 if no output time lies there"),  # fmt: skip
+    Field(
+        "max_torque_after",
+        "N m",
+        "largest |torque on bit| on the output grid in [t2, t_end]; "
+        "0 if no output time lies there",
+    ),
     Field("max_torque", "N m", "largest |torque on bit| on the output grid"),
 )
 
@@ -92,26 +107,31 @@ POST: tuple[Dataset, ...] = (
     Dataset("bit_speed_quantiles", ("level", "time"), "rad/s", "bit speed quantile over samples"),
     Dataset("bit_speed_mean", ("time",), "rad/s", "bit speed, mean over samples"),
     Dataset("bit_speed_std", ("time",), "rad/s", "bit speed, standard deviation over samples"),
-    Dataset("torque_on_bit_quantiles", ("level", "time"), "N m",
-             "torque on bit quantile over samples"),  # fmt: skip
+    Dataset(
+        "torque_on_bit_quantiles", ("level", "time"), "N m", "torque on bit quantile over samples"
+    ),
     Dataset("torque_on_bit_mean", ("time",), "N m", "torque on bit, mean over samples"),
-    Dataset("torque_on_bit_std", ("time",), "N m",
-             "torque on bit, standard deviation over samples"),  # fmt: skip
+    Dataset(
+        "torque_on_bit_std", ("time",), "N m", "torque on bit, standard deviation over samples"
+    ),
     Dataset("stuck_probability", ("time",), "1", "fraction of samples stuck (bit speed 0)"),
-    Dataset("convergence_bit_speed", ("n",), "rad s-1/2",
-             "mean-square convergence of the bit speed"),  # fmt: skip
-    Dataset("convergence_torque_on_bit", ("n",), "N m s1/2",
-             "mean-square convergence of torque on bit"),  # fmt: skip
+    Dataset(
+        "convergence_bit_speed", ("n",), "rad s-1/2", "mean-square convergence of the bit speed"
+    ),
+    Dataset(
+        "convergence_torque_on_bit", ("n",), "N m s1/2", "mean-square convergence of torque on bit"
+    ),
     Dataset("stick_slip_count", ("window",), "1", "samples in stick-slip"),
     Dataset("stick_slip_fraction", ("window",), "1", "fraction of samples in stick-slip"),
-    Dataset("stick_slip_low", ("window",), "1",
-             "95 % Wilson interval of the fraction, lower end"),  # fmt: skip
-    Dataset("stick_slip_high", ("window",), "1",
-             "95 % Wilson interval of the fraction, upper end"),  # fmt: skip
+    Dataset("stick_slip_low", ("window",), "1", "95 % Wilson interval of the fraction, lower end"),
+    Dataset(
+        "stick_slip_high", ("window",), "1", "95 % Wilson interval of the fraction, upper end"
+    ),
     Dataset("peak_speed", ("dist_level",), "rad/s", "peak bit speed, quantile over samples"),
     Dataset("severity_before", ("dist_level",), "1", "severity over [t1 - 5 s, t1), quantile"),
-    Dataset("severity_after", ("dist_level",), "1",
-             "severity over [t_end - 10 s, t_end], quantile"),  # fmt: skip
+    Dataset(
+        "severity_after", ("dist_level",), "1", "severity over [t_end - 10 s, t_end], quantile"
+    ),
 )
 
 #: Stands for a sweep's grid axes in :data:`SWEEP`: one dimension per ``--grid`` key, in order,
@@ -136,14 +156,27 @@ SWEEP: tuple[Dataset, ...] = (
     *_fraction("before", "beginning in (t_breakaway, t1)"),
     *_fraction("after", "beginning in [t2, t_end]"),
     Dataset("stuck_fraction_mean", (GRID,), "1", "fraction of [0, t_end] spent stuck, mean"),
-    Dataset("stuck_fraction_after_mean", (GRID,), "1",
-             "fraction of [t2, t_end] spent stuck, mean"),  # fmt: skip
-    Dataset("severity_before_quantiles", (GRID, "quantile"), "1",
-             "severity over [t1 - 5 s, t1), quantile over the cell's samples"),  # fmt: skip
-    Dataset("severity_after_quantiles", (GRID, "quantile"), "1",
-             "severity over [t_end - 10 s, t_end], quantile over the cell's samples"),  # fmt: skip
-    Dataset("peak_speed_quantiles", (GRID, "quantile"), "rad/s",
-             "peak bit speed, quantile over the cell's samples"),  # fmt: skip
+    Dataset(
+        "stuck_fraction_after_mean", (GRID,), "1", "fraction of [t2, t_end] spent stuck, mean"
+    ),
+    Dataset(
+        "severity_before_quantiles",
+        (GRID, "quantile"),
+        "1",
+        "severity over [t1 - 5 s, t1), quantile over the cell's samples",
+    ),
+    Dataset(
+        "severity_after_quantiles",
+        (GRID, "quantile"),
+        "1",
+        "severity over [t_end - 10 s, t_end], quantile over the cell's samples",
+    ),
+    Dataset(
+        "peak_speed_quantiles",
+        (GRID, "quantile"),
+        "rad/s",
+        "peak bit speed, quantile over the cell's samples",
+    ),
 )
 
 #: A sensitivity study's variables (``S.sensitivity.h5``): Sobol indices of every scalar summary

@@ -37,8 +37,13 @@ DEFAULT_SAMPLES = 256
 #: spread to resample (``study.base_samples`` is held to it too).
 MIN_SAMPLES = 2
 #: The summaries :func:`table` shows.
-TABLE_SUMMARIES = ("stick_slip_after", "severity_after", "peak_speed", "int_w2",
-                   "stick_slip_period")  # fmt: skip
+TABLE_SUMMARIES = (
+    "stick_slip_after",
+    "severity_after",
+    "peak_speed",
+    "int_w2",
+    "stick_slip_period",
+)
 #: Bootstrap resamples of the intervals.
 N_RESAMPLES = 999
 CONFIDENCE = 0.95
@@ -81,8 +86,11 @@ def indices(values: np.ndarray, n: int, d: int, *, seed: int = 0) -> Indices:
     finite = np.isfinite(values).all(axis=0)
     if finite.any():
         v = values[:, finite].T  # (s', rows)
-        f = {"f_A": v[:, :n], "f_B": v[:, n:2 * n],
-             "f_AB": np.stack([v[:, (2 + i) * n:(3 + i) * n] for i in range(d)])}  # fmt: skip
+        f = {
+            "f_A": v[:, :n],
+            "f_B": v[:, n : 2 * n],
+            "f_AB": np.stack([v[:, (2 + i) * n : (3 + i) * n] for i in range(d)]),
+        }
         found = _first_total(f, n)
         # SobolResult.bootstrap draws from fresh entropy; a bootstrap over the rows' index from
         # the seed keeps an analysis reproducible bit for bit (percentile intervals: BCa's
@@ -90,12 +98,21 @@ def indices(values: np.ndarray, n: int, d: int, *, seed: int = 0) -> Indices:
         boot = bootstrap(
             [np.arange(n)],
             lambda idx: _first_total({k: a[..., idx] for k, a in f.items()}, n),
-            method="percentile", n_resamples=N_RESAMPLES, confidence_level=CONFIDENCE,
-            vectorized=False, rng=np.random.default_rng(seed),
-        )  # fmt: skip
+            method="percentile",
+            n_resamples=N_RESAMPLES,
+            confidence_level=CONFIDENCE,
+            vectorized=False,
+            rng=np.random.default_rng(seed),
+        )
         low, high = boot.confidence_interval
-        for key, array in (("S1", found[0]), ("ST", found[1]), ("S1_low", low[0]),
-                           ("S1_high", high[0]), ("ST_low", low[1]), ("ST_high", high[1])):
+        for key, array in (
+            ("S1", found[0]),
+            ("ST", found[1]),
+            ("S1_low", low[0]),
+            ("S1_high", high[0]),
+            ("ST_low", low[1]),
+            ("ST_high", high[1]),
+        ):
             out[key][finite] = np.asarray(array, float).reshape(-1, d)
     return Indices(**out)
 
@@ -106,8 +123,12 @@ def _first_total(f: dict[str, np.ndarray], n: int) -> np.ndarray:
 
     with np.errstate(invalid="ignore", divide="ignore"):
         found = sobol_indices(func=f, n=n)
-    return np.stack([np.reshape(found.first_order, (len(f["f_A"]), -1)),
-                     np.reshape(found.total_order, (len(f["f_A"]), -1))])  # fmt: skip
+    return np.stack(
+        [
+            np.reshape(found.first_order, (len(f["f_A"]), -1)),
+            np.reshape(found.total_order, (len(f["f_A"]), -1)),
+        ]
+    )
 
 
 def analysis_path(result: str | Path) -> Path:
@@ -143,13 +164,19 @@ def design(config: Config) -> Saltelli:
 
     n = config.n_samples
     if n < MIN_SAMPLES:
-        raise ConfigError("--samples", f"{n} is too few: n is at least {MIN_SAMPLES} (the "
-                          "bootstrap intervals resample the rows of each matrix), a power of 2 "
-                          f"(2, 4, 8, ...; default {DEFAULT_SAMPLES})")  # fmt: skip
+        raise ConfigError(
+            "--samples",
+            f"{n} is too few: n is at least {MIN_SAMPLES} (the "
+            "bootstrap intervals resample the rows of each matrix), a power of 2 "
+            f"(2, 4, 8, ...; default {DEFAULT_SAMPLES})",
+        )
     if n & (n - 1):
         below = 1 << (n.bit_length() - 1)
-        raise ConfigError("--samples", f"{n} is not a power of 2 (Sobol points balance only "
-                          f"then), e.g. {below} or {2 * below}")  # fmt: skip
+        raise ConfigError(
+            "--samples",
+            f"{n} is not a power of 2 (Sobol points balance only "
+            f"then), e.g. {below} or {2 * below}",
+        )
     names = config.random_names
     if not names:
         raise ConfigError("parameters", "no parameter is random: there is nothing to rank")
@@ -165,8 +192,11 @@ def analyse(result: Result) -> dict[str, Variable]:
     values = np.column_stack([np.asarray(result.summary[name], float) for name in names])
     values[np.asarray(result.summary["nonfinite"]) != 0] = np.nan
     found = indices(values, study.base_samples, study.d, seed=result.config.seed)
-    data = {"summary": np.array(names), "parameter": np.array(study.names),
-            **{k: getattr(found, k) for k in Indices.__dataclass_fields__}}  # fmt: skip
+    data = {
+        "summary": np.array(names),
+        "parameter": np.array(study.names),
+        **{k: getattr(found, k) for k in Indices.__dataclass_fields__},
+    }
     return {v.name: Variable(v.dims, data[v.name], v.units, v.long_name) for v in SENSITIVITY}
 
 
@@ -187,33 +217,46 @@ def load(path: str | Path) -> Sidecar:
     (:func:`drillmc.sidecar.read_analysis`)."""
     return read_analysis(path, KIND, "sensitivity")[0]
 
+
 def table(sidecar: Sidecar, summaries: tuple[str, ...] = TABLE_SUMMARIES) -> str:
     """Total indices ``ST`` (and their intervals) of a few summaries, as a plain-text table,
     with a note naming any index outside [0, 1] as sampling error (a variance share is not)."""
     names = [str(x) for x in sidecar.data["parameter"]]
     rows = [str(x) for x in sidecar.data["summary"]]
     width = max(len(n) for n in summaries) + 2
-    lines = ["total Sobol index ST [95 % interval]".ljust(width),
-             " " * width + "".join(f"{n:>20}" for n in names)]  # fmt: skip
+    lines = [
+        "total Sobol index ST [95 % interval]".ljust(width),
+        " " * width + "".join(f"{n:>20}" for n in names),
+    ]
     outside = []
     for name in summaries:
         if name not in rows:
             continue
         i = rows.index(name)
         cells = [
-            f"{st:6.3f} [{lo:5.2f},{hi:5.2f}]" if np.isfinite(st) and np.isfinite(lo)
+            f"{st:6.3f} [{lo:5.2f},{hi:5.2f}]"
+            if np.isfinite(st) and np.isfinite(lo)
             else f"{st:6.3f}" + " " * 13
-            for st, lo, hi in zip(sidecar.data["ST"][i], sidecar.data["ST_low"][i],
-                                  sidecar.data["ST_high"][i], strict=True)
-        ]  # fmt: skip
+            for st, lo, hi in zip(
+                sidecar.data["ST"][i],
+                sidecar.data["ST_low"][i],
+                sidecar.data["ST_high"][i],
+                strict=True,
+            )
+        ]
         lines.append(name.ljust(width) + "".join(f"{c:>20}" for c in cells))
         st = np.asarray(sidecar.data["ST"][i], float)
-        outside += [f"{name}/{names[j]} {st[j]:.3f}" for j in range(len(names))
-                    if np.isfinite(st[j]) and not 0.0 <= st[j] <= 1.0]  # fmt: skip
+        outside += [
+            f"{name}/{names[j]} {st[j]:.3f}"
+            for j in range(len(names))
+            if np.isfinite(st[j]) and not 0.0 <= st[j] <= 1.0
+        ]
     n = sidecar.attrs.get("base_samples")
     at = f"n = {int(n)}" if n else "this n"
     if outside:
-        lines.append(f"note: an index outside [0, 1] is the estimator's sampling error at {at}, "
-                     f"not a share of the variance (here {', '.join(outside)}); --samples "
-                     "narrows the intervals as 1/sqrt(n)")  # fmt: skip
+        lines.append(
+            f"note: an index outside [0, 1] is the estimator's sampling error at {at}, "
+            f"not a share of the variance (here {', '.join(outside)}); --samples "
+            "narrows the intervals as 1/sqrt(n)"
+        )
     return "\n".join(lines)

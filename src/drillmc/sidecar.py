@@ -417,10 +417,12 @@ def read_sidecar(path: str | Path, kind: str | None = None) -> Sidecar:
         except H5_ERRORS as exc:
             raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
     if bad:
-        raise StoreError(f"{str(path)!r} is damaged: {', '.join(bad)} "
-                         f"{'does' if len(bad) == 1 else 'do'} not match "
-                         f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root attribute "
-                         f"{checksums.KEY!r})")  # fmt: skip
+        raise StoreError(
+            f"{str(path)!r} is damaged: {', '.join(bad)} "
+            f"{'does' if len(bad) == 1 else 'do'} not match "
+            f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root attribute "
+            f"{checksums.KEY!r})"
+        )
     if int(attrs.get("content_crc32", -1)) != content_crc32(data):
         raise StoreError(f"{str(path)!r} is damaged: its datasets do not match its CRC32")
     return Sidecar(path, found, data, attrs)
@@ -469,8 +471,10 @@ def check_sources(sidecar: Sidecar) -> str:
         if not Path(path).is_file():
             gone.append(Path(path).name)
         elif sha256(path) != digest:
-            raise StoreError(f"{str(sidecar.path)!r} compared another {path!r} (its bytes "
-                             "changed since); run `drillmc compare` again")  # fmt: skip
+            raise StoreError(
+                f"{str(sidecar.path)!r} compared another {path!r} (its bytes "
+                "changed since); run `drillmc compare` again"
+            )
     here = len(paths) - len(gone)
     said = f"; {', '.join(gone)} not here (not checked)" if gone else ""
     return f"{here} of its {len(paths)} fit files are the ones it compared{said}"
@@ -495,8 +499,10 @@ def check_sidecar_source(sidecar: Sidecar) -> str:
         if not record.is_file():
             return f"its record {str(record)!r} is not here (not checked)"
         if sha256(record) != sidecar.attrs.get("source_digest"):
-            raise StoreError(f"{str(sidecar.path)!r} was fitted to another {str(record)!r} (its "
-                             "bytes changed since); run `drillmc calibrate` again")  # fmt: skip
+            raise StoreError(
+                f"{str(sidecar.path)!r} was fitted to another {str(record)!r} (its "
+                "bytes changed since); run `drillmc calibrate` again"
+            )
         return f"its record {record.name} is the one it was fitted to"
     from .store import open_result  # noqa: PLC0415  (the store reads no analysis)
 
@@ -520,8 +526,9 @@ def write_analysis(
         raise StoreError("only a result file can have an analysis file")
     if not result.complete:
         raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
-    return write_sidecar(sidecar_path(result.path, kind), kind, result.path, result.identity,
-                         variables, attrs)  # fmt: skip
+    return write_sidecar(
+        sidecar_path(result.path, kind), kind, result.path, result.identity, variables, attrs
+    )
 
 
 def read_analysis(result: str | Path, kind: str, command: str) -> tuple[Sidecar, Any]:
@@ -537,8 +544,9 @@ def read_analysis(result: str | Path, kind: str, command: str) -> tuple[Sidecar,
 
     target = sidecar_path(result, kind)
     if not target.exists():
-        raise StoreError(f"{str(target)!r} does not exist; run `drillmc {command}` with --resume "
-                         "to write it")  # fmt: skip
+        raise StoreError(
+            f"{str(target)!r} does not exist; run `drillmc {command}` with --resume to write it"
+        )
     sidecar = read_sidecar(target, kind)
     with open_result(result) as source:
         check_source(sidecar, source.identity)

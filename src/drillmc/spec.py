@@ -62,14 +62,16 @@ class ParameterSpec:
         return f"can take the value {lowest}; {self.name} [{self.units}] must be {need}"
 
 
-def positive(name: str, units: str, long_name: str, default: Any, key: str | None = None
-             ) -> ParameterSpec:  # fmt: skip
+def positive(
+    name: str, units: str, long_name: str, default: Any, key: str | None = None
+) -> ParameterSpec:
     """A parameter that must be > 0 (an inertia, a stiffness)."""
     return ParameterSpec(name, units, long_name, default, 0.0, strict=True, key=key)
 
 
-def non_negative(name: str, units: str, long_name: str, default: Any, key: str | None = None
-                 ) -> ParameterSpec:  # fmt: skip
+def non_negative(
+    name: str, units: str, long_name: str, default: Any, key: str | None = None
+) -> ParameterSpec:
     """A parameter that must be >= 0 (a damping, a friction torque)."""
     return ParameterSpec(name, units, long_name, default, 0.0, key=key)
 
@@ -99,9 +101,11 @@ class Declared:
         for cls in (self.columns, *classes):
             fields = tuple(getattr(cls, "_fields", ()))
             if fields != names:
-                raise ValueError(f"{self!r}: the columns tuple {cls.__name__} has the fields "
-                                 f"{fields}, not the parameters' names {names} (build it with "
-                                 f"drillmc.spec.columns)")  # fmt: skip
+                raise ValueError(
+                    f"{self!r}: the columns tuple {cls.__name__} has the fields "
+                    f"{fields}, not the parameters' names {names} (build it with "
+                    f"drillmc.spec.columns)"
+                )
 
     def column_tuple(self, index: Mapping[str, int]) -> Any:
         """The ``columns`` tuple of a parameter matrix whose column of each name is

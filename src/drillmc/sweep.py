@@ -95,8 +95,12 @@ def analyse(result: Result) -> dict[str, Variable]:
             q = np.nanquantile(np.where(valid, cells(name), np.nan), QUANTILES, axis=-1)
             data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
     variables = {
-        dim: Variable((dim,), np.asarray(values), axis_label(key, result.config.model)[1],
-                      f"grid axis {key}: {axis_label(key, result.config.model)[0]}")
+        dim: Variable(
+            (dim,),
+            np.asarray(values),
+            axis_label(key, result.config.model)[1],
+            f"grid axis {key}: {axis_label(key, result.config.model)[0]}",
+        )
         for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
     }
     for var in SWEEP:
@@ -156,6 +160,7 @@ def load(path: str | Path) -> tuple[Sidecar, Config]:
     """The analysis of the sweep ``MAP.h5`` and the sweep's configuration, the analysis refused
     if its source changed since (:func:`drillmc.sidecar.read_analysis`)."""
     return read_analysis(path, KIND, "sweep")
+
 
 def stability_margin(p: Mapping[str, np.ndarray | float], layer: int) -> np.ndarray:
     """``gamma_b (T_sb - T_cb) exp(-gamma_b Omega) - (c + c_b)`` [N m s/rad] of rock layer

@@ -72,12 +72,22 @@ def problem(
     except ConfigError as exc:
         raise ConfigError("--validate", exc.message) from None
     if v0 < t1 and t0 < v1:
-        raise ConfigError("--validate", f"[{v0:g}, {v1:g}] s overlaps the fit window "
-                          f"(--window) [{t0:g}, {t1:g}] s; validate on a window the fit never "
-                          "saw")  # fmt: skip
-    return cal.problem(record, (v0, v1), fit.names, base=base,
-                       bounds=dict(zip(fit.names, fit.bounds, strict=True)), columns=columns,
-                       speed_unit=speed_unit, key="--validate")  # fmt: skip
+        raise ConfigError(
+            "--validate",
+            f"[{v0:g}, {v1:g}] s overlaps the fit window "
+            f"(--window) [{t0:g}, {t1:g}] s; validate on a window the fit never "
+            "saw",
+        )
+    return cal.problem(
+        record,
+        (v0, v1),
+        fit.names,
+        base=base,
+        bounds=dict(zip(fit.names, fit.bounds, strict=True)),
+        columns=columns,
+        speed_unit=speed_unit,
+        key="--validate",
+    )
 
 
 def scoring(data: Measurement) -> cal.Problem:
@@ -87,15 +97,26 @@ def scoring(data: Measurement) -> cal.Problem:
     speed = low_pass(data.bit_speed, data.dt)
     torque = low_pass(data.torque_on_bit, data.dt)
     edges = np.linspace(speed.min(), speed.max(), cal.CYCLE_BINS + 1)
-    return cal.Problem(data=data, window=(float(data.time[0]), float(data.time[-1])),
-                       config=None, names=(), bounds=(),  # type: ignore[arg-type]
-                       in_window=np.ones(len(data.time), bool), speed=speed, torque=torque,
-                       cycle=merit.hysteresis(speed[None], torque[None], edges, data.dt)[0],
-                       edges=edges)  # fmt: skip
+    return cal.Problem(
+        data=data,
+        window=(float(data.time[0]), float(data.time[-1])),
+        config=None,
+        names=(),
+        bounds=(),  # type: ignore[arg-type]
+        in_window=np.ones(len(data.time), bool),
+        speed=speed,
+        torque=torque,
+        cycle=merit.hysteresis(speed[None], torque[None], edges, data.dt)[0],
+        edges=edges,
+    )
 
 
-def score(data: Measurement, bit_speed: np.ndarray, torque: np.ndarray,
-          weights: Mapping[str, float] | None = None) -> tuple[cal.Terms, int]:  # fmt: skip
+def score(
+    data: Measurement,
+    bit_speed: np.ndarray,
+    torque: np.ndarray,
+    weights: Mapping[str, float] | None = None,
+) -> tuple[cal.Terms, int]:
     """The validation cost's terms of model signals (rows on ``data``'s grid: bit speed
     [rad/s], torque [N m], as the channels report them) against the record ``data`` of the
     window, summed by ``weights`` (``None``: the calibration's), and the number of its
@@ -156,19 +177,30 @@ def run(prob: cal.Problem, best: cal.Fit) -> Validation:
     data = prob.data.select(keep)
     w, T = out.speed_reading[:, keep], out.torque_reading[:, keep]
     terms, n = score(data, w, T)
-    return Validation(problem=prob, signals=out, terms=terms, n=n,
-                      measured=merit.figures(data.bit_speed, data.torque_on_bit, data.dt),
-                      fitted=merit.figures(w[0], T[0], data.dt))  # fmt: skip
+    return Validation(
+        problem=prob,
+        signals=out,
+        terms=terms,
+        n=n,
+        measured=merit.figures(data.bit_speed, data.torque_on_bit, data.dt),
+        fitted=merit.figures(w[0], T[0], data.dt),
+    )
 
 
-def stored(data: dict[str, np.ndarray], group: str = GROUP) -> tuple[Measurement, np.ndarray,
-                                                                     np.ndarray]:  # fmt: skip
+def stored(
+    data: dict[str, np.ndarray], group: str = GROUP
+) -> tuple[Measurement, np.ndarray, np.ndarray]:
     """A fit file's window as it stores it (``group`` ``""``: the fit window's ``/data`` and
     ``/fit``; ``"validate/"``: the validation's): the record, and the fit's bit speed and
     torque above the bit."""
     d = f"{group}data"
-    record = Measurement(data[f"{d}/time"], data[f"{d}/top_speed"], data[f"{d}/bit_speed"],
-                         data[f"{d}/torque_on_bit"], source="")  # fmt: skip
+    record = Measurement(
+        data[f"{d}/time"],
+        data[f"{d}/top_speed"],
+        data[f"{d}/bit_speed"],
+        data[f"{d}/torque_on_bit"],
+        source="",
+    )
     return record, data[f"{group}fit/bit_speed"], data[f"{group}fit/torque_on_bit"]
 
 
@@ -198,10 +230,12 @@ def check(sidecar: Sidecar) -> tuple[list[str], list[str]]:
     if not any(name.startswith(GROUP) for name in data) and "validate_cost" not in attrs:
         return [], []
     fit = sorted(n for n in data if n.split("/")[0] in ("data", "fit"))
-    theirs = sorted(n[len(GROUP):] for n in data if n.startswith(GROUP))
+    theirs = sorted(n[len(GROUP) :] for n in data if n.startswith(GROUP))
     if fit != theirs or "validate_cost" not in attrs:
-        return [], [f"/validate is not laid out as /data and /fit (it has {', '.join(theirs)}; "
-                    f"they have {', '.join(fit)})"]  # fmt: skip
+        return [], [
+            f"/validate is not laid out as /data and /fit (it has {', '.join(theirs)}; "
+            f"they have {', '.join(fit)})"
+        ]
     lengths = {len(data[f"{GROUP}{n}"]) for n in fit}
     if len(lengths) != 1:
         return [], ["/validate's datasets are of different lengths"]
@@ -214,21 +248,32 @@ def check(sidecar: Sidecar) -> tuple[list[str], list[str]]:
     problems = []
     cost = float(terms.total[0])
     if not np.isclose(cost, float(attrs["validate_cost"]), rtol=1e-9, atol=0.0):
-        problems.append(f"the validation cost recomputed from /validate, {cost:.6g}, is not "
-                        f"the stored {float(attrs['validate_cost']):.6g}")  # fmt: skip
+        problems.append(
+            f"the validation cost recomputed from /validate, {cost:.6g}, is not "
+            f"the stored {float(attrs['validate_cost']):.6g}"
+        )
     if n != int(attrs.get("validate_residuals_n", -1)):
         problems.append(f"/validate has {n} residuals, not the stored validate_residuals_n")
-    for who, signals in (("measured", (record.bit_speed, record.torque_on_bit)),
-                         ("fitted", (w, T))):  # fmt: skip
+    for who, signals in (
+        ("measured", (record.bit_speed, record.torque_on_bit)),
+        ("fitted", (w, T)),
+    ):
         for name, value in merit.figures(*signals, record.dt).as_dict().items():
-            if not np.isclose(value, float(attrs.get(f"validate_{who}_{name}", np.nan)),
-                              rtol=1e-9, atol=1e-12, equal_nan=True):  # fmt: skip
+            if not np.isclose(
+                value,
+                float(attrs.get(f"validate_{who}_{name}", np.nan)),
+                rtol=1e-9,
+                atol=1e-12,
+                equal_nan=True,
+            ):
                 problems.append(f"validate_{who}_{name} differs from /validate's")
     if problems:
         return [], problems
     t0, t1 = (float(t) for t in attrs["validate_window"])
-    return [f"its validation on [{t0:g}, {t1:g}] s is laid out as /data and /fit, and its cost "
-            f"({cost:.4g}) and figures of merit recompute from it"], []  # fmt: skip
+    return [
+        f"its validation on [{t0:g}, {t1:g}] s is laid out as /data and /fit, and its cost "
+        f"({cost:.4g}) and figures of merit recompute from it"
+    ], []
 
 
 def describe(sidecar: Sidecar) -> list[str]:
@@ -238,19 +283,26 @@ def describe(sidecar: Sidecar) -> list[str]:
     a = sidecar.attrs
     t0, t1 = (float(t) for t in a["validate_window"])
     f0, f1 = (float(t) for t in a["window"])
-    lines = [f"fit window: [{f0:g}, {f1:g}] s (from {float(a['start']):g} s), cost "
-             f"{float(a['cost']):.4g}",
-             f"validation: [{t0:g}, {t1:g}] s (from the break-away at "
-             f"{float(a['validate_start']):g} s, no refit), cost {float(a['validate_cost']):.4g} "
-             f"({_terms(a)}; {int(a['validate_residuals_n'])} residuals)"]  # fmt: skip
+    lines = [
+        f"fit window: [{f0:g}, {f1:g}] s (from {float(a['start']):g} s), cost "
+        f"{float(a['cost']):.4g}",
+        f"validation: [{t0:g}, {t1:g}] s (from the break-away at "
+        f"{float(a['validate_start']):g} s, no refit), cost {float(a['validate_cost']):.4g} "
+        f"({_terms(a)}; {int(a['validate_residuals_n'])} residuals)",
+    ]
     for name, (units, _) in merit.FIGURES.items():
-        lines.append(f"  {name}: record {float(a[f'validate_measured_{name}']):.4g}, fit "
-                     f"{float(a[f'validate_fitted_{name}']):.4g} {units}")  # fmt: skip
+        lines.append(
+            f"  {name}: record {float(a[f'validate_measured_{name}']):.4g}, fit "
+            f"{float(a[f'validate_fitted_{name}']):.4g} {units}"
+        )
     return lines
 
 
 def _terms(attrs: Mapping) -> str:
     """The validation cost's terms as ``info`` shows them: ``speed 0.01, cycle 0.02, ...``
     (those the file has)."""
-    return ", ".join(f"{name} {float(attrs[f'validate_cost_{name}']):.4g}" for name in cal.WEIGHTS
-                     if f"validate_cost_{name}" in attrs)  # fmt: skip
+    return ", ".join(
+        f"{name} {float(attrs[f'validate_cost_{name}']):.4g}"
+        for name in cal.WEIGHTS
+        if f"validate_cost_{name}" in attrs
+    )

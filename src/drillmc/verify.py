@@ -69,9 +69,11 @@ def verify(path: str | Path, *, progress: Progress | None = None) -> Report:
         sidecar = read_sidecar(path)
         report.checked.append(
             f"{sidecar.kind} analysis, each of its attributes and datasets matches its CRC32"
-            if sidecar.sealed else f"{sidecar.kind} analysis, its datasets match their "
+            if sidecar.sealed
+            else f"{sidecar.kind} analysis, its datasets match their "
             "CRC32 (written before its attributes had CRC32s: its attributes are not "
-            "covered)")  # fmt: skip
+            "covered)"
+        )
         try:
             report.checked.append(check_sidecar_source(sidecar))
             if sidecar.kind == "fit":
@@ -101,25 +103,32 @@ def _verify_result(result: Result, report: Report, progress: Progress | None) ->
     recorded = f["progress/block_crc32"][:]
     trajectories = [f[name] for name in trajectory_names(config)]
     summaries = [f["summary"][field.name] for field in config.model.summaries]
-    chunks = Chunks([ds.chunks for ds in trajectories], trajectories[0].dtype, direct=True) if (
-        trajectories) else None  # fmt: skip
+    chunks = (
+        Chunks([ds.chunks for ds in trajectories], trajectories[0].dtype, direct=True)
+        if (trajectories)
+        else None
+    )
     where = result.path.name if result.path else "result"
-    report.checked.append(f"structure agrees with its configuration ({n} samples x "
-                          f"{len(result.time)} times)")  # fmt: skip
+    report.checked.append(
+        f"structure agrees with its configuration ({n} samples x {len(result.time)} times)"
+    )
     if checksums.KEY in f.attrs:  # open_result refused it if any item did not match
-        report.checked.append("every item no block covers (its axes, parameters, attributes) "
-                              "matches its CRC32")  # fmt: skip
+        report.checked.append(
+            "every item no block covers (its axes, parameters, attributes) matches its CRC32"
+        )
     else:
-        report.checked.append("its axes, parameters and attributes have no CRC32 (written "
-                              "before them): its axes are checked against its configuration")
+        report.checked.append(
+            "its axes, parameters and attributes have no CRC32 (written "
+            "before them): its axes are checked against its configuration"
+        )
     axes = {"time": output_times(config), "sample": np.arange(n)}
     if "inertia" in f:
         axes["inertia"] = np.arange(config.model.n_inertias)
-    wrong = [f"/{name}" for name, values in axes.items()
-             if not np.array_equal(f[name][:], values)]  # fmt: skip
+    wrong = [f"/{name}" for name, values in axes.items() if not np.array_equal(f[name][:], values)]
     if wrong:
-        report.problems.append(f"{where}: {', '.join(wrong)} differ from what its "
-                               "configuration gives")  # fmt: skip
+        report.problems.append(
+            f"{where}: {', '.join(wrong)} differ from what its configuration gives"
+        )
     bad = []
     with reporting(progress, len(done)) as advance:
         for i in counted(range(len(done)), advance):
@@ -129,15 +138,17 @@ def _verify_result(result: Result, report: Report, progress: Progress | None) ->
             try:
                 arrays = [ds[rows] for ds in trajectories + summaries]
             except H5_ERRORS as exc:
-                bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
-                           f"({reason(exc)})")  # fmt: skip
+                bad.append(
+                    f"block {i} (samples {rows.start}-{rows.stop - 1}) is unreadable "
+                    f"({reason(exc)})"
+                )
                 continue
             k = len(trajectories)
-            crc = summary_crc32(arrays[k:], chunks.crc32(arrays[:k]) if chunks is not None
-                                else 0)  # fmt: skip
+            crc = summary_crc32(arrays[k:], chunks.crc32(arrays[:k]) if chunks is not None else 0)
             if crc != int(recorded[i]):
-                bad.append(f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match "
-                           "its CRC32")  # fmt: skip
+                bad.append(
+                    f"block {i} (samples {rows.start}-{rows.stop - 1}) does not match its CRC32"
+                )
     n_done = int((done == 1).sum())
     if bad:
         report.problems.extend(f"{where}: {b}" for b in bad)
@@ -150,11 +161,16 @@ def _verify_result(result: Result, report: Report, progress: Progress | None) ->
     except DrillmcError as exc:
         report.problems.append(f"{where}: its parameters cannot be sampled again ({exc})")
         return
-    differ = [name for j, name in enumerate(config.model.names)
-              if not np.array_equal(result.parameters[name], expected[:, j])]  # fmt: skip
+    differ = [
+        name
+        for j, name in enumerate(config.model.names)
+        if not np.array_equal(result.parameters[name], expected[:, j])
+    ]
     if differ:
-        report.problems.append(f"{where}: /parameters/{', '.join(differ)} differ from those "
-                               "its configuration's seed gives")  # fmt: skip
+        report.problems.append(
+            f"{where}: /parameters/{', '.join(differ)} differ from those "
+            "its configuration's seed gives"
+        )
     else:
         report.checked.append("parameters equal those its configuration's seed gives")
 

@@ -136,14 +136,17 @@ class Problem:
     @cached_property
     def held_torque(self) -> np.ndarray:
         """The measured torque low-passed at :data:`STICK_CUTOFF` over the window [N m]."""
-        return low_pass(self.data.torque_on_bit, self.data.dt,
-                        stick_cutoff(self.data.dt))[self.in_window]  # fmt: skip
+        return low_pass(self.data.torque_on_bit, self.data.dt, stick_cutoff(self.data.dt))[
+            self.in_window
+        ]
 
     @property
     def search_bounds(self) -> list[tuple[float, float]]:
         """The bounds in search coordinates (the log of a scale parameter)."""
-        return [_to_search(n, np.array(b)).tolist() for n, b in zip(self.names, self.bounds,
-                                                                   strict=True)]  # fmt: skip
+        return [
+            _to_search(n, np.array(b)).tolist()
+            for n, b in zip(self.names, self.bounds, strict=True)
+        ]
 
 
 def problem(
@@ -204,20 +207,12 @@ def problem(
     names = tuple(names)
     for name in names:
         if name not in allowed:
-            raise ConfigError("--fit", f"{name!r} cannot be fitted; choose among "
-                              f"{', '.join(allowed)}")  # fmt: skip
+            raise ConfigError(
+                "--fit", f"{name!r} cannot be fitted; choose among {', '.join(allowed)}"
+            )
     if len(set(names)) != len(names) or not names:
         raise ConfigError("--fit", "name each parameter once, at least one")
-    chain = model is not None and not model.paper
-    limits = (default_bounds(model, base) if chain else dict(BOUNDS)) \
-        | {n: sensors.bounds(n) for n in sensors.names} | dict(bounds or {})  # fmt: skip
-    for name, (lo, hi) in limits.items():
-        if (chain or name in sensors.names) and name not in names:
-            continue  # a chain's, a sensor's other parameters keep their values
-        log = _log_scale(name)
-        least = "0 < lo" if log else "0 <= lo"
-        if not ((0.0 < lo if log else 0.0 <= lo) and lo < hi and math.isfinite(hi)):
-            raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
+    limits = _search_limits(model, base, sensors, names, bounds)
     t0, t1 = window
     try:
         inside = record.window(t0, t1)  # checks the window against the record
@@ -237,10 +232,43 @@ def problem(
     torque = low_pass(data.torque_on_bit, data.dt)[in_window]
     _check_cycle(speed, data.dt, t0, t1, key)
     edges = np.linspace(speed.min(), speed.max(), CYCLE_BINS + 1)
-    return Problem(data=data, window=(float(t0), float(t1)), config=config, names=names,
-                   bounds=tuple(limits[n] for n in names), in_window=in_window, speed=speed,
-                   torque=torque, cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
-                   edges=edges)  # fmt: skip
+    return Problem(
+        data=data,
+        window=(float(t0), float(t1)),
+        config=config,
+        names=names,
+        bounds=tuple(limits[n] for n in names),
+        in_window=in_window,
+        speed=speed,
+        torque=torque,
+        cycle=hysteresis(speed[None], torque[None], edges, data.dt)[0],
+        edges=edges,
+    )
+
+
+def _search_limits(
+    model,
+    base: Config | None,
+    sensors: Sensors,
+    names: tuple[str, ...],
+    bounds: dict[str, tuple[float, float]] | None,
+) -> dict[str, tuple[float, float]]:
+    """The search bounds by parameter: the model's defaults (:func:`default_bounds`, the
+    paper's :data:`BOUNDS`), the sensors', then ``bounds``; each fitted one checked."""
+    chain = model is not None and not model.paper
+    limits = (
+        (default_bounds(model, base) if chain else dict(BOUNDS))
+        | {n: sensors.bounds(n) for n in sensors.names}
+        | dict(bounds or {})
+    )
+    for name, (lo, hi) in limits.items():
+        if (chain or name in sensors.names) and name not in names:
+            continue  # a chain's, a sensor's other parameters keep their values
+        log = _log_scale(name)
+        least = "0 < lo" if log else "0 <= lo"
+        if not ((0.0 < lo if log else 0.0 <= lo) and lo < hi and math.isfinite(hi)):
+            raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
+    return limits
 
 
 def _channel(signal: str, columns: dict[str, str] | None) -> str:
@@ -263,15 +291,17 @@ def _check_informative(
     t0, t1 = window
     if len(inside.time) < 2:
         return
-    for signal, unit, term in (("bit_speed", "rad/s", "speed"), ("torque_on_bit", "N m",
-                                                                   "cycle")):  # fmt: skip
+    for signal, unit, term in (("bit_speed", "rad/s", "speed"), ("torque_on_bit", "N m", "cycle")):
         values = getattr(inside, signal)
         if np.ptp(values) == 0.0:
-            raise ConfigError(key, f"the record's {_channel(signal, columns)} is "
-                              f"{values[0]:.6g} {unit} throughout [{t0:g}, {t1:g}] s: a "
-                              "constant channel carries no information, and the cost divides "
-                              f"its {term} term by the channel's spread (zero here); fit a "
-                              "window where it varies")  # fmt: skip
+            raise ConfigError(
+                key,
+                f"the record's {_channel(signal, columns)} is "
+                f"{values[0]:.6g} {unit} throughout [{t0:g}, {t1:g}] s: a "
+                "constant channel carries no information, and the cost divides "
+                f"its {term} term by the channel's spread (zero here); fit a "
+                "window where it varies",
+            )
 
 
 def _check_drive(
@@ -289,23 +319,32 @@ def _check_drive(
     constant, non-zero top speed is the paper's own drive and is not refused."""
     span = f"the run [{data.time[0]:g}, {t1:g}] s (from the break-away before the window)"
     if not np.any(data.top_speed):
-        raise ConfigError(key, f"the record's {_channel('top_speed', columns)} is 0 throughout "
-                          f"{span}: nothing drives the string, so the model's bit only lets go "
-                          "of its starting twist whatever its parameters; fit a window where "
-                          "the top drive turns")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"the record's {_channel('top_speed', columns)} is 0 throughout "
+            f"{span}: nothing drives the string, so the model's bit only lets go "
+            "of its starting twist whatever its parameters; fit a window where "
+            "the top drive turns",
+        )
     if base is None or base.model.law.layer != ("WOB",):
         return
     law = f"the {base.model.law.name} law's torque is WOB a_0 (...), 0 whatever its parameters"
     if data.wob is not None:
         if not np.any(data.wob):
-            raise ConfigError(key, f"the record's {_channel('wob', columns)} is 0 N throughout "
-                              f"{span}: {law}, so the cost is the frictionless bit's; fit a "
-                              "record (or a window) whose weight on bit is measured")  # fmt: skip
+            raise ConfigError(
+                key,
+                f"the record's {_channel('wob', columns)} is 0 N throughout "
+                f"{span}: {law}, so the cost is the frictionless bit's; fit a "
+                "record (or a window) whose weight on bit is measured",
+            )
     elif "WOB1" not in names and base.parameters["WOB1"].centre() == 0.0:
-        raise ConfigError("--model", f"parameters.WOB1 is 0 N and the record has no wob "
-                          f"channel: {law}, so the cost is the frictionless bit's; give WOB1 "
-                          "a value, fit it (--fit), or name the record's wob (--columns "
-                          "wob=NAME)")  # fmt: skip
+        raise ConfigError(
+            "--model",
+            f"parameters.WOB1 is 0 N and the record has no wob "
+            f"channel: {law}, so the cost is the frictionless bit's; give WOB1 "
+            "a value, fit it (--fit), or name the record's wob (--columns "
+            "wob=NAME)",
+        )
 
 
 def _check_cycle(
@@ -316,10 +355,13 @@ def _check_cycle(
     starts = statistics(speed, dt, filtered=True).n_stick
     if starts < WINDOW_STICKS:
         what = "a fit" if key == "--window" else "a validation"
-        raise ConfigError(key, f"[{t0:g}, {t1:g}] s holds {starts} start(s) of a stuck "
-                          f"spell of the measured bit (10 Hz low-passed, below {STUCK_BELOW} "
-                          f"rad/s); {what} needs a whole stick-slip cycle, {WINDOW_STICKS} "
-                          "starts: widen the window")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"[{t0:g}, {t1:g}] s holds {starts} start(s) of a stuck "
+            f"spell of the measured bit (10 Hz low-passed, below {STUCK_BELOW} "
+            f"rad/s); {what} needs a whole stick-slip cycle, {WINDOW_STICKS} "
+            "starts: widen the window",
+        )
 
 
 def _start_time(record: Measurement, t0: float, t1: float, key: str = "--window") -> float:
@@ -342,9 +384,12 @@ def _start_time(record: Measurement, t0: float, t1: float, key: str = "--window"
         return float(before[-1])
     after = releases[releases < t1]
     if not after.size:
-        raise ConfigError(key, f"the bit never breaks away from a stuck spell "
-                          f"(below {STUCK_BELOW} rad/s) before {t1} s: no state to start "
-                          "from")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"the bit never breaks away from a stuck spell "
+            f"(below {STUCK_BELOW} rad/s) before {t1} s: no state to start "
+            "from",
+        )
     return float(after[0])
 
 
@@ -373,9 +418,14 @@ def _run_config(
         "transition": {"shape": "linear"},
         "simulation": {"t_end": span, "dt": data.dt, "output_dt": data.dt, "n_samples": 1},
         "output": {"dtype": "float64", "chunk_times": 4096},
-        "drive": {"top_speed": str(drive_file), "sha256": digest, "start": float(data.time[0]),
-                  "columns": dict(columns or {}), "speed_unit": speed_unit,
-                  "wob": wob},  # fmt: skip
+        "drive": {
+            "top_speed": str(drive_file),
+            "sha256": digest,
+            "start": float(data.time[0]),
+            "columns": dict(columns or {}),
+            "speed_unit": speed_unit,
+            "wob": wob,
+        },
     }
     if not base.sensors.is_default:  # what the channels report: the cost's
         raw["sensors"] = base.sensors.to_table()
@@ -408,8 +458,9 @@ def _log_scale(name: str) -> bool:
     """A scale parameter, searched in log space: the paper's (:data:`LOG_SCALE`) and a chain's
     string parameters (``J_i``, ``k_i``, ``c_i``, ``d_i``)."""
     kind, _, number = name.partition("_")
-    return name in LOG_SCALE or (kind in STRING_BOUNDS and number.isdigit()) \
-        or sensor_log_scale(name)  # fmt: skip
+    return (
+        name in LOG_SCALE or (kind in STRING_BOUNDS and number.isdigit()) or sensor_log_scale(name)
+    )
 
 
 def _to_search(name: str, value: np.ndarray) -> np.ndarray:
@@ -435,8 +486,13 @@ def fittable(model, *, wob: bool = False) -> tuple[str, ...]:
     (``wob``: the record's drives a ``field`` law) not ``WOB1`` either."""
     if model.paper:
         return FITTABLE
-    skip = {*_second_layer(model).values(), "t1", "t2", "D_v",
-            *(p.name for p in model.top.parameters)}  # fmt: skip
+    skip = {
+        *_second_layer(model).values(),
+        "t1",
+        "t2",
+        "D_v",
+        *(p.name for p in model.top.parameters),
+    }
     if wob:
         skip |= set(_second_layer(model))
     return tuple(n for n in model.names if n not in skip)
@@ -478,11 +534,13 @@ def default_bounds(model, base: Config | None = None) -> dict[str, tuple[float, 
         elif kind in STRING_BOUNDS and number.isdigit():
             out[spec.name] = STRING_BOUNDS[kind]
         else:
-            value = abs(float(base.parameters[spec.name].centre())) if base is not None \
-                and spec.name in base.parameters else 0.0  # fmt: skip
+            value = (
+                abs(float(base.parameters[spec.name].centre()))
+                if base is not None and spec.name in base.parameters
+                else 0.0
+            )
             low = max(spec.low, 0.0) if math.isfinite(spec.low) else 0.0
-            out[spec.name] = (max(value / 10.0, low), value * 10.0) if value > 0.0 \
-                else (low, 10.0)  # fmt: skip
+            out[spec.name] = (max(value / 10.0, low), value * 10.0) if value > 0.0 else (low, 10.0)
     return out
 
 
@@ -571,8 +629,11 @@ def sensed(prob: Problem, out: Signals, X: np.ndarray) -> Signals:
     sensors, dt = prob.config.sensors, prob.data.dt
     values = sensor_values(prob, X)
     torque = getattr(out, sensors.torque.signal)
-    return replace(out, speed_reading=sensors.report("speed", out.bit_speed, dt, values),
-                   torque_reading=sensors.report("torque", torque, dt, values))  # fmt: skip
+    return replace(
+        out,
+        speed_reading=sensors.report("speed", out.bit_speed, dt, values),
+        torque_reading=sensors.report("torque", torque, dt, values),
+    )
 
 
 def _model_signals(prob: Problem, X: np.ndarray) -> Signals:
@@ -602,8 +663,11 @@ def _chain_signals(prob: Problem, config: Config, P: np.ndarray) -> Signals:
     summary = np.empty((n, blocks.summary_width(config)))
     blocks.advance(config, P, state, (0, config.n_times), outputs, summary)
     keep = len(prob.data.time)
-    return Signals(outputs["bit_speed"][:, :keep], outputs["torque_on_bit"][:, :keep],
-                   outputs["string_torque"][:, :keep])  # fmt: skip
+    return Signals(
+        outputs["bit_speed"][:, :keep],
+        outputs["torque_on_bit"][:, :keep],
+        outputs["string_torque"][:, :keep],
+    )
 
 
 def simulate(prob: Problem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

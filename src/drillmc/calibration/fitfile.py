@@ -114,8 +114,11 @@ def measured_torque(prob: Problem) -> str:
     if sensors.torque.signal == "friction_torque":
         quantity = "the torque on the bit, T_fb = T_s - c_b*w - J_b*dw/dt"
     else:
-        formula = "c*(Omega - w) + k*phi" if prob.config.model.paper else \
-            "c_N*(w_(N-1) - w_N) + k_N*phi_N"  # fmt: skip
+        formula = (
+            "c*(Omega - w) + k*phi"
+            if prob.config.model.paper
+            else "c_N*(w_(N-1) - w_N) + k_N*phi_N"
+        )
         quantity = f"the shaft's just above the bit, {formula}"
     if sensors.instrument.parameters:
         quantity += f", through {sensors.instrument.title} ({sensors.instrument.equation})"
@@ -133,23 +136,41 @@ def window_variables(prob: Problem, out: Signals, prefix: str = "") -> dict:
     data, fit = f"{prefix}data", f"{prefix}fit"
     return {
         f"{data}/time": Variable((f"{data}/time",), time, "s", "time of the record"),
-        f"{data}/bit_speed": Variable((f"{data}/time",), prob.data.bit_speed[keep], "rad/s",
-                                      "measured bit speed"),
-        f"{data}/torque_on_bit": Variable((f"{data}/time",), prob.data.torque_on_bit[keep],
-                                          "N m", "measured torque"),
-        f"{data}/top_speed": Variable((f"{data}/time",), prob.data.top_speed[keep], "rad/s",
-                                      "measured top-drive speed"),
+        f"{data}/bit_speed": Variable(
+            (f"{data}/time",), prob.data.bit_speed[keep], "rad/s", "measured bit speed"
+        ),
+        f"{data}/torque_on_bit": Variable(
+            (f"{data}/time",), prob.data.torque_on_bit[keep], "N m", "measured torque"
+        ),
+        f"{data}/top_speed": Variable(
+            (f"{data}/time",), prob.data.top_speed[keep], "rad/s", "measured top-drive speed"
+        ),
         f"{fit}/time": Variable((f"{fit}/time",), time, "s", "time of the record"),
-        f"{fit}/bit_speed": Variable((f"{fit}/time",), out.speed_reading[0, keep], "rad/s",
-                                     "fitted bit speed as the speed channel reports it"),
-        f"{fit}/torque_on_bit": Variable((f"{fit}/time",), out.torque_reading[0, keep], "N m",
-                                         "fitted torque as the torque channel reports it: "
-                                         f"{measured_torque(prob)}"),
-        f"{fit}/friction_torque": Variable((f"{fit}/time",), out.friction_torque[0, keep],
-                                           "N m", "fitted friction torque at the bit T_fb"),
-        f"{fit}/string_torque": Variable((f"{fit}/time",), out.string_torque[0, keep],
-                                         "N m", "fitted torque in the shaft just above the bit"),
-    }  # fmt: skip
+        f"{fit}/bit_speed": Variable(
+            (f"{fit}/time",),
+            out.speed_reading[0, keep],
+            "rad/s",
+            "fitted bit speed as the speed channel reports it",
+        ),
+        f"{fit}/torque_on_bit": Variable(
+            (f"{fit}/time",),
+            out.torque_reading[0, keep],
+            "N m",
+            f"fitted torque as the torque channel reports it: {measured_torque(prob)}",
+        ),
+        f"{fit}/friction_torque": Variable(
+            (f"{fit}/time",),
+            out.friction_torque[0, keep],
+            "N m",
+            "fitted friction torque at the bit T_fb",
+        ),
+        f"{fit}/string_torque": Variable(
+            (f"{fit}/time",),
+            out.string_torque[0, keep],
+            "N m",
+            "fitted torque in the shaft just above the bit",
+        ),
+    }
 
 
 def write_fit(
@@ -203,8 +224,7 @@ def write_fit(
         variables |= _envelope_variables(envelope)
     # the digest of the bytes the fit was made from (read once), not of the file as it is now
     digest = prob.data.digest or sha256(data_path)
-    return write_sidecar(path, "fit", data_path, digest, variables, attrs,
-                         replace=replace)  # fmt: skip
+    return write_sidecar(path, "fit", data_path, digest, variables, attrs, replace=replace)
 
 
 def _units_and_names(prob: Problem) -> tuple[dict[str, str], dict[str, str]]:
@@ -218,13 +238,15 @@ def _best_variables(prob: Problem, best: Fit) -> dict:
     from ..sidecar import Variable  # noqa: PLC0415
 
     units, long_names = _units_and_names(prob)
-    return {f"best/{name}": Variable((), np.float64(value), units[name],
-                                     f"best fit of {long_names[name]}")
-            for name, value in best.values.items()}  # fmt: skip
+    return {
+        f"best/{name}": Variable(
+            (), np.float64(value), units[name], f"best fit of {long_names[name]}"
+        )
+        for name, value in best.values.items()
+    }
 
 
-def _fit_attrs(prob: Problem, best: Fit, baseline: Fit, data_path: str | Path,
-               seed: int) -> dict:  # fmt: skip
+def _fit_attrs(prob: Problem, best: Fit, baseline: Fit, data_path: str | Path, seed: int) -> dict:
     """The fit file's root attributes of the fit itself (:func:`write_fit`)."""
     return {
         "title": "drillmc calibration against a measured record",
@@ -262,23 +284,33 @@ def _posterior_entries(prob: Problem, posterior: Posterior) -> tuple[dict, dict]
 
     units, long_names = _units_and_names(prob)
     n = len(posterior.samples)
-    variables = {"posterior/draw": Variable(("posterior/draw",), np.arange(n), "1",
-                                            "posterior draw")}  # fmt: skip
+    variables = {
+        "posterior/draw": Variable(("posterior/draw",), np.arange(n), "1", "posterior draw")
+    }
     for j, name in enumerate(prob.names):
         variables[f"posterior/{name}"] = Variable(
-            ("posterior/draw",), posterior.samples[:, j], units[name],
-            f"posterior draw of {long_names[name]}")  # fmt: skip
+            ("posterior/draw",),
+            posterior.samples[:, j],
+            units[name],
+            f"posterior draw of {long_names[name]}",
+        )
     variables["posterior/log_probability"] = Variable(
-        ("posterior/draw",), posterior.log_probability, "1", "log posterior (unnormalised)")
-    attrs = {"noise_variance": posterior.noise.variance, "noise_n": posterior.noise.n,
-             "noise_speed": posterior.noise.speed,
-             "noise_model": "the cost's residuals, weighted as in the cost, independent "
-             "Gaussian of variance noise_variance (the best fit's cost): log L = "
-             "-noise_n * J / (2 noise_variance); noise_n independent residuals, the "
-             f"low-passed bit speed's every {LIKELIHOOD_SPACING} s and the cycle's bins",
-             "walkers": posterior.walkers, "steps": posterior.steps,
-             "burn_in": posterior.steps // 3, "thin": posterior.thin,
-             "acceptance": posterior.acceptance}  # fmt: skip
+        ("posterior/draw",), posterior.log_probability, "1", "log posterior (unnormalised)"
+    )
+    attrs = {
+        "noise_variance": posterior.noise.variance,
+        "noise_n": posterior.noise.n,
+        "noise_speed": posterior.noise.speed,
+        "noise_model": "the cost's residuals, weighted as in the cost, independent "
+        "Gaussian of variance noise_variance (the best fit's cost): log L = "
+        "-noise_n * J / (2 noise_variance); noise_n independent residuals, the "
+        f"low-passed bit speed's every {LIKELIHOOD_SPACING} s and the cycle's bins",
+        "walkers": posterior.walkers,
+        "steps": posterior.steps,
+        "burn_in": posterior.steps // 3,
+        "thin": posterior.thin,
+        "acceptance": posterior.acceptance,
+    }
     return variables, attrs
 
 
@@ -286,8 +318,13 @@ def _envelope_variables(envelope: np.ndarray) -> dict:
     """``/predictive/bit_speed_low``, ``_high``: the posterior predictive envelope."""
     from ..sidecar import Variable  # noqa: PLC0415
 
-    return {f"predictive/bit_speed_{level}": Variable(
-                ("fit/time",), row, "rad/s",
-                f"posterior predictive {PREDICTIVE_LEVELS[level == 'high']} quantile of the "
-                "low-passed bit speed")
-            for level, row in zip(("low", "high"), envelope, strict=True)}  # fmt: skip
+    return {
+        f"predictive/bit_speed_{level}": Variable(
+            ("fit/time",),
+            row,
+            "rad/s",
+            f"posterior predictive {PREDICTIVE_LEVELS[level == 'high']} quantile of the "
+            "low-passed bit speed",
+        )
+        for level, row in zip(("low", "high"), envelope, strict=True)
+    }

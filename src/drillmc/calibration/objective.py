@@ -84,21 +84,23 @@ def residuals(prob: Problem, w: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, 
         cycles = hysteresis(wf, Tf, prob.edges, prob.data.dt)
         seen = np.isfinite(prob.cycle)
         miss = np.ptp(prob.torque)  # a bin the model never visits: the torque's range off
-        cycle = np.where(np.isfinite(cycles[:, seen]), cycles[:, seen] - prob.cycle[seen],
-                         miss) / np.std(prob.torque)  # fmt: skip
+        cycle = np.where(
+            np.isfinite(cycles[:, seen]), cycles[:, seen] - prob.cycle[seen], miss
+        ) / np.std(prob.torque)
         resting = (rest(w, prob.data.dt)[:, prob.in_window] - prob.rest) / prob.rest_scale
         Ts = low_pass(T, prob.data.dt, stick_cutoff(prob.data.dt))[:, prob.in_window]
-        hold = np.sqrt(prob.rest / prob.rest_mean) * (Ts - prob.held_torque) \
-            / np.std(prob.torque)  # fmt: skip
-    bad = ~(np.isfinite(w).all(axis=1) & np.isfinite(T).all(axis=1)
-            & np.isfinite(speed).all(axis=1))  # fmt: skip
+        hold = np.sqrt(prob.rest / prob.rest_mean) * (Ts - prob.held_torque) / np.std(prob.torque)
+    bad = ~(
+        np.isfinite(w).all(axis=1) & np.isfinite(T).all(axis=1) & np.isfinite(speed).all(axis=1)
+    )
     for term in (speed, cycle, resting, hold):
         term[bad] = np.inf
     return speed, cycle, resting, hold
 
 
-def cost_terms(prob: Problem, w: np.ndarray, T: np.ndarray,
-               weights: Mapping[str, float] | None = None) -> Terms:  # fmt: skip
+def cost_terms(
+    prob: Problem, w: np.ndarray, T: np.ndarray, weights: Mapping[str, float] | None = None
+) -> Terms:
     """The cost's terms of simulated signals ``w``, ``T``: the mean squares of
     :func:`residuals`, summed by ``weights`` (``None``: :data:`WEIGHTS`)."""
     with np.errstate(over="ignore", invalid="ignore"):

@@ -65,8 +65,9 @@ def residual_count(prob: Problem) -> int:
 
 def noise(prob: Problem, best: Fit) -> Noise:
     """The :class:`Noise` at ``best``."""
-    return Noise(best.cost, residual_count(prob),
-                 float(np.sqrt(best.terms.speed[0]) * np.std(prob.speed)))  # fmt: skip
+    return Noise(
+        best.cost, residual_count(prob), float(np.sqrt(best.terms.speed[0]) * np.std(prob.speed))
+    )
 
 
 def log_probability(prob: Problem, X: np.ndarray, sigma: Noise) -> np.ndarray:
@@ -130,18 +131,24 @@ def sample_posterior(
         if not lost.any():
             break
         spread = 0.5 * spread
-        start_x[lost] = np.clip(best.x + spread * rng.standard_normal((lost.sum(), ndim)), lo,
-                                hi)  # fmt: skip
-    sampler = emcee.EnsembleSampler(walkers, ndim, lambda X: log_probability(prob, X, sigma),
-                                    vectorize=True)  # fmt: skip
+        start_x[lost] = np.clip(best.x + spread * rng.standard_normal((lost.sum(), ndim)), lo, hi)
+    sampler = emcee.EnsembleSampler(
+        walkers, ndim, lambda X: log_probability(prob, X, sigma), vectorize=True
+    )
     sampler.random_state = moves.get_state()  # reproducible moves
     sampler.run_mcmc(start_x, steps, progress=progress)
     chain = sampler.get_chain(discard=burn_in, thin=thin, flat=True)
     logp = sampler.get_log_prob(discard=burn_in, thin=thin, flat=True)
     values = np.column_stack([_from_search(n, chain[:, j]) for j, n in enumerate(prob.names)])
-    return Posterior(samples=values, log_probability=logp,
-                     acceptance=float(np.mean(sampler.acceptance_fraction)), noise=sigma,
-                     walkers=walkers, steps=steps, thin=thin)  # fmt: skip
+    return Posterior(
+        samples=values,
+        log_probability=logp,
+        acceptance=float(np.mean(sampler.acceptance_fraction)),
+        noise=sigma,
+        walkers=walkers,
+        steps=steps,
+        thin=thin,
+    )
 
 
 def predictive(prob: Problem, post: Posterior, *, seed: int = 0) -> np.ndarray:
@@ -149,8 +156,9 @@ def predictive(prob: Problem, post: Posterior, *, seed: int = 0) -> np.ndarray:
     :data:`PREDICTIVE_LEVELS` quantiles over :data:`PREDICTIVE_DRAWS` posterior draws, each
     with the likelihood's noise added, ``(2, window samples)`` [rad/s]."""
     rng = np.random.default_rng(check_seed("--seed", seed))
-    pick = rng.choice(len(post.samples), size=min(PREDICTIVE_DRAWS, len(post.samples)),
-                      replace=False)  # fmt: skip
+    pick = rng.choice(
+        len(post.samples), size=min(PREDICTIVE_DRAWS, len(post.samples)), replace=False
+    )
     X = np.column_stack([_to_search(n, post.samples[pick, j]) for j, n in enumerate(prob.names)])
     w, _ = simulate(prob, X)
     wf = low_pass(w, prob.data.dt)[:, prob.in_window]

@@ -130,12 +130,25 @@ def fit(
         return np.where(np.isfinite(values), values, 1e30)
 
     check_restarts(restarts)
-    results = [differential_evolution(
-        population_cost, prob.search_bounds, vectorized=True, updating="deferred",
-        popsize=population, maxiter=generations, seed=restart_state(seed, r), tol=TOLERANCE,
-        atol=0.0, mutation=(0.5, 1.0), recombination=RECOMBINATION, init=start_design(prob),
-        polish=False, strategy=strategy,
-    ) for r in range(restarts)]  # fmt: skip
+    results = [
+        differential_evolution(
+            population_cost,
+            prob.search_bounds,
+            vectorized=True,
+            updating="deferred",
+            popsize=population,
+            maxiter=generations,
+            seed=restart_state(seed, r),
+            tol=TOLERANCE,
+            atol=0.0,
+            mutation=(0.5, 1.0),
+            recombination=RECOMBINATION,
+            init=start_design(prob),
+            polish=False,
+            strategy=strategy,
+        )
+        for r in range(restarts)
+    ]
     result = min(results, key=lambda r: r.fun)  # the first of equals
     x, polished = polish(prob, result.x, population_cost)
     best = _fit_at(prob, x if polished < result.fun else result.x, result.nit, evaluations)
@@ -150,10 +163,14 @@ def check_restarts(restarts: int) -> int:
     ConfigError
         Keyed ``--restarts``: anything else.
     """
-    if isinstance(restarts, bool) or not isinstance(restarts, int) \
-            or not 1 <= restarts <= MAX_RESTARTS:  # fmt: skip
-        raise ConfigError("--restarts", f"{restarts!r} is not a whole number from 1 to "
-                          f"{MAX_RESTARTS}")  # fmt: skip
+    if (
+        isinstance(restarts, bool)
+        or not isinstance(restarts, int)
+        or not 1 <= restarts <= MAX_RESTARTS
+    ):
+        raise ConfigError(
+            "--restarts", f"{restarts!r} is not a whole number from 1 to {MAX_RESTARTS}"
+        )
     return restarts
 
 
@@ -170,16 +187,23 @@ def generation_size(prob: Problem, population: int = POPULATION) -> int:
     return 1 << (size - 1).bit_length() if start_design(prob) == "sobol" else size
 
 
-def budget(prob: Problem, *, generations: int | None = None,
-           population: int = POPULATION, restarts: int = 1) -> int:  # fmt: skip
+def budget(
+    prob: Problem,
+    *,
+    generations: int | None = None,
+    population: int = POPULATION,
+    restarts: int = 1,
+) -> int:
     """The most candidates :func:`fit` evaluates (and reports to its ``progress``): each of
     its ``restarts`` searches' first population and one a generation (:func:`generation_size`),
     and the polish's :data:`POLISH_EVALUATIONS` ensembles of ``2 d + 1``; fewer where a search
     stops early (:data:`TOLERANCE`) or the polish converges."""
     generations = GENERATIONS if generations is None else generations
     polish_size = 2 * len(prob.names) + 1
-    return restarts * generation_size(prob, population) * (generations + 1) \
-        + POLISH_EVALUATIONS * polish_size  # fmt: skip
+    return (
+        restarts * generation_size(prob, population) * (generations + 1)
+        + POLISH_EVALUATIONS * polish_size
+    )
 
 
 def start_design(prob: Problem) -> str:
@@ -240,13 +264,19 @@ def polish(
             best = (points[0].copy(), float(values[0]))
         span = points[1 : d + 1].diagonal() - points[d + 1 :].diagonal()
         gradient = (values[1 : d + 1] - values[d + 1 :]) / np.where(span > 0, span, 1.0)
-        return float(values[0]), np.where(np.isfinite(gradient) & (values[0] < 1e30),
-                                          gradient, 0.0)  # fmt: skip
+        return float(values[0]), np.where(
+            np.isfinite(gradient) & (values[0] < 1e30), gradient, 0.0
+        )
 
     try:
-        result = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B",
-                          bounds=list(zip(lo, hi, strict=True)),
-                          options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+        result = minimize(
+            value_and_gradient,
+            x0,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=list(zip(lo, hi, strict=True)),
+            options={"maxiter": POLISH_ITERATIONS},
+        )
     except _Spent:
         return best
     return result.x, float(result.fun)
@@ -256,12 +286,24 @@ def _fit_at(prob: Problem, x: np.ndarray, generations: int, evaluations: int) ->
     w, T = simulate(prob, x[None])
     terms = cost_terms(prob, w, T)
     values = {n: float(_from_search(n, x[j])) for j, n in enumerate(prob.names)}
-    return Fit(x=np.asarray(x, float), values=values, cost=float(terms.total[0]), terms=terms,
-               generations=int(generations), evaluations=int(evaluations))  # fmt: skip
+    return Fit(
+        x=np.asarray(x, float),
+        values=values,
+        cost=float(terms.total[0]),
+        terms=terms,
+        generations=int(generations),
+        evaluations=int(evaluations),
+    )
 
 
-def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | None = None,
-            generations: int | None = None, population: int = POPULATION) -> Fit:
+def coulomb(
+    prob: Problem,
+    *,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+    generations: int | None = None,
+    population: int = POPULATION,
+) -> Fit:
     """The best constant-friction model, the law's own (Coulomb only: ``T_sb1 = T_cb1``, so no
     decay; a law without a static torque at its :attr:`~drillmc.laws.base.Law.constant`
     values), by the same cost and search over :func:`coulomb_names`: the yardstick a decaying
@@ -273,12 +315,12 @@ def coulomb(prob: Problem, *, seed: int = 0, progress: Callable[[int], None] | N
         if progress is not None:
             progress(1)
         return _fit_at(flat, np.empty(0), 0, 1)
-    return fit(flat, seed=seed, generations=generations, population=population,
-               progress=progress)
+    return fit(flat, seed=seed, generations=generations, population=population, progress=progress)
 
 
-def coulomb_budget(prob: Problem, *, generations: int | None = None,
-                   population: int = POPULATION) -> int:  # fmt: skip
+def coulomb_budget(
+    prob: Problem, *, generations: int | None = None, population: int = POPULATION
+) -> int:
     """The most candidates :func:`coulomb` evaluates (:func:`budget` of its search; ``None``:
     half of :data:`GENERATIONS`), 1 where it has nothing to vary."""
     generations = GENERATIONS // 2 if generations is None else generations
@@ -293,9 +335,12 @@ def _coulomb_problem(prob: Problem) -> Problem:
     names = coulomb_names(prob)
     limits = dict(zip(prob.names, prob.bounds, strict=True))
     defaults = BOUNDS if model.paper else default_bounds(model, prob.config)
-    return replace(prob, names=names, bounds=tuple(limits[n] if n in limits else defaults[n]
-                                                       for n in names),
-                   coulomb_only=True)  # fmt: skip
+    return replace(
+        prob,
+        names=names,
+        bounds=tuple(limits[n] if n in limits else defaults[n] for n in names),
+        coulomb_only=True,
+    )
 
 
 def coulomb_names(prob: Problem) -> tuple[str, ...]:

@@ -31,8 +31,9 @@ class Bar:
         More of tqdm's options (``smoothing``).
     """
 
-    def __init__(self, desc: str, unit: str, *, terminal_only: bool = True,
-                 **options: Any) -> None:  # fmt: skip
+    def __init__(
+        self, desc: str, unit: str, *, terminal_only: bool = True, **options: Any
+    ) -> None:
         self.desc, self.unit, self.terminal_only, self.options = desc, unit, terminal_only, options
         self._bar: tqdm | None = None
 
@@ -40,9 +41,14 @@ class Bar:
         from tqdm import tqdm  # noqa: PLC0415  (not for `drillmc --help`)
 
         self.end()
-        self._bar = tqdm(total=total, initial=done, desc=self.desc, unit=self.unit,
-                         disable=self.terminal_only and not sys.stderr.isatty(),
-                         **self.options)  # fmt: skip
+        self._bar = tqdm(
+            total=total,
+            initial=done,
+            desc=self.desc,
+            unit=self.unit,
+            disable=self.terminal_only and not sys.stderr.isatty(),
+            **self.options,
+        )
 
     def __call__(self, n: int) -> None:
         if self._bar is not None:
@@ -73,18 +79,24 @@ def load(args: argparse.Namespace, *, samples: int | None = None, **extra):
         raise ConfigError("--threads", f"{args.threads} is not a positive whole number")
     if args.force and args.resume:
         raise ConfigError("--resume", "cannot be combined with --force (which starts over)")
-    return load_config(args.config, overrides=args.overrides,
-                       samples=args.samples if args.samples is not None else samples,
-                       seed=args.seed, **extra)  # fmt: skip
+    return load_config(
+        args.config,
+        overrides=args.overrides,
+        samples=args.samples if args.samples is not None else samples,
+        seed=args.seed,
+        **extra,
+    )
 
 
 def every_sample_failed(n: int, output: Path) -> int:
     """Say that a run's every sample left the finite range, and fail: a file of NaN is no
     result (1: the run was made, unlike a refused input's 2, which leaves nothing behind)."""
-    print(f"drillmc: error: every one of the {n} samples left the finite range (each is "
-          f"flagged summary/nonfinite in {output}, which holds no finite trajectory): the "
-          "configuration's values or initial state are beyond what the model can integrate",
-          file=sys.stderr)  # fmt: skip
+    print(
+        f"drillmc: error: every one of the {n} samples left the finite range (each is "
+        f"flagged summary/nonfinite in {output}, which holds no finite trajectory): the "
+        "configuration's values or initial state are beyond what the model can integrate",
+        file=sys.stderr,
+    )
     return 1
 
 
@@ -123,15 +135,21 @@ def not_over_inputs(args: argparse.Namespace, config, *analyses: str) -> None:
     from ..store import partial_path  # noqa: PLC0415
 
     out = args.output
-    inputs = [args.config, getattr(args, "parameters", None),
-              *(p.file for p in config.parameters.values() if isinstance(getattr(p, "file",
-                                                                                 None), str)),
-              config.drive.file if config.drive is not None else None]  # fmt: skip
+    inputs = [
+        args.config,
+        getattr(args, "parameters", None),
+        *(p.file for p in config.parameters.values() if isinstance(getattr(p, "file", None), str)),
+        config.drive.file if config.drive is not None else None,
+    ]
     derived = [partial_path(out), *(sidecar_path(out, k) for k in analyses)] if out.name else []
     check_not_input([out, *derived], inputs)  # no name (-o ""): refused by the run's checks
 
 
 def run_options(args: argparse.Namespace) -> dict:
-    return {"force": args.force, "resume": args.resume,
-            "progress": run_bar(args.quiet), "threads": args.threads,
-            "scheduler": args.scheduler}  # fmt: skip
+    return {
+        "force": args.force,
+        "resume": args.resume,
+        "progress": run_bar(args.quiet),
+        "threads": args.threads,
+        "scheduler": args.scheduler,
+    }

@@ -14,6 +14,8 @@ def handle(args: argparse.Namespace) -> int:
     bar = progress_bar(args.quiet, "compare", "step", terminal_only=False)  # on a pipe too
     written = compare.compare(args.fits, args.output, fmt=args.format, progress=bar)
     if not args.quiet:
-        print(f"wrote {written['md']}, {written['h5']} and {len(compare.FIGURES)} figures",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"wrote {written['md']}, {written['h5']} and {len(compare.FIGURES)} figures",
+            file=sys.stderr,
+        )
     return 0

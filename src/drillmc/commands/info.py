@@ -20,8 +20,10 @@ def handle(args: argparse.Namespace) -> int:
 
     if is_analysis_file(args.file):
         sidecar = read_sidecar(args.file)
-        print(f"file: {sidecar.path} ({sidecar.kind} analysis, written by drillmc "
-              f"{sidecar.attrs.get('drillmc_version')})")  # fmt: skip
+        print(
+            f"file: {sidecar.path} ({sidecar.kind} analysis, written by drillmc "
+            f"{sidecar.attrs.get('drillmc_version')})"
+        )
         try:
             source = check_sidecar_source(sidecar)
         except DrillmcError as exc:
@@ -31,8 +33,15 @@ def handle(args: argparse.Namespace) -> int:
             from ..validation import describe  # noqa: PLC0415
 
             # a fit written before sensors read the torque as the shaft's, ideally
-            print("sensors: " + str(sidecar.attrs.get("sensors", "torque: string (the shaft's "
-                                                      "just above the bit); instrument: none")))
+            print(
+                "sensors: "
+                + str(
+                    sidecar.attrs.get(
+                        "sensors",
+                        "torque: string (the shaft's just above the bit); instrument: none",
+                    )
+                )
+            )
             for line in describe(sidecar):
                 print(line)
         print("datasets: " + ", ".join(sorted(sidecar.data)))
@@ -47,11 +56,15 @@ def handle(args: argparse.Namespace) -> int:
     print(f"file: {state.file} ({status})")
     chunks = " x ".join(map(str, state.chunks)) if state.chunks else "none"
     if state.chunks is None:
-        print(f"data: {state.n_samples} samples x {state.n_times} times, summary-only (no "
-              "trajectories: output.trajectories = false)")  # fmt: skip
+        print(
+            f"data: {state.n_samples} samples x {state.n_times} times, summary-only (no "
+            "trajectories: output.trajectories = false)"
+        )
     else:
-        print(f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
-              f"{chunks}, compression {state.compression or 'none'}")  # fmt: skip
+        print(
+            f"data: {state.n_samples} samples x {state.n_times} times, {state.dtype}, chunks "
+            f"{chunks}, compression {state.compression or 'none'}"
+        )
     if state.complete:
         with open_result(state.file) as result:
             print(f"post-processed: {post.status(result)}")
@@ -76,8 +89,10 @@ def _config_summary(text: str) -> list[str]:
     string, top, bit = (raw.get(s, {}) for s in ("string", "top", "bit"))
     model = f"the paper's (one inertia, a prescribed speed, {PAPER_LAW.name})"
     if string or top or bit:
-        model = (f"{string.get('n', 1)} inertia(s), top {top.get('kind', PRESCRIBED.kind)}, "
-                 f"law {bit.get('law', PAPER_LAW.name)}")  # fmt: skip
+        model = (
+            f"{string.get('n', 1)} inertia(s), top {top.get('kind', PRESCRIBED.kind)}, "
+            f"law {bit.get('law', PAPER_LAW.name)}"
+        )
     lines = [
         f"model: {model}",
         f"transition: {tr.get('shape')} (step at {tr.get('step_at')})",
@@ -102,10 +117,14 @@ def _config_summary(text: str) -> list[str]:
         lines.append(f"study: {study.get('kind')}, n = {study.get('base_samples')} per matrix")
     drive = raw.get("drive")
     if isinstance(drive, dict) and drive.get("top_speed"):
-        lines.append(f"drive: measured top speed from {drive['top_speed']} (record time "
-                     f"{drive.get('start', 0.0)} s at t = 0; stored in /drive); parameters.Omega "
-                     "is ignored")  # fmt: skip
+        lines.append(
+            f"drive: measured top speed from {drive['top_speed']} (record time "
+            f"{drive.get('start', 0.0)} s at t = 0; stored in /drive); parameters.Omega "
+            "is ignored"
+        )
     if isinstance(drive, dict) and ("initial_bit_speed" in drive or "initial_twist" in drive):
-        lines.append(f"initial state: bit speed {drive.get('initial_bit_speed', 0.0)} rad/s, "
-                     f"twist {drive.get('initial_twist', 0.0)} rad")  # fmt: skip
+        lines.append(
+            f"initial state: bit speed {drive.get('initial_bit_speed', 0.0)} rad/s, "
+            f"twist {drive.get('initial_twist', 0.0)} rad"
+        )
     return lines

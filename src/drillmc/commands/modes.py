@@ -24,8 +24,10 @@ def handle(args: argparse.Namespace) -> int:
     # the model alone: the step and the output grid are not the modes' (numerics=False)
     config = load_config(args.config, overrides=args.overrides, numerics=False)
     # a parameter table's centre is its values' mean (--deterministic has none to give)
-    values = {name: float(p.centre() if p.sample_values is None else p.sample_values.mean())
-              for name, p in config.parameters.items()}  # fmt: skip
+    values = {
+        name: float(p.centre() if p.sample_values is None else p.sample_values.mean())
+        for name, p in config.parameters.items()
+    }
     J, k, names = chain_inertias(config.model, values)
     found = natural_modes(J, k, top_free=config.model.top.inertia)
     top = "free (a driven top)" if config.model.top.inertia else "clamped (a prescribed speed)"

@@ -24,12 +24,15 @@ def handle(args: argparse.Namespace) -> int:
     if failed == n and not was_complete:
         return every_sample_failed(n, args.output)
     if not args.quiet and was_complete:
-        print(f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
-              "complete: nothing was run and the file is as it was (--force runs it again)",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"{args.output} ({config.n_samples} samples x {config.n_times} times) was already "
+            "complete: nothing was run and the file is as it was (--force runs it again)",
+            file=sys.stderr,
+        )
     elif not args.quiet:
-        excluded = f"; {failed} of them left the finite range (summary/nonfinite)" if failed \
-            else ""  # fmt: skip
+        excluded = (
+            f"; {failed} of them left the finite range (summary/nonfinite)" if failed else ""
+        )
         print(
             f"wrote {args.output}: {n} samples x {config.n_times} times in {elapsed:.1f} s "
             f"({n / elapsed:.0f} samples/s){excluded}",

@@ -23,8 +23,11 @@ def handle(args: argparse.Namespace) -> int:
         elapsed = time.perf_counter() - start
         print(sensitivity.table(sensitivity.load(args.output)))
         if was_complete:
-            print(f"{args.output} was already complete: no sample was run; wrote its indices "
-                  f"{written} again from it in {elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+            print(
+                f"{args.output} was already complete: no sample was run; wrote its indices "
+                f"{written} again from it in {elapsed:.1f} s",
+                file=sys.stderr,
+            )
         else:
             print(f"wrote {args.output} and {written} in {elapsed:.1f} s", file=sys.stderr)
     return 0

@@ -25,11 +25,16 @@ def handle(args: argparse.Namespace) -> int:
         rows = grid.rows(config.n_samples)
         shape = " x ".join(map(str, grid.shape))
         if was_complete:
-            print(f"{args.output} ({shape} cells x {config.n_samples} samples) was already "
-                  f"complete: no sample was run; wrote its analysis {written} again from it in "
-                  f"{elapsed:.1f} s", file=sys.stderr)  # fmt: skip
+            print(
+                f"{args.output} ({shape} cells x {config.n_samples} samples) was already "
+                f"complete: no sample was run; wrote its analysis {written} again from it in "
+                f"{elapsed:.1f} s",
+                file=sys.stderr,
+            )
         else:
-            print(f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and "
-                  f"{written} in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"wrote {args.output} ({shape} cells x {config.n_samples} samples) and "
+                f"{written} in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)",
+                file=sys.stderr,
+            )
     return 0

@@ -48,6 +48,8 @@ def _check_axes(grid: Grid, model: Chain) -> None:
             names = (parts[1],) if parts[0] == "parameters" and len(parts) > 1 else ()
         for name in names if len(names) == 1 else ():
             if name in owner:
-                raise ConfigError("--grid", f"{owner[name]} and {key} both set the parameter "
-                                  f"{name}: give one of them")  # fmt: skip
+                raise ConfigError(
+                    "--grid",
+                    f"{owner[name]} and {key} both set the parameter {name}: give one of them",
+                )
             owner[name] = key

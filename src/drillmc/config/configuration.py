@@ -128,31 +128,35 @@ class Config:
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The configuration as the nested dictionary its TOML text holds."""
-        return {
-            "parameters": {n: p.to_toml_value() for n, p in self.parameters.items()},
-            "transition": {"shape": self.shape, "step_at": self.step_at},
-            "simulation": {
-                "t_end": self.t_end,
-                "dt": self.dt,
-                "output_dt": self.output_dt,
-                "n_samples": self.n_samples,
-                "seed": self.seed,
-                "refine": self.refine,
-                "refine_speed": self.refine_speed,
-                "sampler": self.sampler,
-            },
-            "output": {
-                "dtype": self.dtype,
-                "compression": self.compression,
-                "chunk_samples": self.chunk_samples,
-                "chunk_times": self.chunk_times,
-                "fsync": self.fsync,
-                "trajectories": self.trajectories,
-            } | ({"speeds": self.speeds} if self.speeds != DEFAULTS["output"]["speeds"] else {}),
-        } | ({"drive": drive} if (drive := self._drive_table()) else {}) \
-          | self._model_tables() \
-          | ({SENSORS_SECTION: table} if (table := self.sensors.to_table()) else {}) \
-          | ({"study": self.study.to_table()} if self.study is not None else {})
+        return (
+            {
+                "parameters": {n: p.to_toml_value() for n, p in self.parameters.items()},
+                "transition": {"shape": self.shape, "step_at": self.step_at},
+                "simulation": {
+                    "t_end": self.t_end,
+                    "dt": self.dt,
+                    "output_dt": self.output_dt,
+                    "n_samples": self.n_samples,
+                    "seed": self.seed,
+                    "refine": self.refine,
+                    "refine_speed": self.refine_speed,
+                    "sampler": self.sampler,
+                },
+                "output": {
+                    "dtype": self.dtype,
+                    "compression": self.compression,
+                    "chunk_samples": self.chunk_samples,
+                    "chunk_times": self.chunk_times,
+                    "fsync": self.fsync,
+                    "trajectories": self.trajectories,
+                }
+                | ({"speeds": self.speeds} if self.speeds != DEFAULTS["output"]["speeds"] else {}),
+            }
+            | ({"drive": drive} if (drive := self._drive_table()) else {})
+            | self._model_tables()
+            | ({SENSORS_SECTION: table} if (table := self.sensors.to_table()) else {})
+            | ({"study": self.study.to_table()} if self.study is not None else {})
+        )
 
     def _model_tables(self) -> dict[str, Any]:
         """The model's sections, its structure only (its values are all in ``[parameters]``);
@@ -160,15 +164,20 @@ class Config:
         if self.model.paper:
             return {}
         string = {"n": self.model.n} | copy.deepcopy(self.geometry or {})
-        return {"string": string, "top": {"kind": self.model.top.kind},
-                "bit": {"law": self.model.law.name}}  # fmt: skip
+        return {
+            "string": string,
+            "top": {"kind": self.model.top.kind},
+            "bit": {"law": self.model.law.name},
+        }
 
     def _drive_table(self) -> dict[str, Any]:
         """The ``[drive]`` table, its default values left out (none at all: no table)."""
         table = self.drive.to_toml_value() if self.drive is not None else {}
-        table |= {"initial_bit_speed": self.initial_bit_speed,
-                  "initial_twist": self.initial_twist,
-                  "initial_state": list(self.initial_state)}  # fmt: skip
+        table |= {
+            "initial_bit_speed": self.initial_bit_speed,
+            "initial_twist": self.initial_twist,
+            "initial_state": list(self.initial_state),
+        }
         return {key: value for key, value in table.items() if value != DEFAULTS["drive"][key]}
 
     def to_toml(self) -> str:
@@ -186,8 +195,9 @@ class Config:
             raw[section][name] = value
         listed = {n: p.sample_values for n, p in self.parameters.items()}
         tabulated = {n: values for n, values in listed.items() if values is not None}
-        return _validate(raw, explicit_samples=True, table_values=tabulated,
-                         drive_values=self.drive_values)  # fmt: skip
+        return _validate(
+            raw, explicit_samples=True, table_values=tabulated, drive_values=self.drive_values
+        )
 
     @property
     def drive_values(self) -> tuple[np.ndarray, ...] | None:
@@ -198,8 +208,11 @@ class Config:
     @property
     def samples_per_cell(self) -> int:
         """A sweep's samples per cell (every other run: ``n_samples``)."""
-        return self.n_samples // self.study.n_cells if isinstance(self.study, Grid) else \
-            self.n_samples
+        return (
+            self.n_samples // self.study.n_cells
+            if isinstance(self.study, Grid)
+            else self.n_samples
+        )
 
     @cached_property
     def cells(self) -> tuple[Config, ...]:
@@ -223,8 +236,7 @@ class Config:
             for key, value in zip(self.study.keys, self.study.cell(c), strict=True):
                 _set_axis(raw, key, value, self.model)
             try:
-                cells.append(_validate(raw, explicit_samples=True,
-                                       drive_values=self.drive_values))  # fmt: skip
+                cells.append(_validate(raw, explicit_samples=True, drive_values=self.drive_values))
             except ConfigError as exc:
                 raise ConfigError(
                     exc.key, f"{exc.message} (in the grid cell {self.study.describe(c)})"
@@ -249,9 +261,16 @@ def _validate(
     against the configuration after (:func:`_check_study`)."""
     study = design.from_table(raw["study"]) if "study" in raw else None
     raw = {s: table for s, table in raw.items() if s != "study"}
-    config = Config(**_fields(raw, explicit_samples=explicit_samples, tables=tables,
-                              table_values=table_values, drive_values=drive_values,
-                              numerics=numerics))  # fmt: skip
+    config = Config(
+        **_fields(
+            raw,
+            explicit_samples=explicit_samples,
+            tables=tables,
+            table_values=table_values,
+            drive_values=drive_values,
+            numerics=numerics,
+        )
+    )
     if study is not None:
         config = replace(config, study=study)
         _check_study(config)
@@ -281,21 +300,26 @@ def _check_study(config: Config) -> None:
     study = config.study
     if any(p.sample_values is not None for p in config.parameters.values()):
         raise ConfigError("study", "a study draws its samples; it cannot use a parameter table")
-    if study.rows(config.n_samples) != config.n_samples if isinstance(study, Saltelli) else \
-            config.n_samples % study.n_cells:  # fmt: skip
+    if (
+        study.rows(config.n_samples) != config.n_samples
+        if isinstance(study, Saltelli)
+        else config.n_samples % study.n_cells
+    ):
         raise ConfigError(
             "simulation.n_samples",
             f"{config.n_samples:,} rows do not fit the study's design of "
-            + (f"{study.rows():,} rows" if isinstance(study, Saltelli) else
-               f"{study.n_cells:,} cells (a whole number of samples per cell)"),
-        )  # fmt: skip
+            + (
+                f"{study.rows():,} rows"
+                if isinstance(study, Saltelli)
+                else f"{study.n_cells:,} cells (a whole number of samples per cell)"
+            ),
+        )
     if isinstance(study, Saltelli):
         drawn = tuple(n for n, p in config.parameters.items() if p.is_random)
         if study.names != drawn:
             raise ConfigError(
                 "study.parameters",
-                f"{list(study.names)} are not the configuration's random parameters "
-                f"{list(drawn)}",
+                f"{list(study.names)} are not the configuration's random parameters {list(drawn)}",
             )
         if not drawn:
             raise ConfigError("study", "a sensitivity study needs at least one random parameter")

@@ -63,8 +63,13 @@ MAX_CONFIG_BYTES = 2**24
 #: The settings that name a file: the ``file`` of each tabulated parameter, wherever it is given
 #: (``[parameters]``, a ``[top]`` or ``[bit]`` setting, an entry of a ``[string]`` list), and the
 #: measured drive.
-PATH_KEYS = ("parameters.<name>.file", "top.<key>.file", "bit.<key>.file",
-             "string.<J|k|c|d>[i].file", "drive.top_speed")  # fmt: skip
+PATH_KEYS = (
+    "parameters.<name>.file",
+    "top.<key>.file",
+    "bit.<key>.file",
+    "string.<J|k|c|d>[i].file",
+    "drive.top_speed",
+)
 
 SHAPES = settings.SECTIONS["transition"]["shape"].choices
 SAMPLERS = settings.SECTIONS["simulation"]["sampler"].choices

@@ -53,9 +53,14 @@ class Drive:
         return float(np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(grid)) / t_end)
 
     def to_toml_value(self) -> dict[str, Any]:
-        return {"top_speed": self.file, "sha256": self.digest, "start": self.start,
-                "columns": dict(self.columns), "speed_unit": self.speed_unit,
-                "wob": self.wob is not None}  # fmt: skip
+        return {
+            "top_speed": self.file,
+            "sha256": self.digest,
+            "start": self.start,
+            "columns": dict(self.columns),
+            "speed_unit": self.speed_unit,
+            "wob": self.wob is not None,
+        }
 
     def __eq__(self, other: object) -> bool:
         return (
@@ -71,8 +76,11 @@ class Drive:
     def knots(self) -> tuple[np.ndarray, ...]:
         """``(time, top_speed)``, and ``wob`` if read: what :func:`config_from_dict`'s
         ``drive_values`` takes back."""
-        return (self.time, self.top_speed) if self.wob is None else (self.time, self.top_speed,
-                                                                      self.wob)  # fmt: skip
+        return (
+            (self.time, self.top_speed)
+            if self.wob is None
+            else (self.time, self.top_speed, self.wob)
+        )
 
 
 def _drive(
@@ -101,52 +109,31 @@ def _drive(
     if not isinstance(columns, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in columns.items()
     ):
-        raise ConfigError("drive.columns", "expected a table of names, e.g. {time = \"t\", "
-                          "top_speed = \"Top_Speed\"}")  # fmt: skip
+        raise ConfigError(
+            "drive.columns",
+            'expected a table of names, e.g. {time = "t", top_speed = "Top_Speed"}',
+        )
     if not file:
         if digest:
             raise ConfigError("drive.sha256", "is given, but drive.top_speed names no record")
         if wob:
             raise ConfigError("drive.wob", "is true, but drive.top_speed names no record")
         return None
-    weight = None
     if values is None:
-        signals = ("time", "top_speed", "wob") if wob else ("time", "top_speed")
-        record = read_signals(file, signals, columns=columns, speed_unit=unit,
-                              key="drive.top_speed", least=2)  # fmt: skip
-        if digest and digest != record.digest:
-            raise _changed("drive.sha256", file, record.digest, digest)
-        time, speed = record.data["time"], record.data["top_speed"]
-        time -= start  # in place: the record's own array, on the run's clock
-        if not (time[0] <= 0.0 and time[-1] >= t_end):
-            raise ConfigError(
-                "drive.top_speed",
-                f"{_short(file)} covers {time[0] + start:g} .. {time[-1] + start:g} s; the run "
-                f"needs drive.start .. drive.start + simulation.t_end = {start:g} .. "
-                f"{start + t_end:g} s",
-            )
-        first = int(np.searchsorted(time, 0.0, side="right")) - 1
-        last = int(np.searchsorted(time, t_end, side="left"))
-        kept = time[first : last + 1]
-        time, speed = _on_grid(kept, dt), speed[first : last + 1].copy()
-        if wob:
-            weight = record.data["wob"][first : last + 1].copy()
-        merged = np.flatnonzero(np.diff(time) <= 0)
-        if merged.size:
-            i = int(merged[0])
-            a, b = float(kept[i] + start), float(kept[i + 1] + start)
-            raise ConfigError(
-                "drive.top_speed",
-                f"the sample at {record.where(first + i)} and the next, at {a!r} and {b!r} s, "
-                "would fall on one step boundary, as each knot within 1e-9 * simulation.dt = "
-                f"{1e-9 * dt:g} s of one is put on it; remove one of them",
-            )
-        file, digest = record.path, record.digest
+        time, speed, weight, file, digest = _read_drive(
+            file, columns, unit, wob, start, t_end, dt, digest
+        )
     else:
         if len(values) != 2 + wob:
-            raise ConfigError("drive.wob", "the stored drive's knots " + (
-                "lack the weight on bit (/drive/wob)" if wob else "hold a weight on bit that "
-                "drive.wob does not name"))  # fmt: skip
+            raise ConfigError(
+                "drive.wob",
+                "the stored drive's knots "
+                + (
+                    "lack the weight on bit (/drive/wob)"
+                    if wob
+                    else "hold a weight on bit that drive.wob does not name"
+                ),
+            )
         time, speed = (_owned(v) for v in values[:2])
         weight = _owned(values[2]) if wob else None
         if time.ndim == 1:
@@ -156,20 +143,81 @@ def _drive(
     if weight is not None:
         _check_knots(time, weight, t_end)
         if not (weight >= 0.0).all():
-            raise ConfigError("drive.wob", f"the weight on bit of {_short(file)} falls to "
-                              f"{float(weight.min()):g} N; it must be >= 0")  # fmt: skip
+            raise ConfigError(
+                "drive.wob",
+                f"the weight on bit of {_short(file)} falls to "
+                f"{float(weight.min()):g} N; it must be >= 0",
+            )
     for array in (time, speed) if weight is None else (time, speed, weight):
         array.setflags(write=False)  # shared, not copied, by the configurations made from it
-    return Drive(time=time, top_speed=speed, file=file, start=start,
-                 columns=tuple(sorted(columns.items())), speed_unit=unit,
-                 digest=digest, wob=weight)  # fmt: skip
+    return Drive(
+        time=time,
+        top_speed=speed,
+        file=file,
+        start=start,
+        columns=tuple(sorted(columns.items())),
+        speed_unit=unit,
+        digest=digest,
+        wob=weight,
+    )
+
+
+def _read_drive(
+    file: str,
+    columns: dict[str, str],
+    unit: str,
+    wob: bool,
+    start: float,
+    t_end: float,
+    dt: float,
+    digest: str,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, str, str]:
+    """The knots of a measured drive read from its record ``file``: time on the run's clock and
+    on the step grid, top speed, and the weight on bit if ``wob``, over the run; with the
+    record's resolved path and SHA-256 (checked against ``digest`` if given)."""
+    weight = None
+    signals = ("time", "top_speed", "wob") if wob else ("time", "top_speed")
+    record = read_signals(
+        file, signals, columns=columns, speed_unit=unit, key="drive.top_speed", least=2
+    )
+    if digest and digest != record.digest:
+        raise _changed("drive.sha256", file, record.digest, digest)
+    time, speed = record.data["time"], record.data["top_speed"]
+    time -= start  # in place: the record's own array, on the run's clock
+    if not (time[0] <= 0.0 and time[-1] >= t_end):
+        raise ConfigError(
+            "drive.top_speed",
+            f"{_short(file)} covers {time[0] + start:g} .. {time[-1] + start:g} s; the run "
+            f"needs drive.start .. drive.start + simulation.t_end = {start:g} .. "
+            f"{start + t_end:g} s",
+        )
+    first = int(np.searchsorted(time, 0.0, side="right")) - 1
+    last = int(np.searchsorted(time, t_end, side="left"))
+    kept = time[first : last + 1]
+    time, speed = _on_grid(kept, dt), speed[first : last + 1].copy()
+    if wob:
+        weight = record.data["wob"][first : last + 1].copy()
+    merged = np.flatnonzero(np.diff(time) <= 0)
+    if merged.size:
+        i = int(merged[0])
+        a, b = float(kept[i] + start), float(kept[i + 1] + start)
+        raise ConfigError(
+            "drive.top_speed",
+            f"the sample at {record.where(first + i)} and the next, at {a!r} and {b!r} s, "
+            "would fall on one step boundary, as each knot within 1e-9 * simulation.dt = "
+            f"{1e-9 * dt:g} s of one is put on it; remove one of them",
+        )
+    file, digest = record.path, record.digest
+    return time, speed, weight, file, digest
 
 
 def _owned(values: Any) -> np.ndarray:
     """Knots given back as a float64 array: one already frozen (a configuration's) shared, any
     other copied (the configuration owns its values)."""
-    if isinstance(values, np.ndarray) and values.dtype == np.float64 and not (
-        values.flags.writeable
+    if (
+        isinstance(values, np.ndarray)
+        and values.dtype == np.float64
+        and not (values.flags.writeable)
     ):
         return values
     return np.array(values, dtype=np.float64)
@@ -178,11 +226,19 @@ def _owned(values: Any) -> np.ndarray:
 def _check_knots(time: np.ndarray, speed: np.ndarray, t_end: float) -> None:
     """Refuse knots that are not increasing or do not cover ``[0, t_end]``: the check of a
     drive given back (a result's ``/drive``), which a drive read from a file passes too."""
-    if not (time.ndim == speed.ndim == 1 and time.shape == speed.shape and time.size >= 2
-            and np.isfinite(time).all() and np.isfinite(speed).all()
-            and (np.diff(time) > 0).all() and time[0] <= 0.0 and time[-1] >= t_end):
-        raise ConfigError("drive.top_speed", "the stored drive is not increasing knots "
-                          "that cover the run")  # fmt: skip
+    if not (
+        time.ndim == speed.ndim == 1
+        and time.shape == speed.shape
+        and time.size >= 2
+        and np.isfinite(time).all()
+        and np.isfinite(speed).all()
+        and (np.diff(time) > 0).all()
+        and time[0] <= 0.0
+        and time[-1] >= t_end
+    ):
+        raise ConfigError(
+            "drive.top_speed", "the stored drive is not increasing knots that cover the run"
+        )
 
 
 def _on_grid(time: np.ndarray, dt: float) -> np.ndarray:

@@ -213,14 +213,19 @@ def _check_stored_form(config: Config, numerics: bool = True) -> None:
             "config", f"its stored form would not read back ({exc}); nothing is run"
         ) from None
     if back != config:
-        raise ConfigError("config", "its stored form would read back as another configuration; "
-                          "nothing is run")  # fmt: skip
+        raise ConfigError(
+            "config", "its stored form would read back as another configuration; nothing is run"
+        )
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    file = datafile.read(path, "config", "a TOML file", largest=MAX_CONFIG_BYTES,
-                         why="; a configuration is a few kB (give the parameter table as a CSV "
-                         "file)")  # fmt: skip
+    file = datafile.read(
+        path,
+        "config",
+        "a TOML file",
+        largest=MAX_CONFIG_BYTES,
+        why="; a configuration is a few kB (give the parameter table as a CSV file)",
+    )
     # universal newlines, as a text file is read
     text = datafile.text(file, "config").replace("\r\n", "\n").replace("\r", "\n")
     try:

@@ -38,8 +38,8 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     parts = key.split(".")
     if parts[0] not in DEFAULTS and parts[0] not in OWN_SECTIONS:
         raise ConfigError(
-            _short_key(key), f"unknown section {_short(parts[0])}; allowed: "
-            f"{_list((*DEFAULTS, *OWN_SECTIONS))}"
+            _short_key(key),
+            f"unknown section {_short(parts[0])}; allowed: {_list((*DEFAULTS, *OWN_SECTIONS))}",
         )
     if len(parts) == 1:
         raise ConfigError(

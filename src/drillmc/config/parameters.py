@@ -35,8 +35,9 @@ def parameter_defaults(sections: Any) -> dict[str, Any]:
         sections = read_sections(sections)
     out = {}
     for spec in sections.model.parameters:
-        default = spec.default if spec.default is not None else DEFAULTS["parameters"].get(
-            spec.name)  # fmt: skip
+        default = (
+            spec.default if spec.default is not None else DEFAULTS["parameters"].get(spec.name)
+        )
         out[spec.name] = sections.values.get(spec.name, default)
     return out
 
@@ -149,9 +150,12 @@ def _tabulated(
     return Tabulated(values=column, file=where, digest=digest)
 
 
-def _check_physics(parameters: dict[str, Parameter], model: Chain = PAPER,
-                   shape: str = "step",
-                   keys: Mapping[str, str] | None = None) -> None:  # fmt: skip
+def _check_physics(
+    parameters: dict[str, Parameter],
+    model: Chain = PAPER,
+    shape: str = "step",
+    keys: Mapping[str, str] | None = None,
+) -> None:
     """Refuse values a parameter's sign forbids, and layers or times in the wrong order in some
     sample: ``T_cb <= T_sb`` in each layer (a law that sticks), ``t1 < t2`` (``t1 = t2`` is a
     step at that instant); ``keys``: where the user gave each parameter (default

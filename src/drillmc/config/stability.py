@@ -48,9 +48,13 @@ def growth_rate_bound(parameters: Mapping[str, ParameterKind]) -> float:
 
 
 def _check_step_size(
-    parameters: dict[str, Parameter], dt: float, refine: int, refine_speed: float,
-    model: Chain = PAPER, keys: Mapping[str, str] | None = None,
-) -> None:  # fmt: skip
+    parameters: dict[str, Parameter],
+    dt: float,
+    refine: int,
+    refine_speed: float,
+    model: Chain = PAPER,
+    keys: Mapping[str, str] | None = None,
+) -> None:
     """Refuse a step too large for RK4: near zero bit speed (the friction's negative damping),
     and for a chain beyond the stability limit of its linear part, naming its stiffest term
     by the user's keys (``keys``: where each parameter was given, by name; by default
@@ -102,8 +106,9 @@ def _named_term(values: Mapping[str, float], keys: Mapping[str, str]):
     return named
 
 
-def _check_finite_rates(parameters: dict[str, Parameter], model: Chain,
-                        keys: Mapping[str, str] | None = None) -> None:  # fmt: skip
+def _check_finite_rates(
+    parameters: dict[str, Parameter], model: Chain, keys: Mapping[str, str] | None = None
+) -> None:
     """Refuse a chain whose linear rates (a stiffness or damping over an inertia) are beyond
     floating point at the configured values' stiffest corner, keyed by where the term was
     given: no integration, step check or mode analysis can use them."""
@@ -112,11 +117,14 @@ def _check_finite_rates(parameters: dict[str, Parameter], model: Chain,
     named = _named_term(values, keys)
     for rate, names, what in model.rate_terms(values):
         if not math.isfinite(rate):
-            raise ConfigError(keys.get(names[0], f"parameters.{names[0]}"), f"the {what} "
-                              f"{named(names[0])} over the inertia "
-                              f"{', '.join(named(n) for n in names[1:])} gives a rate of "
-                              f"{rate} 1/s, beyond floating point; the string's values must "
-                              "keep each ratio within about 1e300")  # fmt: skip
+            raise ConfigError(
+                keys.get(names[0], f"parameters.{names[0]}"),
+                f"the {what} "
+                f"{named(names[0])} over the inertia "
+                f"{', '.join(named(n) for n in names[1:])} gives a rate of "
+                f"{rate} 1/s, beyond floating point; the string's values must "
+                "keep each ratio within about 1e300",
+            )
 
 
 def _stiff_hint(what: str, key: str, formula: str = "") -> str:
@@ -142,11 +150,17 @@ def _initial_state(value: Any, model: Chain) -> tuple[float, ...]:
     if not value:
         return ()
     if model.paper:
-        raise ConfigError(key, "is a chain's state; the paper's model starts from "
-                          "drive.initial_bit_speed and drive.initial_twist")  # fmt: skip
+        raise ConfigError(
+            key,
+            "is a chain's state; the paper's model starts from "
+            "drive.initial_bit_speed and drive.initial_twist",
+        )
     if len(value) != model.n_state:
-        raise ConfigError(key, f"has {len(value)} numbers; the model's state has "
-                          f"{model.n_state} (twists, speeds, the top's rows)")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"has {len(value)} numbers; the model's state has "
+            f"{model.n_state} (twists, speeds, the top's rows)",
+        )
     return tuple(_number(key, v) for v in value)
 
 
@@ -169,18 +183,28 @@ def state_limit(parameters: Mapping[str, ParameterKind], model: Chain, dt: float
     return min(MAX_STATE, limit) if math.isfinite(limit) else 0.0
 
 
-def _check_initial_state(state: tuple[float, ...], bit_speed: float, twist: float,
-                         parameters: Mapping[str, ParameterKind], model: Chain,
-                         dt: float) -> None:  # fmt: skip
+def _check_initial_state(
+    state: tuple[float, ...],
+    bit_speed: float,
+    twist: float,
+    parameters: Mapping[str, ParameterKind],
+    model: Chain,
+    dt: float,
+) -> None:
     """Refuse an initial state the kernel cannot integrate (:func:`state_limit`): a run of it
     would write NaN for every sample."""
     limit = state_limit(parameters, model, dt)
     given = [("drive.initial_state", i, v) for i, v in enumerate(state)] or [
-        ("drive.initial_bit_speed", None, bit_speed), ("drive.initial_twist", None, twist)]
+        ("drive.initial_bit_speed", None, bit_speed),
+        ("drive.initial_twist", None, twist),
+    ]
     for key, i, value in given:
         if abs(value) > limit:
             which = f"entry {i} ({value!r})" if i is not None else repr(value)
-            raise ConfigError(key, f"{which} is beyond what the kernel can integrate: each "
-                              f"entry must be at most {limit:.3g} in magnitude [rad, rad/s], "
-                              "where RK4's stages at this model's rates and the state's squares "
-                              "stay within float64")  # fmt: skip
+            raise ConfigError(
+                key,
+                f"{which} is beyond what the kernel can integrate: each "
+                f"entry must be at most {limit:.3g} in magnitude [rad, rad/s], "
+                "where RK4's stages at this model's rates and the state's squares "
+                "stay within float64",
+            )

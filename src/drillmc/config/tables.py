@@ -28,8 +28,9 @@ class _TableFile:
     columns: dict[str, np.ndarray]
 
 
-def _read_table(path: str | Path, key: str, names: tuple[str, ...] = PARAMETER_NAMES
-                ) -> _TableFile:  # fmt: skip
+def _read_table(
+    path: str | Path, key: str, names: tuple[str, ...] = PARAMETER_NAMES
+) -> _TableFile:
     """Read a parameter table once (:mod:`drillmc.datafile`; relative: to the working
     directory), its columns checked to be parameters (of ``names``, the model's) and finite,
     read-only views of one array."""
@@ -44,15 +45,17 @@ def _read_table(path: str | Path, key: str, names: tuple[str, ...] = PARAMETER_N
         column = table.values[:, j]
         if name in UNBOUNDED:  # a torque limit may be inf, "none"
             column = np.where(column == math.inf, 0.0, column)
-        datafile.check_values(column, key, where=table.where, label=f"column {name!r}",
-                              largest=sys.float_info.max)  # fmt: skip
+        datafile.check_values(
+            column, key, where=table.where, label=f"column {name!r}", largest=sys.float_info.max
+        )
     table.values.setflags(write=False)  # the configuration's values
     columns = {name: table.values[:, j] for j, name in enumerate(table.names)}
     return _TableFile(file.path, file.digest, columns)
 
 
-def read_parameter_table(path: str | Path, *, key: str = "--parameters",
-                         names: tuple[str, ...] = PARAMETER_NAMES) -> dict[str, np.ndarray]:
+def read_parameter_table(
+    path: str | Path, *, key: str = "--parameters", names: tuple[str, ...] = PARAMETER_NAMES
+) -> dict[str, np.ndarray]:
     """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
 
     Parameters

@@ -84,8 +84,15 @@ def _fields(
     # where the user gave each parameter: [parameters] overrides the model's sections
     keys = sections.keys | {name: f"parameters.{name}" for name in raw.get("parameters", {})}
     parameters = {
-        name: _parameter(keys.get(name, f"parameters.{name}"), merged["parameters"][name],
-                         tables, used, table_values, model.names, name)  # fmt: skip
+        name: _parameter(
+            keys.get(name, f"parameters.{name}"),
+            merged["parameters"][name],
+            tables,
+            used,
+            table_values,
+            model.names,
+            name,
+        )
         for name in model.names
     }
     fields = _settings(merged)
@@ -96,8 +103,13 @@ def _fields(
     if used:
         fields["n_samples"] = _table_rows(tables, used, fields["n_samples"], explicit_samples)
     if numerics:
-        _check_chunk(fields["chunk_samples"], fields["chunk_times"], fields["n_samples"],
-                     round(t_end / output_dt) + 1, fields["dtype"])  # fmt: skip
+        _check_chunk(
+            fields["chunk_samples"],
+            fields["chunk_times"],
+            fields["n_samples"],
+            round(t_end / output_dt) + 1,
+            fields["dtype"],
+        )
 
     _check_physics(parameters, model, fields["shape"], keys)
     if numerics:
@@ -108,13 +120,17 @@ def _fields(
     if drive is not None and drive.wob is not None:
         _check_wob(drive, parameters, model, dt, refine, refine_speed, keys)
     start = _start(merged["drive"], parameters, model, dt)
-    return fields | start | {
-        "parameters": parameters,
-        "drive": drive,
-        "model": model,
-        "geometry": _geometry_table(raw),
-        "sensors": sensors_from_table(raw.get(SENSORS_SECTION)),
-    }
+    return (
+        fields
+        | start
+        | {
+            "parameters": parameters,
+            "drive": drive,
+            "model": model,
+            "geometry": _geometry_table(raw),
+            "sensors": sensors_from_table(raw.get(SENSORS_SECTION)),
+        }
+    )
 
 
 def _check_known(raw: dict[str, Any], defaults: dict[str, Any], model: Chain) -> None:
@@ -125,8 +141,10 @@ def _check_known(raw: dict[str, Any], defaults: dict[str, Any], model: Chain) ->
         if section in OWN_SECTIONS:
             continue  # read_sections and sensors_from_table check them
         if section not in DEFAULTS:
-            raise ConfigError(_short_key(section), "unknown section; allowed: "
-                              f"{_list((*DEFAULTS, *OWN_SECTIONS))}")  # fmt: skip
+            raise ConfigError(
+                _short_key(section),
+                f"unknown section; allowed: {_list((*DEFAULTS, *OWN_SECTIONS))}",
+            )
         if not isinstance(raw[section], dict):
             raise ConfigError(section, "expected a table")
         for key in raw[section]:
@@ -146,8 +164,11 @@ def _merged(raw: dict[str, Any], defaults: dict[str, Any], model: Chain) -> dict
     for name, value in merged["parameters"].items():
         if value is None:
             source = next(k for k, names in model.string_names.items() if name in names)
-            raise ConfigError(f"parameters.{name}", f"missing; give it in string.{source} (a "
-                              f"list, top to bottom) or as parameters.{name}")  # fmt: skip
+            raise ConfigError(
+                f"parameters.{name}",
+                f"missing; give it in string.{source} (a "
+                f"list, top to bottom) or as parameters.{name}",
+            )
     return merged
 
 
@@ -207,8 +228,9 @@ def _check_output_grid(t_end: float, dt: float, output_dt: float) -> None:
         )
 
 
-def _table_rows(tables: dict[str, _TableFile], used: set[str], n_samples: int,
-                explicit_samples: bool) -> int:  # fmt: skip
+def _table_rows(
+    tables: dict[str, _TableFile], used: set[str], n_samples: int, explicit_samples: bool
+) -> int:
     """The sample count of a run of tabulated parameters: the rows of the one table ``used``,
     which an explicit ``--samples`` (``explicit_samples``) must not contradict."""
     (table,) = (tables[path] for path in used)
@@ -222,21 +244,33 @@ def _table_rows(tables: dict[str, _TableFile], used: set[str], n_samples: int,
     return n_rows
 
 
-def _check_wob(drive: Drive, parameters: dict[str, Parameter], model: Chain, dt: float,
-               refine: int, refine_speed: float, keys: Mapping[str, str]) -> None:  # fmt: skip
+def _check_wob(
+    drive: Drive,
+    parameters: dict[str, Parameter],
+    model: Chain,
+    dt: float,
+    refine: int,
+    refine_speed: float,
+    keys: Mapping[str, str],
+) -> None:
     """Refuse a measured weight on bit (``drive.wob``) for a law that has none, and a step too
     large for RK4 at the record's largest weight on bit."""
     if model.law.layer != ("WOB",):
-        raise ConfigError("drive.wob", f"the {model.law.name!r} law has no weight on bit; "
-                          "a measured WOB drives a law scaled by it ([bit] law = "
-                          "\"field\")")  # fmt: skip
+        raise ConfigError(
+            "drive.wob",
+            f"the {model.law.name!r} law has no weight on bit; "
+            "a measured WOB drives a law scaled by it ([bit] law = "
+            '"field")',
+        )
     largest = Fixed(float(np.max(drive.wob)))  # the step's check at the record's largest
-    _check_step_size(parameters | {"WOB1": largest, "WOB2": largest}, dt, refine,
-                     refine_speed, model, keys)  # fmt: skip
+    _check_step_size(
+        parameters | {"WOB1": largest, "WOB2": largest}, dt, refine, refine_speed, model, keys
+    )
 
 
-def _start(table: dict[str, Any], parameters: dict[str, Parameter], model: Chain,
-           dt: float) -> dict[str, Any]:  # fmt: skip
+def _start(
+    table: dict[str, Any], parameters: dict[str, Parameter], model: Chain, dt: float
+) -> dict[str, Any]:
     """The state at ``t = 0`` from the ``[drive]`` table (``initial_bit_speed``,
     ``initial_twist``, ``initial_state``, by their field names), refused where the kernel could
     not integrate it (:func:`~drillmc.config.stability.state_limit`)."""
@@ -244,10 +278,14 @@ def _start(table: dict[str, Any], parameters: dict[str, Parameter], model: Chain
     initial_twist = _number("drive.initial_twist", table["initial_twist"])
     initial_state = _initial_state(table["initial_state"], model)
     if initial_state or initial_bit_speed or initial_twist:
-        _check_initial_state(initial_state, initial_bit_speed, initial_twist, parameters,
-                             model, dt)  # fmt: skip
-    return {"initial_bit_speed": initial_bit_speed, "initial_twist": initial_twist,
-            "initial_state": initial_state}  # fmt: skip
+        _check_initial_state(
+            initial_state, initial_bit_speed, initial_twist, parameters, model, dt
+        )
+    return {
+        "initial_bit_speed": initial_bit_speed,
+        "initial_twist": initial_twist,
+        "initial_state": initial_state,
+    }
 
 
 def _geometry_table(raw: dict[str, Any]) -> dict[str, Any] | None:

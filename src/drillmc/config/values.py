@@ -68,8 +68,11 @@ def check_seed(key: str, value: Any) -> int:
     """
     seed = _integer(key, value)
     if not 0 <= seed <= MAX_SEED:
-        raise ConfigError(key, f"{_short(seed)} is not allowed; a seed is a whole number from 0 "
-                          f"to 2**64 - 1 = {MAX_SEED}")  # fmt: skip
+        raise ConfigError(
+            key,
+            f"{_short(seed)} is not allowed; a seed is a whole number from 0 "
+            f"to 2**64 - 1 = {MAX_SEED}",
+        )
     return seed
 
 
@@ -160,12 +163,16 @@ def _list(items: Any) -> str:
 def _digest(key: str, value: Any) -> str:
     """A ``sha256`` setting: ``""`` or 64 hexadecimal digits (returned in lower case)."""
     if not isinstance(value, str) or (value and not re.fullmatch(r"[0-9a-fA-F]{64}", value)):
-        raise ConfigError(key, f"{_short(value)} is not a SHA-256 (64 hexadecimal digits), nor "
-                          '"" (none)')  # fmt: skip
+        raise ConfigError(
+            key, f'{_short(value)} is not a SHA-256 (64 hexadecimal digits), nor "" (none)'
+        )
     return value.lower()
 
 
 def _changed(key: str, file: str, found: str, expected: str) -> ConfigError:
-    return ConfigError(key, f"{_short(file)} has the SHA-256 {found[:16]}..., not the "
-                       f"{expected[:16]}... the configuration names: the file changed since "
-                       f"(give {key} = \"\" to take it as it is now)")  # fmt: skip
+    return ConfigError(
+        key,
+        f"{_short(file)} has the SHA-256 {found[:16]}..., not the "
+        f"{expected[:16]}... the configuration names: the file changed since "
+        f'(give {key} = "" to take it as it is now)',
+    )

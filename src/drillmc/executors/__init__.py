@@ -44,8 +44,9 @@ class Piece:
 class Executor(Protocol):
     """Computes blocks; :meth:`pieces` yields each block's pieces in output-time order."""
 
-    def pieces(self, config: Config, P: np.ndarray, todo: list[int], block_size: int
-               ) -> Iterator[Piece]: ...  # fmt: skip
+    def pieces(
+        self, config: Config, P: np.ndarray, todo: list[int], block_size: int
+    ) -> Iterator[Piece]: ...
 
 
 def drive(
@@ -71,8 +72,9 @@ def drive(
             width = next(iter(piece.outputs.values())).shape[-1] if piece.outputs else 0
             whole = piece.k0 == 0 and (width == config.n_times or not config.trajectories)
             if piece.summary is not None and whole:
-                future = writer.submit(store.write_block, piece.block, piece.outputs,
-                                       piece.summary)  # fmt: skip
+                future = writer.submit(
+                    store.write_block, piece.block, piece.outputs, piece.summary
+                )
             else:
                 future = writer.submit(store.write_window, piece.block, piece.k0, piece.outputs)
                 if piece.summary is not None:
@@ -89,8 +91,9 @@ def by_cell(config: Config) -> bool:
     return isinstance(config.study, Grid) and bool(config.study.numerics_keys)
 
 
-def cell_block(config: Config, P: np.ndarray, first: int
-               ) -> tuple[dict[str, np.ndarray], np.ndarray]:  # fmt: skip
+def cell_block(
+    config: Config, P: np.ndarray, first: int
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The block of rows ``P`` (rows ``first ..`` of the matrix of a sweep :func:`by_cell`),
     each cell's rows under the cell's own configuration: no trajectories (the sweep stores
     none) and the summaries."""

@@ -77,16 +77,22 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         raise ConfigError("--scheduler", "needs Dask: pip install 'drillmc[dask]'") from None
     if scheduler == "local" or scheduler.startswith("local:"):
         count = scheduler.partition(":")[2] or str(os.cpu_count() or 1)
-        if not (count.isascii() and count.isdigit() and len(count) <= 6
-                and 1 <= int(count) <= MAX_LOCAL_WORKERS):  # fmt: skip
-            raise ConfigError("--scheduler", f"{_shown(scheduler)}: use local or local:N, N "
-                              f"from 1 to {MAX_LOCAL_WORKERS}")  # fmt: skip
+        if not (
+            count.isascii()
+            and count.isdigit()
+            and len(count) <= 6
+            and 1 <= int(count) <= MAX_LOCAL_WORKERS
+        ):
+            raise ConfigError(
+                "--scheduler",
+                f"{_shown(scheduler)}: use local or local:N, N from 1 to {MAX_LOCAL_WORKERS}",
+            )
         workers = int(count)
         threads = max(1, (os.cpu_count() or 1) // workers)
         with (
             LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-            ) as cluster,  # fmt: skip
+            ) as cluster,
             Client(cluster) as client,
         ):
             yield client, threads
@@ -121,9 +127,12 @@ def scheduler_address(scheduler: str) -> str:
     if not sep:
         scheme, location = dask.config.get("distributed.comm.default-scheme", "tcp"), scheduler
     if scheme not in SCHEMES:
-        raise ConfigError("--scheduler", f"{_shown(scheduler)}: unknown scheme {_shown(scheme)}; "
-                          f"give SCHEME://HOST:PORT, SCHEME one of {', '.join(SCHEMES)}, or "
-                          "local[:N]")  # fmt: skip
+        raise ConfigError(
+            "--scheduler",
+            f"{_shown(scheduler)}: unknown scheme {_shown(scheme)}; "
+            f"give SCHEME://HOST:PORT, SCHEME one of {', '.join(SCHEMES)}, or "
+            "local[:N]",
+        )
     if location.startswith("["):
         host, bracket, port = location[1:].partition("]")
         port = port[1:] if bracket and port.startswith(":") else None
@@ -131,11 +140,16 @@ def scheduler_address(scheduler: str) -> str:
         host, colon, port = location.partition(":")
         port = port if colon and ":" not in port else None
     if not host or port is None or any(c.isspace() or c in "/?#@[]" for c in host):
-        raise ConfigError("--scheduler", f"{_shown(scheduler)} is not {scheme}://HOST:PORT (an "
-                          "IPv6 host in brackets: [::1]:8786)")  # fmt: skip
+        raise ConfigError(
+            "--scheduler",
+            f"{_shown(scheduler)} is not {scheme}://HOST:PORT (an "
+            "IPv6 host in brackets: [::1]:8786)",
+        )
     if not (port.isascii() and port.isdigit() and len(port) <= 5 and 1 <= int(port) <= 65535):
-        raise ConfigError("--scheduler", f"{_shown(scheduler)}: the port {_shown(port)} is not "
-                          "a whole number from 1 to 65535")  # fmt: skip
+        raise ConfigError(
+            "--scheduler",
+            f"{_shown(scheduler)}: the port {_shown(port)} is not a whole number from 1 to 65535",
+        )
     if scheme in ("tls", "wss"):
         _check_tls(scheduler)
     return f"{scheme}://{location}"
@@ -150,13 +164,18 @@ def _check_tls(scheduler: str) -> None:
     try:
         context = Security().get_connection_args("client")["ssl_context"]
     except (OSError, ssl.SSLError, ValueError) as exc:
-        raise ConfigError("--scheduler", f"{_shown(scheduler)}: Dask's TLS settings cannot be "
-                          f"used ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})"
-                          ) from None  # fmt: skip
+        raise ConfigError(
+            "--scheduler",
+            f"{_shown(scheduler)}: Dask's TLS settings cannot be "
+            f"used ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})",
+        ) from None
     if context is None:
-        raise ConfigError("--scheduler", f"{_shown(scheduler)} needs Dask's TLS settings "
-                          "(distributed.comm.tls.ca-file, .client.cert and .client.key in the "
-                          "Dask configuration), and none are set")  # fmt: skip
+        raise ConfigError(
+            "--scheduler",
+            f"{_shown(scheduler)} needs Dask's TLS settings "
+            "(distributed.comm.tls.ca-file, .client.cert and .client.key in the "
+            "Dask configuration), and none are set",
+        )
 
 
 def _shown(text: str) -> str:
@@ -188,8 +207,15 @@ class DaskExecutor:
 
         def submit(i: int):
             rows = block_slice(i, n, block_size)
-            future = client.submit(run_block, config_future, P[rows], self.threads, rows.start,
-                                   key=f"drillmc-block-{i}-{token}", retries=RETRIES)  # fmt: skip
+            future = client.submit(
+                run_block,
+                config_future,
+                P[rows],
+                self.threads,
+                rows.start,
+                key=f"drillmc-block-{i}-{token}",
+                retries=RETRIES,
+            )
             pending[future] = i
             return future
 

@@ -51,7 +51,7 @@ def start(config: Config, n: int) -> np.ndarray:
     if config.initial_state:  # a chain's whole state (a calibration's break-away)
         return start_chain(n, m.n, m.n_state, m.law.sticks, np.array(config.initial_state))
     y0 = np.zeros(m.n_state)
-    y0[m.n:2 * m.n] = config.initial_bit_speed  # every inertia turning with the bit
+    y0[m.n : 2 * m.n] = config.initial_bit_speed  # every inertia turning with the bit
     y0[m.n - 1] = config.initial_twist
     if m.top.inertia:
         y0[2 * m.n] = config.initial_bit_speed

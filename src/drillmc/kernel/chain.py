@@ -278,8 +278,9 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
                 t = t_target
         i_drive = knot_index(drive, t_k, i_drive)
         ref = drive_piece(drive, Omega_c, i_drive, t_k)[0]
-        A = wob_piece(drive, i_drive, t_k, value_at(t_k, A1, A2, slope_A, shape, t1, t2, t_s),
-                      0.0)[0]  # a measured WOB replaces the profile's
+        A = wob_piece(
+            drive, i_drive, t_k, value_at(t_k, A1, A2, slope_A, shape, t1, t2, t_s), 0.0
+        )[0]  # a measured WOB replaces the profile's
         B = wob_piece(drive, i_drive, t_k, value_at(t_k, B1, B2, slope_B, shape, t1, t2, t_s),
                       0.0)[0]  # fmt: skip
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
@@ -778,8 +779,10 @@ def integrate_chain(model, P: np.ndarray, run: ChainRun, drive: np.ndarray | Non
     P = np.ascontiguousarray(P, dtype=np.float64)
     n, n_times = P.shape[0], run.n_times
     cols, rock, law, top = model_columns(model, P)
-    out = {name: np.empty((n, n_times), dtype)
-           for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")}
+    out = {
+        name: np.empty((n, n_times), dtype)
+        for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")
+    }
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)

@@ -14,13 +14,18 @@ from . import coulomb, field, karnopp_exp, stribeck
 from .base import Law
 
 #: The entry points of other packages' laws: a module whose ``LAW`` is a :class:`Law`.
-GROUP = Group(name="drillmc.laws", attribute="LAW", kinds=(Law,), key="name", what="law",
-              example="as drillmc/laws/coulomb.py does",
-              classes=lambda law: (law.columns,))  # fmt: skip
+GROUP = Group(
+    name="drillmc.laws",
+    attribute="LAW",
+    kinds=(Law,),
+    key="name",
+    what="law",
+    example="as drillmc/laws/coulomb.py does",
+    classes=lambda law: (law.columns,),
+)
 
 #: Every law by its ``[bit] law`` name: drillmc's own, then the plugins' (read on first use).
-LAWS: Registry[Law] = Registry(GROUP, Law, (karnopp_exp.LAW, coulomb.LAW, stribeck.LAW,
-                                            field.LAW))  # fmt: skip
+LAWS: Registry[Law] = Registry(GROUP, Law, (karnopp_exp.LAW, coulomb.LAW, stribeck.LAW, field.LAW))
 
 #: The paper's law (docs/spec.md section 2): ``[bit] law``'s default.
 PAPER_LAW: Law = karnopp_exp.LAW

@@ -88,8 +88,10 @@ class Law(Declared):
     def __post_init__(self) -> None:
         self.check_columns()
         if (self.zero_slope is None) != self.sticks:
-            raise ValueError(f"law {self.name!r}: a law that does not stick declares its slope "
-                             f"at zero speed (zero_slope), one that sticks none")  # fmt: skip
+            raise ValueError(
+                f"law {self.name!r}: a law that does not stick declares its slope "
+                f"at zero speed (zero_slope), one that sticks none"
+            )
         if self.zero_slope is not None and len(self.zero_slope_term) != 2:
             raise ValueError(f"law {self.name!r}: zero_slope_term is (parameter, formula)")
 
@@ -102,4 +104,3 @@ class Law(Declared):
 
     def __repr__(self) -> str:
         return f"Law({self.name!r})"
-

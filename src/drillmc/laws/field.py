@@ -30,8 +30,11 @@ FieldColumns = columns("FieldColumns", PARAMETERS, __name__)
 
 def slip_torque(law: FieldColumns, p, x: float, WOB: float, _: float) -> float:
     """``WOB a_0 (tanh(a_1 x) + a_2 x / (1 + a_3 x^2))`` [N m], odd in ``x``."""
-    return WOB * p[law.a_0] * (math.tanh(p[law.a_1] * x)
-                               + p[law.a_2] * x / (1.0 + p[law.a_3] * (x * x)))  # fmt: skip
+    return (
+        WOB
+        * p[law.a_0]
+        * (math.tanh(p[law.a_1] * x) + p[law.a_2] * x / (1.0 + p[law.a_3] * (x * x)))
+    )
 
 
 def steepest_fall(values: Mapping[str, float], WOB: float, _: float) -> float:

@@ -43,8 +43,10 @@ TIMES = (_paper("t1"), _paper("t2"))
 LAYERS = {
     "T_cb": (_paper("T_cb1", 0.0), _paper("T_cb2", 0.0)),
     "T_sb": (_paper("T_sb1", 0.0), _paper("T_sb2", 0.0)),
-    "WOB": (non_negative("WOB1", "N", "weight on bit, upper layer", 150.0),
-            non_negative("WOB2", "N", "weight on bit, lower layer", 250.0)),  # fmt: skip
+    "WOB": (
+        non_negative("WOB1", "N", "weight on bit, upper layer", 150.0),
+        non_negative("WOB2", "N", "weight on bit, lower layer", 250.0),
+    ),
 }
 
 #: Most rows of state whose RK4 limit :meth:`Chain.stable_step` finds from the eigenvalues
@@ -53,13 +55,17 @@ LAYERS = {
 EXACT_STATES = 200
 
 #: The chain's trajectories beyond the paper model's (bit speed, torque on bit).
-MOTOR_TORQUE = Field("motor_torque", "N m", "torque driving the top (a prescribed speed's: "
-                     "the string's torque at the top)")  # fmt: skip
+MOTOR_TORQUE = Field(
+    "motor_torque",
+    "N m",
+    "torque driving the top (a prescribed speed's: the string's torque at the top)",
+)
 STRING_TORQUE = Field("string_torque", "N m", "torque in the string just above the bit")
 SPEED = Field("speed", "rad/s", "speed of every inertia, the top first", dims=("inertia",))
 #: The chain's summaries beyond the paper model's.
-MOTOR_TORQUE_SWING = Field("motor_torque_swing", "N m",
-                           "max - min of the motor torque over [t_end - 10 s, t_end]")  # fmt: skip
+MOTOR_TORQUE_SWING = Field(
+    "motor_torque_swing", "N m", "max - min of the motor torque over [t_end - 10 s, t_end]"
+)
 
 
 @dataclass(frozen=True)
@@ -83,8 +89,7 @@ class Chain:
     @property
     def paper(self) -> bool:
         """The paper's model: one inertia under a prescribed speed, the paper's law."""
-        return (self.n == 1 and self.top.kind == PRESCRIBED.kind
-                and self.law.name == PAPER_LAW.name)  # fmt: skip
+        return self.n == 1 and self.top.kind == PRESCRIBED.kind and self.law.name == PAPER_LAW.name
 
     @cached_property
     def string_names(self) -> dict[str, tuple[str, ...]]:
@@ -108,20 +113,35 @@ class Chain:
             return tuple(_paper(f.name) for f in PARAMETERS)
         names = self.string_names
         string = (
-            *(positive(nm, "kg m2", f"inertia {i + 1} from the top", None)
-              for i, nm in enumerate(names["J"])),
-            *(positive(nm, "N m/rad", f"torsional stiffness above inertia {i + 1}", None)
-              for i, nm in enumerate(names["k"])),
-            *(non_negative(nm, "N m s/rad", f"torsional damping above inertia {i + 1}", None)
-              for i, nm in enumerate(names["c"])),
-            *(non_negative(nm, "N m s/rad", f"local damping of inertia {i + 1}", 0.0)
-              for i, nm in enumerate(names["d"])),
-        )  # fmt: skip
+            *(
+                positive(nm, "kg m2", f"inertia {i + 1} from the top", None)
+                for i, nm in enumerate(names["J"])
+            ),
+            *(
+                positive(nm, "N m/rad", f"torsional stiffness above inertia {i + 1}", None)
+                for i, nm in enumerate(names["k"])
+            ),
+            *(
+                non_negative(nm, "N m s/rad", f"torsional damping above inertia {i + 1}", None)
+                for i, nm in enumerate(names["c"])
+            ),
+            *(
+                non_negative(nm, "N m s/rad", f"local damping of inertia {i + 1}", 0.0)
+                for i, nm in enumerate(names["d"])
+            ),
+        )
         if self.n == 1:
             string = tuple(_paper(nm) for nm in ("J_b", "c", "k"))
         layers = tuple(spec for q in self.law.layer for spec in LAYERS[q])
-        return (*string, *BIT, *(BAND if self.law.sticks else ()), *self.law.parameters,
-                *layers, *TIMES, *self.top.parameters)  # fmt: skip
+        return (
+            *string,
+            *BIT,
+            *(BAND if self.law.sticks else ()),
+            *self.law.parameters,
+            *layers,
+            *TIMES,
+            *self.top.parameters,
+        )
 
     @cached_property
     def names(self) -> tuple[str, ...]:
@@ -162,7 +182,7 @@ class Chain:
         damping (the spring's ``c_N``, the mud's ``c_b``), over ``J_N`` (docs/spec.md section
         5)."""
         names = self.string_names
-        net = (self.law.steepest_fall(values, A, B) - values[names["c"][-1]] - values["c_b"])
+        net = self.law.steepest_fall(values, A, B) - values[names["c"][-1]] - values["c_b"]
         return max(net, 0.0) / values[names["J"][-1]]
 
     # ----------------------------------------------------------------------------------------
@@ -306,8 +326,10 @@ class Chain:
         sticks."""
         if self.law.zero_slope is None:
             return 0.0
-        A, B = (max(values[spec.name] for spec in LAYERS[q])
-                for q in (self.law.layer[0], self.law.layer[-1]))  # fmt: skip
+        A, B = (
+            max(values[spec.name] for spec in LAYERS[q])
+            for q in (self.law.layer[0], self.law.layer[-1])
+        )
         return self.law.slope_bound(values, A, B)
 
     def stable_step_bound(self, values: Mapping[str, float]) -> float:
@@ -333,15 +355,18 @@ class Chain:
                 largest.append(float(d[0]))
                 continue
             top = len(d) - 1
-            largest.append(float(eigvalsh_tridiagonal(d, e, select="i",
-                                                      select_range=(top, top))[0]))  # fmt: skip
+            largest.append(
+                float(eigvalsh_tridiagonal(d, e, select="i", select_range=(top, top))[0])
+            )
         c_max, k_max = max(largest[0], 0.0), max(largest[1], 0.0)
         rho, gamma = math.sqrt(k_max), 0.5 * c_max
         points = [complex(-c_max, 0.0)]
         if rho > 0:
             widest = math.acos(-min(gamma / rho, 1.0))
-            points += [rho * complex(math.cos(t), math.sin(t))
-                       for t in np.linspace(0.5 * math.pi, widest, 256)]  # fmt: skip
+            points += [
+                rho * complex(math.cos(t), math.sin(t))
+                for t in np.linspace(0.5 * math.pi, widest, 256)
+            ]
             if gamma < rho:
                 height = math.sqrt(rho * rho - gamma * gamma)
                 points += [complex(-gamma, y) for y in np.linspace(0.0, height, 128)]
@@ -365,28 +390,47 @@ class Chain:
                 above = (nodes[s + top - 1],) if s + top > 0 else ()
                 inverse = sum(1.0 / np.float64(values[nm]) for nm in (*above, *below))
                 k, c = names["k"][s], names["c"][s]
-                terms.append((float(np.sqrt(values[k] * inverse)), (k, *above, *below),
-                              "spring"))  # fmt: skip
+                terms.append((float(np.sqrt(values[k] * inverse)), (k, *above, *below), "spring"))
                 terms.append((float(values[c] * inverse), (c, *above, *below), "damping"))
             for i, d in enumerate(names["d"]):
                 terms.append((float(np.float64(values[d]) / values[J[i]]), (d, J[i]), "damping"))
-            terms.append((float(np.float64(values["c_b"]) / values[J[-1]]), ("c_b", J[-1]),
-                          "damping"))  # fmt: skip
+            terms.append(
+                (float(np.float64(values["c_b"]) / values[J[-1]]), ("c_b", J[-1]), "damping")
+            )
             slope = self._law_slope(values)
             if slope:
-                terms.append((float(np.float64(slope) / values[J[-1]]),
-                              (self.law.zero_slope_term[0], J[-1]), "law"))  # fmt: skip
+                terms.append(
+                    (
+                        float(np.float64(slope) / values[J[-1]]),
+                        (self.law.zero_slope_term[0], J[-1]),
+                        "law",
+                    )
+                )
             if top:
                 J_0 = linear.inertia
-                terms.append((float(np.float64(values[linear.damping]) / values[J_0]),
-                              (linear.damping, J_0), "damping"))  # fmt: skip
+                terms.append(
+                    (
+                        float(np.float64(values[linear.damping]) / values[J_0]),
+                        (linear.damping, J_0),
+                        "damping",
+                    )
+                )
                 if linear.gain is not None:
-                    terms.append((float(np.float64(values[linear.gain]) / values[J_0]),
-                                  (linear.gain, J_0), "gain"))  # fmt: skip
+                    terms.append(
+                        (
+                            float(np.float64(values[linear.gain]) / values[J_0]),
+                            (linear.gain, J_0),
+                            "gain",
+                        )
+                    )
                 if linear.integral is not None:
-                    terms.append((float(np.sqrt(np.float64(values[linear.integral])
-                                                / values[J_0])),
-                                  (linear.integral, J_0), "gain"))  # fmt: skip
+                    terms.append(
+                        (
+                            float(np.sqrt(np.float64(values[linear.integral]) / values[J_0])),
+                            (linear.integral, J_0),
+                            "gain",
+                        )
+                    )
         return terms
 
 
@@ -423,8 +467,9 @@ def rk4_limits(lam: np.ndarray) -> np.ndarray:
     return np.where(finite, lo, math.inf)
 
 
-def chain_inertias(model: Chain, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray,
-                                                                          tuple[str, ...]]:
+def chain_inertias(
+    model: Chain, values: Mapping[str, float]
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     """The inertias [kg m2] and springs [N m/rad] that :func:`drillmc.models.modes.
     natural_modes` takes, top first, and the inertias' names: a driven top is the first, free
     inertia (its controller is not a spring); a prescribed top is the clamp ``k_1`` holds."""
@@ -433,6 +478,5 @@ def chain_inertias(model: Chain, values: Mapping[str, float]) -> tuple[np.ndarra
     k = [values[nm] for nm in names["k"]]
     labels = [*(f"J_{i}" for i in range(1, model.n)), "bit"] if model.n > 1 else ["bit"]
     if model.top.inertia:
-        return (np.array([values[model.top.linear.inertia], *J]), np.array(k),
-                ("top", *labels))  # fmt: skip
+        return (np.array([values[model.top.linear.inertia], *J]), np.array(k), ("top", *labels))
     return np.array(J), np.array(k), tuple(labels)

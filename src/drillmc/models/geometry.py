@@ -98,8 +98,9 @@ class Section:
         """The torsional wave speed ``sqrt(G / rho)`` [m/s] (steel: about 3,180)."""
         return math.sqrt(self.G / self.rho)
 
-    def check(self, key: str = "string.sections[0]", names: Mapping[str, str] | None = None
-              ) -> None:  # fmt: skip
+    def check(
+        self, key: str = "string.sections[0]", names: Mapping[str, str] | None = None
+    ) -> None:
         """Validate the section.
 
         Parameters
@@ -133,8 +134,11 @@ class Section:
             _number(self, field, field_key(field), unit, positive=False)
         outer, inner = names.get("D", "D"), names.get("d", "d")
         if self.d >= self.D:
-            raise ConfigError(field_key("D"), f"the outer diameter {outer} = {self.D!r} m must "
-                              f"exceed the inner diameter {inner} = {self.d!r} m")  # fmt: skip
+            raise ConfigError(
+                field_key("D"),
+                f"the outer diameter {outer} = {self.D!r} m must "
+                f"exceed the inner diameter {inner} = {self.d!r} m",
+            )
         n = self.n
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
             raise ConfigError(field_key("n"), f"{n!r} is not a whole number of segments >= 1")
@@ -145,19 +149,28 @@ class Section:
         except OverflowError:
             values = (math.inf,) * 3
         if not all(math.isfinite(v) and v > 0 for v in values):
-            given = ", ".join(f"{names.get(f, f)} = {getattr(self, f)!r}"
-                              for f in ("L", "D", "d", "G", "rho", "n"))  # fmt: skip
-            raise ConfigError(field_key("D"), f"the section ({given}) gives a segment inertia "
-                              "rho I_p L / n or stiffness G I_p n / L, I_p = pi (D^4 - d^4) / "
-                              "32, that is not a finite number > 0 in floating point (about "
-                              "1e-300 to 1e300); give its values in m, Pa and kg/m^3")  # fmt: skip
+            given = ", ".join(
+                f"{names.get(f, f)} = {getattr(self, f)!r}"
+                for f in ("L", "D", "d", "G", "rho", "n")
+            )
+            raise ConfigError(
+                field_key("D"),
+                f"the section ({given}) gives a segment inertia "
+                "rho I_p L / n or stiffness G I_p n / L, I_p = pi (D^4 - d^4) / "
+                "32, that is not a finite number > 0 in floating point (about "
+                "1e-300 to 1e300); give its values in m, Pa and kg/m^3",
+            )
 
 
 def _number(section: Section, field: str, key: str, unit: str, *, positive: bool) -> None:
     value = getattr(section, field)
     bound = "> 0" if positive else ">= 0"
-    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
-            or not math.isfinite(value) or (value <= 0 if positive else value < 0)):  # fmt: skip
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(value)
+        or (value <= 0 if positive else value < 0)
+    ):
         raise ConfigError(key, f"{value!r} is not a finite number {bound} [{unit}]")
 
 
@@ -244,20 +257,7 @@ def lump(
         ``bit_inertia`` / ``top_inertia`` is negative or not finite, or ``top_inertia`` is given
         with a clamped top.
     """
-    if isinstance(sections, Section) or not isinstance(sections, Sequence) or not sections:
-        raise ConfigError(key, "needs a list of at least one section, top first")
-    for i, section in enumerate(sections):
-        if not isinstance(section, Section):
-            raise ConfigError(f"{key}[{i}]", f"{section!r} is not a Section")
-        section.check(f"{key}[{i}]", names)
-    for name, value in (("string.bit_inertia", bit_inertia), ("top.J", top_inertia)):
-        if (isinstance(value, bool) or not isinstance(value, numbers.Real)
-                or not math.isfinite(value) or value < 0):  # fmt: skip
-            raise ConfigError(name, f"{value!r} is not a finite inertia >= 0 [kg m^2]")
-    if top_inertia and not top_free:
-        raise ConfigError("top.J", "a prescribed (clamped) top speed has no inertia; the top's "
-                          "inertia needs a free (driven) top")  # fmt: skip
-
+    _check_lump(sections, top_free, bit_inertia, top_inertia, key, names)
     n_segments = sum(int(s.n) for s in sections)
     J = np.zeros(n_segments + 1)
     d = np.zeros(n_segments + 1)
@@ -285,11 +285,45 @@ def lump(
     for what, values in (("inertia", J), ("local damping", d)):
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:  # two huge halves summed at a node, or a huge bit_inertia
-            raise ConfigError(key, f"the lumped {what} of the node {names[bad[0]]!r} is "
-                              f"{values[bad[0]]!r}: beyond floating point; give the sections' "
-                              "values in m, Pa and kg/m^3")  # fmt: skip
+            raise ConfigError(
+                key,
+                f"the lumped {what} of the node {names[bad[0]]!r} is "
+                f"{values[bad[0]]!r}: beyond floating point; give the sections' "
+                "values in m, Pa and kg/m^3",
+            )
     if top_free:
         J[0] += top_inertia
     else:  # the top node is the drive: its half-segment leaves the chain
         J, d, z, names = J[1:], d[1:], z[1:], names[1:]
     return Lumped(J=J, k=k, c=c, d=d, z=z, names=tuple(names), top_free=bool(top_free))
+
+
+def _check_lump(
+    sections: Sequence[Section],
+    top_free: bool,
+    bit_inertia: float,
+    top_inertia: float,
+    key: str,
+    names: Mapping[str, str] | None,
+) -> None:
+    """:func:`lump`'s arguments checked (its ``Raises``), before any lumping."""
+    if isinstance(sections, Section) or not isinstance(sections, Sequence) or not sections:
+        raise ConfigError(key, "needs a list of at least one section, top first")
+    for i, section in enumerate(sections):
+        if not isinstance(section, Section):
+            raise ConfigError(f"{key}[{i}]", f"{section!r} is not a Section")
+        section.check(f"{key}[{i}]", names)
+    for name, value in (("string.bit_inertia", bit_inertia), ("top.J", top_inertia)):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, numbers.Real)
+            or not math.isfinite(value)
+            or value < 0
+        ):
+            raise ConfigError(name, f"{value!r} is not a finite inertia >= 0 [kg m^2]")
+    if top_inertia and not top_free:
+        raise ConfigError(
+            "top.J",
+            "a prescribed (clamped) top speed has no inertia; the top's "
+            "inertia needs a free (driven) top",
+        )

@@ -133,14 +133,16 @@ def natural_modes(
     want = len(J) - 1 if top_free else len(J)
     if k.ndim != 1 or len(k) != want:
         top = "a free (driven) top" if top_free else "a clamped (prescribed-speed) top"
-        raise ConfigError(f"{key}.k", f"{len(J)} inertias under {top} need {want} springs, "
-                          f"not {k.size}")  # fmt: skip
+        raise ConfigError(
+            f"{key}.k", f"{len(J)} inertias under {top} need {want} springs, not {k.size}"
+        )
     for name, values, unit in (("J", J, "kg m^2"), ("k", k, "N m/rad")):
         bad = ~(np.isfinite(values) & (values > 0))
         if bad.any():
             i = int(np.argmax(bad))
-            raise ConfigError(f"{key}.{name}", f"entry {i} ({values[i]!r}) is not a finite "
-                              f"number > 0 [{unit}]")  # fmt: skip
+            raise ConfigError(
+                f"{key}.{name}", f"entry {i} ({values[i]!r}) is not a finite number > 0 [{unit}]"
+            )
 
     from scipy.linalg import eigh  # imported here: reading a result never imports scipy
 
@@ -157,8 +159,9 @@ def natural_modes(
         pivot = len(shape) - 1 if abs(shape[-1]) > ZERO else nonzero[0]
         if shape[pivot] < 0:
             shape *= -1.0
-    return NaturalModes(frequencies=np.sqrt(w2) / (2.0 * np.pi), shapes=shapes,
-                        top_free=bool(top_free))
+    return NaturalModes(
+        frequencies=np.sqrt(w2) / (2.0 * np.pi), shapes=shapes, top_free=bool(top_free)
+    )
 
 
 def format_table(
@@ -186,18 +189,28 @@ def format_table(
     names = [str(name) for name in names]
     if len(names) != modes.shapes.shape[1]:
         raise ValueError(f"{len(names)} names for {modes.shapes.shape[1]} inertias")
-    rows = range(len(modes.frequencies) if n_modes is None else min(n_modes,
-                                                                    len(modes.frequencies)))
+    rows = range(
+        len(modes.frequencies) if n_modes is None else min(n_modes, len(modes.frequencies))
+    )
 
     def number(value: float) -> str:
         return "inf" if not np.isfinite(value) else f"{value:#.{digits}g}".rstrip(".")
 
     header = ["mode", "f [Hz]", "T [s]", *names]
-    table = [[str(modes.numbers[m]), number(modes.frequencies[m]), number(modes.periods[m]),
-              *(f"{x:+.3f}" for x in modes.shapes[m])] for m in rows]  # fmt: skip
+    table = [
+        [
+            str(modes.numbers[m]),
+            number(modes.frequencies[m]),
+            number(modes.periods[m]),
+            *(f"{x:+.3f}" for x in modes.shapes[m]),
+        ]
+        for m in rows
+    ]
     widths = [max(len(row[i]) for row in [header, *table]) for i in range(len(header))]
-    lines = ["  ".join(cell.rjust(w) for cell, w in zip(row, widths, strict=True))
-             for row in [header, *table]]  # fmt: skip
+    lines = [
+        "  ".join(cell.rjust(w) for cell, w in zip(row, widths, strict=True))
+        for row in [header, *table]
+    ]
     lines.insert(1, "  ".join("-" * w for w in widths))
     lines.append("shapes: amplitude at each inertia (top first), largest 1, the bit's positive")
     if modes.top_free:

@@ -35,17 +35,28 @@ from .geometry import Lumped, Section, lump
 #: Most inertias a string may have (a field string lumped into tens of segments needs far fewer).
 MAX_INERTIAS = 1000
 #: The keys of a geometry section, and what each is in :class:`~drillmc.models.geometry.Section`.
-SECTION_KEYS = {"name": "name", "length": "L", "outer_diameter": "D", "inner_diameter": "d",
-                "G": "G", "rho": "rho", "n": "n", "damping": "c",
-                "local_damping": "local_damping"}  # fmt: skip
+SECTION_KEYS = {
+    "name": "name",
+    "length": "L",
+    "outer_diameter": "D",
+    "inner_diameter": "d",
+    "G": "G",
+    "rho": "rho",
+    "n": "n",
+    "damping": "c",
+    "local_damping": "local_damping",
+}
 #: A geometry section's numbers (and ``string.bit_inertia``): units and what each is.
-SECTION_FIELDS = {"length": ("m", "section length"),
-                  "outer_diameter": ("m", "section outer diameter"),
-                  "inner_diameter": ("m", "section inner diameter"),
-                  "G": ("Pa", "section shear modulus"), "rho": ("kg/m3", "section density"),
-                  "damping": ("N m s/rad", "section damping across each segment"),
-                  "local_damping": ("N m s/rad", "section local damping of each segment"),
-                  "bit_inertia": ("kg m2", "inertia added at the bit")}  # fmt: skip
+SECTION_FIELDS = {
+    "length": ("m", "section length"),
+    "outer_diameter": ("m", "section outer diameter"),
+    "inner_diameter": ("m", "section inner diameter"),
+    "G": ("Pa", "section shear modulus"),
+    "rho": ("kg/m3", "section density"),
+    "damping": ("N m s/rad", "section damping across each segment"),
+    "local_damping": ("N m s/rad", "section local damping of each segment"),
+    "bit_inertia": ("kg m2", "inertia added at the bit"),
+}
 #: The key of a geometry section that gives each field of :class:`~drillmc.models.geometry.
 #: Section` (what an error names).
 FIELD_KEYS = {field: key for key, field in SECTION_KEYS.items()}
@@ -60,7 +71,7 @@ STRUCTURAL = {
     "top.kind": "is the kind of top, not a number",
     "bit.law": "is the bit-rock law, not a number",
     "string.n": "is the number of inertias: it changes the parameter matrix's columns, so each "
-                "value is a sweep of its own",
+    "value is a sweep of its own",
 }
 
 
@@ -109,33 +120,42 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     return ModelSections(model=model, values=values, lumped=lumped, keys=keys)
 
 
-def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | None,
-                                            dict[str, list[str]]]:  # fmt: skip
+def _string(
+    table: dict[str, Any],
+) -> tuple[int, dict[str, list[Any]], Lumped | None, dict[str, list[str]]]:
     """``N``, the string's entries by kind (``J``, ``k``, ``c``, ``d``), the lumped geometry
     (``None``: lists) and each entry's key, by kind."""
     for key in table:
         if key not in STRING_KEYS:
-            raise ConfigError(f"string.{_key(key)}", f"unknown key; allowed: "
-                              f"{', '.join(STRING_KEYS)}")  # fmt: skip
+            raise ConfigError(
+                f"string.{_key(key)}", f"unknown key; allowed: {', '.join(STRING_KEYS)}"
+            )
     if not table:
         return 1, {}, None, {}
     listed = [key for key in ("J", "k", "c", "d") if key in table]
     if "sections" in table:
         if listed:
-            raise ConfigError(f"string.{listed[0]}", "give the string as lists or as sections, "
-                              "not both")  # fmt: skip
+            raise ConfigError(
+                f"string.{listed[0]}", "give the string as lists or as sections, not both"
+            )
         lumped = _geometry(table)
         n = len(lumped.J)
         if "n" in table and table["n"] != n:
             raise ConfigError("string.n", f"the sections make {n} inertias, not {table['n']}")
-        entries = {"J": list(lumped.J), "k": list(lumped.k), "c": list(lumped.c),
-                   "d": list(lumped.d[:-1])}  # fmt: skip
+        entries = {
+            "J": list(lumped.J),
+            "k": list(lumped.k),
+            "c": list(lumped.c),
+            "d": list(lumped.d[:-1]),
+        }
         # segment j (the spring k_(j+1) and the inertia below it) is of section of[j]
         of = [i for i, item in enumerate(table["sections"]) for _ in range(item["n"])]
-        sources = {"J": [f"string.sections[{i}]" for i in of],
-                   "k": [f"string.sections[{i}]" for i in of],
-                   "c": [f"string.sections[{i}].damping" for i in of],
-                   "d": [f"string.sections[{i}].local_damping" for i in of[:-1]]}  # fmt: skip
+        sources = {
+            "J": [f"string.sections[{i}]" for i in of],
+            "k": [f"string.sections[{i}]" for i in of],
+            "c": [f"string.sections[{i}].damping" for i in of],
+            "d": [f"string.sections[{i}].local_damping" for i in of[:-1]],
+        }
         return n, entries, lumped, sources
     if "bit_inertia" in table:
         raise ConfigError("string.bit_inertia", "is for a string given as sections")
@@ -150,20 +170,31 @@ def _string(table: dict[str, Any]) -> tuple[int, dict[str, list[Any]], Lumped | 
         items = _list(table, key)
         want = n - 1 if key == "d" else n
         if len(items) != want:
-            raise ConfigError(f"string.{key}", f"lists {len(items)} values; a string of {n} "
-                              f"inertias needs {want}" + (" (the inertias above the bit: the "
-                              "bit's local damping is parameters.c_b)" if key == "d" else ""))
+            raise ConfigError(
+                f"string.{key}",
+                f"lists {len(items)} values; a string of {n} "
+                f"inertias needs {want}"
+                + (
+                    " (the inertias above the bit: the bit's local damping is parameters.c_b)"
+                    if key == "d"
+                    else ""
+                ),
+            )
         entries[key] = items
-    sources = {key: [f"string.{key}[{i}]" for i in range(len(items))]
-               for key, items in entries.items()}  # fmt: skip
+    sources = {
+        key: [f"string.{key}[{i}]" for i in range(len(items))] for key, items in entries.items()
+    }
     return n, entries, None, sources
 
 
 def _geometry(table: dict[str, Any]) -> Lumped:
     items = table["sections"]
     if not isinstance(items, list) or not items:
-        raise ConfigError("string.sections", "expected a list of tables, e.g. [[string."
-                          "sections]] name = \"pipe\" length = 1000.0 ...")  # fmt: skip
+        raise ConfigError(
+            "string.sections",
+            "expected a list of tables, e.g. [[string."
+            'sections]] name = "pipe" length = 1000.0 ...',
+        )
     sections = []
     for i, item in enumerate(items):
         key = f"string.sections[{i}]"
@@ -171,14 +202,19 @@ def _geometry(table: dict[str, Any]) -> Lumped:
             raise ConfigError(key, "expected a table")
         for name in item:
             if name not in SECTION_KEYS:
-                raise ConfigError(f"{key}.{_key(name)}", "unknown key; allowed: "
-                                  f"{', '.join(SECTION_KEYS)}")  # fmt: skip
-        missing = [name for name in ("length", "outer_diameter", "G", "rho", "n")
-                   if name not in item]  # fmt: skip
+                raise ConfigError(
+                    f"{key}.{_key(name)}", f"unknown key; allowed: {', '.join(SECTION_KEYS)}"
+                )
+        missing = [
+            name for name in ("length", "outer_diameter", "G", "rho", "n") if name not in item
+        ]
         if missing:
-            raise ConfigError(f"{key}.{missing[0]}", "missing; a section needs length, "
-                              "outer_diameter, G, rho and n (inner_diameter, damping and "
-                              "local_damping default to 0)")  # fmt: skip
+            raise ConfigError(
+                f"{key}.{missing[0]}",
+                "missing; a section needs length, "
+                "outer_diameter, G, rho and n (inner_diameter, damping and "
+                "local_damping default to 0)",
+            )
         fields = {SECTION_KEYS[name]: value for name, value in item.items()}
         fields.setdefault("name", f"section{i + 1}")
         fields.setdefault("d", 0.0)
@@ -190,16 +226,24 @@ def _geometry(table: dict[str, Any]) -> Lumped:
         if isinstance(n, int) and not isinstance(n, bool) and n >= 1:
             total += n
             if total > MAX_INERTIAS:
-                raise ConfigError(f"string.sections[{i}].n", f"{_short(n)} segments make "
-                                  f"{total:,} or more in all; at most {MAX_INERTIAS} inertias "
-                                  "are allowed")  # fmt: skip
+                raise ConfigError(
+                    f"string.sections[{i}].n",
+                    f"{_short(n)} segments make "
+                    f"{total:,} or more in all; at most {MAX_INERTIAS} inertias "
+                    "are allowed",
+                )
     bit = table.get("bit_inertia", 0.0)
-    return lump(sections, top_free=False, bit_inertia=bit, key="string.sections",
-                names=FIELD_KEYS)
+    return lump(sections, top_free=False, bit_inertia=bit, key="string.sections", names=FIELD_KEYS)
 
 
-def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], specs,
-              values: dict[str, Any], keys: dict[str, str]) -> None:  # fmt: skip
+def _settings(
+    section: str,
+    table: dict[str, Any],
+    structural: tuple[str, ...],
+    specs,
+    values: dict[str, Any],
+    keys: dict[str, str],
+) -> None:
     """The settings of ``[top]`` or ``[bit]``: each a parameter's value by its setting key."""
     by_key = {spec.setting: spec for spec in specs}
     for key, value in table.items():
@@ -207,8 +251,9 @@ def _settings(section: str, table: dict[str, Any], structural: tuple[str, ...], 
             continue
         if key not in by_key:
             allowed = ", ".join((*structural, *by_key))
-            raise ConfigError(f"{section}.{_key(key)}", f"unknown key for this {section}; "
-                              f"allowed: {allowed}")  # fmt: skip
+            raise ConfigError(
+                f"{section}.{_key(key)}", f"unknown key for this {section}; allowed: {allowed}"
+            )
         values[by_key[key].name] = value
         keys[by_key[key].name] = f"{section}.{key}"
 
@@ -223,16 +268,21 @@ def _table(raw: dict[str, Any], name: str) -> dict[str, Any]:
 def _list(table: dict[str, Any], key: str) -> list[Any]:
     items = table[key]
     if not isinstance(items, list) or not items and key != "d":
-        raise ConfigError(f"string.{key}", "expected a list of values, top to bottom (the bit "
-                          "last)")  # fmt: skip
+        raise ConfigError(
+            f"string.{key}", "expected a list of values, top to bottom (the bit last)"
+        )
     return items
 
 
 def _count(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not (
-            1 <= value <= MAX_INERTIAS):  # fmt: skip
-        raise ConfigError("string.n", f"{_short(value)} is not a number of inertias from 1 to "
-                          f"{MAX_INERTIAS}")  # fmt: skip
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not (1 <= value <= MAX_INERTIAS)
+    ):
+        raise ConfigError(
+            "string.n", f"{_short(value)} is not a number of inertias from 1 to {MAX_INERTIAS}"
+        )
     return int(value)
 
 
@@ -254,9 +304,12 @@ def _short(value: Any) -> str:
 def default_values(model: Chain) -> dict[str, Any]:
     """The declared defaults of the model's parameters (``None``: none; the paper's come from
     its configuration's defaults)."""
-    return {spec.name: spec.default for spec in model.parameters
-            if spec.default is not None and not (isinstance(spec.default, float)
-                                                 and math.isnan(spec.default))}  # fmt: skip
+    return {
+        spec.name: spec.default
+        for spec in model.parameters
+        if spec.default is not None
+        and not (isinstance(spec.default, float) and math.isnan(spec.default))
+    }
 
 
 def is_geometry_setting(key: str) -> bool:
@@ -290,27 +343,36 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
         by_key = {spec.setting: spec.name for spec in owner.parameters}
         if setting not in by_key:
             what = f"the {owner.kind!r} top" if section == "top" else f"the {owner.name!r} law"
-            raise ConfigError("--grid", f"{key} is not a setting of {what}; its settings: "
-                              f"{', '.join(by_key) or 'none'}")  # fmt: skip
+            raise ConfigError(
+                "--grid",
+                f"{key} is not a setting of {what}; its settings: {', '.join(by_key) or 'none'}",
+            )
         return (by_key[setting],)
     item = LIST_ITEM.fullmatch(key)
     if item is not None:
         names = model.string_names[item[1]]
         index = int(item[2])
         if index >= len(names):
-            raise ConfigError("--grid", f"{key}: string.{item[1]} has {len(names)} entries "
-                              f"(indices 0 to {len(names) - 1}, top first)")  # fmt: skip
+            raise ConfigError(
+                "--grid",
+                f"{key}: string.{item[1]} has {len(names)} entries "
+                f"(indices 0 to {len(names) - 1}, top first)",
+            )
         return (names[index],)
     if is_geometry_setting(key):
         names = model.string_names
         return (*names["J"], *names["k"], *names["c"], *names["d"])
-    raise ConfigError("--grid", f"{key} is not a numeric setting of [string]; sweep a list "
-                      "entry (string.k[1], counted from 0, top first), a geometry section's "
-                      "value (string.sections[0].length) or string.bit_inertia")  # fmt: skip
+    raise ConfigError(
+        "--grid",
+        f"{key} is not a numeric setting of [string]; sweep a list "
+        "entry (string.k[1], counted from 0, top first), a geometry section's "
+        "value (string.sections[0].length) or string.bit_inertia",
+    )
 
 
-def relumped(table: dict[str, Any], key: str, value: float, model: Chain
-             ) -> tuple[dict[str, Any], dict[str, float]]:  # fmt: skip
+def relumped(
+    table: dict[str, Any], key: str, value: float, model: Chain
+) -> tuple[dict[str, Any], dict[str, float]]:
     """The geometry ``[string]`` table ``table`` with its setting ``key``
     (``string.sections[0].length``, ``string.bit_inertia``) set to ``value``, and the values it
     gives the string's parameters (:func:`lumped_values`).
@@ -331,14 +393,22 @@ def relumped(table: dict[str, Any], key: str, value: float, model: Chain
         index, name = int(item[1]), item[2]
         count = len(table["sections"])
         if index >= count:
-            raise ConfigError("--grid", f"{key}: the string has {count} sections (indices 0 to "
-                              f"{count - 1})")  # fmt: skip
+            raise ConfigError(
+                "--grid", f"{key}: the string has {count} sections (indices 0 to {count - 1})"
+            )
         if name not in SECTION_KEYS or name in ("name", "n"):
             numeric = [k for k in SECTION_KEYS if k not in ("name", "n")]
-            why = ("changes the number of inertias, so the parameter matrix's columns"
-                   if name == "n" else "is not a number" if name == "name" else "is no key")
-            raise ConfigError("--grid", f"{key} cannot be swept: it {why}; a section's "
-                              f"numbers: {', '.join(numeric)}")  # fmt: skip
+            why = (
+                "changes the number of inertias, so the parameter matrix's columns"
+                if name == "n"
+                else "is not a number"
+                if name == "name"
+                else "is no key"
+            )
+            raise ConfigError(
+                "--grid",
+                f"{key} cannot be swept: it {why}; a section's numbers: {', '.join(numeric)}",
+            )
         table["sections"][index][name] = value
     return table, lumped_values(table, model, key)
 
@@ -356,5 +426,8 @@ def lumped_values(table: dict[str, Any], model: Chain, key: str = "string") -> d
     if n != model.n:
         raise ConfigError("--grid", f"{key}: the sections make {n} inertias, not {model.n}")
     names = model.string_names
-    return {nm: float(v) for kind, values in entries.items()
-            for nm, v in zip(names[kind], values, strict=True)}  # fmt: skip
+    return {
+        nm: float(v)
+        for kind, values in entries.items()
+        for nm, v in zip(names[kind], values, strict=True)
+    }

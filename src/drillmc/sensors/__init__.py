@@ -37,9 +37,14 @@ from .base import CHANNELS, Instrument, Reading
 
 #: The entry points of other packages' sensors: a module whose ``SENSOR`` is a :class:`Reading`
 #: or an :class:`Instrument`, which goes into :data:`READINGS` or :data:`INSTRUMENTS`.
-GROUP = Group(name="drillmc.sensors", attribute="SENSOR", kinds=(Reading, Instrument),
-              key="name", what="sensor",
-              example="as drillmc/sensors/lag.py defines INSTRUMENT")  # fmt: skip
+GROUP = Group(
+    name="drillmc.sensors",
+    attribute="SENSOR",
+    kinds=(Reading, Instrument),
+    key="name",
+    what="sensor",
+    example="as drillmc/sensors/lag.py defines INSTRUMENT",
+)
 
 #: Every reading of the torque channel by its ``[sensors] torque`` name: drillmc's own, then
 #: the plugins' (read on first use).
@@ -82,30 +87,43 @@ class Sensors:
     def log_scale(self, name: str) -> bool:
         return _base(name) in self.instrument.log_scale
 
-    def report(self, channel: str, x: np.ndarray, dt: float,
-               values: Mapping[str, np.ndarray] | None = None) -> np.ndarray:  # fmt: skip
+    def report(
+        self,
+        channel: str,
+        x: np.ndarray,
+        dt: float,
+        values: Mapping[str, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """What ``channel`` (``"torque"``, ``"speed"``) reports of its quantity ``x`` (rows
         sampled every ``dt`` seconds from the run's start): through the instrument, each row
         at ``values`` (by channel name, one a row) where given, else at the fixed values."""
         given = dict(values or {})
-        mine = {p.name: np.asarray(given.get(f"{p.name}_{channel}",
-                                             self.values[f"{p.name}_{channel}"]), float)
-                for p in self.instrument.parameters}  # fmt: skip
+        mine = {
+            p.name: np.asarray(
+                given.get(f"{p.name}_{channel}", self.values[f"{p.name}_{channel}"]), float
+            )
+            for p in self.instrument.parameters
+        }
         return self.instrument.respond(x, dt, mine)
 
     def to_table(self) -> dict[str, Any]:
         """The ``[sensors]`` table (``{}``: the default)."""
         if self.is_default:
             return {}
-        return {"torque": self.torque.name, "instrument": self.instrument.name,
-                **{n: float(self.values[n]) for n in self.names}}  # fmt: skip
+        return {
+            "torque": self.torque.name,
+            "instrument": self.instrument.name,
+            **{n: float(self.values[n]) for n in self.names},
+        }
 
     def describe(self, values: Mapping[str, float] | None = None) -> str:
         """One line: the reading and the instrument's parameters (a fit file's ``sensors``
         attribute, ``info``'s line), at ``values`` where given."""
         shown = dict(self.values) | dict(values or {})
-        parts = [f"torque: {self.torque.name} ({self.torque.equation})",
-                 f"instrument: {self.instrument.name} ({self.instrument.equation})"]
+        parts = [
+            f"torque: {self.torque.name} ({self.torque.equation})",
+            f"instrument: {self.instrument.name} ({self.instrument.equation})",
+        ]
         parts += [f"{p.name} = {shown[p.name]:.6g} {p.units}" for p in self.parameters]
         return "; ".join(parts)
 
@@ -149,26 +167,35 @@ def from_table(table: Any) -> Sensors:
     if not isinstance(table, dict):
         raise ConfigError("sensors", "expected a table")
     reading = _choice("sensors.torque", table.get("torque", string.READING.name), READINGS)
-    instrument = _choice("sensors.instrument", table.get("instrument", none.INSTRUMENT.name),
-                         INSTRUMENTS)  # fmt: skip
+    instrument = _choice(
+        "sensors.instrument", table.get("instrument", none.INSTRUMENT.name), INSTRUMENTS
+    )
     own = {p.name: p for p in instrument.channel_parameters()}
     others = every_parameter()
     for key in table:
         if key in KEYS or key in own:
             continue
         if key in others:
-            raise ConfigError(f"sensors.{key}", f"is a parameter of the "
-                              f"{others[key][0].name!r} instrument, not of {instrument.name!r}; "
-                              f"set sensors.instrument = \"{others[key][0].name}\"")  # fmt: skip
-        raise ConfigError(f"sensors.{_short(key)}", "unknown key; allowed: "
-                          f"{', '.join((*KEYS, *own))}")  # fmt: skip
+            raise ConfigError(
+                f"sensors.{key}",
+                f"is a parameter of the "
+                f"{others[key][0].name!r} instrument, not of {instrument.name!r}; "
+                f'set sensors.instrument = "{others[key][0].name}"',
+            )
+        raise ConfigError(
+            f"sensors.{_short(key)}", f"unknown key; allowed: {', '.join((*KEYS, *own))}"
+        )
     values = {}
     for name, spec in own.items():
         value = table.get(name, spec.default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or \
-                not math.isfinite(value):  # fmt: skip
-            raise ConfigError(f"sensors.{name}", f"{value!r} is not a finite number "
-                              f"[{spec.units}]")  # fmt: skip
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise ConfigError(
+                f"sensors.{name}", f"{value!r} is not a finite number [{spec.units}]"
+            )
         problem = spec.check(float(value))
         if problem is not None:
             raise ConfigError(f"sensors.{name}", problem)
@@ -187,5 +214,14 @@ def _short(key: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-__all__ = ["CHANNELS", "INSTRUMENTS", "READINGS", "Instrument", "Reading", "Sensors",
-           "from_table", "every_parameter", "is_log_scale"]  # fmt: skip
+__all__ = [
+    "CHANNELS",
+    "INSTRUMENTS",
+    "READINGS",
+    "Instrument",
+    "Reading",
+    "Sensors",
+    "from_table",
+    "every_parameter",
+    "is_log_scale",
+]

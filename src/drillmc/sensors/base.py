@@ -91,14 +91,22 @@ class Instrument:
     def channel_parameters(self) -> tuple[ParameterSpec, ...]:
         """Every channel's parameters, named ``<parameter>_<channel>`` (``tau_torque``)."""
         return tuple(
-            ParameterSpec(f"{p.name}_{channel}", p.units, f"{p.long_name} of the {channel} "
-                          "channel", p.default, p.low, p.strict)
-            for channel in CHANNELS for p in self.parameters
-        )  # fmt: skip
+            ParameterSpec(
+                f"{p.name}_{channel}",
+                p.units,
+                f"{p.long_name} of the {channel} channel",
+                p.default,
+                p.low,
+                p.strict,
+            )
+            for channel in CHANNELS
+            for p in self.parameters
+        )
 
 
-def linear_filter(x: np.ndarray, coefficients: Callable[[int], tuple[np.ndarray, np.ndarray]]
-                  ) -> np.ndarray:  # fmt: skip
+def linear_filter(
+    x: np.ndarray, coefficients: Callable[[int], tuple[np.ndarray, np.ndarray]]
+) -> np.ndarray:
     """Rows of ``x`` through the discrete linear filters ``coefficients(row) -> (b, a)``, each
     started in its steady state at the row's first value (the output equal to the input). Rows
     whose coefficients are equal are filtered together."""

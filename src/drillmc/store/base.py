@@ -33,11 +33,9 @@ def samples_in(blocks: set[int], n_samples: int, block_size: int) -> int:
     return sum(len(range(n_samples)[block_slice(i, n_samples, block_size)]) for i in blocks)
 
 
-
 def output_times(config: Config) -> np.ndarray:
     """The output grid ``k * output_dt`` [s], 0 and ``t_end`` included."""
     return np.arange(config.n_times) * config.output_dt
-
 
 
 _INTEGER = {f.name for f in SUMMARIES if f.dtype.startswith("int")}
@@ -54,7 +52,6 @@ def summary_columns(summary: np.ndarray, fields: tuple = SUMMARIES) -> list[np.n
             column = np.where(np.isnan(column), 0.0, column)
         columns.append(column.astype(field.dtype))
     return columns
-
 
 
 class Store(ABC):
@@ -75,8 +72,7 @@ class Store(ABC):
         """Block ``i``'s summaries (the kernel's ``(rows, n_summaries)`` matrix); records the
         block as written."""
 
-    def write_block(self, i: int, outputs: Mapping[str, np.ndarray], summary: np.ndarray
-                    ) -> None:  # fmt: skip
+    def write_block(self, i: int, outputs: Mapping[str, np.ndarray], summary: np.ndarray) -> None:
         """Block ``i`` whole: one window over every output time, then its summaries."""
         self.write_window(i, 0, outputs)
         self.write_summary(i, summary)

@@ -80,5 +80,3 @@ def summary_crc32(columns: list[np.ndarray], crc: int) -> int:
     for a in columns:
         crc = zlib.crc32(np.ascontiguousarray(a), crc)
     return crc
-
-

@@ -50,9 +50,15 @@ class HDF5Store(Store):
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
         first = self._trajectories[0] if self._trajectories else None
-        self._chunks = None if first is None else Chunks(
-            [ds.chunks for ds in self._trajectories], first.dtype,
-            direct=first.compression is None)  # fmt: skip
+        self._chunks = (
+            None
+            if first is None
+            else Chunks(
+                [ds.chunks for ds in self._trajectories],
+                first.dtype,
+                direct=first.compression is None,
+            )
+        )
         self._block = (-1, 0, 0)  # the block being written: (i, CRC32 so far, next output time)
 
     @classmethod
@@ -247,5 +253,3 @@ def _open_for_writing(path: Path) -> h5py.File:
     """Open a partial file to write blocks: without HDF5's raw-chunk cache (every block covers
     whole chunks), so that a failed write fails at once and leaves nothing unwritten behind."""
     return h5py.File(path, "r+", rdcc_nbytes=0)
-
-

@@ -77,8 +77,11 @@ def trajectory_shape(config: Config, field: Field) -> tuple[int, ...]:
 def trajectory_chunks(config: Config, field: Field) -> tuple[int, ...]:
     """Its chunks: a block of samples by ``chunk_times`` output times (every inertia)."""
     middle = (config.model.n_inertias,) if field.dims else ()
-    return (min(config.chunk_samples, config.n_samples), *middle,
-            min(config.chunk_times, config.n_times))  # fmt: skip
+    return (
+        min(config.chunk_samples, config.n_samples),
+        *middle,
+        min(config.chunk_times, config.n_times),
+    )
 
 
 def estimated_bytes(config: Config) -> int:
@@ -90,13 +93,12 @@ def estimated_bytes(config: Config) -> int:
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
-
-
 def drive_bytes(time: np.ndarray, top_speed: np.ndarray, *wob: np.ndarray) -> bytes:
     """A measured drive's knots (and its weight on bit, ``drive.wob``) as the bytes its CRC32
     (``drive_crc32``) and a result's identity cover."""
-    return b"".join(np.ascontiguousarray(a, dtype="<f8").tobytes()
-                    for a in (time, top_speed, *wob))  # fmt: skip
+    return b"".join(
+        np.ascontiguousarray(a, dtype="<f8").tobytes() for a in (time, top_speed, *wob)
+    )
 
 
 #: The dimension scales' units and long names (``/time``, ``/sample``, a chain's ``/inertia``).
@@ -158,9 +160,13 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
     for field in fields:
         name, units, long_name = field.name, field.units, field.long_name
         ds = f.create_dataset(
-            name, shape=trajectory_shape(config, field), dtype=config.dtype,
-            chunks=trajectory_chunks(config, field), fillvalue=np.nan, **storage,
-        )  # fmt: skip
+            name,
+            shape=trajectory_shape(config, field),
+            dtype=config.dtype,
+            chunks=trajectory_chunks(config, field),
+            fillvalue=np.nan,
+            **storage,
+        )
         _describe(ds, units, long_name)
         ds.dims[0].attach_scale(sample)
         if field.dims:
@@ -206,8 +212,9 @@ def sealed_items(f: h5py.File, config: Config) -> list[str]:
     the run ends), every dataset that no block's CRC32 covers (``/time``, ``/sample``,
     ``/inertia``, ``/parameters/*``, ``/drive/*``; ``/progress`` checks itself) and every
     dataset's units and long name."""
-    return checksums.items(f, skip_data=(*trajectory_names(config), "summary/", "progress/"),
-                           skip_attrs=("complete",))  # fmt: skip
+    return checksums.items(
+        f, skip_data=(*trajectory_names(config), "summary/", "progress/"), skip_attrs=("complete",)
+    )
 
 
 def _describe(ds: h5py.Dataset, units: str, long_name: str) -> None:
@@ -271,8 +278,7 @@ def check_layout(f: h5py.File, path: Path, *, resumable: bool = False) -> tuple[
             f"{where} is damaged: it says complete, but {int((done != 1).sum())} of its "
             f"{len(done)} blocks are not recorded as written"
         )
-    return config, Layout(complete=said_complete and all_done, block_done=done,
-                          block_crc32=crc)  # fmt: skip
+    return config, Layout(complete=said_complete and all_done, block_done=done, block_crc32=crc)
 
 
 def _check_root(f: h5py.File, where: str) -> None:
@@ -283,10 +289,12 @@ def _check_root(f: h5py.File, where: str) -> None:
         raise StoreError(f"{where} is not a drillmc result file")
     bad = checksums.check(f)  # None: a file written before its items had CRC32s
     if bad:
-        raise StoreError(f"{where} is damaged: {', '.join(bad)} "
-                         f"{'does' if len(bad) == 1 else 'do'} not match "
-                         f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
-                         f"attribute {checksums.KEY!r})")  # fmt: skip
+        raise StoreError(
+            f"{where} is damaged: {', '.join(bad)} "
+            f"{'does' if len(bad) == 1 else 'do'} not match "
+            f"{'its' if len(bad) == 1 else 'their'} CRC32 (its root "
+            f"attribute {checksums.KEY!r})"
+        )
     for name in ("drillmc_version", "n_samples", "n_times", "block_size", "seed", "complete"):
         if name not in attrs:
             raise StoreError(f"{where} is damaged: the root attribute {name!r} is missing")
@@ -323,9 +331,12 @@ def _check_attributes(f: h5py.File, config: Config, where: str) -> bool:
     """That the root attributes agree with the stored configuration, and ``complete`` is 0 or
     1: whether the file says it is complete."""
     attrs = f.attrs
-    for name, expected in (("n_samples", config.n_samples), ("n_times", config.n_times),
-                           ("block_size", config.chunk_samples),
-                           ("seed", config.seed)):  # fmt: skip
+    for name, expected in (
+        ("n_samples", config.n_samples),
+        ("n_times", config.n_times),
+        ("block_size", config.chunk_samples),
+        ("seed", config.seed),
+    ):
         value = attrs[name]
         if not np.isscalar(value) or int(value) != expected:
             raise StoreError(
@@ -373,8 +384,7 @@ def _check_trajectories(f: h5py.File, config: Config, where: str) -> None:
     every = [fd.name for fd in config.model.outputs(all_speeds=True)]
     for name in set(every) - set(trajectory_names(config)):
         if name in f:
-            raise StoreError(f"{where} is damaged: a run that does not store /{name} has "
-                             "one")  # fmt: skip
+            raise StoreError(f"{where} is damaged: a run that does not store /{name} has one")
     for fd in trajectory_fields(config):
         ds = f[fd.name]
         name, chunks = fd.name, trajectory_chunks(config, fd)
@@ -390,11 +400,13 @@ def _parameter_names(raw: dict[str, Any], where: str) -> tuple[str, ...]:
     from ..models.sections import read_sections  # noqa: PLC0415
 
     try:
-        return read_sections({k: v for k, v in raw.items() if k in ("string", "top", "bit")}
-                             ).model.names  # fmt: skip
+        return read_sections(
+            {k: v for k, v in raw.items() if k in ("string", "top", "bit")}
+        ).model.names
     except DrillmcError as exc:
-        raise StoreError(f"{where}: its stored model cannot be read by drillmc {__version__}: "
-                         f"{exc}") from None  # fmt: skip
+        raise StoreError(
+            f"{where}: its stored model cannot be read by drillmc {__version__}: {exc}"
+        ) from None
 
 
 def _drive(f: h5py.File, raw: dict[str, Any], where: str) -> tuple[np.ndarray, ...] | None:
@@ -406,13 +418,17 @@ def _drive(f: h5py.File, raw: dict[str, Any], where: str) -> tuple[np.ndarray, .
     if not isinstance(group, h5py.Group) or not all(
         isinstance(group.get(name), h5py.Dataset) for name in ("time", "top_speed")
     ):
-        raise StoreError(f"{where} is damaged: its run has a measured drive, but /drive/time "
-                         "or /drive/top_speed is missing")  # fmt: skip
+        raise StoreError(
+            f"{where} is damaged: its run has a measured drive, but /drive/time "
+            "or /drive/top_speed is missing"
+        )
     knots = [group["time"][:], group["top_speed"][:]]
     if table.get("wob") is True:
         if not isinstance(group.get("wob"), h5py.Dataset):
-            raise StoreError(f"{where} is damaged: its run has a measured weight on bit, but "
-                             "/drive/wob is missing")  # fmt: skip
+            raise StoreError(
+                f"{where} is damaged: its run has a measured weight on bit, but "
+                "/drive/wob is missing"
+            )
         knots.append(group["wob"][:])
     if zlib.crc32(drive_bytes(*knots)) != int(f.attrs.get("drive_crc32", -1)):
         raise StoreError(f"{where} is damaged: /drive does not match its CRC32 (drive_crc32)")
@@ -444,11 +460,14 @@ def check_same_run(file: h5py.File, config: Config, where: Path) -> None:
         if not all(isinstance(d, h5py.Dataset) for d in stored_drive) or not (
             np.array_equal(stored_drive[0][:], config.drive.time)
             and np.array_equal(stored_drive[1][:], config.drive.top_speed)
-            and (config.drive.wob is None or np.array_equal(file["drive"].get("wob", [])[:],
-                                                            config.drive.wob))
+            and (
+                config.drive.wob is None
+                or np.array_equal(file["drive"].get("wob", [])[:], config.drive.wob)
+            )
         ):
-            differences.append(f"the drive read from {config.drive.file!r} differs from the "
-                               "file's /drive")  # fmt: skip
+            differences.append(
+                f"the drive read from {config.drive.file!r} differs from the file's /drive"
+            )
     if differences:
         shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
         raise StoreError(f"{str(where)!r} holds a different run: {shown}")
@@ -459,8 +478,9 @@ def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict) and not (prefix.startswith("parameters") and "distribution"
-                                            in value):  # fmt: skip
+        if isinstance(value, dict) and not (
+            prefix.startswith("parameters") and "distribution" in value
+        ):
             out.update(flatten(value, name + "."))
         else:
             out[name] = value

@@ -91,6 +91,7 @@ def _already_complete(path: Path, config: Config) -> Result:
         raise
     return result
 
+
 def preflight(path: Path, config: Config, *, force: bool, locked: bool = False) -> None:
     """Every check a new run of ``config`` into ``path`` can fail, before any work is done.
 
@@ -107,8 +108,10 @@ def preflight(path: Path, config: Config, *, force: bool, locked: bool = False) 
             f"an interrupted run of {str(path)!r} is in {str(partial)!r}; continue it with "
             "--resume, or start over with --force"
         )
-    check_space(path, estimated_bytes(config) - (partial.stat().st_size if force and
-                                                 partial.exists() else 0))  # fmt: skip
+    check_space(
+        path,
+        estimated_bytes(config) - (partial.stat().st_size if force and partial.exists() else 0),
+    )
 
 
 def _being_written(path: Path, writer: dict) -> str:
@@ -202,8 +205,11 @@ class OutputState:
             name, found = self.analysis
             if found not in ("missing", "present"):
                 return f"refuse: {found}"
-            then = (f"write its missing analysis {name.name}" if found == "missing"
-                    else f"write its analysis {name.name} again")  # fmt: skip
+            then = (
+                f"write its missing analysis {name.name}"
+                if found == "missing"
+                else f"write its analysis {name.name} again"
+            )
         if self.complete:
             return f"{then} (the run is complete)" if then else "nothing: the run is complete"
         if self.writer is not None:
@@ -245,8 +251,9 @@ def output_state(
         return OutputState(
             file=target,
             complete=result.complete,
-            samples_done=samples_in(set(np.flatnonzero(done == 1).tolist()), result.n_samples,
-                                    block),  # fmt: skip
+            samples_done=samples_in(
+                set(np.flatnonzero(done == 1).tolist()), result.n_samples, block
+            ),
             n_samples=result.n_samples,
             n_times=len(result.time),
             block_size=block,

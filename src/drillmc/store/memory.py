@@ -59,9 +59,12 @@ class MemoryStore(Store):
             torque_on_bit=self.arrays.get("torque_on_bit"),
             trajectories=dict(self.arrays),
             parameters={n: self.parameters[:, j].copy() for j, n in enumerate(c.model.names)},
-            summary=dict(zip((f.name for f in c.model.summaries),
-                             summary_columns(self.summary, c.model.summaries), strict=True)),
+            summary=dict(
+                zip(
+                    (f.name for f in c.model.summaries),
+                    summary_columns(self.summary, c.model.summaries),
+                    strict=True,
+                )
+            ),
             complete=self.complete,
         )
-
-

@@ -56,7 +56,6 @@ class Result:
             h.update(b"drive\0" + drive_bytes(*drive.knots))
         return h.hexdigest()
 
-
     @property
     def n_samples(self) -> int:
         return len(self.summary["nonfinite"])
@@ -111,14 +110,26 @@ class Result:
         if group is not None:
             fields = model.parameters if group == "parameters" else model.summaries
             values = self.parameters if group == "parameters" else self.summary
-            return xr.Dataset({f.name: xr.Variable(("sample",), np.asarray(values[f.name]),
-                                                   _described(f.units, f.long_name))
-                               for f in fields})  # fmt: skip
-        coords = {name: xr.Variable((name,), values, _described(*SCALES[name]))
-                  for name, values in scale_values(config).items()}  # fmt: skip
-        data = {f.name: xr.Variable(("sample", *f.dims, "time"), self.trajectories[f.name],
-                                    _described(f.units, f.long_name))
-                for f in trajectory_fields(config)}  # fmt: skip
+            return xr.Dataset(
+                {
+                    f.name: xr.Variable(
+                        ("sample",), np.asarray(values[f.name]), _described(f.units, f.long_name)
+                    )
+                    for f in fields
+                }
+            )
+        coords = {
+            name: xr.Variable((name,), values, _described(*SCALES[name]))
+            for name, values in scale_values(config).items()
+        }
+        data = {
+            f.name: xr.Variable(
+                ("sample", *f.dims, "time"),
+                self.trajectories[f.name],
+                _described(f.units, f.long_name),
+            )
+            for f in trajectory_fields(config)
+        }
         attrs = {k: _as_stored(v) for k, v in root_attrs(config, complete=self.complete).items()}
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
@@ -189,5 +200,3 @@ def open_result(path: str | Path) -> Result:
     except BaseException:
         f.close()
         raise
-
-

@@ -19,8 +19,15 @@ def _classes(top: Top) -> tuple[type, ...]:
 
 
 #: The entry points of other packages' tops: a module whose ``TOP`` is a :class:`Top`.
-GROUP = Group(name="drillmc.tops", attribute="TOP", kinds=(Top,), key="kind", what="top",
-              example="as drillmc/tops/speed.py does", classes=_classes)  # fmt: skip
+GROUP = Group(
+    name="drillmc.tops",
+    attribute="TOP",
+    kinds=(Top,),
+    key="kind",
+    what="top",
+    example="as drillmc/tops/speed.py does",
+    classes=_classes,
+)
 
 #: Every top by its ``[top] kind``: drillmc's own, then the plugins' (read on first use).
 TOPS: Registry[Top] = Registry(GROUP, Top, (speed.TOP, torque.TOP, pi.TOP))

@@ -82,15 +82,21 @@ class Top(Declared):
 
     def __post_init__(self) -> None:
         if self.inertia != (self.linear is not None):
-            raise ValueError(f"top {self.kind!r}: a top with an inertia declares its linear "
-                             f"part (linear), one without none")  # fmt: skip
+            raise ValueError(
+                f"top {self.kind!r}: a top with an inertia declares its linear "
+                f"part (linear), one without none"
+            )
         if self.linear is not None and self.linear.integral is not None and len(self.states) < 2:
-            raise ValueError(f"top {self.kind!r}: an integral gain needs the integral's state "
-                             f"row (the second of states)")  # fmt: skip
+            raise ValueError(
+                f"top {self.kind!r}: an integral gain needs the integral's state "
+                f"row (the second of states)"
+            )
         self.check_columns(*((self.modes.columns,) if self.modes is not None else ()))
         if self.modes is not None and not self.states:
-            raise ValueError(f"top {self.kind!r}: a top with modes needs a state row (the chain "
-                             f"kernel carries the mode beside the top's state)")  # fmt: skip
+            raise ValueError(
+                f"top {self.kind!r}: a top with modes needs a state row (the chain "
+                f"kernel carries the mode beside the top's state)"
+            )
 
     def kernel_columns(self, index: Mapping[str, int], P: np.ndarray | None = None) -> Any:
         """The columns tuple the chain kernel is compiled for: :attr:`Modes.columns` if the top
@@ -103,7 +109,6 @@ class Top(Declared):
 
     def __repr__(self) -> str:
         return f"Top({self.kind!r})"
-
 
 
 @dataclass(frozen=True)

@@ -45,8 +45,9 @@ PARAMETERS = (
     ParameterSpec("Omega", "rad/s", "set speed of the controller", 5.0, key="speed"),
     PROPORTIONAL,
     INTEGRAL,
-    ParameterSpec("T_max", "N m", "motor torque limit (inf: none)", math.inf, 0.0, strict=True,
-                  key="limit"),  # fmt: skip
+    ParameterSpec(
+        "T_max", "N m", "motor torque limit (inf: none)", math.inf, 0.0, strict=True, key="limit"
+    ),
 )
 PIColumns = columns("PIColumns", PARAMETERS, __name__)
 #: :data:`PIColumns`' fields under another class, for a run where some sample's torque limit is
@@ -63,19 +64,18 @@ def speed(top: PIColumns, p, w_0: float, integral: float, ref: float) -> float:
     return w_0
 
 
-def rates(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
-          ) -> tuple[float, float]:  # fmt: skip
+def rates(
+    top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
+) -> tuple[float, float]:
     # The plain top, compiled where every limit is infinite (the clip is then the identity); a
     # finite limit compiles the modes (mode_rates) instead.
     demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral  # before the limit [N m]
     limit = p[top.T_max]
     T_m = min(max(demand, -limit), limit)
-    return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], (0.0 if abs(demand) > limit
-                                                          else ref - w_0)  # fmt: skip
+    return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], (0.0 if abs(demand) > limit else ref - w_0)
 
 
-def motor_torque(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
-                 ) -> float:  # fmt: skip
+def motor_torque(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float) -> float:
     demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
     limit = p[top.T_max]
     return min(max(demand, -limit), limit)
@@ -93,8 +93,9 @@ def _demand(top, p, w_0: float, integral: float, ref: float) -> float:
     return p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
 
 
-def _at_limit(top, p, w_0: float, ref: float, dref: float, S_1: float, sigma: float
-              ) -> tuple[float, float]:  # fmt: skip
+def _at_limit(
+    top, p, w_0: float, ref: float, dref: float, S_1: float, sigma: float
+) -> tuple[float, float]:
     """The rates ``(a, b)`` of ``sigma u`` at the limit, clipped and free [N m/s]."""
     dw_0 = (sigma * p[top.T_max] - p[top.c_r] * w_0 - S_1) / p[top.J_0]
     a = sigma * p[top.k_p] * (dref - dw_0)
@@ -105,8 +106,7 @@ def _sign(mode: float) -> float:
     return 1.0 if mode > 0.0 else -1.0
 
 
-def mode_start(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float
-               ) -> float:  # fmt: skip
+def mode_start(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float) -> float:
     u = _demand(top, p, w_0, integral, ref)
     limit = p[top.T_max]
     if abs(u) > limit:
@@ -116,8 +116,9 @@ def mode_start(top, p, w_0: float, integral: float, ref: float, dref: float, S_1
     return FREE
 
 
-def mode_rates(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float,
-               mode: float) -> tuple[float, float]:  # fmt: skip
+def mode_rates(
+    top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float, mode: float
+) -> tuple[float, float]:
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
         T_m = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
         return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], ref - w_0
@@ -129,15 +130,25 @@ def mode_rates(top, p, w_0: float, integral: float, ref: float, dref: float, S_1
     return dw_0, -p[top.k_p] * (dref - dw_0) / p[top.k_i]  # held: u stays at the limit
 
 
-def mode_motor_torque(top, p, w_0: float, integral: float, ref: float, S_1: float, mode: float
-                      ) -> float:  # fmt: skip
+def mode_motor_torque(
+    top, p, w_0: float, integral: float, ref: float, S_1: float, mode: float
+) -> float:
     if mode == FREE:
         return p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
     return _sign(mode) * p[top.T_max]
 
 
-def mode_residual(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float,
-                  mode: float, which: int) -> float:  # fmt: skip
+def mode_residual(
+    top,
+    p,
+    w_0: float,
+    integral: float,
+    ref: float,
+    dref: float,
+    S_1: float,
+    mode: float,
+    which: int,
+) -> float:
     if mode == FREE:  # the demand reaches +L (which 0) or -L (which 1)
         u = _demand(top, p, w_0, integral, ref)
         return (u if which == 0 else -u) - p[top.T_max]
@@ -150,8 +161,17 @@ def mode_residual(top, p, w_0: float, integral: float, ref: float, dref: float, 
     return a if which == 0 else -b  # held: the clipped motion stays out, the free stays in
 
 
-def mode_switch(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float,
-                mode: float, which: int) -> float:  # fmt: skip
+def mode_switch(
+    top,
+    p,
+    w_0: float,
+    integral: float,
+    ref: float,
+    dref: float,
+    S_1: float,
+    mode: float,
+    which: int,
+) -> float:
     if abs(mode) == HELD:
         return _sign(mode) * CLIPPED if which == 0 else FREE
     sigma = _sign(mode) if mode != FREE else (1.0 if which == 0 else -1.0)
@@ -161,15 +181,17 @@ def mode_switch(top, p, w_0: float, integral: float, ref: float, dref: float, S_
     return sigma * CLIPPED if mode == FREE else FREE
 
 
-def mode_settle(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float,
-                mode: float) -> float:  # fmt: skip
+def mode_settle(
+    top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float, mode: float
+) -> float:
     if abs(mode) != HELD:
         return mode
     return _decide(top, p, w_0, ref, dref, S_1, mode, _sign(mode))
 
 
-def _decide(top, p, w_0: float, ref: float, dref: float, S_1: float, mode: float, sigma: float
-            ) -> float:  # fmt: skip
+def _decide(
+    top, p, w_0: float, ref: float, dref: float, S_1: float, mode: float, sigma: float
+) -> float:
     """The mode at the limit ``sigma u = L`` that the rates there ask for; where both motions
     leave the limit, ``mode`` (the one it is in)."""
     a, b = _at_limit(top, p, w_0, ref, dref, S_1, sigma)
@@ -186,7 +208,7 @@ TOP = Top(
     kind="pi",
     title="top drive with inertia and local damping under a PI speed controller",
     equation="J_0 dw_0/dt = T_m - c_r w_0 - S_1, "
-             "T_m = k_p (Omega - w_0) + k_i int (Omega - w_0) dt",
+    "T_m = k_p (Omega - w_0) + k_i int (Omega - w_0) dt",
     parameters=PARAMETERS,
     states=("top_speed", "integral"),
     inertia=True,
@@ -196,9 +218,16 @@ TOP = Top(
     rates=rates,
     motor_torque=motor_torque,
     reference=reference,
-    modes=Modes(columns=LimitedPIColumns, engaged=engaged, start=mode_start, rates=mode_rates,
-                motor_torque=mode_motor_torque, residual=mode_residual, switch=mode_switch,
-                settle=mode_settle, helpers=(_demand, _at_limit, _sign, _decide)),
+    modes=Modes(
+        columns=LimitedPIColumns,
+        engaged=engaged,
+        start=mode_start,
+        rates=mode_rates,
+        motor_torque=mode_motor_torque,
+        residual=mode_residual,
+        switch=mode_switch,
+        settle=mode_settle,
+        helpers=(_demand, _at_limit, _sign, _decide),
+    ),
     linear=Linear(INERTIA.name, DAMPING.name, gain=PROPORTIONAL.name, integral=INTEGRAL.name),
-    # fmt: skip
 )

@@ -16,8 +16,9 @@ def speed(top: SpeedColumns, p, x0: float, x1: float, ref: float) -> float:
     return ref
 
 
-def rates(top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
-          ) -> tuple[float, float]:  # fmt: skip
+def rates(
+    top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
+) -> tuple[float, float]:
     return 0.0, 0.0
 
 

@@ -22,8 +22,9 @@ def speed(top: TorqueColumns, p, w_0: float, _: float, ref: float) -> float:
     return w_0
 
 
-def rates(top: TorqueColumns, p, w_0: float, _: float, ref: float, S_1: float
-          ) -> tuple[float, float]:  # fmt: skip
+def rates(
+    top: TorqueColumns, p, w_0: float, _: float, ref: float, S_1: float
+) -> tuple[float, float]:
     return (p[top.T_m] - p[top.c_r] * w_0 - S_1) / p[top.J_0], 0.0
 
 

@@ -18,8 +18,9 @@ def speed(top: DemoSpeedColumns, p, x0: float, x1: float, ref: float) -> float:
     return ref
 
 
-def rates(top: DemoSpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
-          ) -> tuple[float, float]:  # fmt: skip
+def rates(
+    top: DemoSpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
+) -> tuple[float, float]:
     return 0.0, 0.0
 
 
