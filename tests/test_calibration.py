@@ -75,7 +75,9 @@ def test_known_parameters_are_recovered_from_noisy_synthetic_data(recovered):
 
 def test_the_posterior_is_about_the_fit_and_its_envelope_holds_the_data(recovered):
     prob, best = recovered
-    post = cal.sample_posterior(prob, best, seed=2, steps=45, thin=1)
+    steps: list[int] = []
+    post = cal.sample_posterior(prob, best, seed=2, steps=45, thin=1, progress=steps.append)
+    assert steps == [1] * 45  # one report a step, emcee's own bar off
     assert post.samples.shape == (post.walkers * 30, len(prob.names))
     assert np.isfinite(post.log_probability).all()
     J_b = post.samples[:, prob.names.index("J_b")]

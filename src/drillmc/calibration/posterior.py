@@ -5,6 +5,7 @@ predictive envelope.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,12 +109,13 @@ def sample_posterior(
     seed: int = 0,
     steps: int = STEPS,
     thin: int = THIN,
-    progress: bool = False,
+    progress: Callable[[int], None] | None = None,
 ) -> Posterior:
     """The posterior by ``emcee``'s affine-invariant ensemble sampler, its walkers started in
     a small ball about ``best``; each move's walker set is one ensemble (``vectorize=True``).
     The first third of the ``steps`` are burn-in; every ``thin``-th step after it is kept.
-    ``progress`` shows emcee's own progress bar (tqdm)."""
+    ``progress`` is called with 1 after each step, ``steps`` times in all (the command's bar;
+    emcee draws none)."""
     burn_in = steps // 3
     moves = random_state(seed)
     import emcee  # noqa: PLC0415
@@ -136,7 +138,9 @@ def sample_posterior(
         walkers, ndim, lambda X: log_probability(prob, X, sigma), vectorize=True
     )
     sampler.random_state = moves.get_state()  # reproducible moves
-    sampler.run_mcmc(start_x, steps, progress=progress)
+    for _ in sampler.sample(start_x, iterations=steps, progress=False):  # run_mcmc's loop
+        if progress is not None:
+            progress(1)
     chain = sampler.get_chain(discard=burn_in, thin=thin, flat=True)
     logp = sampler.get_log_prob(discard=burn_in, thin=thin, flat=True)
     values = np.column_stack([_from_search(n, chain[:, j]) for j, n in enumerate(prob.names)])

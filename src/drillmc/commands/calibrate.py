@@ -83,9 +83,12 @@ def handle(args: argparse.Namespace) -> int:
     best, baseline = _fit_with_progress(prob, seed, quiet=args.quiet, restarts=args.restarts)
     posterior = envelope = None
     if args.posterior:
-        posterior = calibration.sample_posterior(
-            prob, best, seed=seed, steps=steps, progress=not args.quiet
-        )
+        from tqdm import tqdm  # noqa: PLC0415
+
+        with tqdm(total=steps, unit="step", desc="posterior", disable=args.quiet) as bar:
+            posterior = calibration.sample_posterior(
+                prob, best, seed=seed, steps=steps, progress=bar.update
+            )
         envelope = calibration.predictive(prob, posterior, seed=seed)
     validated = validation.run(checked, best) if checked is not None else None
     calibration.write_fit(

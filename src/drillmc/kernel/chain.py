@@ -491,6 +491,9 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
                    t1, t2, t_s, A1, A2, B1, B2, slope_A, slope_B, Omega_c):  # fmt: skip
     """One sample from ``t`` to ``t_target``, through every mode change; returns the drive's
     piece at ``t_target``."""
+    # One function, over 100 lines: the step loop's state (the time, the mode, the drive's
+    # piece, the event's bracket) is a dozen scalars that numba keeps in registers only while
+    # they stay local; split into functions, each piece would take and return them all.
     if rec[FAILED, 0] != 0.0:
         return i_drive
     n = run.n

@@ -664,6 +664,9 @@ def fast_profile(t, t_target, run, drive, i_drive, par, work):
 @kernel_function
 def advance_lane(j, t, t_target, run, drive, i_drive, par, st):
     """The exact path: lane ``j`` from ``t`` to ``t_target``, through every mode change."""
+    # One function, over 100 lines: the step loop's state (the time, the mode, the step, the
+    # event's bracket) is scalars that numba keeps in registers only while they stay local;
+    # split into functions, each piece would take and return them all.
     if st[FAILED, j] != 0.0:
         return
     c, k = par[C, j], par[K, j]
