@@ -22,17 +22,14 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from benchmarks.calibration import RECORD
-from benchmarks.rig_comparison import ROOT, model_file
+from benchmarks.calibration import MAT_OPTIONS, RECORD
+from benchmarks.rig_comparison import ROOT, WINDOWS, WOB_COLUMN, model_file
 
-COLUMNS = {
-    "time": "Time_Sample_175_complete",
-    "top_speed": "Top_Speed_Sample_175_complete",
-    "bit_speed": "Bit_Speed_Sample_175_complete",
-    "torque_on_bit": "Bit_Torque_Sample_175_complete",
-    "wob": "WOB_Sample_175_complete",
-}
-FIT_WINDOW, VALIDATION_WINDOW = (37.0, 41.0), (41.0, 45.0)
+#: The record's variables by signal and the two windows, as the comparison gives them to
+#: ``drillmc calibrate`` (``--columns``, ``--window``, ``--validate``).
+COLUMNS = dict(item.split("=") for item in (MAT_OPTIONS[-1] + WOB_COLUMN).split(","))
+FIT_WINDOW = (float(WINDOWS[1]), float(WINDOWS[2]))
+VALIDATION_WINDOW = (float(WINDOWS[4]), float(WINDOWS[5]))
 
 
 def search(
