@@ -170,7 +170,7 @@ def test_the_registries_take_the_plugin_s_modules_on_first_use(plugin, tmp_path)
         print(list(LAWS), list(TOPS), list(sensors.READINGS), list(sensors.INSTRUMENTS))
         from drillmc.reference import reference
         print(all(f"`{name}`" in reference() for name in
-                  ("demo_coulomb", "demo_speed", "demo_bit", "demo_lag")))
+                  ("demo_coulomb", "demo_speed", "demo_lagged_pi", "demo_bit", "demo_lag")))
     """)
     done = subprocess.run(
         [sys.executable, "-c", script],
@@ -184,7 +184,7 @@ def test_the_registries_take_the_plugin_s_modules_on_first_use(plugin, tmp_path)
     # drillmc's own first, then the plugins'; a sensor by its kind: a reading or an instrument
     assert registries == str(
         ["karnopp_exp", "coulomb", "stribeck", "field", "demo_coulomb"]
-    ) + " " + str(["speed", "torque", "pi", "demo_speed"]) + " " + str(
+    ) + " " + str(["speed", "torque", "pi", "demo_lagged_pi", "demo_speed"]) + " " + str(
         ["string", "bit", "demo_bit"]
     ) + " " + str(["none", "lag", "second_order", "demo_lag"])
     assert documented == "True"  # the configuration reference lists them
@@ -206,6 +206,98 @@ def test_run_of_a_plugin_s_law_and_top_is_the_in_tree_one_s_bit_for_bit(plugin, 
     # a file of a plugin's model is read back by the commands that never compile
     info = drillmc(["info", demo], site, cache, tmp_path).stdout
     assert "demo_coulomb" in info and "demo_speed" in info
+
+
+#: The rig's two inertias under the smooth field law (it never sticks: a run without events)
+#: and the plugin's three-state top, for 2 s in float64.
+LAGGED = """\
+[string]
+J = [1.0e-3, 2.0e-3]
+k = [20.0, 1.18]
+c = [0.01, 0.105]
+
+[top]
+kind = "demo_lagged_pi"
+J = 5.0e-3
+c_r = 1.0e-3
+speed = 5.0
+k_p = 0.05
+k_i = 0.5
+tau = 0.05
+
+[bit]
+law = "field"
+a_0 = 0.0023
+a_1 = 1.0
+a_2 = 1.28
+a_3 = 0.25
+
+[parameters]
+c_b = 1e-3
+WOB1 = 565.0
+WOB2 = 565.0
+t1 = 100.0
+t2 = 100.0
+
+[simulation]
+t_end = 2.0
+dt = 0.0002
+output_dt = 0.01
+n_samples = 1
+refine = 1
+
+[output]
+dtype = "float64"
+"""
+
+
+def lagged_reference(t: np.ndarray, lagged: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The bit's speed and the motor torque of :data:`LAGGED` at ``t`` by scipy's DOP853 (rtol
+    1e-11), written out from the equations; ``lagged=False``: the measured speed held at its
+    start value (a kernel that gave a top's third state no rate)."""
+    from scipy.integrate import solve_ivp
+
+    J1, J2, k1, k2, c1, c2 = 1.0e-3, 2.0e-3, 20.0, 1.18, 0.01, 0.105
+    J0, c_r, Omega, k_p, k_i, tau = 5.0e-3, 1.0e-3, 5.0, 0.05, 0.5, 0.05
+    c_b, wob, a0, a1, a2, a3 = 1e-3, 565.0, 0.0023, 1.0, 1.28, 0.25
+
+    def f(_, y):
+        phi1, phi2, w1, w2, w0, integral, w_m = y
+        S1 = c1 * (w0 - w1) + k1 * phi1
+        S2 = c2 * (w1 - w2) + k2 * phi2
+        T_b = wob * a0 * (np.tanh(a1 * w2) + a2 * w2 / (1.0 + a3 * w2 * w2))
+        T_m = k_p * (Omega - w_m) + k_i * integral
+        return [
+            w0 - w1,
+            w1 - w2,
+            (S1 - S2) / J1,
+            (S2 - c_b * w2 - T_b) / J2,
+            (T_m - c_r * w0 - S1) / J0,
+            Omega - w_m,
+            (w0 - w_m) / tau if lagged else 0.0,
+        ]
+
+    y = solve_ivp(
+        f, (0.0, t[-1]), np.zeros(7), method="DOP853", t_eval=t, rtol=1e-11, atol=1e-12
+    ).y
+    return y[3], k_p * (Omega - y[6]) + k_i * y[5]
+
+
+def test_a_plugin_top_of_three_states_runs_every_state(plugin, tmp_path):
+    """The kernel is generic over a top's states: the plugin's third, the lagged speed that its
+    controller sees, moves at its own rate. The run agrees with the equations integrated by
+    scipy to RK4's accuracy at this step; with the third state frozen it would be far off."""
+    site, cache = plugin
+    config, out = tmp_path / "lagged.toml", tmp_path / "lagged.h5"
+    config.write_text(LAGGED)
+    drillmc(["run", config, "-o", out, "--quiet"], site, cache, tmp_path)
+    ran = datasets(out)
+    t = ran["time"]
+    w_b, T_m = lagged_reference(t)
+    assert np.abs(ran["bit_speed"][0] - w_b).max() < 1e-6
+    assert np.abs(ran["motor_torque"][0] - T_m).max() < 1e-7
+    frozen = lagged_reference(t, lagged=False)[0]
+    assert np.abs(frozen - w_b).max() > 0.1  # the test sees a frozen third state
 
 
 def test_a_sweep_runs_grid_axes_of_the_plugin_s_law_and_top(plugin, tmp_path):

@@ -247,10 +247,9 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     b0, b1 = breakpoints(shape, t1, t2, t_s)
     A1, A2, B1, B2 = p[rock.A1], p[rock.A2], p[rock.B1], p[rock.B2]
     slope_A, slope_B = ramp_slope(A1, A2, t1, t2), ramp_slope(B1, B2, t1, t2)
-    # Two more columns: a top's unused state slots are 0, and the last holds a top's mode
-    # (:func:`top_mode_in`; a top with modes has a state, so the column is spare), which RK4
-    # carries through every stage unchanged (its rates are never written: 0).
-    W = np.zeros((N_WORK_ROWS, n_y + 2))
+    # One more column, the last: a top's mode (:func:`top_mode_in`), which RK4 carries through
+    # every stage unchanged (its rates are never written: 0).
+    W = np.zeros((N_WORK_ROWS, n_y + 1))
     for i in range(n_y):
         W[Y, i] = state[i]
     rec = np.empty((N_RECORD, 1))  # the paper model's record rows, one lane
@@ -262,9 +261,8 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     i_drive = knot_index(drive, t, int(rec[DRIVE_PIECE, 0]))
     if top_switches(top) and k0 == 0:
         Omega, dOmega, _ = drive_piece(drive, Omega_c, i_drive, 0.0)
-        i0 = 2 * n
         S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
-        rec[TOP_MODE, 0] = top_mode_start(top, p, W[Y, i0], W[Y, i0 + 1], Omega, dOmega, S_1)
+        rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(W, Y, n), Omega, dOmega, S_1)
     if top_switches(top):
         W[Y, W.shape[1] - 1] = rec[TOP_MODE, 0]  # the mode rides in W's last column
     for kk in range(k0, k1):
@@ -312,6 +310,14 @@ def string_rows(p, cols, n):
 
 
 @kernel_function
+def top_state(W, row, n):
+    """The top's state at ``W[row]``, a view of its rows (:attr:`drillmc.tops.base.Top.states`,
+    as many as the top declares: the rows after the chain's ``2N``, before the mode's column);
+    the top's functions read it as ``x`` and write its rates into it as ``dx``."""
+    return W[row, 2 * n : W.shape[1] - 1]
+
+
+@kernel_function
 def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
     """``dy/dt`` of the chain at the state ``W[src]``, ``tau`` seconds into the interval of
     ``prof``, into ``W[dst]`` (docs/spec.md section 7):
@@ -324,9 +330,8 @@ def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
     and the top's rows (in the top's mode, :func:`top_mode_in`); ``s`` is the slip direction,
     frozen for the step."""
     ref = drive_at(prof.Omega, prof.dOmega, tau)
-    i0 = 2 * n
-    x0, x1 = W[src, i0], W[src, i0 + 1]
-    w_above = top_speed(top, p, x0, x1, ref)
+    x = top_state(W, src, n)
+    w_above = top_speed(top, p, x, ref)
     for i in range(n):
         w = W[src, n + i]
         W[dst, i] = w_above - w
@@ -344,8 +349,8 @@ def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
         B = prof.T_sb + prof.dT_sb * tau
         T_fb = s * law_torque(law, p, s * w_b, A, B)
         W[dst, bit] = (G[SPRING, n - 1] - (c_b + G[LOCAL, n - 1]) * w_b - T_fb) * G[INV_J, n - 1]
-    W[dst, i0], W[dst, i0 + 1] = top_rates(top, p, x0, x1, ref, drive_rate(prof.dOmega),
-                                           G[SPRING, 0], top_mode_in(top, W, src))  # fmt: skip
+    top_rates(top, p, x, ref, drive_rate(prof.dOmega), G[SPRING, 0], top_mode_in(top, W, src),
+              top_state(W, dst, n))  # fmt: skip
 
 
 @kernel_function
@@ -373,8 +378,7 @@ def rk4(src, h, dst, W, n, s, stuck, G, c_b, law, top, p, prof):
 def bit_string_torque(W, row, n, top, p, ref, G):
     """The torque the string applies to the bit at the state ``W[row]`` [N m], ``S_N = c_N
     (w_(N-1) - w_N) + k_N phi_N`` (``T_eb`` of a stuck bit)."""
-    i0 = 2 * n
-    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, W[row, i0], W[row, i0 + 1], ref)
+    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, top_state(W, row, n), ref)
     return G[DAMPING, n - 1] * (w_above - W[row, 2 * n - 1]) + G[STIFFNESS, n - 1] * W[row, n - 1]
 
 
@@ -382,8 +386,7 @@ def bit_string_torque(W, row, n, top, p, ref, G):
 def top_spring_torque(W, row, n, top, p, ref, G):
     """The torque the string takes from the top at the state ``W[row]`` [N m], ``S_1 = c_1
     (w_0 - w_1) + k_1 phi_1``."""
-    i0 = 2 * n
-    w_0 = top_speed(top, p, W[row, i0], W[row, i0 + 1], ref)
+    w_0 = top_speed(top, p, top_state(W, row, n), ref)
     return G[DAMPING, 0] * (w_0 - W[row, n]) + G[STIFFNESS, 0] * W[row, 0]
 
 
@@ -396,8 +399,7 @@ def event_value(kind, W, row, h, n, s, top, p, G, prof):
         return s * W[row, 2 * n - 1]
     ref = drive_at(prof.Omega, prof.dOmega, h)
     if kind >= TOP_SWITCH:
-        i0 = 2 * n
-        return top_mode_residual(top, p, W[row, i0], W[row, i0 + 1], ref, drive_rate(prof.dOmega),
+        return top_mode_residual(top, p, top_state(W, row, n), ref, drive_rate(prof.dOmega),
                                  top_spring_torque(W, row, n, top, p, ref, G),
                                  top_mode_in(top, W, row),
                                  kind - TOP_SWITCH)  # fmt: skip
@@ -478,8 +480,7 @@ def _switch_top(t, t_b, span, theta, which, h, W, n, s, stuck, G, c_b, law, top,
     if not _accept(W):
         return t, False
     ref = drive_at(prof.Omega, prof.dOmega, tau)
-    i0 = 2 * n
-    W[Y, W.shape[1] - 1] = top_mode_switch(top, p, W[Y, i0], W[Y, i0 + 1], ref,
+    W[Y, W.shape[1] - 1] = top_mode_switch(top, p, top_state(W, Y, n), ref,
                                            drive_rate(prof.dOmega),
                                            top_spring_torque(W, Y, n, top, p, ref, G),
                                            top_mode_in(top, W, Y), which)  # fmt: skip
@@ -521,10 +522,9 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
         prof = Profile(T_cb=A, dT_cb=dA, T_sb=B, dT_sb=dB, Omega=Omega,
                        dOmega=slope_field(drive, dOmega))  # fmt: skip
         if top_switches(top):
-            i0 = 2 * n
             S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
-            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, W[Y, i0], W[Y, i0 + 1], Omega, dOmega,
-                                                   S_1, top_mode_in(top, W, Y))  # fmt: skip
+            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, top_state(W, Y, n), Omega, dOmega, S_1,
+                                                   top_mode_in(top, W, Y))  # fmt: skip
         refined = not stuck and abs(W[Y, bit]) < run.refine_speed
         h = h_small if refined else run.dt
         if h >= span * (1.0 - 1e-9):
@@ -657,11 +657,10 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_o
     extremes and trapezoidal sums (docs/spec.md section 6)."""
     n = run.n
     bit = 2 * n - 1
-    i0 = 2 * n
     stuck = rec[STUCK, 0] != 0.0
     s = rec[DIRECTION, 0]
-    x0, x1 = W[Y, i0], W[Y, i0 + 1]
-    w0 = top_speed(top, p, x0, x1, ref)
+    x = top_state(W, Y, n)
+    w0 = top_speed(top, p, x, ref)
     w_above = w0
     for i in range(n):
         G[SPRING, i] = G[DAMPING, i] * (w_above - W[Y, n + i]) + G[STIFFNESS, i] * W[Y, i]
@@ -671,7 +670,7 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_o
         T_k = stick_torque(G[SPRING, n - 1], B)
     else:
         T_k = s * law_torque(law, p, s * W[Y, bit], A, B)
-    T_m = top_motor_torque(top, p, x0, x1, ref, G[SPRING, 0], top_mode_in(top, W, Y))
+    T_m = top_motor_torque(top, p, x, ref, G[SPRING, 0], top_mode_in(top, W, Y))
     w_out[col] = w_k
     T_out[col] = T_k
     Tm_out[col] = T_m

@@ -29,7 +29,7 @@ _OPTIONS = {"error_model": "numpy"}
 for _law in LAWS.values():
     register_jitable(**_OPTIONS)(_law.slip_torque)
 for _top in TOPS.values():
-    for _fn in (_top.speed, _top.rates, _top.motor_torque, _top.reference):
+    for _fn in (_top.speed, _top.rates, _top.motor_torque, _top.reference, *_top.helpers):
         register_jitable(**_OPTIONS)(_fn)
     if _top.modes is not None:
         _m = _top.modes
@@ -74,48 +74,48 @@ def _law_torque(law, p, x, A, B):
     return lambda law, p, x, A, B: fn(law, p, x, A, B)
 
 
-def top_speed(top, p, x0, x1, ref):
+def top_speed(top, p, x, ref):
     """The top's speed [rad/s] (:attr:`drillmc.tops.base.Top.speed`)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_speed, jit_options=_OPTIONS)
-def _top_speed(top, p, x0, x1, ref):
+def _top_speed(top, p, x, ref):
     fn = _owner(_TOP_OF, top, "top").speed
-    return lambda top, p, x0, x1, ref: fn(top, p, x0, x1, ref)
+    return lambda top, p, x, ref: fn(top, p, x, ref)
 
 
-def top_rates(top, p, x0, x1, ref, dref, S_1, mode):
-    """The rates of the top's state in ``mode`` (:attr:`drillmc.tops.base.Top.rates`, or
-    :attr:`drillmc.tops.base.Modes.rates`); ``dref`` the reference speed's rate [rad/s^2]."""
+def top_rates(top, p, x, ref, dref, S_1, mode, dx):
+    """The rates of the top's state ``x`` in ``mode``, into ``dx``
+    (:attr:`drillmc.tops.base.Top.rates`, or :attr:`drillmc.tops.base.Modes.rates`); ``dref``
+    the reference speed's rate [rad/s^2]."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_rates, jit_options=_OPTIONS)
-def _top_rates(top, p, x0, x1, ref, dref, S_1, mode):
+def _top_rates(top, p, x, ref, dref, S_1, mode, dx):
     modes = _modes(top)
     if modes is not None:
         fm = modes.rates
-        return lambda top, p, x0, x1, ref, dref, S_1, mode: fm(top, p, x0, x1, ref, dref, S_1,
-                                                               mode)  # fmt: skip
+        return lambda top, p, x, ref, dref, S_1, mode, dx: fm(top, p, x, ref, dref, S_1, mode, dx)
     fn = _owner(_TOP_OF, top, "top").rates
-    return lambda top, p, x0, x1, ref, dref, S_1, mode: fn(top, p, x0, x1, ref, S_1)
+    return lambda top, p, x, ref, dref, S_1, mode, dx: fn(top, p, x, ref, S_1, dx)
 
 
-def top_motor_torque(top, p, x0, x1, ref, S_1, mode):
+def top_motor_torque(top, p, x, ref, S_1, mode):
     """The torque driving the top in ``mode`` [N m] (:attr:`drillmc.tops.base.Top.motor_torque`,
     or :attr:`drillmc.tops.base.Modes.motor_torque`)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_motor_torque, jit_options=_OPTIONS)
-def _top_motor_torque(top, p, x0, x1, ref, S_1, mode):
+def _top_motor_torque(top, p, x, ref, S_1, mode):
     modes = _modes(top)
     if modes is not None:
         fm = modes.motor_torque
-        return lambda top, p, x0, x1, ref, S_1, mode: fm(top, p, x0, x1, ref, S_1, mode)
+        return lambda top, p, x, ref, S_1, mode: fm(top, p, x, ref, S_1, mode)
     fn = _owner(_TOP_OF, top, "top").motor_torque
-    return lambda top, p, x0, x1, ref, S_1, mode: fn(top, p, x0, x1, ref, S_1)
+    return lambda top, p, x, ref, S_1, mode: fn(top, p, x, ref, S_1)
 
 
 def top_switches(top):
@@ -144,65 +144,67 @@ def _top_mode_in(top, W, row):
     return lambda top, W, row: None
 
 
-def top_mode_start(top, p, x0, x1, ref, dref, S_1):
+def top_mode_start(top, p, x, ref, dref, S_1):
     """The top's mode at ``t = 0`` (:attr:`drillmc.tops.base.Modes.start`; ``0`` without)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_mode_start, jit_options=_OPTIONS)
-def _top_mode_start(top, p, x0, x1, ref, dref, S_1):
+def _top_mode_start(top, p, x, ref, dref, S_1):
     modes = _modes(top)
     if modes is None:
-        return lambda top, p, x0, x1, ref, dref, S_1: 0.0
+        return lambda top, p, x, ref, dref, S_1: 0.0
     fm = modes.start
-    return lambda top, p, x0, x1, ref, dref, S_1: fm(top, p, x0, x1, ref, dref, S_1)
+    return lambda top, p, x, ref, dref, S_1: fm(top, p, x, ref, dref, S_1)
 
 
-def top_mode_residual(top, p, x0, x1, ref, dref, S_1, mode, which):
+def top_mode_residual(top, p, x, ref, dref, S_1, mode, which):
     """The residual of the mode's switch ``which`` (:attr:`drillmc.tops.base.Modes.residual`;
     ``-1``, never, without modes)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_mode_residual, jit_options=_OPTIONS)
-def _top_mode_residual(top, p, x0, x1, ref, dref, S_1, mode, which):
+def _top_mode_residual(top, p, x, ref, dref, S_1, mode, which):
     modes = _modes(top)
     if modes is None:
-        return lambda top, p, x0, x1, ref, dref, S_1, mode, which: -1.0
+        return lambda top, p, x, ref, dref, S_1, mode, which: -1.0
     fm = modes.residual
-    return lambda top, p, x0, x1, ref, dref, S_1, mode, which: fm(top, p, x0, x1, ref, dref, S_1,
-                                                                  mode, which)  # fmt: skip
+    return lambda top, p, x, ref, dref, S_1, mode, which: fm(
+        top, p, x, ref, dref, S_1, mode, which
+    )
 
 
-def top_mode_switch(top, p, x0, x1, ref, dref, S_1, mode, which):
+def top_mode_switch(top, p, x, ref, dref, S_1, mode, which):
     """The mode entered at the switch ``which`` (:attr:`drillmc.tops.base.Modes.switch`; ``0``
     without modes)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_mode_switch, jit_options=_OPTIONS)
-def _top_mode_switch(top, p, x0, x1, ref, dref, S_1, mode, which):
+def _top_mode_switch(top, p, x, ref, dref, S_1, mode, which):
     modes = _modes(top)
     if modes is None:
-        return lambda top, p, x0, x1, ref, dref, S_1, mode, which: 0.0
+        return lambda top, p, x, ref, dref, S_1, mode, which: 0.0
     fm = modes.switch
-    return lambda top, p, x0, x1, ref, dref, S_1, mode, which: fm(top, p, x0, x1, ref, dref, S_1,
-                                                                  mode, which)  # fmt: skip
+    return lambda top, p, x, ref, dref, S_1, mode, which: fm(
+        top, p, x, ref, dref, S_1, mode, which
+    )
 
 
-def top_mode_settle(top, p, x0, x1, ref, dref, S_1, mode):
+def top_mode_settle(top, p, x, ref, dref, S_1, mode):
     """The mode at an interval's start (:attr:`drillmc.tops.base.Modes.settle`; ``0`` without
     modes)."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_mode_settle, jit_options=_OPTIONS)
-def _top_mode_settle(top, p, x0, x1, ref, dref, S_1, mode):
+def _top_mode_settle(top, p, x, ref, dref, S_1, mode):
     modes = _modes(top)
     if modes is None:
-        return lambda top, p, x0, x1, ref, dref, S_1, mode: 0.0
+        return lambda top, p, x, ref, dref, S_1, mode: 0.0
     fm = modes.settle
-    return lambda top, p, x0, x1, ref, dref, S_1, mode: fm(top, p, x0, x1, ref, dref, S_1, mode)
+    return lambda top, p, x, ref, dref, S_1, mode: fm(top, p, x, ref, dref, S_1, mode)
 
 
 def top_reference(top, p):

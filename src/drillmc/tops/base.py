@@ -5,12 +5,15 @@ A top is one module of :mod:`drillmc.tops` that builds one :class:`Top`. Its equ
 Python functions of floats and the state vector, which the chain kernel compiles into itself when,
 and only when, a run uses the top (:mod:`drillmc.kernel.chain`); nothing here imports numba.
 
-The functions' common arguments, all floats but the first two: ``top``, a ``columns`` tuple (the
-parameter matrix's column of each of the top's parameters); ``p``, the sample's parameter row;
-``x0``, ``x1``, the top's own state (:attr:`Top.states`, at most two: a driven top's speed
-``w_0`` [rad/s] and a controller's integral [rad]; an unused slot is 0); ``ref``, the reference
-speed now [rad/s] (the prescribed or set speed: ``parameters.Omega`` or a measured record);
-``S_1``, the torque the string's top spring and damper transmit [N m].
+The functions' common arguments: ``top``, a ``columns`` tuple (the parameter matrix's column of
+each of the top's parameters); ``p``, the sample's parameter row; ``x``, the top's own state, a
+float array with one entry for each of :attr:`Top.states`, in their order (as many as the top
+declares: a driven top's speed ``w_0`` [rad/s], a controller's integral [rad], a filter's
+output; empty for a prescribed speed); ``ref``, the reference speed now [rad/s] (the prescribed
+or set speed: ``parameters.Omega`` or a measured record); ``S_1``, the torque the string's top
+spring and damper transmit [N m]. The rates of the state are written into ``dx``, an array
+like ``x``: the kernel is generic over the number of states, and a state whose rate a top does
+not write has the rate 0.
 """
 
 from __future__ import annotations
@@ -38,8 +41,9 @@ class Top(Declared):
         Its parameters, each set by its :attr:`~drillmc.spec.ParameterSpec.setting` in
         ``[top]``.
     states
-        The names of the state rows it adds (``()`` for a prescribed speed; the top's speed
-        ``w_0`` and a controller's integral for a driven top).
+        The names of the state rows it adds, any number (``()`` for a prescribed speed; the
+        top's speed ``w_0`` first for a top with an inertia, then, e.g., a controller's
+        integral): ``x`` and ``dx`` of its functions, in this order.
     inertia
         The top is an inertia of the chain (free in :func:`drillmc.models.modes.natural_modes`),
         not a clamp.
@@ -50,11 +54,11 @@ class Top(Declared):
         The class of the top's columns tuple, derived from ``parameters`` by
         :func:`drillmc.spec.columns` (one field per parameter, in their order).
     speed
-        ``speed(top, p, x0, x1, ref) -> w_0`` [rad/s].
+        ``speed(top, p, x, ref) -> w_0`` [rad/s].
     rates
-        ``rates(top, p, x0, x1, ref, S_1) -> (dx0/dt, dx1/dt)``.
+        ``rates(top, p, x, ref, S_1, dx)``: writes ``dx[i] = dx_i/dt`` for each state.
     motor_torque
-        ``motor_torque(top, p, x0, x1, ref, S_1) -> T_m`` [N m]: the torque driving the top (a
+        ``motor_torque(top, p, x, ref, S_1) -> T_m`` [N m]: the torque driving the top (a
         prescribed speed's: the torque the string takes from it, ``S_1``).
     reference
         ``reference(top, p) -> Omega`` [rad/s]: the constant reference speed (``0`` if none).
@@ -63,6 +67,8 @@ class Top(Declared):
     linear
         A driven top's linear part (:class:`Linear`), what the string's step-size check and
         modes take of it; ``None`` for a top without an inertia.
+    helpers
+        The module's own functions that its functions call, compiled with them.
     """
 
     kind: str
@@ -74,11 +80,12 @@ class Top(Declared):
     referenced: bool
     columns: type
     speed: Callable[..., float]
-    rates: Callable[..., tuple[float, float]]
+    rates: Callable[..., None]
     motor_torque: Callable[..., float]
     reference: Callable[..., float]
     modes: Modes | None = None
     linear: Linear | None = None
+    helpers: tuple[Callable[..., Any], ...] = ()
 
     def __post_init__(self) -> None:
         if self.inertia != (self.linear is not None):
@@ -116,12 +123,12 @@ class Linear:
     """A driven top's linear part, by its parameters' names: the inertia ``J_0`` and a local
     damping ``c_r`` of its speed ``w_0``, and a controller's gains,
 
-        J_0 dw_0/dt = -(c_r + k_p) w_0 + k_i x1 - S_1 + ...,   dx1/dt = -w_0 + ...
+        J_0 dw_0/dt = -(c_r + k_p) w_0 + k_i x_1 - S_1 + ...,   dx_1/dt = -w_0 + ...
 
     ``k_p`` (``gain``) a further damping of ``w_0`` and ``k_i`` (``integral``) a spring to
     ground through the top's second state row (a PI controller's integral). The string's
     linear part (:meth:`drillmc.models.chain.Chain.linear_rates`, its pencil and the terms a
-    step-size error names) is built from these alone.
+    step-size error names) is built from these alone; a state after the second has no row in it.
 
     Attributes
     ----------
@@ -160,19 +167,19 @@ class Modes:
         ``engaged(top, P) -> bool``, plain Python: some row of the parameter matrix ``P``
         needs the modes (e.g. a finite torque limit); else the plain top is compiled.
     start
-        ``start(top, p, x0, x1, ref, dref, S_1) -> mode`` at ``t = 0``.
+        ``start(top, p, x, ref, dref, S_1) -> mode`` at ``t = 0``.
     rates
-        ``rates(top, p, x0, x1, ref, dref, S_1, mode) -> (dx0/dt, dx1/dt)``.
+        ``rates(top, p, x, ref, dref, S_1, mode, dx)``: the state's rates in ``mode``.
     motor_torque
-        ``motor_torque(top, p, x0, x1, ref, S_1, mode) -> T_m`` [N m].
+        ``motor_torque(top, p, x, ref, S_1, mode) -> T_m`` [N m].
     residual
-        ``residual(top, p, x0, x1, ref, dref, S_1, mode, which) -> g``: ``g <= 0`` while the
+        ``residual(top, p, x, ref, dref, S_1, mode, which) -> g``: ``g <= 0`` while the
         mode holds; the switch fires where ``g`` reaches 0.
     switch
-        ``switch(top, p, x0, x1, ref, dref, S_1, mode, which) -> mode``: the mode entered at
+        ``switch(top, p, x, ref, dref, S_1, mode, which) -> mode``: the mode entered at
         that switch.
     settle
-        ``settle(top, p, x0, x1, ref, dref, S_1, mode) -> mode``: the mode at the start of an
+        ``settle(top, p, x, ref, dref, S_1, mode) -> mode``: the mode at the start of an
         interval (where ``dref`` may have changed, at a knot of a measured reference speed).
     helpers
         The module's own functions that these call, compiled with them.
@@ -181,7 +188,7 @@ class Modes:
     columns: type
     engaged: Callable[[Any, np.ndarray], bool]
     start: Callable[..., float]
-    rates: Callable[..., tuple[float, float]]
+    rates: Callable[..., None]
     motor_torque: Callable[..., float]
     residual: Callable[..., float]
     switch: Callable[..., float]

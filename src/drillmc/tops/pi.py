@@ -60,25 +60,24 @@ FREE, CLIPPED, HELD = 0.0, 1.0, 2.0
 MODES = {"free": FREE, "clipped": CLIPPED, "held": HELD}
 
 
-def speed(top: PIColumns, p, w_0: float, integral: float, ref: float) -> float:
-    return w_0
+def speed(top: PIColumns, p, x, ref: float) -> float:
+    return x[0]  # w_0
 
 
-def rates(
-    top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float
-) -> tuple[float, float]:
+def rates(top: PIColumns, p, x, ref: float, S_1: float, dx) -> None:
     # The plain top, compiled where every limit is infinite (the clip is then the identity); a
     # finite limit compiles the modes (mode_rates) instead.
-    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral  # before the limit [N m]
+    w_0 = x[0]
+    demand = _demand(top, p, x, ref)  # before the limit [N m]
     limit = p[top.T_max]
     T_m = min(max(demand, -limit), limit)
-    return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], (0.0 if abs(demand) > limit else ref - w_0)
+    dx[0] = (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0]
+    dx[1] = 0.0 if abs(demand) > limit else ref - w_0
 
 
-def motor_torque(top: PIColumns, p, w_0: float, integral: float, ref: float, S_1: float) -> float:
-    demand = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
+def motor_torque(top: PIColumns, p, x, ref: float, S_1: float) -> float:
     limit = p[top.T_max]
-    return min(max(demand, -limit), limit)
+    return min(max(_demand(top, p, x, ref), -limit), limit)
 
 
 def reference(top: PIColumns, p) -> float:
@@ -89,8 +88,9 @@ def engaged(top: PIColumns, P) -> bool:
     return bool(np.isfinite(P[:, top.T_max]).any())
 
 
-def _demand(top, p, w_0: float, integral: float, ref: float) -> float:
-    return p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
+def _demand(top, p, x, ref: float) -> float:
+    """The controller's demand ``u = k_p (Omega - w_0) + k_i I`` [N m], before the limit."""
+    return p[top.k_p] * (ref - x[0]) + p[top.k_i] * x[1]
 
 
 def _at_limit(
@@ -106,87 +106,68 @@ def _sign(mode: float) -> float:
     return 1.0 if mode > 0.0 else -1.0
 
 
-def mode_start(top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float) -> float:
-    u = _demand(top, p, w_0, integral, ref)
+def mode_start(top, p, x, ref: float, dref: float, S_1: float) -> float:
+    u = _demand(top, p, x, ref)
     limit = p[top.T_max]
     if abs(u) > limit:
         return _sign(u) * CLIPPED
     if abs(u) == limit:
-        return _decide(top, p, w_0, ref, dref, S_1, FREE, _sign(u))
+        return _decide(top, p, x[0], ref, dref, S_1, FREE, _sign(u))
     return FREE
 
 
-def mode_rates(
-    top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float, mode: float
-) -> tuple[float, float]:
+def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float, dx) -> None:
+    w_0 = x[0]
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
-        T_m = p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
-        return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], ref - w_0
+        T_m = _demand(top, p, x, ref)
+        dx[0] = (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0]
+        dx[1] = ref - w_0
+        return
     dw_0 = (_sign(mode) * p[top.T_max] - p[top.c_r] * w_0 - S_1) / p[top.J_0]
-    if abs(mode) == CLIPPED:
-        return dw_0, 0.0
-    if p[top.k_i] == 0.0:  # no integral to move (held only where a = b = 0)
-        return dw_0, 0.0
-    return dw_0, -p[top.k_p] * (dref - dw_0) / p[top.k_i]  # held: u stays at the limit
+    dx[0] = dw_0
+    if abs(mode) == CLIPPED or p[top.k_i] == 0.0:
+        # clipped: the integral held; held without an integral gain: nothing to move (held
+        # only where a = b = 0)
+        dx[1] = 0.0
+    else:
+        dx[1] = -p[top.k_p] * (dref - dw_0) / p[top.k_i]  # held: u stays at the limit
 
 
-def mode_motor_torque(
-    top, p, w_0: float, integral: float, ref: float, S_1: float, mode: float
-) -> float:
+def mode_motor_torque(top, p, x, ref: float, S_1: float, mode: float) -> float:
     if mode == FREE:
-        return p[top.k_p] * (ref - w_0) + p[top.k_i] * integral
+        return _demand(top, p, x, ref)
     return _sign(mode) * p[top.T_max]
 
 
 def mode_residual(
-    top,
-    p,
-    w_0: float,
-    integral: float,
-    ref: float,
-    dref: float,
-    S_1: float,
-    mode: float,
-    which: int,
+    top, p, x, ref: float, dref: float, S_1: float, mode: float, which: int
 ) -> float:
     if mode == FREE:  # the demand reaches +L (which 0) or -L (which 1)
-        u = _demand(top, p, w_0, integral, ref)
+        u = _demand(top, p, x, ref)
         return (u if which == 0 else -u) - p[top.T_max]
     sigma = _sign(mode)
     if abs(mode) == CLIPPED:  # the demand falls back inside the limit
         if which == 0:
-            return p[top.T_max] - sigma * _demand(top, p, w_0, integral, ref)
+            return p[top.T_max] - sigma * _demand(top, p, x, ref)
         return -1.0
-    a, b = _at_limit(top, p, w_0, ref, dref, S_1, sigma)
+    a, b = _at_limit(top, p, x[0], ref, dref, S_1, sigma)
     return a if which == 0 else -b  # held: the clipped motion stays out, the free stays in
 
 
-def mode_switch(
-    top,
-    p,
-    w_0: float,
-    integral: float,
-    ref: float,
-    dref: float,
-    S_1: float,
-    mode: float,
-    which: int,
-) -> float:
+def mode_switch(top, p, x, ref: float, dref: float, S_1: float, mode: float, which: int) -> float:
     if abs(mode) == HELD:
         return _sign(mode) * CLIPPED if which == 0 else FREE
     sigma = _sign(mode) if mode != FREE else (1.0 if which == 0 else -1.0)
-    a, b = _at_limit(top, p, w_0, ref, dref, S_1, sigma)
+    a, b = _at_limit(top, p, x[0], ref, dref, S_1, sigma)
     if a <= 0.0 <= b:
         return sigma * HELD
     return sigma * CLIPPED if mode == FREE else FREE
 
 
-def mode_settle(
-    top, p, w_0: float, integral: float, ref: float, dref: float, S_1: float, mode: float
-) -> float:
+def mode_settle(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> float:
     if abs(mode) != HELD:
         return mode
-    return _decide(top, p, w_0, ref, dref, S_1, mode, _sign(mode))
+    return _decide(top, p, x[0], ref, dref, S_1, mode, _sign(mode))
 
 
 def _decide(
@@ -218,6 +199,7 @@ TOP = Top(
     rates=rates,
     motor_torque=motor_torque,
     reference=reference,
+    helpers=(_demand,),
     modes=Modes(
         columns=LimitedPIColumns,
         engaged=engaged,
@@ -227,7 +209,7 @@ TOP = Top(
         residual=mode_residual,
         switch=mode_switch,
         settle=mode_settle,
-        helpers=(_demand, _at_limit, _sign, _decide),
+        helpers=(_at_limit, _sign, _decide),
     ),
     linear=Linear(INERTIA.name, DAMPING.name, gain=PROPORTIONAL.name, integral=INTEGRAL.name),
 )

@@ -12,17 +12,15 @@ PARAMETERS = (ParameterSpec("Omega", "rad/s", "top-drive speed", 20.0, key="spee
 SpeedColumns = columns("SpeedColumns", PARAMETERS, __name__)
 
 
-def speed(top: SpeedColumns, p, x0: float, x1: float, ref: float) -> float:
+def speed(top: SpeedColumns, p, x, ref: float) -> float:
     return ref
 
 
-def rates(
-    top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float
-) -> tuple[float, float]:
-    return 0.0, 0.0
+def rates(top: SpeedColumns, p, x, ref: float, S_1: float, dx) -> None:
+    pass  # no state
 
 
-def motor_torque(top: SpeedColumns, p, x0: float, x1: float, ref: float, S_1: float) -> float:
+def motor_torque(top: SpeedColumns, p, x, ref: float, S_1: float) -> float:
     return S_1
 
 

@@ -18,17 +18,15 @@ PARAMETERS = (INERTIA, DAMPING, non_negative("T_m", "N m", "motor torque", 11500
 TorqueColumns = columns("TorqueColumns", PARAMETERS, __name__)
 
 
-def speed(top: TorqueColumns, p, w_0: float, _: float, ref: float) -> float:
-    return w_0
+def speed(top: TorqueColumns, p, x, ref: float) -> float:
+    return x[0]  # w_0
 
 
-def rates(
-    top: TorqueColumns, p, w_0: float, _: float, ref: float, S_1: float
-) -> tuple[float, float]:
-    return (p[top.T_m] - p[top.c_r] * w_0 - S_1) / p[top.J_0], 0.0
+def rates(top: TorqueColumns, p, x, ref: float, S_1: float, dx) -> None:
+    dx[0] = (p[top.T_m] - p[top.c_r] * x[0] - S_1) / p[top.J_0]
 
 
-def motor_torque(top: TorqueColumns, p, w_0: float, _: float, ref: float, S_1: float) -> float:
+def motor_torque(top: TorqueColumns, p, x, ref: float, S_1: float) -> float:
     return p[top.T_m]
 
 
