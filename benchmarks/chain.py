@@ -134,7 +134,7 @@ def accuracy(quick: bool = False) -> list[tuple[str, float, float]]:
 
 
 def _errors(config, ref) -> tuple[float, float]:
-    outputs, _ = blocks.integrate(config, parameter_matrix(config.replace(n_samples=1)))
+    outputs = blocks.integrate(config, parameter_matrix(config.replace(n_samples=1))).outputs
     w, T = outputs["bit_speed"][0], outputs["torque_on_bit"][0]
     agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
     return (

@@ -27,7 +27,7 @@ def speed_of_light(P, n, n_y, cols, rock, law, top, dt, n_steps):
     for j in prange(P.shape[0]):
         p = P[j]
         G = string_rows(p, cols, n)
-        W = np.zeros((N_WORK_ROWS, n_y + 2))
+        W = np.zeros((N_WORK_ROWS, n_y + 1))  # the kernel's: the last column a mode's
         Omega = top_reference(top, p)
         for i in range(n, 2 * n):
             W[Y, i] = Omega if Omega > 0.0 else 1.0

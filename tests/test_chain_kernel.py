@@ -7,17 +7,22 @@ T_sb at break-away)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from drillmc.kernel.chain import chain_run, integrate_chain
+import drillmc
+from drillmc import schema
+from drillmc.kernel.bookkeeping import numerics, numerics_for
+from drillmc.kernel.chain import integrate_chain
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS
 from kernels import reference
 from kernels.chain import simulate_chain as reference_chain
 
+ROOT = Path(__file__).resolve().parents[1]
 #: The accuracy goal of every model at the step it is run with (docs/spec.md section 5) [rad/s].
 BOUND = 5e-4
 
@@ -62,7 +67,7 @@ def _compare(
     shape="step",
     drive=None,
 ):
-    run = chain_run(
+    run = numerics_for(
         model,
         dt=dt,
         output_dt=output_dt,
@@ -210,7 +215,7 @@ def test_the_paper_model_through_the_chain_kernel_matches_the_paper_reference():
             "Omega",
         )
         chain = _NamedChain(names)
-        run = chain_run(chain, dt=0.01, output_dt=0.01, t_end=100.0, step_at="midpoint")
+        run = numerics_for(chain, dt=0.01, output_dt=0.01, t_end=100.0, step_at="midpoint")
         out = integrate_chain(chain, np.array([[sample[n] for n in names]]), run)
         w = out["bit_speed"][0]
         agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
@@ -236,7 +241,9 @@ class _NamedChain(Chain):
 def test_stick_is_exact_and_breakaway_is_where_the_string_torque_reaches_the_static_torque():
     model = Chain(n=2, law=LAWS["karnopp_exp"], top=TOPS["speed"])
     v = TWO | {"gamma_b": 0.9}
-    run = chain_run(model, dt=0.005, output_dt=0.005, t_end=40.0, shape="linear", all_speeds=True)
+    run = numerics_for(
+        model, dt=0.005, output_dt=0.005, t_end=40.0, shape="linear", all_speeds=True
+    )
     out = integrate_chain(model, _values(model, v), run)
     w, T, S = out["bit_speed"][0], out["torque_on_bit"][0], out["string_torque"][0]
     stuck = w == 0.0
@@ -297,7 +304,7 @@ def test_a_pi_set_speed_from_a_record_matches_the_reference(tmp_path):
         nl4,
         overrides=[f"drive.top_speed={record}", "simulation.t_end=60.0", "output.dtype='float64'"],
     )
-    outputs, _ = blocks.integrate(config, drillmc.parameter_matrix(config))
+    outputs = blocks.integrate(config, drillmc.parameter_matrix(config)).outputs
     ref = reference_chain(
         NL4["J"],
         NL4["k"],
@@ -322,3 +329,35 @@ def test_a_pi_set_speed_from_a_record_matches_the_reference(tmp_path):
     assert agree.mean() > 0.995
     assert np.abs(w - ref["bit_speed"])[agree].max() <= BOUND
     assert (w == 0.0).any()  # it sticks: the events are exercised under the varying set speed
+
+
+def test_both_kernels_give_the_paper_model_the_same_summaries():
+    """Every summary of the schema, computed once for both kernels
+    (:mod:`drillmc.kernel.bookkeeping`), agrees between the paper model's driver and the chain
+    driver on the same samples: the counts and flags exactly, the rest to round-off (the two
+    integrate the same equations by different arithmetic)."""
+    config = drillmc.load_config(ROOT / "configs" / "paper_step.toml", samples=16)
+    P = drillmc.parameter_matrix(config)
+    resticking = P[:2].copy()  # slower, on stickier rock: stick-slip before the transition too
+    for name, value in (("T_sb1", 7.1), ("T_cb1", 2.5), ("Omega", 4.0)):
+        resticking[:, schema.PARAMETER_INDEX[name]] = value
+    P = np.vstack([P, resticking])
+    _, _, paper = drillmc.integrate(config, P, dtype="float64")
+    run = numerics(config, "float64")._replace(n=1, n_y=2)
+    chain = integrate_chain(_NamedChain(schema.PARAMETER_NAMES), P, run)["summary"]
+    assert chain.shape == (18, len(schema.SUMMARIES) + 1)  # and the chain's motor torque swing
+    for j, field in enumerate(schema.SUMMARIES):
+        if field.dtype.startswith("int"):
+            np.testing.assert_array_equal(chain[:, j], paper[:, j], err_msg=field.name)
+        else:
+            np.testing.assert_allclose(
+                chain[:, j], paper[:, j], rtol=1e-9, atol=1e-12, err_msg=field.name
+            )
+    column = schema.SUMMARY_INDEX
+    # the samples exercise every window: stick-slip before t1 and after t2, and none at all
+    assert (
+        paper[:, column["stick_slip_after"]].any()
+        and not paper[:, column["stick_slip_after"]].all()
+    )
+    assert paper[:, column["stick_slip_before"]].any()
+    assert (paper[:, column["stick_slip_period"]] > 0).any()

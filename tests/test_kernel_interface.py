@@ -4,6 +4,7 @@ what the Python side builds and the numba side reads."""
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,6 +148,12 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         "limit",
         "driven",
         "drive_mean",
+        "n",
+        "n_y",
+        "sticks",
+        "referenced",
+        "top_inertia",
+        "all_speeds",
     )
     assert run == (
         SHAPE_CODES[shape],
@@ -162,9 +169,16 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         float(np.finfo(dtype).max),
         False,
         0.0,
+        1,  # the paper's model as a chain: one inertia under a prescribed speed
+        2,
+        True,
+        True,
+        False,
+        False,
     )
     # exact Python types, so that numba compiles the kernel once for every configuration
     types = (int, int, float, int, float, int, float, int, float, bool, float, bool, float)
+    types += (int, int, bool, bool, bool, bool)
     assert tuple(type(v) for v in run) == types
 
 
@@ -240,3 +254,30 @@ def test_a_misplaced_kernel_index_refuses_the_import():
     )
     with pytest.raises(ImportError, match="the summary 'n_stick' at the wrong index"):
         layout._check_covers("summary", columns, schema.SUMMARY_INDEX)
+
+
+@pytest.mark.parametrize(
+    "config_name, overrides",
+    [
+        ("paper_step.toml", ["simulation.t_end=40.0"]),
+        ("navarro_lopez_4dof.toml", ["simulation.t_end=20.0", "top.limit=9000.0"]),
+        ("rig_best.toml", ["simulation.t_end=2.0"]),
+    ],
+)
+def test_integrate_runs_any_model_as_a_run_does(config_name, overrides):
+    """``drillmc.integrate`` takes any model's parameter rows and gives what ``drillmc.run``
+    stores of them, bit for bit: every trajectory by name and the summaries, unpacking as the
+    bit speed, the torque on bit and the summaries."""
+    root = Path(__file__).resolve().parents[1]
+    config = drillmc.load_config(root / "configs" / config_name, samples=3, overrides=overrides)
+    done = drillmc.integrate(config, drillmc.parameter_matrix(config))
+    assert isinstance(done, kernel.Integration)
+    assert set(done.outputs) == {f.name for f in config.model.outputs(config.speeds == "all")}
+    w, T, S = done
+    assert w is done.outputs["bit_speed"] and T is done.outputs["torque_on_bit"]
+    assert S.shape == (3, len(config.model.summaries)) and done[2] is S
+    ran = drillmc.run(config)
+    for name, array in done.outputs.items():
+        np.testing.assert_array_equal(array, ran.trajectories[name], err_msg=name, strict=True)
+    for j, field in enumerate(config.model.summaries):
+        np.testing.assert_array_equal(S[:, j], ran.summary[field.name], err_msg=field.name)

@@ -12,7 +12,8 @@ import pytest
 
 import drillmc
 from drillmc.kernel import blocks
-from drillmc.kernel.chain import chain_run, integrate_chain, model_columns
+from drillmc.kernel.bookkeeping import numerics_for
+from drillmc.kernel.chain import integrate_chain, model_columns
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS
@@ -49,7 +50,7 @@ def _reference(limit: float, t_end: float, output_dt: float = 0.01, tol: float =
 
 
 def _kernel(limit: float, t_end: float, dt: float = 0.01, output_dt: float = 0.01) -> dict:
-    run = chain_run(
+    run = numerics_for(
         MODEL, dt=dt, output_dt=output_dt, t_end=t_end, step_at="t1", refine=1, all_speeds=True
     )
     values = NL4 | {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "T_max": limit}
@@ -96,7 +97,7 @@ def test_a_limit_that_never_clips_is_no_limit_bit_for_bit():
     rows = [_values(MODEL, values | {"T_max": limit}) for limit in (math.inf, 1e9)]
     tops = [model_columns(MODEL, P)[3] for P in rows]
     assert type(tops[0]) is not type(tops[1])  # a finite limit compiles the switching top
-    run = chain_run(
+    run = numerics_for(
         MODEL, dt=0.01, output_dt=0.01, t_end=40.0, step_at="t1", refine=1, all_speeds=True
     )
     free, limited = (integrate_chain(MODEL, P, run) for P in rows)
@@ -111,7 +112,8 @@ def test_a_run_in_windows_is_one_run():
         NL4_CONFIG, overrides=["top.limit=15000.0", "simulation.t_end=20.0"]
     )
     P = drillmc.parameter_matrix(config)
-    whole, summary = blocks.integrate(config, P)
+    done = blocks.integrate(config, P)
+    whole, summary = done.outputs, done.summary
     n_times = config.n_times
     parts = blocks.allocate(config, 1, n_times)
     part_summary = np.empty_like(summary)
@@ -144,7 +146,7 @@ def test_a_limited_pi_under_a_measured_set_speed_matches_the_reference(tmp_path)
             "top.limit=15000.0",
         ],
     )
-    outputs, _ = blocks.integrate(config, drillmc.parameter_matrix(config))
+    outputs = blocks.integrate(config, drillmc.parameter_matrix(config)).outputs
     ref = reference_chain(
         NL4["J"],
         NL4["k"],

@@ -119,7 +119,7 @@ def test_the_field_law_follows_a_measured_wob_as_the_reference_does(tmp_path):
     errors = []
     for dt in (5e-4, 2.5e-4):
         run = config.replace(dt=dt)
-        outputs, _ = blocks.integrate(run, drillmc.parameter_matrix(run))
+        outputs = blocks.integrate(run, drillmc.parameter_matrix(run)).outputs
         errors.append(np.abs(outputs["bit_speed"][0] - ref["bit_speed"]).max())
     assert errors[0] <= BOUND and errors[1] <= BOUND
     assert errors[0] / errors[1] >= 10.0, errors  # 2^4 = 16: fourth order
@@ -143,8 +143,8 @@ def test_a_constant_wob_record_is_the_constant_wob_run_bit_for_bit(tmp_path):
     record = _record(tmp_path / "rec.csv", np.full(t.shape, 550.0), t)
     measured = _config(tmp_path, record, 2.0)
     constant = _config(tmp_path, record, 2.0, wob=False)
-    a, _ = blocks.integrate(measured, drillmc.parameter_matrix(measured))
-    b, _ = blocks.integrate(constant, drillmc.parameter_matrix(constant))
+    a = blocks.integrate(measured, drillmc.parameter_matrix(measured)).outputs
+    b = blocks.integrate(constant, drillmc.parameter_matrix(constant)).outputs
     for name in ("bit_speed", "torque_on_bit", "string_torque"):
         assert np.array_equal(a[name], b[name])
 

@@ -4,7 +4,9 @@ trajectories and the post-processing's variables, in order, with units, long nam
 Numba-free and import-free (the standard library only), at the bottom of the package: the
 kernel derives its parameter rows and summary columns from it (checked when the kernel is
 imported), and the store, the analyses, the figures and ``drillmc info`` read it. Adding a
-summary is one entry in :data:`SUMMARIES` plus its computation in the kernel.
+summary is one entry in :data:`SUMMARIES` (its name, units and, in its long name, how it
+accumulates), its column named once in :mod:`drillmc.kernel.layout`, and its computation in
+:mod:`drillmc.kernel.bookkeeping`, the one place for both kernels.
 """
 
 from __future__ import annotations

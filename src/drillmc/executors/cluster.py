@@ -53,7 +53,8 @@ def run_block(
         numba.set_num_threads(threads)
     if by_cell(config):
         return cell_block(config, rows, first)
-    return integrate(config, rows)
+    done = integrate(config, rows)
+    return dict(done.outputs), done.summary
 
 
 @contextmanager

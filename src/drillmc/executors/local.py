@@ -66,4 +66,5 @@ class LocalExecutor:
                 yield Piece(i, k0, window, summary[:nb].copy() if last else None, keep(b))
             if summary[:nb, nonfinite].any():
                 # a sample went non-finite: blank it in every window, the whole block at once
-                yield Piece(i, 0, *integrate(config, block_P))
+                whole = integrate(config, block_P)
+                yield Piece(i, 0, dict(whole.outputs), whole.summary)

@@ -9,7 +9,8 @@ new signature anywhere above the kernel.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -73,21 +74,98 @@ def advance(config: Config, P: np.ndarray, state: np.ndarray, window: tuple[int,
     advance_chain(config, P, state, window, outputs, summary)
 
 
-def integrate(config: Config, P: np.ndarray, dtype: str | None = None, *, vector: bool = True
-              ) -> tuple[dict[str, np.ndarray], np.ndarray]:  # fmt: skip
-    """Every sample of ``P`` over the whole output grid, in one window.
+@dataclass(frozen=True)
+class Integration:
+    """Every sample of a call to :func:`integrate` over the whole output grid.
+
+    It unpacks (and indexes) as ``bit_speed, torque_on_bit, summary``, what every model has::
+
+        w, T, S = drillmc.integrate(config, P)
+
+    Attributes
+    ----------
+    outputs
+        Every trajectory the model computes, by name (:meth:`drillmc.models.chain.Chain.outputs`):
+        ``bit_speed`` [rad/s] and ``torque_on_bit`` [N m] ``(n, n_times)``, and a chain's
+        ``motor_torque``, ``string_torque`` [N m] and, with ``output.speeds = "all"``,
+        ``speed`` ``(n, n_inertias, n_times)`` [rad/s].
+    summary
+        ``(n, summary_width(config))`` float64, the model's summaries in
+        :attr:`drillmc.models.chain.Chain.summaries` order.
+    """
+
+    outputs: Mapping[str, np.ndarray]
+    summary: np.ndarray
+
+    @property
+    def bit_speed(self) -> np.ndarray:
+        """``(n, n_times)`` [rad/s]."""
+        return self.outputs["bit_speed"]
+
+    @property
+    def torque_on_bit(self) -> np.ndarray:
+        """``(n, n_times)`` [N m]."""
+        return self.outputs["torque_on_bit"]
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.bit_speed, self.torque_on_bit, self.summary
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return iter(self._arrays())
+
+    def __getitem__(self, index: int) -> np.ndarray:
+        return self._arrays()[index]
+
+    def __len__(self) -> int:
+        return 3
+
+
+def integrate(
+    config: Config,
+    P: np.ndarray,
+    dtype: str | None = None,
+    *,
+    vector: bool = True,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> Integration:
+    """Every sample of ``P`` (the model's parameter rows, :func:`drillmc.parameter_matrix`)
+    over the whole output grid, in one window, whatever the model.
+
+    Parameters
+    ----------
+    config
+        The model, its transition and numerics.
+    P
+        ``(n, len(config.model.names))`` parameter rows.
+    dtype
+        Of the trajectories; ``config.dtype`` by default.
+    vector
+        The paper model's vectorised fast path (``False``: every step through the exact path;
+        slower, bit-for-bit the same result); a chain has one path.
+    out
+        The paper model's ``bit_speed``, ``torque_on_bit`` and ``summary`` arrays to fill
+        instead of new ones (at least ``n`` rows each); ``None`` for any other model.
 
     Returns
     -------
-    outputs, summary
-        ``{name: (n, [n_inertias,] n_times)}`` and ``(n, summary_width(config))``.
+    Integration
+        The trajectories by name and the summaries; unpacks as ``bit_speed, torque_on_bit,
+        summary``.
     """
+    if config.model.paper:
+        w, T, S = driver.integrate(config, P, dtype, vector=vector, out=out)
+        return Integration({"bit_speed": w, "torque_on_bit": T}, S)
+    if out is not None:
+        raise ValueError(
+            "out= fills the paper model's three arrays; a chain's outputs are allocated by "
+            "integrate (Integration.outputs)"
+        )
     P = np.ascontiguousarray(P, dtype=np.float64)
     outputs = allocate(config, P.shape[0], config.n_times, fill=None, dtype=dtype)
     summary = np.empty((P.shape[0], summary_width(config)))
     advance(config, P, start(config, P.shape[0]), (0, config.n_times), outputs, summary,
             vector=vector)  # fmt: skip
-    return outputs, summary
+    return Integration(outputs, summary)
 
 
 def summarize(config: Config, P: np.ndarray, *, vector: bool = True) -> np.ndarray:

@@ -31,7 +31,7 @@ model, a stick phase is integrated too. Per nominal step:
 
 A law without a static torque (``field``) never sticks: the run has no events.
 Outputs are the right-continuous state on the output grid; the summaries are the paper model's
-(:func:`drillmc.kernel.driver.finish_lane`) and the motor torque's swing.
+(:mod:`drillmc.kernel.bookkeeping`, which both drivers share) and the motor torque's swing.
 """
 
 from __future__ import annotations
@@ -43,30 +43,29 @@ import numpy as np
 from numba import prange
 
 from ._jit import kernel_entry, kernel_function
-from .driver import MAX_EVENTS_PER_STEP, SEVERITY_WINDOW_AFTER, SEVERITY_WINDOW_BEFORE, finish_lane
+from .bookkeeping import (
+    MAX_EVENTS_PER_STEP,
+    SEVERITY_WINDOW_AFTER,
+    Numerics,
+    accumulate,
+    blank_failed,
+    finish_lane,
+    numerics,
+    start_record,
+)
 from .karnopp import stick_torque
 from .layout import (
     DIRECTION,
     FAILED,
     FIRST_STICK_AFTER,
-    MAX_ABS_SPEED,
-    MAX_SPEED_AFTER,
-    MAX_SPEED_BEFORE,
-    MAX_TORQUE,
-    MAX_TORQUE_AFTER,
-    MIN_SPEED_AFTER,
-    MIN_SPEED_BEFORE,
     N_STATE,
     N_STICK,
     N_STICK_AFTER,
     N_SUMMARIES,
-    PEAK_SPEED,
     STICK_BEFORE,
     STUCK,
     STUCK_TIME,
     STUCK_TIME_AFTER,
-    SUM_T2,
-    SUM_W2,
     T_BREAKAWAY,
     T_STICK,
 )
@@ -116,47 +115,6 @@ NO_EVENT = 2.0
 EVENT_TOLERANCE = 1e-13
 
 
-class ChainRun(NamedTuple):
-    """How a chain run is integrated and what its outputs hold (a numba named tuple)."""
-
-    n: int
-    """Inertias below the top, the bit last (``N``)."""
-    n_y: int
-    """Rows of the state vector: ``2N`` and the top's own."""
-    shape: int
-    """``transition.shape``, a code of :data:`drillmc.kernel.profile.SHAPE_CODES`."""
-    step_at: int
-    """``transition.step_at``, a code of :data:`drillmc.kernel.profile.STEP_AT_CODES`."""
-    dt: float
-    """The nominal integration step [s]."""
-    steps_per_output: int
-    """Nominal steps per output interval."""
-    output_dt: float
-    """Spacing of the output grid [s]."""
-    n_times: int
-    """The run's number of output times."""
-    t_end: float
-    """The last output time [s]."""
-    refine: int
-    """The step is cut in ``refine`` parts while ``|w_N| < refine_speed`` ..."""
-    refine_speed: float
-    """... [rad/s]."""
-    limit: float
-    """The largest magnitude the trajectories' dtype holds."""
-    sticks: bool
-    """The law has a static torque (stick phases, events)."""
-    referenced: bool
-    """The top follows a reference speed (the severity's scale); else the top's mean speed."""
-    driven: bool
-    """The reference speed is the measured table, not ``parameters.Omega``."""
-    drive_mean: float
-    """The table's mean speed over the run [rad/s] (0 if not ``driven``)."""
-    top_inertia: bool
-    """The top is an inertia: its speed is the first of ``speeds``."""
-    all_speeds: bool
-    """Store every inertia's speed."""
-
-
 class Rock(NamedTuple):
     """Columns of the parameter matrix: the mud damping at the bit and the rock transition's
     two quantities in each layer (``T_cb``, ``T_sb``; a one-quantity law's twice) and times."""
@@ -174,6 +132,10 @@ class Rock(NamedTuple):
 # 1/J_i [1/(kg m2)], k_i [N m/rad], c_i [N m s/rad], local damping d_i [N m s/rad], and the spring
 # torques S_i [N m] as scratch.
 INV_J, STIFFNESS, DAMPING, LOCAL, SPRING = range(5)
+# Rows of the one-lane scratch that :func:`record` hands the summaries: the bit speed and the
+# torque on bit at the output time, the sample's t1 and t2.
+LANE_W, LANE_T, LANE_T1, LANE_T2 = range(4)
+N_LANE_ROWS = 4
 # Rows of a sample's work array ``W`` (one column per state row): the state y, RK4's four
 # stages, a stage point and a trial step.
 Y, K1, K2, K3, K4, MID, TRIAL = range(7)
@@ -211,7 +173,7 @@ def simulate_chain(
     P
         ``(n, n_parameters)`` parameter rows in the model's column order.
     run
-        The run's :class:`ChainRun`.
+        The run's :class:`drillmc.kernel.bookkeeping.Numerics`.
     cols
         ``(4, N)`` int64: the columns of ``J_i``, ``k_i``, ``c_i`` and ``d_i`` (``-1``: none).
     rock, law, top
@@ -255,6 +217,9 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     rec = np.empty((N_RECORD, 1))  # the paper model's record rows, one lane
     for r in range(N_RECORD):
         rec[r, 0] = state[n_y + r]
+    lane = np.empty((N_LANE_ROWS, 1))  # an output time's values as one lane's (record)
+    lane[LANE_T1, 0] = t1
+    lane[LANE_T2, 0] = t2
     Omega_c = top_reference(top, p)
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0
@@ -282,7 +247,7 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
         B = wob_piece(drive, i_drive, t_k, value_at(t_k, B1, B2, slope_B, shape, t1, t2, t_s),
                       0.0)[0]  # fmt: skip
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
-        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
+        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, lane, ref, A, B, t2, w_out,
                T_out, Tm_out, S_out, speeds)  # fmt: skip
     rec[DRIVE_PIECE, 0] = i_drive
     if top_switches(top):
@@ -651,10 +616,11 @@ def _accept(W):
 
 
 @kernel_function
-def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
+def record(col, t_k, weight, run, p, G, law, top, W, rec, lane, ref, A, B, t2, w_out, T_out,
            Tm_out, S_out, speeds):  # fmt: skip
     """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
-    extremes and trapezoidal sums (docs/spec.md section 6)."""
+    extremes and trapezoidal sums (docs/spec.md section 6;
+    :func:`drillmc.kernel.bookkeeping.accumulate`, the sample as one lane, ``lane``)."""
     n = run.n
     bit = 2 * n - 1
     stuck = rec[STUCK, 0] != 0.0
@@ -682,19 +648,11 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_o
             first = 1
         for i in range(n):
             speeds[first + i, col] = W[Y, n + i]
-    rec[PEAK_SPEED, 0] = max(rec[PEAK_SPEED, 0], w_k)
-    rec[SUM_W2, 0] += weight * (w_k * w_k)
-    rec[SUM_T2, 0] += weight * (T_k * T_k)
-    rec[MAX_ABS_SPEED, 0] = max(rec[MAX_ABS_SPEED, 0], abs(w_k))
-    rec[MAX_TORQUE, 0] = max(rec[MAX_TORQUE, 0], abs(T_k))
-    if t1 - SEVERITY_WINDOW_BEFORE <= t_k < t1:
-        rec[MAX_SPEED_BEFORE, 0] = max(rec[MAX_SPEED_BEFORE, 0], w_k)
-        rec[MIN_SPEED_BEFORE, 0] = min(rec[MIN_SPEED_BEFORE, 0], w_k)
-    if t_k >= t2:
-        rec[MAX_TORQUE_AFTER, 0] = max(rec[MAX_TORQUE_AFTER, 0], abs(T_k))
-    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:
-        rec[MAX_SPEED_AFTER, 0] = max(rec[MAX_SPEED_AFTER, 0], w_k)
-        rec[MIN_SPEED_AFTER, 0] = min(rec[MIN_SPEED_AFTER, 0], w_k)
+    lane[LANE_W, 0] = w_k
+    lane[LANE_T, 0] = T_k
+    accumulate(rec, lane[LANE_W], lane[LANE_T], lane[LANE_T1], lane[LANE_T2], t_k, weight, t2,
+               run.t_end)  # fmt: skip
+    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
         rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
         rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)
         rec[SUM_TOP_AFTER, 0] += w0
@@ -703,7 +661,7 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_o
 
 @kernel_function
 def finish_chain(run, rec, t2, Omega_c, out):
-    """The paper model's summaries (:func:`drillmc.kernel.driver.finish_lane`), the severity
+    """The paper model's summaries (:func:`drillmc.kernel.bookkeeping.finish_lane`), the severity
     scaled by the reference speed (a torque-driven top's: its mean speed over the last window),
     and the motor torque's swing over ``[t_end - 10 s, t_end]``."""
     if run.driven:
@@ -733,41 +691,14 @@ def start_chain(n_samples: int, n: int, n_y: int, sticks: bool, y0: np.ndarray |
     state = np.zeros((n_samples, n_y + N_RECORD))
     if y0 is not None:
         state[:, :n_y] = np.broadcast_to(np.asarray(y0, dtype=np.float64), (n_samples, n_y))
-    w_b = state[:, 2 * n - 1]
-    slipping = (w_b != 0.0) | (not sticks)
     rec = state[:, n_y:]
-    rec[:, DIRECTION] = np.where(w_b < 0.0, -1.0, 1.0)
-    rec[:, STUCK] = np.where(slipping, 0.0, 1.0)
-    rec[:, T_BREAKAWAY] = np.where(slipping, 0.0, np.nan)
-    rec[:, [PEAK_SPEED, MAX_SPEED_BEFORE, MAX_SPEED_AFTER, MAX_MOTOR_AFTER]] = -np.inf
-    rec[:, [MIN_SPEED_BEFORE, MIN_SPEED_AFTER, MIN_MOTOR_AFTER]] = np.inf
+    start_record(rec, state[:, 2 * n - 1], sticks)
+    rec[:, MAX_MOTOR_AFTER] = -np.inf
+    rec[:, MIN_MOTOR_AFTER] = np.inf
     return state
 
 
-def chain_run(
-    model, *, dt: float, output_dt: float, t_end: float, shape: str = "step",
-    step_at: str = "midpoint", refine: int = 16, refine_speed: float = 4.0,
-    drive_mean: float | None = None, all_speeds: bool = False, dtype: str = "float64",
-) -> ChainRun:  # fmt: skip
-    """The :class:`ChainRun` of ``model`` (a :class:`drillmc.models.chain.Chain`) under these
-    numerics (``drive_mean``: a measured reference speed's mean over the run [rad/s],
-    :meth:`drillmc.config.Drive.mean`; ``None``: the constant ``Omega``)."""
-    from .profile import SHAPE_CODES, STEP_AT_CODES  # noqa: PLC0415
-
-    steps = round(output_dt / dt)
-    n_times = round(t_end / output_dt) + 1
-    return ChainRun(
-        n=model.n, n_y=model.n_state, shape=SHAPE_CODES[shape], step_at=STEP_AT_CODES[step_at],
-        dt=float(dt), steps_per_output=int(steps), output_dt=float(output_dt),
-        n_times=int(n_times), t_end=(n_times - 1) * float(output_dt), refine=int(refine),
-        refine_speed=float(refine_speed), limit=float(np.finfo(dtype).max),
-        sticks=model.law.sticks, referenced=model.top.referenced,
-        driven=drive_mean is not None, drive_mean=drive_mean or 0.0,
-        top_inertia=model.top.inertia, all_speeds=bool(all_speeds),
-    )  # fmt: skip
-
-
-def integrate_chain(model, P: np.ndarray, run: ChainRun, drive: np.ndarray | None = None,
+def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | None = None,
                     dtype: str = "float64") -> dict[str, np.ndarray]:  # fmt: skip
     """Every sample of ``P`` (the model's parameter rows) over the whole output grid.
 
@@ -811,12 +742,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         raise ValueError(f"P must be (n, {len(model.names)}) parameter rows, got {P.shape}")
     if state.shape != (n, model.n_state + N_RECORD):
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
-    run = chain_run(
-        model, dt=config.dt, output_dt=config.output_dt, t_end=config.t_end, shape=config.shape,
-        step_at=config.step_at, refine=config.refine, refine_speed=config.refine_speed,
-        drive_mean=config.drive.mean(config.t_end) if config.drive is not None else None,
-        all_speeds=config.speeds == "all", dtype=outputs["bit_speed"].dtype,
-    )  # fmt: skip
+    run = numerics(config, outputs["bit_speed"].dtype)
     cols, rock, law, top = model_columns(model, P)
     speeds = outputs.get("speed")
     if speeds is None:
@@ -825,12 +751,4 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
                    outputs["bit_speed"], outputs["torque_on_bit"], outputs["motor_torque"],
                    outputs["string_torque"], speeds, summary)  # fmt: skip
     if k1 == run.n_times:
-        _blank_failed(summary, outputs, k1 - k0)
-
-
-def _blank_failed(summary: np.ndarray, outputs, width: int) -> None:
-    """A sample flagged non-finite is NaN in the last window's outputs (a run redoes its block
-    in one window to blank it throughout), as the paper model's driver does."""
-    failed = np.flatnonzero(summary[:, 0] == 1.0)
-    for array in outputs.values():
-        array[failed, ..., :width] = np.nan
+        blank_failed(summary, outputs, k1 - k0)

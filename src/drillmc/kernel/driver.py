@@ -33,7 +33,6 @@ docs/spec.md section 6 (:func:`finish`).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import prange
@@ -41,6 +40,15 @@ from numba import prange
 from ..config import Config
 from ..schema import SUMMARY_NAMES
 from ._jit import kernel_entry, kernel_function
+from .bookkeeping import (
+    MAX_EVENTS_PER_STEP,
+    Numerics,
+    accumulate,
+    blank_failed,
+    finish_lane,
+    numerics,
+    start_record,
+)
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
 from .layout import (
     ACCEL1,
@@ -58,13 +66,6 @@ from .layout import (
     J_B,
     LANES,
     LAST_BREAK,
-    MAX_ABS_SPEED,
-    MAX_SPEED_AFTER,
-    MAX_SPEED_BEFORE,
-    MAX_TORQUE,
-    MAX_TORQUE_AFTER,
-    MIN_SPEED_AFTER,
-    MIN_SPEED_BEFORE,
     N_PARAMETER_ROWS,
     N_PARAMETERS,
     N_STATE,
@@ -74,22 +75,6 @@ from .layout import (
     N_WORK,
     OMEGA,
     OUTPUT_DECAY,
-    PEAK_SPEED,
-    S_INT_T2,
-    S_INT_W2,
-    S_MAX_TORQUE,
-    S_MAX_TORQUE_AFTER,
-    S_N_STICK,
-    S_NONFINITE,
-    S_PEAK_SPEED,
-    S_SEVERITY_AFTER,
-    S_SEVERITY_BEFORE,
-    S_STICK_SLIP_AFTER,
-    S_STICK_SLIP_BEFORE,
-    S_STICK_SLIP_PERIOD,
-    S_STUCK_FRACTION,
-    S_STUCK_FRACTION_AFTER,
-    S_T_BREAKAWAY,
     SLOPE_CB,
     SLOPE_SB,
     STEP_DOMEGA,
@@ -104,8 +89,6 @@ from .layout import (
     STUCK,
     STUCK_TIME,
     STUCK_TIME_AFTER,
-    SUM_T2,
-    SUM_W2,
     T1,
     T2,
     T_BREAKAWAY,
@@ -122,8 +105,6 @@ from .layout import (
     K,
 )
 from .profile import (
-    SHAPE_CODES,
-    STEP_AT_CODES,
     Profile,
     breakpoints,
     jump_time,
@@ -157,67 +138,8 @@ from .top_drive import (
 TILE = 64
 #: A stuck lane takes the fast path only for steps ending this long before its release [s].
 RELEASE_MARGIN = 1e-9
-#: Mode changes allowed inside one nominal step before a sample is declared stalled.
-MAX_EVENTS_PER_STEP = 64
 #: A slip step that overflows is retaken refined, then halved at most this many times more.
 MAX_HALVINGS = 8
-#: Window lengths [s] for the stick-slip severity: [t1 - 5, t1) and [t_end - 10, t_end].
-SEVERITY_WINDOW_BEFORE = 5.0
-SEVERITY_WINDOW_AFTER = 10.0
-
-
-class Numerics(NamedTuple):
-    """How a run is integrated and what its outputs hold: what :func:`simulate_block` takes
-    from the configuration, built once by :func:`numerics` (a numba named tuple)."""
-
-    shape: int
-    """``transition.shape``, a code of :data:`drillmc.kernel.profile.SHAPE_CODES`."""
-    step_at: int
-    """``transition.step_at``, a code of :data:`drillmc.kernel.profile.STEP_AT_CODES`."""
-    dt: float
-    """The nominal integration step [s]."""
-    steps_per_output: int
-    """Nominal steps per output interval: ``output_dt = steps_per_output * dt``."""
-    output_dt: float
-    """Spacing of the output grid [s]."""
-    n_times: int
-    """The run's number of output times, ``0`` and ``t_end`` included."""
-    t_end: float
-    """The last output time, ``(n_times - 1) * output_dt`` [s]."""
-    refine: int
-    """The step is cut in ``refine`` parts while ``|w| < refine_speed`` ..."""
-    refine_speed: float
-    """... [rad/s]."""
-    vector: bool
-    """Take the vectorised fast path (``False``: every step through the exact path)."""
-    limit: float
-    """The largest magnitude the trajectories' dtype holds; a sample beyond it is flagged."""
-    driven: bool
-    """The top speed is the measured table (``[drive] top_speed``), not ``parameters.Omega``."""
-    drive_mean: float
-    """The table's mean speed over ``[0, t_end]`` [rad/s], the severity's scale (0 if not
-    ``driven``)."""
-
-
-def numerics(config: Config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:
-    """The :class:`Numerics` of ``config``, for trajectories of ``dtype``."""
-    n_times = int(config.n_times)
-    output_dt = float(config.output_dt)
-    return Numerics(
-        shape=SHAPE_CODES[config.shape],
-        step_at=STEP_AT_CODES[config.step_at],
-        dt=float(config.dt),
-        steps_per_output=int(config.steps_per_output),
-        output_dt=output_dt,
-        n_times=n_times,
-        t_end=(n_times - 1) * output_dt,
-        refine=int(config.refine),
-        refine_speed=float(config.refine_speed),
-        vector=bool(vector),
-        limit=float(np.finfo(dtype).max),
-        driven=config.drive is not None,
-        drive_mean=config.drive.mean(config.t_end) if config.drive is not None else 0.0,
-    )
 
 
 def drive_table(config: Config) -> np.ndarray | None:
@@ -252,15 +174,10 @@ def start(
     w0[:n] = np.broadcast_to(np.asarray(bit_speed, dtype=np.float64), (n,))
     phi0[:n] = np.broadcast_to(np.asarray(twist, dtype=np.float64), (n,))
     w0, phi0 = w0.reshape(-1, LANES), phi0.reshape(-1, LANES)
-    slipping = w0 != 0.0
     state[:, BIT_SPEED] = w0
     state[:, TWIST] = phi0
     state[:, TWIST_AT_STICK] = phi0
-    state[:, DIRECTION] = np.where(w0 < 0.0, -1.0, 1.0)
-    state[:, STUCK] = np.where(slipping, 0.0, 1.0)
-    state[:, T_BREAKAWAY] = np.where(slipping, 0.0, np.nan)
-    state[:, [PEAK_SPEED, MAX_SPEED_BEFORE, MAX_SPEED_AFTER]] = -np.inf
-    state[:, [MIN_SPEED_BEFORE, MIN_SPEED_AFTER]] = np.inf
+    start_record(state, w0)
     return state
 
 
@@ -314,6 +231,9 @@ def advance(
         raise ValueError(f"a summary of shape {summary.shape} cannot hold {n} x {N_SUMMARIES}")
     run = numerics(config, bit_speed.dtype, vector=vector)
     simulate_block(P, run, drive_table(config), state, k0, k1, bit_speed, torque_on_bit, summary)
+    if k1 == run.n_times:
+        outputs = {"bit_speed": bit_speed[:n], "torque_on_bit": torque_on_bit[:n]}
+        blank_failed(summary[:n], outputs, k1 - k0)
 
 
 def integrate(
@@ -490,7 +410,7 @@ def simulate_lanes(P, run, drive, state, k0, k1, w_out, T_out, out):
         for j in range(nl):
             state[r, j] = st[r, j]
     if k1 == run.n_times:
-        finish(run, par, st, w_out[:, : k1 - k0], T_out[:, : k1 - k0], out)
+        finish(run, par, st, out)
 
 
 @kernel_function
@@ -798,7 +718,6 @@ def record(weight, row, t_k, t2_first, run, drive, i_drive, par, st, work, tile_
     earliest ``t2``, ``t2_first``, on: the largest ``|T_fb|`` of each lane's outputs at or
     after its own ``t2``."""
     shape = run.shape
-    late = t_k >= run.t_end - SEVERITY_WINDOW_AFTER
     Omega_k = drive_piece(drive, 0.0, i_drive, t_k)[0]  # a measured drive's, every lane's
     for j in range(st.shape[1]):
         t1, t2, t_s = par[T1, j], par[T2, j], par[T_JUMP, j]
@@ -815,94 +734,14 @@ def record(weight, row, t_k, t2_first, run, drive, i_drive, par, st, work, tile_
         T_k = T_stick if stuck else T_slip
         tile_w[row, j] = w_k
         tile_T[row, j] = T_k
-    n_early = 0
-    for j in range(st.shape[1]):
-        w_k = tile_w[row, j]
-        T_k = tile_T[row, j]
-        st[PEAK_SPEED, j] = max(st[PEAK_SPEED, j], w_k)
-        st[SUM_W2, j] += weight * (w_k * w_k)
-        st[SUM_T2, j] += weight * (T_k * T_k)
-        st[MAX_ABS_SPEED, j] = max(st[MAX_ABS_SPEED, j], abs(w_k))
-        st[MAX_TORQUE, j] = max(st[MAX_TORQUE, j], abs(T_k))
-    for j in range(st.shape[1]):
-        n_early += (par[T1, j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < par[T1, j])
-    if n_early > 0:  # the window before t1 (each lane its own)
-        for j in range(st.shape[1]):
-            t1 = par[T1, j]
-            w_k = tile_w[row, j]
-            early = (t1 - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1)
-            st[MAX_SPEED_BEFORE, j] = (max(st[MAX_SPEED_BEFORE, j], w_k) if early
-                                       else st[MAX_SPEED_BEFORE, j])  # fmt: skip
-            st[MIN_SPEED_BEFORE, j] = (min(st[MIN_SPEED_BEFORE, j], w_k) if early
-                                       else st[MIN_SPEED_BEFORE, j])  # fmt: skip
-    if t_k >= t2_first:  # the window from t2 (each lane its own)
-        for j in range(st.shape[1]):
-            T_abs = abs(tile_T[row, j])
-            st[MAX_TORQUE_AFTER, j] = (max(st[MAX_TORQUE_AFTER, j], T_abs) if t_k >= par[T2, j]
-                                       else st[MAX_TORQUE_AFTER, j])  # fmt: skip
-    if late:  # the window before t_end (every lane's)
-        for j in range(st.shape[1]):
-            st[MAX_SPEED_AFTER, j] = max(st[MAX_SPEED_AFTER, j], tile_w[row, j])
-            st[MIN_SPEED_AFTER, j] = min(st[MIN_SPEED_AFTER, j], tile_w[row, j])
+    accumulate(st, tile_w[row], tile_T[row], par[T1], par[T2], t_k, weight, t2_first, run.t_end)
 
 
 @kernel_function
-def finish(run, par, st, w_out, T_out, out):
-    """Per-sample summaries (docs/spec.md section 6) into the columns of ``out``
-    (:func:`finish_lane`); a failed sample is flagged, and blanked in the last window's
-    outputs (a run redoes its block in one window to blank it throughout)."""
+def finish(run, par, st, out):
+    """Per-sample summaries (docs/spec.md section 6) into the rows of ``out``
+    (:func:`drillmc.kernel.bookkeeping.finish_lane`); a failed sample is flagged (and blanked by
+    :func:`advance`)."""
     for j in range(st.shape[1]):
         scale = 2.0 * abs(run.drive_mean if run.driven else par[OMEGA, j])
-        if not finish_lane(st, j, run.t_end, run.output_dt, run.limit, par[T2, j], scale, out[j]):
-            for k in range(w_out.shape[1]):
-                w_out[j, k] = math.nan
-                T_out[j, k] = math.nan
-
-
-@kernel_function
-def finish_lane(st, j, t_end, output_dt, limit, t2, scale, out):
-    """Lane ``j``'s summaries (docs/spec.md section 6) from its record ``st[:, j]`` into the row
-    ``out``, the integrals on the grid of spacing ``output_dt`` [s], the severity over
-    ``scale`` (twice the top's speed) [rad/s]; ``False`` for a sample
-    that failed (its row NaN but the flag ``nonfinite``), also used by the chain kernel."""
-    if st[FAILED, j] != 0.0 or not max(st[MAX_ABS_SPEED, j], st[MAX_TORQUE, j]) <= limit:
-        # The state left the finite range, or an output the stored dtype's (or the
-        # switching stalled): never stored as data.
-        for c in range(out.shape[0]):
-            out[c] = math.nan
-        out[S_NONFINITE] = 1.0
-        return False
-    stuck_time = st[STUCK_TIME, j]
-    stuck_after = st[STUCK_TIME_AFTER, j]
-    if st[STUCK, j] != 0.0:
-        stuck_time += t_end - st[T_STICK, j]
-        stuck_after += max(t_end - max(st[T_STICK, j], t2), 0.0)
-    # stick phases begun in [t2, t_end]: the first at FIRST_STICK_AFTER, the last at T_STICK
-    n_after = st[N_STICK_AFTER, j]
-    out[S_NONFINITE] = 0.0
-    out[S_STICK_SLIP_BEFORE] = st[STICK_BEFORE, j]
-    out[S_STICK_SLIP_AFTER] = 1.0 if n_after > 0.0 else 0.0
-    out[S_N_STICK] = st[N_STICK, j]
-    out[S_STUCK_FRACTION] = stuck_time / t_end
-    out[S_PEAK_SPEED] = st[PEAK_SPEED, j]
-    out[S_SEVERITY_BEFORE] = _severity(st[MAX_SPEED_BEFORE, j], st[MIN_SPEED_BEFORE, j], scale)
-    out[S_SEVERITY_AFTER] = _severity(st[MAX_SPEED_AFTER, j], st[MIN_SPEED_AFTER, j], scale)
-    out[S_INT_W2] = output_dt * st[SUM_W2, j]
-    out[S_INT_T2] = output_dt * st[SUM_T2, j]
-    # never broken away: the first break-away lies beyond the run (stuck_fraction is 1)
-    out[S_T_BREAKAWAY] = t_end if math.isnan(st[T_BREAKAWAY, j]) else st[T_BREAKAWAY, j]
-    span = st[T_STICK, j] - st[FIRST_STICK_AFTER, j]  # from the first start to the last
-    out[S_STICK_SLIP_PERIOD] = span / (n_after - 1.0) if n_after >= 2.0 else 0.0
-    out[S_STUCK_FRACTION_AFTER] = stuck_after / (t_end - t2) if t_end > t2 else 0.0
-    out[S_MAX_TORQUE_AFTER] = st[MAX_TORQUE_AFTER, j]
-    out[S_MAX_TORQUE] = st[MAX_TORQUE, j]
-    return True
-
-
-@kernel_function
-def _severity(w_max, w_min, scale):
-    """``(max w - min w) / (2 |Omega|)`` (a measured drive: its mean over the run); 0 for a
-    window with no output time or ``Omega = 0``."""
-    if w_max < w_min or scale <= 0.0:
-        return 0.0
-    return (w_max - w_min) / scale
+        finish_lane(st, j, run.t_end, run.output_dt, run.limit, par[T2, j], scale, out[j])

@@ -29,12 +29,21 @@ def _index(table: dict[str, int], name: str, what: str) -> int:
                           f"not define (it defines {', '.join(table)})") from None  # fmt: skip
 
 
+#: The parameter row of each schema parameter the kernel names, and the summary column of each
+#: summary: filled by :func:`_parameter` and :func:`_summary` as each is named below, once, and
+#: checked against the schema at the end of the module.
+PARAMETER_ROWS: dict[str, int] = {}
+SUMMARY_COLUMNS: dict[str, int] = {}
+
+
 def _parameter(name: str) -> int:
-    return _index(PARAMETER_INDEX, name, "parameter")
+    PARAMETER_ROWS[name] = row = _index(PARAMETER_INDEX, name, "parameter")
+    return row
 
 
 def _summary(name: str) -> int:
-    return _index(SUMMARY_INDEX, name, "summary")
+    SUMMARY_COLUMNS[name] = column = _index(SUMMARY_INDEX, name, "summary")
+    return column
 
 
 # Rows of a group's parameter array: first the parameter matrix's columns (the schema's order),
@@ -60,12 +69,6 @@ _DERIVED = range(N_PARAMETERS, N_PARAMETERS + 6)
 INV_J_B, T_JUMP, FIRST_BREAK, LAST_BREAK, SLOPE_CB, SLOPE_SB = _DERIVED
 N_PARAMETER_ROWS = N_PARAMETERS + len(_DERIVED)
 
-#: The parameter row of each schema parameter (checked against the schema below).
-PARAMETER_ROWS: dict[str, int] = {
-    "J_b": J_B, "c": C, "c_b": C_B, "k": K, "D_v": D_V, "gamma_b": GAMMA_B, "Omega": OMEGA,
-    "T_cb1": T_CB1, "T_cb2": T_CB2, "T_sb1": T_SB1, "T_sb2": T_SB2, "t1": T1, "t2": T2,
-}  # fmt: skip
-
 # Columns of the summary matrix (docs/spec.md section 6), each named after its summary.
 S_NONFINITE = _summary("nonfinite")
 S_STICK_SLIP_BEFORE = _summary("stick_slip_before")
@@ -84,25 +87,6 @@ S_MAX_TORQUE_AFTER = _summary("max_torque_after")
 S_MAX_TORQUE = _summary("max_torque")
 #: The summary matrix's width.
 N_SUMMARIES = len(SUMMARY_NAMES)
-
-#: The summary column of each schema summary (checked against the schema below).
-SUMMARY_COLUMNS: dict[str, int] = {
-    "nonfinite": S_NONFINITE,
-    "stick_slip_before": S_STICK_SLIP_BEFORE,
-    "stick_slip_after": S_STICK_SLIP_AFTER,
-    "n_stick": S_N_STICK,
-    "stuck_fraction": S_STUCK_FRACTION,
-    "peak_speed": S_PEAK_SPEED,
-    "severity_before": S_SEVERITY_BEFORE,
-    "severity_after": S_SEVERITY_AFTER,
-    "int_w2": S_INT_W2,
-    "int_T2": S_INT_T2,
-    "t_breakaway": S_T_BREAKAWAY,
-    "stick_slip_period": S_STICK_SLIP_PERIOD,
-    "stuck_fraction_after": S_STUCK_FRACTION_AFTER,
-    "max_torque_after": S_MAX_TORQUE_AFTER,
-    "max_torque": S_MAX_TORQUE,
-}
 
 # Rows of a group's state array. The mode: twist phi [rad], bit speed w [rad/s], slip direction
 # s; STUCK is 1 in a stick phase that began at T_STICK with twist TWIST_AT_STICK and cannot end
