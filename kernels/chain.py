@@ -37,7 +37,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 LAWS = ("karnopp_exp", "coulomb", "stribeck", "field")
-TOPS = ("speed", "torque", "pi")
+TOPS = ("speed", "torque", "pi", "soft_speed", "z_torque")
 #: Cap on exponents: a trial step far past w = 0 at loose tolerance must not overflow (the error
 #: control rejects it), as in kernels/reference.py.
 EXP_CAP = 700.0
@@ -200,8 +200,12 @@ def simulate_chain(
 
     ``J``, ``k``, ``c``, ``d`` (N,), top to bottom, the bit last; ``k[0]``, ``c[0]`` join ``J[0]``
     to the top. ``top``: ``dict(kind="speed", Omega=, drive=None|(times, speeds))``,
-    ``dict(kind="torque", J=, c_r=, torque=)`` or ``dict(kind="pi", J=, c_r=, speed=value|(times,
-    speeds), k_p=, k_i=, limit=None|value)``. ``law``: ``dict(name="karnopp_exp", gamma_b=)``,
+    ``dict(kind="torque", J=, c_r=, torque=)``, ``dict(kind="pi", J=, c_r=, speed=value|(times,
+    speeds), k_p=, k_i=, limit=None|value)``, ``dict(kind="soft_speed", ..., J_c=)`` (a PI with
+    inertia compensation: ``T_m = k_p e + k_i int e + J_c dw_0/dt``, no limit) or
+    ``dict(kind="z_torque", ..., g=, zeta=, hp=, lp=)`` (``e = Omega - LP(w_0) - g
+    LP(HP(tau))/zeta``, ``tau = LP(T_m) - J dw_0/dt``, first-order filters of time constants
+    ``lp`` and ``hp`` [s], no limit). ``law``: ``dict(name="karnopp_exp", gamma_b=)``,
     ``dict(name="coulomb")``, ``dict(name="stribeck", w_s=, delta=)``, ``dict(name="field",
     a=(a0, a1, a2, a3))``. ``rock``: ``T_cb1, T_cb2, T_sb1, T_sb2`` (``WOB1, WOB2`` for the field
     law, or ``wob=(times, values)``), ``t1, t2, shape, step_at``. ``initial``: ``speeds`` (N,; or
@@ -242,7 +246,18 @@ def simulate_chain(
     if kind not in TOPS:
         raise ValueError(f"top: kind {kind!r} is not one of {', '.join(TOPS)}")
     driven = kind != "speed"
-    is_pi = kind == "pi"
+    is_pi = kind in ("pi", "soft_speed", "z_torque")  # a PI on a speed error: an integral
+    L = math.inf
+    J_c = 0.0
+    if kind in ("soft_speed", "z_torque") and top.get("limit") is not None:
+        raise ValueError(f"top: a {kind} has no torque limit")
+    if kind == "soft_speed":
+        J_c = float(top.get("J_c", 0.0))
+    if kind == "z_torque":
+        g, zeta = float(top["g"]), float(top["zeta"])
+        hp, lp = float(top["hp"]), float(top["lp"])
+        if not (zeta > 0 and hp > 0 and lp > 0):
+            raise ValueError("top: zeta, hp and lp must be positive")
     if kind == "speed":
         speed = _schedule(
             top["drive"] if top.get("drive") is not None else top["Omega"], "top.drive"
@@ -261,11 +276,13 @@ def simulate_chain(
         T_motor = float(top["torque"])
     if driven:
         J0, c_r = float(top["J"]), float(top["c_r"])
-        if not (J0 > 0 and c_r >= 0):
-            raise ValueError("top: J must be positive, c_r non-negative")
+        if not (J0 > 0 and c_r >= 0 and 0 <= J_c < J0):
+            raise ValueError("top: J must be positive, c_r non-negative, 0 <= J_c < J")
 
-    # State: [w_0 (driven top)] [I (PI)] phi_1..phi_N w_1..w_N.
-    i_phi = int(driven) + int(is_pi)
+    # State: [w_0 (driven top)] [I (PI)] [the z_torque's filters: LP(w_0), LP(T_m), HP's
+    # low-pass of tau, LP(HP(tau))] phi_1..phi_N w_1..w_N.
+    filters = 4 if kind == "z_torque" else 0
+    i_phi = int(driven) + int(is_pi) + filters
     i_w = i_phi + N
     i_bit = i_w + N - 1
     n_state = i_w + N
@@ -340,13 +357,27 @@ def simulate_chain(
         rel = up - w
         return rel, c * rel + k * y[i_phi:i_w]
 
+    def error(x: float, y: np.ndarray) -> float:
+        """The speed error the PI acts on [rad/s] (the z_torque's corrected by the torque)."""
+        if kind == "z_torque":
+            return set_speed(x) - y[2] - g * y[5] / zeta
+        return set_speed(x) - y[0]
+
+    def top_acceleration(x: float, y: np.ndarray, S1: float) -> float:
+        if kind == "soft_speed":  # T_m = u + J_c dw_0/dt: an inertia J - J_c
+            u = k_p * error(x, y) + k_i * y[1]
+            return (u - c_r * y[0] - S1) / (J0 - J_c)
+        return (motor(x, y, S1) - c_r * y[0] - S1) / J0
+
     def motor(x: float, y: np.ndarray, S1: float) -> float:
         if kind == "speed":
             return S1
         if kind == "torque":
             return T_motor
+        if kind == "soft_speed":
+            return k_p * error(x, y) + k_i * y[1] + J_c * top_acceleration(x, y, S1)
         if seg.pi == "free":
-            return k_p * (set_speed(x) - y[0]) + k_i * y[1]
+            return k_p * error(x, y) + k_i * y[1]
         return seg.sigma * L
 
     def rhs(x: float, y: np.ndarray) -> np.ndarray:
@@ -362,11 +393,16 @@ def simulate_chain(
             wb = w[-1]
             dw[-1] = (S[-1] - cb_bit * wb - slip(seg.s, wb, rock_at(x))) / J[-1]
         if driven:
-            Tm = motor(x, y, S[0])
-            dy[0] = (Tm - c_r * y[0] - S[0]) / J0
+            dy[0] = top_acceleration(x, y, S[0])
+            if kind == "z_torque":  # the filters, each lp or hp dz/dt = input - z
+                tau = y[3] - J0 * dy[0]  # the string's torque estimated at the top
+                dy[2] = (y[0] - y[2]) / lp
+                dy[3] = (motor(x, y, S[0]) - y[3]) / lp
+                dy[4] = (tau - y[4]) / hp
+                dy[5] = (tau - y[4] - y[5]) / lp
             if is_pi:
                 if seg.pi == "free":
-                    dy[1] = set_speed(x) - y[0]
+                    dy[1] = error(x, y)
                 elif seg.pi == "clip":
                     dy[1] = 0.0
                 else:  # held at the limit: k_p e + k_i I stays sigma*L

@@ -184,9 +184,11 @@ def test_the_registries_take_the_plugin_s_modules_on_first_use(plugin, tmp_path)
     # drillmc's own first, then the plugins'; a sensor by its kind: a reading or an instrument
     assert registries == str(
         ["karnopp_exp", "coulomb", "stribeck", "field", "demo_coulomb"]
-    ) + " " + str(["speed", "torque", "pi", "demo_lagged_pi", "demo_speed"]) + " " + str(
-        ["string", "bit", "demo_bit"]
-    ) + " " + str(["none", "lag", "second_order", "demo_lag"])
+    ) + " " + str(
+        ["speed", "torque", "pi", "soft_speed", "z_torque", "demo_lagged_pi", "demo_speed"]
+    ) + " " + str(["string", "bit", "demo_bit"]) + " " + str(
+        ["none", "lag", "second_order", "demo_lag"]
+    )
     assert documented == "True"  # the configuration reference lists them
 
 

@@ -176,24 +176,30 @@ def _check_physics(
             problem = spec.check(parameters[spec.name].bounds[0])
             if problem is not None:
                 raise ConfigError(keys.get(spec.name, f"parameters.{spec.name}"), problem)
-    pairs = [("t1", "t2", "t1 >= t2" if shape == "linear" else "t1 > t2")]
+    # (low, high, what is refused, whether low == high is refused too)
+    pairs = [("t1", "t2", "t1 >= t2" if shape == "linear" else "t1 > t2", shape == "linear")]
     if model.law.layer == ("T_cb", "T_sb"):
-        pairs = [("T_cb1", "T_sb1", "T_cb1 > T_sb1"), ("T_cb2", "T_sb2", "T_cb2 > T_sb2"), *pairs]
-    for low, high, what in pairs:
+        pairs = [
+            ("T_cb1", "T_sb1", "T_cb1 > T_sb1", False),
+            ("T_cb2", "T_sb2", "T_cb2 > T_sb2", False),
+            *pairs,
+        ]
+    pairs += [(low, high, f"{low} >= {high}", True) for low, high in model.top.below]
+    for low, high, what, strict in pairs:
         a, b = parameters[low], parameters[high]
-        strict = low == "t1" and shape == "linear"
         values_a, values_b = a.sample_values, b.sample_values
         if values_a is not None and values_b is not None:  # paired sample by sample
             bad = np.flatnonzero(values_a >= values_b if strict else values_a > values_b)
             if bad.size:
                 raise ConfigError(
-                    f"parameters.{low}", f"row {bad[0] + 1} of the parameter table has {what}"
+                    keys.get(low, f"parameters.{low}"),
+                    f"row {bad[0] + 1} of the parameter table has {what}",
                 )
             continue
         hi_a, lo_b = a.bounds[1], b.bounds[0]
         if hi_a > lo_b or (strict and hi_a == lo_b):
             raise ConfigError(
-                f"parameters.{low}",
+                keys.get(low, f"parameters.{low}"),
                 f"the configured values allow {what} in some sample ({low} up to {hi_a}, "
                 f"{high} down to {lo_b}); make {low}'s values lie below {high}'s",
             )

@@ -90,8 +90,7 @@ def _check_step_size(
             "simulation.dt",
             f"{dt} s is beyond RK4's stability limit for this string: its fastest linear "
             f"mode over the configured values needs dt <= {stable:.4g} s; the stiffest "
-            f"term is the {what} {named(names[0])} over the inertia "
-            f"{', '.join(named(n) for n in names[1:])}, about {rate:.4g} 1/s "
+            f"term is the {what} {named(names[0])}{_over(names, named)}, about {rate:.4g} 1/s "
             f"({_stiff_hint(what, keys.get(names[0], f'parameters.{names[0]}'), formula)}, or "
             "lower simulation.dt)",
         )
@@ -104,6 +103,11 @@ def _named_term(values: Mapping[str, float], keys: Mapping[str, str]):
         return f"{name} = {values[name]:.4g} ({keys.get(name, f'parameters.{name}')})"
 
     return named
+
+
+def _over(names: tuple[str, ...], named) -> str:
+    """`` over the inertia J_1 = ...`` of a term with inertias (a filter's has none)."""
+    return f" over the inertia {', '.join(named(n) for n in names[1:])}" if names[1:] else ""
 
 
 def _check_finite_rates(
@@ -119,9 +123,7 @@ def _check_finite_rates(
         if not math.isfinite(rate):
             raise ConfigError(
                 keys.get(names[0], f"parameters.{names[0]}"),
-                f"the {what} "
-                f"{named(names[0])} over the inertia "
-                f"{', '.join(named(n) for n in names[1:])} gives a rate of "
+                f"the {what} {named(names[0])}{_over(names, named)} gives a rate of "
                 f"{rate} 1/s, beyond floating point; the string's values must "
                 "keep each ratio within about 1e300",
             )
@@ -139,6 +141,8 @@ def _stiff_hint(what: str, key: str, formula: str = "") -> str:
         return f"lower {key}"
     if what == "law":
         return f"soften the law's slope at zero speed, {formula}"
+    if what == "filter":
+        return f"raise {key}, the filter's time constant"
     return f"lower {key} or raise the inertias it acts on"
 
 

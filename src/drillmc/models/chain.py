@@ -248,7 +248,7 @@ class Chain:
                 A[row, row + 1] += c[i + 1] / J[i]
         if top is not None:  # J_0 dw_0/dt = T_m - c_r w_0 - S_1 (the top's Linear)
             linear = self.top.linear
-            J_0 = values[linear.inertia]
+            J_0 = linear.mass(values)
             A[top, 0] -= k[0] / J_0
             A[top, top] -= (values[linear.damping] + c[0]) / J_0
             A[top, n] += c[0] / J_0
@@ -257,6 +257,8 @@ class Chain:
             if linear.integral is not None:  # T_m = ... + k_i I, dI/dt = Omega - w_0
                 A[top, top + 1] += values[linear.integral] / J_0
                 A[top + 1, top] = -1.0
+            for row, tau in linear.lags:  # tau dx/dt = -x + ...: a filter's state
+                A[top + row, top + row] -= 1.0 / values[tau]
         return A
 
     def stable_step(self, bounds: Mapping[str, tuple[float, float]]) -> float:
@@ -273,13 +275,17 @@ class Chain:
         return float(self.stable_steps([bounds])[0])
 
     def stiffest(self, bounds: Mapping[str, tuple[float, float]]) -> dict[str, float]:
-        """The stiffest corner of ``bounds``: every inertia at its smallest, every other
-        parameter at its largest (its smallest if that is infinite: a torque limit)."""
+        """The stiffest corner of ``bounds``: every inertia and a filter's time constant at its
+        smallest (an inertia compensation at its largest), every other parameter at its
+        largest (its smallest if that is infinite: a torque limit)."""
+        linear = self.top.linear
+        compensation = linear.compensation if linear is not None else None
+        taus = {tau for _, tau in linear.lags} if linear is not None else set()
         values = {}
         for spec in self.parameters:
             lo, hi = bounds[spec.name]
-            inertia = spec.units == "kg m2"
-            values[spec.name] = lo if inertia else (hi if math.isfinite(hi) else lo)
+            smallest = (spec.units == "kg m2" and spec.name != compensation) or spec.name in taus
+            values[spec.name] = lo if smallest else (hi if math.isfinite(hi) else lo)
         return values
 
     def stable_steps(self, bounds: Sequence[Mapping[str, tuple[float, float]]]) -> np.ndarray:
@@ -300,7 +306,7 @@ class Chain:
         n, names = self.n, self.string_names
         top = 1 if self.top.inertia else 0
         linear = self.top.linear
-        m = np.array(([values[linear.inertia]] if top else []) + [values[nm] for nm in names["J"]])
+        m = np.array(([linear.mass(values)] if top else []) + [values[nm] for nm in names["J"]])
         size = len(m)
         K, C = np.zeros((2, size)), np.zeros((2, size))
         for s in range(n):  # spring s joins the node above (none: the clamp) and the one below
@@ -383,12 +389,15 @@ class Chain:
         linear = self.top.linear
         nodes = ([linear.inertia] if self.top.inertia else []) + J
         top = 1 if self.top.inertia else 0
+        mass = {nm: values[nm] for nm in J}  # the top's: what it moves as (J_0 - J_c)
+        if top:
+            mass[linear.inertia] = linear.mass(values)
         terms = []
         with np.errstate(all="ignore"):
             for s in range(n):
                 below = (nodes[s + top],)
                 above = (nodes[s + top - 1],) if s + top > 0 else ()
-                inverse = sum(1.0 / np.float64(values[nm]) for nm in (*above, *below))
+                inverse = sum(1.0 / np.float64(mass[nm]) for nm in (*above, *below))
                 k, c = names["k"][s], names["c"][s]
                 terms.append((float(np.sqrt(values[k] * inverse)), (k, *above, *below), "spring"))
                 terms.append((float(values[c] * inverse), (c, *above, *below), "damping"))
@@ -410,7 +419,7 @@ class Chain:
                 J_0 = linear.inertia
                 terms.append(
                     (
-                        float(np.float64(values[linear.damping]) / values[J_0]),
+                        float(np.float64(values[linear.damping]) / mass[J_0]),
                         (linear.damping, J_0),
                         "damping",
                     )
@@ -418,7 +427,7 @@ class Chain:
                 if linear.gain is not None:
                     terms.append(
                         (
-                            float(np.float64(values[linear.gain]) / values[J_0]),
+                            float(np.float64(values[linear.gain]) / mass[J_0]),
                             (linear.gain, J_0),
                             "gain",
                         )
@@ -426,11 +435,13 @@ class Chain:
                 if linear.integral is not None:
                     terms.append(
                         (
-                            float(np.sqrt(np.float64(values[linear.integral]) / values[J_0])),
+                            float(np.sqrt(np.float64(values[linear.integral]) / mass[J_0])),
                             (linear.integral, J_0),
                             "gain",
                         )
                     )
+                for _, tau in linear.lags:
+                    terms.append((float(1.0 / np.float64(values[tau])), (tau,), "filter"))
         return terms
 
 
@@ -478,5 +489,5 @@ def chain_inertias(
     k = [values[nm] for nm in names["k"]]
     labels = [*(f"J_{i}" for i in range(1, model.n)), "bit"] if model.n > 1 else ["bit"]
     if model.top.inertia:
-        return (np.array([values[model.top.linear.inertia], *J]), np.array(k), ("top", *labels))
+        return (np.array([model.top.linear.mass(values), *J]), np.array(k), ("top", *labels))
     return np.array(J), np.array(k), tuple(labels)

@@ -1,5 +1,7 @@
-"""Top boundaries, one module each (docs/spec.md section 7), and their registry: a prescribed
-speed, or a top drive with inertia driven by a constant torque or a PI speed controller.
+"""Top boundaries, one module each (docs/spec.md sections 7 and 10), and their registry: a
+prescribed speed, or a top drive with inertia driven by a constant torque or a speed controller
+(a stiff PI, a soft-speed PI with inertia compensation, a Z-Torque PI corrected by the measured
+torque).
 
 To add one, write a module like :mod:`drillmc.tops.torque` and name it in :data:`TOPS`; or, from
 another package, declare the module as an entry point of the ``drillmc.tops`` group
@@ -9,7 +11,7 @@ another package, declare the module as an entry point of the ``drillmc.tops`` gr
 from __future__ import annotations
 
 from ..plugins import Group, Registry
-from . import pi, speed, torque
+from . import pi, soft_speed, speed, torque, z_torque
 from .base import Top
 
 
@@ -30,7 +32,9 @@ GROUP = Group(
 )
 
 #: Every top by its ``[top] kind``: drillmc's own, then the plugins' (read on first use).
-TOPS: Registry[Top] = Registry(GROUP, Top, (speed.TOP, torque.TOP, pi.TOP))
+TOPS: Registry[Top] = Registry(
+    GROUP, Top, (speed.TOP, torque.TOP, pi.TOP, soft_speed.TOP, z_torque.TOP)
+)
 
 #: The prescribed top speed: ``[top] kind``'s default (the paper's), and the top a calibration
 #: runs a driven top's string under (:func:`drillmc.calibration.prescribed_top`).

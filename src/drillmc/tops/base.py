@@ -69,6 +69,9 @@ class Top(Declared):
         modes take of it; ``None`` for a top without an inertia.
     helpers
         The module's own functions that its functions call, compiled with them.
+    below
+        Pairs ``(a, b)`` of its parameters with ``a < b`` in every sample (``J_c < J_0``:
+        a compensation below the inertia), refused by the configuration otherwise.
     """
 
     kind: str
@@ -86,6 +89,7 @@ class Top(Declared):
     modes: Modes | None = None
     linear: Linear | None = None
     helpers: tuple[Callable[..., Any], ...] = ()
+    below: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         if self.inertia != (self.linear is not None):
@@ -120,15 +124,17 @@ class Top(Declared):
 
 @dataclass(frozen=True)
 class Linear:
-    """A driven top's linear part, by its parameters' names: the inertia ``J_0`` and a local
-    damping ``c_r`` of its speed ``w_0``, and a controller's gains,
+    """A driven top's linear part, by its parameters' names: the inertia ``J_0`` (less an
+    inertia compensation ``J_c``) and a local damping ``c_r`` of its speed ``w_0``, a
+    controller's gains,
 
-        J_0 dw_0/dt = -(c_r + k_p) w_0 + k_i x_1 - S_1 + ...,   dx_1/dt = -w_0 + ...
+        (J_0 - J_c) dw_0/dt = -(c_r + k_p) w_0 + k_i x_1 - S_1 + ...,   dx_1/dt = -w_0 + ...
 
     ``k_p`` (``gain``) a further damping of ``w_0`` and ``k_i`` (``integral``) a spring to
-    ground through the top's second state row (a PI controller's integral). The string's
-    linear part (:meth:`drillmc.models.chain.Chain.linear_rates`, its pencil and the terms a
-    step-size error names) is built from these alone; a state after the second has no row in it.
+    ground through the top's second state row (a PI controller's integral), and the states that
+    relax at their own rate, ``tau dx_i/dt = -x_i + ...`` (``lags``: a filter's output). The
+    string's linear part (:meth:`drillmc.models.chain.Chain.linear_rates`, its pencil and the
+    terms a step-size error names) is built from these alone.
 
     Attributes
     ----------
@@ -138,12 +144,25 @@ class Linear:
         A proportional gain [N m s/rad] (``None``: none).
     integral
         An integral gain [N m/rad] (``None``: none; else the top has a second state row).
+    compensation
+        An inertia the controller compensates [kg m2] (``None``: none): the top moves as an
+        inertia ``J_0 - J_c``.
+    lags
+        ``(row, tau)`` for each state that relaxes at ``1/tau``: its row among the top's states
+        and its time constant's parameter [s].
     """
 
     inertia: str
     damping: str
     gain: str | None = None
     integral: str | None = None
+    compensation: str | None = None
+    lags: tuple[tuple[int, str], ...] = ()
+
+    def mass(self, values: Mapping[str, float]) -> float:
+        """The inertia the top moves as, ``J_0 - J_c`` [kg m2], at the parameter values."""
+        J_0 = values[self.inertia]
+        return J_0 - values[self.compensation] if self.compensation is not None else J_0
 
 
 @dataclass(frozen=True)

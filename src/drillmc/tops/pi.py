@@ -39,10 +39,11 @@ from .torque import DAMPING, INERTIA
 
 PROPORTIONAL = non_negative("k_p", "N m s/rad", "proportional gain", 20000.0)
 INTEGRAL = non_negative("k_i", "N m/rad", "integral gain", 5000.0)
+SET_SPEED = ParameterSpec("Omega", "rad/s", "set speed of the controller", 5.0, key="speed")
 PARAMETERS = (
     INERTIA,
     DAMPING,
-    ParameterSpec("Omega", "rad/s", "set speed of the controller", 5.0, key="speed"),
+    SET_SPEED,
     PROPORTIONAL,
     INTEGRAL,
     ParameterSpec(

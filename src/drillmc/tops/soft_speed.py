@@ -1,0 +1,80 @@
+"""``soft_speed``: a top drive under a PI speed controller with inertia compensation, as in
+NORCE's Simulator4nDOF (``TopdriveController.cs``; Kyllingstad and Nessjoen, SPE 119660;
+docs/spec.md section 10):
+
+    J_0 dw_0/dt = T_m - c_r w_0 - S_1
+    T_m = k_p e + k_i I + J_c dw_0/dt,   e = Omega - w_0,   dI/dt = e
+
+``Omega`` is the set speed (``[top] speed``, or a measured record). The compensation ``J_c <
+J_0`` [kg m2] (default 0: the stiff ``pi``) cancels part of the top's inertia, so that the top
+moves as an inertia ``J_0 - J_c``:
+
+    (J_0 - J_c) dw_0/dt = k_p e + k_i I - c_r w_0 - S_1
+
+Tuned to the string (``[top] tune = "impedance"``), ``k_p`` matches the pipe's characteristic
+impedance and ``k_i`` puts the top's resonance on the string's lowest mode, so that the top
+absorbs the torsional waves the bit sends up instead of reflecting them. Its state is ``w_0``
+and ``I`` [rad], from rest and zero. No torque limit: a motor torque that the compensation makes
+depend on the top's acceleration has no clip that the kernel's exact events cover yet (``pi``
+has one).
+"""
+
+from __future__ import annotations
+
+from ..spec import ParameterSpec, columns
+from .base import Linear, Top
+from .pi import INTEGRAL, PROPORTIONAL, SET_SPEED
+from .torque import DAMPING, INERTIA
+
+COMPENSATION = ParameterSpec(
+    "J_c", "kg m2", "inertia compensation of the controller (below J)", 0.0, 0.0
+)
+PARAMETERS = (INERTIA, DAMPING, SET_SPEED, PROPORTIONAL, INTEGRAL, COMPENSATION)
+SoftSpeedColumns = columns("SoftSpeedColumns", PARAMETERS, __name__)
+
+
+def speed(top: SoftSpeedColumns, p, x, ref: float) -> float:
+    return x[0]  # w_0
+
+
+def rates(top: SoftSpeedColumns, p, x, ref: float, S_1: float, dx) -> None:
+    w_0 = x[0]
+    u = p[top.k_p] * (ref - w_0) + p[top.k_i] * x[1]  # the PI's part of T_m [N m]
+    dx[0] = (u - p[top.c_r] * w_0 - S_1) / (p[top.J_0] - p[top.J_c])
+    dx[1] = ref - w_0
+
+
+def motor_torque(top: SoftSpeedColumns, p, x, ref: float, S_1: float) -> float:
+    w_0 = x[0]
+    u = p[top.k_p] * (ref - w_0) + p[top.k_i] * x[1]
+    dw_0 = (u - p[top.c_r] * w_0 - S_1) / (p[top.J_0] - p[top.J_c])
+    return u + p[top.J_c] * dw_0
+
+
+def reference(top: SoftSpeedColumns, p) -> float:
+    return p[top.Omega]
+
+
+TOP = Top(
+    kind="soft_speed",
+    title="top drive under a PI speed controller with inertia compensation (soft speed)",
+    equation="J_0 dw_0/dt = T_m - c_r w_0 - S_1, "
+    "T_m = k_p (Omega - w_0) + k_i int (Omega - w_0) dt + J_c dw_0/dt",
+    parameters=PARAMETERS,
+    states=("top_speed", "integral"),
+    inertia=True,
+    referenced=True,
+    columns=SoftSpeedColumns,
+    speed=speed,
+    rates=rates,
+    motor_torque=motor_torque,
+    reference=reference,
+    linear=Linear(
+        INERTIA.name,
+        DAMPING.name,
+        gain=PROPORTIONAL.name,
+        integral=INTEGRAL.name,
+        compensation=COMPENSATION.name,
+    ),
+    below=((COMPENSATION.name, INERTIA.name),),
+)
