@@ -569,7 +569,7 @@ def test_restarts_keep_the_best_search_and_the_first_is_the_single_search(monkey
     assert cal.budget(prob, generations=2, restarts=3) - cal.budget(
         prob, generations=2
     ) == 2 * 3 * cal.generation_size(prob)
-    with pytest.raises(drillmc.ConfigError, match="--restarts"):
+    with pytest.raises(drillmc.ConfigError, match="^restarts: "):
         cal.fit(prob, generations=1, restarts=0)
     code = main(
         [

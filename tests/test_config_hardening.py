@@ -73,7 +73,7 @@ def test_deeply_nested_toml_file(tmp_path):
 def test_deeply_nested_set_value():
     with pytest.raises(ConfigError) as info:
         drillmc.load_config(None, overrides=[f"parameters.T_cb1={DEEP_TABLE}"])
-    assert info.value.key == "--set" and "parameters.T_cb1" in info.value.message
+    assert info.value.key == "overrides" and "parameters.T_cb1" in info.value.message
 
 
 def test_deep_array_in_a_file_that_tomllib_reads(tmp_path):
@@ -140,7 +140,7 @@ paths = {"fifo": tmp / "fifo", "dev-zero": Path("/dev/zero"), "directory": tmp /
          "socket": tmp / "sock"}
 ways = {
     "config": lambda p: drillmc.load_config(p),
-    "--parameters": lambda p: drillmc.load_config(None, parameter_table=p),
+    "parameter_table": lambda p: drillmc.load_config(None, parameter_table=p),
     "read_parameter_table": lambda p: read_parameter_table(p),
     "parameters.T_cb1": lambda p: config_from_dict(tomllib.loads(
         f'parameters.T_cb1 = {{distribution = "table", file = "{p}"}}')),
@@ -173,8 +173,8 @@ KINDS = {
 }
 WAYS = {  # how the path is given: the key the message names, what it asks for instead
     "config": ("config", "a TOML file"),
-    "--parameters": ("--parameters", "a CSV file"),
-    "read_parameter_table": ("--parameters", "a CSV file"),
+    "parameter_table": ("parameter_table", "a CSV file"),
+    "read_parameter_table": ("parameter_table", "a CSV file"),
     "parameters.T_cb1": ("parameters.T_cb1.file", "a CSV file"),
 }
 
@@ -393,7 +393,7 @@ def test_default_chunks_are_accepted(paper_step):
 @pytest.mark.parametrize(
     ("override", "key"),
     [
-        ("simulation.n_samples=" + "1" * 5000, "--set"),  # beyond Python's int-to-str limit
+        ("simulation.n_samples=" + "1" * 5000, "overrides"),  # beyond Python's int-to-str limit
         ("simulation.n_samples=" + "1" * 4000, "simulation.n_samples"),
         ("simulation.seed=" + "1" * 4000, "simulation.seed"),
         ("simulation.t_end=" + "1" * 400, "simulation.t_end"),  # too large for a float

@@ -57,13 +57,14 @@ def _two_values(spec) -> tuple[float, float]:
 
 
 def chain(top: dict | None = None, bit: dict | None = None) -> drillmc.Config:
-    """The 4-DOF benchmark, 1 s of it, with another ``[top]`` or ``[bit]`` table."""
+    """The 4-DOF benchmark, 1 s of it, with another ``[top]`` or ``[bit]`` table, at a step
+    every top's filters allow."""
     raw = tomllib.loads(FOUR_DOF.read_text())
     raw["top"] = top if top is not None else raw["top"]
     raw["bit"] = bit if bit is not None else raw["bit"]
     if bit is not None:  # the law's own parameters at their defaults
         raw["parameters"] = {"c_b": 50.0, "t1": 0.5, "t2": 0.5}
-    return drillmc.config_from_dict(raw, overrides=SHORT)
+    return drillmc.config_from_dict(raw, overrides=[*SHORT, "simulation.dt=0.001"])
 
 
 @pytest.mark.parametrize("kind", sorted(TOPS))
@@ -174,7 +175,7 @@ def test_a_key_that_is_no_number_is_refused_by_name_before_any_work(key, why):
     config = load_config(FIELD if "sections" in key else FOUR_DOF, overrides=SHORT)
     with pytest.raises(ConfigError, match=why) as info:
         with_study(config.replace(n_samples=2), Grid((key,), ((1.0, 2.0),)))
-    assert key in info.value.message and info.value.key == "--grid"
+    assert key in info.value.message and info.value.key == "grid"
     assert "grid cell" not in info.value.message  # refused by its name, not in a cell
 
 

@@ -177,7 +177,7 @@ def test_calibrate_draws_any_seed_s_own_stream_and_keeps_0_6_0_s():
     for i in range(len(states)):
         for j in range(i):
             assert not np.array_equal(states[i], states[j])
-    with pytest.raises(ConfigError, match="--seed"):
+    with pytest.raises(ConfigError, match="^seed: "):
         calibration.random_state(MAX_SEED + 1)
 
 

@@ -400,7 +400,7 @@ def test_an_unlimited_torque_in_a_grid():
     assert design.from_table(config.study.to_table()) == grid  # the stored design reads back
     with pytest.raises(ConfigError) as info:
         design.parse_grids(["parameters.Omega=5,inf"])
-    assert info.value.key == "--grid"
+    assert info.value.key == "grid"
 
 
 # --------------------------------------------------------------------------------------------

@@ -491,7 +491,7 @@ def test_content_errors_are_keyed_by_the_file_and_names_by_columns(tmp_path):
     assert "not after" in info.value.message
     with pytest.raises(ConfigError) as info:  # a name --columns gave that the file lacks
         read_measurement(RIG, columns={"bit_speed": "w"})
-    assert info.value.key == "--columns" and "'w'" in info.value.message
+    assert info.value.key == "columns" and "'w'" in info.value.message
     with pytest.raises(ConfigError) as info:  # a signal the file lacks, no --columns given
         read_measurement(
             _rig_variant(

@@ -156,7 +156,7 @@ def test_tabulated():
     assert p.to_toml_value() == {"distribution": "table", "file": "/nowhere/p.csv"}
     with pytest.raises(ConfigError) as info:
         p.centre()
-    assert info.value.key == "--deterministic"
+    assert info.value.key == "deterministic"
 
 
 def test_tabulated_ppf_is_the_table_in_sample_order():
@@ -208,7 +208,7 @@ def test_deterministic_refuses_a_table(tmp_path):
     table.write_text("T_cb1\n3.0\n3.1\n")
     with pytest.raises(ConfigError) as info:
         drillmc.load_config(None, parameter_table=table, deterministic=True)
-    assert info.value.key == "--deterministic"
+    assert info.value.key == "deterministic"
 
 
 # --------------------------------------------------------------------------------------------

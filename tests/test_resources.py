@@ -141,7 +141,8 @@ def test_in_memory_run_is_refused_naming_n_samples(monkeypatch):
     with pytest.raises(ConfigError) as info:
         resources.check_memory(config, in_memory=True)
     assert info.value.key == "simulation.n_samples"
-    assert "-o OUT.h5" in info.value.message and "float32" in info.value.message
+    assert "to a file (drillmc.run's path)" in info.value.message
+    assert "float32" in info.value.message
 
 
 def test_margin(monkeypatch):

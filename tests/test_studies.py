@@ -59,7 +59,7 @@ def test_grid_specs(spec, values):
     ],
 )
 def test_bad_grid_specs_say_what_is_wrong(spec, words, tmp_path, capsys):
-    with pytest.raises(ConfigError, match="--grid") as err:
+    with pytest.raises(ConfigError, match="^grid: ") as err:
         design.parse_grid(spec)
     assert words in str(err.value)
     args = ["sweep", str(PAPER), "-o", str(tmp_path / "m.h5"), "--grid", spec, *SHORT]

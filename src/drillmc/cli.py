@@ -2,7 +2,8 @@
 handler in :mod:`drillmc.commands`.
 
 A user's mistake (:class:`~drillmc.errors.DrillmcError`) becomes one line on stderr and exit
-status 2; anything else is a bug and keeps its traceback.
+status 2, each setting it names shown as the option that gives it
+(:func:`drillmc.commands.common.one_line`); anything else is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from .commands import sensitivity as sensitivity_command
 from .commands import sweep as sweep_command
 from .commands import verify as verify_command
 from .commands.calibrate import CALIBRATION_FIT
+from .commands.common import one_line
 from .errors import DrillmcError
 
 
@@ -46,7 +48,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             except Interrupted as exc:  # further signals are ignored while this is reported
                 return _interrupted(exc, args)
     except DrillmcError as exc:
-        print(f"drillmc: error: {exc}", file=sys.stderr)
+        print(f"drillmc: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `drillmc info F | head`
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

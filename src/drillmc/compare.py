@@ -164,21 +164,22 @@ def criteria(cost: float, n: int, k: int) -> tuple[float, float, float]:
 
 
 def outputs(stem: str | Path) -> dict[str, Path]:
-    """The files a comparison ``-o CMP`` writes, by role (a ``.md`` or ``.h5`` ending of
+    """The files a comparison of ``stem`` ``CMP`` writes, by role (a ``.md`` or ``.h5`` ending of
     ``CMP`` is dropped), for ``fmt`` PNG figures.
 
     Raises
     ------
     ConfigError
-        Keyed ``-o``: ``CMP`` names no file (empty, ``.``, ``..``, a directory's ``/``).
+        Keyed ``stem``: ``CMP`` names no file (empty, ``.``, ``..``, a directory's ``/``).
     """
     text = str(stem)
     stem = Path(stem)
     if not text or text.endswith(os.sep) or stem.name in ("", ".", ".."):
         raise ConfigError(
-            "-o",
-            f"{text!r} is not a name for the comparison's files (-o CMP "
+            "stem",
+            f"{text!r} is not a name for the comparison's files ({{stem}} CMP "
             "writes CMP.md, CMP.h5 and CMP.<figure>.png)",
+            refers=("stem",),
         )
     if stem.suffix in (".md", ".h5"):
         stem = stem.with_suffix("")
@@ -211,13 +212,18 @@ def read(paths: Sequence[str | Path]) -> list[Entry]:
     for path in map(Path, paths):
         if not is_regular(path):
             raise StoreError(f"{str(path)!r} is not a FIT.h5 (no regular file there)")
-        hint = "; drillmc compare takes FIT.h5 files of `drillmc calibrate --validate`"
+        hint = "; drillmc compare takes FIT.h5 files of `drillmc calibrate {validate_window}`"
         if not is_analysis_file(path):
-            raise StoreError(f"{str(path)!r} is not a drillmc analysis file{hint}")
+            raise StoreError(
+                f"{str(path)!r} is not a drillmc analysis file{hint}", refers=("validate_window",)
+            )
         try:
             sidecar = read_sidecar(path, "fit")
         except StoreError as exc:
-            raise StoreError(f"{exc}{'' if 'damaged' in str(exc) else hint}") from None
+            raise StoreError(
+                f"{exc.message}{'' if 'damaged' in exc.message else hint}",
+                refers=(*exc.refers, "validate_window"),
+            ) from None
         if not sidecar.sealed:
             raise StoreError(
                 f"{str(path)!r} was written before a fit's attributes had CRC32s "
@@ -228,7 +234,8 @@ def read(paths: Sequence[str | Path]) -> list[Entry]:
             raise ConfigError(
                 "FIT",
                 f"{str(path)!r} has no validation; calibrate it again with "
-                "--validate T0 T1 (a window none of the fits saw)",
+                "{validate_window} T0 T1 (a window none of the fits saw)",
+                refers=("validate_window",),
             )
         verify_or_raise(path)  # before anything of it is used
         entries.append(Entry(path, sha256(path), sidecar))
@@ -318,8 +325,8 @@ def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> N
     checks += [(f, "figure", lambda p: _figure_marked(p, mine)) for f in figures]
     rule = (
         "compare replaces only its own files of the same fits (as an analysis replaces only "
-        "an earlier analysis of the same kind and source); move it away (or give -o another "
-        "name)"
+        "an earlier analysis of the same kind and source); move it away (or give {stem} "
+        "another name)"
     )
     for path, role, ours in checks:
         check_writable(path, force=True)  # a name the file system holds, a directory
@@ -330,13 +337,15 @@ def check_outputs(stem: str | Path, entries: list[Entry], fmt: str = "png") -> N
         if not stat.S_ISREG(mode):
             raise StoreError(
                 f"cannot write the {role} {str(path)!r}: it is {file_kind(mode)}, "
-                f"not a regular file; {rule}"
+                f"not a regular file; {rule}",
+                refers=("stem",),
             )
         if not ours(path):
             raise StoreError(
                 f"cannot write the {role} {str(path)!r}: it is not drillmc "
                 f"compare's own {role} of this comparison (of "
-                f"{source_name(entries)!r}, by the fits' SHA-256), and {rule}"
+                f"{source_name(entries)!r}, by the fits' SHA-256), and {rule}",
+                refers=("stem",),
             )
     check_lock_name(files["h5"])
 
@@ -611,7 +620,7 @@ def compare(
 
     progress = given(progress)
     if fmt not in plots.FORMATS:
-        raise ConfigError("--format", f"{fmt!r}; choose one of {', '.join(plots.FORMATS)}")
+        raise ConfigError("fmt", f"{fmt!r}; choose one of {', '.join(plots.FORMATS)}")
     if not paths:
         raise ConfigError("FIT", "give at least one fit file")
     files = outputs(stem)

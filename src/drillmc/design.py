@@ -43,7 +43,7 @@ from .errors import ConfigError
 
 #: Settings a grid cannot sweep, and why.
 UNSWEEPABLE = {
-    "simulation.n_samples": "is the samples per cell (--samples)",
+    "simulation.n_samples": "is the samples per cell ({samples})",
     "simulation.seed": "is the study's seed: every cell uses it (common random numbers)",
     "simulation.sampler": "is not a number",
     "transition.shape": "is not a number",
@@ -170,21 +170,23 @@ def dim_name(key: str) -> str:
 
 
 def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
-    """One ``--grid KEY=SPEC``: SPEC is ``START:STOP:N`` (``numpy.linspace``, both ends
-    included), ``log:START:STOP:N`` (``numpy.geomspace``) or a comma list of numbers.
+    """One ``KEY=SPEC`` of a grid (``drillmc sweep --grid``): SPEC is ``START:STOP:N``
+    (``numpy.linspace``, both ends included), ``log:START:STOP:N`` (``numpy.geomspace``) or a
+    comma list of numbers.
 
     Raises
     ------
     ConfigError
-        Keyed ``--grid``: the item is malformed, a number is not one, ``N`` is not a whole
+        Keyed ``grid``: the item is malformed, a number is not one, ``N`` is not a whole
         number from 1 to :data:`MAX_CELLS` in ASCII digits, or values repeat.
     """
     return _axis(item).build()
 
 
 def parse_grids(items: list[str] | tuple[str, ...]) -> Grid:
-    """The grid of ``--grid KEY=SPEC`` items, in their order: every item parsed and its count
-    of values checked, and their product against :data:`MAX_CELLS`, before any value is built.
+    """The grid of ``KEY=SPEC`` items (:func:`parse_grid`), in their order: every item parsed
+    and its count of values checked, and their product against :data:`MAX_CELLS`, before any
+    value is built.
 
     Raises
     ------
@@ -198,7 +200,7 @@ def parse_grids(items: list[str] | tuple[str, ...]) -> Grid:
 
 @dataclass(frozen=True)
 class _Axis:
-    """A parsed ``--grid`` item whose values are not built yet: its key and how many."""
+    """A parsed ``KEY=SPEC`` item whose values are not built yet: its key and how many."""
 
     key: str
     count: int
@@ -222,7 +224,7 @@ def _axis(item: str) -> _Axis:
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
         raise ConfigError(
-            "--grid", f"{_shown(item)} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)"
+            "grid", f"{_shown(item)} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)"
         )
     _check_key(key)
     parts = spec.split(":")
@@ -233,17 +235,17 @@ def _axis(item: str) -> _Axis:
         start, stop = (_number(key, p) for p in parts[:2])
         count = _count(key, parts[2])
         if log and not (start > 0 and stop > 0):
-            raise ConfigError("--grid", f"{key}: log:START:STOP:N needs START and STOP > 0")
+            raise ConfigError("grid", f"{key}: log:START:STOP:N needs START and STOP > 0")
         return _Axis(key, count, spec, (start, stop, log))
     if log or len(parts) != 1:
         raise ConfigError(
-            "--grid",
+            "grid",
             f"{key}: {_shown(spec)} is not START:STOP:N, log:START:STOP:N or a comma list",
         )
     count = spec.count(",") + 1
     if count > MAX_CELLS:
         raise ConfigError(
-            "--grid",
+            "grid",
             f"{key}: {count:,} values are more than the {MAX_CELLS:,} cells a grid may have",
         )
     return _Axis(key, count, spec, None)
@@ -256,12 +258,14 @@ def _shown(text: str) -> str:
 
 def _check_key(key: str) -> None:
     if key in UNSWEEPABLE:
-        raise ConfigError("--grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}")
+        raise ConfigError(
+            "grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}", refers=("samples",)
+        )
     if key.split(".")[0] == "output":
-        raise ConfigError("--grid", f"{key} cannot be swept: output settings are not the model's")
+        raise ConfigError("grid", f"{key} cannot be swept: output settings are not the model's")
     if key.split(".")[0] == "sensors":
         raise ConfigError(
-            "--grid",
+            "grid",
             f"{key} cannot be swept: a sensor changes no run, only what "
             "a calibration compares with a record (drillmc calibrate fits it)",
         )
@@ -269,7 +273,7 @@ def _check_key(key: str) -> None:
 
 def _check_distinct(key: str, values: tuple[float, ...]) -> None:
     if len(set(values)) != len(values):
-        raise ConfigError("--grid", f"{key}: the values {list(values)} repeat one")
+        raise ConfigError("grid", f"{key}: the values {list(values)} repeat one")
 
 
 def _spaced(start: float, stop: float, count: int, log: bool) -> tuple[float, ...]:
@@ -280,14 +284,14 @@ def _spaced(start: float, stop: float, count: int, log: bool) -> tuple[float, ..
 
 
 def _number(key: str, text: str, *, whole: bool = False, unbounded: bool = False) -> float:
-    """A number of a ``--grid`` item; ``inf`` only if ``unbounded`` (:data:`UNBOUNDED_KEYS`)."""
+    """A number of a ``KEY=SPEC`` item; ``inf`` only if ``unbounded`` (:data:`UNBOUNDED_KEYS`)."""
     text = text.strip()
     try:
         value = int(text) if whole and text.lstrip("+-").isdigit() else float(text)
     except ValueError:
-        raise ConfigError("--grid", f"{key}: {text!r} is not a number") from None
+        raise ConfigError("grid", f"{key}: {text!r} is not a number") from None
     if not math.isfinite(value) and not (unbounded and value == math.inf):
-        raise ConfigError("--grid", f"{key}: {text!r} is not a finite number")
+        raise ConfigError("grid", f"{key}: {text!r} is not a finite number")
     return value
 
 
@@ -297,19 +301,19 @@ def _count(key: str, text: str) -> int:
     text = text.strip()
     if not (text.isascii() and text.isdigit()) or not text.strip("0"):
         raise ConfigError(
-            "--grid", f"{key}: N = {_shown(text)} is not a whole number >= 1 (decimal digits 0-9)"
+            "grid", f"{key}: N = {_shown(text)} is not a whole number >= 1 (decimal digits 0-9)"
         )
     digits = text.lstrip("0")
     if len(digits) > len(str(MAX_CELLS)) or int(digits) > MAX_CELLS:
         shown = f"{int(digits):,}" if len(digits) <= 30 else f"a number of {len(digits)} digits"
         raise ConfigError(
-            "--grid", f"{key}: N = {shown} is more than the {MAX_CELLS:,} cells a grid may have"
+            "grid", f"{key}: N = {shown} is more than the {MAX_CELLS:,} cells a grid may have"
         )
     return int(digits)
 
 
 def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
-    """The grid of parsed ``--grid`` items, in their order.
+    """The grid of parsed ``KEY=SPEC`` items, in their order.
 
     Raises
     ------
@@ -317,15 +321,15 @@ def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
         No item, a key given twice, two keys of one dimension name, or too many cells.
     """
     if not items:
-        raise ConfigError("--grid", "give at least one KEY=SPEC")
+        raise ConfigError("grid", "give at least one KEY=SPEC")
     keys = tuple(k for k, _ in items)
     names = [dim_name(k) for k in keys]
     for i, key in enumerate(keys):
         if keys.index(key) != i:
-            raise ConfigError("--grid", f"{key} is given twice")
+            raise ConfigError("grid", f"{key} is given twice")
         if names.index(names[i]) != i:
             raise ConfigError(
-                "--grid",
+                "grid",
                 f"{key} and {keys[names.index(names[i])]} both name the axis {names[i]!r}",
             )
     _check_cells([len(v) for _, v in items])
@@ -337,9 +341,7 @@ def _check_cells(counts: list[int]) -> None:
     cells = math.prod(counts)
     if cells > MAX_CELLS:
         shape = " x ".join(f"{n:,}" for n in counts)
-        raise ConfigError(
-            "--grid", f"{shape} = {cells:,} cells; at most {MAX_CELLS:,} are allowed"
-        )
+        raise ConfigError("grid", f"{shape} = {cells:,} cells; at most {MAX_CELLS:,} are allowed")
 
 
 def from_table(table: Any) -> Study:

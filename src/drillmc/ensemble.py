@@ -82,7 +82,7 @@ def run(
         largest = numba.config.NUMBA_NUM_THREADS
         if not 1 <= threads <= largest:
             raise ConfigError(
-                "--threads",
+                "threads",
                 f"{threads} is not allowed; this machine runs 1 to {largest} "
                 "kernel threads (NUMBA_NUM_THREADS)",
             )
@@ -116,7 +116,7 @@ def run_and_analyse(
 
 def _refuse_complete_study(config: Config, path: Path) -> None:
     """A study's file already complete, of this very study, is refused pointing to
-    ``--resume`` (which writes its analysis again from it) rather than to ``--force`` (which
+    ``resume`` (which writes its analysis again from it) rather than to ``force`` (which
     recomputes every sample); anything else at ``path`` is left to :func:`run`'s checks."""
     from .sidecar import sidecar_path  # noqa: PLC0415
 
@@ -132,9 +132,10 @@ def _refuse_complete_study(config: Config, path: Path) -> None:
     kind = config.study.kind
     what = {"sensitivity": "sensitivity study"}.get(kind, kind)
     raise StoreError(
-        f"{str(path)!r} is this {what}, complete; --resume writes its analysis "
+        f"{str(path)!r} is this {what}, complete; {{resume}} writes its analysis "
         f"{str(sidecar_path(path, kind))!r} again from it, without recomputing "
-        "(--force recomputes every sample)"
+        "({force} recomputes every sample)",
+        refers=("resume", "force"),
     )
 
 

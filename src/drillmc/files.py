@@ -151,8 +151,9 @@ def check_not_input(outputs: Iterable[str | Path], inputs: Iterable[str | Path |
                 same = "" if resolved == where else " (the same file by another name)"
                 raise StoreError(
                     f"cannot write {str(out)!r}: it is the command's input {str(path)!r}"
-                    f"{same}, and no output replaces an input, --force or not; give the output "
-                    "another name"
+                    f"{same}, and no output replaces an input, {{force}} or not; give the "
+                    "output another name",
+                    refers=("force",),
                 )
 
 

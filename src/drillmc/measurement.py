@@ -91,7 +91,7 @@ class Measurement:
         Raises
         ------
         ConfigError
-            Keyed ``--window``: a time is not a number or infinite, the window is empty or not
+            Keyed ``window``: a time is not a number or infinite, the window is empty or not
             inside the record.
         """
         lo, hi = float(self.time[0]), float(self.time[-1])
@@ -99,15 +99,15 @@ class Measurement:
             if not math.isfinite(t):
                 what = "not a number" if math.isnan(t) else "not a finite time"
                 raise ConfigError(
-                    "--window",
+                    "window",
                     f"{name} = {t} is {what}; give T0 < T1 in seconds "
                     f"inside the record's [{lo:g}, {hi:g}] s",
                 )
         if not t0 < t1:
-            raise ConfigError("--window", f"[{t0}, {t1}] is empty; need T0 < T1")
+            raise ConfigError("window", f"[{t0}, {t1}] is empty; need T0 < T1")
         if t0 < lo or t1 > hi:
             raise ConfigError(
-                "--window", f"[{t0}, {t1}] s is not inside the record's [{lo:g}, {hi:g}] s"
+                "window", f"[{t0}, {t1}] s is not inside the record's [{lo:g}, {hi:g}] s"
             )
         return self.select((self.time >= t0) & (self.time <= t1))
 
@@ -141,7 +141,7 @@ def read_measurement(
     Raises
     ------
     ConfigError
-        Keyed ``DATA`` (``--columns`` for a name ``columns`` gave, ``--speed-unit`` for the
+        Keyed ``DATA`` (``columns`` for a name ``columns`` gave, ``speed_unit`` for the
         unit), in one line: the file cannot be read, a signal is missing, a value is not a
         number or too large, the signals are of different lengths, time is not increasing and
         uniform; a CSV's first bad line is named.
@@ -197,12 +197,14 @@ def read_signals(
 
     ``columns`` and ``speed_unit`` as for :func:`read_measurement`; ``key`` names the setting
     or argument that gave ``path`` in the errors (:class:`ConfigError`): what is wrong with the
-    file is keyed ``key``, a name that ``columns`` gave and the file lacks ``--columns`` (or
-    the setting's ``columns``); ``least``: the fewest samples allowed; ``optional``: signals
-    (of :data:`OPTIONAL`) a CSV's column of that name gives when ``signals`` lacks them.
+    file is keyed ``key``, a name that ``columns`` gave and the file lacks ``columns`` (or
+    the setting's ``columns``: ``drive.columns`` for ``drive.top_speed``), the unit
+    ``speed_unit`` (or the setting's); ``least``: the fewest samples allowed; ``optional``:
+    signals (of :data:`OPTIONAL`) a CSV's column of that name gives when ``signals`` lacks
+    them.
     """
-    unit_key = "--speed-unit" if key == "DATA" else f"{key.rpartition('.')[0]}.speed_unit"
-    columns_key = "--columns" if key == "DATA" else f"{key.rpartition('.')[0]}.columns"
+    unit_key = "speed_unit" if key == "DATA" else f"{key.rpartition('.')[0]}.speed_unit"
+    columns_key = "columns" if key == "DATA" else f"{key.rpartition('.')[0]}.columns"
     if speed_unit not in SPEED_UNITS:
         raise ConfigError(unit_key, f"{speed_unit!r}; choose one of {', '.join(SPEED_UNITS)}")
     given = dict(columns or {})

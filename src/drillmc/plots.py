@@ -713,7 +713,7 @@ def plot_files(
 
     if fmt not in FORMATS:
         allowed = ", ".join(FORMATS)
-        raise ConfigError("--format", f"{fmt!r} is not allowed; choose one of {allowed}")
+        raise ConfigError("fmt", f"{fmt!r} is not allowed; choose one of {allowed}")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise StoreError(f"cannot write figures into {str(out)!r}: it is not a directory")

@@ -174,7 +174,7 @@ def analyse(
         or not np.all((levels_arr >= 0) & (levels_arr <= 100))
     ):
         raise ConfigError(
-            "--levels", f"envelope levels must be percentages in [0, 100], got {list(levels)}"
+            "levels", f"envelope levels must be percentages in [0, 100], got {list(levels)}"
         )
     if not result.complete:
         where = f" {str(result.path)!r}" if result.path else ""

@@ -182,7 +182,8 @@ def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
         kind = "a regular file" if probe.is_file() else file_kind(os.lstat(probe).st_mode)
         raise StoreError(
             f"cannot write into {str(out)!r}: {str(probe)!r} is {kind}, not a "
-            "directory; give another --output"
+            "directory; give another {out_dir}",
+            refers=("out_dir",),
         )
     if not os.access(probe, os.W_OK | os.X_OK):
         raise StoreError(

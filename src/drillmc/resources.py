@@ -409,7 +409,7 @@ def _held_items(s: _Sizes, config: Config, *, in_memory: bool) -> list[_Item]:
     into a file or one that keeps no trajectories."""
     if not (in_memory and config.trajectories):
         return []
-    hint = f"{_SAMPLES}, or write the run to a file (drillmc run CONFIG -o OUT.h5)"
+    hint = f"{_SAMPLES}, or write the run to a file (drillmc.run's path)"
     if s.dtype != "float32":
         hint += ", or store float32 (output.dtype)"
     return [

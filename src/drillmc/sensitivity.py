@@ -165,7 +165,7 @@ def design(config: Config) -> Saltelli:
     n = config.n_samples
     if n < MIN_SAMPLES:
         raise ConfigError(
-            "--samples",
+            "samples",
             f"{n} is too few: n is at least {MIN_SAMPLES} (the "
             "bootstrap intervals resample the rows of each matrix), a power of 2 "
             f"(2, 4, 8, ...; default {DEFAULT_SAMPLES})",
@@ -173,7 +173,7 @@ def design(config: Config) -> Saltelli:
     if n & (n - 1):
         below = 1 << (n.bit_length() - 1)
         raise ConfigError(
-            "--samples",
+            "samples",
             f"{n} is not a power of 2 (Sobol points balance only "
             f"then), e.g. {below} or {2 * below}",
         )

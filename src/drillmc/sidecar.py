@@ -218,16 +218,21 @@ def check_output(
         if found != (kind, Path(source).name):
             raise StoreError(_not_replaced(path, kind, source, _in_words(found)))
     elif mode is not None and not replace:
-        raise StoreError(f"{str(path)!r} exists; give --force to replace it")
+        raise StoreError(
+            f"{str(path)!r} exists; give {{replace}} to replace it", refers=("replace",)
+        )
     check_writable(path, force=True)  # what kind of file, the directory, the name's length
     check_writable(path.with_name(path.name + PARTIAL), force=True)  # its own, never followed
     check_lock_name(path)
 
 
-def study_analysis(output: Path, config: Config) -> tuple[Path, str] | None:
-    """The analysis file a study's ``--resume`` writes beside ``output``, and what is there
+def study_analysis(
+    output: Path, config: Config, names: Mapping[str, str] | None = None
+) -> tuple[Path, str] | None:
+    """The analysis file a study's ``resume`` writes beside ``output``, and what is there
     (looked at without opening anything but a regular file): what ``drillmc info`` passes to
-    :func:`drillmc.store.output_state`."""
+    :func:`drillmc.store.output_state`. ``names``: how a refusal names the settings it
+    refers to (:meth:`drillmc.errors.DrillmcError.render`; the command line's options)."""
     if config.study is None:
         return None
     target = sidecar_path(output, config.study.kind)
@@ -236,7 +241,7 @@ def study_analysis(output: Path, config: Config) -> tuple[Path, str] | None:
     try:
         check_output(target, config.study.kind, output)
     except StoreError as exc:
-        return target, str(exc)
+        return target, exc.render(names)
     return target, "present"
 
 
@@ -525,7 +530,10 @@ def write_analysis(
     if result.path is None:
         raise StoreError("only a result file can have an analysis file")
     if not result.complete:
-        raise StoreError(f"{str(result.path)!r} is an incomplete run; finish it with --resume")
+        raise StoreError(
+            f"{str(result.path)!r} is an incomplete run; finish it with {{resume}}",
+            refers=("resume",),
+        )
     return write_sidecar(
         sidecar_path(result.path, kind), kind, result.path, result.identity, variables, attrs
     )
@@ -545,7 +553,8 @@ def read_analysis(result: str | Path, kind: str, command: str) -> tuple[Sidecar,
     target = sidecar_path(result, kind)
     if not target.exists():
         raise StoreError(
-            f"{str(target)!r} does not exist; run `drillmc {command}` with --resume to write it"
+            f"{str(target)!r} does not exist; run `drillmc {command}` with {{resume}} to write it",
+            refers=("resume",),
         )
     sidecar = read_sidecar(target, kind)
     with open_result(result) as source:

@@ -6,8 +6,8 @@ speed from the record's last break-away at or before ``T0`` (the rule of the fit
 :func:`drillmc.calibration.problem`: the same start state, each inertia's twist from the fit's
 ``T_sb1``), the burn-in before ``T0`` unscored. A window that is empty, outside the record,
 holds no whole stick-slip cycle of it (:data:`drillmc.calibration.WINDOW_STICKS` starts of a
-stuck spell) or overlaps the fit window is refused in one line, keyed ``--validate``, before
-any fitting.
+stuck spell) or overlaps the fit window is refused in one line, keyed ``validate_window``
+(the window's name in ``FIT.h5``), before any fitting.
 
 What it stores in ``FIT.h5`` (:func:`drillmc.calibration.write_fit`): ``/validate/data/*`` and
 ``/validate/fit/*``, laid out as ``/data`` and ``/fit`` are (the same datasets, units and long
@@ -61,7 +61,7 @@ def problem(
     Raises
     ------
     ConfigError
-        Keyed ``--validate``: the window is empty, not inside the record, overlaps the fit
+        Keyed ``validate_window``: the window is empty, not inside the record, overlaps the fit
         window, holds no whole stick-slip cycle, or the record never breaks away before its
         end.
     """
@@ -70,13 +70,14 @@ def problem(
     try:
         record.window(v0, v1)  # inside the record, not empty: said first
     except ConfigError as exc:
-        raise ConfigError("--validate", exc.message) from None
+        raise ConfigError("validate_window", exc.message, refers=exc.refers) from None
     if v0 < t1 and t0 < v1:
         raise ConfigError(
-            "--validate",
+            "validate_window",
             f"[{v0:g}, {v1:g}] s overlaps the fit window "
-            f"(--window) [{t0:g}, {t1:g}] s; validate on a window the fit never "
+            f"({{window}}) [{t0:g}, {t1:g}] s; validate on a window the fit never "
             "saw",
+            refers=("window",),
         )
     return cal.problem(
         record,
@@ -86,7 +87,7 @@ def problem(
         bounds=dict(zip(fit.names, fit.bounds, strict=True)),
         columns=columns,
         speed_unit=speed_unit,
-        key="--validate",
+        key="validate_window",
     )
 
 

@@ -159,7 +159,7 @@ def problem(
     drive_file: str | Path | None = None,
     columns: dict[str, str] | None = None,
     speed_unit: str = "rad/s",
-    key: str = "--window",
+    key: str = "window",
 ) -> Problem:
     """The calibration of ``record`` over ``window``.
 
@@ -184,7 +184,7 @@ def problem(
         how it is read (``None``: the record's own resolved path, and its SHA-256 as
         ``drive.sha256``).
     key
-        The option that gave the window, naming it in the errors (``--validate``: a
+        The setting that gave the window, naming it in the errors (``validate_window``: a
         validation's window, :mod:`drillmc.validation`).
 
     Raises
@@ -208,16 +208,16 @@ def problem(
     for name in names:
         if name not in allowed:
             raise ConfigError(
-                "--fit", f"{name!r} cannot be fitted; choose among {', '.join(allowed)}"
+                "names", f"{name!r} cannot be fitted; choose among {', '.join(allowed)}"
             )
     if len(set(names)) != len(names) or not names:
-        raise ConfigError("--fit", "name each parameter once, at least one")
+        raise ConfigError("names", "name each parameter once, at least one")
     limits = _search_limits(model, base, sensors, names, bounds)
     t0, t1 = window
     try:
         inside = record.window(t0, t1)  # checks the window against the record
     except ConfigError as exc:
-        raise ConfigError(key, exc.message) from None
+        raise ConfigError(key, exc.message, refers=exc.refers) from None
     check_filter(record)  # a rate the cost's 10 Hz filter needs
     _check_informative(inside, (t0, t1), columns, key)
     start_time = _start_time(record, t0, t1, key)
@@ -267,13 +267,13 @@ def _search_limits(
         log = _log_scale(name)
         least = "0 < lo" if log else "0 <= lo"
         if not ((0.0 < lo if log else 0.0 <= lo) and lo < hi and math.isfinite(hi)):
-            raise ConfigError("--bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
+            raise ConfigError("bounds", f"{name}: [{lo}, {hi}] is not {least} < hi")
     return limits
 
 
 def _channel(signal: str, columns: dict[str, str] | None) -> str:
     """A record's channel as a message names it: the signal, and the file's name for it where
-    ``--columns`` gave one."""
+    ``columns`` gave one."""
     name = (columns or {}).get(signal)
     return f"{signal} ({name!r})" if name and name != signal else signal
 
@@ -282,7 +282,7 @@ def _check_informative(
     inside: Measurement,
     window: tuple[float, float],
     columns: dict[str, str] | None = None,
-    key: str = "--window",
+    key: str = "window",
 ) -> None:
     """Refuse a window over which a channel the cost compares, the bit speed or the torque,
     is constant: it carries no information, and the cost divides each term by the measured
@@ -310,7 +310,7 @@ def _check_drive(
     base: Config | None,
     names: Sequence[str],
     columns: dict[str, str] | None = None,
-    key: str = "--window",
+    key: str = "window",
 ) -> None:
     """Refuse a run whose drive cannot tell the fitted parameters apart: a top speed that is 0
     throughout the run (nothing drives the string), or a ``field`` law whose weight on bit is 0
@@ -339,22 +339,21 @@ def _check_drive(
             )
     elif "WOB1" not in names and base.parameters["WOB1"].centre() == 0.0:
         raise ConfigError(
-            "--model",
+            "base",
             f"parameters.WOB1 is 0 N and the record has no wob "
             f"channel: {law}, so the cost is the frictionless bit's; give WOB1 "
-            "a value, fit it (--fit), or name the record's wob (--columns "
+            "a value, fit it ({names}), or name the record's wob ({columns} "
             "wob=NAME)",
+            refers=("names", "columns"),
         )
 
 
-def _check_cycle(
-    speed: np.ndarray, dt: float, t0: float, t1: float, key: str = "--window"
-) -> None:
+def _check_cycle(speed: np.ndarray, dt: float, t0: float, t1: float, key: str = "window") -> None:
     """Refuse a window whose measured (low-passed) bit speed holds no whole stick-slip cycle:
     fewer than :data:`WINDOW_STICKS` starts of a stuck spell."""
     starts = statistics(speed, dt, filtered=True).n_stick
     if starts < WINDOW_STICKS:
-        what = "a fit" if key == "--window" else "a validation"
+        what = "a fit" if key == "window" else "a validation"
         raise ConfigError(
             key,
             f"[{t0:g}, {t1:g}] s holds {starts} start(s) of a stuck "
@@ -364,7 +363,7 @@ def _check_cycle(
         )
 
 
-def _start_time(record: Measurement, t0: float, t1: float, key: str = "--window") -> float:
+def _start_time(record: Measurement, t0: float, t1: float, key: str = "window") -> float:
     """The last break-away of the measured bit at or before ``t0`` (the first after it if
     there is none), where a run starts: the end of a stuck spell of the low-passed speed, at
     its last upward zero crossing within the spell (the bit starts from rest there)."""
@@ -499,12 +498,13 @@ def fittable(model, *, wob: bool = False) -> tuple[str, ...]:
 
 
 def default_fit(model) -> tuple[str, ...]:
-    """What ``--fit`` fits by default, what the record identifies: the paper's
-    :data:`DEFAULT_FIT`; for a chain the string's ``J``, ``k`` and ``c`` of its last two
-    inertias, ``c_b``, the law's parameters and, for a law with a static and a Coulomb torque
-    (``karnopp_exp``, ``stribeck``, ``coulomb``), ``T_sb1`` and ``T_cb1``. A law scaled by the
-    weight on bit (``field``) fits its ``a_0 .. a_3`` but not ``WOB1``: the torque is ``WOB
-    a_0 (...)``, so ``a_0`` and ``WOB1`` are one scale (and a measured WOB is the record's)."""
+    """What a fit fits by default (:func:`problem`'s ``names``), what the record identifies:
+    the paper's :data:`DEFAULT_FIT`; for a chain the string's ``J``, ``k`` and ``c`` of its
+    last two inertias, ``c_b``, the law's parameters and, for a law with a static and a
+    Coulomb torque (``karnopp_exp``, ``stribeck``, ``coulomb``), ``T_sb1`` and ``T_cb1``. A
+    law scaled by the weight on bit (``field``) fits its ``a_0 .. a_3`` but not ``WOB1``: the
+    torque is ``WOB a_0 (...)``, so ``a_0`` and ``WOB1`` are one scale (and a measured WOB is
+    the record's)."""
     if model.paper:
         return DEFAULT_FIT
     string = model.string_names
@@ -514,9 +514,9 @@ def default_fit(model) -> tuple[str, ...]:
 
 
 def default_names(base: Config | None) -> tuple[str, ...]:
-    """What ``--fit`` fits by default of the model ``base`` (``None``: the paper's):
-    :func:`default_fit` of its model, and every parameter of its sensors' instrument
-    (``tau_torque``, ``tau_speed`` of a ``lag``)."""
+    """What a fit fits by default (:func:`problem`'s ``names``) of the model ``base``
+    (``None``: the paper's): :func:`default_fit` of its model, and every parameter of its
+    sensors' instrument (``tau_torque``, ``tau_speed`` of a ``lag``)."""
     if base is None:
         return DEFAULT_FIT
     return default_fit(base.model) + base.sensors.names

@@ -159,7 +159,7 @@ def predictive(prob: Problem, post: Posterior, *, seed: int = 0) -> np.ndarray:
     """The posterior predictive envelope of the low-passed bit speed over the window:
     :data:`PREDICTIVE_LEVELS` quantiles over :data:`PREDICTIVE_DRAWS` posterior draws, each
     with the likelihood's noise added, ``(2, window samples)`` [rad/s]."""
-    rng = np.random.default_rng(check_seed("--seed", seed))
+    rng = np.random.default_rng(check_seed("seed", seed))
     pick = rng.choice(
         len(post.samples), size=min(PREDICTIVE_DRAWS, len(post.samples)), replace=False
     )

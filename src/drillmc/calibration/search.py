@@ -36,7 +36,7 @@ POPULATION = 15
 GENERATIONS = 200
 
 
-#: Most independent searches a fit may make (``--restarts``).
+#: Most independent searches a fit may make (:func:`fit`'s ``restarts``).
 MAX_RESTARTS = 16
 
 
@@ -79,9 +79,9 @@ def random_state(seed: int) -> np.random.RandomState:
     Raises
     ------
     ConfigError
-        Keyed ``--seed``: not a whole number from 0 to 2**64 - 1.
+        Keyed ``seed``: not a whole number from 0 to 2**64 - 1.
     """
-    seed = check_seed("--seed", seed)
+    seed = check_seed("seed", seed)
     return np.random.RandomState(seed if seed < 2**32 else [seed & 0xFFFFFFFF, seed >> 32])
 
 
@@ -91,7 +91,7 @@ def restart_state(seed: int, restart: int) -> np.random.RandomState:
     seeded with the key ``[low word, high word, restart]``, a stream of its own."""
     if restart == 0:
         return random_state(seed)
-    seed = check_seed("--seed", seed)
+    seed = check_seed("seed", seed)
     return np.random.RandomState([seed & 0xFFFFFFFF, seed >> 32, restart])
 
 
@@ -161,7 +161,7 @@ def check_restarts(restarts: int) -> int:
     Raises
     ------
     ConfigError
-        Keyed ``--restarts``: anything else.
+        Keyed ``restarts``: anything else.
     """
     if (
         isinstance(restarts, bool)
@@ -169,7 +169,7 @@ def check_restarts(restarts: int) -> int:
         or not 1 <= restarts <= MAX_RESTARTS
     ):
         raise ConfigError(
-            "--restarts", f"{restarts!r} is not a whole number from 1 to {MAX_RESTARTS}"
+            "restarts", f"{restarts!r} is not a whole number from 1 to {MAX_RESTARTS}"
         )
     return restarts
 

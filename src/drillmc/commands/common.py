@@ -1,7 +1,8 @@
-"""What the commands share: the progress bar they hand the library (:class:`Bar`); and for
-those that run an ensemble, their configuration from the shared options, the check that no
-output is an input, ``drillmc.run``'s options, and the one line that says a run's every sample
-failed."""
+"""What the commands share: the one line a library error is shown as (:func:`one_line`, each
+setting it names shown as the option that gives it, :data:`FLAGS`); the progress bar they hand
+the library (:class:`Bar`); and for those that run an ensemble, their configuration from the
+shared options, the check that no output is an input, ``drillmc.run``'s options, and the one
+line that says a run's every sample failed."""
 
 from __future__ import annotations
 
@@ -14,6 +15,42 @@ from ..errors import ConfigError, DrillmcError
 
 if TYPE_CHECKING:
     from tqdm import tqdm
+
+#: The option of each setting the library's errors name (:mod:`drillmc.errors`: a keyword
+#: argument of the library's, given by the option), by setting: the one table the command line
+#: translates them by. A setting not here (a configuration's dotted key, ``DATA``) is shown as
+#: it is.
+FLAGS = {
+    "base": "--model",  # drillmc.calibration.problem's model of the fit
+    "bounds": "--bounds",
+    "columns": "--columns",
+    "deterministic": "--deterministic",
+    "fmt": "--format",
+    "force": "--force",
+    "grid": "--grid",
+    "levels": "--levels",
+    "names": "--fit",  # drillmc.calibration.problem's fitted parameters
+    "out_dir": "--output",
+    "overrides": "--set",
+    "parameter_table": "--parameters",
+    "replace": "--force",  # an analysis or fit file's
+    "restarts": "--restarts",
+    "resume": "--resume",
+    "samples": "--samples",
+    "scheduler": "--scheduler",
+    "seed": "--seed",
+    "speed_unit": "--speed-unit",
+    "stem": "-o",  # drillmc.compare.compare's
+    "threads": "--threads",
+    "validate_window": "--validate",
+    "window": "--window",
+}
+
+
+def one_line(exc: DrillmcError) -> str:
+    """A library error as the command line shows it: each setting it names shown as its option
+    (:data:`FLAGS`: ``overrides: ...`` as ``--set: ...``)."""
+    return exc.render(FLAGS)
 
 
 class Bar:

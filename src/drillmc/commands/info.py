@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import functools
 
 from ..errors import DrillmcError
+from .common import FLAGS, one_line
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -27,7 +29,7 @@ def handle(args: argparse.Namespace) -> int:
         try:
             source = check_sidecar_source(sidecar)
         except DrillmcError as exc:
-            source = f"refused: {exc}"
+            source = f"refused: {one_line(exc)}"
         print(f"source: {sidecar.source} ({source})")
         if sidecar.kind == "fit":
             from ..validation import describe  # noqa: PLC0415
@@ -46,7 +48,7 @@ def handle(args: argparse.Namespace) -> int:
                 print(line)
         print("datasets: " + ", ".join(sorted(sidecar.data)))
         return 0
-    state = output_state(args.file, analysis=study_analysis)
+    state = output_state(args.file, analysis=functools.partial(study_analysis, names=FLAGS))
     if state.complete:
         status = "complete"
     else:

@@ -49,7 +49,7 @@ def _check_axes(grid: Grid, model: Chain) -> None:
         for name in names if len(names) == 1 else ():
             if name in owner:
                 raise ConfigError(
-                    "--grid",
+                    "grid",
                     f"{owner[name]} and {key} both set the parameter {name}: give one of them",
                 )
             owner[name] = key

@@ -239,7 +239,9 @@ class Config:
                 cells.append(_validate(raw, explicit_samples=True, drive_values=self.drive_values))
             except ConfigError as exc:
                 raise ConfigError(
-                    exc.key, f"{exc.message} (in the grid cell {self.study.describe(c)})"
+                    exc.key,
+                    f"{exc.message} (in the grid cell {self.study.describe(c)})",
+                    refers=exc.refers,
                 ) from None
         return tuple(cells)
 

@@ -47,12 +47,12 @@ class ParameterKind(Protocol):
         ...
 
     def centre(self) -> float:
-        """The one value ``--deterministic`` gives the parameter.
+        """The one value ``deterministic`` (:func:`drillmc.load_config`'s) gives the parameter.
 
         Raises
         ------
         ConfigError
-            Keyed ``--deterministic``, when the kind has no centre (a table).
+            Keyed ``deterministic``, when the kind has no centre (a table).
         """
         ...
 
@@ -201,7 +201,9 @@ class Tabulated:
 
     def centre(self) -> float:
         raise ConfigError(
-            "--deterministic", "cannot be combined with a parameter table (--parameters)"
+            "deterministic",
+            "cannot be combined with a parameter table ({parameter_table})",
+            refers=("parameter_table",),
         )
 
     def ppf(self, u: np.ndarray) -> np.ndarray:

@@ -143,7 +143,7 @@ def config_from_dict(
         sim["seed"] = seed
     tables: dict[str, _TableFile] = {}
     if parameter_table is not None:  # read once, here, relative to the working directory
-        table = _read_table(parameter_table, "--parameters", read_sections(raw).model.names)
+        table = _read_table(parameter_table, "parameter_table", read_sections(raw).model.names)
         tables[table.path] = table
         params = _section(raw, "parameters")
         for name in table.columns:

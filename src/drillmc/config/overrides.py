@@ -1,5 +1,6 @@
-"""Overrides: a ``--set KEY=VALUE`` read, and a dotted key set in a raw configuration (reaching
-into a parameter's table)."""
+"""Overrides: a ``KEY=VALUE`` of :func:`~drillmc.config.load_config`'s ``overrides`` read
+(keyed ``overrides`` in the errors: ``drillmc run --set``), and a dotted key set in a raw
+configuration (reaching into a parameter's table)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,9 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key:
-        raise ConfigError("--set", f"{_short(item)} is not KEY=VALUE (e.g. parameters.c_b=0.003)")
+        raise ConfigError(
+            "overrides", f"{_short(item)} is not KEY=VALUE (e.g. parameters.c_b=0.003)"
+        )
     text = text.strip()
     try:
         value = tomllib.loads(f"v = {text}")["v"]
@@ -26,10 +29,10 @@ def parse_override(item: str) -> tuple[str, Any]:
         value = text
     except RecursionError:
         raise ConfigError(
-            "--set", f"{_short(key)}: the value nests tables or arrays too deeply to be read"
+            "overrides", f"{_short(key)}: the value nests tables or arrays too deeply to be read"
         ) from None
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
-        raise ConfigError("--set", f"{_short(key)}: the value cannot be read: {exc}") from None
+        raise ConfigError("overrides", f"{_short(key)}: the value cannot be read: {exc}") from None
     return key, value
 
 

@@ -54,7 +54,7 @@ def _read_table(
 
 
 def read_parameter_table(
-    path: str | Path, *, key: str = "--parameters", names: tuple[str, ...] = PARAMETER_NAMES
+    path: str | Path, *, key: str = "parameter_table", names: tuple[str, ...] = PARAMETER_NAMES
 ) -> dict[str, np.ndarray]:
     """Read a CSV parameter table: a header of parameter names, one row of numbers a sample.
 
@@ -64,7 +64,8 @@ def read_parameter_table(
         A regular file (a FIFO, a device or a directory is refused unread); relative: to the
         working directory.
     key
-        The option or setting that named the table, for the errors.
+        The setting that named the table, for the errors (by default :func:`load_config`'s
+        ``parameter_table``).
 
     Returns
     -------

@@ -232,14 +232,15 @@ def _table_rows(
     tables: dict[str, _TableFile], used: set[str], n_samples: int, explicit_samples: bool
 ) -> int:
     """The sample count of a run of tabulated parameters: the rows of the one table ``used``,
-    which an explicit ``--samples`` (``explicit_samples``) must not contradict."""
+    which an explicit ``samples`` (``explicit_samples``) must not contradict."""
     (table,) = (tables[path] for path in used)
     n_rows = len(next(iter(table.columns.values())))
     if explicit_samples and n_samples != n_rows:
         raise ConfigError(
             "simulation.n_samples",
-            f"{n_samples} samples asked for (--samples), but the parameter table has "
-            f"{n_rows} rows (one sample per row); drop --samples or make them agree",
+            f"{n_samples} samples asked for ({{samples}}), but the parameter table has "
+            f"{n_rows} rows (one sample per row); drop {{samples}} or make them agree",
+            refers=("samples",),
         )
     return n_rows
 

@@ -75,7 +75,7 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
     try:
         from distributed import Client, LocalCluster  # noqa: PLC0415
     except ImportError:
-        raise ConfigError("--scheduler", "needs Dask: pip install 'drillmc[dask]'") from None
+        raise ConfigError("scheduler", "needs Dask: pip install 'drillmc[dask]'") from None
     if scheduler == "local" or scheduler.startswith("local:"):
         count = scheduler.partition(":")[2] or str(os.cpu_count() or 1)
         if not (
@@ -85,7 +85,7 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
             and 1 <= int(count) <= MAX_LOCAL_WORKERS
         ):
             raise ConfigError(
-                "--scheduler",
+                "scheduler",
                 f"{_shown(scheduler)}: use local or local:N, N from 1 to {MAX_LOCAL_WORKERS}",
             )
         workers = int(count)
@@ -103,7 +103,7 @@ def connect(scheduler: str) -> Iterator[tuple[object, int | None]]:
         client = Client(address, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"cannot reach the Dask scheduler at {scheduler!r} within {CONNECT_TIMEOUT} s "
             f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})",
         ) from None
@@ -120,7 +120,7 @@ def scheduler_address(scheduler: str) -> str:
     Raises
     ------
     ConfigError
-        Keyed ``--scheduler``: one line saying what is wrong with the address.
+        Keyed ``scheduler``: one line saying what is wrong with the address.
     """
     import dask  # noqa: PLC0415
 
@@ -129,7 +129,7 @@ def scheduler_address(scheduler: str) -> str:
         scheme, location = dask.config.get("distributed.comm.default-scheme", "tcp"), scheduler
     if scheme not in SCHEMES:
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"{_shown(scheduler)}: unknown scheme {_shown(scheme)}; "
             f"give SCHEME://HOST:PORT, SCHEME one of {', '.join(SCHEMES)}, or "
             "local[:N]",
@@ -142,13 +142,13 @@ def scheduler_address(scheduler: str) -> str:
         port = port if colon and ":" not in port else None
     if not host or port is None or any(c.isspace() or c in "/?#@[]" for c in host):
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"{_shown(scheduler)} is not {scheme}://HOST:PORT (an "
             "IPv6 host in brackets: [::1]:8786)",
         )
     if not (port.isascii() and port.isdigit() and len(port) <= 5 and 1 <= int(port) <= 65535):
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"{_shown(scheduler)}: the port {_shown(port)} is not a whole number from 1 to 65535",
         )
     if scheme in ("tls", "wss"):
@@ -166,13 +166,13 @@ def _check_tls(scheduler: str) -> None:
         context = Security().get_connection_args("client")["ssl_context"]
     except (OSError, ssl.SSLError, ValueError) as exc:
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"{_shown(scheduler)}: Dask's TLS settings cannot be "
             f"used ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})",
         ) from None
     if context is None:
         raise ConfigError(
-            "--scheduler",
+            "scheduler",
             f"{_shown(scheduler)} needs Dask's TLS settings "
             "(distributed.comm.tls.ca-file, .client.cert and .client.key in the "
             "Dask configuration), and none are set",

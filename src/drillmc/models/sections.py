@@ -329,14 +329,14 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
     Raises
     ------
     ConfigError
-        Keyed ``--grid``: the setting is not a number, changes the model's structure, or is
+        Keyed ``grid``: the setting is not a number, changes the model's structure, or is
         not one of the model's.
     """
     section = key.split(".", 1)[0]
     if section not in ("string", "top", "bit"):
         return None
     if key in STRUCTURAL:
-        raise ConfigError("--grid", f"{key} cannot be swept: it {STRUCTURAL[key]}")
+        raise ConfigError("grid", f"{key} cannot be swept: it {STRUCTURAL[key]}")
     if section in ("top", "bit"):
         owner = model.top if section == "top" else model.law
         setting = key.split(".", 1)[1]
@@ -344,7 +344,7 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
         if setting not in by_key:
             what = f"the {owner.kind!r} top" if section == "top" else f"the {owner.name!r} law"
             raise ConfigError(
-                "--grid",
+                "grid",
                 f"{key} is not a setting of {what}; its settings: {', '.join(by_key) or 'none'}",
             )
         return (by_key[setting],)
@@ -354,7 +354,7 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
         index = int(item[2])
         if index >= len(names):
             raise ConfigError(
-                "--grid",
+                "grid",
                 f"{key}: string.{item[1]} has {len(names)} entries "
                 f"(indices 0 to {len(names) - 1}, top first)",
             )
@@ -363,7 +363,7 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
         names = model.string_names
         return (*names["J"], *names["k"], *names["c"], *names["d"])
     raise ConfigError(
-        "--grid",
+        "grid",
         f"{key} is not a numeric setting of [string]; sweep a list "
         "entry (string.k[1], counted from 0, top first), a geometry section's "
         "value (string.sections[0].length) or string.bit_inertia",
@@ -380,11 +380,11 @@ def relumped(
     Raises
     ------
     ConfigError
-        Keyed ``--grid``: the string is not given as sections, the section does not exist, or
+        Keyed ``grid``: the string is not given as sections, the section does not exist, or
         the key is not one of a section's numbers (``n`` and ``name`` are not).
     """
     if "sections" not in table:
-        raise ConfigError("--grid", f"{key}: the string is not given as geometry sections")
+        raise ConfigError("grid", f"{key}: the string is not given as geometry sections")
     table = {**table, "sections": [dict(s) for s in table["sections"]]}
     item = SECTION_ITEM.fullmatch(key)
     if item is None:
@@ -394,7 +394,7 @@ def relumped(
         count = len(table["sections"])
         if index >= count:
             raise ConfigError(
-                "--grid", f"{key}: the string has {count} sections (indices 0 to {count - 1})"
+                "grid", f"{key}: the string has {count} sections (indices 0 to {count - 1})"
             )
         if name not in SECTION_KEYS or name in ("name", "n"):
             numeric = [k for k in SECTION_KEYS if k not in ("name", "n")]
@@ -406,7 +406,7 @@ def relumped(
                 else "is no key"
             )
             raise ConfigError(
-                "--grid",
+                "grid",
                 f"{key} cannot be swept: it {why}; a section's numbers: {', '.join(numeric)}",
             )
         table["sections"][index][name] = value
@@ -424,7 +424,7 @@ def lumped_values(table: dict[str, Any], model: Chain, key: str = "string") -> d
     """
     n, entries, _, _ = _string(table)
     if n != model.n:
-        raise ConfigError("--grid", f"{key}: the sections make {n} inertias, not {model.n}")
+        raise ConfigError("grid", f"{key}: the sections make {n} inertias, not {model.n}")
     names = model.string_names
     return {
         nm: float(v)

@@ -117,7 +117,8 @@ class HDF5Store(Store):
         except OSError as exc:
             raise StoreError(
                 f"{str(partial)!r} cannot be resumed: it is damaged ({reason(exc)}); start "
-                "over with --force"
+                "over with {force}",
+                refers=("force",),
             ) from None
         try:
             check_same_run(file, config, partial)
@@ -145,7 +146,8 @@ class HDF5Store(Store):
             except H5_ERRORS as exc:
                 raise StoreError(
                     f"{str(self.partial)!r} cannot be resumed: block {i} is unreadable "
-                    f"({reason(exc)}); start over with --force"
+                    f"({reason(exc)}); start over with {{force}}",
+                    refers=("force",),
                 ) from None
             k = len(self._trajectories)
             crc = self._chunks.crc32(arrays[:k]) if self._chunks is not None else 0
@@ -206,7 +208,8 @@ class HDF5Store(Store):
             raise StoreError(
                 f"cannot write samples {rows.start}-{rows.stop - 1} to {str(self.partial)!r}: "
                 f"{reason(exc)}; the {self.samples_done()} samples written before are kept: "
-                "free space and continue with --resume"
+                "free space and continue with {resume}",
+                refers=("resume",),
             ) from None
 
     def done_blocks(self) -> set[int]:

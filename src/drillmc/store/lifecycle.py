@@ -84,7 +84,9 @@ def _already_complete(path: Path, config: Config) -> Result:
     result = open_result(path)
     try:
         if not result.complete:
-            raise StoreError(f"{str(path)!r} is not a complete drillmc run; use --force")
+            raise StoreError(
+                f"{str(path)!r} is not a complete drillmc run; use {{force}}", refers=("force",)
+            )
         check_same_run(result._file, config, path)  # noqa: SLF001
     except BaseException:
         result.close()
@@ -106,7 +108,8 @@ def preflight(path: Path, config: Config, *, force: bool, locked: bool = False) 
     if os.path.lexists(partial) and not force:
         raise StoreError(
             f"an interrupted run of {str(path)!r} is in {str(partial)!r}; continue it with "
-            "--resume, or start over with --force"
+            "{resume}, or start over with {force}",
+            refers=("resume", "force"),
         )
     check_space(
         path,
@@ -151,7 +154,8 @@ def _check_resumable(partial: Path) -> None:
     if mode is not None and not stat.S_ISREG(mode):
         raise StoreError(
             f"cannot resume {str(partial)!r}: it is {file_kind(mode)}, not a regular file "
-            "(drillmc never writes a run through one); remove it, or start over with --force"
+            "(drillmc never writes a run through one); remove it, or start over with {force}",
+            refers=("force",),
         )
 
 
@@ -164,12 +168,15 @@ def check_writable(path: Path, *, force: bool) -> None:
         if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
             raise StoreError(
                 f"cannot write {str(path)!r}: it is {file_kind(mode)}, not a regular file; "
-                "give another name (--force replaces regular files only)"
+                "give another name ({force} replaces regular files only)",
+                refers=("force",),
             )
         if not force:
             what = "a symbolic link" if stat.S_ISLNK(mode) else "exists"
             what = f"is {what}" if stat.S_ISLNK(mode) else what
-            raise StoreError(f"{str(path)!r} {what}; use --force to overwrite it")
+            raise StoreError(
+                f"{str(path)!r} {what}; use {{force}} to overwrite it", refers=("force",)
+            )
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise StoreError(f"cannot write {str(path)!r}: directory {str(parent)!r} does not exist")
