@@ -93,3 +93,26 @@ def test_a_prescribed_speed_is_a_clamp():
     values = {name: float(p.centre()) for name, p in config.parameters.items()}
     assert reflection(config.model, values, np.array([1.0, 10.0]), 1.0).tolist() == [-1, -1]
     assert len(damped_modes(config.model, values).frequencies) >= 1
+
+
+def test_drillmc_modes_prints_the_damped_modes_and_the_reflection(tmp_path, capsys):
+    from drillmc.cli import main
+
+    assert main(["modes", str(NL4)]) == 0
+    out = capsys.readouterr().out
+    damped = out[out.index("damped modes") :]
+    for f, z in (("0.06239", "+0.0665"), ("0.1653", "+0.0970"), ("0.3108", "+0.192")):
+        assert f in damped and z in damped
+    assert "unstable" not in damped.split("linearised")[0] and "|r|" in damped
+    assert "zeta = 1394 N m s/rad, sqrt(k_1 J_1)" in damped
+    assert main(["modes", str(NL4), "--layer", "1", "--set", "top.speed=3.0"]) == 0
+    slow = capsys.readouterr().out
+    assert "unstable" in slow.split("linearised")[0] and "upper layer" in slow
+    figure = tmp_path / "modes.png"
+    assert main(["modes", str(NL4), "--plot", str(figure)]) == 0
+    assert figure.stat().st_size > 0
+    capsys.readouterr()
+    rig = ROOT / "configs" / "rig_best.toml"
+    assert main(["modes", str(rig)]) == 0
+    clamped = capsys.readouterr().out
+    assert "|r|" not in clamped[clamped.index("damped modes") :]  # a clamp reflects all

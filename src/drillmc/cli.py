@@ -398,14 +398,19 @@ def _add_compare(commands: _Commands) -> None:
 
 
 def _add_modes(commands: _Commands) -> None:
-    """``drillmc modes``: the string's natural frequencies and mode shapes."""
+    """``drillmc modes``: the string's natural frequencies and mode shapes, and its damped
+    modes with the top and its controller in the loop."""
     modes = commands.add_parser(
         "modes",
-        help="the string's undamped natural frequencies [Hz] and mode shapes",
+        help="the string's natural and damped modes [Hz] and the top's reflection",
         description="The undamped natural frequencies [Hz] and mode shapes of the string a "
-        "configuration describes, at the mean of every parameter: a driven top ([top] kind "
-        "torque or pi) is a free inertia (its controller is not a spring), a prescribed speed a "
-        "clamp. A free top has a rigid mode at 0 Hz.",
+        "configuration describes, at the mean of every parameter: a driven top is a free "
+        "inertia (its controller is not a spring), a prescribed speed a clamp; a free top has a "
+        "rigid mode at 0 Hz. Then its damped modes, linearised about steady rotation at the set "
+        "speed with the top's controller and its states in the loop and the bit's law by its "
+        "slope there: each oscillatory mode's frequency and damping ratio (negative: unstable), "
+        "and the top's reflection coefficient |r| for the speed wave at that frequency "
+        "(docs: Specification, section 10).",
     )
     modes.add_argument(
         "config",
@@ -430,11 +435,19 @@ def _add_modes(commands: _Commands) -> None:
         help="show the lowest N modes (default: all)",
     )
     modes.add_argument(
+        "--layer",
+        type=int,
+        choices=(1, 2),
+        default=2,
+        help="the rock layer whose friction linearises the bit: 2, the one after the "
+        "transition (default), or 1",
+    )
+    modes.add_argument(
         "--plot",
         default=None,
         metavar="FIGURE.png",
-        help="draw the mode shapes into this figure file, e.g. modes.png (its "
-        "suffix the format: .png, .pdf or .svg)",
+        help="draw the mode shapes and the top's |r| against frequency into this figure "
+        "file, e.g. modes.png (its suffix the format: .png, .pdf or .svg)",
     )
     modes.set_defaults(func=modes_command.handle)
 

@@ -194,11 +194,26 @@ FIGURES = {
 }
 
 
-def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
+def mode_shapes(
+    modes, names, n_modes: int | None = None, reflection: tuple | None = None
+) -> Figure:
     """The string's mode shapes (``drillmc modes --plot``): each mode's amplitude at every
     inertia, top to bottom, labelled with its frequency [Hz]; the lowest ``n_modes`` (by default
-    all, at most :data:`MODE_LEGEND`)."""
-    fig, (ax,) = _figure()
+    all, at most :data:`MODE_LEGEND`). ``reflection``: ``(f [Hz], |r|)`` of the top, drawn in a
+    panel beside them with the modes' frequencies marked."""
+    fig, axes = _figure(2 if reflection is not None else 1)
+    ax = axes[0]
+    if reflection is not None:
+        f, r = reflection
+        right = axes[1]
+        right.plot(f, r, color="C0")
+        for m in range(min(len(modes.frequencies), MODE_LEGEND)):
+            if modes.frequencies[m] > 0:
+                right.axvline(modes.frequencies[m], color="0.7", lw=0.8, ls="--")
+        right.set_xlabel("frequency [Hz]")
+        right.set_ylabel("|r| of a speed wave at the top")
+        right.set_ylim(0.0, 1.05)
+        right.set_title("top's reflection", fontsize="medium")
     # all of them by default, up to MODE_LEGEND: a thousand overlaid shapes cannot be read
     count = min(len(modes.frequencies), MODE_LEGEND if n_modes is None else n_modes)
     depth = np.arange(len(names))
@@ -217,7 +232,7 @@ def mode_shapes(modes, names, n_modes: int | None = None) -> Figure:
     ax.set_yticks(ticks, [names[int(i)] for i in ticks])
     ax.invert_yaxis()
     ax.set_xlabel("amplitude (largest 1)")
-    ax.set_title("undamped mode shapes, top to bottom")
+    ax.set_title("undamped mode shapes, top to bottom", fontsize="medium")
     if count <= MODE_LEGEND:
         fig.legend(loc="outside right upper", fontsize="small")
     else:

@@ -19,6 +19,7 @@ from .config import DEFAULTS
 from .laws import LAWS
 from .models.chain import BAND, BIT, LAYERS, TIMES
 from .models.sections import SECTION_KEYS
+from .models.tuning import tunable
 from .schema import PARAMETERS
 from .sensors import INSTRUMENTS, KEYS, READINGS, Sensors
 from .settings import SETTINGS
@@ -73,7 +74,16 @@ def reference() -> str:
                 f"| `{top.kind}` | `{p.setting}` | `{p.name}` | {p.units} | "
                 f"`{p.default!r}` | {p.long_name} |"
             )
+    tunable_kinds = ", ".join(f"`{kind}`" for kind, top in TOPS.items() if tunable(top))
     lines += [
+        "",
+        f"`[top] tune` ({tunable_kinds}): the speed controller's gains from the string, "
+        'replacing any given: `"impedance"` (`k_p = zeta`, `k_i = omega_1^2 (J - J_c)`, '
+        "`omega_1` the string's lowest mode with the top clamped; a `z_torque` takes `zeta` "
+        'too) or `"stiff"` (`k_p = 50 zeta`, `k_i = (5 s^-2) J`); `zeta` is the pipe\'s '
+        "characteristic impedance below the top, `I_p sqrt(G rho)` of the first geometry "
+        "section, or `sqrt(k_1 J_1)` of a string given as lists ([Specification](../spec.md) "
+        "section 10).",
         "",
         "| `[bit] law` | parameter | units | default | meaning |",
         "|---|---|---|---|---|",

@@ -110,6 +110,7 @@ def _config_summary(text: str) -> list[str]:
             fixed.append(f"{name}={value}")
     lines.append("fixed: " + ", ".join(fixed))
     lines += [f"random: {r}" for r in random] or ["random: none"]
+    lines += _controller(top, raw.get("parameters", {}))
     study = raw.get("study")
     if isinstance(study, dict) and study.get("kind") == "sweep":
         keys, values = study.get("keys", []), study.get("values", [])
@@ -130,3 +131,21 @@ def _config_summary(text: str) -> list[str]:
             f"twist {drive.get('initial_twist', 0.0)} rad"
         )
     return lines
+
+
+#: rad/s in one rpm.
+RPM = 2.0 * 3.141592653589793 / 60.0
+
+
+def _controller(top: dict, parameters: dict) -> list[str]:
+    """A speed controller's gains, as a drilling engineer reads them too (kN m per rpm, kN m
+    per revolution), and whether ``[top] tune`` chose them; none for a top without gains."""
+    k_p, k_i = parameters.get("k_p"), parameters.get("k_i")
+    if not isinstance(k_p, int | float) or not isinstance(k_i, int | float):
+        return []
+    how = top.get("tune")
+    chosen = f", tuned {how!r} from the string" if how else ""
+    return [
+        f"controller: k_p = {k_p:.6g} N m s/rad ({k_p * RPM / 1e3:.4g} kN m/rpm), "
+        f"k_i = {k_i:.6g} N m/rad ({k_i * 2.0 * 3.141592653589793 / 1e3:.4g} kN m/rev){chosen}"
+    ]

@@ -83,6 +83,10 @@ class Config:
     sensors
         ``[sensors]``: what a record's channels report of the model (:mod:`drillmc.sensors`),
         read by a calibration; a run does not use them.
+    tune
+        ``[top] tune``: the speed controller's gains chosen from the string
+        (:mod:`drillmc.models.tuning`: ``"impedance"`` or ``"stiff"``), which replaced any the
+        file gave (they are ``parameters``' values); ``None``: as given.
     """
 
     parameters: dict[str, Parameter]
@@ -111,6 +115,7 @@ class Config:
     speeds: str = "bit"
     geometry: dict[str, Any] | None = None
     sensors: Sensors = Sensors()
+    tune: str | None = None
 
     @property
     def n_times(self) -> int:
@@ -166,7 +171,7 @@ class Config:
         string = {"n": self.model.n} | copy.deepcopy(self.geometry or {})
         return {
             "string": string,
-            "top": {"kind": self.model.top.kind},
+            "top": {"kind": self.model.top.kind} | ({"tune": self.tune} if self.tune else {}),
             "bit": {"law": self.model.law.name},
         }
 

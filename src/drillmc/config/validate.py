@@ -18,7 +18,10 @@ import numpy as np
 from ..errors import ConfigError
 from ..models.chain import Chain
 from ..models.sections import read_sections
+from ..models.tuning import TUNINGS, tunable
+from ..models.tuning import tune as tune_gains
 from ..sensors import from_table as sensors_from_table
+from ..tops import TOPS
 from .defaults import (
     COMPRESSIONS,
     DEFAULTS,
@@ -95,6 +98,7 @@ def _fields(
         )
         for name in model.names
     }
+    tune = _tune(raw, parameters, model, keys)
     fields = _settings(merged)
     t_end, dt, output_dt = fields["t_end"], fields["dt"], fields["output_dt"]
     refine, refine_speed = fields["refine"], fields["refine_speed"]
@@ -129,8 +133,39 @@ def _fields(
             "model": model,
             "geometry": _geometry_table(raw),
             "sensors": sensors_from_table(raw.get(SENSORS_SECTION)),
+            "tune": tune,
         }
     )
+
+
+def _tune(
+    raw: dict[str, Any], parameters: dict[str, Parameter], model: Chain, keys: dict[str, str]
+) -> str | None:
+    """``[top] tune``: the controller's gains from the string at its parameters' means
+    (:func:`drillmc.models.tuning.tune`), set into ``parameters`` in place of any given (and
+    ``keys`` pointed at ``top.tune``); ``None`` if not asked."""
+    how = raw.get("top", {}).get("tune") if isinstance(raw.get("top"), dict) else None
+    if how is None:
+        return None
+    if not isinstance(how, str) or how not in TUNINGS:
+        raise ConfigError("top.tune", f"{how!r} is not a tuning; allowed: {', '.join(TUNINGS)}")
+    if not tunable(model.top):
+        kinds = ", ".join(kind for kind, top in TOPS.items() if tunable(top))
+        raise ConfigError(
+            "top.tune",
+            f"tunes a speed controller's gains; the top {model.top.kind!r} has none "
+            f"(tunable: {kinds})",
+        )
+    centres = {
+        name: float(p.centre() if p.sample_values is None else np.mean(p.sample_values))
+        for name, p in parameters.items()
+    }
+    sections = (_geometry_table(raw) or {}).get("sections")
+    tuning = tune_gains(model, centres, how, sections[0] if sections else None)
+    for name, value in tuning.gains.items():
+        parameters[name] = Fixed(float(value))
+        keys[name] = "top.tune"
+    return how
 
 
 def _check_known(raw: dict[str, Any], defaults: dict[str, Any], model: Chain) -> None:

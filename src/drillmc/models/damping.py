@@ -193,3 +193,36 @@ def lumped_impedance(model: Chain, values: Mapping[str, float]) -> float:
     segments are the chain's first spring and first inertia below the top."""
     names = model.string_names
     return math.sqrt(values[names["k"][0]] * values[names["J"][0]])
+
+
+def format_damped(
+    modes: DampedModes,
+    r: np.ndarray | None = None,
+    *,
+    layer: int = 2,
+    n_modes: int | None = None,
+    digits: int = 4,
+) -> str:
+    """A plain-text table of the damped modes (the lowest ``n_modes``, by default all):
+    frequency [Hz], damping ratio, stability and, given the reflection coefficients ``r`` at
+    each mode, ``|r|``."""
+    header = ["mode", "f [Hz]", "damping", "", *(["|r|"] if r is not None else [])]
+    rows = []
+    shown = zip(modes.frequencies[:n_modes], modes.damping[:n_modes], strict=True)
+    for m, (f, z) in enumerate(shown):
+        label = "unstable" if z < 0 else "stable"
+        cells = [str(m + 1), f"{f:#.{digits}g}", f"{z:+#.{digits - 1}g}", label]
+        rows.append(cells + ([f"{abs(r[m]):.3f}"] if r is not None else []))
+    widths = [max(len(row[i]) for row in [header, *rows]) for i in range(len(header))]
+    lines = [
+        "  ".join(cell.rjust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in [header, *rows]
+    ]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    which = "lower" if layer == 2 else "upper"
+    lines.append(
+        f"linearised about steady rotation at {modes.speed:g} rad/s; the bit's law by its slope "
+        f"there in the {which} layer, dT/dw = {modes.slope:.4g} N m s/rad"
+    )
+    lines.append("damping ratio -Re(lambda)/|lambda|: negative grows (unstable)")
+    return "\n".join(lines) + "\n"

@@ -109,7 +109,7 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     law = LAWS[law_name]
     values: dict[str, Any] = {}
     keys: dict[str, str] = {}
-    _settings("top", top_table, ("kind",), top.parameters, values, keys)
+    _settings("top", top_table, ("kind", "tune"), top.parameters, values, keys)
     _settings("bit", bit_table, ("law",), law.parameters, values, keys)
     n, string_values, lumped, sources = _string(_table(raw, "string"))
     model = Chain(n=n, law=law, top=top)
