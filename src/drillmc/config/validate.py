@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..laws import LAWS
 from ..models.chain import Chain
 from ..models.sections import read_sections
 from ..models.tuning import TUNINGS, tunable
@@ -292,11 +293,11 @@ def _check_wob(
     """Refuse a measured weight on bit (``drive.wob``) for a law that has none, and a step too
     large for RK4 at the record's largest weight on bit."""
     if model.law.layer != ("WOB",):
+        scaled = ", ".join(f'"{name}"' for name, law in LAWS.items() if law.layer == ("WOB",))
         raise ConfigError(
             "drive.wob",
             f"the {model.law.name!r} law has no weight on bit; "
-            "a measured WOB drives a law scaled by it ([bit] law = "
-            '"field")',
+            f"a measured WOB drives a law scaled by it ([bit] law = {scaled})",
         )
     largest = Fixed(float(np.max(drive.wob)))  # the step's check at the record's largest
     _check_step_size(

@@ -152,19 +152,20 @@ def integrate(
         The trajectories by name and the summaries; unpacks as ``bit_speed, torque_on_bit,
         summary``.
     """
-    if config.model.paper:
-        w, T, S = driver.integrate(config, P, dtype, vector=vector, out=out)
-        return Integration({"bit_speed": w, "torque_on_bit": T}, S)
-    if out is not None:
-        raise ValueError(
-            "out= fills the paper model's three arrays; a chain's outputs are allocated by "
-            "integrate (Integration.outputs)"
-        )
     P = np.ascontiguousarray(P, dtype=np.float64)
-    outputs = allocate(config, P.shape[0], config.n_times, fill=None, dtype=dtype)
-    summary = np.empty((P.shape[0], summary_width(config)))
-    advance(config, P, start(config, P.shape[0]), (0, config.n_times), outputs, summary,
-            vector=vector)  # fmt: skip
+    n = P.shape[0]
+    if out is not None:
+        if not config.model.paper:
+            raise ValueError(
+                "out= fills the paper model's three arrays; a chain's outputs are allocated "
+                "by integrate (Integration.outputs)"
+            )
+        w, T, summary = (a[:n] for a in out)
+        outputs = {"bit_speed": w, "torque_on_bit": T}
+    else:
+        outputs = allocate(config, n, config.n_times, fill=None, dtype=dtype)
+        summary = np.empty((n, summary_width(config)))
+    advance(config, P, start(config, n), (0, config.n_times), outputs, summary, vector=vector)
     return Integration(outputs, summary)
 
 

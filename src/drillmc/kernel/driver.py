@@ -2,11 +2,12 @@
 section 5).
 
 :func:`simulate_block` is the single ``@njit(parallel=True)`` entry point; :func:`advance` calls
-it for one window of the output grid, carrying the state (:func:`start`) from window to window,
-and :func:`integrate` for the whole grid at once. Both build the run's :class:`Numerics` from the
-configuration once and pass it down. The block threads over groups of :data:`LANES` samples
-(:func:`simulate_lanes`); within a group the samples are SIMD lanes, their state held as rows of
-small arrays (structure of arrays, :mod:`drillmc.kernel.layout`). Each sample is independent of
+it for one window of the output grid, carrying the state (:func:`start`) from window to window
+(:func:`drillmc.kernel.blocks.integrate` runs the whole grid at once), and builds the run's
+:class:`~drillmc.kernel.bookkeeping.Numerics` from the configuration once. The block threads
+over groups of :data:`LANES` samples (:func:`simulate_lanes`); within a group the samples are
+SIMD lanes, their state held as rows of small arrays (structure of arrays,
+:mod:`drillmc.kernel.layout`). Each sample is independent of
 the others, so a result does not depend on the thread count, the block size or which samples
 share a group.
 
@@ -234,49 +235,6 @@ def advance(
     if k1 == run.n_times:
         outputs = {"bit_speed": bit_speed[:n], "torque_on_bit": torque_on_bit[:n]}
         blank_failed(summary[:n], outputs, k1 - k0)
-
-
-def integrate(
-    config: Config,
-    P: np.ndarray,
-    dtype: str | None = None,
-    *,
-    vector: bool = True,
-    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Integrate the samples ``P`` under ``config``'s transition and numerics, in one window.
-
-    Parameters
-    ----------
-    config
-        Supplies the transition, ``t_end``, ``dt``, ``output_dt`` and the refinement.
-    P
-        ``(n, 13)`` parameter rows (:func:`drillmc.sampling.parameter_matrix`).
-    dtype
-        Of the trajectories; ``config.dtype`` by default.
-    vector
-        Use the vectorised fast path (``False``: every step through the exact path; slower,
-        bit-for-bit the same result).
-    out
-        Arrays to fill instead of new ones (at least ``n`` rows each; the first ``n`` are used).
-
-    Returns
-    -------
-    bit_speed, torque_on_bit, summary
-        ``(n, n_times)`` [rad/s] and [N m]; ``(n, len(SUMMARY_NAMES))`` float64.
-    """
-    P = np.ascontiguousarray(P, dtype=np.float64)
-    _check_rows(P)
-    n = P.shape[0]
-    if out is None:
-        bit_speed = np.empty((n, config.n_times), dtype or config.dtype)
-        torque_on_bit = np.empty_like(bit_speed)
-        summary = np.empty((n, len(SUMMARY_NAMES)))
-    else:
-        bit_speed, torque_on_bit, summary = (a[:n] for a in out)
-    advance(config, P, initial_state(config, n), (0, config.n_times), bit_speed, torque_on_bit,
-            summary, vector=vector)  # fmt: skip
-    return bit_speed, torque_on_bit, summary
 
 
 def summarize(config: Config, P: np.ndarray, *, vector: bool = True) -> np.ndarray:
