@@ -89,7 +89,7 @@ def test_the_compensation_makes_the_top_lighter():
     "overrides, key, message",
     [
         (['top.kind="soft_speed"', "top.J_c=930.0"], "top.J_c", "J_c >= J_0"),
-        (['top.kind="soft_speed"', "top.limit=9000.0"], "top.limit", "allowed: kind, J"),
+        (['top.kind="soft_speed"', "top.limit=9000.0"], "top.limit", "allowed: kind, tune, J,"),
         (['top.kind="z_torque"', "top.lp=0.0"], "top.lp", "must be > 0"),
         (['top.kind="z_torque"'], "simulation.dt", "tau_lp"),
     ],

@@ -146,7 +146,7 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         "refine_speed",
         "vector",
         "limit",
-        "driven",
+        "measured",
         "drive_mean",
         "n",
         "n_y",

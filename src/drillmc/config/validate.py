@@ -19,10 +19,9 @@ from ..errors import ConfigError
 from ..laws import LAWS
 from ..models.chain import Chain
 from ..models.sections import read_sections
-from ..models.tuning import TUNINGS, tunable
+from ..models.tuning import TUNINGS
 from ..models.tuning import tune as tune_gains
 from ..sensors import from_table as sensors_from_table
-from ..tops import TOPS
 from .defaults import (
     COMPRESSIONS,
     DEFAULTS,
@@ -144,19 +143,13 @@ def _tune(
 ) -> str | None:
     """``[top] tune``: the controller's gains from the string at its parameters' means
     (:func:`drillmc.models.tuning.tune`), set into ``parameters`` in place of any given (and
-    ``keys`` pointed at ``top.tune``); ``None`` if not asked."""
+    ``keys`` pointed at ``top.tune``); ``None`` if not asked (a top without gains has no
+    ``tune``: :func:`drillmc.models.sections.read_sections` refuses it)."""
     how = raw.get("top", {}).get("tune") if isinstance(raw.get("top"), dict) else None
     if how is None:
         return None
     if not isinstance(how, str) or how not in TUNINGS:
         raise ConfigError("top.tune", f"{how!r} is not a tuning; allowed: {', '.join(TUNINGS)}")
-    if not tunable(model.top):
-        kinds = ", ".join(kind for kind, top in TOPS.items() if tunable(top))
-        raise ConfigError(
-            "top.tune",
-            f"tunes a speed controller's gains; the top {model.top.kind!r} has none "
-            f"(tunable: {kinds})",
-        )
     centres = {
         name: float(p.centre() if p.sample_values is None else np.mean(p.sample_values))
         for name, p in parameters.items()

@@ -96,12 +96,12 @@ class Numerics(NamedTuple):
     path)."""
     limit: float
     """The largest magnitude the trajectories' dtype holds; a sample beyond it is flagged."""
-    driven: bool
+    measured: bool
     """The reference speed is the measured table (``[drive] top_speed``), not
-    ``parameters.Omega``."""
+    ``parameters.Omega`` (a "driven" top is another thing: one with an inertia and a motor)."""
     drive_mean: float
     """The table's mean speed over ``[0, t_end]`` [rad/s], the severity's scale (0 if not
-    ``driven``)."""
+    ``measured``)."""
     n: int = 1
     """A chain's inertias below the top, the bit last (``N``)."""
     n_y: int = 2
@@ -170,7 +170,7 @@ def numerics_for(
         refine_speed=float(refine_speed),
         vector=bool(vector),
         limit=float(np.finfo(dtype).max),
-        driven=drive_mean is not None,
+        measured=drive_mean is not None,
         drive_mean=float(drive_mean) if drive_mean is not None else 0.0,
         n=model.n,
         n_y=model.n_state,

@@ -664,7 +664,7 @@ def finish_chain(run, rec, t2, Omega_c, out):
     """The paper model's summaries (:func:`drillmc.kernel.bookkeeping.finish_lane`), the severity
     scaled by the reference speed (a torque-driven top's: its mean speed over the last window),
     and the motor torque's swing over ``[t_end - 10 s, t_end]``."""
-    if run.driven:
+    if run.measured:
         reference = run.drive_mean
     elif run.referenced:
         reference = Omega_c

@@ -701,5 +701,5 @@ def finish(run, par, st, out):
     (:func:`drillmc.kernel.bookkeeping.finish_lane`); a failed sample is flagged (and blanked by
     :func:`advance`)."""
     for j in range(st.shape[1]):
-        scale = 2.0 * abs(run.drive_mean if run.driven else par[OMEGA, j])
+        scale = 2.0 * abs(run.drive_mean if run.measured else par[OMEGA, j])
         finish_lane(st, j, run.t_end, run.output_dt, run.limit, par[T2, j], scale, out[j])

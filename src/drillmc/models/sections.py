@@ -31,6 +31,7 @@ from ..laws import LAWS, PAPER_LAW
 from ..tops import PRESCRIBED, TOPS
 from .chain import Chain
 from .geometry import Lumped, Section, lump
+from .tuning import tunable
 
 #: Most inertias a string may have (a field string lumped into tens of segments needs far fewer).
 MAX_INERTIAS = 1000
@@ -109,7 +110,8 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     law = LAWS[law_name]
     values: dict[str, Any] = {}
     keys: dict[str, str] = {}
-    _settings("top", top_table, ("kind", "tune"), top.parameters, values, keys)
+    structural = ("kind", "tune") if tunable(top) else ("kind",)  # tune: a PI's gains
+    _settings("top", top_table, structural, top.parameters, values, keys)
     _settings("bit", bit_table, ("law",), law.parameters, values, keys)
     n, string_values, lumped, sources = _string(_table(raw, "string"))
     model = Chain(n=n, law=law, top=top)
