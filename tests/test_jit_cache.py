@@ -117,10 +117,13 @@ def test_editing_a_law_recompiles_the_chain_kernel(tmp_path):
     files = {str(Path(p).relative_to(src / "drillmc")) for p in m["files"]}
     kernel = {
         f"kernel/{name}.py"
-        for name in ("chain", "physics", "profile", "top_drive", "karnopp", "driver")
+        for name in ("chain", "physics", "profile", "top_drive", "karnopp", "bookkeeping")
     }
     assert kernel | {"laws/coulomb.py", "tops/speed.py"} <= files
-    assert not {"laws/stribeck.py", "laws/field.py", "tops/pi.py", "cli.py"} & files
+    assert (
+        not {"laws/stribeck.py", "laws/field.py", "tops/pi.py", "cli.py", "kernel/driver.py"}
+        & files
+    )
     # kernel/layout.py compiles no function; its row numbers are read as constants.
     assert ("drillmc.kernel.chain", "DIRECTION", "") in m["values"]
 
