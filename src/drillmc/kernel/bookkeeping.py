@@ -203,36 +203,70 @@ def accumulate(st, w, T, t1, t2, t_k, weight, t2_first, t_end):
     its record ``st`` (``weight`` 1/2 at the ends of the grid, else 1): the severity windows
     ``[t1 - 5 s, t1)`` and ``[t_end - 10 s, t_end]`` and the torque from ``t2`` on, each lane
     its own ``t1``, ``t2`` (``t2_first`` the group's earliest ``t2``: no window opens before).
-    Each window's loop runs only where some lane is in it, so that the loops vectorise."""
+    Each window's loop runs only where some lane is in it, so that the loops vectorise; each
+    quantity is accumulated by one of the functions below, which :func:`accumulate_one` calls
+    for a sample alone."""
     nl = st.shape[1]
     for j in range(nl):
-        w_k = w[j]
-        T_k = T[j]
-        st[PEAK_SPEED, j] = max(st[PEAK_SPEED, j], w_k)
-        st[SUM_W2, j] += weight * (w_k * w_k)
-        st[SUM_T2, j] += weight * (T_k * T_k)
-        st[MAX_ABS_SPEED, j] = max(st[MAX_ABS_SPEED, j], abs(w_k))
-        st[MAX_TORQUE, j] = max(st[MAX_TORQUE, j], abs(T_k))
+        _everywhere(st, j, w[j], T[j], weight)
     n_early = 0
     for j in range(nl):
         n_early += (t1[j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1[j])
     if n_early > 0:  # the window before t1 (each lane its own)
         for j in range(nl):
-            w_k = w[j]
-            early = (t1[j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1[j])
-            st[MAX_SPEED_BEFORE, j] = (max(st[MAX_SPEED_BEFORE, j], w_k) if early
-                                       else st[MAX_SPEED_BEFORE, j])  # fmt: skip
-            st[MIN_SPEED_BEFORE, j] = (min(st[MIN_SPEED_BEFORE, j], w_k) if early
-                                       else st[MIN_SPEED_BEFORE, j])  # fmt: skip
+            _before(st, j, w[j], (t1[j] - SEVERITY_WINDOW_BEFORE <= t_k) & (t_k < t1[j]))
     if t_k >= t2_first:  # the window from t2 (each lane its own)
         for j in range(nl):
-            T_abs = abs(T[j])
-            st[MAX_TORQUE_AFTER, j] = (max(st[MAX_TORQUE_AFTER, j], T_abs) if t_k >= t2[j]
-                                       else st[MAX_TORQUE_AFTER, j])  # fmt: skip
+            _from_t2(st, j, abs(T[j]), t_k >= t2[j])
     if t_k >= t_end - SEVERITY_WINDOW_AFTER:  # the window before t_end (every lane's)
         for j in range(nl):
-            st[MAX_SPEED_AFTER, j] = max(st[MAX_SPEED_AFTER, j], w[j])
-            st[MIN_SPEED_AFTER, j] = min(st[MIN_SPEED_AFTER, j], w[j])
+            _late(st, j, w[j])
+
+
+@kernel_function
+def accumulate_one(st, w_k, T_k, t1, t2, t_k, weight, t_end):
+    """:func:`accumulate` for one sample, the first lane of ``st``: its bit speed ``w_k`` and
+    torque on bit ``T_k`` at ``t_k``, its ``t1``, ``t2``."""
+    _everywhere(st, 0, w_k, T_k, weight)
+    if t1 - SEVERITY_WINDOW_BEFORE <= t_k < t1:
+        _before(st, 0, w_k, True)
+    if t_k >= t2:
+        _from_t2(st, 0, abs(T_k), True)
+    if t_k >= t_end - SEVERITY_WINDOW_AFTER:
+        _late(st, 0, w_k)
+
+
+@kernel_function
+def _everywhere(st, j, w_k, T_k, weight):
+    """Every output time's: the peak speed, the sums of ``w^2`` and ``T^2``, the largest
+    ``|w|`` and ``|T|``."""
+    st[PEAK_SPEED, j] = max(st[PEAK_SPEED, j], w_k)
+    st[SUM_W2, j] += weight * (w_k * w_k)
+    st[SUM_T2, j] += weight * (T_k * T_k)
+    st[MAX_ABS_SPEED, j] = max(st[MAX_ABS_SPEED, j], abs(w_k))
+    st[MAX_TORQUE, j] = max(st[MAX_TORQUE, j], abs(T_k))
+
+
+@kernel_function
+def _before(st, j, w_k, early):
+    """The speed's extremes in ``[t1 - 5 s, t1)`` (``early``: ``t_k`` is in it)."""
+    hi, lo = st[MAX_SPEED_BEFORE, j], st[MIN_SPEED_BEFORE, j]
+    st[MAX_SPEED_BEFORE, j] = max(hi, w_k) if early else hi
+    st[MIN_SPEED_BEFORE, j] = min(lo, w_k) if early else lo
+
+
+@kernel_function
+def _from_t2(st, j, T_abs, after):
+    """The largest ``|T|`` from ``t2`` on (``after``: ``t_k >= t2``)."""
+    largest = st[MAX_TORQUE_AFTER, j]
+    st[MAX_TORQUE_AFTER, j] = max(largest, T_abs) if after else largest
+
+
+@kernel_function
+def _late(st, j, w_k):
+    """The speed's extremes in ``[t_end - 10 s, t_end]``."""
+    st[MAX_SPEED_AFTER, j] = max(st[MAX_SPEED_AFTER, j], w_k)
+    st[MIN_SPEED_AFTER, j] = min(st[MIN_SPEED_AFTER, j], w_k)
 
 
 @kernel_function

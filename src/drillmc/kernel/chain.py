@@ -47,7 +47,7 @@ from .bookkeeping import (
     MAX_EVENTS_PER_STEP,
     SEVERITY_WINDOW_AFTER,
     Numerics,
-    accumulate,
+    accumulate_one,
     blank_failed,
     finish_lane,
     numerics,
@@ -80,6 +80,8 @@ from .physics import (
     top_rates,
     top_reference,
     top_speed,
+    top_state,
+    top_store,
     top_switches,
 )
 from .profile import Profile, breakpoints, jump_time, piece, ramp_slope, value_at
@@ -132,10 +134,6 @@ class Rock(NamedTuple):
 # 1/J_i [1/(kg m2)], k_i [N m/rad], c_i [N m s/rad], local damping d_i [N m s/rad], and the spring
 # torques S_i [N m] as scratch.
 INV_J, STIFFNESS, DAMPING, LOCAL, SPRING = range(5)
-# Rows of the one-lane scratch that :func:`record` hands the summaries: the bit speed and the
-# torque on bit at the output time, the sample's t1 and t2.
-LANE_W, LANE_T, LANE_T1, LANE_T2 = range(4)
-N_LANE_ROWS = 4
 # Rows of a sample's work array ``W`` (one column per state row): the state y, RK4's four
 # stages, a stage point and a trial step.
 Y, K1, K2, K3, K4, MID, TRIAL = range(7)
@@ -217,9 +215,6 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     rec = np.empty((N_RECORD, 1))  # the paper model's record rows, one lane
     for r in range(N_RECORD):
         rec[r, 0] = state[n_y + r]
-    lane = np.empty((N_LANE_ROWS, 1))  # an output time's values as one lane's (record)
-    lane[LANE_T1, 0] = t1
-    lane[LANE_T2, 0] = t2
     Omega_c = top_reference(top, p)
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0
@@ -227,7 +222,7 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     if top_switches(top) and k0 == 0:
         Omega, dOmega, _ = drive_piece(drive, Omega_c, i_drive, 0.0)
         S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
-        rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(W, Y, n), Omega, dOmega, S_1)
+        rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(top, W, Y, n), Omega, dOmega, S_1)
     if top_switches(top):
         W[Y, W.shape[1] - 1] = rec[TOP_MODE, 0]  # the mode rides in W's last column
     for kk in range(k0, k1):
@@ -247,7 +242,7 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
         B = wob_piece(drive, i_drive, t_k, value_at(t_k, B1, B2, slope_B, shape, t1, t2, t_s),
                       0.0)[0]  # fmt: skip
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
-        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, lane, ref, A, B, t2, w_out,
+        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
                T_out, Tm_out, S_out, speeds)  # fmt: skip
     rec[DRIVE_PIECE, 0] = i_drive
     if top_switches(top):
@@ -275,14 +270,6 @@ def string_rows(p, cols, n):
 
 
 @kernel_function
-def top_state(W, row, n):
-    """The top's state at ``W[row]``, a view of its rows (:attr:`drillmc.tops.base.Top.states`,
-    as many as the top declares: the rows after the chain's ``2N``, before the mode's column);
-    the top's functions read it as ``x`` and write its rates into it as ``dx``."""
-    return W[row, 2 * n : W.shape[1] - 1]
-
-
-@kernel_function
 def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
     """``dy/dt`` of the chain at the state ``W[src]``, ``tau`` seconds into the interval of
     ``prof``, into ``W[dst]`` (docs/spec.md section 7):
@@ -295,7 +282,7 @@ def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
     and the top's rows (in the top's mode, :func:`top_mode_in`); ``s`` is the slip direction,
     frozen for the step."""
     ref = drive_at(prof.Omega, prof.dOmega, tau)
-    x = top_state(W, src, n)
+    x = top_state(top, W, src, n)
     w_above = top_speed(top, p, x, ref)
     for i in range(n):
         w = W[src, n + i]
@@ -314,8 +301,8 @@ def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
         B = prof.T_sb + prof.dT_sb * tau
         T_fb = s * law_torque(law, p, s * w_b, A, B)
         W[dst, bit] = (G[SPRING, n - 1] - (c_b + G[LOCAL, n - 1]) * w_b - T_fb) * G[INV_J, n - 1]
-    top_rates(top, p, x, ref, drive_rate(prof.dOmega), G[SPRING, 0], top_mode_in(top, W, src),
-              top_state(W, dst, n))  # fmt: skip
+    top_store(top, W, dst, n, top_rates(top, p, x, ref, drive_rate(prof.dOmega), G[SPRING, 0],
+                                        top_mode_in(top, W, src)))  # fmt: skip
 
 
 @kernel_function
@@ -343,7 +330,7 @@ def rk4(src, h, dst, W, n, s, stuck, G, c_b, law, top, p, prof):
 def bit_string_torque(W, row, n, top, p, ref, G):
     """The torque the string applies to the bit at the state ``W[row]`` [N m], ``S_N = c_N
     (w_(N-1) - w_N) + k_N phi_N`` (``T_eb`` of a stuck bit)."""
-    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, top_state(W, row, n), ref)
+    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, top_state(top, W, row, n), ref)
     return G[DAMPING, n - 1] * (w_above - W[row, 2 * n - 1]) + G[STIFFNESS, n - 1] * W[row, n - 1]
 
 
@@ -351,7 +338,7 @@ def bit_string_torque(W, row, n, top, p, ref, G):
 def top_spring_torque(W, row, n, top, p, ref, G):
     """The torque the string takes from the top at the state ``W[row]`` [N m], ``S_1 = c_1
     (w_0 - w_1) + k_1 phi_1``."""
-    w_0 = top_speed(top, p, top_state(W, row, n), ref)
+    w_0 = top_speed(top, p, top_state(top, W, row, n), ref)
     return G[DAMPING, 0] * (w_0 - W[row, n]) + G[STIFFNESS, 0] * W[row, 0]
 
 
@@ -364,7 +351,7 @@ def event_value(kind, W, row, h, n, s, top, p, G, prof):
         return s * W[row, 2 * n - 1]
     ref = drive_at(prof.Omega, prof.dOmega, h)
     if kind >= TOP_SWITCH:
-        return top_mode_residual(top, p, top_state(W, row, n), ref, drive_rate(prof.dOmega),
+        return top_mode_residual(top, p, top_state(top, W, row, n), ref, drive_rate(prof.dOmega),
                                  top_spring_torque(W, row, n, top, p, ref, G),
                                  top_mode_in(top, W, row),
                                  kind - TOP_SWITCH)  # fmt: skip
@@ -445,7 +432,7 @@ def _switch_top(t, t_b, span, theta, which, h, W, n, s, stuck, G, c_b, law, top,
     if not _accept(W):
         return t, False
     ref = drive_at(prof.Omega, prof.dOmega, tau)
-    W[Y, W.shape[1] - 1] = top_mode_switch(top, p, top_state(W, Y, n), ref,
+    W[Y, W.shape[1] - 1] = top_mode_switch(top, p, top_state(top, W, Y, n), ref,
                                            drive_rate(prof.dOmega),
                                            top_spring_torque(W, Y, n, top, p, ref, G),
                                            top_mode_in(top, W, Y), which)  # fmt: skip
@@ -488,7 +475,8 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
                        dOmega=slope_field(drive, dOmega))  # fmt: skip
         if top_switches(top):
             S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
-            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, top_state(W, Y, n), Omega, dOmega, S_1,
+            x = top_state(top, W, Y, n)
+            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, x, Omega, dOmega, S_1,
                                                    top_mode_in(top, W, Y))  # fmt: skip
         refined = not stuck and abs(W[Y, bit]) < run.refine_speed
         h = h_small if refined else run.dt
@@ -616,16 +604,16 @@ def _accept(W):
 
 
 @kernel_function
-def record(col, t_k, weight, run, p, G, law, top, W, rec, lane, ref, A, B, t2, w_out, T_out,
+def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
            Tm_out, S_out, speeds):  # fmt: skip
     """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
     extremes and trapezoidal sums (docs/spec.md section 6;
-    :func:`drillmc.kernel.bookkeeping.accumulate`, the sample as one lane, ``lane``)."""
+    :func:`drillmc.kernel.bookkeeping.accumulate_one`)."""
     n = run.n
     bit = 2 * n - 1
     stuck = rec[STUCK, 0] != 0.0
     s = rec[DIRECTION, 0]
-    x = top_state(W, Y, n)
+    x = top_state(top, W, Y, n)
     w0 = top_speed(top, p, x, ref)
     w_above = w0
     for i in range(n):
@@ -648,10 +636,7 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, lane, ref, A, B, t2, w
             first = 1
         for i in range(n):
             speeds[first + i, col] = W[Y, n + i]
-    lane[LANE_W, 0] = w_k
-    lane[LANE_T, 0] = T_k
-    accumulate(rec, lane[LANE_W], lane[LANE_T], lane[LANE_T1], lane[LANE_T2], t_k, weight, t2,
-               run.t_end)  # fmt: skip
+    accumulate_one(rec, w_k, T_k, t1, t2, t_k, weight, run.t_end)
     if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
         rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
         rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)

@@ -23,6 +23,7 @@ from numba.extending import overload, register_jitable
 
 from ..laws import LAWS
 from ..tops import TOPS
+from ..tops.base import MAX_STATES
 
 _OPTIONS = {"error_model": "numpy"}
 
@@ -85,21 +86,99 @@ def _top_speed(top, p, x, ref):
     return lambda top, p, x, ref: fn(top, p, x, ref)
 
 
-def top_rates(top, p, x, ref, dref, S_1, mode, dx):
-    """The rates of the top's state ``x`` in ``mode``, into ``dx``
+def top_rates(top, p, x, ref, dref, S_1, mode):
+    """The rates of the top's state ``x`` in ``mode``, a tuple
     (:attr:`drillmc.tops.base.Top.rates`, or :attr:`drillmc.tops.base.Modes.rates`); ``dref``
     the reference speed's rate [rad/s^2]."""
     raise NotImplementedError("compiled code only")
 
 
 @overload(top_rates, jit_options=_OPTIONS)
-def _top_rates(top, p, x, ref, dref, S_1, mode, dx):
+def _top_rates(top, p, x, ref, dref, S_1, mode):
     modes = _modes(top)
     if modes is not None:
         fm = modes.rates
-        return lambda top, p, x, ref, dref, S_1, mode, dx: fm(top, p, x, ref, dref, S_1, mode, dx)
+        return lambda top, p, x, ref, dref, S_1, mode: fm(top, p, x, ref, dref, S_1, mode)
     fn = _owner(_TOP_OF, top, "top").rates
-    return lambda top, p, x, ref, dref, S_1, mode, dx: fn(top, p, x, ref, S_1, dx)
+    return lambda top, p, x, ref, dref, S_1, mode: fn(top, p, x, ref, S_1)
+
+
+# The top's state as a tuple of its rows' values, one reader per number of states: a tuple stays
+# in registers, where a view of the rows (W[row, 2N : 2N + m]) cost the chain kernel 15 % of its
+# rate (each view a reference count and a barrier to LLVM's alias analysis).
+def _read0(W, row, i):
+    return ()
+
+
+def _read1(W, row, i):
+    return (W[row, i],)
+
+
+def _read2(W, row, i):
+    return (W[row, i], W[row, i + 1])
+
+
+def _read3(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2])
+
+
+def _read4(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2], W[row, i + 3])
+
+
+def _read5(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2], W[row, i + 3], W[row, i + 4])
+
+
+def _read6(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2], W[row, i + 3], W[row, i + 4],
+            W[row, i + 5])  # fmt: skip
+
+
+def _read7(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2], W[row, i + 3], W[row, i + 4],
+            W[row, i + 5], W[row, i + 6])  # fmt: skip
+
+
+def _read8(W, row, i):
+    return (W[row, i], W[row, i + 1], W[row, i + 2], W[row, i + 3], W[row, i + 4],
+            W[row, i + 5], W[row, i + 6], W[row, i + 7])  # fmt: skip
+
+
+_READERS = (_read0, _read1, _read2, _read3, _read4, _read5, _read6, _read7, _read8)
+assert len(_READERS) == MAX_STATES + 1
+for _fn in _READERS:
+    register_jitable(**_OPTIONS)(_fn)
+
+
+def top_state(top, W, row, n):
+    """The top's state at ``W[row]``: its rows after the chain's ``2N`` as a tuple, one value
+    for each of :attr:`drillmc.tops.base.Top.states`."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_state, jit_options=_OPTIONS)
+def _top_state(top, W, row, n):
+    read = _READERS[len(_owner(_TOP_OF, top, "top").states)]
+    return lambda top, W, row, n: read(W, row, 2 * n)
+
+
+def top_store(top, W, row, n, dx):
+    """Write the tuple ``dx`` (the top's rates, :func:`top_rates`) into the top's rows of
+    ``W[row]``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_store, jit_options=_OPTIONS)
+def _top_store(top, W, row, n, dx):
+    if not _owner(_TOP_OF, top, "top").states:
+        return lambda top, W, row, n, dx: None
+
+    def store(top, W, row, n, dx):
+        for i in range(len(dx)):
+            W[row, 2 * n + i] = dx[i]
+
+    return store
 
 
 def top_motor_torque(top, p, x, ref, S_1, mode):

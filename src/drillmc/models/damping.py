@@ -97,16 +97,12 @@ def top_jacobian(
         cols, p = _row(top.parameters, values, top.modes.columns)
 
         def rates(x: np.ndarray, S_1: float) -> np.ndarray:
-            dx = np.zeros(m)
-            top.modes.rates(cols, p, x, speed, 0.0, S_1, 0.0, dx)
-            return dx
+            return np.array(top.modes.rates(cols, p, tuple(x), speed, 0.0, S_1, 0.0), float)
     else:
         cols, p = _row(top.parameters, values, top.columns)
 
         def rates(x: np.ndarray, S_1: float) -> np.ndarray:
-            dx = np.zeros(m)
-            top.rates(cols, p, x, speed, S_1, dx)
-            return dx
+            return np.array(top.rates(cols, p, tuple(x), speed, S_1), float)
 
     x0 = np.zeros(m)
     if m:

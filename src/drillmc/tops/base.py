@@ -7,13 +7,13 @@ and only when, a run uses the top (:mod:`drillmc.kernel.chain`); nothing here im
 
 The functions' common arguments: ``top``, a ``columns`` tuple (the parameter matrix's column of
 each of the top's parameters); ``p``, the sample's parameter row; ``x``, the top's own state, a
-float array with one entry for each of :attr:`Top.states`, in their order (as many as the top
-declares: a driven top's speed ``w_0`` [rad/s], a controller's integral [rad], a filter's
-output; empty for a prescribed speed); ``ref``, the reference speed now [rad/s] (the prescribed
-or set speed: ``parameters.Omega`` or a measured record); ``S_1``, the torque the string's top
-spring and damper transmit [N m]. The rates of the state are written into ``dx``, an array
-like ``x``: the kernel is generic over the number of states, and a state whose rate a top does
-not write has the rate 0.
+tuple of floats, one for each of :attr:`Top.states`, in their order (as many as the top declares,
+up to :data:`MAX_STATES`: a driven top's speed ``w_0`` [rad/s], a controller's integral [rad], a
+filter's output; ``()`` for a prescribed speed); ``ref``, the reference speed now [rad/s] (the
+prescribed or set speed: ``parameters.Omega`` or a measured record); ``S_1``, the torque the
+string's top spring and damper transmit [N m]. The rates of the state are returned as a tuple
+like ``x``: the kernel is generic over the number of states (a tuple, not a view of the state's
+rows, so that it stays in registers: :mod:`drillmc.kernel.physics`).
 """
 
 from __future__ import annotations
@@ -25,6 +25,10 @@ from typing import Any
 import numpy as np
 
 from ..spec import Declared, ParameterSpec
+
+#: The most state rows a top may declare (:func:`drillmc.kernel.physics.top_state` reads them
+#: into a tuple of that length at most).
+MAX_STATES = 8
 
 
 @dataclass(frozen=True)
@@ -56,7 +60,7 @@ class Top(Declared):
     speed
         ``speed(top, p, x, ref) -> w_0`` [rad/s].
     rates
-        ``rates(top, p, x, ref, S_1, dx)``: writes ``dx[i] = dx_i/dt`` for each state.
+        ``rates(top, p, x, ref, S_1) -> dx/dt``, one rate for each state, a tuple.
     motor_torque
         ``motor_torque(top, p, x, ref, S_1) -> T_m`` [N m]: the torque driving the top (a
         prescribed speed's: the torque the string takes from it, ``S_1``).
@@ -83,7 +87,7 @@ class Top(Declared):
     referenced: bool
     columns: type
     speed: Callable[..., float]
-    rates: Callable[..., None]
+    rates: Callable[..., tuple[float, ...]]
     motor_torque: Callable[..., float]
     reference: Callable[..., float]
     modes: Modes | None = None
@@ -92,6 +96,11 @@ class Top(Declared):
     below: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
+        if len(self.states) > MAX_STATES:
+            raise ValueError(
+                f"top {self.kind!r}: {len(self.states)} state rows; at most {MAX_STATES} (the "
+                f"kernel reads a top's state as a tuple of up to that many)"
+            )
         if self.inertia != (self.linear is not None):
             raise ValueError(
                 f"top {self.kind!r}: a top with an inertia declares its linear "
@@ -188,7 +197,7 @@ class Modes:
     start
         ``start(top, p, x, ref, dref, S_1) -> mode`` at ``t = 0``.
     rates
-        ``rates(top, p, x, ref, dref, S_1, mode, dx)``: the state's rates in ``mode``.
+        ``rates(top, p, x, ref, dref, S_1, mode) -> dx/dt``: the state's rates in ``mode``.
     motor_torque
         ``motor_torque(top, p, x, ref, S_1, mode) -> T_m`` [N m].
     residual
@@ -207,7 +216,7 @@ class Modes:
     columns: type
     engaged: Callable[[Any, np.ndarray], bool]
     start: Callable[..., float]
-    rates: Callable[..., None]
+    rates: Callable[..., tuple[float, ...]]
     motor_torque: Callable[..., float]
     residual: Callable[..., float]
     switch: Callable[..., float]

@@ -65,15 +65,14 @@ def speed(top: PIColumns, p, x, ref: float) -> float:
     return x[0]  # w_0
 
 
-def rates(top: PIColumns, p, x, ref: float, S_1: float, dx) -> None:
+def rates(top: PIColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
     # The plain top, compiled where every limit is infinite (the clip is then the identity); a
     # finite limit compiles the modes (mode_rates) instead.
     w_0 = x[0]
     demand = _demand(top, p, x, ref)  # before the limit [N m]
     limit = p[top.T_max]
     T_m = min(max(demand, -limit), limit)
-    dx[0] = (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0]
-    dx[1] = 0.0 if abs(demand) > limit else ref - w_0
+    return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], (0.0 if abs(demand) > limit else ref - w_0)
 
 
 def motor_torque(top: PIColumns, p, x, ref: float, S_1: float) -> float:
@@ -117,21 +116,17 @@ def mode_start(top, p, x, ref: float, dref: float, S_1: float) -> float:
     return FREE
 
 
-def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float, dx) -> None:
+def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> tuple[float, float]:
     w_0 = x[0]
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
         T_m = _demand(top, p, x, ref)
-        dx[0] = (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0]
-        dx[1] = ref - w_0
-        return
+        return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], ref - w_0
     dw_0 = (_sign(mode) * p[top.T_max] - p[top.c_r] * w_0 - S_1) / p[top.J_0]
-    dx[0] = dw_0
     if abs(mode) == CLIPPED or p[top.k_i] == 0.0:
         # clipped: the integral held; held without an integral gain: nothing to move (held
         # only where a = b = 0)
-        dx[1] = 0.0
-    else:
-        dx[1] = -p[top.k_p] * (dref - dw_0) / p[top.k_i]  # held: u stays at the limit
+        return dw_0, 0.0
+    return dw_0, -p[top.k_p] * (dref - dw_0) / p[top.k_i]  # held: u stays at the limit
 
 
 def mode_motor_torque(top, p, x, ref: float, S_1: float, mode: float) -> float:

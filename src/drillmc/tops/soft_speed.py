@@ -37,11 +37,10 @@ def speed(top: SoftSpeedColumns, p, x, ref: float) -> float:
     return x[0]  # w_0
 
 
-def rates(top: SoftSpeedColumns, p, x, ref: float, S_1: float, dx) -> None:
+def rates(top: SoftSpeedColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
     w_0 = x[0]
     u = p[top.k_p] * (ref - w_0) + p[top.k_i] * x[1]  # the PI's part of T_m [N m]
-    dx[0] = (u - p[top.c_r] * w_0 - S_1) / (p[top.J_0] - p[top.J_c])
-    dx[1] = ref - w_0
+    return (u - p[top.c_r] * w_0 - S_1) / (p[top.J_0] - p[top.J_c]), ref - w_0
 
 
 def motor_torque(top: SoftSpeedColumns, p, x, ref: float, S_1: float) -> float:

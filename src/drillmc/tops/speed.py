@@ -16,8 +16,8 @@ def speed(top: SpeedColumns, p, x, ref: float) -> float:
     return ref
 
 
-def rates(top: SpeedColumns, p, x, ref: float, S_1: float, dx) -> None:
-    pass  # no state
+def rates(top: SpeedColumns, p, x, ref: float, S_1: float) -> tuple[()]:
+    return ()  # no state
 
 
 def motor_torque(top: SpeedColumns, p, x, ref: float, S_1: float) -> float:

@@ -22,8 +22,8 @@ def speed(top: TorqueColumns, p, x, ref: float) -> float:
     return x[0]  # w_0
 
 
-def rates(top: TorqueColumns, p, x, ref: float, S_1: float, dx) -> None:
-    dx[0] = (p[top.T_m] - p[top.c_r] * x[0] - S_1) / p[top.J_0]
+def rates(top: TorqueColumns, p, x, ref: float, S_1: float) -> tuple[float]:
+    return ((p[top.T_m] - p[top.c_r] * x[0] - S_1) / p[top.J_0],)
 
 
 def motor_torque(top: TorqueColumns, p, x, ref: float, S_1: float) -> float:

@@ -56,17 +56,19 @@ def _motor(top, p, x, ref: float) -> float:
     return p[top.k_p] * e + p[top.k_i] * x[INTEGRAL_ROW]
 
 
-def rates(top: ZTorqueColumns, p, x, ref: float, S_1: float, dx) -> None:
+def rates(top: ZTorqueColumns, p, x, ref: float, S_1: float) -> tuple[float, ...]:
     T_m = _motor(top, p, x, ref)
     dw_0 = (T_m - p[top.c_r] * x[W_0] - S_1) / p[top.J_0]
     tau = x[LP_TORQUE] - p[top.J_0] * dw_0  # the string's torque, estimated at the top
     lp, hp = p[top.tau_lp], p[top.tau_hp]
-    dx[W_0] = dw_0
-    dx[INTEGRAL_ROW] = ref - x[LP_SPEED] - p[top.g] * x[LP_HP] / p[top.zeta]
-    dx[LP_SPEED] = (x[W_0] - x[LP_SPEED]) / lp
-    dx[LP_TORQUE] = (T_m - x[LP_TORQUE]) / lp
-    dx[HP_LOW] = (tau - x[HP_LOW]) / hp
-    dx[LP_HP] = (tau - x[HP_LOW] - x[LP_HP]) / lp  # HP(tau) = tau - its low-pass
+    return (  # in the order of the state's rows
+        dw_0,
+        ref - x[LP_SPEED] - p[top.g] * x[LP_HP] / p[top.zeta],
+        (x[W_0] - x[LP_SPEED]) / lp,
+        (T_m - x[LP_TORQUE]) / lp,
+        (tau - x[HP_LOW]) / hp,
+        (tau - x[HP_LOW] - x[LP_HP]) / lp,  # HP(tau) = tau - its low-pass
+    )
 
 
 def motor_torque(top: ZTorqueColumns, p, x, ref: float, S_1: float) -> float:

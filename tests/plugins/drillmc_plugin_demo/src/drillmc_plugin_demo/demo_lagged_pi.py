@@ -30,12 +30,10 @@ def speed(top: DemoLaggedPIColumns, p, x, ref: float) -> float:
     return x[0]
 
 
-def rates(top: DemoLaggedPIColumns, p, x, ref: float, S_1: float, dx) -> None:
+def rates(top: DemoLaggedPIColumns, p, x, ref: float, S_1: float) -> tuple[float, float, float]:
     w_0, integral, w_m = x[0], x[1], x[2]
     T_m = p[top.k_p] * (ref - w_m) + p[top.k_i] * integral
-    dx[0] = (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0]
-    dx[1] = ref - w_m
-    dx[2] = (w_0 - w_m) / p[top.tau]
+    return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], ref - w_m, (w_0 - w_m) / p[top.tau]
 
 
 def motor_torque(top: DemoLaggedPIColumns, p, x, ref: float, S_1: float) -> float:

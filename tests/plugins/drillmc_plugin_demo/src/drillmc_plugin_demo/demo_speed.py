@@ -18,8 +18,8 @@ def speed(top: DemoSpeedColumns, p, x, ref: float) -> float:
     return ref
 
 
-def rates(top: DemoSpeedColumns, p, x, ref: float, S_1: float, dx) -> None:
-    pass  # no state
+def rates(top: DemoSpeedColumns, p, x, ref: float, S_1: float) -> tuple[()]:
+    return ()  # no state
 
 
 def motor_torque(top: DemoSpeedColumns, p, x, ref: float, S_1: float) -> float:
