@@ -29,9 +29,12 @@ _OPTIONS = {"error_model": "numpy"}
 
 for _law in LAWS.values():
     register_jitable(**_OPTIONS)(_law.slip_torque)
+_registered: set = set()  # one registration a function (tops share base.first_state, ...)
 for _top in TOPS.values():
     for _fn in (_top.speed, _top.rates, _top.motor_torque, _top.reference, *_top.helpers):
-        register_jitable(**_OPTIONS)(_fn)
+        if _fn not in _registered:
+            register_jitable(**_OPTIONS)(_fn)
+            _registered.add(_fn)
     if _top.modes is not None:
         _m = _top.modes
         for _fn in (_m.start, _m.rates, _m.motor_torque, _m.residual, _m.switch, _m.settle,

@@ -31,6 +31,16 @@ from ..spec import Declared, ParameterSpec
 MAX_STATES = 8
 
 
+def first_state(top: Any, p, x, ref: float) -> float:
+    """A top with an inertia's speed: its first state row, ``w_0`` [rad/s] (a ``speed``)."""
+    return x[0]
+
+
+def set_speed(top: Any, p) -> float:
+    """A set or prescribed speed, the parameter ``Omega`` [rad/s] (a ``reference``)."""
+    return p[top.Omega]
+
+
 @dataclass(frozen=True)
 class Top(Declared):
     """A top boundary.

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from ..spec import ParameterSpec, columns, non_negative
-from .base import Linear, Modes, Top
+from .base import Linear, Modes, Top, first_state, set_speed
 from .torque import DAMPING, INERTIA
 
 PROPORTIONAL = non_negative("k_p", "N m s/rad", "proportional gain", 20000.0)
@@ -61,10 +61,6 @@ FREE, CLIPPED, HELD = 0.0, 1.0, 2.0
 MODES = {"free": FREE, "clipped": CLIPPED, "held": HELD}
 
 
-def speed(top: PIColumns, p, x, ref: float) -> float:
-    return x[0]  # w_0
-
-
 def rates(top: PIColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
     # The plain top, compiled where every limit is infinite (the clip is then the identity); a
     # finite limit compiles the modes (mode_rates) instead.
@@ -78,10 +74,6 @@ def rates(top: PIColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
 def motor_torque(top: PIColumns, p, x, ref: float, S_1: float) -> float:
     limit = p[top.T_max]
     return min(max(_demand(top, p, x, ref), -limit), limit)
-
-
-def reference(top: PIColumns, p) -> float:
-    return p[top.Omega]
 
 
 def engaged(top: PIColumns, P) -> bool:
@@ -191,10 +183,10 @@ TOP = Top(
     inertia=True,
     referenced=True,
     columns=PIColumns,
-    speed=speed,
+    speed=first_state,
     rates=rates,
     motor_torque=motor_torque,
-    reference=reference,
+    reference=set_speed,
     helpers=(_demand,),
     modes=Modes(
         columns=LimitedPIColumns,

@@ -22,7 +22,7 @@ has one).
 from __future__ import annotations
 
 from ..spec import ParameterSpec, columns
-from .base import Linear, Top
+from .base import Linear, Top, first_state, set_speed
 from .pi import INTEGRAL, PROPORTIONAL, SET_SPEED
 from .torque import DAMPING, INERTIA
 
@@ -31,10 +31,6 @@ COMPENSATION = ParameterSpec(
 )
 PARAMETERS = (INERTIA, DAMPING, SET_SPEED, PROPORTIONAL, INTEGRAL, COMPENSATION)
 SoftSpeedColumns = columns("SoftSpeedColumns", PARAMETERS, __name__)
-
-
-def speed(top: SoftSpeedColumns, p, x, ref: float) -> float:
-    return x[0]  # w_0
 
 
 def rates(top: SoftSpeedColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
@@ -50,10 +46,6 @@ def motor_torque(top: SoftSpeedColumns, p, x, ref: float, S_1: float) -> float:
     return u + p[top.J_c] * dw_0
 
 
-def reference(top: SoftSpeedColumns, p) -> float:
-    return p[top.Omega]
-
-
 TOP = Top(
     kind="soft_speed",
     title="top drive under a PI speed controller with inertia compensation (soft speed)",
@@ -64,10 +56,10 @@ TOP = Top(
     inertia=True,
     referenced=True,
     columns=SoftSpeedColumns,
-    speed=speed,
+    speed=first_state,
     rates=rates,
     motor_torque=motor_torque,
-    reference=reference,
+    reference=set_speed,
     linear=Linear(
         INERTIA.name,
         DAMPING.name,

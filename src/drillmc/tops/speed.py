@@ -6,7 +6,7 @@ state; the torque it supplies is what the string takes, ``S_1``.
 from __future__ import annotations
 
 from ..spec import ParameterSpec, columns
-from .base import Top
+from .base import Top, set_speed
 
 PARAMETERS = (ParameterSpec("Omega", "rad/s", "top-drive speed", 20.0, key="speed"),)
 SpeedColumns = columns("SpeedColumns", PARAMETERS, __name__)
@@ -24,10 +24,6 @@ def motor_torque(top: SpeedColumns, p, x, ref: float, S_1: float) -> float:
     return S_1
 
 
-def reference(top: SpeedColumns, p) -> float:
-    return p[top.Omega]
-
-
 TOP = Top(
     kind="speed",
     title="prescribed top speed (constant, or a measured record)",
@@ -40,5 +36,5 @@ TOP = Top(
     speed=speed,
     rates=rates,
     motor_torque=motor_torque,
-    reference=reference,
+    reference=set_speed,
 )

@@ -10,16 +10,12 @@ where ``T_m`` balances the damping and the bit's torque.
 from __future__ import annotations
 
 from ..spec import columns, non_negative, positive
-from .base import Linear, Top
+from .base import Linear, Top, first_state
 
 INERTIA = positive("J_0", "kg m2", "top drive (rotary table) inertia", 930.0, key="J")
 DAMPING = non_negative("c_r", "N m s/rad", "top drive (rotary table) local damping", 425.0)
 PARAMETERS = (INERTIA, DAMPING, non_negative("T_m", "N m", "motor torque", 11500.0, key="torque"))
 TorqueColumns = columns("TorqueColumns", PARAMETERS, __name__)
-
-
-def speed(top: TorqueColumns, p, x, ref: float) -> float:
-    return x[0]  # w_0
 
 
 def rates(top: TorqueColumns, p, x, ref: float, S_1: float) -> tuple[float]:
@@ -43,7 +39,7 @@ TOP = Top(
     inertia=True,
     referenced=False,
     columns=TorqueColumns,
-    speed=speed,
+    speed=first_state,
     rates=rates,
     motor_torque=motor_torque,
     reference=reference,

@@ -20,7 +20,7 @@ names the largest allowed. No torque limit (``pi`` has one).
 from __future__ import annotations
 
 from ..spec import ParameterSpec, columns, positive
-from .base import Linear, Top
+from .base import Linear, Top, first_state, set_speed
 from .pi import INTEGRAL, PROPORTIONAL, SET_SPEED
 from .torque import DAMPING, INERTIA
 
@@ -44,10 +44,6 @@ PARAMETERS = (
 ZTorqueColumns = columns("ZTorqueColumns", PARAMETERS, __name__)
 #: The state's rows: the top's speed, the integral, then the filters' outputs.
 W_0, INTEGRAL_ROW, LP_SPEED, LP_TORQUE, HP_LOW, LP_HP = range(6)
-
-
-def speed(top: ZTorqueColumns, p, x, ref: float) -> float:
-    return x[W_0]
 
 
 def _motor(top, p, x, ref: float) -> float:
@@ -75,10 +71,6 @@ def motor_torque(top: ZTorqueColumns, p, x, ref: float, S_1: float) -> float:
     return _motor(top, p, x, ref)
 
 
-def reference(top: ZTorqueColumns, p) -> float:
-    return p[top.Omega]
-
-
 TOP = Top(
     kind="z_torque",
     title="top drive under a PI speed controller corrected by the measured torque (Z-Torque)",
@@ -89,10 +81,10 @@ TOP = Top(
     inertia=True,
     referenced=True,
     columns=ZTorqueColumns,
-    speed=speed,
+    speed=first_state,
     rates=rates,
     motor_torque=motor_torque,
-    reference=reference,
+    reference=set_speed,
     helpers=(_motor,),
     # what the step check and the modes take of it: the PI as on w_0 (its low-pass is fast),
     # and each filter's own rate
