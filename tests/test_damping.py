@@ -116,3 +116,18 @@ def test_drillmc_modes_prints_the_damped_modes_and_the_reflection(tmp_path, caps
     assert main(["modes", str(rig)]) == 0
     clamped = capsys.readouterr().out
     assert "|r|" not in clamped[clamped.index("damped modes") :]  # a clamp reflects all
+
+
+def test_a_controller_whose_loop_gain_exceeds_one_grows_without_oscillating():
+    """A z_torque whose torque feedback k_p g / zeta exceeds 1 (the benchmark's stiff k_p =
+    20,000 against zeta = 296.5: 17) has real eigenvalues above 0, reported as unstable; at the
+    string's own scale (k_p = zeta = sqrt(k_1 J_1), the gains tests/test_controllers.py runs)
+    none."""
+    stiff_model, stiff = _benchmark('top.kind="z_torque"', "simulation.dt=0.001")
+    modes = damped_modes(stiff_model, stiff)
+    assert modes.growing.size and (modes.growing > 0).all() and not modes.stable
+    zeta = math.sqrt(698.063 * 2782.25)
+    model, values = _benchmark(
+        'top.kind="z_torque"', f"top.k_p={zeta}", f"top.zeta={zeta}", "top.k_i=500.0"
+    )
+    assert damped_modes(model, values).growing.size == 0

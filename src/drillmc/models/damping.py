@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -51,6 +51,9 @@ class DampedModes:
         The bit-rock law's ``dT_b/dw`` at the reference speed [N m s/rad].
     speed
         The reference speed the chain is linearised about [rad/s].
+    growing
+        The real eigenvalues above 0 [1/s]: modes that grow without oscillating (a controller
+        whose loop gain exceeds 1), unstable as a negative damping ratio is.
     """
 
     frequencies: np.ndarray
@@ -58,11 +61,17 @@ class DampedModes:
     eigenvalues: np.ndarray
     slope: float
     speed: float
+    growing: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     @property
     def unstable(self) -> np.ndarray:
         """Each mode grows (a negative damping ratio)."""
         return self.damping < 0.0
+
+    @property
+    def stable(self) -> bool:
+        """No mode grows, oscillating or not."""
+        return not self.unstable.any() and self.growing.size == 0
 
 
 def _row(specs, values: Mapping[str, float], columns: type) -> tuple[object, np.ndarray]:
@@ -149,8 +158,10 @@ def damped_modes(model: Chain, values: Mapping[str, float], layer: int = 2) -> D
     """The oscillatory modes of :func:`linearised` (``values``: every parameter by name)."""
     A, slope = linearised(model, values, layer)
     lam = np.linalg.eigvals(A)
-    pairs = lam[lam.imag > 1e-12 * max(1.0, float(np.abs(lam).max()))]
+    scale = 1e-12 * max(1.0, float(np.abs(lam).max()))
+    pairs = lam[lam.imag > scale]
     pairs = pairs[np.argsort(pairs.imag)]
+    real = lam[np.abs(lam.imag) <= scale].real
     cols, p = _row(model.top.parameters, values, model.top.columns)
     return DampedModes(
         frequencies=pairs.imag / (2.0 * math.pi),
@@ -158,6 +169,7 @@ def damped_modes(model: Chain, values: Mapping[str, float], layer: int = 2) -> D
         eigenvalues=pairs,
         slope=float(slope),
         speed=float(model.top.reference(cols, p)),
+        growing=np.sort(real[real > scale])[::-1],
     )
 
 
@@ -216,6 +228,9 @@ def format_damped(
     ]
     lines.insert(1, "  ".join("-" * w for w in widths))
     which = "lower" if layer == 2 else "upper"
+    if modes.growing.size:
+        rates = ", ".join(f"+{g:.4g}" for g in modes.growing)
+        lines.append(f"unstable, growing without oscillating: real eigenvalues {rates} 1/s")
     lines.append(
         f"linearised about steady rotation at {modes.speed:g} rad/s; the bit's law by its slope "
         f"there in the {which} layer, dT/dw = {modes.slope:.4g} N m s/rad"
