@@ -1,7 +1,7 @@
 """Analysis files: what is computed from a complete result, in a file of its own beside it.
 
 A complete result file (``OUT.h5``) is never opened for writing again. Every analysis of it
-(``drillmc post`` today; sweeps, sensitivity studies and fits later) is a file of its own,
+(``drillmc post``, a sweep's map, a sensitivity study, a fit, a comparison) is a file of its own,
 ``OUT.<kind>.h5`` beside it (``OUT.post.h5``), written by one discipline:
 
 - the whole file is built in memory first (an HDF5 file image: HDF5 never touches the disk, so

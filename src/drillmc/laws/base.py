@@ -3,7 +3,8 @@ whether it has a static torque that holds the bit stuck.
 
 A law is one module of :mod:`drillmc.laws` that builds one :class:`Law`. Its slip torque is a
 plain Python function of floats (``math`` only), which the chain kernel compiles into itself
-when, and only when, a run uses the law (:mod:`drillmc.kernel.bit`); nothing here imports numba.
+when, and only when, a run uses the law (:mod:`drillmc.kernel.physics`); nothing here imports
+numba.
 """
 
 from __future__ import annotations
