@@ -161,7 +161,7 @@ def test_every_numerics_setting_is_its_cells(key, values):
 @pytest.mark.parametrize(
     "key, why",
     [
-        ("top.kind", "not a number"),
+        ("top.kind", "is not allowed"),
         ("bit.law", "not a number"),
         ("string.n", "number of inertias"),
         ("string.sections[0].n", "number of inertias"),

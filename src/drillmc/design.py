@@ -51,10 +51,21 @@ UNSWEEPABLE = {
 }
 #: The sections whose settings are parameters' values: a grid axis in one of them is a column
 #: of the parameter matrix, and the whole grid one call of the kernel.
-PARAMETER_SECTIONS = ("parameters", "string", "top", "bit")
+PARAMETER_SECTIONS = ("parameters", "string", "top", "bit", "rock")
+#: A grid's scale on the rock (``--grid rock.scale=0.8:1.2:9``): both layers' torques of the
+#: configuration's distributions (``T_sb``, ``T_cb``; a WOB law's ``WOB``) times each value, as
+#: the distribution of ``s X`` (a ``truncnorm``'s mean, std and support scaled; a grid axis
+#: only, not a setting of a run).
+ROCK_SCALE = "rock.scale"
 #: Settings whose value may be ``inf`` (a torque limit's "no limit", config.UNBOUNDED), in a
 #: comma list or a stored design.
 UNBOUNDED_KEYS = ("parameters.T_max", "top.limit")
+#: Settings whose values are names, not numbers (``--grid top.kind=pi,soft_speed,z_torque``):
+#: each value a choice of the setting. A kind of top changes the model (its parameters and
+#: equations), so a grid over it integrates each kind's cells apart, on the same rock samples.
+CATEGORICAL = ("top.kind", "top.tune")
+#: Categorical settings that change how a cell is integrated (its model), not only its rows.
+MODEL_KEYS = ("top.kind",)
 #: Most cells a grid may have: each is a configuration, validated (about 0.1 ms) whenever the
 #: map's file is opened, and sampled once (about 0.2 ms): 10^5 cells cost about 30 s of that.
 MAX_CELLS = 10**5
@@ -70,11 +81,12 @@ class Grid:
         Dotted settings (``parameters.Omega``, ``parameters.T_sb1.mean``, ``simulation.dt``),
         in the order of the grid's axes.
     values
-        Each key's values, in order (numbers; ``int`` where the setting is a whole number).
+        Each key's values, in order (numbers; ``int`` where the setting is a whole number;
+        names for a :data:`CATEGORICAL` setting).
     """
 
     keys: tuple[str, ...]
-    values: tuple[tuple[float, ...], ...]
+    values: tuple[tuple[float | str, ...], ...]
 
     kind = "sweep"
 
@@ -95,10 +107,12 @@ class Grid:
     def numerics_keys(self) -> tuple[str, ...]:
         """The keys outside the sections that give parameters their values (``parameters``
         and the model's ``string``, ``top`` and ``bit``): they change how a cell is integrated,
-        not its parameter rows."""
-        return tuple(k for k in self.keys if k.split(".")[0] not in PARAMETER_SECTIONS)
+        not its parameter rows; and a kind of top (:data:`MODEL_KEYS`), which changes its model."""
+        return tuple(
+            k for k in self.keys if k.split(".")[0] not in PARAMETER_SECTIONS or k in MODEL_KEYS
+        )
 
-    def cell(self, c: int) -> tuple[float, ...]:
+    def cell(self, c: int) -> tuple[float | str, ...]:
         """The values of the keys in cell ``c`` (C order: the last key varies fastest)."""
         out = []
         for values in reversed(self.values):
@@ -169,10 +183,11 @@ def dim_name(key: str) -> str:
     return re.sub(r"\[(\d+)\]", r"_\1", name).replace(".", "_")
 
 
-def parse_grid(item: str) -> tuple[str, tuple[float, ...]]:
+def parse_grid(item: str) -> tuple[str, tuple[float | str, ...]]:
     """One ``KEY=SPEC`` of a grid (``drillmc sweep --grid``): SPEC is ``START:STOP:N``
     (``numpy.linspace``, both ends included), ``log:START:STOP:N`` (``numpy.geomspace``) or a
-    comma list of numbers.
+    comma list of numbers; for a :data:`CATEGORICAL` key, a comma list of names (each checked
+    against the configuration, as any value of a cell is).
 
     Raises
     ------
@@ -207,8 +222,11 @@ class _Axis:
     spec: str
     spaced: tuple[float, float, bool] | None  # (START, STOP, log), or None: a comma list
 
-    def build(self) -> tuple[str, tuple[float, ...]]:
-        if self.spaced is None:
+    def build(self) -> tuple[str, tuple[float | str, ...]]:
+        if self.key in CATEGORICAL:
+            names = self.spec.split(",")
+            values: tuple[float | str, ...] = tuple(_name(self.key, v) for v in names)
+        elif self.spaced is None:
             unbounded = self.key in UNBOUNDED_KEYS
             values = tuple(
                 _number(self.key, v, whole=True, unbounded=unbounded) for v in self.spec.split(",")
@@ -227,6 +245,8 @@ def _axis(item: str) -> _Axis:
             "grid", f"{_shown(item)} is not KEY=SPEC (e.g. parameters.Omega=5:25:11)"
         )
     _check_key(key)
+    if key in CATEGORICAL:
+        return _Axis(key, spec.count(",") + 1, spec, None)
     parts = spec.split(":")
     log = parts[0].strip() == "log"
     if log:
@@ -261,6 +281,8 @@ def _check_key(key: str) -> None:
         raise ConfigError(
             "grid", f"{key} cannot be swept: it {UNSWEEPABLE[key]}", refers=("samples",)
         )
+    if key.split(".")[0] == "rock" and key != ROCK_SCALE:
+        raise ConfigError("grid", f"{key} is no grid axis; the rock's is {ROCK_SCALE}")
     if key.split(".")[0] == "output":
         raise ConfigError("grid", f"{key} cannot be swept: output settings are not the model's")
     if key.split(".")[0] == "sensors":
@@ -271,7 +293,16 @@ def _check_key(key: str) -> None:
         )
 
 
-def _check_distinct(key: str, values: tuple[float, ...]) -> None:
+def _name(key: str, text: str) -> str:
+    """A name of a :data:`CATEGORICAL` axis's comma list (which names exist, the configuration
+    says: a kind of top the registry has)."""
+    text = text.strip()
+    if not text.isidentifier():
+        raise ConfigError("grid", f"{key}: {_shown(text)} is not a name (letters, digits and _)")
+    return text
+
+
+def _check_distinct(key: str, values: tuple[float | str, ...]) -> None:
     if len(set(values)) != len(values):
         raise ConfigError("grid", f"{key}: the values {list(values)} repeat one")
 
@@ -312,7 +343,7 @@ def _count(key: str, text: str) -> int:
     return int(digits)
 
 
-def grid(items: list[tuple[str, tuple[float, ...]]]) -> Grid:
+def grid(items: list[tuple[str, tuple[float | str, ...]]]) -> Grid:
     """The grid of parsed ``KEY=SPEC`` items, in their order.
 
     Raises
@@ -388,7 +419,10 @@ def from_table(table: Any) -> Study:
         raise ConfigError("study.values", "expected one non-empty list of numbers per key")
     items = []
     for key, vals in zip(keys, values, strict=True):
-        if not all(
+        if key in CATEGORICAL:
+            if not all(isinstance(v, str) and v.isidentifier() for v in vals):
+                raise ConfigError("study.values", f"{key}: expected names")
+        elif not all(
             isinstance(v, int | float)
             and not isinstance(v, bool)
             and (math.isfinite(v) or (key in UNBOUNDED_KEYS and v == math.inf))

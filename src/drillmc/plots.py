@@ -347,6 +347,102 @@ def stick_slip_map(sidecar, config) -> Figure:
     return fig
 
 
+#: The significance level the comparison of kinds of top marks (McNemar's exact test).
+SIGNIFICANCE = 0.05
+
+
+def controller_map(sidecar, config) -> Figure:
+    """A sweep over kinds of top (``--grid top.kind=...``), kind against kind on the same rock:
+    in the top row each kind's P(stick-slip after t2), in the bottom row each later kind's
+    difference from the first, its cells significant at 5 % (McNemar's exact test on the
+    paired samples) marked with a dot. Over the grid's first two other keys: heat maps, or
+    curves with their 95 % Wilson intervals for one key (any further key at its first
+    value)."""
+    grid, data = config.study, sidecar.data
+    axis = grid.keys.index("top.kind")
+    kinds = [str(k) for k in grid.values[axis]]
+    others = [i for i in range(len(grid.keys)) if i != axis][:2]
+    dims = [grid.dims[i] for i in others]
+    labels = [_axis_label(grid.keys[i], config.model) for i in others]
+    first = tuple(slice(None) if i in others or i == axis else 0 for i in range(len(grid.keys)))
+
+    def of(name: str, k: int) -> np.ndarray:
+        return np.take(data[name][first], k, axis=axis)
+
+    n = len(kinds)
+    fig = Figure(figsize=(4.0 * n, 6.4), layout="constrained")
+    axes = fig.subplots(2, n, squeeze=False)
+    for k, kind in enumerate(kinds):
+        top, bottom = axes[0][k], axes[1][k]
+        p, diff, sig = (
+            of("stick_slip_after_fraction", k),
+            of("stick_slip_after_difference", k),
+            of("stick_slip_after_difference_p", k) < SIGNIFICANCE,
+        )
+        if not dims:  # the kinds alone: bars
+            low, high = (
+                of("stick_slip_after_fraction_low", k),
+                of("stick_slip_after_fraction_high", k),
+            )
+            top.bar([0], [p], yerr=[[p - low], [high - p]], color=f"C{k}")
+            top.set(xticks=[], ylim=(0, 1.02), ylabel="P(stick-slip after t2)", title=kind)
+        elif len(dims) == 1:
+            x = data[dims[0]]
+            low, high = (
+                of("stick_slip_after_fraction_low", k),
+                of("stick_slip_after_fraction_high", k),
+            )
+            top.fill_between(x, low, high, color=f"C{k}", alpha=0.25)
+            top.plot(x, p, "o-", color=f"C{k}")
+            top.set(xlabel=labels[0], ylabel="P(stick-slip after t2)", ylim=(-0.02, 1.02))
+            top.set_title(kind)
+        else:
+            x, y = data[dims[0]], data[dims[1]]
+            mesh = top.pcolormesh(x, y, p.T, shading="nearest", vmin=0, vmax=1, cmap="viridis")
+            top.set(xlabel=labels[0], ylabel=labels[1], title=f"{kind}: P(stick-slip after t2)")
+            if k == n - 1:
+                fig.colorbar(mesh, ax=top, label="P(stick-slip after t2)")
+        if k == 0:
+            bottom.axis("off")
+            bottom.text(
+                0.5,
+                0.5,
+                f"below: each kind less {kind},\n{config.samples_per_cell} paired samples a cell;"
+                f"\ndots: significant at {SIGNIFICANCE:.0%}\n(McNemar's exact test)",
+                ha="center",
+                va="center",
+                transform=bottom.transAxes,
+            )
+            continue
+        if len(dims) < 2:
+            x = data[dims[0]] if dims else np.zeros(1)
+            bottom.axhline(0.0, color="0.5", lw=0.8)
+            bottom.plot(x, np.atleast_1d(diff), "o-" if dims else "o", color=f"C{k}")
+            bottom.plot(x[np.atleast_1d(sig)], np.atleast_1d(diff)[np.atleast_1d(sig)], "k.", ms=9)
+            bottom.set(
+                xlabel=labels[0] if dims else "",
+                ylabel=f"difference from {kinds[0]}",
+                ylim=(-1.02, 1.02),
+            )
+            continue
+        mesh = bottom.pcolormesh(x, y, diff.T, shading="nearest", vmin=-1, vmax=1, cmap="RdBu_r")
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        bottom.plot(X[sig], Y[sig], "k.", ms=4)
+        bottom.set(xlabel=labels[0], ylabel=labels[1], title=f"{kind} less {kinds[0]}")
+        if k == n - 1:
+            fig.colorbar(mesh, ax=bottom, label="difference in P(stick-slip after t2)")
+    rest = [
+        f"{grid.keys[i]} = {grid.values[i][0]}"
+        for i in range(len(grid.keys))
+        if i != axis and i not in others
+    ]
+    fig.suptitle(
+        f"Kinds of top on the same rock, {config.samples_per_cell} samples a cell"
+        + (f" ({', '.join(rest)})" if rest else "")
+    )
+    return fig
+
+
 def _axis_label(key: str, model) -> str:
     """``long name [units]`` of a grid key (:func:`drillmc.sweep.axis_label`)."""
     from .sweep import axis_label  # noqa: PLC0415
@@ -658,7 +754,7 @@ def comparison_ranking(rows) -> Figure:
 #: Every figure a study's or a fit's file may give (:func:`_study_figures`), by its kind.
 STUDY_FIGURES = {
     "fit": ("signals", "cycles", "validate_signals", "validate_cycles", "posterior", "predictive"),
-    "sweep": ("stick_slip_map",),
+    "sweep": ("stick_slip_map", "controller_map"),
     "sensitivity": ("sobol_indices",),
 }
 
@@ -704,7 +800,10 @@ def _study_figures(path: Path, kind: str) -> dict[str, Figure]:
     if kind == "fit":
         return fit_figures(path)
     if kind == sweep.KIND:
-        return {"stick_slip_map": stick_slip_map(*sweep.load(path))}
+        sidecar, config = sweep.load(path)
+        if "top.kind" in config.study.keys:
+            return {"controller_map": controller_map(sidecar, config)}
+        return {"stick_slip_map": stick_slip_map(sidecar, config)}
     if kind == sensitivity.KIND:
         return {"sobol_indices": sobol_indices(sensitivity.load(path))}
     raise ValueError(kind)

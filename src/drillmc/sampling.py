@@ -82,10 +82,21 @@ def saltelli_rows(config: Config) -> np.ndarray:
 
 
 def _grid_rows(config: Config) -> np.ndarray:
-    """A sweep's rows: every cell's :func:`samples`, in the grid's order. Pseudo-random columns
-    depend on the seed and the sample count alone, the same in every cell: drawn once."""
-    shared = uniforms(config.cells[0]) if config.sampler == "random" else None
-    return np.concatenate([samples(cell, shared) for cell in config.cells])
+    """A sweep's rows: every cell's :func:`samples`, in the grid's order, in the columns of
+    :attr:`~drillmc.config.Config.matrix_names` (NaN where a cell's kind of top has no such
+    parameter). Pseudo-random columns depend on the seed, the parameter's name and the sample
+    count alone, the same in every cell (and every kind of top: the same rock): drawn once."""
+    names, per_cell = config.matrix_names, config.samples_per_cell
+    if config.sampler == "random":
+        drawn = dict(zip(config.cells[0].model.names, uniforms(config.cells[0]), strict=True))
+        shared = {n: drawn.get(n) for n in names}
+        shared |= {n: stream(config.seed, n).random(per_cell) for n in names if n not in drawn}
+    matrix = np.full((config.n_samples, len(names)), np.nan)
+    for c, cell in enumerate(config.cells):
+        u = [shared[n] for n in cell.model.names] if config.sampler == "random" else None
+        rows = slice(c * per_cell, (c + 1) * per_cell)
+        matrix[rows, config.cell_columns(cell)] = samples(cell, u)
+    return matrix
 
 
 def uniforms(config: Config) -> list[np.ndarray]:

@@ -181,6 +181,29 @@ SWEEP: tuple[Dataset, ...] = (
     ),
 )
 
+#: A sweep over ``top.kind``'s further variables: each cell against the cell of the grid's first
+#: kind at the same other settings, sample by sample (the same rock: common random numbers).
+SWEEP_KINDS: tuple[Dataset, ...] = (
+    Dataset(
+        "stick_slip_after_difference",
+        (GRID,),
+        "1",
+        "fraction with a stick phase in [t2, t_end] less the first kind's at the same settings",
+    ),
+    Dataset(
+        "stick_slip_after_difference_p",
+        (GRID,),
+        "1",
+        "exact McNemar p-value of that difference over the samples valid in both cells",
+    ),
+    Dataset(
+        "severity_after_median_difference",
+        (GRID,),
+        "1",
+        "median severity over [t_end - 10 s, t_end] less the first kind's at the same settings",
+    ),
+)
+
 #: A sensitivity study's variables (``S.sensitivity.h5``): Sobol indices of every scalar summary
 #: (``summary``) with respect to every random parameter (``parameter``), bootstrap intervals.
 SENSITIVITY: tuple[Dataset, ...] = (

@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from .config import Config, with_study
-from .design import Grid
+from .design import CATEGORICAL, ROCK_SCALE, Grid
 from .errors import StoreError
 from .post import wilson_interval
-from .schema import GRID, SWEEP
+from .schema import GRID, SWEEP, SWEEP_KINDS
 from .sidecar import Sidecar, Variable, check_output, read_analysis, sidecar_path, write_analysis
 from .store import Result
 
@@ -94,6 +94,12 @@ def analyse(result: Result) -> dict[str, Variable]:
         for name in ("severity_before", "severity_after", "peak_speed"):
             q = np.nanquantile(np.where(valid, cells(name), np.nan), QUANTILES, axis=-1)
             data[f"{name}_quantiles"] = np.moveaxis(q, 0, -1)
+    schema = SWEEP
+    if "top.kind" in grid.keys:
+        axis = grid.keys.index("top.kind")
+        after, severity = cells("stick_slip_after"), cells("severity_after")
+        data |= kind_differences(after, severity, valid, axis)
+        schema = SWEEP + SWEEP_KINDS
     variables = {
         dim: Variable(
             (dim,),
@@ -103,10 +109,85 @@ def analyse(result: Result) -> dict[str, Variable]:
         )
         for dim, key, values in zip(grid.dims, grid.keys, grid.values, strict=True)
     }
-    for var in SWEEP:
+    for var in schema:
         dims = tuple(d for axis in var.dims for d in (grid.dims if axis == GRID else (axis,)))
         variables[var.name] = Variable(dims, data[var.name], var.units, var.long_name)
     return variables
+
+
+def kind_differences(
+    after: np.ndarray, severity: np.ndarray, valid: np.ndarray, axis: int
+) -> dict[str, np.ndarray]:
+    """Each cell of a sweep over kinds of top against the cell of the first kind at the same
+    other settings, over the samples valid in both (:data:`drillmc.schema.SWEEP_KINDS`).
+
+    ``after`` (stick-slip after the transition, 0 or 1), ``severity`` and ``valid`` are per
+    cell and sample, ``(*grid, samples)``, the kinds on axis ``axis``. The samples of two
+    cells are the same rock, so the fractions are paired: their difference is the discordant
+    pairs' (``b`` samples stick under the kind and not under the first, ``c`` the reverse),
+    ``(b - c) / n``, and its significance McNemar's exact test, ``P = min(1, 2 F(min(b, c); b +
+    c, 1/2))`` with ``F`` the binomial CDF (``1`` where no pair is discordant)."""
+    from scipy.stats import binom  # noqa: PLC0415
+
+    def first(a: np.ndarray) -> np.ndarray:
+        return np.take(a, [0], axis=axis)
+
+    both = valid & first(valid)
+    n = both.sum(axis=-1)
+    mine, theirs = after.astype(bool) & both, first(after).astype(bool) & both
+    b, c = (mine & ~theirs).sum(axis=-1), (~mine & theirs).sum(axis=-1)
+    p = np.minimum(1.0, 2.0 * binom.cdf(np.minimum(b, c), b + c, 0.5))
+    with warnings.catch_warnings():  # a cell with no valid pair gets NaN, said in n_valid
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mine_s = np.nanmedian(np.where(both, severity, np.nan), axis=-1)
+        theirs_s = np.nanmedian(np.where(both, first(severity), np.nan), axis=-1)
+    return {
+        "stick_slip_after_difference": np.where(n > 0, (b - c) / np.maximum(n, 1), np.nan),
+        "stick_slip_after_difference_p": np.where(b + c > 0, p, 1.0),
+        "severity_after_median_difference": mine_s - theirs_s,
+    }
+
+
+def kinds_report(sidecar: Sidecar, config: Config, level: float = 0.05) -> str:
+    """The report section of a sweep over kinds of top (``--grid top.kind=...``), as Markdown:
+    per kind, over the grid's other cells, the mean P(stick-slip after t2), the cells where it
+    is at least 1/2, the median of the cells' median severity after t2, and against the first
+    kind the cells where it sticks less or more often, significant at ``level`` (McNemar's
+    exact test on the paired samples, :func:`kind_differences`)."""
+    grid, data = config.study, sidecar.data
+    axis = grid.keys.index("top.kind")
+    kinds = [str(k) for k in grid.values[axis]]
+    median = data["severity_after_quantiles"][..., QUANTILES.index(0.5)]
+    others = [k for k in grid.keys if k != "top.kind"]
+    cells = grid.n_cells // len(kinds)
+    lines = [
+        f"Kinds of top compared on the same rock samples: {', '.join(kinds)}, over "
+        + (f"{' x '.join(others)} ({cells} cells" if others else "(1 cell")
+        + f", {config.samples_per_cell} samples each). Against {kinds[0]}: the cells where "
+        f"the kind sticks after t2 less or more often, significant at {level:.0%} (McNemar's "
+        "exact test on the paired samples).",
+        "",
+        "| kind | mean P(stick-slip after t2) | cells with P >= 0.5 | median severity after t2 "
+        f"| less often than {kinds[0]} | more often |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, kind in enumerate(kinds):
+        p = np.take(data["stick_slip_after_fraction"], k, axis=axis)
+        d = np.take(data["stick_slip_after_difference"], k, axis=axis)
+        sig = np.take(data["stick_slip_after_difference_p"], k, axis=axis) < level
+        sev = np.take(median, k, axis=axis)
+        less, more = (
+            ("", "")
+            if k == 0
+            else (str(int((sig & (d < 0)).sum())), str(int((sig & (d > 0)).sum())))
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lines.append(
+                f"| {kind} | {np.nanmean(p):.3f} | {int((p >= 0.5).sum())} of {p.size} | "
+                f"{np.nanmedian(sev):.3g} | {less} | {more} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def axis_label(key: str, model) -> tuple[str, str]:
@@ -121,6 +202,10 @@ def axis_label(key: str, model) -> tuple[str, str]:
     )
     from .settings import SECTIONS  # noqa: PLC0415
 
+    if key in CATEGORICAL:
+        return ("kind of top" if key == "top.kind" else "tuning of the top's gains"), "1"
+    if key == ROCK_SCALE:
+        return "scale on the rock's layer torques", "1"
     specs = {spec.name: spec for spec in model.parameters}
     parts = key.split(".")
     names = setting_parameters(key, model)

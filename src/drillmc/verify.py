@@ -163,8 +163,8 @@ def _verify_result(result: Result, report: Report, progress: Progress | None) ->
         return
     differ = [
         name
-        for j, name in enumerate(config.model.names)
-        if not np.array_equal(result.parameters[name], expected[:, j])
+        for j, name in enumerate(config.matrix_names)
+        if not np.array_equal(result.parameters[name], expected[:, j], equal_nan=True)
     ]
     if differ:
         report.problems.append(

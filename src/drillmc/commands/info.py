@@ -47,6 +47,11 @@ def handle(args: argparse.Namespace) -> int:
             for line in describe(sidecar):
                 print(line)
         print("datasets: " + ", ".join(sorted(sidecar.data)))
+        if sidecar.kind == "sweep" and "kind" in sidecar.data and not source.startswith("refused"):
+            from .. import sweep  # noqa: PLC0415
+
+            print()
+            print(sweep.kinds_report(*sweep.load(sidecar.source)), end="")
         return 0
     state = output_state(args.file, analysis=functools.partial(study_analysis, names=FLAGS))
     if state.complete:

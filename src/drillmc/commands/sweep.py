@@ -37,4 +37,6 @@ def handle(args: argparse.Namespace) -> int:
                 f"{written} in {elapsed:.1f} s ({rows / elapsed:.0f} samples/s)",
                 file=sys.stderr,
             )
+    if "top.kind" in grid.keys and not args.quiet:  # the kinds against each other: the report
+        print(sweep.kinds_report(*sweep.load(args.output)), end="")
     return 0

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
 
@@ -17,8 +17,10 @@ from .. import design
 from ..design import Grid, Saltelli, Study
 from ..errors import ConfigError
 from ..models.chain import PAPER, Chain
+from ..models.sections import KINDS
+from ..models.tuning import NO_TUNING, tuned_names
 from ..sensors import Sensors
-from .axes import _check_axes, _set_axis
+from .axes import _check_axes, _check_cell_axes, _check_choices, _set_axis, _set_kind
 from .defaults import DEFAULTS, SENSORS_SECTION
 from .drive import Drive
 from .kinds import Parameter
@@ -86,7 +88,12 @@ class Config:
     tune
         ``[top] tune``: the speed controller's gains chosen from the string
         (:mod:`drillmc.models.tuning`: ``"impedance"`` or ``"stiff"``), which replaced any the
-        file gave (they are ``parameters``' values); ``None``: as given.
+        file gave (they are ``parameters``' values); ``None``: as given. A kind's own
+        ``[top.kinds.KIND] tune`` (``"none"``: as given) takes its place for that kind.
+    top_kinds
+        ``[top.kinds.KIND]``: each kind of top's own settings, as given
+        (:func:`drillmc.models.sections.kind_tables`): those of the top's kind are in
+        ``parameters``; a sweep over ``top.kind`` gives each cell its kind's.
     """
 
     parameters: dict[str, Parameter]
@@ -116,6 +123,19 @@ class Config:
     geometry: dict[str, Any] | None = None
     sensors: Sensors = Sensors()
     tune: str | None = None
+    top_kinds: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    @property
+    def tuning(self) -> str | None:
+        """The tuning that set the top's gains: its kind's own ``tune``, else ``[top]``'s
+        (``None``: none, the gains as given)."""
+        how = self.top_kinds.get(self.model.top.kind, {}).get("tune", self.tune)
+        return None if how in (None, NO_TUNING) else how
+
+    @property
+    def tuned_gains(self) -> tuple[str, ...]:
+        """The parameters :attr:`tuning` set (none without one)."""
+        return tuned_names(self.model.top) if self.tuning else ()
 
     @property
     def n_times(self) -> int:
@@ -166,12 +186,15 @@ class Config:
     def _model_tables(self) -> dict[str, Any]:
         """The model's sections, its structure only (its values are all in ``[parameters]``);
         none for the paper's model."""
+        kinds = {KINDS: copy.deepcopy(self.top_kinds)} if self.top_kinds else {}
         if self.model.paper:
-            return {}
+            return {"top": kinds} if kinds else {}
         string = {"n": self.model.n} | copy.deepcopy(self.geometry or {})
         return {
             "string": string,
-            "top": {"kind": self.model.top.kind} | ({"tune": self.tune} if self.tune else {}),
+            "top": {"kind": self.model.top.kind}
+            | ({"tune": self.tune} if self.tune else {})
+            | kinds,
             "bit": {"law": self.model.law.name},
         }
 
@@ -238,10 +261,22 @@ class Config:
         cells = []
         for c in range(self.study.n_cells):
             raw = copy.deepcopy(base)
-            for key, value in zip(self.study.keys, self.study.cell(c), strict=True):
-                _set_axis(raw, key, value, self.model)
+            axes = dict(zip(self.study.keys, self.study.cell(c), strict=True))
+            model = self.model  # an axis the model cannot take is refused by its key alone
+            if "top.kind" in axes:
+                model = _set_kind(raw, axes["top.kind"], self)
+            for key, value in axes.items():
+                _set_axis(raw, key, value, model)
+            if axes.get("top.tune") == NO_TUNING and self.tuning:
+                raise ConfigError(
+                    "grid",
+                    f"top.tune={NO_TUNING}: the file's gains were replaced by its tuning "
+                    f"{self.tuning!r}; give them without a tune to sweep them against it",
+                )
             try:
-                cells.append(_validate(raw, explicit_samples=True, drive_values=self.drive_values))
+                cell = _validate(raw, explicit_samples=True, drive_values=self.drive_values)
+                _check_cell_axes(cell, axes)
+                cells.append(cell)
             except ConfigError as exc:
                 raise ConfigError(
                     exc.key,
@@ -249,6 +284,31 @@ class Config:
                     refers=exc.refers,
                 ) from None
         return tuple(cells)
+
+    @cached_property
+    def matrix_parameters(self) -> tuple[Any, ...]:
+        """The parameter matrix's columns' declarations (:class:`drillmc.spec.ParameterSpec`):
+        the model's parameters, and for a sweep over ``top.kind`` every other kind's own after
+        them, in the order of the cells (a cell's row holds NaN in the columns its kind does
+        not have)."""
+        specs = list(self.model.parameters)
+        if isinstance(self.study, Grid) and "top.kind" in self.study.keys:
+            for cell in self.cells:
+                names = {spec.name for spec in specs}
+                specs += [spec for spec in cell.model.parameters if spec.name not in names]
+        return tuple(specs)
+
+    @property
+    def matrix_names(self) -> tuple[str, ...]:
+        """The names of :attr:`matrix_parameters`: ``model.names`` but for a sweep of kinds."""
+        return tuple(spec.name for spec in self.matrix_parameters)
+
+    def cell_columns(self, cell: Config) -> np.ndarray:
+        """The columns of :attr:`matrix_names` that hold ``cell``'s parameters, in its model's
+        order (``P[:, config.cell_columns(cell)]`` are the cell's rows as its kernel takes
+        them)."""
+        index = {name: j for j, name in enumerate(self.matrix_names)}
+        return np.array([index[name] for name in cell.model.names], dtype=np.intp)
 
 
 def _validate(
@@ -295,6 +355,8 @@ def with_study(config: Config, study: Study) -> Config:
     """
     if config.study is not None:
         raise ConfigError("study", "the configuration is a study already")
+    if isinstance(study, Grid):  # by the grid's own key, before its table is read back
+        _check_choices(study)
     raw = config.to_dict()
     raw["study"] = study.to_table()
     raw["simulation"]["n_samples"] = study.rows(config.n_samples)

@@ -73,6 +73,13 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         table[parts[-1]] = value
         section[name] = current
         return
+    if parts[:2] == ["top", "kinds"] and len(parts) == 4:  # a kind's own: top.kinds.KIND.KEY
+        kinds = section.setdefault("kinds", {})
+        table = kinds.setdefault(parts[2], {}) if isinstance(kinds, dict) else None
+        if not isinstance(table, dict):
+            raise ConfigError(_short_key(key), "reaches into a value that is not a table")
+        table[parts[3]] = value
+        return
     if len(parts) > 2:
         raise ConfigError(_short_key(key), f"section {parts[0]!r} has no nested tables")
     section[parts[1]] = value

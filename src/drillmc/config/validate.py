@@ -18,8 +18,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..laws import LAWS
 from ..models.chain import Chain
-from ..models.sections import read_sections
-from ..models.tuning import TUNINGS
+from ..models.sections import KINDS, read_sections
+from ..models.tuning import NO_TUNING, TUNINGS
 from ..models.tuning import tune as tune_gains
 from ..sensors import from_table as sensors_from_table
 from .defaults import (
@@ -134,6 +134,7 @@ def _fields(
             "geometry": _geometry_table(raw),
             "sensors": sensors_from_table(raw.get(SENSORS_SECTION)),
             "tune": tune,
+            "top_kinds": sections.kinds,
         }
     )
 
@@ -141,15 +142,24 @@ def _fields(
 def _tune(
     raw: dict[str, Any], parameters: dict[str, Parameter], model: Chain, keys: dict[str, str]
 ) -> str | None:
-    """``[top] tune``: the controller's gains from the string at its parameters' means
-    (:func:`drillmc.models.tuning.tune`), set into ``parameters`` in place of any given (and
-    ``keys`` pointed at ``top.tune``); ``None`` if not asked (a top without gains has no
-    ``tune``: :func:`drillmc.models.sections.read_sections` refuses it)."""
-    how = raw.get("top", {}).get("tune") if isinstance(raw.get("top"), dict) else None
-    if how is None:
-        return None
-    if not isinstance(how, str) or how not in TUNINGS:
-        raise ConfigError("top.tune", f"{how!r} is not a tuning; allowed: {', '.join(TUNINGS)}")
+    """``[top] tune`` (or the top's kind's own, ``[top.kinds.KIND] tune``): the controller's
+    gains from the string at its parameters' means (:func:`drillmc.models.tuning.tune`), set
+    into ``parameters`` in place of any given (and ``keys`` pointed at the tune's key). Returns
+    ``[top]``'s own ``tune`` as given (``None``: none), which every kind of a grid's cells
+    inherits (a top without gains has no ``tune``:
+    :func:`drillmc.models.sections.read_sections` refuses it)."""
+    top = raw.get("top", {}) if isinstance(raw.get("top"), dict) else {}
+    own = top.get(KINDS, {}).get(model.top.kind, {})
+    given = top.get("tune")
+    for how, key in ((given, "top.tune"), (own.get("tune"), f"top.{KINDS}.{model.top.kind}.tune")):
+        if how is not None and (not isinstance(how, str) or how not in (*TUNINGS, NO_TUNING)):
+            raise ConfigError(
+                key, f"{how!r} is not a tuning; allowed: {', '.join((*TUNINGS, NO_TUNING))}"
+            )
+    key = f"top.{KINDS}.{model.top.kind}.tune" if "tune" in own else "top.tune"
+    how = own.get("tune", given)
+    if how is None or how == NO_TUNING:
+        return given
     centres = {
         name: float(p.centre() if p.sample_values is None else np.mean(p.sample_values))
         for name, p in parameters.items()
@@ -158,8 +168,8 @@ def _tune(
     tuning = tune_gains(model, centres, how, sections[0] if sections else None)
     for name, value in tuning.gains.items():
         parameters[name] = Fixed(float(value))
-        keys[name] = "top.tune"
-    return how
+        keys[name] = key
+    return given
 
 
 def _check_known(raw: dict[str, Any], defaults: dict[str, Any], model: Chain) -> None:

@@ -87,7 +87,8 @@ def drive(
 
 def by_cell(config: Config) -> bool:
     """Whether the blocks of ``config`` are integrated cell by cell: a sweep of a setting
-    outside ``parameters`` (``simulation.dt``), whose cells differ in more than their rows."""
+    outside ``parameters`` (``simulation.dt``) or of the kind of top, whose cells differ in
+    more than their rows."""
     return isinstance(config.study, Grid) and bool(config.study.numerics_keys)
 
 
@@ -95,17 +96,29 @@ def cell_block(
     config: Config, P: np.ndarray, first: int
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The block of rows ``P`` (rows ``first ..`` of the matrix of a sweep :func:`by_cell`),
-    each cell's rows under the cell's own configuration: no trajectories (the sweep stores
-    none) and the summaries."""
+    each cell's rows under the cell's own configuration, in its model's columns: no
+    trajectories (the sweep stores none) and the summaries. Neighbouring cells that differ
+    only in their rows (the same kind of top and step, other axes aside) are one call of the
+    kernel."""
     from ..kernel.blocks import summarize, summary_width  # noqa: PLC0415  (numba only here)
 
-    per_cell = config.samples_per_cell
+    grid, per_cell = config.study, config.samples_per_cell
+    numerics = [grid.keys.index(k) for k in grid.numerics_keys]
+
+    def integration(c: int) -> tuple[float | str, ...]:
+        values = grid.cell(c)
+        return tuple(values[i] for i in numerics)
+
     summary = np.empty((len(P), summary_width(config)))
     row = 0
     while row < len(P):
         c = (first + row) // per_cell
-        stop = min(len(P), (c + 1) * per_cell - first)
-        summary[row:stop] = summarize(config.cells[c], P[row:stop])
+        end = c + 1  # the cells c .. end - 1 are integrated alike
+        while end * per_cell - first < len(P) and integration(end) == integration(c):
+            end += 1
+        stop = min(len(P), end * per_cell - first)
+        cell = config.cells[c]
+        summary[row:stop] = summarize(cell, P[row:stop][:, config.cell_columns(cell)])
         row = stop
     return {}, summary
 

@@ -6,8 +6,8 @@
   cut into segments (:mod:`drillmc.models.geometry`), or only ``n`` (every value given in
   ``[parameters]``). Absent: the paper's one inertia (``parameters.J_b``, ``k``, ``c``).
 - ``[top]``: ``kind`` (:data:`drillmc.tops.TOPS`) and the top's settings (``speed``, ``J``,
-  ``c_r``, ``torque``, ``k_p``, ``k_i``, ``limit``). Absent: the prescribed speed
-  ``parameters.Omega``.
+  ``c_r``, ``torque``, ``k_p``, ``k_i``, ``limit``), and in ``[top.kinds.KIND]`` each kind's
+  own (:func:`kind_tables`). Absent: the prescribed speed ``parameters.Omega``.
 - ``[bit]``: ``law`` (:data:`drillmc.laws.LAWS`) and the law's parameters. Absent: the paper's
   ``karnopp_exp``.
 
@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..design import CATEGORICAL
 from ..errors import ConfigError
 from ..laws import LAWS, PAPER_LAW
 from ..tops import PRESCRIBED, TOPS
@@ -66,10 +67,11 @@ STRING_KEYS = ("n", "J", "k", "c", "d", "sections", "bit_inertia")
 LIST_ITEM = re.compile(r"string\.(J|k|c|d)\[(\d+)\]")
 #: A value of a geometry section as a setting: ``string.sections[0].length``.
 SECTION_ITEM = re.compile(r"string\.sections\[(\d+)\]\.(\w+)")
+#: The ``[top]`` table of each kind's own settings: ``[top.kinds.z_torque]``.
+KINDS = "kinds"
 #: The settings of the model's sections that are not numbers, or that change the model's
 #: structure (its parameter matrix's columns), and so are no grid axis.
 STRUCTURAL = {
-    "top.kind": "is the kind of top, not a number",
     "bit.law": "is the bit-rock law, not a number",
     "string.n": "is the number of inertias: it changes the parameter matrix's columns, so each "
     "value is a sweep of its own",
@@ -88,6 +90,8 @@ class ModelSections:
     keys: dict[str, str] = field(default_factory=dict)
     """Where the sections give each parameter of ``values``, by its name: the user's key
     (``"string.J[1]"``, ``"string.sections[0]"``, ``"top.k_p"``), for the errors."""
+    kinds: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """``[top.kinds.KIND]``: each kind's own settings (:func:`kind_tables`), as given."""
 
 
 def read_sections(raw: dict[str, Any]) -> ModelSections:
@@ -104,14 +108,15 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     if not isinstance(kind, str) or kind not in TOPS:
         raise ConfigError("top.kind", f"{_short(kind)} is not a top; allowed: {_names(TOPS)}")
     top = TOPS[kind]
+    kinds = kind_tables(top_table)
+    top_table = {key: v for key, v in top_table.items() if key != KINDS} | kinds.get(kind, {})
     law_name = bit_table.get("law", PAPER_LAW.name)
     if not isinstance(law_name, str) or law_name not in LAWS:
         raise ConfigError("bit.law", f"{_short(law_name)} is not a law; allowed: {_names(LAWS)}")
     law = LAWS[law_name]
     values: dict[str, Any] = {}
     keys: dict[str, str] = {}
-    structural = ("kind", "tune") if tunable(top) else ("kind",)  # tune: a PI's gains
-    _settings("top", top_table, structural, top.parameters, values, keys)
+    _settings("top", top_table, _structural(top), top.parameters, values, keys)
     _settings("bit", bit_table, ("law",), law.parameters, values, keys)
     n, string_values, lumped, sources = _string(_table(raw, "string"))
     model = Chain(n=n, law=law, top=top)
@@ -119,7 +124,42 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     for kind_, entries in string_values.items():
         values.update(zip(names[kind_], entries, strict=True))
         keys.update(zip(names[kind_], sources[kind_], strict=True))
-    return ModelSections(model=model, values=values, lumped=lumped, keys=keys)
+    return ModelSections(model=model, values=values, lumped=lumped, keys=keys, kinds=kinds)
+
+
+def _structural(top) -> tuple[str, ...]:
+    """The keys of ``[top]`` that are no parameter's: its kind, and a PI's ``tune``."""
+    return ("kind", "tune") if tunable(top) else ("kind",)
+
+
+def kind_tables(top_table: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """``[top.kinds.KIND]``: each kind of top's own settings, which apply wherever that kind is
+    the top (a run of it, ``--set top.kind=KIND``, the cells of ``--grid top.kind=...``) over
+    ``[top]``'s; their keys checked against the kind's settings, their values where used.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key: not a table, an unknown kind, or a key the kind does not have.
+    """
+    tables = top_table.get(KINDS, {})
+    if not isinstance(tables, dict):
+        raise ConfigError(f"top.{KINDS}", "expected a table of tables, one per kind of top")
+    for kind, table in tables.items():
+        if kind not in TOPS:
+            raise ConfigError(
+                f"top.{KINDS}.{_key(kind)}", f"is not a top; allowed: {_names(TOPS)}"
+            )
+        if not isinstance(table, dict):
+            raise ConfigError(f"top.{KINDS}.{kind}", "expected a table of the kind's settings")
+        allowed = (*_structural(TOPS[kind])[1:], *(spec.setting for spec in TOPS[kind].parameters))
+        for key in table:
+            if key not in allowed:
+                raise ConfigError(
+                    f"top.{KINDS}.{kind}.{_key(key)}",
+                    f"unknown key for a {kind!r} top; allowed: {', '.join(allowed) or 'none'}",
+                )
+    return tables
 
 
 def _string(
@@ -337,6 +377,8 @@ def setting_parameters(key: str, model: Chain) -> tuple[str, ...] | None:
     section = key.split(".", 1)[0]
     if section not in ("string", "top", "bit"):
         return None
+    if key in CATEGORICAL:  # a choice of the cell's model, no parameter
+        return ()
     if key in STRUCTURAL:
         raise ConfigError("grid", f"{key} cannot be swept: it {STRUCTURAL[key]}")
     if section in ("top", "bit"):

@@ -29,6 +29,9 @@ from .modes import natural_modes
 
 #: ``[top] tune``'s choices.
 TUNINGS = ("impedance", "stiff")
+#: ``tune = "none"``: the gains as given (in ``[top.kinds.KIND]``, a kind that the ``[top]``'s
+#: tuning should not reach; in a grid, ``--grid top.tune=none,impedance``).
+NO_TUNING = "none"
 #: ``"stiff"``'s factors: ``k_p = 50 zeta``, ``k_i = 5 J`` [1/s^2].
 STIFF_GAIN, STIFF_INTEGRAL = 50.0, 5.0
 
@@ -65,6 +68,13 @@ def tunable(top: Top) -> bool:
     return linear is not None and linear.gain is not None and linear.integral is not None
 
 
+def tuned_names(top: Top) -> tuple[str, ...]:
+    """The parameters a tuning of the tunable ``top`` sets: its gains (``k_p``, ``k_i``) and, if
+    it has one, its ``zeta``."""
+    names = (top.linear.gain, top.linear.integral)
+    return names + (("zeta",) if "zeta" in {p.name for p in top.parameters} else ())
+
+
 def pipe_impedance(section: Mapping[str, float]) -> float:
     """``I_p sqrt(G rho)`` [N m s/rad] of a geometry section (its ``outer_diameter``,
     ``inner_diameter`` [m], ``G`` [Pa] and ``rho`` [kg/m3])."""
@@ -94,9 +104,8 @@ def tune(
     f_1 = float(natural_modes(J, k, top_free=False).frequencies[0])
     linear = model.top.linear
     if how == "impedance":
-        gains = {"k_p": zeta, "k_i": (2.0 * math.pi * f_1) ** 2 * linear.mass(values)}
+        k_p, k_i = zeta, (2.0 * math.pi * f_1) ** 2 * linear.mass(values)
     else:
-        gains = {"k_p": STIFF_GAIN * zeta, "k_i": STIFF_INTEGRAL * values[linear.inertia]}
-    if "zeta" in {p.name for p in model.top.parameters}:
-        gains["zeta"] = zeta
+        k_p, k_i = STIFF_GAIN * zeta, STIFF_INTEGRAL * values[linear.inertia]
+    gains = dict(zip(tuned_names(model.top), (k_p, k_i, zeta), strict=False))
     return Tuning(how=how, gains=gains, zeta=zeta, source=source, f_1=f_1)

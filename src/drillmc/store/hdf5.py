@@ -123,8 +123,9 @@ class HDF5Store(Store):
         try:
             check_same_run(file, config, partial)
             check_layout(file, partial, resumable=True)
-            for j, name in enumerate(config.model.names):
-                if not np.array_equal(file["parameters"][name][:], parameters[:, j]):
+            for j, name in enumerate(config.matrix_names):
+                stored = file["parameters"][name][:]
+                if not np.array_equal(stored, parameters[:, j], equal_nan=True):
                     raise StoreError(
                         f"{str(partial)!r} holds a different run: its parameters.{name} "
                         "differ from those sampled now (a changed parameter table?)"

@@ -89,7 +89,7 @@ def estimated_bytes(config: Config) -> int:
     n = config.n_samples
     itemsize = np.dtype(config.dtype).itemsize
     values = sum(int(np.prod(trajectory_shape(config, f)[1:])) for f in trajectory_fields(config))
-    per_sample = values * itemsize + 8 * (len(config.model.names) + len(config.model.summaries))
+    per_sample = values * itemsize + 8 * (len(config.matrix_names) + len(config.model.summaries))
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
@@ -174,7 +174,7 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
         ds.dims[len(ds.shape) - 1].attach_scale(time)
 
     group = f.create_group("parameters")
-    for j, spec in enumerate(config.model.parameters):
+    for j, spec in enumerate(config.matrix_parameters):
         ds = group.create_dataset(spec.name, data=parameters[:, j])
         _describe(ds, spec.units, spec.long_name)
         ds.dims[0].attach_scale(sample)
@@ -357,7 +357,7 @@ def _check_datasets(f: h5py.File, config: Config, where: str) -> None:
         "time": ((n_times,), "f"),
         "sample": ((n,), "i"),
         **{fd.name: (trajectory_shape(config, fd), "f") for fd in trajectory_fields(config)},
-        **{f"parameters/{name}": ((n,), "f") for name in config.model.names},
+        **{f"parameters/{name}": ((n,), "f") for name in config.matrix_names},
         **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.model.summaries},
         "progress/block_done": ((n_blocks(n, block),), "i"),
         "progress/block_crc32": ((n_blocks(n, block),), "u"),

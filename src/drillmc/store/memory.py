@@ -58,7 +58,7 @@ class MemoryStore(Store):
             bit_speed=self.arrays.get("bit_speed"),
             torque_on_bit=self.arrays.get("torque_on_bit"),
             trajectories=dict(self.arrays),
-            parameters={n: self.parameters[:, j].copy() for j, n in enumerate(c.model.names)},
+            parameters={n: self.parameters[:, j].copy() for j, n in enumerate(c.matrix_names)},
             summary=dict(
                 zip(
                     (f.name for f in c.model.summaries),

@@ -108,7 +108,7 @@ class Result:
         config = self.config
         model = config.model
         if group is not None:
-            fields = model.parameters if group == "parameters" else model.summaries
+            fields = config.matrix_parameters if group == "parameters" else model.summaries
             values = self.parameters if group == "parameters" else self.summary
             return xr.Dataset(
                 {
@@ -177,7 +177,7 @@ def open_result(path: str | Path) -> Result:
         config, facts = check_layout(f, path)
         try:
             time = f["time"][:]
-            parameters = {n: f["parameters"][n][:] for n in config.model.names}
+            parameters = {n: f["parameters"][n][:] for n in config.matrix_names}
             summary = {s.name: f["summary"][s.name][:] for s in config.model.summaries}
             trajectories = {name: f[name] for name in trajectory_names(config)}
         except H5_ERRORS as exc:
