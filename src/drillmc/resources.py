@@ -279,7 +279,7 @@ def _sizes(config: Config) -> _Sizes:
         rows=min(config.chunk_samples, config.n_samples),
         width=min(config.chunk_times, config.n_times),
         n_par=len(config.matrix_names),
-        n_summary=len(config.model.summaries),  # the module's N_SUMMARY is the paper model's
+        n_summary=len(config.summaries),  # the module's N_SUMMARY is the paper model's
         # a chain's speeds: one per inertia; the paper's model has two
         n_out=sum(
             config.model.n_inertias if f.dims else 1

@@ -188,7 +188,7 @@ def analyse(result: Result) -> dict[str, Variable]:
     study = result.config.study
     if not isinstance(study, Saltelli):
         raise StoreError(f"{str(result.path)!r} is not a sensitivity study")
-    names = tuple(f.name for f in result.config.model.summaries if f.name != "nonfinite")
+    names = tuple(f.name for f in result.config.summaries if f.name != "nonfinite")
     values = np.column_stack([np.asarray(result.summary[name], float) for name in names])
     values[np.asarray(result.summary["nonfinite"]) != 0] = np.nan
     found = indices(values, study.base_samples, study.d, seed=result.config.seed)

@@ -102,7 +102,7 @@ def _verify_result(result: Result, report: Report, progress: Progress | None) ->
     done = f["progress/block_done"][:]
     recorded = f["progress/block_crc32"][:]
     trajectories = [f[name] for name in trajectory_names(config)]
-    summaries = [f["summary"][field.name] for field in config.model.summaries]
+    summaries = [f["summary"][field.name] for field in config.summaries]
     chunks = (
         Chunks([ds.chunks for ds in trajectories], trajectories[0].dtype, direct=True)
         if (trajectories)

@@ -298,6 +298,24 @@ class Config:
                 specs += [spec for spec in cell.model.parameters if spec.name not in names]
         return tuple(specs)
 
+    @cached_property
+    def summaries(self) -> tuple[Any, ...]:
+        """The summaries a run stores (:class:`drillmc.schema.Field`): the model's, and for a
+        sweep over ``top.kind`` every other kind's after them (NaN in a cell whose kind has
+        none: the paper's prescribed top has no motor torque)."""
+        fields = list(self.model.summaries)
+        if isinstance(self.study, Grid) and "top.kind" in self.study.keys:
+            for cell in self.cells:
+                names = {f.name for f in fields}
+                fields += [f for f in cell.model.summaries if f.name not in names]
+        return tuple(fields)
+
+    def summary_columns(self, cell: Config) -> np.ndarray:
+        """The columns of :attr:`summaries` that hold ``cell``'s summaries, in its model's
+        order."""
+        index = {f.name: j for j, f in enumerate(self.summaries)}
+        return np.array([index[f.name] for f in cell.model.summaries], dtype=np.intp)
+
     @property
     def matrix_names(self) -> tuple[str, ...]:
         """The names of :attr:`matrix_parameters`: ``model.names`` but for a sweep of kinds."""

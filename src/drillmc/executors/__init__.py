@@ -100,7 +100,7 @@ def cell_block(
     trajectories (the sweep stores none) and the summaries. Neighbouring cells that differ
     only in their rows (the same kind of top and step, other axes aside) are one call of the
     kernel."""
-    from ..kernel.blocks import summarize, summary_width  # noqa: PLC0415  (numba only here)
+    from ..kernel.blocks import summarize  # noqa: PLC0415  (numba only here)
 
     grid, per_cell = config.study, config.samples_per_cell
     numerics = [grid.keys.index(k) for k in grid.numerics_keys]
@@ -109,7 +109,7 @@ def cell_block(
         values = grid.cell(c)
         return tuple(values[i] for i in numerics)
 
-    summary = np.empty((len(P), summary_width(config)))
+    summary = np.full((len(P), len(config.summaries)), np.nan)
     row = 0
     while row < len(P):
         c = (first + row) // per_cell
@@ -118,7 +118,8 @@ def cell_block(
             end += 1
         stop = min(len(P), end * per_cell - first)
         cell = config.cells[c]
-        summary[row:stop] = summarize(cell, P[row:stop][:, config.cell_columns(cell)])
+        columns = config.summary_columns(cell)
+        summary[row:stop, columns] = summarize(cell, P[row:stop][:, config.cell_columns(cell)])
         row = stop
     return {}, summary
 

@@ -46,7 +46,7 @@ class HDF5Store(Store):
         # a summary-only run (output.trajectories = false) has none: its windows write nothing
         self._names = layout.trajectory_names(config)
         self._trajectories = [file[name] for name in self._names]
-        self._summary = [file["summary"][f.name] for f in config.model.summaries]
+        self._summary = [file["summary"][f.name] for f in config.summaries]
         self._done = file["progress/block_done"]
         self._crc = file["progress/block_crc32"]
         first = self._trajectories[0] if self._trajectories else None
@@ -184,7 +184,7 @@ class HDF5Store(Store):
             raise RuntimeError(f"block {i}: its trajectories are not all written")
         if self._chunks is None:
             crc = 0  # a summary-only run: its CRC32 covers the summaries alone
-        columns = summary_columns(summary, self.config.model.summaries)
+        columns = summary_columns(summary, self.config.summaries)
         with self._failures(rows):
             for ds, data in zip(self._summary, columns, strict=True):
                 ds[rows] = data

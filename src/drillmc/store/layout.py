@@ -89,7 +89,7 @@ def estimated_bytes(config: Config) -> int:
     n = config.n_samples
     itemsize = np.dtype(config.dtype).itemsize
     values = sum(int(np.prod(trajectory_shape(config, f)[1:])) for f in trajectory_fields(config))
-    per_sample = values * itemsize + 8 * (len(config.matrix_names) + len(config.model.summaries))
+    per_sample = values * itemsize + 8 * (len(config.matrix_names) + len(config.summaries))
     return n * per_sample + 8 * config.n_times + 1_000_000
 
 
@@ -180,7 +180,7 @@ def create(f: h5py.File, config: Config, parameters: np.ndarray) -> None:
         ds.dims[0].attach_scale(sample)
 
     group = f.create_group("summary")
-    for field in config.model.summaries:
+    for field in config.summaries:
         name, dtype, units, long_name = field.name, field.dtype, field.units, field.long_name
         fill = 0 if name in _INTEGER else np.nan
         ds = group.create_dataset(name, data=np.full(n, fill, dtype), fillvalue=fill)
@@ -358,7 +358,7 @@ def _check_datasets(f: h5py.File, config: Config, where: str) -> None:
         "sample": ((n,), "i"),
         **{fd.name: (trajectory_shape(config, fd), "f") for fd in trajectory_fields(config)},
         **{f"parameters/{name}": ((n,), "f") for name in config.matrix_names},
-        **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.model.summaries},
+        **{f"summary/{fd.name}": ((n,), fd.dtype[0]) for fd in config.summaries},
         "progress/block_done": ((n_blocks(n, block),), "i"),
         "progress/block_crc32": ((n_blocks(n, block),), "u"),
     }

@@ -24,7 +24,7 @@ class MemoryStore(Store):
             field.name: np.full(trajectory_shape(config, field), np.nan, config.dtype)
             for field in trajectory_fields(config)
         }
-        self.summary = np.full((n, len(config.model.summaries)), np.nan)
+        self.summary = np.full((n, len(config.summaries)), np.nan)
         self.done = np.zeros(n_blocks(n, self.block_size), bool)
         self.complete = False
 
@@ -61,8 +61,8 @@ class MemoryStore(Store):
             parameters={n: self.parameters[:, j].copy() for j, n in enumerate(c.matrix_names)},
             summary=dict(
                 zip(
-                    (f.name for f in c.model.summaries),
-                    summary_columns(self.summary, c.model.summaries),
+                    (f.name for f in c.summaries),
+                    summary_columns(self.summary, c.summaries),
                     strict=True,
                 )
             ),

@@ -106,9 +106,8 @@ class Result:
         from .layout import SCALES, root_attrs, scale_values, trajectory_fields  # noqa: PLC0415
 
         config = self.config
-        model = config.model
         if group is not None:
-            fields = config.matrix_parameters if group == "parameters" else model.summaries
+            fields = config.matrix_parameters if group == "parameters" else config.summaries
             values = self.parameters if group == "parameters" else self.summary
             return xr.Dataset(
                 {
@@ -178,7 +177,7 @@ def open_result(path: str | Path) -> Result:
         try:
             time = f["time"][:]
             parameters = {n: f["parameters"][n][:] for n in config.matrix_names}
-            summary = {s.name: f["summary"][s.name][:] for s in config.model.summaries}
+            summary = {s.name: f["summary"][s.name][:] for s in config.summaries}
             trajectories = {name: f[name] for name in trajectory_names(config)}
         except H5_ERRORS as exc:
             raise StoreError(f"{str(path)!r} is damaged ({reason(exc)})") from None
