@@ -599,7 +599,9 @@ REPRODUCE_MOMENTS = (
     ("linear.post.h5", "the figures"),
     ("map.h5.partial", "the map's sweep mid-way"),
     ("map.h5", "the map's analysis"),
-    ("sobol.h5", "the Sobol indices, the last figures and the report"),
+    ("sobol.h5", "the Sobol indices"),
+    ("controllers.h5.partial", "the controllers' sweep mid-way"),
+    ("controllers.h5", "the controllers' analysis, the last figures and the report"),
 )
 
 
@@ -646,6 +648,7 @@ def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
             ("linear", "post"),
             ("map", "sweep"),
             ("sobol", "sensitivity"),
+            ("controllers", "sweep"),
         ):
             path = out / f"{result}.h5"
             assert main(["verify", str(path), "--quiet"]) == 0, (during, result)
@@ -658,5 +661,6 @@ def test_a_kill_during_reproduce_never_damages_a_complete_result(tmp_path):
         ("linear", "post"),
         ("map", "sweep"),
         ("sobol", "sensitivity"),
+        ("controllers", "sweep"),
     ):
         assert main(["verify", str(sidecar_path(out / f"{name}.h5", kind)), "--quiet"]) == 0

@@ -10,7 +10,7 @@ import pytest
 from conftest import paper_config, reference_runs
 
 import drillmc
-from drillmc import plots, post
+from drillmc import plots, post, sweep
 from drillmc.cli import main
 from drillmc.store import open_run
 
@@ -218,7 +218,8 @@ def test_reproduce_end_to_end(tmp_path, capsys):
             assert f.attrs["complete"] == 1 and f.attrs["n_samples"] == 500
         assert (out / f"{shape}.post.h5").exists()
     figures = list(out.glob("*.png"))
-    assert len(figures) == 3 * len(plots.FIGURES) + 2  # step, linear, compare; map, indices
+    # step, linear, compare; the map, the indices, the controllers
+    assert len(figures) == 3 * len(plots.FIGURES) + 3
     for figure in figures:
         assert f"({figure.name})" in report
     # beyond the paper: the stability map and the Sobol indices, stated in the report
@@ -227,6 +228,14 @@ def test_reproduce_end_to_end(tmp_path, capsys):
         assert f["stick_slip_before_fraction"].shape == (13, 5)
     with h5py.File(out / "sobol.sensitivity.h5", "r") as f:
         assert f["ST"].shape[1] == 6
+    # the paper's question with a driven top: each controller against the constant speed
+    assert "### The paper's question with a driven top" in report
+    sidecar, config = sweep.load(out / "controllers.h5")
+    kinds = [str(k) for k in sidecar.data["kind"]]
+    assert kinds[0] == "speed" and len(kinds) == 4 and config.samples_per_cell == 1000
+    for k, kind in enumerate(kinds):
+        p = sidecar.data["stick_slip_after_fraction"][k]
+        assert f"| {kind} | {p:.3f} |" in report
     # existing runs are kept unless --force
     assert main(["reproduce", "-o", str(out), "--samples", "5", "--quiet"]) == 2
 

@@ -26,12 +26,39 @@ from .progress import Progress, given
 
 SHAPES = ("step", "linear")
 #: The studies beyond the paper: their files in DIR.
-STUDIES = ("map", "sobol")
+STUDIES = ("map", "sobol", "controllers")
 #: The stability map's grid (step transition) and samples per cell.
 MAP_GRID = ("parameters.Omega=2:26:13", "parameters.T_sb1.mean=5.0:7.0:5")
 MAP_SAMPLES = 64
 #: The sensitivity study's rows per Saltelli matrix (n (d + 2) = 2048 runs for d = 6).
 SOBOL_SAMPLES = 256
+#: The paper's question with a driven top (issue 30 point 7): the step study's string and rock
+#: under each kind of top on the same samples, the paper's prescribed speed first, then a top
+#: drive of ten times the bit's inertia at the paper's Omega under each controller, tuned to the
+#: one-inertia string (zeta = sqrt(k J_b) = 0.048 N m s/rad): the stiff PI of Simulator4nDOF,
+#: the soft speed (impedance tuning, half the top's inertia compensated) and the Z-torque
+#: (impedance tuning; 4 ms low-passes, which the paper's 10 ms step follows). Data, as a
+#: configuration's ``[top.kinds.KIND]`` tables say it.
+CONTROLLER_TOPS = """
+[top.kinds.pi]
+J = 0.318
+c_r = 0.0
+tune = "stiff"
+
+[top.kinds.soft_speed]
+J = 0.318
+c_r = 0.0
+tune = "impedance"
+J_c = 0.159
+
+[top.kinds.z_torque]
+J = 0.318
+c_r = 0.0
+tune = "impedance"
+lp = 0.004
+"""
+#: Its samples a kind.
+CONTROLLER_SAMPLES = 1000
 #: Summaries the report ranks the parameters of.
 RANKED = ("stick_slip_after", "severity_after", "peak_speed", "int_w2")
 #: The paper runs' ``output.compression``: gzip (lossless) keeps them a seventh of 1.6 GB.
@@ -133,9 +160,13 @@ def reproduce(
             **options,
         )
         sensitivity.run(base.replace(n_samples=SOBOL_SAMPLES), out / "sobol.h5", **options)
+        kinds, grid = controller_study(seed)
+        sweep.run(kinds, grid, out / "controllers.h5", **options)
         studies = [out / f"{name}.h5" for name in STUDIES]
-        extra = plots.plot_files(studies, out, fmt=fmt)
-        text += beyond(out / "map.h5", out / "sobol.h5", [f.name for f in extra])
+        extra = [f.name for f in plots.plot_files(studies, out, fmt=fmt)]
+        driven = [f for f in extra if f.startswith("controllers_")]
+        text += beyond(out / "map.h5", out / "sobol.h5", [f for f in extra if f not in driven])
+        text += controllers(out / "controllers.h5", driven)
     report = out / "report.md"
     partial = report.with_name(report.name + ".partial")
     try:
@@ -157,7 +188,23 @@ def _study_configs(seed: int | None) -> dict[str, Config]:
     return {
         "map": with_study(base.replace(n_samples=MAP_SAMPLES), design.parse_grids(MAP_GRID)),
         "sobol": with_study(sobol, sensitivity.design(sobol)),
+        "controllers": with_study(*controller_study(seed)),
     }
+
+
+def controller_study(seed: int | None = None) -> tuple[Config, design.Grid]:
+    """The step study under each kind of top (:data:`CONTROLLER_TOPS`): its configuration
+    (:data:`CONTROLLER_SAMPLES` samples a kind) and its grid over ``top.kind``, the paper's
+    prescribed speed first."""
+    import tomllib  # noqa: PLC0415
+
+    from .config import config_from_dict  # noqa: PLC0415
+    from .tops import PRESCRIBED  # noqa: PLC0415
+
+    raw = paper_config("step", CONTROLLER_SAMPLES, seed).to_dict()
+    raw["top"] = tomllib.loads(CONTROLLER_TOPS)["top"]
+    kinds = (PRESCRIBED.kind, *raw["top"]["kinds"])
+    return config_from_dict(raw), design.Grid(("top.kind",), (kinds,))
 
 
 def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
@@ -197,6 +244,7 @@ def _make_directory(out: Path, runs: dict[str, Config], *, force: bool) -> None:
             analyses += [
                 sweep.analysis_path(out / "map.h5"),
                 sensitivity.analysis_path(out / "sobol.h5"),
+                sweep.analysis_path(out / "controllers.h5"),
             ]
         for path in [*analyses, out / "report.md"]:
             check_writable(path, force=True)  # replaced whole; refused if not a regular file
@@ -363,6 +411,51 @@ def beyond(map_path: Path, sobol_path: Path, figures: list[str]) -> str:
         "`drillmc sensitivity` narrows the intervals as 1/sqrt(n).",
         "",
     ]
+    for name in figures:
+        lines += [f"![{name}]({name})", ""]
+    return "\n".join(lines)
+
+
+def controllers(path: Path, figures: list[str]) -> str:
+    """The report's section on the paper's question with a driven top: each kind's
+    P(stick-slip after t2) against the prescribed speed's on the same rock samples
+    (:func:`drillmc.sweep.kinds_report`), and each controller's least damped mode with the top
+    in the loop (:func:`drillmc.models.damping.damped_modes` at the parameters' means, the
+    layer after the transition)."""
+    from .models.damping import damped_modes  # noqa: PLC0415
+
+    sidecar, config = sweep.load(path)
+    lines = [
+        "### The paper's question with a driven top",
+        "",
+        "The step study's string and rock, the top driven instead of held at the paper's "
+        "constant speed: a top drive of 10 J_b = 0.318 kg m2 under each controller at the "
+        "paper's Omega (`drillmc.report.CONTROLLER_TOPS`). " + sweep.kinds_report(sidecar, config),
+        "",
+        "Each kind's least damped mode, linearised about steady rotation at Omega in the lower "
+        "layer (`drillmc modes`):",
+        "",
+        "| kind | f [Hz] | damping ratio | linearly |",
+        "|---|---|---|---|",
+    ]
+    unstable = []
+    for cell in config.cells:
+        values = {name: float(p.centre()) for name, p in cell.parameters.items()}
+        modes = damped_modes(cell.model, values, layer=2)
+        k = int(np.argmin(modes.damping))
+        lines.append(
+            f"| {cell.model.top.kind} | {modes.frequencies[k]:.4g} | {modes.damping[k]:+.3g} | "
+            f"{'stable' if modes.stable else 'unstable'} |"
+        )
+        unstable += [] if modes.stable else [cell.model.top.kind]
+    lines.append("")
+    if unstable:
+        lines += [
+            f"Linearly unstable here: {', '.join(unstable)}. Such a top's oscillation grows "
+            "instead of sticking (its median severity says how far): a low P(stick-slip) is "
+            "then no success.",
+            "",
+        ]
     for name in figures:
         lines += [f"![{name}]({name})", ""]
     return "\n".join(lines)
