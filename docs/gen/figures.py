@@ -45,6 +45,7 @@ NAMES = (
     *(f"{prefix}_{name}" for prefix in ("compare", "step") for name in FIGURES),
     "map_stick_slip_map",
     "sobol_sobol_indices",
+    "controllers_controller_map",
     "rig_signals",
     "rig_cycles",
     "rig_posterior",
@@ -75,6 +76,7 @@ def draw(out: Path) -> list[Path]:
     sensitivity.run(
         step.replace(n_samples=report.SOBOL_SAMPLES), work / "sobol.h5", progress=False
     )
+    sweep.run(*report.controller_study(), work / "controllers.h5", progress=False)
     with contextlib.redirect_stdout(io.StringIO()):  # its table is on the modes page
         code = main(["modes", str(NL4), "--plot", str(out / "modes_nl4.png")])
     prob = calibration.problem(read_measurement(RIG), (37.0, 41.0), calibration.DEFAULT_FIT)
@@ -95,7 +97,8 @@ def draw(out: Path) -> list[Path]:
         seed=0,
     )
     plots.plot_files(shapes, work, compare=True)
-    plots.plot_files([shapes[0], work / "map.h5", work / "sobol.h5", work / "rig.fit.h5"], work)
+    studies = [work / f"{name}.h5" for name in ("map", "sobol", "controllers")]
+    plots.plot_files([shapes[0], *studies, work / "rig.fit.h5"], work)
     if code:
         raise RuntimeError(f"drillmc modes exited {code} while drawing the docs' figures")
     for png in work.glob("*.png"):

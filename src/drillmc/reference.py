@@ -83,7 +83,12 @@ def reference() -> str:
         'too) or `"stiff"` (`k_p = 50 zeta`, `k_i = (5 s^-2) J`); `zeta` is the pipe\'s '
         "characteristic impedance below the top, `I_p sqrt(G rho)` of the first geometry "
         "section, or `sqrt(k_1 J_1)` of a string given as lists ([Specification](../spec.md) "
-        "section 10).",
+        'section 10); `"none"`: the gains as given.',
+        "",
+        "`[top.kinds.KIND]`: a kind's own settings (any of its keys above, and its own `tune`), "
+        "applied over `[top]`'s wherever that kind is the top: a run of it, `--set "
+        "top.kind=KIND`, the cells of `--grid top.kind=...` "
+        "([maps that compare controllers](../how-to/studies.md#maps-that-compare-controllers)).",
         "",
         "| `[bit] law` | parameter | units | default | meaning |",
         "|---|---|---|---|---|",
