@@ -86,8 +86,8 @@ def reference() -> str:
         'section 10); `"none"`: the gains as given.',
         "",
         "`[top.kinds.KIND]`: a kind's own settings (any of its keys above, and its own `tune`), "
-        "applied over `[top]`'s wherever that kind is the top: a run of it, `--set "
-        "top.kind=KIND`, the cells of `--grid top.kind=...` "
+        "applied over `[top]`'s wherever that kind is the top: a run of it, a `top.kind` set "
+        "on the command line, the cells of a grid over `top.kind` "
         "([maps that compare controllers](../how-to/studies.md#maps-that-compare-controllers)).",
         "",
         "| `[bit] law` | parameter | units | default | meaning |",

@@ -85,7 +85,10 @@ def _fields(
     tables = {} if tables is None else tables
     used: set[str] = set()
     # where the user gave each parameter: [parameters] overrides the model's sections
-    keys = sections.keys | {name: f"parameters.{name}" for name in raw.get("parameters", {})}
+    # a parameter given nowhere is the setting of the section that declares it (top.lp)
+    declared = {} if model.paper else _setting_keys(model)
+    keys = declared | sections.keys
+    keys |= {name: f"parameters.{name}" for name in raw.get("parameters", {})}
     parameters = {
         name: _parameter(
             keys.get(name, f"parameters.{name}"),
@@ -137,6 +140,14 @@ def _fields(
             "top_kinds": sections.kinds,
         }
     )
+
+
+def _setting_keys(model: Chain) -> dict[str, str]:
+    """Each parameter of the model's top and law by its section's setting (``tau_lp`` ->
+    ``top.lp``, ``gamma_b`` -> ``bit.gamma_b``): where a user would give it."""
+    return {f"{spec.name}": f"top.{spec.setting}" for spec in model.top.parameters} | {
+        spec.name: f"bit.{spec.setting}" for spec in model.law.parameters
+    }
 
 
 def _tune(

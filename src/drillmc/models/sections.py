@@ -117,6 +117,10 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     values: dict[str, Any] = {}
     keys: dict[str, str] = {}
     _settings("top", top_table, _structural(top), top.parameters, values, keys)
+    setting = {spec.setting: spec.name for spec in top.parameters}
+    for key in kinds.get(kind, {}):  # where the user gave it: the kind's own table
+        if key in setting:
+            keys[setting[key]] = f"top.{KINDS}.{kind}.{key}"
     _settings("bit", bit_table, ("law",), law.parameters, values, keys)
     n, string_values, lumped, sources = _string(_table(raw, "string"))
     model = Chain(n=n, law=law, top=top)
