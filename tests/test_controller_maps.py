@@ -208,6 +208,9 @@ def test_a_kind_table_is_checked_and_applies_wherever_its_kind_is_the_top():
     assert info.value.key == "top.kinds.pi.J_c"
     with pytest.raises(ConfigError, match="is not a top") as info:
         _four_dof("top.kinds.motor.J=5.0")
+    with pytest.raises(ConfigError, match="must be > 0") as info:  # named where it was given
+        _four_dof("top.kind='z_torque'", "top.kinds.z_torque.lp=-1.0")
+    assert info.value.key == "top.kinds.z_torque.lp"
     config = _four_dof("top.kinds.soft_speed.J_c=400.0", "top.kind='soft_speed'")
     assert config.parameters["J_c"].centre() == 400.0
     again = drillmc.config_from_dict(tomllib.loads(config.to_toml()))
