@@ -291,30 +291,14 @@ class Config:
         the model's parameters, and for a sweep over ``top.kind`` every other kind's own after
         them, in the order of the cells (a cell's row holds NaN in the columns its kind does
         not have)."""
-        specs = list(self.model.parameters)
-        if isinstance(self.study, Grid) and "top.kind" in self.study.keys:
-            for cell in self.cells:
-                names = {spec.name for spec in specs}
-                specs += [spec for spec in cell.model.parameters if spec.name not in names]
-        return tuple(specs)
+        return self._every_kind("parameters")
 
     @cached_property
     def summaries(self) -> tuple[Any, ...]:
         """The summaries a run stores (:class:`drillmc.schema.Field`): the model's, and for a
         sweep over ``top.kind`` every other kind's after them (NaN in a cell whose kind has
         none: the paper's prescribed top has no motor torque)."""
-        fields = list(self.model.summaries)
-        if isinstance(self.study, Grid) and "top.kind" in self.study.keys:
-            for cell in self.cells:
-                names = {f.name for f in fields}
-                fields += [f for f in cell.model.summaries if f.name not in names]
-        return tuple(fields)
-
-    def summary_columns(self, cell: Config) -> np.ndarray:
-        """The columns of :attr:`summaries` that hold ``cell``'s summaries, in its model's
-        order."""
-        index = {f.name: j for j, f in enumerate(self.summaries)}
-        return np.array([index[f.name] for f in cell.model.summaries], dtype=np.intp)
+        return self._every_kind("summaries")
 
     @property
     def matrix_names(self) -> tuple[str, ...]:
@@ -322,11 +306,31 @@ class Config:
         return tuple(spec.name for spec in self.matrix_parameters)
 
     def cell_columns(self, cell: Config) -> np.ndarray:
-        """The columns of :attr:`matrix_names` that hold ``cell``'s parameters, in its model's
-        order (``P[:, config.cell_columns(cell)]`` are the cell's rows as its kernel takes
-        them)."""
-        index = {name: j for j, name in enumerate(self.matrix_names)}
-        return np.array([index[name] for name in cell.model.names], dtype=np.intp)
+        """The columns of :attr:`matrix_parameters` that hold ``cell``'s parameters, in its
+        model's order (``P[:, config.cell_columns(cell)]`` are the cell's rows as its kernel
+        takes them)."""
+        return _columns(self.matrix_parameters, cell.model.parameters)
+
+    def summary_columns(self, cell: Config) -> np.ndarray:
+        """The columns of :attr:`summaries` that hold ``cell``'s summaries, in its model's
+        order."""
+        return _columns(self.summaries, cell.model.summaries)
+
+    def _every_kind(self, what: str) -> tuple[Any, ...]:
+        """The model's declarations ``what`` (``"parameters"``, ``"summaries"``), then those
+        of every other kind of top of a sweep over ``top.kind`` that are new, by name."""
+        items = list(getattr(self.model, what))
+        if isinstance(self.study, Grid) and "top.kind" in self.study.keys:
+            for cell in self.cells:
+                names = {item.name for item in items}
+                items += [item for item in getattr(cell.model, what) if item.name not in names]
+        return tuple(items)
+
+
+def _columns(every: tuple[Any, ...], own: tuple[Any, ...]) -> np.ndarray:
+    """Where each of ``own``'s declarations stands among ``every``'s, by name."""
+    index = {item.name: j for j, item in enumerate(every)}
+    return np.array([index[item.name] for item in own], dtype=np.intp)
 
 
 def _validate(
