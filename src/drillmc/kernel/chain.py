@@ -456,6 +456,9 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
     stuck = rec[STUCK, 0] != 0.0
     events = 0
     while t < t_target:
+        if events > MAX_EVENTS_PER_STEP:  # checked here: an event's path may continue the loop
+            rec[FAILED, 0] = 1.0
+            return i_drive
         # The interval up to the next breakpoint, drive knot or the end of the nominal step.
         i_drive = next_piece(drive, i_drive, t)
         Omega, dOmega, t_knot = drive_piece(drive, Omega_c, i_drive, t)
@@ -575,9 +578,9 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
                 # Reversal: T_eb exceeds T_sb the other way; slip on along T_eb.
                 s = 1.0 if T_eb >= 0.0 else -1.0
             events += 1
-        if events > MAX_EVENTS_PER_STEP:
-            rec[FAILED, 0] = 1.0
-            return i_drive
+    if events > MAX_EVENTS_PER_STEP:
+        rec[FAILED, 0] = 1.0
+        return i_drive
     rec[DIRECTION, 0] = s
     rec[STUCK, 0] = 1.0 if stuck else 0.0
     return i_drive
