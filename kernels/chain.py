@@ -14,12 +14,16 @@ segment boundary, so each integration sees smooth equations only:
 - a slip phase has ``s = sign(w_N)`` frozen and the law's smooth continuation in ``s*w_N``; it ends
   where ``s*w_N`` falls to 0 (terminal event); there the bit sticks if ``|T_eb| <= T_sb``, else it
   slips on in the direction of ``T_eb``;
-- a PI controller with a torque limit ``L`` has three modes: free (``T_m = k_p e + k_i I``,
-  ``dI/dt = e``), clipped (``T_m = +-L``, ``dI/dt = 0``: anti-windup) and, where neither is
-  consistent at the limit (the clipped motion would leave the limit inwards while the free one
-  would cross it outwards), held at the limit with the integral moving just enough to keep
-  ``k_p e + k_i I = +-L`` (the Filippov solution; the limit of any smoothed clip). The switches
-  are terminal events on ``+-(k_p e + k_i I) - L`` and on the held mode's two rates.
+- a PI controller (``pi``, ``soft_speed``, ``z_torque``) with a torque limit ``L`` has three
+  modes on its command before the limit, ``q``: free (``T_m = q``, ``dI/dt = e``), clipped
+  (``T_m = +-L``, ``dI/dt = 0``: anti-windup) and, where neither is consistent at the limit (the
+  clipped motion would leave the limit inwards while the free one would cross it outwards), held
+  at the limit with the integral moving just enough to keep ``q = +-L`` (the Filippov solution;
+  the limit of any smoothed clip). ``q = k_p e + k_i I`` (``e`` the ``z_torque``'s corrected
+  error), the ``soft_speed``'s ``k_p e + k_i I + J_c dw_0/dt`` of its free motion, ``(J u - J_c
+  (c_r w_0 + S_1)) / (J - J_c)``; the rate of ``q`` along the clipped motion is taken from the
+  right-hand side itself (the ``soft_speed``'s holds ``dS_1/dt``, the string's). The switches are
+  terminal events on ``+-q - L`` and on the held mode's two rates.
 
 Model (docs/spec.md section 7): twists ``phi_i = theta_(i-1) - theta_i``, speeds ``w_i``,
 ``S_i = c_i (w_(i-1) - w_i) + k_i phi_i``, ``J_i dw_i/dt = S_i - S_(i+1) - d_i w_i`` for the pipes,
@@ -202,15 +206,15 @@ def simulate_chain(
     to the top. ``top``: ``dict(kind="speed", Omega=, drive=None|(times, speeds))``,
     ``dict(kind="torque", J=, c_r=, torque=)``, ``dict(kind="pi", J=, c_r=, speed=value|(times,
     speeds), k_p=, k_i=, limit=None|value)``, ``dict(kind="soft_speed", ..., J_c=)`` (a PI with
-    inertia compensation: ``T_m = k_p e + k_i int e + J_c dw_0/dt``, no limit) or
-    ``dict(kind="z_torque", ..., g=, zeta=, hp=, lp=)`` (``e = Omega - LP(w_0) - g
-    LP(HP(tau))/zeta``, ``tau = LP(T_m) - J dw_0/dt``, first-order filters of time constants
-    ``lp`` and ``hp`` [s], no limit). ``law``: ``dict(name="karnopp_exp", gamma_b=)``,
-    ``dict(name="coulomb")``, ``dict(name="stribeck", w_s=, delta=)``, ``dict(name="field",
-    a=(a0, a1, a2, a3))``. ``rock``: ``T_cb1, T_cb2, T_sb1, T_sb2`` (``WOB1, WOB2`` for the field
-    law, or ``wob=(times, values)``), ``t1, t2, shape, step_at``. ``initial``: ``speeds`` (N,; or
-    N + 1 with the top's first for a driven top), ``twists`` (N,), ``integral``; by default at
-    rest, untwisted, the bit stuck.
+    inertia compensation: ``T_m = k_p e + k_i int e + J_c dw_0/dt``, the whole command clipped
+    by ``limit``) or ``dict(kind="z_torque", ..., g=, zeta=, hp=, lp=)`` (``e = Omega - LP(w_0)
+    - g LP(HP(tau))/zeta``, ``tau = LP(T_m) - J dw_0/dt``, first-order filters of time
+    constants ``lp`` and ``hp`` [s]; ``limit`` clips ``T_m``, the filter's input). ``law``:
+    ``dict(name="karnopp_exp", gamma_b=)``, ``dict(name="coulomb")``, ``dict(name="stribeck",
+    w_s=, delta=)``, ``dict(name="field", a=(a0, a1, a2, a3))``. ``rock``: ``T_cb1, T_cb2,
+    T_sb1, T_sb2`` (``WOB1, WOB2`` for the field law, or ``wob=(times, values)``), ``t1, t2,
+    shape, step_at``. ``initial``: ``speeds`` (N,; or N + 1 with the top's first for a driven
+    top), ``twists`` (N,), ``integral``; by default at rest, untwisted, the bit stuck.
 
     Returns ``time``, ``bit_speed``, ``torque_on_bit`` (in stick ``T_eb``, in slip the law's
     torque), ``speeds`` (N + 1, n: the top's speed first), ``twists`` (N, n), ``motor_torque``
@@ -220,7 +224,7 @@ def simulate_chain(
     "breakaway", "reversal": a slip phase that ends with the bit turning back at once; for a
     limited PI the mode it enters, "clip", "free" or "hold"), and the state just after it
     (``speeds``, ``twists``, ``integral``, ``T_eb``, ``motor_torque``). Outputs are
-    right-continuous at events.
+    right-continuous at events. A limit needs ``k_i > 0``.
     """
     J = np.asarray(J, dtype=float).ravel()
     N = J.size
@@ -249,8 +253,6 @@ def simulate_chain(
     is_pi = kind in ("pi", "soft_speed", "z_torque")  # a PI on a speed error: an integral
     L = math.inf
     J_c = 0.0
-    if kind in ("soft_speed", "z_torque") and top.get("limit") is not None:
-        raise ValueError(f"top: a {kind} has no torque limit")
     if kind == "soft_speed":
         J_c = float(top.get("J_c", 0.0))
     if kind == "z_torque":
@@ -364,7 +366,7 @@ def simulate_chain(
         return set_speed(x) - y[0]
 
     def top_acceleration(x: float, y: np.ndarray, S1: float) -> float:
-        if kind == "soft_speed":  # T_m = u + J_c dw_0/dt: an inertia J - J_c
+        if kind == "soft_speed" and seg.pi == "free":  # T_m = u + J_c dw_0/dt: J - J_c
             u = k_p * error(x, y) + k_i * y[1]
             return (u - c_r * y[0] - S1) / (J0 - J_c)
         return (motor(x, y, S1) - c_r * y[0] - S1) / J0
@@ -374,11 +376,35 @@ def simulate_chain(
             return S1
         if kind == "torque":
             return T_motor
+        if seg.pi != "free":
+            return seg.sigma * L
         if kind == "soft_speed":
             return k_p * error(x, y) + k_i * y[1] + J_c * top_acceleration(x, y, S1)
-        if seg.pi == "free":
-            return k_p * error(x, y) + k_i * y[1]
-        return seg.sigma * L
+        return k_p * error(x, y) + k_i * y[1]
+
+    def command(x: float, y: np.ndarray) -> float:
+        """The PI's command before the limit, ``q`` [N m] (module docstring)."""
+        u = k_p * error(x, y) + k_i * y[1]
+        if kind == "soft_speed":
+            S1 = springs(x, y)[1][0]
+            return (J0 * u - J_c * (c_r * y[0] + S1)) / (J0 - J_c)
+        return u
+
+    # dq/dI: how the command moves with the integral [N m/rad]
+    beta = k_i * J0 / (J0 - J_c) if kind == "soft_speed" else k_i if is_pi else 0.0
+
+    def command_rate(dy: np.ndarray) -> float:
+        """The rate of the command ``q`` along the rates ``dy`` [N m/s] (the set speed's from
+        the segment)."""
+        if kind == "z_torque":
+            de = seg.Os - dy[2] - g * dy[5] / zeta
+        else:
+            de = seg.Os - dy[0]
+        du = k_p * de + k_i * dy[1]
+        if kind == "soft_speed":  # S_1 = c_1 (w_0 - w_1) + k_1 phi_1
+            dS1 = c[0] * (dy[0] - dy[i_w]) + k[0] * dy[i_phi]
+            return (J0 * du - J_c * (c_r * dy[0] + dS1)) / (J0 - J_c)
+        return du
 
     def rhs(x: float, y: np.ndarray) -> np.ndarray:
         rel, S = springs(x, y)
@@ -401,29 +427,25 @@ def simulate_chain(
                 dy[4] = (tau - y[4]) / hp
                 dy[5] = (tau - y[4] - y[5]) / lp
             if is_pi:
-                if seg.pi == "free":
-                    dy[1] = error(x, y)
-                elif seg.pi == "clip":
-                    dy[1] = 0.0
-                else:  # held at the limit: k_p e + k_i I stays sigma*L
-                    dy[1] = -k_p * (seg.Os - dy[0]) / k_i
+                dy[1] = error(x, y) if seg.pi == "free" else 0.0
+                if seg.pi == "hold":  # held at the limit: the command q stays sigma*L
+                    dy[1] = -command_rate(dy) / beta
         return dy
 
     def T_eb(x: float, y: np.ndarray) -> float:
         return springs(x, y)[1][-1] - cb_bit * (0.0 if seg.stuck else y[i_bit])
 
-    def pi_u(x: float, y: np.ndarray) -> float:
-        return k_p * (set_speed(x) - y[0]) + k_i * y[1]
-
     def pi_rates(x: float, y: np.ndarray, sigma: float) -> tuple[float, float]:
-        """At the limit ``sigma*u = L``: the rate of ``sigma*u`` clipped and free."""
-        S1 = springs(x, y)[1][0]
-        dw0 = (sigma * L - c_r * y[0] - S1) / J0
-        a = sigma * k_p * (seg.Os - dw0)
-        return a, a + sigma * k_i * (set_speed(x) - y[0])
+        """At the limit ``sigma*q = L``: the rate of ``sigma*q`` clipped and free (the motions
+        differ in the integral's rate alone, ``dq/dt`` by ``beta e``)."""
+        mode = seg.pi, seg.sigma
+        seg.pi, seg.sigma = "clip", sigma
+        a = sigma * command_rate(rhs(x, y))
+        seg.pi, seg.sigma = mode
+        return a, a + sigma * beta * error(x, y)
 
     def pi_decide(x: float, y: np.ndarray, sigma: float) -> None:
-        """The PI's mode at the limit ``sigma*u = L``."""
+        """The PI's mode at the limit ``sigma*q = L``."""
         a, b = pi_rates(x, y, sigma)
         if a < 0 and b < 0:
             seg.pi = "free"
@@ -449,10 +471,10 @@ def simulate_chain(
             add(lambda x, y: seg.s * y[i_bit], -1.0, "slip_end")
         if is_pi and L < math.inf:
             if seg.pi == "free":
-                add(lambda x, y: pi_u(x, y) - L, 1.0, "clip+")
-                add(lambda x, y: -pi_u(x, y) - L, 1.0, "clip-")
+                add(lambda x, y: command(x, y) - L, 1.0, "clip+")
+                add(lambda x, y: -command(x, y) - L, 1.0, "clip-")
             elif seg.pi == "clip":
-                add(lambda x, y: seg.sigma * pi_u(x, y) - L, -1.0, "unclip")
+                add(lambda x, y: seg.sigma * command(x, y) - L, -1.0, "unclip")
             else:
                 add(lambda x, y: pi_rates(x, y, seg.sigma)[0], 1.0, "hold_to_clip")
                 add(lambda x, y: pi_rates(x, y, seg.sigma)[1], -1.0, "hold_to_free")
@@ -495,7 +517,7 @@ def simulate_chain(
     seg.stuck = sticky and y[i_bit] == 0.0
     seg.s = _sign(y[i_bit])
     if is_pi and L < math.inf:
-        u0 = pi_u(0.0, y)
+        u0 = command(0.0, y)
         if abs(u0) > L:
             seg.pi, seg.sigma = "clip", _sign(u0)
         elif abs(u0) == L:

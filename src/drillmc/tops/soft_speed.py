@@ -14,9 +14,28 @@ moves as an inertia ``J_0 - J_c``:
 Tuned to the string (``[top] tune = "impedance"``), ``k_p`` matches the pipe's characteristic
 impedance and ``k_i`` puts the top's resonance on the string's lowest mode, so that the top
 absorbs the torsional waves the bit sends up instead of reflecting them. Its state is ``w_0``
-and ``I`` [rad], from rest and zero. No torque limit: a motor torque that the compensation makes
-depend on the top's acceleration has no clip that the kernel's exact events cover yet (``pi``
-has one).
+and ``I`` [rad], from rest and zero.
+
+No torque limit yet (``pi`` and ``z_torque`` have one). Simulator4nDOF clips the whole command,
+and so would the limit here: with ``u = k_p e + k_i I`` the demand before the limit is ``v = u
++ J_c dw_0/dt`` of the free motion,
+
+    v = (J_0 u - J_c (c_r w_0 + S_1)) / (J_0 - J_c)
+
+(the loop ``T_m = clip(u + J_c (T_m - c_r w_0 - S_1) / J_0)`` has this one solution while ``|v|
+< L``, and ``T_m = sigma L`` while ``sigma v > L``, as ``J_c < J_0``); free, clipped at ``sigma
+L`` (``J_0 dw_0/dt = sigma L - c_r w_0 - S_1``, the integral held) and held at ``sigma L`` are
+``pi``'s modes on ``v``. But ``v`` holds ``S_1``, so the rate of ``sigma v`` along the clipped
+motion at the limit,
+
+    a = sigma (J_0 k_p (dOmega/dt - dw_0/dt) - J_c (c_r dw_0/dt + dS_1/dt)) / (J_0 - J_c),
+
+holds ``dS_1/dt = c_1 (dw_0/dt - dw_1/dt) + k_1 (w_0 - w_1)``, the string's (the free motion's is
+``b = a + sigma J_0 k_i e / (J_0 - J_c)``: the two agree at the limit but for the integral). The
+held mode's integral, ``k_i J_0 dI/dt = -sigma (J_0 - J_c) a``, and the choice of mode at the
+limit (held if ``a <= 0 <= b``) need it, and a top's functions are given ``S_1`` alone
+(:class:`drillmc.tops.base.Modes`). The event-driven reference (``kernels/chain.py``) integrates
+this limit from its own right-hand side.
 """
 
 from __future__ import annotations
