@@ -34,7 +34,7 @@ from kernels.chain import simulate_chain as reference_chain
 CONTROLLERS = {
     "soft_speed": (
         {"speed": 5.0, "k_p": 20000.0, "k_i": 5000.0, "J_c": 500.0},
-        {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "J_c": 500.0},
+        {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "J_c": 500.0, "T_max": math.inf},
         0.01,
     ),
     "z_torque": (
@@ -109,8 +109,9 @@ def test_a_controller_matches_the_reference_and_converges_at_fourth_order(kind):
 
 
 def test_soft_speed_without_compensation_is_the_pi_bit_for_bit():
-    soft = _run("soft_speed", {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "J_c": 0.0}, 0.01)
-    pi = _run("pi", {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "T_max": math.inf}, 0.01)
+    gains = {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "T_max": math.inf}
+    soft = _run("soft_speed", gains | {"J_c": 0.0}, 0.01)
+    pi = _run("pi", gains, 0.01)
     assert soft.keys() == pi.keys()
     for name in soft:
         np.testing.assert_array_equal(soft[name], pi[name], err_msg=name, strict=True)
@@ -118,7 +119,7 @@ def test_soft_speed_without_compensation_is_the_pi_bit_for_bit():
 
 def test_the_compensation_makes_the_top_lighter():
     """The top moves as J - J_c: its first oscillation about the set speed is faster."""
-    gains = {"Omega": 5.0, "k_p": 500.0, "k_i": 100.0}
+    gains = {"Omega": 5.0, "k_p": 500.0, "k_i": 100.0, "T_max": math.inf}
     heavy = _run("soft_speed", gains | {"J_c": 0.0}, 0.01, all_speeds=True)["speed"][0, 0]
     light = _run("soft_speed", gains | {"J_c": 800.0}, 0.01, all_speeds=True)["speed"][0, 0]
     t = np.arange(heavy.size) * 0.01
@@ -186,15 +187,18 @@ def test_a_z_torque_limit_that_never_clips_is_no_limit_bit_for_bit():
         np.testing.assert_array_equal(free[name], limited[name], err_msg=name, strict=True)
 
 
-def test_the_reference_holds_a_limited_soft_speed_s_whole_command_at_the_limit():
-    """kernels/chain.py's soft_speed under a limit (the package's has none: its held mode needs
-    the rate of S_1, the string's, which a top's functions are not given): the command before
-    the limit, ``q = (J u - J_c (c_r w_0 + S_1)) / (J - J_c)`` with ``u = k_p e + k_i I``, is
-    inside the limit while free, beyond it while clipped, and held at it (the integral moving)
-    from 10.014 to 10.040 s; the motor torque is ``q`` free and the limit otherwise."""
+def test_a_limited_soft_speed_clips_its_whole_command_as_the_reference_does():
+    """The soft speed's limit clips its whole command, ``v = (J u - J_c (c_r w_0 + S_1)) / (J -
+    J_c)`` with ``u = k_p e + k_i I``: in the reference (``kernels/chain.py``, its own
+    right-hand side) ``v`` is inside the limit while free, beyond it while clipped, and held at
+    it, the integral moving, from 10.014 to 10.040 s (a held mode needs the rate of ``S_1``,
+    the string's, which the kernel gives this top: ``Modes.string_rate``). The kernel follows
+    it through every switch: the bit's speed within the bound at the benchmark's step and half
+    of it, the motor torque at the limit exactly while clipped or held, and its error after the
+    start-up falling at least 8x."""
     L, J, J_c, k_p, k_i = 15000.0, 930.0, 500.0, 20000.0, 5000.0
     gains = {"speed": 5.0, "k_p": k_p, "k_i": k_i, "J_c": J_c, "limit": L}
-    ref = _reference({"kind": "soft_speed"} | gains, 12.0, 1e-10)
+    ref = _reference({"kind": "soft_speed"} | gains, 12.0, 1e-12)
     kinds = [e["kind"] for e in ref["events"]]
     assert kinds == ["free", "breakaway", "hold", "clip", "free"], kinds
     w_0, w_1 = ref["speeds"][0], ref["speeds"][1]
@@ -212,13 +216,28 @@ def test_the_reference_holds_a_limited_soft_speed_s_whole_command_at_the_limit()
     assert (q[mode == "clip"] > L).all() and (np.abs(q[mode == "free"]) < L).all()
     np.testing.assert_allclose(T_m[mode == "free"], q[mode == "free"], rtol=1e-12)
     assert (T_m[mode != "free"] == L).all()
+    values = {"Omega": 5.0, "k_p": k_p, "k_i": k_i, "J_c": J_c, "T_max": L}
+    after = ref["time"] >= 1.0
+    errors = []
+    for step in (0.01, 0.005):
+        out = _run("soft_speed", values, step, t_end=12.0)
+        w = out["bit_speed"][0]
+        agree = (w == 0.0) == (ref["bit_speed"] == 0.0)
+        assert agree.mean() > 0.995
+        assert np.abs(w - ref["bit_speed"])[agree].max() <= BOUND
+        T_k = out["motor_torque"][0]
+        assert np.abs(T_k).max() <= L
+        assert (T_k[held & agree] == L).all() and (T_k[(mode == "clip") & agree] == L).all()
+        errors.append(np.abs(T_k - T_m)[agree & after].max())
+    assert errors[0] <= 1e-5 * L, errors
+    assert errors[0] / errors[1] >= 8.0, errors
 
 
 @pytest.mark.parametrize(
     "overrides, key, message",
     [
         (['top.kind="soft_speed"', "top.J_c=930.0"], "top.J_c", "J_c >= J_0"),
-        (['top.kind="soft_speed"', "top.limit=9000.0"], "top.limit", "allowed: kind, tune, J,"),
+        (['top.kind="soft_speed"', "top.limit=0.0"], "top.limit", "must be > 0"),
         (['top.kind="z_torque"', "top.lp=0.0"], "top.lp", "must be > 0"),
         (['top.kind="z_torque"', "top.limit=0.0"], "top.limit", "must be > 0"),
         (['top.kind="z_torque"'], "simulation.dt", "tau_lp"),

@@ -82,6 +82,8 @@ from .physics import (
     top_speed,
     top_state,
     top_store,
+    top_string,
+    top_string_rate,
     top_switches,
 )
 from .profile import Profile, breakpoints, jump_time, piece, ramp_slope, value_at
@@ -221,8 +223,13 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     i_drive = knot_index(drive, t, int(rec[DRIVE_PIECE, 0]))
     if top_switches(top) and k0 == 0:
         Omega, dOmega, _ = drive_piece(drive, Omega_c, i_drive, 0.0)
-        S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
-        rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(top, W, Y, n), Omega, dOmega, S_1)
+        A = wob_piece(drive, i_drive, 0.0, A1, 0.0)[0]  # the rock at t = 0
+        B = wob_piece(drive, i_drive, 0.0, B1, 0.0)[0]
+        prof = Profile(T_cb=A, dT_cb=0.0, T_sb=B, dT_sb=0.0, Omega=Omega,
+                       dOmega=slope_field(drive, dOmega))  # fmt: skip
+        S = string_at(Y, 0.0, W, n, rec[DIRECTION, 0], rec[STUCK, 0] != 0.0, G, c_b, law, top,
+                      p, prof)  # fmt: skip
+        rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(top, W, Y, n), Omega, dOmega, S)
     if top_switches(top):
         W[Y, W.shape[1] - 1] = rec[TOP_MODE, 0]  # the mode rides in W's last column
     for kk in range(k0, k1):
@@ -301,7 +308,9 @@ def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
         B = prof.T_sb + prof.dT_sb * tau
         T_fb = s * law_torque(law, p, s * w_b, A, B)
         W[dst, bit] = (G[SPRING, n - 1] - (c_b + G[LOCAL, n - 1]) * w_b - T_fb) * G[INV_J, n - 1]
-    top_store(top, W, dst, n, top_rates(top, p, x, ref, drive_rate(prof.dOmega), G[SPRING, 0],
+    dS = G[STIFFNESS, 0] * W[dst, 0] - G[DAMPING, 0] * W[dst, n]  # S_1's rate but c_1 dw_0
+    S = top_string(top, G[SPRING, 0], dS, G[DAMPING, 0])
+    top_store(top, W, dst, n, top_rates(top, p, x, ref, drive_rate(prof.dOmega), S,
                                         top_mode_in(top, W, src)))  # fmt: skip
 
 
@@ -343,7 +352,7 @@ def top_spring_torque(W, row, n, top, p, ref, G):
 
 
 @kernel_function
-def event_value(kind, W, row, h, n, s, top, p, G, prof):
+def event_value(kind, W, row, h, n, s, stuck, G, c_b, law, top, p, prof):
     """The event's residual at the state ``W[row]``, ``h`` seconds into the interval of
     ``prof``: ``s w_N`` (:data:`ZERO_SPEED`), ``|T_eb| - T_sb`` (:data:`BREAKAWAY`) or the
     top's switch residual in its mode (:data:`TOP_SWITCH` + which)."""
@@ -352,10 +361,25 @@ def event_value(kind, W, row, h, n, s, top, p, G, prof):
     ref = drive_at(prof.Omega, prof.dOmega, h)
     if kind >= TOP_SWITCH:
         return top_mode_residual(top, p, top_state(top, W, row, n), ref, drive_rate(prof.dOmega),
-                                 top_spring_torque(W, row, n, top, p, ref, G),
+                                 string_at(row, h, W, n, s, stuck, G, c_b, law, top, p, prof),
                                  top_mode_in(top, W, row),
                                  kind - TOP_SWITCH)  # fmt: skip
     return abs(bit_string_torque(W, row, n, top, p, ref, G)) - (prof.T_sb + prof.dT_sb * h)
+
+
+@kernel_function
+def string_at(row, tau, W, n, s, stuck, G, c_b, law, top, p, prof):
+    """What the top's mode functions take of the string at the state ``W[row]``, ``tau``
+    seconds into the interval of ``prof`` (:func:`~drillmc.kernel.physics.top_string`): for a
+    top that takes the string's torque rate, the chain's rates there are computed (into
+    ``W[K4]``, free between steps) for ``dw_1/dt``."""
+    ref = drive_at(prof.Omega, prof.dOmega, tau)
+    S_1 = top_spring_torque(W, row, n, top, p, ref, G)
+    dS = 0.0
+    if top_string_rate(top):
+        rates(tau, W, row, K4, n, s, stuck, G, c_b, law, top, p, prof)
+        dS = G[STIFFNESS, 0] * W[K4, 0] - G[DAMPING, 0] * W[K4, n]
+    return top_string(top, S_1, dS, G[DAMPING, 0])
 
 
 @kernel_function
@@ -375,7 +399,7 @@ def locate(kind, h, g0, g1, W, n, s, stuck, G, c_b, law, top, p, prof):
         if not lo < theta < hi:
             theta = 0.5 * (lo + hi)
         rk4(Y, theta * h, TRIAL, W, n, s, stuck, G, c_b, law, top, p, prof)
-        g = event_value(kind, W, TRIAL, theta * h, n, s, top, p, G, prof)
+        g = event_value(kind, W, TRIAL, theta * h, n, s, stuck, G, c_b, law, top, p, prof)
         if abs(g) <= tolerance or hi - lo <= 1e-15:
             break
         if (g > 0.0) == (g_hi > 0.0):
@@ -398,8 +422,8 @@ def top_event(h, W, n, s, stuck, G, c_b, law, top, p, prof):
     fires (``W[TRIAL]`` then untouched; a top without modes: always, at compile time)."""
     if not top_switches(top):
         return NO_EVENT, -1
-    g1_a = event_value(TOP_SWITCH, W, TRIAL, h, n, s, top, p, G, prof)
-    g1_b = event_value(TOP_SWITCH + 1, W, TRIAL, h, n, s, top, p, G, prof)
+    g1_a = event_value(TOP_SWITCH, W, TRIAL, h, n, s, stuck, G, c_b, law, top, p, prof)
+    g1_b = event_value(TOP_SWITCH + 1, W, TRIAL, h, n, s, stuck, G, c_b, law, top, p, prof)
     theta, which = NO_EVENT, -1
     if g1_a <= 0.0 and g1_b <= 0.0:
         return theta, which
@@ -417,7 +441,7 @@ def top_event(h, W, n, s, stuck, G, c_b, law, top, p, prof):
 def _switch_at(kind, h, g1, W, n, s, stuck, G, c_b, law, top, p, prof):
     """The fraction of the step where the switch ``kind``, ``g1 > 0`` after it, fires: 0 if its
     residual is not negative at the start already."""
-    g0 = event_value(kind, W, Y, 0.0, n, s, top, p, G, prof)
+    g0 = event_value(kind, W, Y, 0.0, n, s, stuck, G, c_b, law, top, p, prof)
     if g0 >= 0.0:
         return 0.0
     return locate(kind, h, g0, g1, W, n, s, stuck, G, c_b, law, top, p, prof)
@@ -434,7 +458,8 @@ def _switch_top(t, t_b, span, theta, which, h, W, n, s, stuck, G, c_b, law, top,
     ref = drive_at(prof.Omega, prof.dOmega, tau)
     W[Y, W.shape[1] - 1] = top_mode_switch(top, p, top_state(top, W, Y, n), ref,
                                            drive_rate(prof.dOmega),
-                                           top_spring_torque(W, Y, n, top, p, ref, G),
+                                           string_at(Y, tau, W, n, s, stuck, G, c_b, law, top, p,
+                                                     prof),
                                            top_mode_in(top, W, Y), which)  # fmt: skip
     return (t_b if (h == span and theta >= 1.0) else t + tau), True
 
@@ -477,9 +502,9 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
         prof = Profile(T_cb=A, dT_cb=dA, T_sb=B, dT_sb=dB, Omega=Omega,
                        dOmega=slope_field(drive, dOmega))  # fmt: skip
         if top_switches(top):
-            S_1 = top_spring_torque(W, Y, n, top, p, Omega, G)
+            S = string_at(Y, 0.0, W, n, s, stuck, G, c_b, law, top, p, prof)
             x = top_state(top, W, Y, n)
-            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, x, Omega, dOmega, S_1,
+            W[Y, W.shape[1] - 1] = top_mode_settle(top, p, x, Omega, dOmega, S,
                                                    top_mode_in(top, W, Y))  # fmt: skip
         refined = not stuck and abs(W[Y, bit]) < run.refine_speed
         h = h_small if refined else run.dt
@@ -496,7 +521,7 @@ def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec
                 events += 1
                 continue
             rk4(Y, h, TRIAL, W, n, s, True, G, c_b, law, top, p, prof)
-            g1 = event_value(BREAKAWAY, W, TRIAL, h, n, s, top, p, G, prof)
+            g1 = event_value(BREAKAWAY, W, TRIAL, h, n, s, True, G, c_b, law, top, p, prof)
             theta_top, which = top_event(h, W, n, s, True, G, c_b, law, top, p, prof)
             if g1 <= 0.0 and theta_top == NO_EVENT:  # a top without modes: g1 <= 0 alone
                 # Stick -> stick: T_sb holds |T_eb| over the step.

@@ -212,6 +212,33 @@ def _top_switches(top):
     return lambda top: False
 
 
+def top_string(top, S_1, dS, c_1):
+    """What a top's mode functions take of the string: ``S_1`` [N m], or for a top whose
+    :class:`~drillmc.tops.base.Modes` declare ``string_rate``, ``(S_1, dS, c_1)``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_string, jit_options=_OPTIONS)
+def _top_string(top, S_1, dS, c_1):
+    modes = _modes(top)
+    if modes is not None and modes.string_rate:
+        return lambda top, S_1, dS, c_1: (S_1, dS, c_1)
+    return lambda top, S_1, dS, c_1: S_1
+
+
+def top_string_rate(top):
+    """The top's mode functions take the string's torque rate (a compile-time constant)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_string_rate, jit_options=_OPTIONS)
+def _top_string_rate(top):
+    modes = _modes(top)
+    if modes is not None and modes.string_rate:
+        return lambda top: True
+    return lambda top: False
+
+
 def top_mode_in(top, W, row):
     """The top's mode at the state ``W[row]`` (its last column) for a top with modes; ``None``,
     read from nowhere, for any other, so that its stages carry no mode at all (an unused

@@ -98,20 +98,14 @@ def top_jacobian(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The top's linear rows, ``dx/dt = F x + g S_1 + ...`` at the reference speed ``speed``
     [rad/s]: ``F`` ``(m, m)`` and ``g`` ``(m,)`` for its ``m`` states, from its own ``rates``
-    (mode 0 for a top with modes), differentiated by unit steps (its equations are affine in
-    the state and ``S_1`` where no limit clips)."""
+    (a top with modes: its plain equations, the free mode's), differentiated by unit steps
+    (its equations are affine in the state and ``S_1`` where no limit clips)."""
     top = model.top
     m = len(top.states)
-    if top.modes is not None:
-        cols, p = _row(top.parameters, values, top.modes.columns)
+    cols, p = _row(top.parameters, values, top.columns)
 
-        def rates(x: np.ndarray, S_1: float) -> np.ndarray:
-            return np.array(top.modes.rates(cols, p, tuple(x), speed, 0.0, S_1, 0.0), float)
-    else:
-        cols, p = _row(top.parameters, values, top.columns)
-
-        def rates(x: np.ndarray, S_1: float) -> np.ndarray:
-            return np.array(top.rates(cols, p, tuple(x), speed, S_1), float)
+    def rates(x: np.ndarray, S_1: float) -> np.ndarray:
+        return np.array(top.rates(cols, p, tuple(x), speed, S_1), float)
 
     x0 = np.zeros(m)
     if m:

@@ -221,6 +221,12 @@ class Modes:
         interval (where ``dref`` may have changed, at a knot of a measured reference speed).
     helpers
         The module's own functions that these call, compiled with them.
+    string_rate
+        The functions but ``motor_torque`` take, in the place of ``S_1``, the tuple ``(S_1,
+        dS, c_1)``: ``dS = k_1 (w_0 - w_1) - c_1 dw_1/dt`` [N m/s], the rate of ``S_1`` but for
+        ``c_1 dw_0/dt``, which the top's own mode gives (a soft speed's limited command holds
+        ``S_1``, so its rate at the limit needs the string's); ``c_1`` [N m s/rad] the first
+        spring's damping. ``False``: ``S_1`` alone.
     """
 
     columns: type
@@ -232,3 +238,4 @@ class Modes:
     switch: Callable[..., float]
     settle: Callable[..., float]
     helpers: tuple[Callable[..., Any], ...] = ()
+    string_rate: bool = False
