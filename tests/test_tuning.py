@@ -72,7 +72,7 @@ def test_stiff_tuning_of_a_lumped_string_and_the_compensated_and_z_torque_tops()
     [
         (['top.tune="soft"'], "'soft' is not a tuning; allowed: impedance, stiff"),
         (["top.tune=3"], "3 is not a tuning"),
-        (['top.kind="torque"', "top.torque=9000.0", 'top.tune="stiff"'], "allowed: kind, J,"),
+        (['top.kind="torque"', "top.torque=9000.0", 'top.tune="stiff"'], "no gains to tune"),
     ],
 )
 def test_a_bad_tuning_is_named(overrides, message):

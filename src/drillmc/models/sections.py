@@ -116,6 +116,12 @@ def read_sections(raw: dict[str, Any]) -> ModelSections:
     law = LAWS[law_name]
     values: dict[str, Any] = {}
     keys: dict[str, str] = {}
+    if "tune" in top_table and not tunable(top):
+        raise ConfigError(
+            "top.tune",
+            f"a {kind!r} top has no gains to tune; a tuning of some kinds only goes in their "
+            f"tables, [top.{KINDS}.KIND]",
+        )
     _settings("top", top_table, _structural(top), top.parameters, values, keys)
     setting = {spec.setting: spec.name for spec in top.parameters}
     for key in kinds.get(kind, {}):  # where the user gave it: the kind's own table
@@ -151,8 +157,9 @@ def kind_tables(top_table: dict[str, Any]) -> dict[str, dict[str, Any]]:
         raise ConfigError(f"top.{KINDS}", "expected a table of tables, one per kind of top")
     for kind, table in tables.items():
         if kind not in TOPS:
+            allowed = _names(TOPS)
             raise ConfigError(
-                f"top.{KINDS}.{_key(kind)}", f"is not a top; allowed: {_names(TOPS)}"
+                f"top.{KINDS}.{_key(kind)}", f"{_short(kind)} is not a top; allowed: {allowed}"
             )
         if not isinstance(table, dict):
             raise ConfigError(f"top.{KINDS}.{kind}", "expected a table of the kind's settings")
