@@ -36,9 +36,10 @@ SOBOL_SAMPLES = 256
 #: under each kind of top on the same samples, the paper's prescribed speed first, then a top
 #: drive of ten times the bit's inertia at the paper's Omega under each controller, tuned to the
 #: one-inertia string (zeta = sqrt(k J_b) = 0.048 N m s/rad): the stiff PI of Simulator4nDOF,
-#: the soft speed (impedance tuning, half the top's inertia compensated) and the Z-torque
-#: (impedance tuning; 4 ms low-passes, which the paper's 10 ms step follows). Data, as a
-#: configuration's ``[top.kinds.KIND]`` tables say it.
+#: the soft speed (impedance tuning, half the top's inertia compensated) and the Z-torque with
+#: gains of its own, as the field case's (k_p = 4 zeta, a small k_i, g = 0.25: its impedance
+#: and stiff tunings are linearly unstable here; 4 ms low-passes, which the paper's 10 ms step
+#: follows). Data, as a configuration's ``[top.kinds.KIND]`` tables say it.
 CONTROLLER_TOPS = """
 [top.kinds.pi]
 J = 0.318
@@ -54,7 +55,11 @@ J_c = 0.159
 [top.kinds.z_torque]
 J = 0.318
 c_r = 0.0
-tune = "impedance"
+tune = "none"
+k_p = 0.1927
+k_i = 0.01
+g = 0.25
+zeta = 0.04818
 lp = 0.004
 """
 #: Its samples a kind.
