@@ -39,7 +39,9 @@ for _top in TOPS.values():
         _m = _top.modes
         for _fn in (_m.start, _m.rates, _m.motor_torque, _m.residual, _m.switch, _m.settle,
                     *_m.helpers):  # fmt: skip
-            register_jitable(**_OPTIONS)(_fn)
+            if _fn not in _registered:  # the tops' modes share drillmc.tops.clip's
+                register_jitable(**_OPTIONS)(_fn)
+                _registered.add(_fn)
 
 _LAW_OF = {law.columns: law for law in LAWS.values()}
 _TOP_OF = {top.columns: top for top in TOPS.values()}

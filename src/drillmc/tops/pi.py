@@ -8,9 +8,10 @@ speed controller (docs/spec.md section 7):
 ``I`` [rad], from rest and zero. A stiff controller reflects the string's torsional waves back
 down and sustains stick-slip; a soft one absorbs them.
 
-With a finite torque limit ``L = T_max`` the controller has three modes (:data:`MODES`), a
-discrete state of the sample whose switches the chain kernel locates inside the step, as in
-the event-driven reference (``kernels/chain.py``); the demand is ``u = k_p (Omega - w_0) + k_i I``:
+With a finite torque limit ``L = T_max`` the controller has three modes
+(:data:`drillmc.tops.clip.MODES`), a discrete state of the sample whose switches the chain
+kernel locates inside the step, as in the event-driven reference (``kernels/chain.py``); the
+demand is ``u = k_p (Omega - w_0) + k_i I``:
 
 - free (mode ``0``): ``T_m = u``, ``dI/dt = Omega - w_0``, while ``|u| < L``;
 - clipped at ``sigma L`` (mode ``sigma``, ``sigma = +-1``): ``T_m = sigma L`` and the integral
@@ -35,6 +36,17 @@ import numpy as np
 
 from ..spec import ParameterSpec, columns, non_negative
 from .base import Linear, Modes, Top, first_state, set_speed
+from .clip import (
+    CLIPPED,
+    FREE,
+    HELD,
+    HELPERS,
+    decided,
+    entered,
+    left_held,
+    side,
+    switch_side,
+)
 from .torque import DAMPING, INERTIA
 
 PROPORTIONAL = non_negative("k_p", "N m s/rad", "proportional gain", 20000.0)
@@ -54,11 +66,6 @@ PIColumns = columns("PIColumns", PARAMETERS, __name__)
 #: :data:`PIColumns`' fields under another class, for a run where some sample's torque limit is
 #: finite: the kernel compiles the controller's modes for it.
 LimitedPIColumns = columns("LimitedPIColumns", PARAMETERS, __name__)
-
-
-#: The modes' codes: free, clipped at +-L (``+-CLIPPED``), held at +-L (``+-HELD``).
-FREE, CLIPPED, HELD = 0.0, 1.0, 2.0
-MODES = {"free": FREE, "clipped": CLIPPED, "held": HELD}
 
 
 def rates(top: PIColumns, p, x, ref: float, S_1: float) -> tuple[float, float]:
@@ -94,17 +101,13 @@ def _at_limit(
     return a, a + sigma * p[top.k_i] * (ref - w_0)
 
 
-def _sign(mode: float) -> float:
-    return 1.0 if mode > 0.0 else -1.0
-
-
 def mode_start(top, p, x, ref: float, dref: float, S_1: float) -> float:
     u = _demand(top, p, x, ref)
     limit = p[top.T_max]
     if abs(u) > limit:
-        return _sign(u) * CLIPPED
+        return side(u) * CLIPPED
     if abs(u) == limit:
-        return _decide(top, p, x[0], ref, dref, S_1, FREE, _sign(u))
+        return _decide(top, p, x[0], ref, dref, S_1, FREE, side(u))
     return FREE
 
 
@@ -113,7 +116,7 @@ def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> t
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
         T_m = _demand(top, p, x, ref)
         return (T_m - p[top.c_r] * w_0 - S_1) / p[top.J_0], ref - w_0
-    dw_0 = (_sign(mode) * p[top.T_max] - p[top.c_r] * w_0 - S_1) / p[top.J_0]
+    dw_0 = (side(mode) * p[top.T_max] - p[top.c_r] * w_0 - S_1) / p[top.J_0]
     if abs(mode) == CLIPPED or p[top.k_i] == 0.0:
         # clipped: the integral held; held without an integral gain: nothing to move (held
         # only where a = b = 0)
@@ -124,7 +127,7 @@ def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> t
 def mode_motor_torque(top, p, x, ref: float, S_1: float, mode: float) -> float:
     if mode == FREE:
         return _demand(top, p, x, ref)
-    return _sign(mode) * p[top.T_max]
+    return side(mode) * p[top.T_max]
 
 
 def mode_residual(
@@ -133,7 +136,7 @@ def mode_residual(
     if mode == FREE:  # the demand reaches +L (which 0) or -L (which 1)
         u = _demand(top, p, x, ref)
         return (u if which == 0 else -u) - p[top.T_max]
-    sigma = _sign(mode)
+    sigma = side(mode)
     if abs(mode) == CLIPPED:  # the demand falls back inside the limit
         if which == 0:
             return p[top.T_max] - sigma * _demand(top, p, x, ref)
@@ -144,33 +147,24 @@ def mode_residual(
 
 def mode_switch(top, p, x, ref: float, dref: float, S_1: float, mode: float, which: int) -> float:
     if abs(mode) == HELD:
-        return _sign(mode) * CLIPPED if which == 0 else FREE
-    sigma = _sign(mode) if mode != FREE else (1.0 if which == 0 else -1.0)
+        return left_held(mode, which)
+    sigma = switch_side(mode, which)
     a, b = _at_limit(top, p, x[0], ref, dref, S_1, sigma)
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return sigma * CLIPPED if mode == FREE else FREE
+    return entered(a, b, mode, sigma)
 
 
 def mode_settle(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> float:
     if abs(mode) != HELD:
         return mode
-    return _decide(top, p, x[0], ref, dref, S_1, mode, _sign(mode))
+    return _decide(top, p, x[0], ref, dref, S_1, mode, side(mode))
 
 
 def _decide(
     top, p, w_0: float, ref: float, dref: float, S_1: float, mode: float, sigma: float
 ) -> float:
-    """The mode at the limit ``sigma u = L`` that the rates there ask for; where both motions
-    leave the limit, ``mode`` (the one it is in)."""
+    """The mode at the limit ``sigma u = L`` (:func:`drillmc.tops.clip.decided`)."""
     a, b = _at_limit(top, p, w_0, ref, dref, S_1, sigma)
-    if a < 0.0 and b < 0.0:
-        return FREE
-    if a > 0.0 and b > 0.0:
-        return sigma * CLIPPED
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return mode
+    return decided(a, b, mode, sigma)
 
 
 TOP = Top(
@@ -197,7 +191,7 @@ TOP = Top(
         residual=mode_residual,
         switch=mode_switch,
         settle=mode_settle,
-        helpers=(_at_limit, _sign, _decide),
+        helpers=(_at_limit, _decide, *HELPERS),
     ),
     linear=Linear(INERTIA.name, DAMPING.name, gain=PROPORTIONAL.name, integral=INTEGRAL.name),
 )

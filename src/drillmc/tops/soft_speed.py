@@ -44,7 +44,8 @@ from __future__ import annotations
 
 from ..spec import ParameterSpec, columns
 from .base import Linear, Modes, Top, first_state, set_speed
-from .pi import CLIPPED, FREE, HELD, INTEGRAL, PROPORTIONAL, SET_SPEED, engaged
+from .clip import CLIPPED, FREE, HELD, HELPERS, decided, entered, left_held, side, switch_side
+from .pi import INTEGRAL, PROPORTIONAL, SET_SPEED, engaged
 from .torque import DAMPING, INERTIA
 from .z_torque import LIMIT, RELEASE
 
@@ -94,25 +95,20 @@ def _at_limit(top, p, x, ref: float, dref: float, S, sigma: float) -> tuple[floa
     return dw_0, a, a + sigma * J_0 * p[top.k_i] * (ref - w_0) / (J_0 - J_c)
 
 
-def _side(mode: float) -> float:
-    """The limit's side ``sigma`` of a clipped or held mode."""
-    return 1.0 if mode > 0.0 else -1.0
-
-
 def mode_start(top, p, x, ref: float, dref: float, S) -> float:
     v = _demand(top, p, x, ref, S[0])
     limit = p[top.T_max]
     if abs(v) > limit:
-        return _side(v) * CLIPPED
+        return side(v) * CLIPPED
     if abs(v) == limit:
-        return _decide(top, p, x, ref, dref, S, FREE, _side(v))
+        return _decide(top, p, x, ref, dref, S, FREE, side(v))
     return FREE
 
 
 def mode_rates(top, p, x, ref: float, dref: float, S, mode: float) -> tuple[float, float]:
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
         return rates(top, p, x, ref, S[0])
-    sigma = _side(mode)
+    sigma = side(mode)
     dw_0, a, _ = _at_limit(top, p, x, ref, dref, S, sigma)
     if abs(mode) == CLIPPED or p[top.k_i] == 0.0:
         return dw_0, 0.0  # clipped: the integral held (held without k_i: nothing to move)
@@ -123,14 +119,14 @@ def mode_rates(top, p, x, ref: float, dref: float, S, mode: float) -> tuple[floa
 def mode_motor_torque(top, p, x, ref: float, S_1: float, mode: float) -> float:
     if mode == FREE:
         return motor_torque(top, p, x, ref, S_1)
-    return _side(mode) * p[top.T_max]
+    return side(mode) * p[top.T_max]
 
 
 def mode_residual(top, p, x, ref: float, dref: float, S, mode: float, which: int) -> float:
     if mode == FREE:  # the command reaches +L (which 0) or -L (which 1)
         v = _demand(top, p, x, ref, S[0])
         return (v if which == 0 else -v) - p[top.T_max]
-    sigma = _side(mode)
+    sigma = side(mode)
     if abs(mode) == CLIPPED:  # the command falls back inside the limit (less the margin)
         if which == 0:
             return p[top.T_max] * (1.0 - RELEASE) - sigma * _demand(top, p, x, ref, S[0])
@@ -141,31 +137,22 @@ def mode_residual(top, p, x, ref: float, dref: float, S, mode: float, which: int
 
 def mode_switch(top, p, x, ref: float, dref: float, S, mode: float, which: int) -> float:
     if abs(mode) == HELD:
-        return _side(mode) * CLIPPED if which == 0 else FREE
-    sigma = _side(mode) if mode != FREE else (1.0 if which == 0 else -1.0)
+        return left_held(mode, which)
+    sigma = switch_side(mode, which)
     _, a, b = _at_limit(top, p, x, ref, dref, S, sigma)
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return sigma * CLIPPED if mode == FREE else FREE
+    return entered(a, b, mode, sigma)
 
 
 def mode_settle(top, p, x, ref: float, dref: float, S, mode: float) -> float:
     if abs(mode) != HELD:
         return mode
-    return _decide(top, p, x, ref, dref, S, mode, _side(mode))
+    return _decide(top, p, x, ref, dref, S, mode, side(mode))
 
 
 def _decide(top, p, x, ref: float, dref: float, S, mode: float, sigma: float) -> float:
-    """The mode at the limit ``sigma v = L`` that the rates there ask for; where both motions
-    leave the limit, ``mode`` (the one it is in)."""
+    """The mode at the limit ``sigma v = L`` (:func:`drillmc.tops.clip.decided`)."""
     _, a, b = _at_limit(top, p, x, ref, dref, S, sigma)
-    if a < 0.0 and b < 0.0:
-        return FREE
-    if a > 0.0 and b > 0.0:
-        return sigma * CLIPPED
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return mode
+    return decided(a, b, mode, sigma)
 
 
 TOP = Top(
@@ -199,7 +186,7 @@ TOP = Top(
         residual=mode_residual,
         switch=mode_switch,
         settle=mode_settle,
-        helpers=(_demand, _at_limit, _side, _decide),
+        helpers=(_demand, _at_limit, _decide, *HELPERS),
         string_rate=True,
     ),
 )

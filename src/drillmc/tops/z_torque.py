@@ -19,7 +19,7 @@ names the largest allowed.
 A torque limit ``L = T_max`` (``[top] limit``, default ``inf``: none) clips the command,
 ``T_m = clip(u, -L, L)`` with the demand ``u = k_p e + k_i I``; the filter ``LP(T_m)`` (and so
 ``tau``) takes the clipped torque. As ``pi``'s (:mod:`drillmc.tops.pi`), the controller then has
-three modes (:data:`~drillmc.tops.pi.MODES`), a discrete state of the sample whose switches the
+three modes (:data:`drillmc.tops.clip.MODES`), a discrete state of the sample whose switches the
 chain kernel locates inside the step, as the event-driven reference (``kernels/chain.py``) does:
 
 - free (mode ``0``): ``T_m = u``, ``dI/dt = e``, while ``|u| < L``;
@@ -44,7 +44,8 @@ from __future__ import annotations
 
 from ..spec import ParameterSpec, columns, positive
 from .base import Linear, Modes, Top, first_state, set_speed
-from .pi import CLIPPED, FREE, HELD, INTEGRAL, PROPORTIONAL, SET_SPEED, engaged
+from .clip import CLIPPED, FREE, HELD, HELPERS, decided, entered, left_held, side, switch_side
+from .pi import INTEGRAL, PROPORTIONAL, SET_SPEED, engaged
 from .pi import PARAMETERS as PI_PARAMETERS
 from .torque import DAMPING, INERTIA
 
@@ -135,25 +136,20 @@ def _at_limit(top, p, x, ref: float, dref: float, S_1: float, sigma: float) -> t
     return a, a + sigma * p[top.k_i] * e
 
 
-def _side(mode: float) -> float:
-    """The limit's side ``sigma`` of a clipped or held mode."""
-    return 1.0 if mode > 0.0 else -1.0
-
-
 def mode_start(top, p, x, ref: float, dref: float, S_1: float) -> float:
     u = _motor(top, p, x, ref)
     limit = p[top.T_max]
     if abs(u) > limit:
-        return _side(u) * CLIPPED
+        return side(u) * CLIPPED
     if abs(u) == limit:
-        return _decide(top, p, x, ref, dref, S_1, FREE, _side(u))
+        return _decide(top, p, x, ref, dref, S_1, FREE, side(u))
     return FREE
 
 
 def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> tuple[float, ...]:
     if mode == FREE:  # the plain controller's arithmetic, bit for bit
         return rates(top, p, x, ref, S_1)
-    dw_0, d_speed, d_torque, d_low, d_hp, de = _limited(top, p, x, ref, dref, S_1, _side(mode))
+    dw_0, d_speed, d_torque, d_low, d_hp, de = _limited(top, p, x, ref, dref, S_1, side(mode))
     dI = 0.0
     if abs(mode) == HELD and p[top.k_i] != 0.0:  # held: u stays at the limit
         dI = -p[top.k_p] * de / p[top.k_i]
@@ -165,7 +161,7 @@ def mode_rates(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> t
 def mode_motor_torque(top, p, x, ref: float, S_1: float, mode: float) -> float:
     if mode == FREE:
         return _motor(top, p, x, ref)
-    return _side(mode) * p[top.T_max]
+    return side(mode) * p[top.T_max]
 
 
 def mode_residual(
@@ -174,7 +170,7 @@ def mode_residual(
     if mode == FREE:  # the demand reaches +L (which 0) or -L (which 1)
         u = _motor(top, p, x, ref)
         return (u if which == 0 else -u) - p[top.T_max]
-    sigma = _side(mode)
+    sigma = side(mode)
     if abs(mode) == CLIPPED:  # the demand falls back inside the limit (less the margin)
         if which == 0:
             return p[top.T_max] * (1.0 - RELEASE) - sigma * _motor(top, p, x, ref)
@@ -185,31 +181,22 @@ def mode_residual(
 
 def mode_switch(top, p, x, ref: float, dref: float, S_1: float, mode: float, which: int) -> float:
     if abs(mode) == HELD:
-        return _side(mode) * CLIPPED if which == 0 else FREE
-    sigma = _side(mode) if mode != FREE else (1.0 if which == 0 else -1.0)
+        return left_held(mode, which)
+    sigma = switch_side(mode, which)
     a, b = _at_limit(top, p, x, ref, dref, S_1, sigma)
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return sigma * CLIPPED if mode == FREE else FREE
+    return entered(a, b, mode, sigma)
 
 
 def mode_settle(top, p, x, ref: float, dref: float, S_1: float, mode: float) -> float:
     if abs(mode) != HELD:
         return mode
-    return _decide(top, p, x, ref, dref, S_1, mode, _side(mode))
+    return _decide(top, p, x, ref, dref, S_1, mode, side(mode))
 
 
 def _decide(top, p, x, ref: float, dref: float, S_1: float, mode: float, sigma: float) -> float:
-    """The mode at the limit ``sigma u = L`` that the rates there ask for; where both motions
-    leave the limit, ``mode`` (the one it is in)."""
+    """The mode at the limit ``sigma u = L`` (:func:`drillmc.tops.clip.decided`)."""
     a, b = _at_limit(top, p, x, ref, dref, S_1, sigma)
-    if a < 0.0 and b < 0.0:
-        return FREE
-    if a > 0.0 and b > 0.0:
-        return sigma * CLIPPED
-    if a <= 0.0 <= b:
-        return sigma * HELD
-    return mode
+    return decided(a, b, mode, sigma)
 
 
 TOP = Top(
@@ -236,7 +223,7 @@ TOP = Top(
         residual=mode_residual,
         switch=mode_switch,
         settle=mode_settle,
-        helpers=(_limited, _at_limit, _side, _decide),
+        helpers=(_limited, _at_limit, _decide, *HELPERS),
     ),
     # what the step check and the modes take of it: the PI as on w_0 (its low-pass is fast),
     # and each filter's own rate
