@@ -87,7 +87,18 @@ def _compare(
     return out, error, np.abs(T - ref["torque_on_bit"])[agree].max()
 
 
-def _nl4_reference(top: dict) -> dict:
+#: The benchmark's rock: the WOB's step at t1 (docs/spec.md section 7).
+NL4_ROCK = {key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")} | {
+    "shape": "step",
+    "step_at": "t1",
+}
+
+
+def _nl4_reference(
+    top: dict, t_end: float = 100.0, tol: float | None = None, output_dt: float = 0.01
+) -> dict:
+    """The benchmark under the reference's ``top`` to ``t_end``, to ``tol`` (relative and
+    absolute; ``None``: the reference's default)."""
     v = NL4
     return reference_chain(
         v["J"],
@@ -95,11 +106,11 @@ def _nl4_reference(top: dict) -> dict:
         v["c"],
         c_b=v["c_b"],
         law={"name": "karnopp_exp", "gamma_b": 0.9},
-        rock={key: v[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")}
-        | {"shape": "step", "step_at": "t1"},
+        rock=NL4_ROCK,
         top=top,
-        t_end=100.0,
-        output_dt=0.01,
+        t_end=t_end,
+        output_dt=output_dt,
+        **({} if tol is None else {"rtol": tol, "atol": tol}),
     )
 
 

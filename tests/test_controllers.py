@@ -24,7 +24,6 @@ from drillmc.kernel.chain import integrate_chain, model_columns
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS
-from kernels.chain import simulate_chain as reference_chain
 
 #: Each controller's gains on the benchmark, the reference's top and the kernel's parameters,
 #: and its step [s]: the benchmark's own for soft_speed; for z_torque the largest its 0.8 ms
@@ -51,10 +50,6 @@ CONTROLLERS = {
 #: unlimited, at 17.4 s): held at the limit at 14.219 s, clipped at 14.342 s, the bit's first
 #: break-away at 14.489 s, free again at 18.371 s.
 Z_LIMIT = 14000.0
-ROCK = {key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")} | {
-    "shape": "step",
-    "step_at": "t1",
-}
 
 
 def _run(
@@ -69,19 +64,7 @@ def _run(
 
 def _reference(top: dict, t_end: float, tol: float) -> dict:
     """The benchmark under ``top`` (the reference's), to ``tol`` (relative and absolute)."""
-    return reference_chain(
-        NL4["J"],
-        NL4["k"],
-        NL4["c"],
-        c_b=NL4["c_b"],
-        law={"name": "karnopp_exp", "gamma_b": 0.9},
-        rock=ROCK,
-        top={"J": 930.0, "c_r": 425.0} | top,
-        t_end=t_end,
-        output_dt=0.01,
-        rtol=tol,
-        atol=tol,
-    )
+    return _nl4_reference({"J": 930.0, "c_r": 425.0} | top, t_end, tol)
 
 
 def _longest_run(flags: np.ndarray) -> int:

@@ -17,15 +17,10 @@ from drillmc.kernel.chain import integrate_chain, model_columns
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS
-from kernels.chain import simulate_chain as reference_chain
-from tests.test_chain_kernel import BOUND, NL4, _values
+from tests.test_chain_kernel import BOUND, NL4, _nl4_reference, _values
 
 MODEL = Chain(n=3, law=LAWS["karnopp_exp"], top=TOPS["pi"])
 PI = {"kind": "pi", "J": 930.0, "c_r": 425.0, "speed": 5.0, "k_p": 20000.0, "k_i": 5000.0}
-ROCK = {key: NL4[key] for key in ("T_cb1", "T_cb2", "T_sb1", "T_sb2", "t1", "t2")} | {
-    "shape": "step",
-    "step_at": "t1",
-}
 NL4_CONFIG = (
     __import__("pathlib").Path(__file__).resolve().parents[1]
     / "configs"
@@ -34,19 +29,7 @@ NL4_CONFIG = (
 
 
 def _reference(limit: float, t_end: float, output_dt: float = 0.01, tol: float = 1e-10) -> dict:
-    return reference_chain(
-        NL4["J"],
-        NL4["k"],
-        NL4["c"],
-        c_b=NL4["c_b"],
-        law={"name": "karnopp_exp", "gamma_b": 0.9},
-        rock=ROCK,
-        top=PI | {"limit": limit},
-        t_end=t_end,
-        output_dt=output_dt,
-        rtol=tol,
-        atol=tol,
-    )
+    return _nl4_reference(PI | {"limit": limit}, t_end, tol, output_dt)
 
 
 def _kernel(limit: float, t_end: float, dt: float = 0.01, output_dt: float = 0.01) -> dict:
@@ -147,17 +130,7 @@ def test_a_limited_pi_under_a_measured_set_speed_matches_the_reference(tmp_path)
         ],
     )
     outputs = blocks.integrate(config, drillmc.parameter_matrix(config)).outputs
-    ref = reference_chain(
-        NL4["J"],
-        NL4["k"],
-        NL4["c"],
-        c_b=NL4["c_b"],
-        law={"name": "karnopp_exp", "gamma_b": 0.9},
-        rock=ROCK,
-        top=PI | {"speed": (t, speed), "limit": 15000.0},
-        t_end=60.0,
-        output_dt=0.01,
-    )
+    ref = _nl4_reference(PI | {"speed": (t, speed), "limit": 15000.0}, 60.0)
     kinds = [e["kind"] for e in ref["events"]]
     assert "".join(k[0] for k in kinds[1:]) == "b" + "scbf" * 2 + "sc", kinds
     assert _bit_error(outputs, ref) <= BOUND
