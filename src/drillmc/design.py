@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import ConfigError
+from .settings import CATEGORICAL
 
 #: Settings a grid cannot sweep, and why.
 UNSWEEPABLE = {
@@ -60,10 +61,8 @@ ROCK_SCALE = "rock.scale"
 #: Settings whose value may be ``inf`` (a torque limit's "no limit", config.UNBOUNDED), in a
 #: comma list or a stored design.
 UNBOUNDED_KEYS = ("parameters.T_max", "top.limit")
-#: Settings whose values are names, not numbers (``--grid top.kind=pi,soft_speed,z_torque``):
-#: each value a choice of the setting. A kind of top changes the model (its parameters and
+#: A kind of top (:data:`drillmc.settings.CATEGORICAL`) changes the model (its parameters and
 #: equations), so a grid over it integrates each kind's cells apart, on the same rock samples.
-CATEGORICAL = ("top.kind", "top.tune")
 #: Categorical settings that change how a cell is integrated (its model), not only its rows.
 MODEL_KEYS = ("top.kind",)
 #: Most cells a grid may have: each is a configuration, validated (about 0.1 ms) whenever the

@@ -246,6 +246,11 @@ SETTINGS: tuple[Setting, ...] = (
     ),
 )
 
+#: Settings whose values are names, not numbers, and which a grid may still sweep
+#: (``--grid top.kind=pi,soft_speed,z_torque``): each value a choice of the setting
+#: (:mod:`drillmc.design`; a kind of top changes the cell's model, :mod:`drillmc.models.sections`).
+CATEGORICAL = ("top.kind", "top.tune")
+
 #: The settings by section, in order.
 SECTIONS: dict[str, dict[str, Setting]] = {}
 for _s in SETTINGS:

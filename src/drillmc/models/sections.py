@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from ..design import CATEGORICAL
 from ..errors import ConfigError
 from ..laws import LAWS, PAPER_LAW
+from ..settings import CATEGORICAL
 from ..tops import PRESCRIBED, TOPS
 from .chain import Chain
 from .geometry import Lumped, Section, lump
