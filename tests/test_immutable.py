@@ -567,7 +567,7 @@ def test_fsync_runs_are_the_same_run_and_resume_across_the_setting(tmp_path):
 
 
 def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
-    from drillmc import plots
+    from drillmc import drawing, plots
 
     out = tmp_path / "figs"
     calls = []
@@ -580,7 +580,7 @@ def test_the_report_and_figures_are_written_whole(tmp_path, monkeypatch):
     monkeypatch.setattr(os, "replace", spy)
     run = tmp_path / "r.h5"
     _run_small(run)
-    plots.plot_files([run], out)
+    drawing.plot_files([run], out)
     assert all(
         src.startswith(dst + ".") and src.endswith(".partial")
         for src, dst in calls

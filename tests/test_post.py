@@ -10,7 +10,7 @@ import pytest
 from conftest import paper_config, reference_runs
 
 import drillmc
-from drillmc import plots, post, sweep
+from drillmc import drawing, plots, post, sweep
 from drillmc.cli import main
 from drillmc.store import open_run
 
@@ -168,7 +168,7 @@ def test_incomplete_or_missing_file_is_refused(command, incomplete, tmp_path, ca
 
 
 def test_plots_are_written_with_their_axes(small_file, tmp_path):
-    written = plots.plot_files([small_file], tmp_path / "figs", fmt="svg")
+    written = drawing.plot_files([small_file], tmp_path / "figs", fmt="svg")
     assert len(written) == len(plots.FIGURES)
     assert all(p.stat().st_size > 1000 and p.suffix == ".svg" for p in written)
     run = plots.Run.from_file(small_file)

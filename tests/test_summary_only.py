@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import drillmc
-from drillmc import plots, post
+from drillmc import drawing, post
 from drillmc.cli import main
 from drillmc.store import partial_path
 
@@ -117,7 +117,7 @@ def test_the_analysis_gives_what_needs_no_trajectories(pair, tmp_path, capsys):
     with h5py.File(post.analysis_path(only), "r") as f:
         assert "bit_speed_quantiles" not in f and "convergence_bit_speed" in f
         assert "stuck_probability" in f.attrs["needs_trajectories"]
-    written = plots.plot_files([only], tmp_path / "figs")
+    written = drawing.plot_files([only], tmp_path / "figs")
     assert sorted(p.name for p in written) == [
         "only_distributions.png",
         "only_fig4_convergence.png",

@@ -56,7 +56,7 @@ NAMES = (
 
 def draw(out: Path) -> list[Path]:
     """Run the small studies and draw every figure of :data:`NAMES` into ``out``."""
-    from drillmc import calibration, design, ensemble, plots, post, report, sensitivity, sweep  # noqa: PLC0415, I001
+    from drillmc import calibration, design, drawing, ensemble, post, report, sensitivity, sweep  # noqa: PLC0415, I001
     from drillmc.cli import main  # noqa: PLC0415
     from drillmc.measurement import read_measurement  # noqa: PLC0415
 
@@ -96,9 +96,9 @@ def draw(out: Path) -> list[Path]:
         envelope=envelope,
         seed=0,
     )
-    plots.plot_files(shapes, work, compare=True)
+    drawing.plot_files(shapes, work, compare=True)
     studies = [work / f"{name}.h5" for name in ("map", "sobol", "controllers")]
-    plots.plot_files([shapes[0], *studies, work / "rig.fit.h5"], work)
+    drawing.plot_files([shapes[0], *studies, work / "rig.fit.h5"], work)
     if code:
         raise RuntimeError(f"drillmc modes exited {code} while drawing the docs' figures")
     for png in work.glob("*.png"):

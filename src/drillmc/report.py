@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, ensemble, plots, post, sensitivity, sweep
+from . import design, drawing, ensemble, post, sensitivity, sweep
 from .config import Config, load_config
 from .errors import StoreError
 from .progress import Progress, given
@@ -152,8 +152,8 @@ def reproduce(
         seconds = time.perf_counter() - start
         rows.append(ShapeReport(shape, config, post.post_file(path), seconds))
     paths = [out / f"{shape}.h5" for shape in SHAPES]
-    figures = plots.plot_files(paths, out, fmt=fmt)
-    figures += plots.plot_files(paths, out, fmt=fmt, compare=True)
+    figures = drawing.plot_files(paths, out, fmt=fmt)
+    figures += drawing.plot_files(paths, out, fmt=fmt, compare=True)
     text = markdown(rows, [f.name for f in figures])
     if not paper_only:
         base = paper_config("step", seed=seed)
@@ -168,7 +168,7 @@ def reproduce(
         kinds, grid = controller_study(seed)
         sweep.run(kinds, grid, out / "controllers.h5", **options)
         studies = [out / f"{name}.h5" for name in STUDIES]
-        extra = [f.name for f in plots.plot_files(studies, out, fmt=fmt)]
+        extra = [f.name for f in drawing.plot_files(studies, out, fmt=fmt)]
         driven = [f for f in extra if f.startswith("controllers_")]
         text += beyond(out / "map.h5", out / "sobol.h5", [f for f in extra if f not in driven])
         text += controllers(out / "controllers.h5", driven)

@@ -7,9 +7,9 @@ import sys
 
 
 def handle(args: argparse.Namespace) -> int:
-    from .. import plots  # noqa: PLC0415
+    from .. import drawing  # noqa: PLC0415
 
-    written = plots.plot_files(args.files, args.output, fmt=args.format, compare=args.compare)
+    written = drawing.plot_files(args.files, args.output, fmt=args.format, compare=args.compare)
     if not args.quiet:
         print(f"wrote {len(written)} figures into {args.output}", file=sys.stderr)
     return 0
