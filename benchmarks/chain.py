@@ -8,7 +8,8 @@
   configurations' steps: the max error of bit speed [rad/s] and torque on bit [N m] where the
   two agree on stick and slip.
 - Speed, 4-DOF benchmark, 2 threads: the kernel (samples/s, in process, every output kept),
-  its own speed of light (``benchmarks/chain_speed_of_light.py``: plain RK4 of the same chain,
+  its own speeds of light (``benchmarks/chain_speed_of_light.py``: plain RK4 of the same chain,
+  one sample at a time and the samples as lanes,
   no events, no output) and their ratio; and end to end (``drillmc run`` of the configuration
   with the samples' static torques random, trajectories written).
 
@@ -29,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import drillmc
-from benchmarks.chain_speed_of_light import speed_of_light
+from benchmarks.chain_speed_of_light import lane_speed_of_light, speed_of_light
 from drillmc.kernel import blocks
 from drillmc.kernel.chain import model_columns
 from drillmc.sampling import parameter_matrix
@@ -150,15 +151,20 @@ def speed(n: int) -> dict[str, float]:
     cols, rock, law, top = model_columns(model)
     n_steps = round(config.t_end / config.dt)
     blocks.integrate(config, P[:2])  # compiled
-    speed_of_light(P[:2], model.n, model.n_state, cols, rock, law, top, config.dt, 10)
-    best_kernel = best_light = np.inf
-    for _ in range(3):
+    chain = (model.n, model.n_state, cols, rock, law, top, config.dt)
+    speed_of_light(P[:2], *chain, 10)
+    lane_speed_of_light(P[:2], *chain, 10)
+    best_kernel = best_light = best_lanes = np.inf
+    for _ in range(3):  # in turns, so that a busy spell of the box slows every contender
         start = time.perf_counter()
         blocks.integrate(config, P)
         best_kernel = min(best_kernel, time.perf_counter() - start)
         start = time.perf_counter()
-        speed_of_light(P, model.n, model.n_state, cols, rock, law, top, config.dt, n_steps)
+        speed_of_light(P, *chain, n_steps)
         best_light = min(best_light, time.perf_counter() - start)
+        start = time.perf_counter()
+        lane_speed_of_light(P, *chain, n_steps)
+        best_lanes = min(best_lanes, time.perf_counter() - start)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "nl4.h5"
         args = [
@@ -179,7 +185,12 @@ def speed(n: int) -> dict[str, float]:
         start = time.perf_counter()
         subprocess.run(args + ["--force"], check=True)
         end_to_end = time.perf_counter() - start
-    return {"kernel": n / best_kernel, "light": n / best_light, "end_to_end": n / end_to_end}
+    return {
+        "kernel": n / best_kernel,
+        "light": n / best_light,
+        "lanes": n / best_lanes,
+        "end_to_end": n / end_to_end,
+    }
 
 
 def main() -> None:
@@ -198,6 +209,9 @@ def main() -> None:
     print(f"| kernel (in process) | {s['kernel']:,.0f} |")
     print(f"| speed of light (plain RK4, no events, no output) | {s['light']:,.0f} |")
     print(f"| kernel / speed of light | {s['kernel'] / s['light']:.2f} |")
+    print(f"| speed of light, samples as lanes (issue 31) | {s['lanes']:,.0f} |")
+    print(f"| kernel / lanes' speed of light (issue 31 asks >= 0.5) | "
+          f"{s['kernel'] / s['lanes']:.2f} |")  # fmt: skip
     print(f"| end to end (drillmc run, trajectories written) | {s['end_to_end']:,.0f} |")
 
 

@@ -71,7 +71,7 @@ def advance(config: Config, P: np.ndarray, state: np.ndarray, window: tuple[int,
         return
     from .chain import advance_chain  # noqa: PLC0415
 
-    advance_chain(config, P, state, window, outputs, summary)
+    advance_chain(config, P, state, window, outputs, summary, vector=vector)
 
 
 @dataclass(frozen=True)

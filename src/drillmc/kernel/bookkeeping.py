@@ -71,7 +71,7 @@ SEVERITY_WINDOW_AFTER = 10.0
 class Numerics(NamedTuple):
     """How a run is integrated and what its outputs hold, for either driver (a numba named
     tuple), built once by :func:`numerics`; the paper model's driver reads the fields up to
-    ``drive_mean``, the chain driver every one but ``vector``."""
+    ``drive_mean``, the chain driver every one."""
 
     shape: int
     """``transition.shape``, a code of :data:`drillmc.kernel.profile.SHAPE_CODES`."""
@@ -92,8 +92,8 @@ class Numerics(NamedTuple):
     refine_speed: float
     """... [rad/s]."""
     vector: bool
-    """Take the paper driver's vectorised fast path (``False``: every step through the exact
-    path)."""
+    """Take the vectorised fast path, the paper driver's and the chain's (``False``: every step
+    through the exact path)."""
     limit: float
     """The largest magnitude the trajectories' dtype holds; a sample beyond it is flagged."""
     measured: bool

@@ -45,48 +45,80 @@ from numba import prange
 from ._jit import kernel_entry, kernel_function
 from .bookkeeping import (
     MAX_EVENTS_PER_STEP,
-    SEVERITY_WINDOW_AFTER,
     Numerics,
-    accumulate_one,
     blank_failed,
     finish_lane,
     numerics,
     start_record,
 )
-from .karnopp import stick_torque
+from .chain_lanes import (
+    K_A1,
+    K_A2,
+    K_B1,
+    K_B2,
+    K_BREAK0,
+    K_BREAK1,
+    K_CB,
+    K_OMEGA,
+    K_SLOPE_A,
+    K_SLOPE_B,
+    K_T1,
+    K_T2,
+    K_TS,
+    N_CONSTANTS,
+    N_SCRATCH,
+    fast_step,
+    lane_record,
+)
+from .chain_rates import (
+    DAMPING,
+    K4,
+    N_PROFILE_ROWS,
+    N_WORK_ROWS,
+    STIFFNESS,
+    TRIAL,
+    Y,
+    bit_string_torque,
+    rates,
+    rk4,
+    string_rows,
+    top_spring_torque,
+)
 from .layout import (
     DIRECTION,
+    DRIVE_PIECE,
+    EXACT_STEPS,
     FAILED,
     FIRST_STICK_AFTER,
-    N_STATE,
+    MAX_MOTOR_AFTER,
+    MIN_MOTOR_AFTER,
+    N_RECORD,
     N_STICK,
     N_STICK_AFTER,
     N_SUMMARIES,
+    N_TOP_AFTER,
     STICK_BEFORE,
     STUCK,
     STUCK_TIME,
     STUCK_TIME_AFTER,
+    SUM_TOP_AFTER,
     T_BREAKAWAY,
     T_STICK,
+    TOP_MODE,
 )
 from .physics import (
-    law_torque,
     top_mode_in,
     top_mode_residual,
     top_mode_settle,
     top_mode_start,
     top_mode_switch,
-    top_motor_torque,
-    top_rates,
     top_reference,
-    top_speed,
     top_state,
-    top_store,
     top_string,
     top_string_rate,
     top_switches,
 )
-from .profile import Profile, breakpoints, jump_time, piece, ramp_slope, value_at
+from .profile import Profile, breakpoints, jump_time, piece, ramp_slope
 from .top_drive import (
     drive_at,
     drive_piece,
@@ -97,14 +129,6 @@ from .top_drive import (
     wob_piece,
 )
 
-# Rows of a sample's record beyond the paper model's (:mod:`drillmc.kernel.layout`, whose
-# TWIST, BIT_SPEED, TWIST_AT_STICK and T_RELEASE rows a chain leaves unused): the motor torque's
-# extremes and the top speed's sum and count over the last severity window, the drive's piece,
-# the top's mode (:class:`drillmc.tops.base.Modes`; 0 for a top without).
-MAX_MOTOR_AFTER, MIN_MOTOR_AFTER, SUM_TOP_AFTER, N_TOP_AFTER, DRIVE_PIECE, TOP_MODE = range(
-    N_STATE, N_STATE + 6
-)
-N_RECORD = N_STATE + 6
 #: The chain's summary columns beyond the paper model's.
 S_MOTOR_TORQUE_SWING = N_SUMMARIES
 N_CHAIN_SUMMARIES = N_SUMMARIES + 1
@@ -113,6 +137,9 @@ N_CHAIN_SUMMARIES = N_SUMMARIES + 1
 ZERO_SPEED = 0
 BREAKAWAY = 1
 TOP_SWITCH = 2
+#: Samples a group advances as SIMD lanes (:mod:`drillmc.kernel.chain_lanes`); the groups are
+#: threaded.
+CHAIN_LANES = 64
 #: The fraction of a step returned for "no event in it".
 NO_EVENT = 2.0
 #: Relative tolerance of an event's residual (its speed [rad/s] or torque [N m]).
@@ -130,16 +157,6 @@ class Rock(NamedTuple):
     B2: int
     t1: int
     t2: int
-
-
-# Rows of a sample's string array ``G`` (one column per inertia or spring, top to bottom):
-# 1/J_i [1/(kg m2)], k_i [N m/rad], c_i [N m s/rad], local damping d_i [N m s/rad], and the spring
-# torques S_i [N m] as scratch.
-INV_J, STIFFNESS, DAMPING, LOCAL, SPRING = range(5)
-# Rows of a sample's work array ``W`` (one column per state row): the state y, RK4's four
-# stages, a stage point and a trial step.
-Y, K1, K2, K3, K4, MID, TRIAL = range(7)
-N_WORK_ROWS = 7
 
 
 def model_columns(model, P: np.ndarray | None = None) -> tuple[np.ndarray, Rock, object, object]:
@@ -191,35 +208,128 @@ def simulate_chain(
     summary
         ``(n, N_CHAIN_SUMMARIES)``, filled by the run's last window.
     """
-    for j in prange(P.shape[0]):
-        simulate_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, k1, w_out[j],
-                        T_out[j], Tm_out[j], S_out[j], speeds[j], summary[j])  # fmt: skip
+    n = P.shape[0]
+    for g in prange((n + CHAIN_LANES - 1) // CHAIN_LANES):
+        lo = g * CHAIN_LANES
+        hi = min(lo + CHAIN_LANES, n)
+        simulate_group(P[lo:hi], run, cols, rock, law, top, drive, state[lo:hi], k0, k1,
+                       w_out[lo:hi], T_out[lo:hi], Tm_out[lo:hi], S_out[lo:hi], speeds[lo:hi],
+                       summary[lo:hi])  # fmt: skip
 
 
 @kernel_function
-def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
-                    S_out, speeds, summary):  # fmt: skip
-    """One sample over a window; see :func:`simulate_chain` for the arguments."""
+def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
+                   S_out, speeds, summary):  # fmt: skip
+    """One group of samples over a window as lanes (:mod:`drillmc.kernel.chain_lanes`): each
+    nominal step through the fast path across lanes where it holds and through the exact path
+    (:func:`advance_sample`) for the other lanes; see :func:`simulate_chain` for the
+    arguments."""
+    nl = P.shape[0]
     n, n_y = run.n, run.n_y
-    G = string_rows(p, cols, n)
-    c_b = p[rock.c_b]
-    shape = run.shape
-    t1, t2 = p[rock.t1], p[rock.t2]
-    t_s = jump_time(run.step_at, t1, t2)
-    b0, b1 = breakpoints(shape, t1, t2, t_s)
-    A1, A2, B1, B2 = p[rock.A1], p[rock.A2], p[rock.B1], p[rock.B2]
-    slope_A, slope_B = ramp_slope(A1, A2, t1, t2), ramp_slope(B1, B2, t1, t2)
-    # One more column, the last: a top's mode (:func:`top_mode_in`), which RK4 carries through
-    # every stage unchanged (its rates are never written: 0).
+    # The group's lane arrays. A state has one more column, the last: a top's mode
+    # (:func:`top_mode_in`), which RK4 carries through every stage unchanged (its rates are never
+    # written: 0).
+    WL = np.zeros((N_WORK_ROWS, n_y + 1, nl))
+    GL = np.empty((5, n, nl))
+    RL = np.empty((N_RECORD, nl))
+    KL = np.empty((N_CONSTANTS, nl))
+    R = np.zeros((N_PROFILE_ROWS, nl))
+    X = np.zeros((N_SCRATCH, nl))
+    i_drive = np.empty(nl, dtype=np.int64)
+    stuck, done = np.zeros(nl, dtype=np.bool_), np.zeros(nl, dtype=np.bool_)
+    # One sample's arrays, for the exact path: its work array, string, record and constants.
     W = np.zeros((N_WORK_ROWS, n_y + 1))
-    for i in range(n_y):
-        W[Y, i] = state[i]
-    rec = np.empty((N_RECORD, 1))  # the paper model's record rows, one lane
-    for r in range(N_RECORD):
-        rec[r, 0] = state[n_y + r]
-    Omega_c = top_reference(top, p)
+    G = np.empty((5, n))
+    rec = np.empty((N_RECORD, 1))
+    k = np.empty(N_CONSTANTS)
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0
+    t2_first = math.inf  # no output before it is in any lane's [t2, t_end]
+    for j in range(nl):
+        i_drive[j] = start_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, t, W, rec,
+                                  G, k)  # fmt: skip
+        to_lane(j, W, G, rec, WL, GL, RL)
+        for r in range(N_CONSTANTS):
+            KL[r, j] = k[r]
+        t2_first = min(t2_first, k[K_T2])
+    t_fresh, knotted = -math.inf, False
+    for kk in range(k0, k1):
+        t_k = kk * output_dt
+        if kk > 0:
+            for ii in range(1, steps + 1):
+                t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
+                n_fast, t_fresh, knotted = fast_step(t, t_target, t_fresh, knotted, run, drive,
+                                                     P, law, top, KL, i_drive, WL, GL, RL, R, X,
+                                                     stuck, done)  # fmt: skip
+                if n_fast < nl:
+                    for j in range(nl):
+                        if not done[j]:
+                            from_lane(j, WL, GL, RL, KL, W, G, rec, k)
+                            rec[EXACT_STEPS, 0] += 1.0
+                            i_drive[j] = advance_sample(
+                                t, t_target, run, drive, i_drive[j], P[j], G, k[K_CB], law, top,
+                                W, rec, k[K_BREAK0], k[K_BREAK1], run.shape, k[K_T1], k[K_T2],
+                                k[K_TS], k[K_A1], k[K_A2], k[K_B1], k[K_B2], k[K_SLOPE_A],
+                                k[K_SLOPE_B], k[K_OMEGA],
+                            )  # fmt: skip
+                            to_lane(j, W, G, rec, WL, GL, RL)
+                t = t_target
+        weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0  # the trapezoidal rule's
+        lane_record(kk - k0, t_k, weight, t2_first, run, drive, i_drive, P, law, top, KL, WL, GL,
+                    RL, X, w_out, T_out, Tm_out, S_out, speeds)  # fmt: skip
+    for j in range(nl):
+        from_lane(j, WL, GL, RL, KL, W, G, rec, k)
+        end_sample(run, top, i_drive[j], W, rec, k, state[j], k1, summary[j])
+
+
+@kernel_function
+def to_lane(j, W, G, rec, WL, GL, RL):
+    """One sample's state, string and record into lane ``j`` of the group's arrays."""
+    for i in range(W.shape[1]):
+        WL[Y, i, j] = W[Y, i]
+    for r in range(G.shape[0]):
+        for i in range(G.shape[1]):
+            GL[r, i, j] = G[r, i]
+    for r in range(rec.shape[0]):
+        RL[r, j] = rec[r, 0]
+
+
+@kernel_function
+def from_lane(j, WL, GL, RL, KL, W, G, rec, k):
+    """Lane ``j`` of the group's arrays into one sample's (for the exact path)."""
+    for i in range(W.shape[1]):
+        W[Y, i] = WL[Y, i, j]
+    for r in range(G.shape[0]):
+        for i in range(G.shape[1]):
+            G[r, i] = GL[r, i, j]
+    for r in range(rec.shape[0]):
+        rec[r, 0] = RL[r, j]
+    for r in range(k.shape[0]):
+        k[r] = KL[r, j]
+
+
+@kernel_function
+def start_sample(p, run, cols, rock, law, top, drive, state, k0, t, W, rec, G, k):
+    """One sample's arrays at the window's start ``t`` from its parameter row ``p`` and carried
+    ``state``: its work array ``W``, record ``rec``, string array ``G`` and constants ``k``
+    (:data:`drillmc.kernel.chain_lanes.K_CB` ...); returns its drive piece."""
+    n, n_y = run.n, run.n_y
+    G[:, :] = string_rows(p, cols, n)
+    c_b = p[rock.c_b]
+    t1, t2 = p[rock.t1], p[rock.t2]
+    t_s = jump_time(run.step_at, t1, t2)
+    b0, b1 = breakpoints(run.shape, t1, t2, t_s)
+    A1, A2, B1, B2 = p[rock.A1], p[rock.A2], p[rock.B1], p[rock.B2]
+    k[K_CB], k[K_T1], k[K_T2], k[K_TS], k[K_BREAK0], k[K_BREAK1] = c_b, t1, t2, t_s, b0, b1
+    k[K_A1], k[K_A2], k[K_B1], k[K_B2] = A1, A2, B1, B2
+    k[K_SLOPE_A], k[K_SLOPE_B] = ramp_slope(A1, A2, t1, t2), ramp_slope(B1, B2, t1, t2)
+    Omega_c = top_reference(top, p)
+    k[K_OMEGA] = Omega_c
+    W[:, :] = 0.0
+    for i in range(n_y):
+        W[Y, i] = state[i]
+    for r in range(N_RECORD):
+        rec[r, 0] = state[n_y + r]
     i_drive = knot_index(drive, t, int(rec[DRIVE_PIECE, 0]))
     if top_switches(top) and k0 == 0:
         Omega, dOmega, _ = drive_piece(drive, Omega_c, i_drive, 0.0)
@@ -232,25 +342,13 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
         rec[TOP_MODE, 0] = top_mode_start(top, p, top_state(top, W, Y, n), Omega, dOmega, S)
     if top_switches(top):
         W[Y, W.shape[1] - 1] = rec[TOP_MODE, 0]  # the mode rides in W's last column
-    for kk in range(k0, k1):
-        t_k = kk * output_dt
-        if kk > 0:
-            for ii in range(1, steps + 1):
-                t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
-                i_drive = advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top,
-                                         W, rec, b0, b1, shape, t1, t2, t_s, A1, A2, B1, B2,
-                                         slope_A, slope_B, Omega_c)  # fmt: skip
-                t = t_target
-        i_drive = knot_index(drive, t_k, i_drive)
-        ref = drive_piece(drive, Omega_c, i_drive, t_k)[0]
-        A = wob_piece(
-            drive, i_drive, t_k, value_at(t_k, A1, A2, slope_A, shape, t1, t2, t_s), 0.0
-        )[0]  # a measured WOB replaces the profile's
-        B = wob_piece(drive, i_drive, t_k, value_at(t_k, B1, B2, slope_B, shape, t1, t2, t_s),
-                      0.0)[0]  # fmt: skip
-        weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
-        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
-               T_out, Tm_out, S_out, speeds)  # fmt: skip
+    return i_drive
+
+
+@kernel_function
+def end_sample(run, top, i_drive, W, rec, k, state, k1, summary):
+    """One sample's state carried to the next window, and its summaries after the last."""
+    n_y = run.n_y
     rec[DRIVE_PIECE, 0] = i_drive
     if top_switches(top):
         rec[TOP_MODE, 0] = W[Y, W.shape[1] - 1]
@@ -259,96 +357,7 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
     for r in range(N_RECORD):
         state[n_y + r] = rec[r, 0]
     if k1 == run.n_times:
-        finish_chain(run, rec, t2, Omega_c, summary)
-
-
-@kernel_function
-def string_rows(p, cols, n):
-    """The sample's string array ``G`` (rows :data:`INV_J` ... :data:`SPRING`) from its
-    parameter row ``p`` and the columns ``cols`` of its ``J_i``, ``k_i``, ``c_i``, ``d_i``."""
-    G = np.zeros((5, n))
-    for i in range(n):
-        G[INV_J, i] = 1.0 / p[cols[0, i]]
-        G[STIFFNESS, i] = p[cols[1, i]]
-        G[DAMPING, i] = p[cols[2, i]]
-        if cols[3, i] >= 0:
-            G[LOCAL, i] = p[cols[3, i]]
-    return G
-
-
-@kernel_function
-def rates(tau, W, src, dst, n, s, stuck, G, c_b, law, top, p, prof):
-    """``dy/dt`` of the chain at the state ``W[src]``, ``tau`` seconds into the interval of
-    ``prof``, into ``W[dst]`` (docs/spec.md section 7):
-
-        d(phi_i)/dt = w_(i-1) - w_i
-        J_i dw_i/dt = S_i - S_(i+1) - d_i w_i,      S_i = c_i (w_(i-1) - w_i) + k_i phi_i
-        J_N dw_N/dt = T_eb - T_fb,  T_eb = S_N - c_b w_N,  T_fb = s T_b(s w_N)   (slip)
-        dw_N/dt = 0                                                            (stick)
-
-    and the top's rows (in the top's mode, :func:`top_mode_in`); ``s`` is the slip direction,
-    frozen for the step."""
-    ref = drive_at(prof.Omega, prof.dOmega, tau)
-    x = top_state(top, W, src, n)
-    w_above = top_speed(top, p, x, ref)
-    for i in range(n):
-        w = W[src, n + i]
-        W[dst, i] = w_above - w
-        G[SPRING, i] = G[DAMPING, i] * (w_above - w) + G[STIFFNESS, i] * W[src, i]
-        w_above = w
-    for i in range(n - 1):
-        W[dst, n + i] = (G[SPRING, i] - G[SPRING, i + 1] - G[LOCAL, i] * W[src, n + i]
-                         ) * G[INV_J, i]  # fmt: skip
-    bit = 2 * n - 1
-    if stuck:
-        W[dst, bit] = 0.0  # stick: the bit's row leaves the system
-    else:
-        w_b = W[src, bit]
-        A = prof.T_cb + prof.dT_cb * tau
-        B = prof.T_sb + prof.dT_sb * tau
-        T_fb = s * law_torque(law, p, s * w_b, A, B)
-        W[dst, bit] = (G[SPRING, n - 1] - (c_b + G[LOCAL, n - 1]) * w_b - T_fb) * G[INV_J, n - 1]
-    dS = G[STIFFNESS, 0] * W[dst, 0] - G[DAMPING, 0] * W[dst, n]  # S_1's rate but c_1 dw_0
-    S = top_string(top, G[SPRING, 0], dS, G[DAMPING, 0])
-    top_store(top, W, dst, n, top_rates(top, p, x, ref, drive_rate(prof.dOmega), S,
-                                        top_mode_in(top, W, src)))  # fmt: skip
-
-
-@kernel_function
-def rk4(src, h, dst, W, n, s, stuck, G, c_b, law, top, p, prof):
-    """One classical RK4 step of the chain from ``W[src]`` at ``tau = 0`` of ``prof`` by ``h``
-    seconds into ``W[dst]`` (the stages in :data:`K1` ... :data:`MID`)."""
-    n_y = W.shape[1]
-    half = 0.5 * h
-    rates(0.0, W, src, K1, n, s, stuck, G, c_b, law, top, p, prof)
-    for i in range(n_y):
-        W[MID, i] = W[src, i] + half * W[K1, i]
-    rates(half, W, MID, K2, n, s, stuck, G, c_b, law, top, p, prof)
-    for i in range(n_y):
-        W[MID, i] = W[src, i] + half * W[K2, i]
-    rates(half, W, MID, K3, n, s, stuck, G, c_b, law, top, p, prof)
-    for i in range(n_y):
-        W[MID, i] = W[src, i] + h * W[K3, i]
-    rates(h, W, MID, K4, n, s, stuck, G, c_b, law, top, p, prof)
-    sixth = h / 6.0
-    for i in range(n_y):
-        W[dst, i] = W[src, i] + sixth * (W[K1, i] + 2.0 * W[K2, i] + 2.0 * W[K3, i] + W[K4, i])
-
-
-@kernel_function
-def bit_string_torque(W, row, n, top, p, ref, G):
-    """The torque the string applies to the bit at the state ``W[row]`` [N m], ``S_N = c_N
-    (w_(N-1) - w_N) + k_N phi_N`` (``T_eb`` of a stuck bit)."""
-    w_above = W[row, 2 * n - 2] if n > 1 else top_speed(top, p, top_state(top, W, row, n), ref)
-    return G[DAMPING, n - 1] * (w_above - W[row, 2 * n - 1]) + G[STIFFNESS, n - 1] * W[row, n - 1]
-
-
-@kernel_function
-def top_spring_torque(W, row, n, top, p, ref, G):
-    """The torque the string takes from the top at the state ``W[row]`` [N m], ``S_1 = c_1
-    (w_0 - w_1) + k_1 phi_1``."""
-    w_0 = top_speed(top, p, top_state(top, W, row, n), ref)
-    return G[DAMPING, 0] * (w_0 - W[row, n]) + G[STIFFNESS, 0] * W[row, 0]
+        finish_chain(run, rec, k[K_T2], k[K_OMEGA], summary)
 
 
 @kernel_function
@@ -632,47 +641,6 @@ def _accept(W):
 
 
 @kernel_function
-def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
-           Tm_out, S_out, speeds):  # fmt: skip
-    """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
-    extremes and trapezoidal sums (docs/spec.md section 6;
-    :func:`drillmc.kernel.bookkeeping.accumulate_one`)."""
-    n = run.n
-    bit = 2 * n - 1
-    stuck = rec[STUCK, 0] != 0.0
-    s = rec[DIRECTION, 0]
-    x = top_state(top, W, Y, n)
-    w0 = top_speed(top, p, x, ref)
-    w_above = w0
-    for i in range(n):
-        G[SPRING, i] = G[DAMPING, i] * (w_above - W[Y, n + i]) + G[STIFFNESS, i] * W[Y, i]
-        w_above = W[Y, n + i]
-    w_k = 0.0 if stuck else W[Y, bit]
-    if stuck:
-        T_k = stick_torque(G[SPRING, n - 1], B)
-    else:
-        T_k = s * law_torque(law, p, s * W[Y, bit], A, B)
-    T_m = top_motor_torque(top, p, x, ref, G[SPRING, 0], top_mode_in(top, W, Y))
-    w_out[col] = w_k
-    T_out[col] = T_k
-    Tm_out[col] = T_m
-    S_out[col] = G[SPRING, n - 1]
-    if run.all_speeds:
-        first = 0
-        if run.top_inertia:
-            speeds[0, col] = w0
-            first = 1
-        for i in range(n):
-            speeds[first + i, col] = W[Y, n + i]
-    accumulate_one(rec, w_k, T_k, t1, t2, t_k, weight, run.t_end)
-    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
-        rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
-        rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)
-        rec[SUM_TOP_AFTER, 0] += w0
-        rec[N_TOP_AFTER, 0] += 1.0
-
-
-@kernel_function
 def finish_chain(run, rec, t2, Omega_c, out):
     """The paper model's summaries (:func:`drillmc.kernel.bookkeeping.finish_lane`), the severity
     scaled by the reference speed (a torque-driven top's: its mean speed over the last window),
@@ -719,8 +687,9 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     -------
     dict
         ``bit_speed``, ``torque_on_bit``, ``motor_torque``, ``string_torque`` ``(n, n_times)``,
-        ``speed`` ``(n, n_inertias, n_times)`` if ``run.all_speeds``, and ``summary`` ``(n,
-        N_CHAIN_SUMMARIES)``.
+        ``speed`` ``(n, n_inertias, n_times)`` if ``run.all_speeds``, ``summary`` ``(n,
+        N_CHAIN_SUMMARIES)``, and ``exact_steps`` ``(n,)``, the nominal steps of each sample
+        that the exact path took (the fast path took the others; :mod:`.chain_lanes`).
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
     n, n_times = P.shape[0], run.n_times
@@ -738,11 +707,12 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     if run.all_speeds:
         out["speed"] = speeds
     out["summary"] = summary
+    out["exact_steps"] = state[:, model.n_state + EXACT_STEPS]
     return out
 
 
 def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, int],
-                  outputs, summary: np.ndarray) -> None:  # fmt: skip
+                  outputs, summary: np.ndarray, vector: bool = True) -> None:  # fmt: skip
     """:func:`drillmc.kernel.blocks.advance` for a chain model: ``config``'s numerics, its
     measured drive (the prescribed or set speed), the model's columns."""
     from .driver import drive_table  # noqa: PLC0415
@@ -755,7 +725,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         raise ValueError(f"P must be (n, {len(model.names)}) parameter rows, got {P.shape}")
     if state.shape != (n, model.n_state + N_RECORD):
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
-    run = numerics(config, outputs["bit_speed"].dtype)
+    run = numerics(config, outputs["bit_speed"].dtype, vector=vector)
     cols, rock, law, top = model_columns(model, P)
     speeds = outputs.get("speed")
     if speeds is None:

@@ -115,6 +115,18 @@ ACCEL1, ACCEL2, ACCEL3, ACCEL4, OUTPUT_DECAY = range(8, 13)
 N_WORK = 13
 
 
+# Rows of a chain sample's record beyond the paper model's (whose TWIST, BIT_SPEED,
+# TWIST_AT_STICK and T_RELEASE rows a chain leaves unused; :mod:`drillmc.kernel.chain`): the
+# motor torque's extremes and the top speed's sum and count over the last severity window, the
+# drive's piece, the top's mode (:class:`drillmc.tops.base.Modes`; 0 for a top without), and
+# the count of nominal steps the exact path took (:mod:`drillmc.kernel.chain_lanes`).
+MAX_MOTOR_AFTER, MIN_MOTOR_AFTER, SUM_TOP_AFTER, N_TOP_AFTER, DRIVE_PIECE, TOP_MODE = range(
+    N_STATE, N_STATE + 6
+)
+EXACT_STEPS = N_STATE + 6
+N_RECORD = N_STATE + 7
+
+
 def _check_covers(what: str, kernel: dict[str, int], index: dict[str, int]) -> None:
     """Refuse to import a kernel that leaves a schema name out, or puts one in the wrong place."""
     missing = [name for name in index if name not in kernel]

@@ -19,16 +19,43 @@ type only: :func:`top_switches` is then a compile-time ``True``, :func:`top_rate
 
 from __future__ import annotations
 
-from numba.extending import overload, register_jitable
+import math
+from types import FunctionType, ModuleType
+
+from numba.core import cgutils, types
+from numba.extending import intrinsic, overload, register_jitable
 
 from ..laws import LAWS
 from ..tops import TOPS
 from ..tops.base import MAX_STATES
+from .fastexp import exp as _fast_exp
 
 _OPTIONS = {"error_model": "numpy"}
 
-for _law in LAWS.values():
-    register_jitable(**_OPTIONS)(_law.slip_torque)
+# The math a law's slip torque is compiled with: Python's, but for ``exp``, which is
+# drillmc.kernel.fastexp's (1 ulp, against libm's correctly rounded one value at a time), so
+# that the chain's loops over lanes vectorise through the law (the paper model's law has always
+# used it). A law module stays plain Python, ``math.exp`` and all.
+_KERNEL_MATH = ModuleType("math")
+_KERNEL_MATH.__dict__.update({k: v for k, v in vars(math).items() if not k.startswith("__")})
+_KERNEL_MATH.exp = _fast_exp
+
+
+def _with_kernel_math(fn: FunctionType) -> FunctionType:
+    """``fn`` with the module global ``math`` read as :data:`_KERNEL_MATH`."""
+    if fn.__globals__.get("math") is not math:
+        return fn
+    kernel = FunctionType(fn.__code__, {**fn.__globals__, "math": _KERNEL_MATH}, fn.__name__,
+                          fn.__defaults__, fn.__closure__)  # fmt: skip
+    kernel.__module__, kernel.__qualname__ = fn.__module__, fn.__qualname__
+    return kernel
+
+
+#: Each law's slip torque as the kernel compiles it, by the law's columns type.
+_SLIP_TORQUE = {
+    law.columns: register_jitable(**_OPTIONS)(_with_kernel_math(law.slip_torque))
+    for law in LAWS.values()
+}
 _registered: set = set()  # one registration a function (tops share base.first_state, ...)
 for _top in TOPS.values():
     for _fn in (_top.speed, _top.rates, _top.motor_torque, _top.reference, *_top.helpers):
@@ -76,7 +103,7 @@ def law_torque(law, p, x, A, B):
 
 @overload(law_torque, jit_options=_OPTIONS)
 def _law_torque(law, p, x, A, B):
-    fn = _owner(_LAW_OF, law, "law").slip_torque
+    fn = _SLIP_TORQUE[_owner(_LAW_OF, law, "law").columns]
     return lambda law, p, x, A, B: fn(law, p, x, A, B)
 
 
@@ -184,6 +211,94 @@ def _top_store(top, W, row, n, dx):
             W[row, 2 * n + i] = dx[i]
 
     return store
+
+
+# The same across lanes (:mod:`drillmc.kernel.chain_rates`): a lane array ``W[row, column, lane]``,
+# the lane ``l`` read as one sample's row.
+def _lane0(W, row, i, j):
+    return ()
+
+
+def _lane1(W, row, i, j):
+    return (W[row, i, j],)
+
+
+def _lane2(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j])
+
+
+def _lane3(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j])
+
+
+def _lane4(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j], W[row, i + 3, j])
+
+
+def _lane5(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j], W[row, i + 3, j],
+            W[row, i + 4, j])  # fmt: skip
+
+
+def _lane6(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j], W[row, i + 3, j],
+            W[row, i + 4, j], W[row, i + 5, j])  # fmt: skip
+
+
+def _lane7(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j], W[row, i + 3, j],
+            W[row, i + 4, j], W[row, i + 5, j], W[row, i + 6, j])  # fmt: skip
+
+
+def _lane8(W, row, i, j):
+    return (W[row, i, j], W[row, i + 1, j], W[row, i + 2, j], W[row, i + 3, j],
+            W[row, i + 4, j], W[row, i + 5, j], W[row, i + 6, j], W[row, i + 7, j])  # fmt: skip
+
+
+_LANE_READERS = (_lane0, _lane1, _lane2, _lane3, _lane4, _lane5, _lane6, _lane7, _lane8)
+assert len(_LANE_READERS) == MAX_STATES + 1
+for _fn in _LANE_READERS:
+    register_jitable(**_OPTIONS)(_fn)
+
+
+def top_state_lane(top, W, row, n, j):
+    """:func:`top_state` of lane ``l`` of the lane array ``W[row, column, lane]``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_state_lane, jit_options=_OPTIONS)
+def _top_state_lane(top, W, row, n, j):
+    read = _LANE_READERS[len(_owner(_TOP_OF, top, "top").states)]
+    return lambda top, W, row, n, j: read(W, row, 2 * n, j)
+
+
+def top_store_lane(top, W, row, n, j, dx):
+    """:func:`top_store` into lane ``l`` of the lane array ``W[row, column, lane]``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_store_lane, jit_options=_OPTIONS)
+def _top_store_lane(top, W, row, n, j, dx):
+    if not _owner(_TOP_OF, top, "top").states:
+        return lambda top, W, row, n, j, dx: None
+
+    def store(top, W, row, n, j, dx):
+        for i in range(len(dx)):
+            W[row, 2 * n + i, j] = dx[i]
+
+    return store
+
+
+def top_mode_lane(top, W, row, j):
+    """:func:`top_mode_in` of lane ``l`` of the lane array ``W[row, column, lane]``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(top_mode_lane, jit_options=_OPTIONS)
+def _top_mode_lane(top, W, row, j):
+    if _modes(top) is not None:
+        return lambda top, W, row, j: W[row, W.shape[1] - 1, j]
+    return lambda top, W, row, j: None
 
 
 def top_motor_torque(top, p, x, ref, S_1, mode):
@@ -327,3 +442,30 @@ def top_reference(top, p):
 def _top_reference(top, p):
     fn = _owner(_TOP_OF, top, "top").reference
     return lambda top, p: fn(top, p)
+
+
+@intrinsic
+def lane_row(typingctx, P, j):
+    """Row ``j`` of the 2-D array ``P`` (a group's parameter rows), the 1-D array a law's or a
+    top's function reads its parameters from, borrowed: it holds no reference to ``P``'s memory
+    (``P`` outlives it), so that taking it inside a loop over lanes costs no reference count,
+    which LLVM cannot vectorise past (``P[j]``, a view, increments one per lane and stage)."""
+    if not (isinstance(P, types.Array) and P.ndim == 2 and isinstance(j, types.Integer)):
+        return None
+    row_type = types.Array(P.dtype, 1, "A")
+
+    def codegen(context, builder, signature, args):
+        matrix = context.make_array(signature.args[0])(context, builder, args[0])
+        shape = cgutils.unpack_tuple(builder, matrix.shape)
+        strides = cgutils.unpack_tuple(builder, matrix.strides)
+        index = context.cast(builder, args[1], signature.args[1], types.intp)
+        zero = context.get_constant(types.intp, 0)
+        data = cgutils.get_item_pointer2(context, builder, matrix.data, shape, strides,
+                                         signature.args[0].layout, [index, zero])  # fmt: skip
+        row = context.make_array(row_type)(context, builder)
+        context.populate_array(row, data=data, shape=cgutils.pack_array(builder, [shape[1]]),
+                               strides=cgutils.pack_array(builder, [strides[1]]),
+                               itemsize=matrix.itemsize, meminfo=None)  # fmt: skip
+        return row._getvalue()
+
+    return row_type(P, j), codegen

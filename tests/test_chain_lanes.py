@@ -1,0 +1,149 @@
+"""The chain kernel's fast path (issue 31): samples as SIMD lanes, each nominal step one RK4 step
+across a group, kept where no event falls in it (drillmc.kernel.chain_lanes).
+
+The fast path computes what the exact path computes, in the same order of operations, so every
+output and summary must be the same bit for bit with it on and off (``vector=False``: every step
+through the exact path), whatever the group a sample falls in or the thread count; and it must
+take the steps it can (else the first property would hold trivially).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+import drillmc
+from drillmc.kernel import blocks
+from drillmc.kernel.bookkeeping import numerics
+from drillmc.kernel.chain import CHAIN_LANES, integrate_chain
+from drillmc.kernel.driver import drive_table
+
+ROOT = Path(__file__).resolve().parents[1]
+NL4 = ROOT / "configs" / "navarro_lopez_4dof.toml"
+#: The benchmark's bit sticks about every 17 s; its static torque random, each sample its own.
+RANDOM = [
+    "parameters.T_sb1={distribution='uniform', support=[11500.0, 12700.0]}",
+    "output.dtype='float64'",
+]
+
+
+def _config(path, n, overrides):
+    return drillmc.load_config(path, samples=n, overrides=overrides)
+
+
+def _same(a: blocks.Integration, b: blocks.Integration) -> None:
+    assert a.outputs.keys() == b.outputs.keys()
+    for name in a.outputs:
+        assert np.array_equal(a.outputs[name], b.outputs[name], equal_nan=True), name
+    assert np.array_equal(a.summary, b.summary, equal_nan=True)
+
+
+CASES = {
+    # sticks and breaks away, the rock's step at t1 = 50 s inside the run; two groups
+    "4-DOF benchmark, sticking": (NL4, CHAIN_LANES + 6, [*RANDOM, "simulation.t_end=60.0"]),
+    # refined near zero speed (the exact path's sub-steps), a step of 5 ms, output every 10 ms
+    "4-DOF benchmark, refined": (
+        NL4,
+        12,
+        [*RANDOM, "simulation.t_end=40.0", "simulation.refine=4", "simulation.dt=0.005"],
+    ),
+    # 24 inertias, a linear ramp of the rock from 5 to 15 s (its breakpoints, a fresh profile)
+    "field string, ramp": (
+        ROOT / "configs" / "field_string.toml",
+        6,
+        [
+            "simulation.t_end=20.0",
+            "parameters.t1=5.0",
+            "parameters.t2=15.0",
+            "output.dtype='float64'",
+        ],
+    ),  # fmt: skip
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_fast_path_gives_the_exact_paths_results_bit_for_bit(case):
+    path, n, overrides = CASES[case]
+    config = _config(path, n, overrides)
+    P = drillmc.parameter_matrix(config)
+    _same(blocks.integrate(config, P), blocks.integrate(config, P, vector=False))
+
+
+def test_a_set_speed_from_a_record_fast_and_exact_agree(tmp_path):
+    """A measured drive: its knots end steps, every lane's profile is fresh each step."""
+    t = np.arange(0.0, 30.01, 0.25)
+    record = tmp_path / "set.csv"
+    np.savetxt(record, np.c_[t, 5.0 + 1.5 * np.sin(2 * np.pi * t / 10.0)], delimiter=",",
+               header="time,top_speed", comments="")  # fmt: skip
+    config = _config(NL4, 8, [*RANDOM, f"drive.top_speed={record}", "simulation.t_end=30.0"])
+    P = drillmc.parameter_matrix(config)
+    _same(blocks.integrate(config, P), blocks.integrate(config, P, vector=False))
+
+
+def test_one_inertia_under_a_speed_top_fast_and_exact_agree():
+    """N = 1: the string's torque on the bit reads the top's speed (the lanes' own branch)."""
+    config = _config(
+        None,
+        10,
+        [
+            "string.J=[0.0318]",
+            "string.k=[0.073]",
+            "string.c=[1e-4]",
+            "bit.law='stribeck'",
+            "bit.w_s=1.5",
+            "bit.delta=2.0",
+            "simulation.dt=0.005",
+            "simulation.t_end=30.0",
+            "parameters.t1=10.0",
+            "parameters.t2=20.0",
+            "transition.shape='linear'",
+            "parameters.T_cb1=3.0",
+            "parameters.T_cb2=5.0",
+            "parameters.T_sb1={distribution='uniform', support=[5.0, 7.0]}",
+            "parameters.T_sb2=8.0",
+            "top.speed=10.0",
+            "output.dtype='float64'",
+        ],
+    )
+    P = drillmc.parameter_matrix(config)
+    fast = blocks.integrate(config, P)
+    assert (fast.outputs["bit_speed"] == 0.0).any()  # it sticks: the stuck lanes' residuals
+    _same(fast, blocks.integrate(config, P, vector=False))
+
+
+def test_a_sample_is_the_same_whatever_its_group_and_the_thread_count():
+    config = _config(NL4, CHAIN_LANES + 6, [*RANDOM, "simulation.t_end=30.0"])
+    P = drillmc.parameter_matrix(config)
+    whole = blocks.integrate(config, P)
+    for j in (0, CHAIN_LANES - 1, CHAIN_LANES + 3):  # first and last lane of a group, the tail's
+        alone = blocks.integrate(config.replace(n_samples=1), P[j : j + 1])
+        for name, value in alone.outputs.items():
+            assert np.array_equal(value[0], whole.outputs[name][j], equal_nan=True), (j, name)
+        assert np.array_equal(alone.summary[0], whole.summary[j], equal_nan=True)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = blocks.integrate(config, P)
+    finally:
+        numba.set_num_threads(threads)
+    _same(one, whole)
+
+
+def test_the_fast_path_takes_every_step_but_the_events():
+    """Steps with no event go through the lanes: of the benchmark's 3000 steps, the exact path
+    takes the ones where the bit sticks or breaks away and the rock's step (each sample a few
+    dozen); with the fast path off it takes every one."""
+    config = _config(NL4, 8, [*RANDOM, "simulation.t_end=30.0"])
+    P = drillmc.parameter_matrix(config)
+    steps = round(config.t_end / config.dt)
+    args = (config.model, P)
+    fast = integrate_chain(*args, numerics(config, "float64"), drive_table(config))
+    exact = integrate_chain(*args, numerics(config, "float64", vector=False), drive_table(config))
+    assert np.all(exact["exact_steps"] == steps)
+    assert np.all(fast["exact_steps"] >= 1)  # each sample breaks away from rest at least
+    assert np.all(fast["exact_steps"] < 0.02 * steps), fast["exact_steps"]
+    for name in ("bit_speed", "torque_on_bit", "motor_torque", "summary"):
+        assert np.array_equal(fast[name], exact[name], equal_nan=True), name
