@@ -147,3 +147,55 @@ def test_the_fast_path_takes_every_step_but_the_events():
     assert np.all(fast["exact_steps"] < 0.02 * steps), fast["exact_steps"]
     for name in ("bit_speed", "torque_on_bit", "motor_torque", "summary"):
         assert np.array_equal(fast[name], exact[name], equal_nan=True), name
+
+
+#: Tops with modes under a torque limit that clips (and holds) on the benchmark: the lanes settle
+#: no mode and take no step where a switch fires (tests/test_pi_limit.py, test_controllers.py).
+LIMITED = {
+    "pi": ({"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "T_max": 9000.0}, 0.01),
+    "z_torque": (
+        {
+            "Omega": 5.0,
+            "k_p": 1393.0,
+            "k_i": 500.0,
+            "g": 0.25,
+            "zeta": 1393.0,
+            "tau_hp": 3.2,
+            "tau_lp": 8e-4,
+            "T_max": 14000.0,
+        },
+        0.002,
+    ),  # fmt: skip
+    # the string's torque rate in its held mode's decisions (Modes.string_rate)
+    "soft_speed": (
+        {"Omega": 5.0, "k_p": 20000.0, "k_i": 5000.0, "J_c": 500.0, "T_max": 15000.0},
+        0.01,
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(LIMITED))
+def test_a_limited_top_fast_and_exact_agree_through_its_clips(kind):
+    from test_chain_kernel import NL4 as VALUES  # noqa: PLC0415
+    from test_chain_kernel import _values  # noqa: PLC0415
+
+    from drillmc.kernel.bookkeeping import numerics_for  # noqa: PLC0415
+    from drillmc.laws import LAWS  # noqa: PLC0415
+    from drillmc.models.chain import Chain  # noqa: PLC0415
+    from drillmc.tops import TOPS  # noqa: PLC0415
+
+    values, dt = LIMITED[kind]
+    model = Chain(n=3, law=LAWS["karnopp_exp"], top=TOPS[kind])
+    P = np.repeat(_values(model, VALUES | values), 3, axis=0)
+    P[:, model.index["T_sb1"]] *= [1.0, 0.97, 1.03]  # each lane its own events
+    out = {}
+    for vector in (True, False):
+        run = numerics_for(model, dt=dt, output_dt=0.01, t_end=20.0, step_at="t1", refine=1,
+                           vector=vector)  # fmt: skip  # no refined steps: the exact path's
+        out[vector] = integrate_chain(model, P, run)
+    limit = values["T_max"]
+    assert (np.abs(out[True]["motor_torque"]) == limit).any()  # it clips
+    # the exact path takes the steps where the bit or the top switches, the lanes the rest
+    assert (out[True]["exact_steps"] < 0.02 * round(20.0 / dt)).all(), out[True]["exact_steps"]
+    for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque", "summary"):
+        assert np.array_equal(out[True][name], out[False][name], equal_nan=True), name

@@ -9,9 +9,11 @@ lanes, the innermost, vectorises. Each nominal step is one RK4 step across the l
 
 - the lane is eligible: not failed, no breakpoint of its rock profile or knot of the drive
   inside the step, not refined near zero speed, a stuck bit that the string's torque does not
-  break away at the step's start already, and a top without modes;
+  break away at the step's start already, and a top's mode (:class:`drillmc.tops.base.Modes`)
+  that the step's start leaves as it is;
 - and the step meets no event: a slipping bit keeps its direction, a stuck bit's ``|T_eb|``
-  stays within ``T_sb`` (the exact path's residuals, computed the same way).
+  stays within ``T_sb``, neither of the top's switches fires (the exact path's residuals,
+  computed the same way).
 
 Every other lane takes the step through the exact path, from the same state. The lane step
 computes what the exact path's first RK4 step computes, bit for bit (:mod:`drillmc.kernel.
@@ -27,6 +29,7 @@ from ._jit import kernel_function
 from .bookkeeping import SEVERITY_WINDOW_AFTER, accumulate
 from .chain_rates import (
     DAMPING,
+    K4,
     R_DOMEGA,
     R_DT_CB,
     R_DT_SB,
@@ -37,6 +40,7 @@ from .chain_rates import (
     STIFFNESS,
     TRIAL,
     Y,
+    lane_rates,
     lane_rk4,
 )
 from .karnopp import stick_torque
@@ -53,13 +57,25 @@ from .physics import (
     lane_row,
     law_torque,
     top_mode_lane,
+    top_mode_residual,
+    top_mode_settle,
     top_motor_torque,
     top_speed,
     top_state_lane,
+    top_string,
+    top_string_rate,
     top_switches,
 )
 from .profile import piece, value_at
-from .top_drive import drive_at, drive_piece, knot_index, next_piece, slope_field, wob_piece
+from .top_drive import (
+    drive_at,
+    drive_piece,
+    drive_rate,
+    knot_index,
+    next_piece,
+    slope_field,
+    wob_piece,
+)
 
 # Rows of a group's constants ``KL[row, lane]``: each sample's mud damping [N m s/rad], its
 # rock transition (the times t1, t2, the jump's, the breakpoints [s]; both layers' quantities,
@@ -122,6 +138,20 @@ def lane_bit_string_torque(W, row, n, top, P, j, ref, G):
 
 
 @kernel_function
+def lane_string_at(W, row, tau, n, top, P, j, R, G, drive):
+    """:func:`drillmc.kernel.chain.string_at` of lane ``j`` of ``W[row]``, ``tau`` seconds into
+    its profile ``R``: what the top's mode functions take of the string (for a top that takes
+    the string's torque rate, the lanes' rates at ``W[row]`` are in ``W[K4]``)."""
+    ref = drive_at(R[R_OMEGA, j], slope_field(drive, R[R_DOMEGA, j]), tau)
+    w_0 = top_speed(top, lane_row(P, j), top_state_lane(top, W, row, n, j), ref)
+    S_1 = G[DAMPING, 0, j] * (w_0 - W[row, n, j]) + G[STIFFNESS, 0, j] * W[row, 0, j]
+    dS = 0.0
+    if top_string_rate(top):
+        dS = G[STIFFNESS, 0, j] * W[K4, 0, j] - G[DAMPING, 0, j] * W[K4, n, j]
+    return top_string(top, S_1, dS, G[DAMPING, 0, j])
+
+
+@kernel_function
 def fast_step(t, t_target, t_fresh, knotted, run, drive, P, law, top, KL, i_drive, WL, GL, RL,
               R, X, stuck, done):  # fmt: skip
     """The fast path over the nominal step ``[t, t_target]``: ``done[j]`` for every lane it
@@ -135,7 +165,7 @@ def fast_step(t, t_target, t_fresh, knotted, run, drive, P, law, top, KL, i_driv
     bit = 2 * n - 1
     for j in range(nl):
         done[j] = False
-    if not run.vector or top_switches(top):  # a top's modes: every step the exact path's
+    if not run.vector:
         return 0, t_fresh, knotted
     span = t_target - t
     h = run.dt
@@ -159,9 +189,36 @@ def fast_step(t, t_target, t_fresh, knotted, run, drive, P, law, top, KL, i_driv
         ok &= not (breaks if stuck[j] else refined)
         done[j] = ok
         eligible += ok
+    if top_switches(top):
+        # a top's mode at the step's start: the lane's own, or the exact path settles it
+        if top_string_rate(top):
+            lane_rates(0.0, WL, Y, K4, n, RL[DIRECTION], stuck, GL, KL[K_CB], law, top, P, drive,
+                       R)  # fmt: skip
+        for j in range(nl):
+            S = lane_string_at(WL, Y, 0.0, n, top, P, j, R, GL, drive)
+            mode = top_mode_lane(top, WL, Y, j)
+            x = top_state_lane(top, WL, Y, n, j)
+            settled = top_mode_settle(top, lane_row(P, j), x, R[R_OMEGA, j], R[R_DOMEGA, j], S,
+                                      mode)  # fmt: skip
+            done[j] &= settled == mode
     if eligible == 0:
         return 0, t_fresh, knotted
     lane_rk4(h, WL, n, RL[DIRECTION], stuck, GL, KL[K_CB], law, top, P, drive, R)
+    if top_switches(top):
+        # neither of the top's switches fires in the step (the exact path's residuals)
+        if top_string_rate(top):
+            lane_rates(h, WL, TRIAL, K4, n, RL[DIRECTION], stuck, GL, KL[K_CB], law, top, P, drive,
+                       R)  # fmt: skip
+        for j in range(nl):
+            S = lane_string_at(WL, TRIAL, h, n, top, P, j, R, GL, drive)
+            dOmega = slope_field(drive, R[R_DOMEGA, j])
+            ref = drive_at(R[R_OMEGA, j], dOmega, h)
+            x = top_state_lane(top, WL, TRIAL, n, j)
+            mode = top_mode_lane(top, WL, TRIAL, j)
+            row = lane_row(P, j)
+            g_a = top_mode_residual(top, row, x, ref, drive_rate(dOmega), S, mode, 0)
+            g_b = top_mode_residual(top, row, x, ref, drive_rate(dOmega), S, mode, 1)
+            done[j] &= g_a <= 0.0 and g_b <= 0.0
     for j in range(nl):
         ref = drive_at(R[R_OMEGA, j], slope_field(drive, R[R_DOMEGA, j]), h)
         T_eb = lane_bit_string_torque(WL, TRIAL, n, top, P, j, ref, GL)
