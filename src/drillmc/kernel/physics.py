@@ -452,7 +452,9 @@ def lane_row(typingctx, P, j):
     which LLVM cannot vectorise past (``P[j]``, a view, increments one per lane and stage)."""
     if not (isinstance(P, types.Array) and P.ndim == 2 and isinstance(j, types.Integer)):
         return None
-    row_type = types.Array(P.dtype, 1, "A")
+    # a C-contiguous matrix's row is contiguous: the type of ``P[j]``, so that the laws' and the
+    # tops' functions compile once for the lanes and the exact path
+    row_type = types.Array(P.dtype, 1, "C" if P.layout == "C" else "A")
 
     def codegen(context, builder, signature, args):
         matrix = context.make_array(signature.args[0])(context, builder, args[0])
