@@ -32,7 +32,7 @@ import numpy as np
 import drillmc
 from benchmarks.chain_speed_of_light import lane_speed_of_light, speed_of_light
 from drillmc.kernel import blocks
-from drillmc.kernel.chain import model_columns
+from drillmc.kernel.chain_run import model_columns
 from drillmc.sampling import parameter_matrix
 from kernels.chain import simulate_chain as reference_chain
 

@@ -42,7 +42,8 @@ def speed_of_light(P, n, n_y, cols, rock, law, top, dt, n_steps):
     w_end = np.empty(P.shape[0])
     for j in prange(P.shape[0]):
         p = P[j]
-        G = string_rows(p, cols, n)
+        G = np.empty((5, n))
+        string_rows(p, cols, n, G)
         W = np.zeros((N_WORK_ROWS, n_y + 1))  # the kernel's: the last column a mode's
         Omega = top_reference(top, p)
         for i in range(n, 2 * n):
@@ -76,7 +77,8 @@ def lane_speed_of_light(P, n, n_y, cols, rock, law, top, dt, n_steps):
         s, stuck, c_b = np.ones(nl), np.zeros(nl, dtype=np.bool_), np.empty(nl)
         for j in range(nl):
             p = Pg[j]
-            Gj = string_rows(p, cols, n)
+            Gj = np.empty((5, n))
+            string_rows(p, cols, n, Gj)
             for r in range(5):
                 for i in range(n):
                     G[r, i, j] = Gj[r, i]

@@ -15,7 +15,7 @@ import pytest
 import drillmc
 from drillmc import schema
 from drillmc.kernel.bookkeeping import numerics, numerics_for
-from drillmc.kernel.chain import integrate_chain
+from drillmc.kernel.chain_run import integrate_chain
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS

@@ -1,5 +1,7 @@
 """The chain kernel's fast path (issue 31): samples as SIMD lanes, each nominal step one RK4 step
-across a group, kept where no event falls in it (drillmc.kernel.chain_lanes).
+across a group, kept where no event falls in it (drillmc.kernel.chain_lanes). A run of fewer
+samples than a group takes the exact path's entry (drillmc.kernel.chain_run.chain_entry), so
+every run here has at least a group.
 
 The fast path computes what the exact path computes, in the same order of operations, so every
 output and summary must be the same bit for bit with it on and off (``vector=False``: every step
@@ -18,7 +20,8 @@ import pytest
 import drillmc
 from drillmc.kernel import blocks
 from drillmc.kernel.bookkeeping import numerics
-from drillmc.kernel.chain import CHAIN_LANES, integrate_chain
+from drillmc.kernel.chain import CHAIN_LANES
+from drillmc.kernel.chain_run import integrate_chain
 from drillmc.kernel.driver import drive_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,13 +50,13 @@ CASES = {
     # refined near zero speed (the exact path's sub-steps), a step of 5 ms, output every 10 ms
     "4-DOF benchmark, refined": (
         NL4,
-        12,
+        CHAIN_LANES,
         [*RANDOM, "simulation.t_end=40.0", "simulation.refine=4", "simulation.dt=0.005"],
     ),
     # 24 inertias, a linear ramp of the rock from 5 to 15 s (its breakpoints, a fresh profile)
     "field string, ramp": (
         ROOT / "configs" / "field_string.toml",
-        6,
+        CHAIN_LANES,
         [
             "simulation.t_end=20.0",
             "parameters.t1=5.0",
@@ -78,7 +81,9 @@ def test_a_set_speed_from_a_record_fast_and_exact_agree(tmp_path):
     record = tmp_path / "set.csv"
     np.savetxt(record, np.c_[t, 5.0 + 1.5 * np.sin(2 * np.pi * t / 10.0)], delimiter=",",
                header="time,top_speed", comments="")  # fmt: skip
-    config = _config(NL4, 8, [*RANDOM, f"drive.top_speed={record}", "simulation.t_end=30.0"])
+    config = _config(
+        NL4, CHAIN_LANES, [*RANDOM, f"drive.top_speed={record}", "simulation.t_end=30.0"]
+    )
     P = drillmc.parameter_matrix(config)
     _same(blocks.integrate(config, P), blocks.integrate(config, P, vector=False))
 
@@ -87,7 +92,7 @@ def test_one_inertia_under_a_speed_top_fast_and_exact_agree():
     """N = 1: the string's torque on the bit reads the top's speed (the lanes' own branch)."""
     config = _config(
         None,
-        10,
+        CHAIN_LANES,
         [
             "string.J=[0.0318]",
             "string.k=[0.073]",
@@ -136,7 +141,7 @@ def test_the_fast_path_takes_every_step_but_the_events():
     """Steps with no event go through the lanes: of the benchmark's 3000 steps, the exact path
     takes the ones where the bit sticks or breaks away and the rock's step (each sample a few
     dozen); with the fast path off it takes every one."""
-    config = _config(NL4, 8, [*RANDOM, "simulation.t_end=30.0"])
+    config = _config(NL4, CHAIN_LANES, [*RANDOM, "simulation.t_end=30.0"])
     P = drillmc.parameter_matrix(config)
     steps = round(config.t_end / config.dt)
     args = (config.model, P)
@@ -186,8 +191,8 @@ def test_a_limited_top_fast_and_exact_agree_through_its_clips(kind):
 
     values, dt = LIMITED[kind]
     model = Chain(n=3, law=LAWS["karnopp_exp"], top=TOPS[kind])
-    P = np.repeat(_values(model, VALUES | values), 3, axis=0)
-    P[:, model.index["T_sb1"]] *= [1.0, 0.97, 1.03]  # each lane its own events
+    P = np.repeat(_values(model, VALUES | values), CHAIN_LANES, axis=0)
+    P[:, model.index["T_sb1"]] *= np.linspace(0.97, 1.03, CHAIN_LANES)  # each lane its events
     out = {}
     for vector in (True, False):
         run = numerics_for(model, dt=dt, output_dt=0.01, t_end=20.0, step_at="t1", refine=1,
@@ -199,3 +204,14 @@ def test_a_limited_top_fast_and_exact_agree_through_its_clips(kind):
     assert (out[True]["exact_steps"] < 0.02 * round(20.0 / dt)).all(), out[True]["exact_steps"]
     for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque", "summary"):
         assert np.array_equal(out[True][name], out[False][name], equal_nan=True), name
+
+
+def test_a_small_run_takes_the_exact_paths_entry_and_a_group_the_lanes():
+    from drillmc.kernel.chain import simulate_chain, simulate_chain_exact  # noqa: PLC0415
+    from drillmc.kernel.chain_run import chain_entry  # noqa: PLC0415
+
+    config = _config(NL4, 1, RANDOM)
+    run = numerics(config, "float64")
+    assert chain_entry(run, CHAIN_LANES - 1) is simulate_chain_exact
+    assert chain_entry(run, CHAIN_LANES) is simulate_chain
+    assert chain_entry(run._replace(vector=False), 10 * CHAIN_LANES) is simulate_chain_exact

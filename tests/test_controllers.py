@@ -20,7 +20,7 @@ from test_chain_kernel import BOUND, NL4, ROOT, _nl4_reference, _values
 import drillmc
 from drillmc.errors import ConfigError
 from drillmc.kernel.bookkeeping import numerics_for
-from drillmc.kernel.chain import integrate_chain, model_columns
+from drillmc.kernel.chain_run import integrate_chain, model_columns
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS

@@ -13,7 +13,7 @@ import pytest
 import drillmc
 from drillmc.kernel import blocks
 from drillmc.kernel.bookkeeping import numerics_for
-from drillmc.kernel.chain import integrate_chain, model_columns
+from drillmc.kernel.chain_run import integrate_chain, model_columns
 from drillmc.laws import LAWS
 from drillmc.models.chain import Chain
 from drillmc.tops import TOPS

@@ -46,7 +46,7 @@ def start(config: Config, n: int) -> np.ndarray:
     """The kernel's state of ``n`` samples at ``t = 0`` (the configuration's initial state)."""
     if config.model.paper:
         return driver.initial_state(config, n)
-    from .chain import start_chain  # noqa: PLC0415
+    from .chain_run import start_chain  # noqa: PLC0415
 
     m = config.model
     if config.initial_state:  # a chain's whole state (a calibration's break-away)
@@ -69,7 +69,7 @@ def advance(config: Config, P: np.ndarray, state: np.ndarray, window: tuple[int,
         driver.advance(config, P, state, window, outputs["bit_speed"], outputs["torque_on_bit"],
                        summary, vector=vector)  # fmt: skip
         return
-    from .chain import advance_chain  # noqa: PLC0415
+    from .chain_run import advance_chain  # noqa: PLC0415
 
     advance_chain(config, P, state, window, outputs, summary, vector=vector)
 

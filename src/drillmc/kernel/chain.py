@@ -45,11 +45,9 @@ from numba import prange
 from ._jit import kernel_entry, kernel_function
 from .bookkeeping import (
     MAX_EVENTS_PER_STEP,
-    Numerics,
-    blank_failed,
+    SEVERITY_WINDOW_AFTER,
+    accumulate_one,
     finish_lane,
-    numerics,
-    start_record,
 )
 from .chain_lanes import (
     K_A1,
@@ -75,6 +73,7 @@ from .chain_rates import (
     K4,
     N_PROFILE_ROWS,
     N_WORK_ROWS,
+    SPRING,
     STIFFNESS,
     TRIAL,
     Y,
@@ -84,6 +83,7 @@ from .chain_rates import (
     string_rows,
     top_spring_torque,
 )
+from .karnopp import stick_torque
 from .layout import (
     DIRECTION,
     DRIVE_PIECE,
@@ -107,18 +107,21 @@ from .layout import (
     TOP_MODE,
 )
 from .physics import (
+    law_torque,
     top_mode_in,
     top_mode_residual,
     top_mode_settle,
     top_mode_start,
     top_mode_switch,
+    top_motor_torque,
     top_reference,
+    top_speed,
     top_state,
     top_string,
     top_string_rate,
     top_switches,
 )
-from .profile import Profile, breakpoints, jump_time, piece, ramp_slope
+from .profile import Profile, breakpoints, jump_time, piece, ramp_slope, value_at
 from .top_drive import (
     drive_at,
     drive_piece,
@@ -157,24 +160,6 @@ class Rock(NamedTuple):
     B2: int
     t1: int
     t2: int
-
-
-def model_columns(model, P: np.ndarray | None = None) -> tuple[np.ndarray, Rock, object, object]:
-    """``cols``, ``rock``, ``law`` and ``top`` of :func:`simulate_chain` for ``model`` (a
-    :class:`drillmc.models.chain.Chain`): where each of its parameters is in its matrix; the
-    top's tuple is its modes' if some row of ``P`` engages them
-    (:meth:`drillmc.tops.base.Top.kernel_columns`)."""
-    from ..models.chain import LAYERS  # noqa: PLC0415
-
-    ix = model.index
-    names = model.string_names
-    d = [ix[nm] for nm in names["d"]] + [-1] * (model.n - len(names["d"]))
-    cols = np.array([[ix[nm] for nm in names["J"]], [ix[nm] for nm in names["k"]],
-                     [ix[nm] for nm in names["c"]], d], dtype=np.int64)  # fmt: skip
-    a1, a2 = (ix[spec.name] for spec in LAYERS[model.law.layer[0]])
-    b1, b2 = (ix[spec.name] for spec in LAYERS[model.law.layer[-1]])
-    rock = Rock(c_b=ix["c_b"], A1=a1, A2=a2, B1=b1, B2=b2, t1=ix["t1"], t2=ix["t2"])
-    return cols, rock, model.law.column_tuple(ix), model.top.kernel_columns(ix, P)
 
 
 @kernel_entry
@@ -282,6 +267,99 @@ def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_
         end_sample(run, top, i_drive[j], W, rec, k, state[j], k1, summary[j])
 
 
+@kernel_entry
+def simulate_chain_exact(
+    P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out, S_out, speeds,
+    summary,
+):  # fmt: skip
+    """:func:`simulate_chain` with every step through the exact path, one sample at a time:
+    the same results bit for bit, for a run of fewer samples than a group of lanes, whose
+    kernel compiles in half the time (no lanes to compile; :func:`drillmc.kernel.chain_run.
+    chain_entry`)."""
+    for j in prange(P.shape[0]):
+        simulate_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, k1, w_out[j],
+                        T_out[j], Tm_out[j], S_out[j], speeds[j], summary[j])  # fmt: skip
+
+
+@kernel_function
+def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
+                    S_out, speeds, summary):  # fmt: skip
+    """One sample over a window through the exact path; see :func:`simulate_chain`."""
+    n, n_y = run.n, run.n_y
+    W = np.zeros((N_WORK_ROWS, n_y + 1))
+    G = np.empty((5, n))
+    rec = np.empty((N_RECORD, 1))
+    k = np.empty(N_CONSTANTS)
+    dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
+    t = (k0 - 1) * output_dt if k0 > 0 else 0.0
+    i_drive = start_sample(p, run, cols, rock, law, top, drive, state, k0, t, W, rec, G, k)
+    shape, t1, t2, t_s = run.shape, k[K_T1], k[K_T2], k[K_TS]
+    for kk in range(k0, k1):
+        t_k = kk * output_dt
+        if kk > 0:
+            for ii in range(1, steps + 1):
+                t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
+                rec[EXACT_STEPS, 0] += 1.0
+                i_drive = advance_sample(t, t_target, run, drive, i_drive, p, G, k[K_CB], law, top,
+                                         W, rec, k[K_BREAK0], k[K_BREAK1], shape, t1, t2, t_s,
+                                         k[K_A1], k[K_A2], k[K_B1], k[K_B2], k[K_SLOPE_A],
+                                         k[K_SLOPE_B], k[K_OMEGA])  # fmt: skip
+                t = t_target
+        i_drive = knot_index(drive, t_k, i_drive)
+        ref = drive_piece(drive, k[K_OMEGA], i_drive, t_k)[0]
+        A = wob_piece(drive, i_drive, t_k,
+                      value_at(t_k, k[K_A1], k[K_A2], k[K_SLOPE_A], shape, t1, t2, t_s),
+                      0.0)[0]  # fmt: skip  # a measured WOB replaces the profile's
+        B = wob_piece(drive, i_drive, t_k,
+                      value_at(t_k, k[K_B1], k[K_B2], k[K_SLOPE_B], shape, t1, t2, t_s),
+                      0.0)[0]  # fmt: skip
+        weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
+        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
+               T_out, Tm_out, S_out, speeds)  # fmt: skip
+    end_sample(run, top, i_drive, W, rec, k, state, k1, summary)
+
+
+@kernel_function
+def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
+           Tm_out, S_out, speeds):  # fmt: skip
+    """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
+    extremes and trapezoidal sums (docs/spec.md section 6;
+    :func:`drillmc.kernel.bookkeeping.accumulate_one`)."""
+    n = run.n
+    bit = 2 * n - 1
+    stuck = rec[STUCK, 0] != 0.0
+    s = rec[DIRECTION, 0]
+    x = top_state(top, W, Y, n)
+    w0 = top_speed(top, p, x, ref)
+    w_above = w0
+    for i in range(n):
+        G[SPRING, i] = G[DAMPING, i] * (w_above - W[Y, n + i]) + G[STIFFNESS, i] * W[Y, i]
+        w_above = W[Y, n + i]
+    w_k = 0.0 if stuck else W[Y, bit]
+    if stuck:
+        T_k = stick_torque(G[SPRING, n - 1], B)
+    else:
+        T_k = s * law_torque(law, p, s * W[Y, bit], A, B)
+    T_m = top_motor_torque(top, p, x, ref, G[SPRING, 0], top_mode_in(top, W, Y))
+    w_out[col] = w_k
+    T_out[col] = T_k
+    Tm_out[col] = T_m
+    S_out[col] = G[SPRING, n - 1]
+    if run.all_speeds:
+        first = 0
+        if run.top_inertia:
+            speeds[0, col] = w0
+            first = 1
+        for i in range(n):
+            speeds[first + i, col] = W[Y, n + i]
+    accumulate_one(rec, w_k, T_k, t1, t2, t_k, weight, run.t_end)
+    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
+        rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
+        rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)
+        rec[SUM_TOP_AFTER, 0] += w0
+        rec[N_TOP_AFTER, 0] += 1.0
+
+
 @kernel_function
 def to_lane(j, W, G, rec, WL, GL, RL):
     """One sample's state, string and record into lane ``j`` of the group's arrays."""
@@ -314,7 +392,7 @@ def start_sample(p, run, cols, rock, law, top, drive, state, k0, t, W, rec, G, k
     ``state``: its work array ``W``, record ``rec``, string array ``G`` and constants ``k``
     (:data:`drillmc.kernel.chain_lanes.K_CB` ...); returns its drive piece."""
     n, n_y = run.n, run.n_y
-    G[:, :] = string_rows(p, cols, n)
+    string_rows(p, cols, n, G)
     c_b = p[rock.c_b]
     t1, t2 = p[rock.t1], p[rock.t2]
     t_s = jump_time(run.step_at, t1, t2)
@@ -325,7 +403,9 @@ def start_sample(p, run, cols, rock, law, top, drive, state, k0, t, W, rec, G, k
     k[K_SLOPE_A], k[K_SLOPE_B] = ramp_slope(A1, A2, t1, t2), ramp_slope(B1, B2, t1, t2)
     Omega_c = top_reference(top, p)
     k[K_OMEGA] = Omega_c
-    W[:, :] = 0.0
+    for r in range(W.shape[0]):  # loops: a slice assignment compiles numba's shape messages
+        for i in range(W.shape[1]):
+            W[r, i] = 0.0
     for i in range(n_y):
         W[Y, i] = state[i]
     for r in range(N_RECORD):
@@ -656,82 +736,3 @@ def finish_chain(run, rec, t2, Omega_c, out):
         out[S_MOTOR_TORQUE_SWING] = swing if swing >= 0.0 else 0.0
     else:
         out[S_MOTOR_TORQUE_SWING] = math.nan
-
-
-def start_chain(n_samples: int, n: int, n_y: int, sticks: bool, y0: np.ndarray | None = None
-                ) -> np.ndarray:  # fmt: skip
-    """The chain kernel's state of ``n_samples`` samples at ``t = 0``: ``(n_samples, n_y +
-    N_RECORD)``, by default at rest, untwisted and (for a law that sticks) stuck.
-
-    Parameters
-    ----------
-    y0
-        The state vector at ``t = 0`` (one row, or one per sample); a bit at zero speed starts
-        stuck under a law that sticks.
-    """
-    state = np.zeros((n_samples, n_y + N_RECORD))
-    if y0 is not None:
-        state[:, :n_y] = np.broadcast_to(np.asarray(y0, dtype=np.float64), (n_samples, n_y))
-    rec = state[:, n_y:]
-    start_record(rec, state[:, 2 * n - 1], sticks)
-    rec[:, MAX_MOTOR_AFTER] = -np.inf
-    rec[:, MIN_MOTOR_AFTER] = np.inf
-    return state
-
-
-def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | None = None,
-                    dtype: str = "float64") -> dict[str, np.ndarray]:  # fmt: skip
-    """Every sample of ``P`` (the model's parameter rows) over the whole output grid.
-
-    Returns
-    -------
-    dict
-        ``bit_speed``, ``torque_on_bit``, ``motor_torque``, ``string_torque`` ``(n, n_times)``,
-        ``speed`` ``(n, n_inertias, n_times)`` if ``run.all_speeds``, ``summary`` ``(n,
-        N_CHAIN_SUMMARIES)``, and ``exact_steps`` ``(n,)``, the nominal steps of each sample
-        that the exact path took (the fast path took the others; :mod:`.chain_lanes`).
-    """
-    P = np.ascontiguousarray(P, dtype=np.float64)
-    n, n_times = P.shape[0], run.n_times
-    cols, rock, law, top = model_columns(model, P)
-    out = {
-        name: np.empty((n, n_times), dtype)
-        for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")
-    }
-    speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
-    summary = np.empty((n, N_CHAIN_SUMMARIES))
-    state = start_chain(n, model.n, model.n_state, model.law.sticks)
-    simulate_chain(P, run, cols, rock, law, top, drive, state, 0, n_times, out["bit_speed"],
-                   out["torque_on_bit"], out["motor_torque"], out["string_torque"], speeds,
-                   summary)  # fmt: skip
-    if run.all_speeds:
-        out["speed"] = speeds
-    out["summary"] = summary
-    out["exact_steps"] = state[:, model.n_state + EXACT_STEPS]
-    return out
-
-
-def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, int],
-                  outputs, summary: np.ndarray, vector: bool = True) -> None:  # fmt: skip
-    """:func:`drillmc.kernel.blocks.advance` for a chain model: ``config``'s numerics, its
-    measured drive (the prescribed or set speed), the model's columns."""
-    from .driver import drive_table  # noqa: PLC0415
-
-    model = config.model
-    P = np.ascontiguousarray(P, dtype=np.float64)
-    n = P.shape[0]
-    k0, k1 = window
-    if P.ndim != 2 or P.shape[1] != len(model.names):
-        raise ValueError(f"P must be (n, {len(model.names)}) parameter rows, got {P.shape}")
-    if state.shape != (n, model.n_state + N_RECORD):
-        raise ValueError(f"state {state.shape} is not the state of {n} samples")
-    run = numerics(config, outputs["bit_speed"].dtype, vector=vector)
-    cols, rock, law, top = model_columns(model, P)
-    speeds = outputs.get("speed")
-    if speeds is None:
-        speeds = np.empty((n, 0, 0), outputs["bit_speed"].dtype)
-    simulate_chain(P, run, cols, rock, law, top, drive_table(config), state, k0, k1,
-                   outputs["bit_speed"], outputs["torque_on_bit"], outputs["motor_torque"],
-                   outputs["string_torque"], speeds, summary)  # fmt: skip
-    if k1 == run.n_times:
-        blank_failed(summary, outputs, k1 - k0)

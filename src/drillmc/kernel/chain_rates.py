@@ -12,8 +12,6 @@ which the loops over lanes call.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ._jit import kernel_function
 from .physics import (
     lane_row,
@@ -41,17 +39,16 @@ N_WORK_ROWS = 7
 
 
 @kernel_function
-def string_rows(p, cols, n):
-    """The sample's string array ``G`` (rows :data:`INV_J` ... :data:`SPRING`) from its
-    parameter row ``p`` and the columns ``cols`` of its ``J_i``, ``k_i``, ``c_i``, ``d_i``."""
-    G = np.zeros((5, n))
+def string_rows(p, cols, n, G):
+    """Fill the sample's string array ``G`` ``(5, N)`` (rows :data:`INV_J` ... :data:`SPRING`)
+    from its parameter row ``p`` and the columns ``cols`` of its ``J_i``, ``k_i``, ``c_i``,
+    ``d_i``."""
     for i in range(n):
         G[INV_J, i] = 1.0 / p[cols[0, i]]
         G[STIFFNESS, i] = p[cols[1, i]]
         G[DAMPING, i] = p[cols[2, i]]
-        if cols[3, i] >= 0:
-            G[LOCAL, i] = p[cols[3, i]]
-    return G
+        G[LOCAL, i] = p[cols[3, i]] if cols[3, i] >= 0 else 0.0
+        G[SPRING, i] = 0.0
 
 
 @kernel_function
