@@ -222,11 +222,7 @@ def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_
     X = np.zeros((N_SCRATCH, nl))
     i_drive = np.empty(nl, dtype=np.int64)
     stuck, done = np.zeros(nl, dtype=np.bool_), np.zeros(nl, dtype=np.bool_)
-    # One sample's arrays, for the exact path: its work array, string, record and constants.
-    W = np.zeros((N_WORK_ROWS, n_y + 1))
-    G = np.empty((5, n))
-    rec = np.empty((N_RECORD, 1))
-    k = np.empty(N_CONSTANTS)
+    W, G, rec, k = sample_arrays(n, n_y)  # one sample's, for the exact path
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0
     t2_first = math.inf  # no output before it is in any lane's [t2, t_end]
@@ -251,12 +247,8 @@ def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_
                         if not done[j]:
                             from_lane(j, WL, GL, RL, KL, W, G, rec, k)
                             rec[EXACT_STEPS, 0] += 1.0
-                            i_drive[j] = advance_sample(
-                                t, t_target, run, drive, i_drive[j], P[j], G, k[K_CB], law, top,
-                                W, rec, k[K_BREAK0], k[K_BREAK1], run.shape, k[K_T1], k[K_T2],
-                                k[K_TS], k[K_A1], k[K_A2], k[K_B1], k[K_B2], k[K_SLOPE_A],
-                                k[K_SLOPE_B], k[K_OMEGA],
-                            )  # fmt: skip
+                            i_drive[j] = advance_sample(t, t_target, run, drive, i_drive[j],
+                                                        P[j], G, law, top, W, rec, k)  # fmt: skip
                             to_lane(j, W, G, rec, WL, GL, RL)
                 t = t_target
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0  # the trapezoidal rule's
@@ -285,11 +277,7 @@ def simulate_chain_exact(
 def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
                     S_out, speeds, summary):  # fmt: skip
     """One sample over a window through the exact path; see :func:`simulate_chain`."""
-    n, n_y = run.n, run.n_y
-    W = np.zeros((N_WORK_ROWS, n_y + 1))
-    G = np.empty((5, n))
-    rec = np.empty((N_RECORD, 1))
-    k = np.empty(N_CONSTANTS)
+    W, G, rec, k = sample_arrays(run.n, run.n_y)
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
     t = (k0 - 1) * output_dt if k0 > 0 else 0.0
     i_drive = start_sample(p, run, cols, rock, law, top, drive, state, k0, t, W, rec, G, k)
@@ -300,10 +288,8 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
             for ii in range(1, steps + 1):
                 t_target = t_k if ii == steps else (kk - 1) * output_dt + ii * dt
                 rec[EXACT_STEPS, 0] += 1.0
-                i_drive = advance_sample(t, t_target, run, drive, i_drive, p, G, k[K_CB], law, top,
-                                         W, rec, k[K_BREAK0], k[K_BREAK1], shape, t1, t2, t_s,
-                                         k[K_A1], k[K_A2], k[K_B1], k[K_B2], k[K_SLOPE_A],
-                                         k[K_SLOPE_B], k[K_OMEGA])  # fmt: skip
+                i_drive = advance_sample(t, t_target, run, drive, i_drive, p, G, law, top, W,
+                                         rec, k)  # fmt: skip
                 t = t_target
         i_drive = knot_index(drive, t_k, i_drive)
         ref = drive_piece(drive, k[K_OMEGA], i_drive, t_k)[0]
@@ -384,6 +370,19 @@ def from_lane(j, WL, GL, RL, KL, W, G, rec, k):
         rec[r, 0] = RL[r, j]
     for r in range(k.shape[0]):
         k[r] = KL[r, j]
+
+
+@kernel_function
+def sample_arrays(n, n_y):
+    """One sample's arrays for the exact path: its work array ``W`` (a state has one more
+    column, the last: a top's mode, :func:`top_mode_in`, which RK4 carries through every stage
+    unchanged), string array ``G``, record ``rec`` (the paper model's record rows, one lane)
+    and constants ``k``."""
+    W = np.zeros((N_WORK_ROWS, n_y + 1))
+    G = np.empty((5, n))
+    rec = np.empty((N_RECORD, 1))
+    k = np.empty(N_CONSTANTS)
+    return W, G, rec, k
 
 
 @kernel_function
@@ -554,15 +553,19 @@ def _switch_top(t, t_b, span, theta, which, h, W, n, s, stuck, G, c_b, law, top,
 
 
 @kernel_function
-def advance_sample(t, t_target, run, drive, i_drive, p, G, c_b, law, top, W, rec, b0, b1, shape,
-                   t1, t2, t_s, A1, A2, B1, B2, slope_A, slope_B, Omega_c):  # fmt: skip
+def advance_sample(t, t_target, run, drive, i_drive, p, G, law, top, W, rec, k):
     """One sample from ``t`` to ``t_target``, through every mode change; returns the drive's
-    piece at ``t_target``."""
+    piece at ``t_target``. ``k`` is the sample's constants (:data:`drillmc.kernel.chain_lanes.
+    K_CB` ...)."""
     # One function, over 100 lines: the step loop's state (the time, the mode, the drive's
     # piece, the event's bracket) is a dozen scalars that numba keeps in registers only while
     # they stay local; split into functions, each piece would take and return them all.
     if rec[FAILED, 0] != 0.0:
         return i_drive
+    c_b, b0, b1, shape = k[K_CB], k[K_BREAK0], k[K_BREAK1], run.shape
+    t1, t2, t_s, Omega_c = k[K_T1], k[K_T2], k[K_TS], k[K_OMEGA]
+    A1, A2, B1, B2, slope_A, slope_B = (k[K_A1], k[K_A2], k[K_B1], k[K_B2], k[K_SLOPE_A],
+                                        k[K_SLOPE_B])  # fmt: skip
     n = run.n
     bit = 2 * n - 1
     h_small = run.dt / run.refine
