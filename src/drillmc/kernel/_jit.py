@@ -13,15 +13,20 @@ from numba import njit
 from numba.extending import register_jitable
 
 from ._cache import enable
+from ._deferred import compiles_deferred
 
 OPTIONS = {"cache": True, "error_model": "numpy"}
 """Shared by every kernel function (and by the speed-of-light kernels in ``benchmarks/``, whose
 entries are :func:`cached` as the kernel's are: they compile the kernel's functions in)."""
 
-cached = enable
-"""Re-cache a numba dispatcher on disk under every module compiled into it
-(:class:`drillmc.kernel._cache.SourceTreeCache`): the decorator above ``@njit`` of an entry
-that compiles kernel functions in."""
+
+def cached(dispatcher):
+    """Re-cache a numba dispatcher on disk under every module compiled into it
+    (:class:`drillmc.kernel._cache.SourceTreeCache`), its compiles emitting machine code for the
+    entry alone (:mod:`drillmc.kernel._deferred`): the decorator above ``@njit`` of an entry that
+    compiles kernel functions in."""
+    return compiles_deferred(enable(dispatcher))
+
 
 kernel_function = register_jitable(error_model="numpy")
 """Decorator for every kernel function but the entry: compiled into its caller (a numba
