@@ -42,6 +42,10 @@ _NEEDED = ("_linking_libraries", "_reload_init", "_final_module", "_optimize_fin
            "_finalize_final_module", "get_pointer_to_function", "serialize_using_object_code",
            "get_llvm_str", "get_asm_str", "has_dynamic_globals", "finalize")  # fmt: skip
 
+#: A parallel entry's loop body (numba's gufunc), and the prefixes of a Python wrapper's symbol
+#: (numba's mangled and older plain spellings).
+_GUFUNC, _PYTHON_WRAPPER = "__numba_parfor_gufunc", ("_ZN7cpython", "cpython.")
+
 _state = threading.local()
 _pending_env: dict[str, object] = {}  # environments whose global no code in the engine defines yet
 
@@ -111,6 +115,8 @@ def _install() -> bool:
                 defined = False
             if not defined:  # what numba's answers for a symbol the library does not define
                 return 0
+            if self.name.startswith(_GUFUNC) and name.startswith(_PYTHON_WRAPPER):
+                return 0  # a parfor body's Python wrapper: numba asks, and never calls it
             complete(self)
         return pointer(self, name)
 

@@ -28,7 +28,13 @@ def cached(dispatcher):
     return compiles_deferred(enable(dispatcher))
 
 
-kernel_function = register_jitable(error_model="numpy")
+CALLEE_OPTIONS = {"error_model": "numpy", "no_cfunc_wrapper": True}
+"""Every kernel function's but the entry's (:data:`kernel_function`, and the laws', tops' and
+physics' overloads): numba's error model as the entry's, and no C wrapper (numba builds one for
+every function it may hand to C; a callee compiled into its caller is never handed, and the
+wrappers were 0.8 s of a chain kernel's cold start)."""
+
+kernel_function = register_jitable(**CALLEE_OPTIONS)
 """Decorator for every kernel function but the entry: compiled into its caller (a numba
 overload), so that only the entry is a dispatcher with a library of its own, and left to LLVM's
 inliner, which inlines the small ones into the lane loops and vectorises those. Numba's IR-level

@@ -28,9 +28,10 @@ from numba.extending import intrinsic, overload, register_jitable
 from ..laws import LAWS
 from ..tops import TOPS
 from ..tops.base import MAX_STATES
+from ._jit import CALLEE_OPTIONS
 from .fastexp import exp as _fast_exp
 
-_OPTIONS = {"error_model": "numpy"}
+_OPTIONS = CALLEE_OPTIONS
 
 # The math a law's slip torque is compiled with: Python's, but for ``exp``, which is
 # drillmc.kernel.fastexp's (1 ulp, against libm's correctly rounded one value at a time), so

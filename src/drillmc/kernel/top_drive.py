@@ -29,7 +29,7 @@ import math
 from numba import types
 from numba.extending import overload
 
-from ._jit import kernel_function
+from ._jit import CALLEE_OPTIONS, kernel_function
 
 
 def slope_field(drive, dOmega):
@@ -39,7 +39,7 @@ def slope_field(drive, dOmega):
     return None if drive is None else dOmega
 
 
-@overload(slope_field, jit_options={"error_model": "numpy"})
+@overload(slope_field, jit_options=CALLEE_OPTIONS)
 def _slope_field(drive, dOmega):
     if isinstance(drive, types.NoneType):
         return lambda drive, dOmega: None
