@@ -94,6 +94,27 @@ def test_each_row_has_its_own_lag_and_a_zero_lag_is_the_identity():
     assert np.allclose(y[1], 2 * single, rtol=1e-13, atol=1e-13) and np.array_equal(y[2], single)
 
 
+def test_the_filters_start_in_scipys_steady_state_bit_for_bit():
+    """``steady_states`` stacks what ``scipy.signal.lfilter_zi`` solves filter by filter: every
+    instrument's filters (a lag of its own each row, the identity, second-order low-passes),
+    unnormalised ones, and numerators and denominators of other lengths."""
+    from scipy.signal import butter, lfilter_zi  # noqa: PLC0415
+
+    from drillmc.sensors.base import steady_states  # noqa: PLC0415
+    from drillmc.sensors.lag import coefficients as lag  # noqa: PLC0415
+    from drillmc.sensors.second_order import coefficients as low_pass  # noqa: PLC0415
+
+    rng = np.random.default_rng(3)
+    filters = [lag(float(tau), DT) for tau in rng.uniform(0.0, 0.05, 40)] + [lag(0.0, DT)]
+    pairs = zip(rng.uniform(5.0, 200.0, 10), rng.uniform(0.2, 1.5, 10), strict=True)
+    filters += [low_pass(float(f), float(z), DT) for f, z in pairs]
+    filters += [butter(4, 0.1), butter(5, 0.25), (np.array([2.0, 1.0]), np.array([2.0, -0.5])),
+                (np.array([0.3]), np.array([1.0, -0.7])), (np.array([1.0, 0.5, 0.2]),
+                np.array([4.0, -1.0]))]  # fmt: skip
+    for (b, a), zi in zip(filters, steady_states(filters), strict=True):
+        assert np.array_equal(zi, lfilter_zi(b, a)), (b, a)
+
+
 def test_every_part_is_declared_once_with_units():
     """The readings and instruments are the registries' (a module each); every channel
     parameter has units, and its name is its instrument's parameter and the channel's."""

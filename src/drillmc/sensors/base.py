@@ -110,7 +110,7 @@ def linear_filter(
     """Rows of ``x`` through the discrete linear filters ``coefficients(row) -> (b, a)``, each
     started in its steady state at the row's first value (the output equal to the input). Rows
     whose coefficients are equal are filtered together."""
-    from scipy.signal import lfilter, lfilter_zi  # noqa: PLC0415
+    from scipy.signal import lfilter  # noqa: PLC0415
 
     x = np.atleast_2d(np.asarray(x, float))
     y = np.empty_like(x)
@@ -121,8 +121,38 @@ def linear_filter(
         key = np.concatenate([b, a]).tobytes()
         groups.setdefault(key, []).append(r)
         filters[key] = (b, a)
-    for key, rows in groups.items():
+    states = steady_states(list(filters.values()))
+    for (key, rows), zi in zip(groups.items(), states, strict=True):
         b, a = filters[key]
-        zi = lfilter_zi(b, a)[None, :] * x[rows, :1]
-        y[rows], _ = lfilter(b, a, x[rows], axis=1, zi=zi)
+        y[rows], _ = lfilter(b, a, x[rows], axis=1, zi=zi[None, :] * x[rows, :1])
     return y
+
+
+def steady_states(filters: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    """Each filter's ``(b, a)`` state for a unit step's steady state: what
+    ``scipy.signal.lfilter_zi`` gives, by its own arithmetic (``a`` normalised, the companion
+    matrix's ``I - A`` solved against ``b[1:] - a[1:] b[0]``), in one stacked solve for the
+    filters of each shape (a fit's candidates each have a lag of their own: one
+    ``lfilter_zi`` a row was a twentieth of a fit's time). Each filter's ``a[0]`` is nonzero."""
+    out: list[np.ndarray] = [np.zeros(0)] * len(filters)
+    shapes: dict[tuple[int, int], list[int]] = {}
+    for i, (b, a) in enumerate(filters):
+        shapes.setdefault((len(b), len(a)), []).append(i)
+    for (nb, na), members in shapes.items():
+        n = max(nb, na)
+        if n == 1:
+            continue
+        b, a = np.zeros((len(members), n)), np.zeros((len(members), n))
+        b[:, :nb] = [filters[i][0] for i in members]
+        a[:, :na] = [filters[i][1] for i in members]
+        a0 = a[:, :1].copy()
+        scaled = a0[:, 0] != 1.0
+        b[scaled], a[scaled] = b[scaled] / a0[scaled], a[scaled] / a0[scaled]
+        companion_T = np.zeros((len(members), n - 1, n - 1))  # scipy.linalg.companion(a).T
+        companion_T[:, :, 0] = -a[:, 1:] / (1.0 * a[:, :1])
+        companion_T[:, np.arange(n - 2), np.arange(1, n - 1)] = 1.0
+        rhs = (b[:, 1:] - a[:, 1:] * b[:, :1])[..., None]
+        zi = np.linalg.solve(np.eye(n - 1) - companion_T, rhs)[..., 0]
+        for row, i in enumerate(members):
+            out[i] = zi[row]
+    return out
