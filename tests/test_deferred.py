@@ -89,10 +89,11 @@ out = blocks.integrate(config, drillmc.parameter_matrix(config))
 np.savez(sys.argv[4], summary=out.summary, **out.outputs)
 """
 
-#: A chain run through the lanes' entry (its events through the exact path's functions) and the
-#: paper's kernel, each with a random parameter.
+#: A chain run through the exact path's entry (fewer samples than a group; the lanes' entry
+#: compiles the same functions and twice as long) and the paper's kernel, each with a random
+#: parameter.
 RUNS = {
-    "lanes": ("navarro_lopez_4dof.toml", 64, ["simulation.t_end=30.0"]),
+    "chain": ("navarro_lopez_4dof.toml", 3, ["simulation.t_end=30.0"]),
     "paper": ("paper_step.toml", 64, []),
 }
 _RANDOM = {
