@@ -22,7 +22,7 @@ from drillmc.kernel._deferred import compiles_deferred
 
 ROOT = Path(__file__).resolve().parents[1]
 
-pytestmark = pytest.mark.skipif(
+needs_patch = pytest.mark.skipif(
     not _deferred.INSTALLED, reason="numba's libraries are not those the patch was written for"
 )
 
@@ -43,6 +43,7 @@ def _compiled(fn, *args):
     return result, seen
 
 
+@needs_patch
 def test_a_callee_compiled_inside_an_entry_is_linked_not_compiled_alone():
     @register_jitable(error_model="numpy")
     def callee(x):
@@ -103,6 +104,7 @@ _RANDOM = {
 }
 
 
+@needs_patch
 @pytest.mark.parametrize("run", list(RUNS))
 def test_the_kernel_compiled_with_numbas_own_finalizing_gives_the_same_bits(run, tmp_path):
     """A fresh process with the patch off (``DRILLMC_DEFER_LINKING=0``) and its own empty cache
@@ -123,6 +125,15 @@ def test_the_kernel_compiled_with_numbas_own_finalizing_gives_the_same_bits(run,
     assert np.array_equal(theirs["summary"], here.summary, equal_nan=True)
     for key, value in here.outputs.items():
         assert np.array_equal(theirs[key], value, equal_nan=True), key
+
+
+def test_the_patch_is_installed_under_the_numba_it_was_reviewed_against():
+    """Under numba 0.68.1, whose methods the patch stands in for, it is on (a numba with other
+    methods leaves it off, by their source's digest, and the kernels compile as numba does)."""
+    import numba  # noqa: PLC0415
+
+    if numba.__version__ == "0.68.1":
+        assert _deferred.DIGEST in _deferred.REVIEWED
 
 
 def test_the_patch_is_off_in_a_process_that_asks():

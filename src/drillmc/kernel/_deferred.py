@@ -22,15 +22,19 @@ function's code is first in the execution engine: a deferred library's is filled
 that linked it is. A library that numba finalizes outside :func:`deferring` (any other numba
 code in the process) is finalized as numba does it.
 
-The patch is to numba's ``JITCodeLibrary`` and ``JITCPUCodegen``; if their private methods are
-not those of the numba versions it was written for (0.59-0.68), it is not installed and every
-library is finalized as numba does it. ``DRILLMC_DEFER_LINKING=0`` leaves numba alone, too.
+The patch is to numba's ``JITCodeLibrary`` and ``JITCPUCodegen``, and it is installed only where
+the numba methods it stands in for or relies on are, to the character, those it was written
+against (:data:`REVIEWED`, the digest of their source: numba 0.68); under any other numba every
+library is finalized as numba does it, and the kernels compile as before this module.
+``DRILLMC_DEFER_LINKING=0`` leaves numba alone, too.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import hashlib
+import inspect
 import os
 import threading
 
@@ -38,9 +42,6 @@ from numba.core import codegen as _codegen
 
 _Library = getattr(_codegen, "JITCodeLibrary", None)
 _Codegen = getattr(_codegen, "JITCPUCodegen", None)
-_NEEDED = ("_linking_libraries", "_reload_init", "_final_module", "_optimize_final_module",
-           "_finalize_final_module", "get_pointer_to_function", "serialize_using_object_code",
-           "get_llvm_str", "get_asm_str", "has_dynamic_globals", "finalize")  # fmt: skip
 
 #: A parallel entry's loop body (numba's gufunc), and the prefixes of a Python wrapper's symbol
 #: (numba's mangled and older plain spellings).
@@ -72,11 +73,28 @@ def _write_env(engine, name: str, env) -> bool:
     return True
 
 
+#: The digests of numba's sources (:func:`numba_digest`) the patch was reviewed against.
+REVIEWED = frozenset({"231ff05efe33a0de"})  # numba 0.68.1
+
+
+def numba_digest() -> str | None:
+    """The digest of numba's own methods that the patch replaces or relies on (their source), or
+    ``None`` where one is missing; taken before the patch is installed (:data:`DIGEST`)."""
+    library = _codegen.CPUCodeLibrary
+    try:
+        methods = (library.finalize, library._finalize_final_module,
+                   library._get_module_for_linking, library.add_linking_library,
+                   _Library.get_pointer_to_function, _Codegen.set_env)  # fmt: skip
+        sources = [inspect.getsource(method) for method in methods]
+    except (AttributeError, OSError, TypeError):
+        return None
+    return hashlib.sha256("".join(sources).encode()).hexdigest()[:16]
+
+
 def _install() -> bool:
     if _Library is None or _Codegen is None or os.environ.get("DRILLMC_DEFER_LINKING") == "0":
         return False
-    probe = (*dir(_Library), "_linking_libraries", "_reload_init", "_final_module")
-    if not all(name in probe for name in _NEEDED) or not hasattr(_Codegen, "set_env"):
+    if DIGEST not in REVIEWED:
         return False
 
     finalize = _Library.finalize
@@ -149,6 +167,8 @@ def _install() -> bool:
     return True
 
 
+DIGEST = numba_digest()
+"""This process's numba's digest (:func:`numba_digest`)."""
 INSTALLED = _install()
 """Whether numba's libraries defer as described above (otherwise :func:`deferring` changes
 nothing)."""
