@@ -114,16 +114,12 @@ def linear_filter(
 
     x = np.atleast_2d(np.asarray(x, float))
     y = np.empty_like(x)
-    groups: dict[bytes, list[int]] = {}
-    filters = {}
+    groups: dict[bytes, tuple[np.ndarray, np.ndarray, list[int]]] = {}  # (b, a, its rows)
     for r in range(len(x)):
         b, a = coefficients(r)
-        key = np.concatenate([b, a]).tobytes()
-        groups.setdefault(key, []).append(r)
-        filters[key] = (b, a)
-    states = steady_states(list(filters.values()))
-    for (key, rows), zi in zip(groups.items(), states, strict=True):
-        b, a = filters[key]
+        groups.setdefault(np.concatenate([b, a]).tobytes(), (b, a, []))[2].append(r)
+    states = steady_states([(b, a) for b, a, _ in groups.values()])
+    for (b, a, rows), zi in zip(groups.values(), states, strict=True):
         y[rows], _ = lfilter(b, a, x[rows], axis=1, zi=zi[None, :] * x[rows, :1])
     return y
 
