@@ -46,11 +46,29 @@ values = st.one_of(
     ),
 )
 
+
+def _not_in(low: float, high: float):
+    """The scalars without the numbers in ``(low, high)``: for a key whose valid values there
+    make a run long (a ``t_end`` of 1e6 s is 2e8 output times, minutes and gigabytes)."""
+
+    def keep(value) -> bool:
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return not (number and low < value < high)
+
+    return scalars.filter(keep)
+
+
 # Keys whose valid values would make a run long: fuzzed with bad values or short valid ones.
+# A t_end of 1e15 s is always refused: output_dt is at most 1e6 steps of at most 0.1 s, so it
+# makes more than 2**31 output times.
 TIMING = {
-    "simulation.t_end": st.one_of(scalars, st.sampled_from([0.5, 1.0, 2.0])),
+    "simulation.t_end": st.one_of(
+        _not_in(2.0, math.inf), st.sampled_from([0.5, 1.0, 2.0, 1e15, 1e300])
+    ),
     "simulation.dt": st.one_of(scalars, st.sampled_from([0.0025, 0.005, 0.01])),
-    "simulation.output_dt": st.one_of(scalars, st.sampled_from([0.005, 0.01, 0.02, 0.5])),
+    "simulation.output_dt": st.one_of(
+        _not_in(1e-12, 1e-4), st.sampled_from([0.005, 0.01, 0.02, 0.5])
+    ),
     "simulation.n_samples": st.one_of(scalars, st.sampled_from([1, 2, 3, 10**9, 10**13])),
     "simulation.refine": st.one_of(scalars, st.sampled_from([1, 2, 4, 8])),
     "output.chunk_samples": st.one_of(scalars, st.sampled_from([1, 2, 64])),
