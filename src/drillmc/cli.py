@@ -459,8 +459,9 @@ def _add_reproduce(commands: _Commands) -> None:
         help="reproduce the paper (both transitions, figures, report) and go beyond it",
         description="Run both paper configurations into DIR/step.h5 and DIR/linear.h5, "
         "post-process them, draw every figure into DIR and write DIR/report.md; then a "
-        "stability map over Omega x T_sb1.mean (DIR/map.h5) and the Sobol indices of the six "
-        "random parameters (DIR/sobol.h5), with figures and a section of the report.",
+        "stability map over Omega x T_sb1.mean (DIR/map.h5), the Sobol indices of the six "
+        "random parameters (DIR/sobol.h5) and the step study under each kind of top-drive "
+        "controller (DIR/controllers.h5), with figures and sections of the report.",
     )
     reproduce.add_argument(
         "-o", "--output", type=Path, default=Path("paper"), help="directory (default: paper)"
@@ -482,7 +483,8 @@ def _add_reproduce(commands: _Commands) -> None:
     reproduce.add_argument(
         "--paper-only",
         action="store_true",
-        help="only the paper's study: skip the stability map and the Sobol indices",
+        help="only the paper's study: skip the stability map, the Sobol indices and the "
+        "controllers' study",
     )
     _quiet_option(reproduce, "no progress bar, no table")
     reproduce.set_defaults(func=reproduce_command.handle)
