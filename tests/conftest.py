@@ -1,7 +1,11 @@
-"""Shared helpers: the reference solver, kernel runs on chosen parameter rows."""
+"""Shared helpers: the reference solver, kernel runs on chosen parameter rows; and the order
+the two workers take the test files in (:data:`DURATIONS`)."""
 
 from __future__ import annotations
 
+import collections
+import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -21,6 +25,47 @@ from drillmc.config import PARAMETER_NAMES  # noqa: E402
 from kernels import reference  # noqa: E402
 
 CONFIGS = ROOT / "configs"
+
+#: Each test file's seconds (setup, call and teardown) in a recorded run of the whole suite
+#: (``python -m pytest --record-durations tests/durations.json``). The files are collected
+#: longest first and handed out in that order (``--no-loadscope-reorder``), so that the two
+#: workers do not end with one running a long file alone; a file not in it goes last. Stale
+#: numbers cost only time.
+DURATIONS = Path(__file__).with_name("durations.json")
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--record-durations",
+        type=Path,
+        metavar="JSON",
+        help="write each test file's seconds to JSON (tests/durations.json orders the files)",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    try:
+        seconds = json.loads(DURATIONS.read_text())
+    except (OSError, ValueError):
+        return
+    items.sort(key=lambda item: -seconds.get(item.nodeid.partition("::")[0], 0.0))  # stable
+
+
+_seconds: collections.Counter[str] = collections.Counter()
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    _seconds[report.nodeid.partition("::")[0]] += report.duration
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    target = session.config.getoption("--record-durations")
+    if target is None or hasattr(session.config, "workerinput"):  # the controller writes it
+        return
+    ordered = sorted(_seconds.items(), key=lambda kv: -kv[1])
+    partial = target.with_name(target.name + ".partial")
+    partial.write_text(json.dumps({f: round(t, 1) for f, t in ordered}, indent=1) + "\n")
+    os.replace(partial, target)
 
 
 def paper_config(**settings: object) -> drillmc.Config:
