@@ -24,6 +24,7 @@ a name that ``columns`` gave and the file lacks by ``columns``.
 
 from __future__ import annotations
 
+import functools
 import io
 import math
 import warnings
@@ -361,10 +362,21 @@ def check_filter(record: Measurement, key: str = "DATA") -> None:
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:
     """``x`` sampled every ``dt`` seconds, low-passed at ``cutoff`` Hz: a Butterworth filter of
     ``order``, run forward and backward (no phase lag)."""
-    from scipy.signal import butter, sosfiltfilt  # noqa: PLC0415
+    from scipy.signal import sosfiltfilt  # noqa: PLC0415
+
+    sos = _butterworth(order, float(cutoff), float(dt)).copy()  # scipy's sosfilt writes to it
+    return sosfiltfilt(sos, np.asarray(x, float))
+
+
+@functools.lru_cache(maxsize=32)
+def _butterworth(order: int, cutoff: float, dt: float) -> np.ndarray:
+    """The second-order sections of :func:`low_pass`'s filter, designed once (a calibration
+    filters every candidate's signals with the same few), read-only."""
+    from scipy.signal import butter  # noqa: PLC0415
 
     sos = butter(order, cutoff, fs=1.0 / dt, output="sos")
-    return sosfiltfilt(sos, np.asarray(x, float))
+    sos.flags.writeable = False
+    return sos
 
 
 @dataclass(frozen=True)
