@@ -102,10 +102,9 @@ def law_torque(law, p, x, A, B):
     raise NotImplementedError("compiled code only")
 
 
-@overload(law_torque, jit_options=_OPTIONS)
+@overload(law_torque, jit_options=_OPTIONS, strict=False)
 def _law_torque(law, p, x, A, B):
-    fn = _SLIP_TORQUE[_owner(_LAW_OF, law, "law").columns]
-    return lambda law, p, x, A, B: fn(law, p, x, A, B)
+    return _SLIP_TORQUE[_owner(_LAW_OF, law, "law").columns]
 
 
 def top_speed(top, p, x, ref):
@@ -113,10 +112,9 @@ def top_speed(top, p, x, ref):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_speed, jit_options=_OPTIONS)
+@overload(top_speed, jit_options=_OPTIONS, strict=False)
 def _top_speed(top, p, x, ref):
-    fn = _owner(_TOP_OF, top, "top").speed
-    return lambda top, p, x, ref: fn(top, p, x, ref)
+    return _owner(_TOP_OF, top, "top").speed
 
 
 def top_rates(top, p, x, ref, dref, S_1, mode):
@@ -126,12 +124,11 @@ def top_rates(top, p, x, ref, dref, S_1, mode):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_rates, jit_options=_OPTIONS)
+@overload(top_rates, jit_options=_OPTIONS, strict=False)
 def _top_rates(top, p, x, ref, dref, S_1, mode):
     modes = _modes(top)
     if modes is not None:
-        fm = modes.rates
-        return lambda top, p, x, ref, dref, S_1, mode: fm(top, p, x, ref, dref, S_1, mode)
+        return modes.rates
     fn = _owner(_TOP_OF, top, "top").rates
     return lambda top, p, x, ref, dref, S_1, mode: fn(top, p, x, ref, S_1)
 
@@ -308,12 +305,11 @@ def top_motor_torque(top, p, x, ref, S_1, mode):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_motor_torque, jit_options=_OPTIONS)
+@overload(top_motor_torque, jit_options=_OPTIONS, strict=False)
 def _top_motor_torque(top, p, x, ref, S_1, mode):
     modes = _modes(top)
     if modes is not None:
-        fm = modes.motor_torque
-        return lambda top, p, x, ref, S_1, mode: fm(top, p, x, ref, S_1, mode)
+        return modes.motor_torque
     fn = _owner(_TOP_OF, top, "top").motor_torque
     return lambda top, p, x, ref, S_1, mode: fn(top, p, x, ref, S_1)
 
@@ -376,13 +372,12 @@ def top_mode_start(top, p, x, ref, dref, S_1):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_mode_start, jit_options=_OPTIONS)
+@overload(top_mode_start, jit_options=_OPTIONS, strict=False)
 def _top_mode_start(top, p, x, ref, dref, S_1):
     modes = _modes(top)
     if modes is None:
         return lambda top, p, x, ref, dref, S_1: 0.0
-    fm = modes.start
-    return lambda top, p, x, ref, dref, S_1: fm(top, p, x, ref, dref, S_1)
+    return modes.start
 
 
 def top_mode_residual(top, p, x, ref, dref, S_1, mode, which):
@@ -391,15 +386,12 @@ def top_mode_residual(top, p, x, ref, dref, S_1, mode, which):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_mode_residual, jit_options=_OPTIONS)
+@overload(top_mode_residual, jit_options=_OPTIONS, strict=False)
 def _top_mode_residual(top, p, x, ref, dref, S_1, mode, which):
     modes = _modes(top)
     if modes is None:
         return lambda top, p, x, ref, dref, S_1, mode, which: -1.0
-    fm = modes.residual
-    return lambda top, p, x, ref, dref, S_1, mode, which: fm(
-        top, p, x, ref, dref, S_1, mode, which
-    )
+    return modes.residual
 
 
 def top_mode_switch(top, p, x, ref, dref, S_1, mode, which):
@@ -408,15 +400,12 @@ def top_mode_switch(top, p, x, ref, dref, S_1, mode, which):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_mode_switch, jit_options=_OPTIONS)
+@overload(top_mode_switch, jit_options=_OPTIONS, strict=False)
 def _top_mode_switch(top, p, x, ref, dref, S_1, mode, which):
     modes = _modes(top)
     if modes is None:
         return lambda top, p, x, ref, dref, S_1, mode, which: 0.0
-    fm = modes.switch
-    return lambda top, p, x, ref, dref, S_1, mode, which: fm(
-        top, p, x, ref, dref, S_1, mode, which
-    )
+    return modes.switch
 
 
 def top_mode_settle(top, p, x, ref, dref, S_1, mode):
@@ -425,13 +414,12 @@ def top_mode_settle(top, p, x, ref, dref, S_1, mode):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_mode_settle, jit_options=_OPTIONS)
+@overload(top_mode_settle, jit_options=_OPTIONS, strict=False)
 def _top_mode_settle(top, p, x, ref, dref, S_1, mode):
     modes = _modes(top)
     if modes is None:
         return lambda top, p, x, ref, dref, S_1, mode: 0.0
-    fm = modes.settle
-    return lambda top, p, x, ref, dref, S_1, mode: fm(top, p, x, ref, dref, S_1, mode)
+    return modes.settle
 
 
 def top_reference(top, p):
@@ -439,10 +427,9 @@ def top_reference(top, p):
     raise NotImplementedError("compiled code only")
 
 
-@overload(top_reference, jit_options=_OPTIONS)
+@overload(top_reference, jit_options=_OPTIONS, strict=False)
 def _top_reference(top, p):
-    fn = _owner(_TOP_OF, top, "top").reference
-    return lambda top, p: fn(top, p)
+    return _owner(_TOP_OF, top, "top").reference
 
 
 @intrinsic
