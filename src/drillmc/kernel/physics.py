@@ -102,6 +102,9 @@ def law_torque(law, p, x, A, B):
     raise NotImplementedError("compiled code only")
 
 
+# Where the law's or the top's function takes the overload's own arguments, the overload returns
+# it (``strict=False``: the arguments' names differ) rather than a lambda that forwards to it,
+# which was one more function for numba to type and lower at every call site's kind.
 @overload(law_torque, jit_options=_OPTIONS, strict=False)
 def _law_torque(law, p, x, A, B):
     return _SLIP_TORQUE[_owner(_LAW_OF, law, "law").columns]
