@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import collections
 import json
-import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -22,6 +21,7 @@ sys.path.insert(0, str(ROOT))  # the independent implementations in kernels/
 import drillmc  # noqa: E402
 from drillmc.cli import main  # noqa: E402
 from drillmc.config import PARAMETER_NAMES  # noqa: E402
+from drillmc.sidecar import replace_whole  # noqa: E402
 from kernels import reference  # noqa: E402
 
 CONFIGS = ROOT / "configs"
@@ -63,9 +63,8 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
     if target is None or hasattr(session.config, "workerinput"):  # the controller writes it
         return
     ordered = sorted(_seconds.items(), key=lambda kv: -kv[1])
-    partial = target.with_name(target.name + ".partial")
-    partial.write_text(json.dumps({f: round(t, 1) for f, t in ordered}, indent=1) + "\n")
-    os.replace(partial, target)
+    text = json.dumps({f: round(t, 1) for f, t in ordered}, indent=1) + "\n"
+    replace_whole(target, text.encode())  # drillmc's own whole write: partial, then renamed
 
 
 def paper_config(**settings: object) -> drillmc.Config:
