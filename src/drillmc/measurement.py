@@ -361,11 +361,11 @@ def check_filter(record: Measurement, key: str = "DATA") -> None:
 
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:
     """``x`` sampled every ``dt`` seconds, low-passed at ``cutoff`` Hz: a Butterworth filter of
-    ``order``, run forward and backward (no phase lag)."""
-    from scipy.signal import sosfiltfilt  # noqa: PLC0415
+    ``order``, run forward and backward (no phase lag), along the last axis: scipy's
+    ``sosfiltfilt``, bit for bit, its rows filtered together (:mod:`drillmc.signal_kernels`)."""
+    from .signal_kernels import sosfiltfilt  # noqa: PLC0415  (numba, on first use)
 
-    sos = _butterworth(order, float(cutoff), float(dt)).copy()  # scipy's sosfilt writes to it
-    return sosfiltfilt(sos, np.asarray(x, float))
+    return sosfiltfilt(_butterworth(order, float(cutoff), float(dt)), x)
 
 
 @functools.lru_cache(maxsize=32)

@@ -95,19 +95,11 @@ def hysteresis(speed: np.ndarray, torque: np.ndarray, edges: np.ndarray, dt: flo
     """The hysteresis cycles of rows of low-passed signals: mean torque per (branch, bin),
     ``(n, 2 * (len(edges) - 1))``, branch 0 decelerating, 1 accelerating; NaN where a row has
     no sample in a bin (speeds outside ``edges`` are left out)."""
-    n = speed.shape[0]
-    bins = len(edges) - 1
-    b = np.digitize(speed, edges[1:-1])  # 0 .. bins-1
-    inside = (speed >= edges[0]) & (speed <= edges[-1])
-    branch = (np.gradient(speed, dt, axis=1) > 0).astype(int)
-    cell = (np.arange(n)[:, None] * 2 + branch) * bins + b
-    cell = np.where(inside & np.isfinite(torque), cell, n * 2 * bins)
-    size = n * 2 * bins + 1
-    counts = np.bincount(cell.ravel(), minlength=size)[:-1]
-    sums = np.bincount(cell.ravel(), weights=np.nan_to_num(torque).ravel(), minlength=size)[:-1]
+    from .signal_kernels import cell_sums  # noqa: PLC0415  (numba, on first use)
+
+    sums, counts = cell_sums(speed, torque, edges, dt)
     with np.errstate(invalid="ignore", divide="ignore"):
-        means = sums / counts
-    return means.reshape(n, 2 * bins)
+        return sums / counts
 
 
 def cycle_width(speed: np.ndarray, torque: np.ndarray, dt: float) -> float:

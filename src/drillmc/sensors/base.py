@@ -108,19 +108,33 @@ def linear_filter(
     x: np.ndarray, coefficients: Callable[[int], tuple[np.ndarray, np.ndarray]]
 ) -> np.ndarray:
     """Rows of ``x`` through the discrete linear filters ``coefficients(row) -> (b, a)``, each
-    started in its steady state at the row's first value (the output equal to the input). Rows
-    whose coefficients are equal are filtered together."""
-    from scipy.signal import lfilter  # noqa: PLC0415
+    started in its steady state at the row's first value (the output equal to the input):
+    scipy's ``lfilter``, bit for bit. The rows whose filters have as many taps are filtered
+    together (:func:`drillmc.signal_kernels.lfilter`); a filter without poles (one ``a``),
+    which scipy runs as a convolution, by scipy's own ``lfilter``."""
+    from scipy.signal import lfilter as scipy_lfilter  # noqa: PLC0415
+
+    from ..signal_kernels import lfilter  # noqa: PLC0415  (numba, on first use)
 
     x = np.atleast_2d(np.asarray(x, float))
     y = np.empty_like(x)
-    groups: dict[bytes, tuple[np.ndarray, np.ndarray, list[int]]] = {}  # (b, a, its rows)
-    for r in range(len(x)):
-        b, a = coefficients(r)
-        groups.setdefault(np.concatenate([b, a]).tobytes(), (b, a, []))[2].append(r)
-    states = steady_states([(b, a) for b, a, _ in groups.values()])
-    for (b, a, rows), zi in zip(groups.values(), states, strict=True):
-        y[rows], _ = lfilter(b, a, x[rows], axis=1, zi=zi[None, :] * x[rows, :1])
+    filters = [coefficients(r) for r in range(len(x))]
+    groups: dict[tuple[int, int], list[int]] = {}  # (taps of b, of a): its rows
+    for r, (b, a) in enumerate(filters):
+        groups.setdefault((len(b), len(a)), []).append(r)
+    for (nb, na), rows in groups.items():
+        if na == 1:
+            states = steady_states([filters[r] for r in rows])
+            for r, zi in zip(rows, states, strict=True):
+                y[r], _ = scipy_lfilter(*filters[r], x[r], zi=zi * x[r, 0])
+            continue
+        n = max(nb, na)  # scipy pads the shorter with zeros
+        b, a = np.zeros((len(rows), n)), np.zeros((len(rows), n))
+        for i, r in enumerate(rows):
+            b[i, :nb], a[i, :na] = filters[r]
+        zi = np.array(steady_states([filters[r] for r in rows]))
+        at = slice(None) if len(rows) == len(x) else rows  # all alike: no copy of x
+        y[at] = lfilter(b, a, x[at], zi * x[at, :1])
     return y
 
 
