@@ -279,3 +279,30 @@ def test_summary_count_matches_the_kernel():
     assert resources.N_SUMMARY == len(SUMMARY_NAMES)
     assert (resources.N_STATE, resources.LANES) == (N_STATE, LANES)
     assert np.dtype("float64").itemsize == 8
+
+
+FAULTS = """
+import resource, sys
+import numpy as np
+from drillmc import resources
+if sys.argv[1] == "reuse":
+    assert resources.reuse_freed_memory()
+np.ones(2**20)  # numpy's first allocations
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(10):  # a fit's generations: the same 20 arrays of 5 MB each, written
+    arrays = [np.ones(640_000) for _ in range(20)]
+    del arrays
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
+def test_freed_arrays_are_reused_without_faulting_their_pages_again():
+    def faults(mode: str) -> int:
+        run = subprocess.run([sys.executable, "-c", FAULTS, mode], capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        return int(run.stdout)
+
+    pages = 10 * 20 * 640_000 * 8 // 4096  # every page of every array, once each
+    # glibc returns the freed arrays at its heap's top and faults them in again
+    assert faults("reuse") < pages / 10 < faults("default")  # the first arrays' pages only

@@ -17,6 +17,7 @@ def handle(args: argparse.Namespace) -> int:
     from .. import calibration  # noqa: PLC0415
     from ..config import check_seed  # noqa: PLC0415
     from ..measurement import read_measurement  # noqa: PLC0415
+    from ..resources import reuse_freed_memory  # noqa: PLC0415
 
     base = None
     if args.model is not None:
@@ -47,6 +48,7 @@ def handle(args: argparse.Namespace) -> int:
     output = args.output
     _check_output(args, calibration)
     record = read_measurement(args.data, columns=columns, speed_unit=args.speed_unit)
+    reuse_freed_memory()  # each generation's arrays in the last one's memory
     if base is not None and not base.model.paper and base.model.top.inertia:
         kind = base.model.top.kind
         print(
