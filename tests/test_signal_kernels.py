@@ -1,8 +1,11 @@
-"""The compiled signal processing (drillmc.signal_kernels) gives scipy's and numpy's numbers bit
-for bit: the low-pass, the instruments' filters and the hysteresis cycle, so that a fit's every
-generation is the same as with scipy's functions."""
+"""The cost's signal processing (drillmc.signal_kernels) gives scipy's and numpy's numbers bit
+for bit, compiled (many rows) or not (a few): the low-pass, the instruments' filters and the
+hysteresis cycle, so that a fit's every generation is the same as with scipy's functions."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from drillmc.measurement import low_pass
 from drillmc.merit import hysteresis
 from drillmc.sensors import lag, second_order
 from drillmc.sensors.base import linear_filter, steady_states
+from drillmc.signal_kernels import compiled
 
 DT = 1e-3
 
@@ -30,6 +34,7 @@ def signals(rows: int, samples: int, seed: int = 0) -> np.ndarray:
 def test_sosfiltfilt_is_scipys(order: int, cutoff: float, rows: int, samples: int) -> None:
     sos = butter(order, cutoff, fs=1.0 / DT, output="sos")
     x = signals(rows, samples, seed=order * samples)
+    assert np.array_equal(compiled.sosfiltfilt(sos, x), sosfiltfilt(sos, x))
     assert np.array_equal(signal_kernels.sosfiltfilt(sos, x), sosfiltfilt(sos, x))
 
 
@@ -51,7 +56,7 @@ def test_non_finite_rows_stay_non_finite_and_leave_the_others() -> None:
     x = signals(4, 300)
     x[1, 100] = np.nan
     x[2, 5] = np.inf
-    ours, scipys = signal_kernels.sosfiltfilt(sos, x), sosfiltfilt(sos, x)
+    ours, scipys = compiled.sosfiltfilt(sos, x), sosfiltfilt(sos, x)
     assert np.array_equal(np.isfinite(ours), np.isfinite(scipys))
     assert not np.isfinite(ours[1]).any() and not np.isfinite(ours[2]).all()
     assert np.array_equal(ours[[0, 3]], scipys[[0, 3]])
@@ -60,10 +65,10 @@ def test_non_finite_rows_stay_non_finite_and_leave_the_others() -> None:
 def test_too_short_is_refused_as_scipy_refuses_it() -> None:
     sos = butter(4, 10.0, fs=1.0 / DT, output="sos")
     with pytest.raises(ValueError, match="padlen, which is 15"):
-        signal_kernels.sosfiltfilt(sos, np.ones(15))
+        compiled.sosfiltfilt(sos, np.ones((8, 15)))
     with pytest.raises(ValueError, match="padlen"):
-        sosfiltfilt(sos, np.ones(15))
-    assert signal_kernels.sosfiltfilt(sos, np.ones(16)).shape == (16,)
+        signal_kernels.sosfiltfilt(sos, np.ones(15))  # scipy's own
+    assert compiled.sosfiltfilt(sos, np.ones((8, 16))).shape == (8, 16)
 
 
 def scipy_rows(x: np.ndarray, filters: list, states: list | None = None) -> np.ndarray:
@@ -105,11 +110,11 @@ def test_second_order_low_passes_are_scipys() -> None:
 
 
 def test_filters_of_other_lengths_and_without_poles() -> None:
-    x = signals(3, 200)
+    x = signals(3 * signal_kernels.COMPILED_ROWS, 200)
     fir = (np.array([0.25, 0.5, 0.25]), np.array([1.0]))  # scipy's convolution
     short = (np.array([0.5]), np.array([1.0, -0.5]))  # b shorter than a: zero-padded
     first = lag.coefficients(0.01, DT)
-    filters = [fir, short, first]
+    filters = [fir, short, first] * signal_kernels.COMPILED_ROWS  # each group compiled
     exact = scipy_rows(x, filters, steady_states(filters))
     assert np.array_equal(linear_filter(x, lambda r: filters[r]), exact)
 
@@ -119,22 +124,6 @@ def test_lfilter_refuses_mismatched_shapes() -> None:
         signal_kernels.lfilter(np.ones((2, 2)), np.ones((2, 3)), np.ones((2, 5)), np.ones((2, 1)))
     with pytest.raises(ValueError, match="signals for 2 filters"):
         signal_kernels.lfilter(np.ones((2, 2)), np.ones((2, 2)), np.ones((3, 5)), np.ones((2, 1)))
-
-
-def numpy_hysteresis(speed, torque, edges, dt):
-    """drillmc 0.10's hysteresis, by numpy's digitize, gradient and bincount."""
-    n = speed.shape[0]
-    bins = len(edges) - 1
-    b = np.digitize(speed, edges[1:-1])
-    inside = (speed >= edges[0]) & (speed <= edges[-1])
-    branch = (np.gradient(speed, dt, axis=1) > 0).astype(int)
-    cell = (np.arange(n)[:, None] * 2 + branch) * bins + b
-    cell = np.where(inside & np.isfinite(torque), cell, n * 2 * bins)
-    size = n * 2 * bins + 1
-    counts = np.bincount(cell.ravel(), minlength=size)[:-1]
-    sums = np.bincount(cell.ravel(), weights=np.nan_to_num(torque).ravel(), minlength=size)[:-1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return (sums / counts).reshape(n, 2 * bins)
 
 
 EDGES = [np.linspace(0.5, 9.0, 13), np.array([0.0, 1.0, 4.0, 4.5, 30.0])]
@@ -148,6 +137,31 @@ def test_hysteresis_is_numpys(edges: np.ndarray) -> None:
     T[4, 100:110] = np.inf  # torques left out
     w[5, :] = edges[-1]  # on the last edge: in the last bin
     w[6, ::7] = edges[1]  # on an inner edge: in the bin above it
-    ours = hysteresis(w, T, edges, DT)
-    assert np.array_equal(ours, numpy_hysteresis(w, T, edges, DT), equal_nan=True)
-    assert np.isfinite(ours).any()
+    sums, counts = compiled.cell_sums(w, T, edges, DT)
+    by_numpy = [signal_kernels.cell_sums(w[r : r + 1], T[r : r + 1], edges, DT) for r in range(25)]
+    assert np.array_equal(sums, np.vstack([s for s, _ in by_numpy]))
+    assert np.array_equal(counts, np.vstack([c for _, c in by_numpy]))
+    with np.errstate(invalid="ignore"):  # an empty cell: NaN
+        means = sums / counts
+    assert np.array_equal(hysteresis(w, T, edges, DT), means, equal_nan=True)
+    assert (counts > 0).any() and counts.sum() < w.size
+
+
+def test_few_rows_need_no_numba() -> None:
+    """A record's, a plot's or a fit's best candidate's few rows are scipy's and numpy's: a
+    command that reads or draws a result does not import numba."""
+    code = """
+import sys
+import numpy as np
+from drillmc.measurement import low_pass
+from drillmc.merit import hysteresis, cycle_width
+from drillmc.sensors import lag
+from drillmc.sensors.base import linear_filter
+x = np.abs(np.sin(np.arange(2000) * 0.01)) * 5
+w, T = low_pass(x, 1e-3), low_pass(x[None].repeat(3, 0), 1e-3)
+linear_filter(T, lambda r: lag.coefficients(0.02, 1e-3))
+cycle_width(w, T[0], 1e-3)
+print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba'))
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[]"

@@ -36,6 +36,7 @@ import numpy as np
 
 from . import datafile, resources
 from .errors import ConfigError
+from .signal_kernels import sosfiltfilt
 
 #: The four signals of a record, in SI units.
 SIGNALS = ("time", "top_speed", "bit_speed", "torque_on_bit")
@@ -362,9 +363,7 @@ def check_filter(record: Measurement, key: str = "DATA") -> None:
 def low_pass(x: np.ndarray, dt: float, cutoff: float = CUTOFF, order: int = ORDER) -> np.ndarray:
     """``x`` sampled every ``dt`` seconds, low-passed at ``cutoff`` Hz: a Butterworth filter of
     ``order``, run forward and backward (no phase lag), along the last axis: scipy's
-    ``sosfiltfilt``, bit for bit, its rows filtered together (:mod:`drillmc.signal_kernels`)."""
-    from .signal_kernels import sosfiltfilt  # noqa: PLC0415  (numba, on first use)
-
+    ``sosfiltfilt``, bit for bit (:mod:`drillmc.signal_kernels`: many rows compiled)."""
     return sosfiltfilt(_butterworth(order, float(cutoff), float(dt)), x)
 
 

@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .measurement import STUCK_BELOW, low_pass, statistics
+from .signal_kernels import cell_sums
 
 #: The bit speeds over which the cycle's width is averaged [rad/s], and the bins there.
 WIDTH_SPEEDS = (5.0, 15.0)
@@ -95,8 +96,6 @@ def hysteresis(speed: np.ndarray, torque: np.ndarray, edges: np.ndarray, dt: flo
     """The hysteresis cycles of rows of low-passed signals: mean torque per (branch, bin),
     ``(n, 2 * (len(edges) - 1))``, branch 0 decelerating, 1 accelerating; NaN where a row has
     no sample in a bin (speeds outside ``edges`` are left out)."""
-    from .signal_kernels import cell_sums  # noqa: PLC0415  (numba, on first use)
-
     sums, counts = cell_sums(speed, torque, edges, dt)
     with np.errstate(invalid="ignore", divide="ignore"):
         return sums / counts

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..signal_kernels import lfilter
 from ..spec import ParameterSpec
 
 #: The channels an instrument reports, each through its own parameters' values.
@@ -111,10 +112,8 @@ def linear_filter(
     started in its steady state at the row's first value (the output equal to the input):
     scipy's ``lfilter``, bit for bit. The rows whose filters have as many taps are filtered
     together (:func:`drillmc.signal_kernels.lfilter`); a filter without poles (one ``a``),
-    which scipy runs as a convolution, by scipy's own ``lfilter``."""
+    which scipy runs as a convolution, by scipy's ``lfilter`` itself."""
     from scipy.signal import lfilter as scipy_lfilter  # noqa: PLC0415
-
-    from ..signal_kernels import lfilter  # noqa: PLC0415  (numba, on first use)
 
     x = np.atleast_2d(np.asarray(x, float))
     y = np.empty_like(x)

@@ -1,17 +1,14 @@
-"""The cost's signal processing compiled, the rows of signals (a calibration's candidates) as
-SIMD lanes: the zero-phase Butterworth low-pass, the instruments' linear filters and the
-hysteresis cycle's sums, each giving what scipy's ``sosfiltfilt``, ``lfilter`` and numpy's
-``bincount`` give, bit for bit.
+"""The compiled loops of :mod:`drillmc.signal_kernels`, the rows of signals as SIMD lanes.
 
 scipy filters one row at a time, each a recursion whose every sample waits on the one before;
 here the recursion runs across rows, sample by sample, so that LLVM vectorises it over the rows
-(the rows' samples are first laid out side by side, ``(samples, rows)``). Each row's arithmetic
-is scipy's, in scipy's order, and without fused multiply-adds (numba's default, as scipy's
-wheels are built), so each result is scipy's to the last bit (``tests/test_signal_kernels.py``):
-a fit's search, its every generation and its result are the same as with scipy's functions.
+(the rows' samples first laid out side by side, ``(samples, rows)``, by numpy's blocked
+transpose). Each row's arithmetic is scipy's, in scipy's order, and without fused multiply-adds
+(numba's default; scipy's wheels are built without them), so each result is scipy's to the last
+bit (``tests/test_signal_kernels.py``).
 
 Plain numba functions, each compiled once and cached on disk (numba's own cache: they call
-nothing outside this module); the callers keep to ordinary Python.
+nothing outside this module).
 """
 
 from __future__ import annotations
@@ -91,21 +88,7 @@ def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, edge: int) -> n
 
 
 def sosfiltfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``scipy.signal.sosfiltfilt(sos, x)`` along the last axis, bit for bit (its default odd
-    padding), the rows filtered together.
-
-    Parameters
-    ----------
-    sos
-        Second-order sections ``(n, 6)``, each ``a0`` one (scipy's ``butter(output="sos")``).
-    x
-        Signals, a row each along the last axis.
-
-    Raises
-    ------
-    ValueError
-        ``x`` no longer than the padding (scipy's message).
-    """
+    """:func:`drillmc.signal_kernels.sosfiltfilt`, the rows filtered together."""
     from scipy.signal import sosfilt_zi  # noqa: PLC0415
 
     sos = _ready(sos)
@@ -154,23 +137,9 @@ def _lfilter(b: np.ndarray, a: np.ndarray, x: np.ndarray, zi: np.ndarray) -> np.
 
 
 def lfilter(b: np.ndarray, a: np.ndarray, x: np.ndarray, zi: np.ndarray) -> np.ndarray:
-    """Row ``r`` of ``x`` through ``scipy.signal.lfilter(b[r], a[r], x[r], zi=zi[r])``, bit for
-    bit, the rows filtered together.
-
-    Parameters
-    ----------
-    b, a
-        Each row's filter ``(rows, n)``, ``n >= 2`` taps each, ``a[:, 0]`` nonzero.
-    x
-        Signals ``(rows, samples)``.
-    zi
-        Each row's initial state ``(rows, n - 1)``.
-    """
-    b, a, x, zi = _ready(b), _ready(a), _ready(x), _ready(zi)
-    if b.ndim != 2 or a.shape != b.shape or b.shape[1] < 2 or zi.shape != (len(b), b.shape[1] - 1):
-        raise ValueError(f"filters {b.shape} and {a.shape}, states {zi.shape} do not match")
-    if x.ndim != 2 or len(x) != len(b):
-        raise ValueError(f"{x.shape} signals for {len(b)} filters")
+    """:func:`drillmc.signal_kernels.lfilter` (its shapes checked), the rows filtered
+    together."""
+    b, a, zi = _ready(b), _ready(a), _ready(zi)
     return np.ascontiguousarray(_lfilter(b, a, _ready(x.T), zi).T)  # C order, as scipy's
 
 
@@ -206,21 +175,8 @@ def _cells(
 def cell_sums(
     speed: np.ndarray, torque: np.ndarray, edges: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The hysteresis cycle's sums: each row's torque summed, and its samples counted, per
-    (branch, bin) (``(rows, 2 * bins)``, branch 0 decelerating, 1 accelerating, each sample's
-    in the order of the samples): what numpy's ``digitize``, ``gradient`` and ``bincount``
-    give, bit for bit. A sample counts where its speed is within ``edges`` and its torque
-    finite.
-
-    Parameters
-    ----------
-    speed, torque
-        Signals ``(rows, samples)``, at least two samples; speed [rad/s], torque [N m].
-    edges
-        The bins' edges [rad/s], increasing.
-    dt
-        The sampling step [s].
-    """
+    """:func:`drillmc.signal_kernels.cell_sums`, the rows one after another (each sample's
+    bin found by walking the edges, its branch by the gradient's formula)."""
     speed, torque, edges = _ready(speed), _ready(torque), _ready(edges)
     sums, counts = _cells(speed, torque, _ready(edges[1:-1]), edges[0], edges[-1], float(dt))
     return sums.reshape(len(speed), -1), counts.reshape(len(speed), -1)
