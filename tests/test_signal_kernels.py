@@ -165,3 +165,14 @@ print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba'))
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("rows", [1, signal_kernels.COMPILED_ROWS])
+def test_cycle_sums_refuse_what_numpy_cannot_bin(rows: int) -> None:
+    edges = np.linspace(0.0, 5.0, 6)
+    with pytest.raises(ValueError, match="two samples or more"):
+        signal_kernels.cell_sums(np.ones((rows, 1)), np.ones((rows, 1)), edges, DT)
+    with pytest.raises(ValueError, match="alike"):
+        signal_kernels.cell_sums(np.ones((rows, 9)), np.ones((rows, 8)), edges, DT)
+    with pytest.raises(ValueError, match="make no bin"):
+        signal_kernels.cell_sums(np.ones((rows, 9)), np.ones((rows, 9)), edges[:1], DT)

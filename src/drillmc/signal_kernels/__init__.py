@@ -5,9 +5,10 @@ Each gives what scipy's ``sosfiltfilt`` and ``lfilter`` and numpy's ``digitize``
 and ``bincount`` give, bit for bit, however it is computed: a few rows (a record, a fit's best
 candidate, a plot) by scipy and numpy themselves, so that a command that reads or draws a
 result never imports numba; :data:`COMPILED_ROWS` rows or more by
-:mod:`drillmc.signal_kernels.compiled`, the rows as SIMD lanes, 3-4 times faster than scipy's
-one row at a time (a fit filters every candidate's signals four times a generation). Either way
-a fit's search, its every generation and its result are the same.
+:mod:`drillmc.signal_kernels.compiled`, the rows as SIMD lanes: the low-pass 2-3 times as fast
+as scipy's one row at a time, the cycle 7-10 times (a fit filters every candidate's signals
+four times a generation). Either way a fit's search, its every generation and its result are
+the same.
 """
 
 from __future__ import annotations
@@ -96,8 +97,18 @@ def cell_sums(
         The bins' edges [rad/s], increasing.
     dt
         The sampling step [s].
+
+    Raises
+    ------
+    ValueError
+        The shapes do not match, a row has fewer than two samples, or fewer than two edges.
     """
     speed, torque, edges = (np.asarray(v, float) for v in (speed, torque, edges))
+    if speed.ndim != 2 or torque.shape != speed.shape or speed.shape[1] < 2 or len(edges) < 2:
+        raise ValueError(
+            f"speeds {speed.shape} and torques {torque.shape} are not rows of two samples or "
+            f"more alike, or {len(edges)} edges make no bin"
+        )
     if len(speed) >= COMPILED_ROWS:
         from .compiled import cell_sums as compiled  # noqa: PLC0415
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 OPTIONS = {"cache": True, "error_model": "numpy"}
 """numba's error model (a division by zero gives inf or nan, as numpy and scipy do), cached on
@@ -27,7 +28,7 @@ def _ready(x: np.ndarray) -> np.ndarray:
     return np.require(x, float, ("C", "A", "W"))
 
 
-@njit(**OPTIONS)
+@register_jitable(error_model="numpy")
 def _sections(
     sos: np.ndarray, z0: np.ndarray, z1: np.ndarray, y: np.ndarray, m: int, cur: np.ndarray
 ) -> None:
@@ -50,7 +51,7 @@ def _sections(
         y[m, r] = cur[r]
 
 
-@njit(**OPTIONS)
+@register_jitable(error_model="numpy")
 def _start(zi: np.ndarray, z0: np.ndarray, z1: np.ndarray, y: np.ndarray, m: int) -> None:
     """The sections' states of every row started at ``zi`` times the row's sample ``m``."""
     for s in range(zi.shape[0]):
@@ -71,7 +72,9 @@ def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, edge: int) -> n
     for m in range(edge):
         for r in range(R):
             y[m, r] = 2.0 * x[0, r] - x[edge - m, r]
-    y[edge : edge + N] = x
+    for i in range(N):
+        for r in range(R):
+            y[edge + i, r] = x[i, r]
     for j in range(edge):
         for r in range(R):
             y[edge + N + j, r] = 2.0 * x[N - 1, r] - x[N - 2 - j, r]
