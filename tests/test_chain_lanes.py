@@ -123,7 +123,7 @@ def test_a_sample_is_the_same_whatever_its_group_and_the_thread_count():
     config = _config(NL4, CHAIN_LANES + 6, [*RANDOM, "simulation.t_end=30.0"])
     P = drillmc.parameter_matrix(config)
     whole = blocks.integrate(config, P)
-    for j in (0, CHAIN_LANES - 1, CHAIN_LANES + 3):  # first and last lane of a group, the tail's
+    for j in (0, CHAIN_LANES - 1, CHAIN_LANES + 3):  # first and last lanes, whatever the groups
         alone = blocks.integrate(config.replace(n_samples=1), P[j : j + 1])
         for name, value in alone.outputs.items():
             assert np.array_equal(value[0], whole.outputs[name][j], equal_nan=True), (j, name)
@@ -215,3 +215,19 @@ def test_a_small_run_takes_the_exact_paths_entry_and_a_group_the_lanes():
     assert chain_entry(run, CHAIN_LANES - 1) is simulate_chain_exact
     assert chain_entry(run, CHAIN_LANES) is simulate_chain
     assert chain_entry(run._replace(vector=False), 10 * CHAIN_LANES) is simulate_chain_exact
+
+
+def test_groups_share_the_samples_out_evenly_among_the_threads():
+    from drillmc.kernel.chain import group_size
+
+    assert group_size(195, 1) == CHAIN_LANES  # one thread: full groups, the tail's last
+    assert group_size(195, 2) == 49  # four groups of 49 (48), not 64, 64, 64 and 3
+    for threads in (1, 2, 3, 4, 8):
+        for n in range(CHAIN_LANES, 700):
+            size = group_size(n, threads)
+            groups = -(-n // size)
+            assert size <= CHAIN_LANES and (groups - 1) * size < n  # no group empty
+            per_thread = [0] * threads  # numba's static split: consecutive, as many each
+            for g in range(groups):
+                per_thread[g * threads // groups] += min(size, n - g * size)
+            assert max(per_thread) - min(per_thread) <= size, (n, threads)
