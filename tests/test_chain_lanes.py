@@ -218,7 +218,7 @@ def test_a_small_run_takes_the_exact_paths_entry_and_a_group_the_lanes():
 
 
 def test_groups_share_the_samples_out_evenly_among_the_threads():
-    from drillmc.kernel.chain import group_size
+    from drillmc.kernel.chain_run import group_size
 
     assert group_size(195, 1) == CHAIN_LANES  # one thread: full groups, the tail's last
     assert group_size(195, 2) == 49  # four groups of 49 (48), not 64, 64, 64 and 3

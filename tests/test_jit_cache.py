@@ -210,3 +210,29 @@ def test_the_cache_follows_callees_and_constants_of_other_modules(tmp_path):
     assert _run_toy(tmp_path, cache) == ([5.0, 8.0, 17.0], 1)
     # NUMBA_CACHE_DIR is where it is kept (the toy's sources are left without a cache).
     assert list(cache.rglob("*.nbi")) and not list(pkg.rglob("*.nb[ic]"))
+
+
+RUN_ENTRIES = """\
+import drillmc
+from drillmc.kernel import chain
+for n in (4, 70):  # the exact path's entry, and the lanes' on two threads
+    config = drillmc.load_config("chain.toml", samples=n)
+    drillmc.integrate(config, drillmc.parameter_matrix(config))
+entries = (chain.simulate_chain_exact, chain.simulate_chain)
+print(*(sum(e.stats.cache_hits.values()) for e in entries))
+"""
+
+
+def test_both_chain_entries_are_loaded_from_the_cache_in_a_second_process(tmp_path):
+    """Neither entry reads a value numba cannot cache (a ctypes pointer, as numba's own
+    ``get_num_threads`` is inside compiled code): a second process compiles nothing."""
+    (tmp_path / "chain.toml").write_text(CHAIN)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_NUM_THREADS": "2"}
+    runs = [
+        subprocess.run([sys.executable, "-c", RUN_ENTRIES], env=env, cwd=tmp_path,
+                       capture_output=True, text=True, check=True)
+        for _ in range(2)
+    ]  # fmt: skip
+    assert "Cannot cache" not in runs[0].stderr, runs[0].stderr
+    assert runs[0].stdout.split() == ["0", "0"]  # compiled
+    assert runs[1].stdout.split() == ["1", "1"]  # each loaded

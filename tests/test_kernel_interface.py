@@ -12,6 +12,7 @@ import pytest
 import drillmc
 from drillmc import kernel, schema
 from drillmc.kernel import driver, layout
+from drillmc.kernel.chain import CHAIN_LANES
 from drillmc.kernel.profile import SHAPE_CODES, STEP_AT_CODES, Profile
 from drillmc.kernel.rk4 import Constants
 
@@ -154,6 +155,7 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         "referenced",
         "top_inertia",
         "all_speeds",
+        "group",
     )
     assert run == (
         SHAPE_CODES[shape],
@@ -175,10 +177,11 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         True,
         False,
         False,
+        CHAIN_LANES,  # the chain's full groups; its driver sizes them for its threads
     )
     # exact Python types, so that numba compiles the kernel once for every configuration
     types = (int, int, float, int, float, int, float, int, float, bool, float, bool, float)
-    types += (int, int, bool, bool, bool, bool)
+    types += (int, int, bool, bool, bool, bool, int)
     assert tuple(type(v) for v in run) == types
 
 

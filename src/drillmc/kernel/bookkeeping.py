@@ -114,6 +114,9 @@ class Numerics(NamedTuple):
     """The top is an inertia: its speed is the first of ``speeds``."""
     all_speeds: bool = False
     """Store every inertia's speed."""
+    group: int = 64  # kernel.chain.CHAIN_LANES (a test holds them equal)
+    """A chain's samples a group of SIMD lanes, the last group's at most (``CHAIN_LANES``, or
+    fewer to share them out among the threads: :func:`drillmc.kernel.chain_run.group_size`)."""
 
 
 def numerics(config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:

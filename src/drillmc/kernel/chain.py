@@ -40,7 +40,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import get_num_threads, prange
+from numba import prange
 
 from ._jit import kernel_entry, kernel_function
 from .bookkeeping import (
@@ -194,27 +194,13 @@ def simulate_chain(
         ``(n, N_CHAIN_SUMMARIES)``, filled by the run's last window.
     """
     n = P.shape[0]
-    size = group_size(n, get_num_threads())
+    size = run.group  # group_size's, for the caller's threads
     for g in prange((n + size - 1) // size):
         lo = g * size
         hi = min(lo + size, n)
         simulate_group(P[lo:hi], run, cols, rock, law, top, drive, state[lo:hi], k0, k1,
                        w_out[lo:hi], T_out[lo:hi], Tm_out[lo:hi], S_out[lo:hi], speeds[lo:hi],
                        summary[lo:hi])  # fmt: skip
-
-
-@kernel_function
-def group_size(n, threads):
-    """The samples of each group of a run of ``n`` (the last may have fewer): at most
-    :data:`CHAIN_LANES`, in as many groups as make a multiple of the ``threads``, so that each
-    thread advances about as many samples (195 candidates on two threads: four groups of 49,
-    not 64, 64, 64 and 3, of which one thread took 128); on one thread, full groups. A sample's
-    results are the same whatever its group."""
-    if threads <= 1:  # full groups: whole SIMD vectors
-        return CHAIN_LANES
-    groups = max((n + CHAIN_LANES - 1) // CHAIN_LANES, 1)
-    groups = min(max(n, 1), (groups + threads - 1) // threads * threads)
-    return (max(n, 1) + groups - 1) // groups
 
 
 @kernel_function

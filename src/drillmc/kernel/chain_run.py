@@ -12,6 +12,7 @@ candidate), so that a small run's cold start is not the lanes' compile.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .bookkeeping import Numerics, blank_failed, numerics, start_record
@@ -94,6 +95,7 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)
+    run = run._replace(group=group_size(n, numba.get_num_threads()))
     chain_entry(run, n)(P, run, cols, rock, law, top, drive, state, 0, n_times,
                         out["bit_speed"], out["torque_on_bit"], out["motor_torque"],
                         out["string_torque"], speeds, summary)  # fmt: skip
@@ -102,6 +104,19 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     out["summary"] = summary
     out["exact_steps"] = state[:, model.n_state + EXACT_STEPS]
     return out
+
+
+def group_size(n: int, threads: int) -> int:
+    """The samples of each group of a run of ``n`` (the last may have fewer): at most
+    :data:`CHAIN_LANES`, in as many groups as make a multiple of the ``threads``, so that each
+    thread advances about as many samples (195 candidates on two threads: four groups of 49,
+    not 64, 64, 64 and 3, of which one thread took 128); on one thread, full groups. A sample's
+    results are the same whatever its group."""
+    if threads <= 1:  # full groups: whole SIMD vectors
+        return CHAIN_LANES
+    groups = max((n + CHAIN_LANES - 1) // CHAIN_LANES, 1)
+    groups = min(max(n, 1), (groups + threads - 1) // threads * threads)
+    return (max(n, 1) + groups - 1) // groups
 
 
 def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, int],
@@ -119,6 +134,9 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
     if state.shape != (n, model.n_state + N_RECORD):
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
     run = numerics(config, outputs["bit_speed"].dtype, vector=vector)
+    # the groups' size for the threads the entry will run on (numba's get_num_threads inside
+    # the entry would make it uncacheable: a ctypes pointer)
+    run = run._replace(group=group_size(n, numba.get_num_threads()))
     cols, rock, law, top = model_columns(model, P)
     speeds = outputs.get("speed")
     if speeds is None:
