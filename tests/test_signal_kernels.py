@@ -62,8 +62,12 @@ def test_non_finite_rows_stay_non_finite_and_leave_the_others() -> None:
     assert np.array_equal(ours[[0, 3]], scipys[[0, 3]])
 
 
-def test_too_short_is_refused_as_scipy_refuses_it() -> None:
+def test_too_short_or_not_sections_is_refused_as_scipy_refuses_it() -> None:
     sos = butter(4, 10.0, fs=1.0 / DT, output="sos")
+    for bad in (sos[:, :5], 2.0 * sos, sos[:0]):  # not (n, 6), a0 not one, no section
+        for x in (np.ones(100), np.ones((8, 100))):
+            with pytest.raises(ValueError, match="second-order sections"):
+                signal_kernels.sosfiltfilt(bad, x)
     with pytest.raises(ValueError, match="padlen, which is 15"):
         compiled.sosfiltfilt(sos, np.ones((8, 15)))
     with pytest.raises(ValueError, match="padlen"):

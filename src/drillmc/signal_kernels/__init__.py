@@ -33,9 +33,13 @@ def sosfiltfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
     Raises
     ------
     ValueError
-        ``x`` no longer than the padding (scipy's message).
+        ``sos`` not sections with ``a0`` one, or ``x`` no longer than the padding (scipy's
+        messages).
     """
     x = np.asarray(x, float)
+    sos = np.asarray(sos, float)
+    if sos.ndim != 2 or sos.shape[1] != 6 or len(sos) == 0 or not (sos[:, 3] == 1).all():
+        raise ValueError(f"sos must be (n, 6) second-order sections with a0 = 1, got {sos!r}")
     if x.size < COMPILED_ROWS * x.shape[-1]:
         from scipy.signal import sosfiltfilt as scipys  # noqa: PLC0415
 
