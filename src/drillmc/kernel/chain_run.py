@@ -95,7 +95,7 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)
-    run = run._replace(group=group_size(n, numba.get_num_threads()))
+    run = grouped(run, n)
     chain_entry(run, n)(P, run, cols, rock, law, top, drive, state, 0, n_times,
                         out["bit_speed"], out["torque_on_bit"], out["motor_torque"],
                         out["string_torque"], speeds, summary)  # fmt: skip
@@ -119,6 +119,13 @@ def group_size(n: int, threads: int) -> int:
     return (max(n, 1) + groups - 1) // groups
 
 
+def grouped(run: Numerics, n: int) -> Numerics:
+    """``run`` with its groups sized (:func:`group_size`) for ``n`` samples on the threads the
+    entry will run on; read here, since numba's ``get_num_threads`` inside the entry reads a
+    ctypes pointer, and numba does not cache an entry that does."""
+    return run._replace(group=group_size(n, numba.get_num_threads()))
+
+
 def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, int],
                   outputs, summary: np.ndarray, vector: bool = True) -> None:  # fmt: skip
     """:func:`drillmc.kernel.blocks.advance` for a chain model: ``config``'s numerics, its
@@ -133,10 +140,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         raise ValueError(f"P must be (n, {len(model.names)}) parameter rows, got {P.shape}")
     if state.shape != (n, model.n_state + N_RECORD):
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
-    run = numerics(config, outputs["bit_speed"].dtype, vector=vector)
-    # the groups' size for the threads the entry will run on (numba's get_num_threads inside
-    # the entry would make it uncacheable: a ctypes pointer)
-    run = run._replace(group=group_size(n, numba.get_num_threads()))
+    run = grouped(numerics(config, outputs["bit_speed"].dtype, vector=vector), n)
     cols, rock, law, top = model_columns(model, P)
     speeds = outputs.get("speed")
     if speeds is None:
