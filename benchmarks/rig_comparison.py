@@ -12,7 +12,10 @@ other three models. Each is calibrated on the rig record of Real et al. (2018),
 (the same budget rule for every candidate: 15 candidates a parameter, at most 200 generations,
 then the polish; no posterior), validated without refitting on 41-45 s, a window none of them
 saw, and ranked with ``drillmc compare``; each fit is ``--restarts`` independent searches,
-the best polished. The winner is then fitted again from ``--seeds`` - 1
+the best polished. Every candidate's bit inertia (its string's last ``J``) is searched from
+the record's own lowest estimate up, :data:`benchmarks.rig_inertia.BIT_INERTIA_LOW` (the
+torque channel's inertia term, regressed window by window: ``python -m
+benchmarks.rig_inertia``). The winner is then fitted again from ``--seeds`` - 1
 other seeds, and the spread of its validation cost printed.
 
 Each fit is one ``drillmc calibrate`` child process (``--jobs`` at once, each on
@@ -33,6 +36,7 @@ import h5py
 
 from benchmarks import suite
 from benchmarks.calibration import MAT_OPTIONS, RECORD
+from benchmarks.rig_inertia import bit_inertia_bound
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The models (configs/rig_<name>.toml): the four best of 0.9.0's comparison, then the others.
@@ -42,9 +46,8 @@ READINGS = ("string", "bit")
 INSTRUMENTS = ("none", "lag")
 WOB_COLUMN = ",wob=WOB_Sample_175_complete"
 WINDOWS = ["--window", "37", "41", "--validate", "41", "45"]
-#: Independent searches of every fit (the same for every candidate): one search of 200
-#: generations ends in the winner's light-top minimum (0.059) or, one in three, in a family of
-#: heavy-top minima lower on the fit window (docs/rig.md; ``benchmarks.rig_search``).
+#: Independent searches of every fit (the same for every candidate); the searches end in
+#: more than one minimum (docs/rig.md, "The searches' reproducibility"; ``benchmarks.rig_search``).
 RESTARTS = 2
 
 
@@ -66,6 +69,15 @@ def model_file(name: str, where: Path) -> Path:
     return path
 
 
+def bit_inertia_bounds(model: Path) -> list[str]:
+    """``drillmc calibrate``'s ``--bounds`` of the bit inertia of ``model`` (a model file):
+    :func:`benchmarks.rig_inertia.bit_inertia_bound`."""
+    import drillmc  # noqa: PLC0415
+
+    ((name, (lo, hi)),) = bit_inertia_bound(drillmc.load_config(model)).items()
+    return ["--bounds", f"{name}={lo!r}:{hi!r}"]
+
+
 def calibrate(
     name: str, out: Path, seed: int, threads: int, reuse: bool = False, restarts: int = 1
 ) -> tuple[str, float, int, Path]:
@@ -76,6 +88,7 @@ def calibrate(
     if reuse and fit.exists():
         suite.run_process([sys.executable, "-m", "drillmc", "verify", str(fit)])
         return name, 0.0, 0, fit
+    model = model_file(name, out / "models")
     p = suite.run_process(
         [
             sys.executable,
@@ -88,7 +101,8 @@ def calibrate(
             *WINDOWS,
             *options,
             "--model",
-            str(model_file(name, out / "models")),
+            str(model),
+            *bit_inertia_bounds(model),
             "--seed",
             str(seed),
             "--restarts",

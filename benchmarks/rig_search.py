@@ -3,13 +3,15 @@
 
 The rig comparison's winner (``benchmarks.rig_comparison``) has more than one minimum on the
 fit window, and one differential-evolution search lands in one of them by its seed. This
-benchmark measures that: it runs one search (no restarts, then the polish) of a candidate
-from each seed, on the record ``tests/data/175_completo_1.mat`` over 37-41 s, validates each
-fit on 41-45 s without refitting, and prints a markdown table: seed, fit cost, validation cost,
-the generations run, the seconds, and which way round the fit puts the two inertias (``J_1 <
-J_2``, the light top's minimum, or ``J_1 > J_2``), with the spread of the validation costs.
-``--strategy`` is scipy's (``best1bin``, the fit's; ``currenttobest1bin``, ``rand1bin``,
-...). Each seed is a process of its own, ``--jobs`` at once, one kernel thread each.
+benchmark measures that: it runs one search (no restarts, then the polish) of a candidate from
+each seed, with the comparison's bounds (its bit inertia from the record's lowest estimate up,
+``benchmarks.rig_inertia``), on the record ``tests/data/175_completo_1.mat`` over 37-41 s,
+validates each fit on 41-45 s without refitting, and prints a markdown table: seed, fit cost,
+validation cost, the generations run, the seconds, and the two inertias and springs where the
+model has them (``J_1``, ``J_2`` [kg m^2], ``k_1``, ``k_2`` [N m/rad], which tell the minima
+apart), with the spread of the validation costs. ``--strategy`` is scipy's (``best1bin``, the
+fit's; ``currenttobest1bin``, ``rand1bin``, ...). Each seed is a process of its own,
+``--jobs`` at once, one kernel thread each.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 
 from benchmarks.calibration import MAT_OPTIONS, RECORD
 from benchmarks.rig_comparison import ROOT, WINDOWS, WOB_COLUMN, model_file
+from benchmarks.rig_inertia import bit_inertia_bound
 
 #: The record's variables by signal and the two windows, as the comparison gives them to
 #: ``drillmc calibrate`` (``--columns``, ``--window``, ``--validate``).
@@ -47,7 +50,13 @@ def search(
         base = load_config(model_file(candidate, Path(where)))
     record = read_measurement(RECORD, columns=COLUMNS, speed_unit="rpm")
     prob = calibration.problem(
-        record, FIT_WINDOW, None, base=base, columns=COLUMNS, speed_unit="rpm"
+        record,
+        FIT_WINDOW,
+        None,
+        base=base,
+        bounds=bit_inertia_bound(base),
+        columns=COLUMNS,
+        speed_unit="rpm",
     )
     checked = validation.problem(
         record, VALIDATION_WINDOW, prob, base=base, columns=COLUMNS, speed_unit="rpm"
@@ -58,11 +67,8 @@ def search(
     )
     seconds = time.perf_counter() - started
     values = best.values
-    order = (
-        ("J_1 < J_2" if values["J_1"] < values["J_2"] else "J_1 > J_2")
-        if {"J_1", "J_2"} <= set(values)
-        else "-"
-    )
+    string = ("J_1", "J_2", "k_1", "k_2")
+    order = ", ".join(f"{n} {values[n]:.3g}" for n in string if n in values) or "-"
     return {
         "seed": seed,
         "cost": best.cost,
@@ -108,7 +114,7 @@ def main() -> None:
                 [args.population] * len(args.seeds),
             )
         )
-    print("| seed | fit cost | validation cost | generations | seconds | inertias |")
+    print("| seed | fit cost | validation cost | generations | seconds | string |")
     print("|---|---|---|---|---|---|")
     for r in rows:
         print(
