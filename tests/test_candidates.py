@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import drillmc
+from benchmarks.rig_inertia import BIT_INERTIA_LOW
 from drillmc import calibration as cal
 from drillmc.cli import main
 from drillmc.config import load_config
@@ -255,7 +256,9 @@ def test_rig_best_is_the_comparison_s_winner_at_its_documented_fit():
     values = dict(zip(best.model.names, drillmc.parameter_matrix(best)[0], strict=True))
     prob = cal.problem(read_measurement(RIG), (37.0, 41.0), fitted, base=best)
     x = np.array([cal._to_search(n, np.float64(values[n])) for n in fitted])
-    assert cal.cost(prob, x[None])[0] == pytest.approx(0.05917, abs=5e-6)
+    assert cal.cost(prob, x[None])[0] == pytest.approx(0.05907, abs=5e-6)
+    # its bit inside the comparison's bound, the record's lowest estimate of it and up
+    assert values["J_2"] >= BIT_INERTIA_LOW
     # the winner's sensors: the torque on the bit through its fitted lag
     assert best.sensors.torque.name == "bit" and best.sensors.instrument.name == "lag"
-    assert best.sensors.values["tau_torque"] == pytest.approx(0.0102, abs=5e-5)
+    assert best.sensors.values["tau_torque"] == pytest.approx(0.0101, abs=5e-5)
