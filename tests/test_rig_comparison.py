@@ -43,3 +43,42 @@ def test_an_unknown_candidate_is_refused_in_one_line(tmp_path):
     p = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 2 and "unknown candidate 2dof-motor-lag" in p.stderr
     assert not any(tmp_path.iterdir())
+
+
+def test_every_candidate_s_bit_inertia_is_searched_from_the_record_s_bound(tmp_path):
+    """Each candidate's calibration gets ``--bounds`` on its string's last inertia (issue 28:
+    the bit's inertia from the record's lowest estimate up), a parameter it fits, in a form
+    ``drillmc calibrate`` reads back to the bound."""
+    from benchmarks.rig_inertia import BIT_INERTIA_LOW
+    from drillmc.calibration import default_names
+    from drillmc.commands.calibrate import _bounds
+
+    for name in rc.candidates(rc.BEST_MODELS + rc.OTHER_MODELS):
+        model = rc.model_file(name, tmp_path)
+        config = load_config(model)
+        flag, value = rc.bit_inertia_bounds(model)
+        bit = config.model.string_names["J"][-1]
+        assert flag == "--bounds" and value.startswith(f"{bit}=")
+        (lo, hi) = _bounds([value], default_names(config))[bit]
+        assert lo == BIT_INERTIA_LOW and hi > lo
+
+
+def test_each_calibration_the_comparison_runs_carries_the_bound(tmp_path, monkeypatch):
+    """The command the comparison runs for a candidate (and for the winner's other seeds)
+    passes that candidate's bound to ``drillmc calibrate``."""
+    from types import SimpleNamespace
+
+    commands = []
+
+    def record(args, env=None):
+        commands.append(args)
+        return SimpleNamespace(seconds=0.0, peak_rss=0)
+
+    monkeypatch.setattr(rc.suite, "run_process", record)
+    (tmp_path / "models").mkdir()
+    for name, seed in (("1dof-bit-lag", 0), ("2dof_stribeck-string-none", 2)):
+        rc.calibrate(name, tmp_path, seed, 1)
+        args = commands[-1]
+        model = Path(args[args.index("--model") + 1])
+        assert args[args.index("--bounds") + 1] == rc.bit_inertia_bounds(model)[1]
+        assert args[args.index("--seed") + 1] == str(seed)
