@@ -3,7 +3,9 @@ DIR] [--jobs N] [--seeds N] [CANDIDATE ...]``.
 
 The candidates are models of ``configs/rig_*.toml`` x readings of the torque channel x
 instruments (issue 28): the four best models of drillmc 0.9.0's comparison (``2dof_stribeck``,
-``1dof``, ``2dof``, ``2dof_coulomb``), each with the torque read in the shaft above the bit
+``1dof``, ``2dof``, ``2dof_coulomb``) and the one the rig's physics suggests, a single disc on
+the soft shaft with the Stribeck law (``1dof_stribeck``), each with the torque read in the shaft
+above the bit
 (``string``) or on the bit (``bit``), through an ideal instrument (``none``) or a fitted
 first-order lag on both channels (``lag``: ``tau_torque`` and ``tau_speed`` fitted, counted as
 parameters), named ``MODEL-READING-INSTRUMENT`` (``2dof_stribeck-bit-lag``); ``--all`` adds the
@@ -39,8 +41,13 @@ from benchmarks.calibration import MAT_OPTIONS, RECORD
 from benchmarks.rig_inertia import bit_inertia_bound
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The models (configs/rig_<name>.toml): the four best of 0.9.0's comparison, then the others.
+#: The models (configs/rig_<name>.toml): the four best of 0.9.0's comparison; the one the rig's
+#: physics suggests, a single disc on the soft shaft with the Stribeck law (the limit the
+#: two-inertia Stribeck fits tend to once the bit's inertia is bounded by the record:
+#: configs/rig_1dof_stribeck.toml); then the others (``--all``).
 BEST_MODELS = ("2dof_stribeck", "1dof", "2dof", "2dof_coulomb")
+ADDED_MODELS = ("1dof_stribeck",)
+MODELS = BEST_MODELS + ADDED_MODELS
 OTHER_MODELS = ("3dof", "field_1dof", "field_2dof")
 READINGS = ("string", "bit")
 INSTRUMENTS = ("none", "lag")
@@ -127,12 +134,14 @@ def main() -> None:
         nargs="*",
         metavar="CANDIDATE",
         help="MODEL-READING-INSTRUMENT candidates to fit (default: the four "
-        "best models x readings x instruments, 16)",
+        "best models of 0.9.0 and the single-disc Stribeck model x readings x "
+        f"instruments, {len(candidates(MODELS))})",
     )
     parser.add_argument(
         "--all",
         action="store_true",
-        help=f"every model, also {', '.join(OTHER_MODELS)} (28 candidates)",
+        help=f"every model, also {', '.join(OTHER_MODELS)} "
+        f"({len(candidates(MODELS + OTHER_MODELS))} candidates)",
     )
     parser.add_argument(
         "--out",
@@ -162,13 +171,13 @@ def main() -> None:
         "fitting it again: finish a comparison that was stopped",
     )
     args = parser.parse_args()
-    allowed = candidates(BEST_MODELS + OTHER_MODELS)
-    names = args.candidates or candidates(BEST_MODELS + (OTHER_MODELS if args.all else ()))
+    allowed = candidates(MODELS + OTHER_MODELS)
+    names = args.candidates or candidates(MODELS + (OTHER_MODELS if args.all else ()))
     unknown = sorted(set(names) - set(allowed))
     if unknown:
         parser.error(
             f"unknown candidate {', '.join(unknown)}; allowed: MODEL-READING-"
-            f"INSTRUMENT, MODEL one of {', '.join(BEST_MODELS + OTHER_MODELS)}, "
+            f"INSTRUMENT, MODEL one of {', '.join(MODELS + OTHER_MODELS)}, "
             f"READING one of {', '.join(READINGS)}, INSTRUMENT one of "
             f"{', '.join(INSTRUMENTS)}"
         )

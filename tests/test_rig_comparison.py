@@ -1,5 +1,6 @@
-"""The rig comparison's candidates (issue 28 point 2): the four best models of 0.9.0 x the two
-readings x the two instruments, each a model file that loads with its sensors."""
+"""The rig comparison's candidates (issue 28 point 2): the four best models of 0.9.0 and the
+single-disc Stribeck model x the two readings x the two instruments, each a model file that
+loads with its sensors, each calibration with its bit-inertia bound."""
 
 from __future__ import annotations
 
@@ -14,14 +15,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_candidates_are_model_x_reading_x_instrument():
-    names = rc.candidates(rc.BEST_MODELS)
-    assert len(names) == len(set(names)) == 16
+    names = rc.candidates(rc.MODELS)
+    assert len(names) == len(set(names)) == 20
     assert {"2dof_stribeck-string-none", "1dof-bit-lag", "2dof_coulomb-bit-none"} <= set(names)
-    assert len(rc.candidates(rc.BEST_MODELS + rc.OTHER_MODELS)) == 28
+    assert "1dof_stribeck-bit-lag" in names
+    assert len(rc.candidates(rc.MODELS + rc.OTHER_MODELS)) == 32
 
 
 def test_each_candidate_s_model_file_has_its_sensors(tmp_path):
-    for name in rc.candidates(rc.BEST_MODELS):
+    for name in rc.candidates(rc.MODELS):
         model, reading, instrument = name.split("-")
         config = load_config(rc.model_file(name, tmp_path))
         base = load_config(ROOT / "configs" / f"rig_{model}.toml")
@@ -53,7 +55,7 @@ def test_every_candidate_s_bit_inertia_is_searched_from_the_record_s_bound(tmp_p
     from drillmc.calibration import default_names
     from drillmc.commands.calibrate import _bounds
 
-    for name in rc.candidates(rc.BEST_MODELS + rc.OTHER_MODELS):
+    for name in rc.candidates(rc.MODELS + rc.OTHER_MODELS):
         model = rc.model_file(name, tmp_path)
         config = load_config(model)
         flag, value = rc.bit_inertia_bounds(model)
