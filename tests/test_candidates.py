@@ -27,6 +27,7 @@ RIG = ROOT / "tests" / "data" / "rig_175_window.csv"
 CONFIGS = ROOT / "configs"
 CANDIDATES = (
     "rig_1dof",
+    "rig_1dof_stribeck",
     "rig_2dof",
     "rig_2dof_stribeck",
     "rig_2dof_coulomb",
@@ -245,20 +246,20 @@ def test_a_driven_top_is_run_at_the_record_s_top_speed(kind, tiny, tmp_path, cap
 
 
 def test_rig_best_is_the_comparison_s_winner_at_its_documented_fit():
-    """configs/rig_best.toml holds the comparison's winner, the 2-inertia Stribeck model read on
-    the bit through a lag, at its best fit on 37-41 s (docs: "Which model is the rig?"): its
+    """configs/rig_best.toml holds the comparison's winner, the single-disc Stribeck model read
+    on the bit through a lag, at its best fit on 37-41 s (docs: "Which model is the rig?"): its
     values give the documented cost there, from the excerpt, and it is that candidate's model
     and sensors."""
     best = load_config(CONFIGS / "rig_best.toml")
-    stribeck = load_config(CONFIGS / "rig_2dof_stribeck.toml")
+    stribeck = load_config(CONFIGS / "rig_1dof_stribeck.toml")
     assert best.model.n == stribeck.model.n and best.model.law == stribeck.model.law
     fitted = cal.default_fit(best.model)
     values = dict(zip(best.model.names, drillmc.parameter_matrix(best)[0], strict=True))
     prob = cal.problem(read_measurement(RIG), (37.0, 41.0), fitted, base=best)
     x = np.array([cal._to_search(n, np.float64(values[n])) for n in fitted])
-    assert cal.cost(prob, x[None])[0] == pytest.approx(0.05907, abs=5e-6)
+    assert cal.cost(prob, x[None])[0] == pytest.approx(0.05790, abs=5e-6)
     # its bit inside the comparison's bound, the record's lowest estimate of it and up
-    assert values["J_2"] >= BIT_INERTIA_LOW
+    assert values[best.model.string_names["J"][-1]] >= BIT_INERTIA_LOW
     # the winner's sensors: the torque on the bit through its fitted lag
     assert best.sensors.torque.name == "bit" and best.sensors.instrument.name == "lag"
     assert best.sensors.values["tau_torque"] == pytest.approx(0.0101, abs=5e-5)
