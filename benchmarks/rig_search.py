@@ -7,11 +7,11 @@ benchmark measures that: it runs one search (no restarts, then the polish) of a 
 each seed, with the comparison's bounds (its bit inertia from the record's lowest estimate up,
 ``benchmarks.rig_inertia``), on the record ``tests/data/175_completo_1.mat`` over 37-41 s,
 validates each fit on 41-45 s without refitting, and prints a markdown table: seed, fit cost,
-validation cost, the generations run, the seconds, and the two inertias and springs where the
-model has them (``J_1``, ``J_2`` [kg m^2], ``k_1``, ``k_2`` [N m/rad], which tell the minima
-apart), with the spread of the validation costs. ``--strategy`` is scipy's (``best1bin``, the
-fit's; ``currenttobest1bin``, ``rand1bin``, ...). Each seed is a process of its own,
-``--jobs`` at once, one kernel thread each.
+validation cost, the generations run, the seconds, and the string's inertias [kg m^2] and
+springs [N m/rad] (``J_b``, ``k`` of one inertia; ``J_1``, ``J_2``, ``k_1``, ``k_2`` of two,
+which tell the minima apart), with the spread of the validation costs. ``--strategy`` is
+scipy's (``best1bin``, the fit's; ``currenttobest1bin``, ``rand1bin``, ...). Each seed is a
+process of its own, ``--jobs`` at once, one kernel thread each.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def search(
     )
     seconds = time.perf_counter() - started
     values = best.values
-    string = ("J_1", "J_2", "k_1", "k_2")
+    string = ("J_b", "k", "J_1", "J_2", "k_1", "k_2")
     order = ", ".join(f"{n} {values[n]:.3g}" for n in string if n in values) or "-"
     return {
         "seed": seed,
