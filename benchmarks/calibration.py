@@ -35,6 +35,12 @@ MAT_OPTIONS = [
 ]
 
 
+def record_columns(extra: str = "") -> dict[str, str]:
+    """:data:`MAT_OPTIONS`' ``--columns`` (with ``extra``, ``",signal=NAME,..."``) as the
+    record's variable by signal."""
+    return dict(item.split("=") for item in (MAT_OPTIONS[-1] + extra).split(","))
+
+
 def _row(name: str, args: list[str], out: Path) -> dict[str, object]:
     p = suite.run_process(
         [sys.executable, "-m", "drillmc", "calibrate", *args, "-o", str(out), "--quiet", "--force"]

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks.calibration import MAT_OPTIONS, RECORD
+from benchmarks.calibration import RECORD, record_columns
 
 #: The record's variables by signal (``drillmc calibrate``'s ``--columns``), its speeds in rpm.
-COLUMNS = dict(item.split("=") for item in MAT_OPTIONS[-1].split(","))
+COLUMNS = record_columns()
 
 #: The windows [s] (4 s each, the fit window's length) and the lags [s] of the regression.
 WINDOWS = tuple((t, t + 4.0) for t in np.arange(33.0, 57.0, 4.0))
@@ -52,9 +52,10 @@ class Regression:
     """Coefficient of determination."""
 
 
-def regress(record, window: tuple[float, float], tau: float = 0.0) -> Regression:
-    """The regression of ``record``'s torque (a :class:`~drillmc.measurement.Measurement`)
-    over ``window`` [s], the regressors through a first-order lag of ``tau`` [s] (0: none)."""
+def regressors(record, tau: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The regression's columns over the whole of ``record`` (a
+    :class:`~drillmc.measurement.Measurement`), ``theta``, ``w_top - w_bit``, ``-dw_bit/dt``
+    and 1, through a first-order lag of ``tau`` [s] (0: none), and the low-passed torque."""
     from scipy.signal import lfilter  # noqa: PLC0415
 
     from drillmc.measurement import low_pass  # noqa: PLC0415
@@ -68,7 +69,20 @@ def regress(record, window: tuple[float, float], tau: float = 0.0) -> Regression
     if tau > 0.0:
         a = dt / (tau + dt)  # backward Euler of tau dy/dt = x - y, y(0) = x(0)
         X = lfilter([a], [1.0, a - 1.0], X - X[0], axis=0) + X[0]
-    inside = (record.time >= window[0]) & (record.time < window[1])
+    return X, T
+
+
+def regress(record, window: tuple[float, float], tau: float = 0.0) -> Regression:
+    """The regression of ``record``'s torque over ``window`` [s], the regressors through a
+    first-order lag of ``tau`` [s] (0: none)."""
+    return _fit(*regressors(record, tau), record.time, window)
+
+
+def _fit(
+    X: np.ndarray, T: np.ndarray, time: np.ndarray, window: tuple[float, float]
+) -> Regression:
+    """Least squares of ``T`` on the columns ``X`` over ``window`` of ``time`` [s]."""
+    inside = (time >= window[0]) & (time < window[1])
     X, y = X[inside], T[inside]
     X[:, 0] -= X[:, 0].mean()
     beta, *_ = np.linalg.lstsq(X, y, rcond=None)
@@ -77,8 +91,13 @@ def regress(record, window: tuple[float, float], tau: float = 0.0) -> Regression
 
 
 def table(record) -> dict[tuple[float, tuple[float, float]], Regression]:
-    """Every window's regression at every lag, keyed ``(tau, window)``."""
-    return {(tau, w): regress(record, w, tau) for tau in LAGS for w in WINDOWS}
+    """Every window's regression at every lag, keyed ``(tau, window)`` (each lag's regressors
+    built once)."""
+    rows = {}
+    for tau in LAGS:
+        X, T = regressors(record, tau)
+        rows |= {(tau, w): _fit(X, T, record.time, w) for w in WINDOWS}
+    return rows
 
 
 def bit_inertia_bound(config) -> dict[str, tuple[float, float]]:

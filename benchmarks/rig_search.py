@@ -24,13 +24,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from benchmarks.calibration import MAT_OPTIONS, RECORD
+from benchmarks.calibration import RECORD, record_columns
 from benchmarks.rig_comparison import ROOT, WINDOWS, WOB_COLUMN, model_file
 from benchmarks.rig_inertia import bit_inertia_bound
 
 #: The record's variables by signal and the two windows, as the comparison gives them to
 #: ``drillmc calibrate`` (``--columns``, ``--window``, ``--validate``).
-COLUMNS = dict(item.split("=") for item in (MAT_OPTIONS[-1] + WOB_COLUMN).split(","))
+COLUMNS = record_columns(WOB_COLUMN)
 FIT_WINDOW = (float(WINDOWS[1]), float(WINDOWS[2]))
 VALIDATION_WINDOW = (float(WINDOWS[4]), float(WINDOWS[5]))
 
