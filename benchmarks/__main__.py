@@ -41,7 +41,9 @@ QUICK = {
     "samples": 512,
     "reference": 3,
     "naive": 16,
-    "naive_fine": 2,
+    # not run: its cost is its 200,000 Python steps, whatever the samples (numpy across them),
+    # 50 s of CI's two lanes for a row the 5 ms one already runs the code of
+    "naive_fine": 0,
     "memory": 2_000,
     "scaling": (256, 512),
     "t_ends": (20.0, 40.0),
@@ -207,16 +209,17 @@ def comparison(size: dict, rows: list[dict], log) -> dict[str, float]:
             err,
             "kernels/naive.py",
         )
-        s, w = suite.naive_run(config, shared[: size["naive_fine"]], NAIVE_DT / 10)
-        err = suite.max_error(w, ref_w[: size["naive_fine"]])
-        add(
-            "naive NumPy port, dt 0.5 ms",
-            1,
-            s,
-            size["naive_fine"],
-            err,
-            "falls with dt only where no sample re-sticks",
-        )
+        if size["naive_fine"]:
+            s, w = suite.naive_run(config, shared[: size["naive_fine"]], NAIVE_DT / 10)
+            err = suite.max_error(w, ref_w[: size["naive_fine"]])
+            add(
+                "naive NumPy port, dt 0.5 ms",
+                1,
+                s,
+                size["naive_fine"],
+                err,
+                "falls with dt only where no sample re-sticks",
+            )
     return key
 
 
