@@ -20,9 +20,9 @@ torque channel's inertia term, regressed window by window: ``python -m
 benchmarks.rig_inertia``). The winner is then fitted again from ``--seeds`` - 1
 other seeds, and the spread of its validation cost printed.
 
-Each fit is one ``drillmc calibrate`` child process (``--jobs`` at once, each on
-``--threads`` = cores / jobs), timed, under one progress bar. Prints a markdown table of the
-seconds and peak memory of each, the seeds' spread, and the path of the comparison
+Each fit is one ``drillmc calibrate`` child process (``--jobs`` at once, the longest first,
+each on ``--threads`` = cores / jobs), timed, under one progress bar. Prints a markdown table of
+the seconds and peak memory of each, the seeds' spread, and the path of the comparison
 (``DIR/rig.md``, ``DIR/rig.h5``, ``DIR/rig.*.png``).
 """
 
@@ -31,7 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import h5py
@@ -61,6 +61,21 @@ RESTARTS = 2
 def candidates(models: tuple[str, ...]) -> list[str]:
     """``MODEL-READING-INSTRUMENT`` for every model, reading and instrument."""
     return [f"{m}-{r}-{i}" for m in models for r in READINGS for i in INSTRUMENTS]
+
+
+def longest_first(names: list[str]) -> list[str]:
+    """``names`` in the order the comparison starts their fits: the longest first, so that the
+    last to end are short and the two slots end together (the fits of the paper's model first,
+    whose Sobol' population scipy rounds up to a power of two, 256 for its 9 parameters with a
+    lag, against 15 a parameter; then a lag's two more parameters before an ideal instrument;
+    then more inertias before fewer), each group in its given order."""
+
+    def work(name: str) -> tuple[bool, bool, int]:
+        model, _, instrument = name.split("-")
+        inertias = int(model.removeprefix("field_")[0])
+        return (model != "1dof", instrument != "lag", -inertias)
+
+    return sorted(names, key=work)
 
 
 def model_file(name: str, where: Path) -> Path:
@@ -188,20 +203,22 @@ def main() -> None:
     print(f"record: {RECORD}; {len(names)} candidates, {args.jobs} at once", file=sys.stderr)
     from tqdm import tqdm  # noqa: PLC0415
 
-    rows, fits = [], {}
+    rows, done = [], {}
     with (
         tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar,
         ThreadPoolExecutor(args.jobs) as pool,
     ):
-
-        def first(n: str) -> tuple[str, float, int, Path]:
-            return calibrate(n, args.out, 0, threads, args.reuse, args.restarts)
-
-        for name, seconds, rss, fit in pool.map(first, names):
-            rows.append((name, seconds, rss))
-            fits[name] = fit
+        started = [
+            pool.submit(calibrate, n, args.out, 0, threads, args.reuse, args.restarts)
+            for n in longest_first(names)
+        ]
+        for future in as_completed(started):  # the bar moves as each fit ends
+            name, seconds, rss, fit = future.result()
+            done[name] = (seconds, rss, fit)
             bar.set_postfix_str(f"{name} {seconds:.0f} s")
             bar.update()
+        rows += [(name, *done[name][:2]) for name in names]  # the candidates' order, as given
+        fits = {name: done[name][2] for name in names}
         p = suite.run_process(
             [
                 sys.executable,

@@ -84,3 +84,51 @@ def test_each_calibration_the_comparison_runs_carries_the_bound(tmp_path, monkey
         model = Path(args[args.index("--model") + 1])
         assert args[args.index("--bounds") + 1] == rc.bit_inertia_bounds(model)[1]
         assert args[args.index("--seed") + 1] == str(seed)
+
+
+def test_the_longest_fits_start_first():
+    """The paper model's fits (256 candidates a generation with a lag) first, lags before ideal
+    instruments, more inertias before fewer: a reordering of the candidates, nothing lost."""
+    names = rc.candidates(rc.MODELS + rc.OTHER_MODELS)
+    order = rc.longest_first(names)
+    assert sorted(order) == sorted(names)
+    assert [n.split("-")[0] for n in order[:4]] == ["1dof"] * 4
+    assert [n.split("-")[2] for n in order[:4]] == ["lag", "lag", "none", "none"]
+    chain = [n for n in order[4:] if n.endswith("-lag")]
+    assert order[4 : 4 + len(chain)] == chain  # every chain model's lag before any ideal one
+    inertias = [int(n.split("-")[0].removeprefix("field_")[0]) for n in chain]
+    assert inertias == sorted(inertias, reverse=True)
+
+
+def test_the_comparison_starts_the_longest_first_and_reports_in_the_given_order(
+    tmp_path, monkeypatch, capsys
+):
+    """``main`` hands the fits to its pool longest first (one slot: in that order) and prints
+    its table, and hands ``drillmc compare`` the fits, in the candidates' own order."""
+    from types import SimpleNamespace
+
+    started, compared = [], []
+
+    def calibrate(name, out, seed, threads, reuse=False, restarts=1):
+        started.append((name, seed))
+        return name, 1.0, 0, out / f"rig_{name}.seed{seed}.fit.h5"
+
+    def run_process(args, env=None):
+        compared.extend(a for a in args if a.endswith(".fit.h5"))
+        return SimpleNamespace(seconds=0.0, peak_rss=0)
+
+    names = rc.candidates(("2dof", "1dof"))
+    monkeypatch.setattr(rc, "calibrate", calibrate)
+    monkeypatch.setattr(rc.suite, "run_process", run_process)
+    monkeypatch.setattr(rc, "_winner", lambda path: names[0])
+    monkeypatch.setattr(rc, "_validation_cost", lambda fit: 1.0)
+    monkeypatch.setattr(
+        sys, "argv", ["rig_comparison", *names, "--out", str(tmp_path), "--jobs", "1"]
+    )
+    rc.main()
+    assert started[: len(names)] == [(n, 0) for n in rc.longest_first(names)]
+    assert started[len(names) :] == [(names[0], 1), (names[0], 2)]
+    assert compared == [str(tmp_path / f"rig_{n}.seed0.fit.h5") for n in names]
+    lines = capsys.readouterr().out.split("\n")
+    table = [line.split(" | ")[0].removeprefix("| ") for line in lines]
+    assert [row for row in table if row in names] == names
