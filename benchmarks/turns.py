@@ -3,8 +3,8 @@ taking turns so that the box's swings fall on all of them, ``python -m benchmark
 
     python -m benchmarks.turns --version 0.9.0=/path/to/0.9.0/src --version this=src --turns 3
 
-Each version is a ``src`` directory (a worktree's: ``git worktree add /tmp/v090 1271e9b^``). In a
-turn, each version runs every row in a fresh process with that directory first on
+Each version is a ``src`` directory (a worktree's: ``git worktree add /tmp/v090 33c21d8``,
+0.9.0). In a turn, each version runs every row in a fresh process with that directory first on
 ``sys.path`` and its own numba cache (kept across turns: the rows are warm): the kernel integrates
 the row's parameter matrix once to compile, then three times, in process, every output kept, and
 the best of the three is the turn's rate. The rows:
