@@ -68,12 +68,16 @@ def longest_first(names: list[str]) -> list[str]:
     last to end are short and the two slots end together (the fits of the paper's model first,
     whose Sobol' population scipy rounds up to a power of two, 256 for its 9 parameters with a
     lag, against 15 a parameter; then a lag's two more parameters before an ideal instrument;
-    then more inertias before fewer), each group in its given order."""
+    then more inertias before fewer), each group in its given order: what each model's
+    configs/rig_<model>.toml says it is."""
+    import drillmc  # noqa: PLC0415
+
+    models = {n.split("-")[0] for n in names}
+    layer = {m: drillmc.load_config(ROOT / "configs" / f"rig_{m}.toml").model for m in models}
 
     def work(name: str) -> tuple[bool, bool, int]:
         model, _, instrument = name.split("-")
-        inertias = int(model.removeprefix("field_")[0])
-        return (model != "1dof", instrument != "lag", -inertias)
+        return (not layer[model].paper, instrument != "lag", -layer[model].n)
 
     return sorted(names, key=work)
 
@@ -203,7 +207,7 @@ def main() -> None:
     print(f"record: {RECORD}; {len(names)} candidates, {args.jobs} at once", file=sys.stderr)
     from tqdm import tqdm  # noqa: PLC0415
 
-    rows, done = [], {}
+    done = {}
     with (
         tqdm(total=len(names) + args.seeds - 1, unit="fit", desc="rig comparison") as bar,
         ThreadPoolExecutor(args.jobs) as pool,
@@ -217,7 +221,7 @@ def main() -> None:
             done[name] = (seconds, rss, fit)
             bar.set_postfix_str(f"{name} {seconds:.0f} s")
             bar.update()
-        rows += [(name, *done[name][:2]) for name in names]  # the candidates' order, as given
+        rows = [(name, *done[name][:2]) for name in names]  # the candidates' order, as given
         fits = {name: done[name][2] for name in names}
         p = suite.run_process(
             [
