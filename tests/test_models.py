@@ -298,3 +298,28 @@ def test_plot_draws_a_chain_result_and_its_analysis(tmp_path):
     assert proc.returncode == 0, proc.stderr
     figures = sorted(p.name for p in (tmp_path / "figs").iterdir())
     assert figures and all(name.endswith(".png") for name in figures)
+
+
+def test_a_models_stable_step_is_worked_out_once_for_its_ranges(monkeypatch):
+    """Chain.stable_step keeps its result by model and ranges (equal ones, not the same
+    objects): a configuration validated again reuses it, other ranges are worked out."""
+    from drillmc.models.chain import Chain  # noqa: PLC0415
+
+    config = drillmc.load_config(ROOT / "configs" / "navarro_lopez_4dof.toml")
+    bounds = {n: p.bounds for n, p in config.parameters.items()}
+    expected = config.model._stable_step(bounds)
+    worked = []
+    original = Chain._stable_step
+    monkeypatch.setattr(
+        Chain, "_stable_step", lambda self, b: worked.append(dict(b)) or original(self, b)
+    )
+    stiffer = {**bounds, "k_1": (bounds["k_1"][0], 7.0 * bounds["k_1"][1])}
+    twin = Chain(config.model.n, config.model.law, config.model.top)
+    first = twin.stable_step(dict(reversed(list(stiffer.items()))))
+    assert len(worked) == 1 and worked[0] == stiffer
+    assert config.model.stable_step(dict(stiffer)) == first  # an equal model and ranges
+    assert len(worked) == 1
+    assert first != expected  # the stiffer string's own limit, not the configured one's
+    unhashable = {**bounds, "c_b": np.array(bounds["c_b"])}  # worked out, not kept
+    assert config.model.stable_step(unhashable) == expected
+    assert len(worked) == 2

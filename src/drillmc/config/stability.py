@@ -78,13 +78,12 @@ def _check_step_size(
     # c = 10 N m s/rad at dt = 0.01 s is past it, and every sample left the finite range)
     keys = {} if keys is None else keys
     bounds = {n: p.bounds for n, p in parameters.items()}
-    values = model.stiffest(bounds)
-    terms = model.rate_terms(values)
-    named = _named_term(values, keys)
     _check_finite_rates(parameters, model, keys)
     stable = model.stable_step(bounds)
     if dt > stable:
-        rate, names, what = max(terms)
+        values = model.stiffest(bounds)
+        named = _named_term(values, keys)
+        rate, names, what = max(model.rate_terms(values))
         formula = model.law.zero_slope_term[1] if model.law.zero_slope_term else ""
         raise ConfigError(
             "simulation.dt",

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -269,7 +269,16 @@ class Chain:
         Up to :data:`EXACT_STATES` rows of state the eigenvalues of :meth:`linear_rates` are
         found (dense, O(n^3)); beyond, :meth:`stable_step_bound` bounds them from two symmetric
         tridiagonal eigenvalues (a 1000-inertia string: 88 s of dense eigenvalues against
-        milliseconds)."""
+        milliseconds). Each model and ranges is worked out once a process (a sweep's cells and
+        a study's configurations ask it again and again; 1.5 ms of eigenvalues and bisection
+        for the 4-DOF string)."""
+        try:
+            return _stable_step(self, tuple(sorted(bounds.items())))
+        except TypeError:  # a range that is not hashable: worked out afresh
+            return self._stable_step(bounds)
+
+    def _stable_step(self, bounds: Mapping[str, tuple[float, float]]) -> float:
+        """:meth:`stable_step`, worked out."""
         if self.n_state > EXACT_STATES:
             return self.stable_step_bound(self.stiffest(bounds))
         return float(self.stable_steps([bounds])[0])
@@ -447,6 +456,12 @@ class Chain:
 
 #: The paper's model (docs/spec.md sections 1-4).
 PAPER = Chain()
+
+
+@lru_cache(maxsize=1024)
+def _stable_step(model: Chain, bounds: tuple[tuple[str, tuple[float, float]], ...]) -> float:
+    """:meth:`Chain.stable_step` of ``model`` over ``bounds`` (its items, sorted), kept."""
+    return model._stable_step(dict(bounds))
 
 
 def rk4_limits(lam: np.ndarray) -> np.ndarray:
