@@ -326,22 +326,3 @@ def test_integrate_runs_any_model_as_a_run_does(config_name, overrides):
         np.testing.assert_array_equal(array, ran.trajectories[name], err_msg=name, strict=True)
     for j, field in enumerate(config.model.summaries):
         np.testing.assert_array_equal(S[:, j], ran.summary[field.name], err_msg=field.name)
-
-
-def test_the_float64_copies_never_warn():
-    """float64_outputs copies a float32 window in and back silently: an uninitialised buffer
-    may hold a signalling NaN (a summary's scratch, np.empty), and a value beyond float32's
-    range comes back inf, as numba's own store makes it."""
-    import warnings  # noqa: PLC0415
-
-    from drillmc.kernel.bookkeeping import float64_outputs  # noqa: PLC0415
-
-    a = np.ones((2, 3), np.float32)
-    a.view(np.uint32)[0, 0] = 0x7FA00000  # a signalling NaN
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with float64_outputs([a], 2, 3) as (view,):
-            assert view.dtype == np.float64 and np.isnan(view[0, 0])
-            view[1, 1] = 1e39
-            view[1, 2] = 0.1
-    assert np.isnan(a[0, 0]) and a[1, 1] == np.inf and a[1, 2] == np.float32(0.1)

@@ -346,14 +346,11 @@ def float64_outputs(
     that a calibration, in float64, compiled runs from the cache, and a run's float32 does not
     double every entry's specialisations). The entries only write their outputs, so the copy
     going in keeps what the entry leaves unwritten. ``Numerics.limit`` stays the stored
-    dtype's. Neither copy warns: an uninitialised buffer (a summary's scratch) may hold any bit
-    pattern, and a value beyond float32 becomes inf, as numba's store makes it, in a sample the
-    kernel has flagged."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        views = [a if a.dtype == np.float64 else a[:rows, ..., :width].astype(np.float64)
-                 for a in arrays]  # fmt: skip
+    dtype's."""
+    views = [
+        a if a.dtype == np.float64 else a[:rows, ..., :width].astype(np.float64) for a in arrays
+    ]
     yield views
-    with np.errstate(over="ignore", invalid="ignore"):
-        for a, view in zip(arrays, views, strict=True):
-            if view is not a:
-                a[:rows, ..., :width] = view
+    for a, view in zip(arrays, views, strict=True):
+        if view is not a:
+            a[:rows, ..., :width] = view
