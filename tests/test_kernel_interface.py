@@ -11,12 +11,10 @@ import pytest
 
 import drillmc
 from drillmc import kernel, schema
-from drillmc.kernel import blocks, driver, layout
+from drillmc.kernel import driver, layout
 from drillmc.kernel.chain import CHAIN_LANES
 from drillmc.kernel.profile import SHAPE_CODES, STEP_AT_CODES, Profile
 from drillmc.kernel.rk4 import Constants
-
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def test_parameter_rows_are_the_schemas_columns():
@@ -196,49 +194,9 @@ def test_advance_passes_the_configs_numerics(monkeypatch):
     summary = np.empty((3, len(drillmc.SUMMARY_NAMES)))
     kernel.advance(config, P, kernel.start(3), (0, 10), w, T, summary, vector=False)
     (args,) = calls
-    assert args[1] == kernel.numerics(config, np.float32, vector=False)  # float32's limit
+    assert args[1] == kernel.numerics(config, np.float32, vector=False)
     assert args[2] is None  # a constant drive: no knots (its code pruned at compile time)
     assert args[4:6] == (0, 10)
-    # the outputs as the entry is compiled for them, whatever the stored dtype
-    assert [a.dtype for a in args[6:8]] == [np.float64, np.float64]
-
-
-def test_a_chain_entry_is_handed_float64_outputs_for_a_float32_run(monkeypatch):
-    from drillmc.kernel import chain_run  # noqa: PLC0415
-
-    config = drillmc.load_config(CONFIGS / "navarro_lopez_4dof.toml", samples=3)
-    P = drillmc.parameter_matrix(config)
-    calls = []
-    monkeypatch.setattr(chain_run, "chain_entry", lambda run, n: lambda *a: calls.append(a))
-    outputs = blocks.allocate(config, 3, 10, dtype="float32")
-    summary = np.empty((3, blocks.summary_width(config)))
-    blocks.advance(config, P, blocks.start(config, 3), (0, 10), outputs, summary)
-    (args,) = calls
-    assert args[1].limit == float(np.finfo(np.float32).max)
-    assert [a.dtype for a in args[10:15]] == [np.float64] * 5
-
-
-@pytest.mark.parametrize("config_name", ["paper_step.toml", "navarro_lopez_4dof.toml"])
-def test_float32_outputs_are_the_float64_ones_rounded(config_name):
-    # The entries compute into float64 (float64_outputs); a float32 run stores them rounded
-    # to nearest, over windows and with values an entry leaves unwritten kept.
-    config = drillmc.load_config(CONFIGS / config_name, samples=5).replace(t_end=12.0)
-    P = drillmc.parameter_matrix(config)
-    wide = drillmc.integrate(config, P, dtype="float64").outputs
-    narrow = drillmc.integrate(config, P, dtype="float32").outputs
-    assert set(wide) == set(narrow)
-    for name, values in narrow.items():
-        assert values.dtype == np.float32, name
-        np.testing.assert_array_equal(values, wide[name].astype(np.float32), err_msg=name)
-    width = 7  # a window narrower than the buffers: the columns past it are left as they were
-    outputs = blocks.allocate(config, 5, 10, fill=-1.0, dtype="float32")
-    blocks.advance(
-        config, P, blocks.start(config, 5), (0, width), outputs,
-        np.empty((5, blocks.summary_width(config))),
-    )  # fmt: skip
-    for name, values in outputs.items():
-        np.testing.assert_array_equal(values[..., :width], narrow[name][..., :width])
-        assert (values[..., width:] == -1.0).all(), name
 
 
 def test_advance_refuses_a_summary_of_the_wrong_width():

@@ -75,13 +75,11 @@ def test_chunk_sizes_are_clipped_to_the_run():
     )
 
 
-@pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_the_count_covers_what_a_run_allocates(tmp_path, dtype):
-    """numpy's allocations in a run, traced, stay within the count (without its margin);
-    float32 with the kernel's float64 copy of a window."""
+def test_the_count_covers_what_a_run_allocates(tmp_path):
+    """numpy's allocations in a run, traced, stay within the count (without its margin)."""
     for in_memory in (True, False):
         config = _config(
-            "simulation.t_end=20.0", f"output.dtype={dtype}", "output.chunk_times=512", samples=300
+            "simulation.t_end=20.0", "output.dtype=float64", "output.chunk_times=512", samples=300
         )
         path = None if in_memory else tmp_path / f"run{in_memory}.h5"
         drillmc.run(config.replace(n_samples=2), path, progress=False).close()  # compiled

@@ -301,13 +301,6 @@ class _Sizes:
         """Bytes of one window of one trajectory: ``rows x width`` values."""
         return self.rows * self.width * self.itemsize
 
-    @property
-    def computed(self) -> int:
-        """Bytes a value of an output costs while the kernel computes it: the stored dtype's,
-        and for another than float64 its float64 copy besides (the kernel is compiled for
-        float64 outputs: :func:`drillmc.kernel.bookkeeping.float64_outputs`)."""
-        return self.itemsize + (8 if self.itemsize != 8 else 0)
-
 
 def _sizes(config: Config) -> _Sizes:
     """The sizes of ``config``'s run that its memory is counted from."""
@@ -355,9 +348,9 @@ def _time_items(s: _Sizes) -> list[_Item]:
         ),
         _Item(
             "simulation.t_end",
-            s.n_out * s.rows * s.n_times * s.computed + s.rows * s.n_summary * 8,
+            s.n_out * s.rows * s.n_times * s.itemsize + s.rows * s.n_summary * 8,
             f"a whole block's trajectories, {_count(s.rows, 'sample')} x {s.n_times:,} times of "
-            f"{s.dtype}{_float64_copy(s)}, computed in one piece to blank a failed sample",
+            f"{s.dtype}, computed in one piece to blank a failed sample",
             f"{_LONGER}, or lower output.chunk_samples (the samples of a block)",
         ),
         _Item(
@@ -372,21 +365,14 @@ def _time_items(s: _Sizes) -> list[_Item]:
 def _buffer_item(s: _Sizes, config: Config, *, in_memory: bool) -> _Item:
     """The run's window buffers, under the chunk setting raised furthest above its default."""
     chunk_key = "output.chunk_samples" if s.rows / 128 >= s.width / 1024 else "output.chunk_times"
-    buffers = 2 * s.n_out * s.chunk + s.n_out * s.rows * s.width * (s.computed - s.itemsize)
+    buffers = 2 * s.n_out * s.chunk
     which = "both trajectories" if s.n_out == 2 else f"the {s.n_out} trajectories"
     buffer_what = f"two windows of {which}, {s.rows:,} x {s.width:,} {s.dtype} each"
-    if s.itemsize != 8:
-        buffer_what += ", and the float64 copy of the one being computed"
     if not in_memory:
         # the padding chunk (store.Chunks), and under gzip HDF5's chunk and its compressed copy
         buffers += s.chunk * (3 if config.compression == "gzip" else 1)
         buffer_what += ", and the padding chunk"
     return _Item(chunk_key, buffers, buffer_what, _CHUNKS)
-
-
-def _float64_copy(s: _Sizes) -> str:
-    """`` (and their float64 copy)`` where the stored dtype is not the kernel's."""
-    return " (and their float64 copy)" if s.itemsize != 8 else ""
 
 
 def _block_item(s: _Sizes) -> _Item:

@@ -1,8 +1,7 @@
 """What both integrators keep of a run and of each sample, apart from the integration itself:
 the run's :class:`Numerics`, the sample's record at ``t = 0`` (:func:`start_record`), the
 summaries' running extremes and sums on the output grid (:func:`accumulate`), the summaries at
-the end (:func:`finish_lane`), the blanking of a failed sample (:func:`blank_failed`) and the
-float64 outputs every entry is compiled for (:func:`float64_outputs`).
+the end (:func:`finish_lane`) and the blanking of a failed sample (:func:`blank_failed`).
 
 The paper model's driver (:mod:`drillmc.kernel.driver`, samples as SIMD lanes) and the chain
 driver (:mod:`drillmc.kernel.chain`, one state vector a sample) integrate differently; what they
@@ -16,8 +15,7 @@ one sample as one lane.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -331,26 +329,3 @@ def blank_failed(summary: np.ndarray, outputs: Mapping[str, np.ndarray], width: 
     if failed.size:
         for array in outputs.values():
             array[failed, ..., :width] = np.nan
-
-
-@contextmanager
-def float64_outputs(
-    arrays: Sequence[np.ndarray], rows: int, width: int
-) -> Iterator[list[np.ndarray]]:
-    """``arrays``, the outputs an entry writes, as the entry is compiled for them: float64.
-
-    An array of another dtype (``output.dtype = "float32"``) is handed over as a float64 copy of
-    its first ``rows`` samples and ``width`` output times, and copied back when the entry
-    returns: rounded to nearest, as numba's store into the array itself rounds, so the result
-    is the same bit for bit, while the entries compile once whatever the stored dtype (a model
-    that a calibration, in float64, compiled runs from the cache, and a run's float32 does not
-    double every entry's specialisations). The entries only write their outputs, so the copy
-    going in keeps what the entry leaves unwritten. ``Numerics.limit`` stays the stored
-    dtype's."""
-    views = [
-        a if a.dtype == np.float64 else a[:rows, ..., :width].astype(np.float64) for a in arrays
-    ]
-    yield views
-    for a, view in zip(arrays, views, strict=True):
-        if view is not a:
-            a[:rows, ..., :width] = view

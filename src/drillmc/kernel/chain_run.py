@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .bookkeeping import Numerics, blank_failed, float64_outputs, numerics, start_record
+from .bookkeeping import Numerics, blank_failed, numerics, start_record
 from .chain import (
     CHAIN_LANES,
     MAX_MOTOR_AFTER,
@@ -26,9 +26,6 @@ from .chain import (
     simulate_chain_exact,
 )
 from .layout import EXACT_STEPS, N_RECORD
-
-#: The trajectories a chain entry writes, in its arguments' order (then ``speeds``).
-CHAIN_TRAJECTORIES = ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")
 
 
 def chain_entry(run: Numerics, n: int):
@@ -91,28 +88,22 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     P = np.ascontiguousarray(P, dtype=np.float64)
     n, n_times = P.shape[0], run.n_times
     cols, rock, law, top = model_columns(model, P)
-    out = {name: np.empty((n, n_times), dtype) for name in CHAIN_TRAJECTORIES}
+    out = {
+        name: np.empty((n, n_times), dtype)
+        for name in ("bit_speed", "torque_on_bit", "motor_torque", "string_torque")
+    }
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)
     run = grouped(run, n)
-    _enter(chain_entry(run, n), P, run, (cols, rock, law, top), drive, state, (0, n_times), out,
-           speeds, summary)  # fmt: skip
+    chain_entry(run, n)(P, run, cols, rock, law, top, drive, state, 0, n_times,
+                        out["bit_speed"], out["torque_on_bit"], out["motor_torque"],
+                        out["string_torque"], speeds, summary)  # fmt: skip
     if run.all_speeds:
         out["speed"] = speeds
     out["summary"] = summary
     out["exact_steps"] = state[:, model.n_state + EXACT_STEPS]
     return out
-
-
-def _enter(entry, P, run, columns, drive, state, window, outputs, speeds, summary) -> None:
-    """Call a chain entry over ``window`` with its four trajectories of ``outputs`` and
-    ``speeds`` as it is compiled for them, float64 (:func:`~drillmc.kernel.bookkeeping.
-    float64_outputs`)."""
-    (k0, k1), n = window, P.shape[0]
-    written = [*(outputs[name] for name in CHAIN_TRAJECTORIES), speeds]
-    with float64_outputs(written, n, k1 - k0) as (w, T, T_m, S, all_speeds):
-        entry(P, run, *columns, drive, state, k0, k1, w, T, T_m, S, all_speeds, summary)
 
 
 def group_size(n: int, threads: int) -> int:
@@ -153,9 +144,10 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
     cols, rock, law, top = model_columns(model, P)
     speeds = outputs.get("speed")
     if speeds is None:
-        speeds = np.empty((n, 0, 0))
+        speeds = np.empty((n, 0, 0), outputs["bit_speed"].dtype)
     entry = chain_entry(run, max(n, config.n_samples))  # the run's, not its last block's
-    _enter(entry, P, run, (cols, rock, law, top), drive_table(config), state, window, outputs,
-           speeds, summary)  # fmt: skip
+    entry(P, run, cols, rock, law, top, drive_table(config), state, k0, k1,
+          outputs["bit_speed"], outputs["torque_on_bit"], outputs["motor_torque"],
+          outputs["string_torque"], speeds, summary)  # fmt: skip
     if k1 == run.n_times:
         blank_failed(summary, outputs, k1 - k0)

@@ -47,7 +47,6 @@ from .bookkeeping import (
     accumulate,
     blank_failed,
     finish_lane,
-    float64_outputs,
     numerics,
     start_record,
 )
@@ -232,8 +231,7 @@ def advance(
     if summary.ndim != 2 or summary.shape[0] < n or summary.shape[1] != N_SUMMARIES:
         raise ValueError(f"a summary of shape {summary.shape} cannot hold {n} x {N_SUMMARIES}")
     run = numerics(config, bit_speed.dtype, vector=vector)
-    with float64_outputs((bit_speed, torque_on_bit), n, k1 - k0) as (w, T):
-        simulate_block(P, run, drive_table(config), state, k0, k1, w, T, summary)
+    simulate_block(P, run, drive_table(config), state, k0, k1, bit_speed, torque_on_bit, summary)
     if k1 == run.n_times:
         outputs = {"bit_speed": bit_speed[:n], "torque_on_bit": torque_on_bit[:n]}
         blank_failed(summary[:n], outputs, k1 - k0)
