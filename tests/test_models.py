@@ -303,8 +303,10 @@ def test_plot_draws_a_chain_result_and_its_analysis(tmp_path):
 def test_a_models_stable_step_is_worked_out_once_for_its_ranges(monkeypatch):
     """Chain.stable_step keeps its result by model and ranges (equal ones, not the same
     objects): a configuration validated again reuses it, other ranges are worked out."""
+    from drillmc.models import chain  # noqa: PLC0415
     from drillmc.models.chain import Chain  # noqa: PLC0415
 
+    chain._stable_step.cache_clear()  # whatever the tests before it validated
     config = drillmc.load_config(ROOT / "configs" / "navarro_lopez_4dof.toml")
     bounds = {n: p.bounds for n, p in config.parameters.items()}
     expected = config.model._stable_step(bounds)
