@@ -306,7 +306,7 @@ def test_a_models_stable_step_is_worked_out_once_for_its_ranges(monkeypatch):
     from drillmc.models import chain  # noqa: PLC0415
     from drillmc.models.chain import Chain  # noqa: PLC0415
 
-    chain._stable_step.cache_clear()  # whatever the tests before it validated
+    chain._kept_stable_step.cache_clear()  # whatever the tests before it validated
     config = drillmc.load_config(ROOT / "configs" / "navarro_lopez_4dof.toml")
     bounds = {n: p.bounds for n, p in config.parameters.items()}
     expected = config.model._stable_step(bounds)

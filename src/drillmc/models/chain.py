@@ -272,10 +272,12 @@ class Chain:
         milliseconds). Each model and ranges is worked out once a process (a sweep's cells and
         a study's configurations ask it again and again; 1.5 ms of eigenvalues and bisection
         for the 4-DOF string)."""
+        key = tuple(sorted(bounds.items()))
         try:
-            return _stable_step(self, tuple(sorted(bounds.items())))
+            hash(key)
         except TypeError:  # a range that is not hashable: worked out afresh
             return self._stable_step(bounds)
+        return _kept_stable_step(self, key)
 
     def _stable_step(self, bounds: Mapping[str, tuple[float, float]]) -> float:
         """:meth:`stable_step`, worked out."""
@@ -459,7 +461,7 @@ PAPER = Chain()
 
 
 @lru_cache(maxsize=1024)
-def _stable_step(model: Chain, bounds: tuple[tuple[str, tuple[float, float]], ...]) -> float:
+def _kept_stable_step(model: Chain, bounds: tuple[tuple[str, tuple[float, float]], ...]) -> float:
     """:meth:`Chain.stable_step` of ``model`` over ``bounds`` (its items, sorted), kept."""
     return model._stable_step(dict(bounds))
 
