@@ -231,3 +231,28 @@ def test_groups_share_the_samples_out_evenly_among_the_threads():
             for g in range(groups):
                 per_thread[g * threads // groups] += min(size, n - g * size)
             assert max(per_thread) - min(per_thread) <= size, (n, threads)
+
+
+@pytest.mark.parametrize("n", [3, CHAIN_LANES], ids=["exact path's entry", "lanes' entry"])
+def test_both_output_dtypes_are_one_specialisation_of_each_entry(n):
+    """A run stored as float32 and one in float64 (a calibration's, ``integrate``'s) pass the
+    entry arguments of one type, so they share its compile; the float32 outputs are the float64
+    ones rounded (the kernel works in float64 either way), the summaries the same."""
+    from drillmc.kernel.chain_run import OUTPUTS, chain_entry, output_tuples  # noqa: PLC0415
+
+    config = _config(NL4, n, [*RANDOM, "simulation.t_end=2.0", "output.speeds='all'"])
+    P, drive = drillmc.parameter_matrix(config), drive_table(config)
+    entry = chain_entry(numerics(config, "float64"), n)
+    wide = integrate_chain(config.model, P, numerics(config, "float64"), drive)
+    compiled = len(entry.signatures)
+    narrow = integrate_chain(config.model, P, numerics(config, "float32"), drive, "float32")
+    assert len(entry.signatures) == compiled  # nothing compiled for float32
+    arguments = [
+        numba.typeof(output_tuples(numerics(config, dtype), {k: out[k] for k in OUTPUTS}))
+        for dtype, out in (("float64", wide), ("float32", narrow))
+    ]
+    assert arguments[0] == arguments[1]
+    for name in OUTPUTS:
+        assert narrow[name].dtype == np.float32, name
+        assert np.array_equal(narrow[name], wide[name].astype(np.float32)), name
+    assert np.array_equal(narrow["summary"], wide["summary"], equal_nan=True)

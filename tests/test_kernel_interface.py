@@ -156,6 +156,7 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         "top_inertia",
         "all_speeds",
         "group",
+        "single",
     )
     assert run == (
         SHAPE_CODES[shape],
@@ -178,10 +179,11 @@ def test_numerics_is_built_from_the_config(shape, dtype):
         False,
         False,
         CHAIN_LANES,  # the chain's full groups; its driver sizes them for its threads
+        dtype == "float32",
     )
     # exact Python types, so that numba compiles the kernel once for every configuration
     types = (int, int, float, int, float, int, float, int, float, bool, float, bool, float)
-    types += (int, int, bool, bool, bool, bool, int)
+    types += (int, int, bool, bool, bool, bool, int, bool)
     assert tuple(type(v) for v in run) == types
 
 

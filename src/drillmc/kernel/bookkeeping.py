@@ -117,6 +117,9 @@ class Numerics(NamedTuple):
     group: int = 64  # kernel.chain.CHAIN_LANES (a test holds them equal)
     """A chain's samples a group of SIMD lanes, the last group's at most (``CHAIN_LANES``, or
     fewer to share them out among the threads: :func:`drillmc.kernel.chain_run.group_size`)."""
+    single: bool = False
+    """The trajectories are float32, not float64: the chain's driver writes its float32 tuple
+    of outputs (:func:`drillmc.kernel.chain_run.output_tuples` sets it from the arrays)."""
 
 
 def numerics(config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:
@@ -173,6 +176,7 @@ def numerics_for(
         refine_speed=float(refine_speed),
         vector=bool(vector),
         limit=float(np.finfo(dtype).max),
+        single=np.dtype(dtype) == np.float32,
         measured=drive_mean is not None,
         drive_mean=float(drive_mean) if drive_mean is not None else 0.0,
         n=model.n,

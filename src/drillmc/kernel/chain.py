@@ -163,10 +163,7 @@ class Rock(NamedTuple):
 
 
 @kernel_entry
-def simulate_chain(
-    P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out, S_out, speeds,
-    summary,
-):  # fmt: skip
+def simulate_chain(P, run, cols, rock, law, top, drive, state, k0, k1, out, out32, summary):
     """Integrate every row of ``P`` over the output times ``k0 <= k < k1``, samples in
     parallel.
 
@@ -185,11 +182,13 @@ def simulate_chain(
         The measured reference speed's knots, ``None`` for ``parameters.Omega``.
     state
         ``(n, n_y + N_RECORD)``, carried from one window to the next.
-    w_out, T_out, Tm_out, S_out
-        ``(n, >= k1 - k0)``: bit speed [rad/s], torque on bit, motor torque and the string's
-        torque above the bit [N m].
-    speeds
-        ``(n, n_inertias, >= k1 - k0)`` every inertia's speed, top first (``all_speeds``).
+    out, out32
+        The outputs, as float64 and as float32 arrays: ``(w_out, T_out, Tm_out, S_out,
+        speeds)``, the first four ``(n, >= k1 - k0)`` (bit speed [rad/s], torque on bit, motor
+        torque and the string's torque above the bit [N m]), ``speeds`` ``(n, n_inertias, >= k1
+        - k0)`` every inertia's speed, top first (``all_speeds``). The run writes the tuple of
+        its dtype (``run.single``: ``out32``); the other holds placeholders with no columns
+        (:func:`drillmc.kernel.chain_run.output_tuples`), so that one compile serves both.
     summary
         ``(n, N_CHAIN_SUMMARIES)``, filled by the run's last window.
     """
@@ -199,13 +198,23 @@ def simulate_chain(
         lo = g * size
         hi = min(lo + size, n)
         simulate_group(P[lo:hi], run, cols, rock, law, top, drive, state[lo:hi], k0, k1,
-                       w_out[lo:hi], T_out[lo:hi], Tm_out[lo:hi], S_out[lo:hi], speeds[lo:hi],
-                       summary[lo:hi])  # fmt: skip
+                       samples(out, lo, hi), samples(out32, lo, hi), summary[lo:hi])  # fmt: skip
 
 
 @kernel_function
-def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
-                   S_out, speeds, summary):  # fmt: skip
+def samples(out, lo, hi):
+    """The outputs ``out`` (:func:`simulate_chain`'s tuple) of samples ``lo:hi``."""
+    return out[0][lo:hi], out[1][lo:hi], out[2][lo:hi], out[3][lo:hi], out[4][lo:hi]
+
+
+@kernel_function
+def sample(out, j):
+    """The outputs ``out`` (:func:`simulate_chain`'s tuple) of sample ``j``."""
+    return out[0][j], out[1][j], out[2][j], out[3][j], out[4][j]
+
+
+@kernel_function
+def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, out, out32, summary):
     """One group of samples over a window as lanes (:mod:`drillmc.kernel.chain_lanes`): each
     nominal step through the fast path across lanes where it holds and through the exact path
     (:func:`advance_sample`) for the other lanes; see :func:`simulate_chain` for the
@@ -254,29 +263,25 @@ def simulate_group(P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_
                 t = t_target
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0  # the trapezoidal rule's
         lane_record(kk - k0, t_k, weight, t2_first, run, drive, i_drive, P, law, top, KL, WL, GL,
-                    RL, X, w_out, T_out, Tm_out, S_out, speeds)  # fmt: skip
+                    RL, X, out, out32)  # fmt: skip
     for j in range(nl):
         from_lane(j, WL, GL, RL, KL, W, G, rec, k)
         end_sample(run, top, i_drive[j], W, rec, k, state[j], k1, summary[j])
 
 
 @kernel_entry
-def simulate_chain_exact(
-    P, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out, S_out, speeds,
-    summary,
-):  # fmt: skip
+def simulate_chain_exact(P, run, cols, rock, law, top, drive, state, k0, k1, out, out32, summary):
     """:func:`simulate_chain` with every step through the exact path, one sample at a time:
     the same results bit for bit, for a run of fewer samples than a group of lanes, whose
     kernel compiles in half the time (no lanes to compile; :func:`drillmc.kernel.chain_run.
     chain_entry`)."""
     for j in prange(P.shape[0]):
-        simulate_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, k1, w_out[j],
-                        T_out[j], Tm_out[j], S_out[j], speeds[j], summary[j])  # fmt: skip
+        simulate_sample(P[j], run, cols, rock, law, top, drive, state[j], k0, k1,
+                        sample(out, j), sample(out32, j), summary[j])  # fmt: skip
 
 
 @kernel_function
-def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T_out, Tm_out,
-                    S_out, speeds, summary):  # fmt: skip
+def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, out, out32, summary):
     """One sample over a window through the exact path; see :func:`simulate_chain`."""
     W, G, rec, k = sample_arrays(run.n, run.n_y)
     dt, steps, output_dt = run.dt, run.steps_per_output, run.output_dt
@@ -301,14 +306,13 @@ def simulate_sample(p, run, cols, rock, law, top, drive, state, k0, k1, w_out, T
                       value_at(t_k, k[K_B1], k[K_B2], k[K_SLOPE_B], shape, t1, t2, t_s),
                       0.0)[0]  # fmt: skip
         weight = 0.5 if kk == 0 or kk == run.n_times - 1 else 1.0
-        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out,
-               T_out, Tm_out, S_out, speeds)  # fmt: skip
+        record(kk - k0, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, out,
+               out32)  # fmt: skip
     end_sample(run, top, i_drive, W, rec, k, state, k1, summary)
 
 
 @kernel_function
-def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_out, T_out,
-           Tm_out, S_out, speeds):  # fmt: skip
+def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, out, out32):
     """The right-continuous outputs at ``t_k`` into column ``col``, and the summaries' running
     extremes and trapezoidal sums (docs/spec.md section 6;
     :func:`drillmc.kernel.bookkeeping.accumulate_one`)."""
@@ -328,23 +332,35 @@ def record(col, t_k, weight, run, p, G, law, top, W, rec, ref, A, B, t1, t2, w_o
     else:
         T_k = s * law_torque(law, p, s * W[Y, bit], A, B)
     T_m = top_motor_torque(top, p, x, ref, G[SPRING, 0], top_mode_in(top, W, Y))
-    w_out[col] = w_k
-    T_out[col] = T_k
-    Tm_out[col] = T_m
-    S_out[col] = G[SPRING, n - 1]
-    if run.all_speeds:
-        first = 0
-        if run.top_inertia:
-            speeds[0, col] = w0
-            first = 1
-        for i in range(n):
-            speeds[first + i, col] = W[Y, n + i]
+    if run.single:  # the outputs' dtype (one compile for both)
+        store(out32, col, run, w_k, T_k, T_m, G[SPRING, n - 1], w0, W)
+    else:
+        store(out, col, run, w_k, T_k, T_m, G[SPRING, n - 1], w0, W)
     accumulate_one(rec, w_k, T_k, t1, t2, t_k, weight, run.t_end)
     if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
         rec[MAX_MOTOR_AFTER, 0] = max(rec[MAX_MOTOR_AFTER, 0], T_m)
         rec[MIN_MOTOR_AFTER, 0] = min(rec[MIN_MOTOR_AFTER, 0], T_m)
         rec[SUM_TOP_AFTER, 0] += w0
         rec[N_TOP_AFTER, 0] += 1.0
+
+
+@kernel_function
+def store(out, col, run, w_k, T_k, T_m, S, w0, W):
+    """One sample's outputs at column ``col`` into ``out`` (its :func:`sample`): the bit speed
+    ``w_k``, the torques ``T_k``, ``T_m``, ``S`` and, with ``all_speeds``, every inertia's speed
+    (the top's ``w0`` first if it has one, then the state's)."""
+    w_out, T_out, Tm_out, S_out, speeds = out
+    w_out[col] = w_k
+    T_out[col] = T_k
+    Tm_out[col] = T_m
+    S_out[col] = S
+    if run.all_speeds:
+        first = 0
+        if run.top_inertia:
+            speeds[0, col] = w0
+            first = 1
+        for i in range(run.n):
+            speeds[first + i, col] = W[Y, run.n + i]
 
 
 @kernel_function

@@ -244,7 +244,7 @@ def fast_step(t, t_target, t_fresh, knotted, run, drive, P, law, top, KL, i_driv
 
 @kernel_function
 def lane_record(col, t_k, weight, t2_first, run, drive, i_drive, P, law, top, KL, WL, GL, RL, X,
-                w_out, T_out, Tm_out, S_out, speeds):  # fmt: skip
+                out, out32):  # fmt: skip
     """Every lane's right-continuous outputs at ``t_k`` into column ``col``, and the summaries'
     running extremes and trapezoidal sums (docs/spec.md section 6;
     :func:`drillmc.kernel.bookkeeping.accumulate`, each lane its own ``t1``, ``t2``;
@@ -281,6 +281,26 @@ def lane_record(col, t_k, weight, t2_first, run, drive, i_drive, P, law, top, KL
         x = top_state_lane(top, WL, Y, n, j)
         X[O_TM, j] = top_motor_torque(top, lane_row(P, j), x, X[O_REF, j], GL[SPRING, 0, j],
                                       top_mode_lane(top, WL, Y, j))  # fmt: skip
+    if run.single:  # the outputs' dtype (one compile for both)
+        lane_store(out32, col, run, X, GL, WL)
+    else:
+        lane_store(out, col, run, X, GL, WL)
+    accumulate(RL, X[O_W], X[O_T], KL[K_T1], KL[K_T2], t_k, weight, t2_first, run.t_end)
+    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
+        for j in range(nl):
+            RL[MAX_MOTOR_AFTER, j] = max(RL[MAX_MOTOR_AFTER, j], X[O_TM, j])
+            RL[MIN_MOTOR_AFTER, j] = min(RL[MIN_MOTOR_AFTER, j], X[O_TM, j])
+            RL[SUM_TOP_AFTER, j] += X[O_W0, j]
+            RL[N_TOP_AFTER, j] += 1.0
+
+
+@kernel_function
+def lane_store(out, col, run, X, GL, WL):
+    """Every lane's outputs at column ``col`` into ``out`` (the group's samples of
+    :func:`drillmc.kernel.chain.simulate_chain`'s tuple), from :func:`lane_record`'s ``X``."""
+    w_out, T_out, Tm_out, S_out, speeds = out
+    n = run.n
+    nl = X.shape[1]
     for j in range(nl):
         w_out[j, col] = X[O_W, j]
         T_out[j, col] = X[O_T, j]
@@ -293,10 +313,3 @@ def lane_record(col, t_k, weight, t2_first, run, drive, i_drive, P, law, top, KL
                 speeds[j, 0, col] = X[O_W0, j]
             for i in range(n):
                 speeds[j, first + i, col] = WL[Y, n + i, j]
-    accumulate(RL, X[O_W], X[O_T], KL[K_T1], KL[K_T2], t_k, weight, t2_first, run.t_end)
-    if t_k >= run.t_end - SEVERITY_WINDOW_AFTER:  # the chain's own: the motor torque's swing
-        for j in range(nl):
-            RL[MAX_MOTOR_AFTER, j] = max(RL[MAX_MOTOR_AFTER, j], X[O_TM, j])
-            RL[MIN_MOTOR_AFTER, j] = min(RL[MIN_MOTOR_AFTER, j], X[O_TM, j])
-            RL[SUM_TOP_AFTER, j] += X[O_W0, j]
-            RL[N_TOP_AFTER, j] += 1.0
