@@ -238,7 +238,7 @@ def test_both_output_dtypes_are_one_specialisation_of_each_entry(n):
     """A run stored as float32 and one in float64 (a calibration's, ``integrate``'s) pass the
     entry arguments of one type, so they share its compile; the float32 outputs are the float64
     ones rounded (the kernel works in float64 either way), the summaries the same."""
-    from drillmc.kernel.chain_run import OUTPUTS, chain_entry, output_tuples  # noqa: PLC0415
+    from drillmc.kernel.chain_run import OUTPUTS, chain_entry, chain_outputs  # noqa: PLC0415
 
     config = _config(NL4, n, [*RANDOM, "simulation.t_end=2.0", "output.speeds='all'"])
     P, drive = drillmc.parameter_matrix(config), drive_table(config)
@@ -248,7 +248,7 @@ def test_both_output_dtypes_are_one_specialisation_of_each_entry(n):
     narrow = integrate_chain(config.model, P, numerics(config, "float32"), drive, "float32")
     assert len(entry.signatures) == compiled  # nothing compiled for float32
     arguments = [
-        numba.typeof(output_tuples(numerics(config, dtype), {k: out[k] for k in OUTPUTS}))
+        numba.typeof(chain_outputs(numerics(config, dtype), {k: out[k] for k in OUTPUTS}))
         for dtype, out in (("float64", wide), ("float32", narrow))
     ]
     assert arguments[0] == arguments[1]

@@ -201,6 +201,36 @@ def test_advance_passes_the_configs_numerics(monkeypatch):
     assert args[4:6] == (0, 10)
 
 
+def test_both_output_dtypes_are_one_specialisation_of_the_paper_kernel():
+    """A paper run stored as float32 and one in float64 (a calibration's) pass the entry
+    arguments of one type, so they share its compile; the float32 outputs are the float64 ones
+    rounded (the kernel works in float64 either way), the summaries the same."""
+    import numba  # noqa: PLC0415
+
+    from drillmc.kernel.bookkeeping import output_tuples  # noqa: PLC0415
+
+    n = 70  # two groups of lanes, the second partial
+    config = drillmc.load_config(None, samples=n).replace(t_end=30.0)
+    P = drillmc.parameter_matrix(config)
+    out, compiled = {}, []
+    for dtype in (np.float64, np.float32):
+        w, T = (np.empty((n, config.n_times), dtype) for _ in range(2))
+        summary = np.empty((n, len(drillmc.SUMMARY_NAMES)))
+        kernel.advance(config, P, kernel.start(n), (0, config.n_times), w, T, summary)
+        out[dtype] = (w, T, summary)
+        compiled.append(len(driver.simulate_block.signatures))
+    assert compiled[1] == compiled[0]  # nothing compiled for float32
+    arguments = [
+        numba.typeof(output_tuples(kernel.numerics(config, dtype), out[dtype][:2]))
+        for dtype in out
+    ]
+    assert arguments[0] == arguments[1]
+    wide, narrow = out[np.float64], out[np.float32]
+    for a, b in zip(wide[:2], narrow[:2], strict=True):
+        assert b.dtype == np.float32 and np.array_equal(b, a.astype(np.float32))
+    assert np.array_equal(wide[2], narrow[2], equal_nan=True)
+
+
 def test_advance_refuses_a_summary_of_the_wrong_width():
     config = drillmc.load_config(None, samples=3)
     P = drillmc.parameter_matrix(config)

@@ -118,8 +118,8 @@ class Numerics(NamedTuple):
     """A chain's samples a group of SIMD lanes, the last group's at most (``CHAIN_LANES``, or
     fewer to share them out among the threads: :func:`drillmc.kernel.chain_run.group_size`)."""
     single: bool = False
-    """The trajectories are float32, not float64: the chain's driver writes its float32 tuple
-    of outputs (:func:`drillmc.kernel.chain_run.output_tuples` sets it from the arrays)."""
+    """The trajectories are float32, not float64: a driver writes its float32 tuple of outputs
+    (:func:`output_tuples` sets it from the arrays)."""
 
 
 def numerics(config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:
@@ -186,6 +186,23 @@ def numerics_for(
         top_inertia=model.top.inertia,
         all_speeds=bool(all_speeds),
     )
+
+
+def output_tuples(run: Numerics, arrays: tuple[np.ndarray, ...]) -> tuple[Numerics, tuple, tuple]:
+    """``run``, ``out`` and ``out32`` of a driver's entry for its outputs ``arrays`` (samples
+    first, all float32 or all float64): the arrays in the tuple of their dtype, the other tuple
+    placeholders with no columns, and ``run.single`` set to match. The entry is compiled for
+    the tuples' types, the same for both dtypes: a run stored as float32 and a calibration's or
+    an in-process integration's float64 share one compile, and each stores into its own."""
+    dtypes = {a.dtype for a in arrays}
+    if dtypes not in ({np.dtype(np.float32)}, {np.dtype(np.float64)}):
+        raise ValueError(f"a run's outputs are all float32 or all float64, not {dtypes}")
+    single = arrays[0].dtype == np.float32
+    other = np.float64 if single else np.float32
+    blank = tuple(np.empty((a.shape[0],) + (0,) * (a.ndim - 1), other) for a in arrays)
+    if single:
+        return run._replace(single=True), blank, tuple(arrays)
+    return run._replace(single=False), tuple(arrays), blank
 
 
 def start_record(rec: np.ndarray, bit_speed: np.ndarray, sticks: bool = True) -> None:

@@ -188,7 +188,7 @@ def simulate_chain(P, run, cols, rock, law, top, drive, state, k0, k1, out, out3
         torque and the string's torque above the bit [N m]), ``speeds`` ``(n, n_inertias, >= k1
         - k0)`` every inertia's speed, top first (``all_speeds``). The run writes the tuple of
         its dtype (``run.single``: ``out32``); the other holds placeholders with no columns
-        (:func:`drillmc.kernel.chain_run.output_tuples`), so that one compile serves both.
+        (:func:`drillmc.kernel.bookkeeping.output_tuples`), so that one compile serves both.
     summary
         ``(n, N_CHAIN_SUMMARIES)``, filled by the run's last window.
     """

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .bookkeeping import Numerics, blank_failed, numerics, start_record
+from .bookkeeping import Numerics, blank_failed, numerics, output_tuples, start_record
 from .chain import (
     CHAIN_LANES,
     MAX_MOTOR_AFTER,
@@ -92,7 +92,7 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)
-    run, out64, out32 = output_tuples(grouped(run, n), {**out, "speed": speeds})
+    run, out64, out32 = chain_outputs(grouped(run, n), {**out, "speed": speeds})
     chain_entry(run, n)(P, run, cols, rock, law, top, drive, state, 0, n_times, out64, out32,
                         summary)  # fmt: skip
     if run.all_speeds:
@@ -106,29 +106,15 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
 OUTPUTS = ("bit_speed", "torque_on_bit", "motor_torque", "string_torque", "speed")
 
 
-def output_tuples(run: Numerics, outputs: dict[str, np.ndarray]) -> tuple[Numerics, tuple, tuple]:
+def chain_outputs(run: Numerics, outputs: dict[str, np.ndarray]) -> tuple[Numerics, tuple, tuple]:
     """``run``, ``out`` and ``out32`` of the chain kernel's entries for ``outputs`` (by the names
-    of :data:`OUTPUTS`; ``speed`` may be absent: not stored), all float32 or all float64: the
-    arrays in the tuple of their dtype, the other tuple placeholders with no columns, and
-    ``run.single`` set to match. Both dtypes are one specialisation of each entry: a model
-    that a calibration (float64) has compiled runs stored as float32 without compiling again.
-    """
+    of :data:`OUTPUTS`; ``speed`` may be absent: not stored):
+    :func:`drillmc.kernel.bookkeeping.output_tuples`."""
     arrays = [outputs[name] for name in OUTPUTS[:-1]]
-    n = arrays[0].shape[0]
     speeds = outputs.get("speed")
     if speeds is None:
-        speeds = np.empty((n, 0, 0), arrays[0].dtype)
-    arrays.append(speeds)
-    dtypes = {a.dtype for a in arrays}
-    if dtypes not in ({np.dtype(np.float32)}, {np.dtype(np.float64)}):
-        raise ValueError(f"the chain's outputs are all float32 or all float64, not {dtypes}")
-    single = arrays[0].dtype == np.float32
-    blank = tuple(np.empty((n,) + (0,) * (a.ndim - 1), np.float64 if single else np.float32)
-                  for a in arrays)  # fmt: skip
-    filled = tuple(arrays)
-    if single:
-        return run._replace(single=True), blank, filled
-    return run._replace(single=False), filled, blank
+        speeds = np.empty((arrays[0].shape[0], 0, 0), arrays[0].dtype)
+    return output_tuples(run, (*arrays, speeds))
 
 
 def group_size(n: int, threads: int) -> int:
@@ -167,7 +153,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
     run = grouped(numerics(config, outputs["bit_speed"].dtype, vector=vector), n)
     cols, rock, law, top = model_columns(model, P)
-    run, out64, out32 = output_tuples(run, outputs)
+    run, out64, out32 = chain_outputs(run, outputs)
     entry = chain_entry(run, max(n, config.n_samples))  # the run's, not its last block's
     entry(P, run, cols, rock, law, top, drive_table(config), state, k0, k1, out64, out32,
           summary)  # fmt: skip

@@ -48,6 +48,7 @@ from .bookkeeping import (
     blank_failed,
     finish_lane,
     numerics,
+    output_tuples,
     start_record,
 )
 from .karnopp import breakaway_delay, locate_zero_speed, slip_torque, stick_torque
@@ -230,8 +231,9 @@ def advance(
             raise ValueError(f"an output of shape {a.shape} cannot hold {n} x {k1 - k0}")
     if summary.ndim != 2 or summary.shape[0] < n or summary.shape[1] != N_SUMMARIES:
         raise ValueError(f"a summary of shape {summary.shape} cannot hold {n} x {N_SUMMARIES}")
-    run = numerics(config, bit_speed.dtype, vector=vector)
-    simulate_block(P, run, drive_table(config), state, k0, k1, bit_speed, torque_on_bit, summary)
+    run, out, out32 = output_tuples(numerics(config, bit_speed.dtype, vector=vector),
+                                    (bit_speed[:n], torque_on_bit[:n]))  # fmt: skip
+    simulate_block(P, run, drive_table(config), state, k0, k1, out, out32, summary)
     if k1 == run.n_times:
         outputs = {"bit_speed": bit_speed[:n], "torque_on_bit": torque_on_bit[:n]}
         blank_failed(summary[:n], outputs, k1 - k0)
@@ -283,8 +285,8 @@ def simulate_block(
     state: np.ndarray,
     k0: int,
     k1: int,
-    bit_speed: np.ndarray,
-    torque_on_bit: np.ndarray,
+    out: tuple[np.ndarray, np.ndarray],
+    out32: tuple[np.ndarray, np.ndarray],
     summary: np.ndarray,
 ) -> None:
     """Integrate every row of the parameter block ``P`` over the output times ``k0 <= k < k1``,
@@ -302,8 +304,11 @@ def simulate_block(
         ``(n_groups, N_STATE, LANES)``, carried from one window to the next.
     k0, k1
         The window of output times.
-    bit_speed, torque_on_bit
-        ``(n, >= k1 - k0)`` outputs [rad/s], [N m], float32 or float64, filled in place.
+    out, out32
+        ``(bit_speed, torque_on_bit)``, each ``(n, >= k1 - k0)`` [rad/s], [N m], as float64 and
+        as float32 arrays: the run fills the tuple of its dtype (``run.single``: ``out32``), the
+        other holds placeholders with no columns, so that one compile serves both
+        (:func:`drillmc.kernel.bookkeeping.output_tuples`).
     summary
         ``(n, len(SUMMARY_NAMES))`` float64, filled in place by the run's last window.
     """
@@ -311,12 +316,12 @@ def simulate_block(
     for g in prange((n + LANES - 1) // LANES):
         lo = g * LANES
         hi = min(lo + LANES, n)
-        simulate_lanes(P[lo:hi], run, drive, state[g], k0, k1, bit_speed[lo:hi],
-                       torque_on_bit[lo:hi], summary[lo:hi])  # fmt: skip
+        simulate_lanes(P[lo:hi], run, drive, state[g], k0, k1, (out[0][lo:hi], out[1][lo:hi]),
+                       (out32[0][lo:hi], out32[1][lo:hi]), summary[lo:hi])  # fmt: skip
 
 
 @kernel_function
-def simulate_lanes(P, run, drive, state, k0, k1, w_out, T_out, out):
+def simulate_lanes(P, run, drive, state, k0, k1, out, out32, summary):
     """One group of samples as lanes; see :func:`simulate_block` for the arguments."""
     nl = P.shape[0]
     par = lane_parameters(P, run.shape, run.step_at)
@@ -359,16 +364,26 @@ def simulate_lanes(P, run, drive, state, k0, k1, w_out, T_out, out):
         i_drive = knot_index(drive, t_k, i_drive)
         record(weight, row, t_k, t2_first, run, drive, i_drive, par, st, work, tile_w, tile_T)
         if row == TILE - 1 or kk == k1 - 1:
-            first = kk - k0 - row
-            for j in range(nl):
-                for r in range(row + 1):
-                    w_out[j, first + r] = tile_w[r, j]
-                    T_out[j, first + r] = tile_T[r, j]
+            if run.single:  # the outputs' dtype (one compile for both)
+                flush(out32, kk - k0 - row, row + 1, tile_w, tile_T)
+            else:
+                flush(out, kk - k0 - row, row + 1, tile_w, tile_T)
     for r in range(st.shape[0]):  # loops: a slice assignment compiles numba's shape messages
         for j in range(nl):
             state[r, j] = st[r, j]
     if k1 == run.n_times:
-        finish(run, par, st, out)
+        finish(run, par, st, summary)
+
+
+@kernel_function
+def flush(out, first, rows, tile_w, tile_T):
+    """The tile's first ``rows`` output times into columns ``first ...`` of ``out`` (the
+    group's ``(bit_speed, torque_on_bit)``)."""
+    w_out, T_out = out
+    for j in range(tile_w.shape[1]):
+        for r in range(rows):
+            w_out[j, first + r] = tile_w[r, j]
+            T_out[j, first + r] = tile_T[r, j]
 
 
 @kernel_function
