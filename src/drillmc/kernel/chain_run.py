@@ -102,7 +102,7 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     return out
 
 
-#: The chain kernel's outputs, in the order of its tuples (:func:`output_tuples`).
+#: The chain kernel's outputs, in the order of its tuples (:func:`chain_outputs`).
 OUTPUTS = ("bit_speed", "torque_on_bit", "motor_torque", "string_torque", "speed")
 
 
