@@ -245,7 +245,7 @@ def test_both_output_dtypes_are_one_specialisation_of_each_entry(n):
     entry = chain_entry(numerics(config, "float64"), n)
     wide = integrate_chain(config.model, P, numerics(config, "float64"), drive)
     compiled = len(entry.signatures)
-    narrow = integrate_chain(config.model, P, numerics(config, "float32"), drive, "float32")
+    narrow = integrate_chain(config.model, P, numerics(config, "float32"), drive)
     assert len(entry.signatures) == compiled  # nothing compiled for float32
     arguments = [
         numba.typeof(chain_outputs(numerics(config, dtype), {k: out[k] for k in OUTPUTS}))

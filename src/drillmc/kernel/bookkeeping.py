@@ -119,7 +119,7 @@ class Numerics(NamedTuple):
     fewer to share them out among the threads: :func:`drillmc.kernel.chain_run.group_size`)."""
     single: bool = False
     """The trajectories are float32, not float64: a driver writes its float32 tuple of outputs
-    (:func:`output_tuples` sets it from the arrays)."""
+    (:func:`output_tuples`)."""
 
 
 def numerics(config, dtype: np.dtype | str, *, vector: bool = True) -> Numerics:
@@ -188,21 +188,18 @@ def numerics_for(
     )
 
 
-def output_tuples(run: Numerics, arrays: tuple[np.ndarray, ...]) -> tuple[Numerics, tuple, tuple]:
-    """``run``, ``out`` and ``out32`` of a driver's entry for its outputs ``arrays`` (samples
-    first, all float32 or all float64): the arrays in the tuple of their dtype, the other tuple
-    placeholders with no columns, and ``run.single`` set to match. The entry is compiled for
-    the tuples' types, the same for both dtypes: a run stored as float32 and a calibration's or
-    an in-process integration's float64 share one compile, and each stores into its own."""
-    dtypes = {a.dtype for a in arrays}
-    if dtypes not in ({np.dtype(np.float32)}, {np.dtype(np.float64)}):
-        raise ValueError(f"a run's outputs are all float32 or all float64, not {dtypes}")
-    single = arrays[0].dtype == np.float32
-    other = np.float64 if single else np.float32
+def output_tuples(run: Numerics, arrays: tuple[np.ndarray, ...]) -> tuple[tuple, tuple]:
+    """``out`` and ``out32`` of a driver's entry for its outputs ``arrays`` (samples first, of
+    ``run``'s dtype: float32 if ``run.single``, else float64): the arrays in the tuple of their
+    dtype, the other tuple placeholders with no columns. The entry is compiled for the tuples'
+    types, the same for both dtypes: a run stored as float32 and a calibration's or an
+    in-process integration's float64 share one compile, and each stores into its own."""
+    dtype, other = (np.float32, np.float64) if run.single else (np.float64, np.float32)
+    if any(a.dtype != dtype for a in arrays):
+        raise ValueError(f"the run's outputs are {np.dtype(dtype)}, not "
+                         f"{sorted({str(a.dtype) for a in arrays})}")  # fmt: skip
     blank = tuple(np.empty((a.shape[0],) + (0,) * (a.ndim - 1), other) for a in arrays)
-    if single:
-        return run._replace(single=True), blank, tuple(arrays)
-    return run._replace(single=False), tuple(arrays), blank
+    return (blank, tuple(arrays)) if run.single else (tuple(arrays), blank)
 
 
 def start_record(rec: np.ndarray, bit_speed: np.ndarray, sticks: bool = True) -> None:

@@ -73,9 +73,10 @@ def start_chain(n_samples: int, n: int, n_y: int, sticks: bool, y0: np.ndarray |
     return state
 
 
-def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | None = None,
-                    dtype: str = "float64") -> dict[str, np.ndarray]:  # fmt: skip
-    """Every sample of ``P`` (the model's parameter rows) over the whole output grid.
+def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | None = None
+                    ) -> dict[str, np.ndarray]:  # fmt: skip
+    """Every sample of ``P`` (the model's parameter rows) over the whole output grid, its
+    trajectories of ``run``'s dtype (float32 if ``run.single``, else float64).
 
     Returns
     -------
@@ -87,12 +88,14 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
     n, n_times = P.shape[0], run.n_times
+    dtype = np.float32 if run.single else np.float64
     cols, rock, law, top = model_columns(model, P)
     out = {name: np.empty((n, n_times), dtype) for name in OUTPUTS[:-1]}
     speeds = np.empty((n, model.n_inertias if run.all_speeds else 0, n_times), dtype)
     summary = np.empty((n, N_CHAIN_SUMMARIES))
     state = start_chain(n, model.n, model.n_state, model.law.sticks)
-    run, out64, out32 = chain_outputs(grouped(run, n), {**out, "speed": speeds})
+    run = grouped(run, n)
+    out64, out32 = chain_outputs(run, {**out, "speed": speeds})
     chain_entry(run, n)(P, run, cols, rock, law, top, drive, state, 0, n_times, out64, out32,
                         summary)  # fmt: skip
     if run.all_speeds:
@@ -106,8 +109,8 @@ def integrate_chain(model, P: np.ndarray, run: Numerics, drive: np.ndarray | Non
 OUTPUTS = ("bit_speed", "torque_on_bit", "motor_torque", "string_torque", "speed")
 
 
-def chain_outputs(run: Numerics, outputs: dict[str, np.ndarray]) -> tuple[Numerics, tuple, tuple]:
-    """``run``, ``out`` and ``out32`` of the chain kernel's entries for ``outputs`` (by the names
+def chain_outputs(run: Numerics, outputs: dict[str, np.ndarray]) -> tuple[tuple, tuple]:
+    """``out`` and ``out32`` of the chain kernel's entries for ``outputs`` (by the names
     of :data:`OUTPUTS`; ``speed`` may be absent: not stored):
     :func:`drillmc.kernel.bookkeeping.output_tuples`."""
     arrays = [outputs[name] for name in OUTPUTS[:-1]]
@@ -153,7 +156,7 @@ def advance_chain(config, P: np.ndarray, state: np.ndarray, window: tuple[int, i
         raise ValueError(f"state {state.shape} is not the state of {n} samples")
     run = grouped(numerics(config, outputs["bit_speed"].dtype, vector=vector), n)
     cols, rock, law, top = model_columns(model, P)
-    run, out64, out32 = chain_outputs(run, outputs)
+    out64, out32 = chain_outputs(run, outputs)
     entry = chain_entry(run, max(n, config.n_samples))  # the run's, not its last block's
     entry(P, run, cols, rock, law, top, drive_table(config), state, k0, k1, out64, out32,
           summary)  # fmt: skip

@@ -231,8 +231,8 @@ def advance(
             raise ValueError(f"an output of shape {a.shape} cannot hold {n} x {k1 - k0}")
     if summary.ndim != 2 or summary.shape[0] < n or summary.shape[1] != N_SUMMARIES:
         raise ValueError(f"a summary of shape {summary.shape} cannot hold {n} x {N_SUMMARIES}")
-    run, out, out32 = output_tuples(numerics(config, bit_speed.dtype, vector=vector),
-                                    (bit_speed[:n], torque_on_bit[:n]))  # fmt: skip
+    run = numerics(config, bit_speed.dtype, vector=vector)
+    out, out32 = output_tuples(run, (bit_speed[:n], torque_on_bit[:n]))
     simulate_block(P, run, drive_table(config), state, k0, k1, out, out32, summary)
     if k1 == run.n_times:
         outputs = {"bit_speed": bit_speed[:n], "torque_on_bit": torque_on_bit[:n]}
